@@ -24,7 +24,7 @@ from ikviewer.viewer.camera import OrbitCamera  # noqa: E402
 from ikviewer.viewer.document import Document  # noqa: E402
 from ikviewer.viewer.offscreen import OffscreenTarget, create_standalone_context  # noqa: E402
 from ikviewer.viewer.renderer import Renderer  # noqa: E402
-from ikviewer.viewer.scene import DisplayOptions, build_scene  # noqa: E402
+from ikviewer.viewer.scene import DisplayOptions, build_scene, target_handle  # noqa: E402
 
 MOCAP = REPO.parent / "shared" / "mocap"
 
@@ -45,8 +45,9 @@ def _time_frames(ctx: object, renderer: Renderer, document: Document, options: D
     times = []
     for i in range(frames + 5):
         start = time.perf_counter()
-        scene = build_scene(document.skeleton, document.fk(), document.chain,
-                            document.target_world, "moving", options=options)
+        ball = target_handle(document.skeleton, document.target_world, "moving", options)
+        scene = build_scene(document.skeleton, document.fk(), document.chain, [ball],
+                            options=options)
         if i == 0:
             camera.frame_points(scene.framing_points, aspect=size[0] / size[1])
         renderer.render(scene, camera, size, size)

@@ -37,35 +37,36 @@ def run_frames(state: AppState, count: int) -> None:
 
 
 def effector(state: AppState) -> np.ndarray:
-    skeleton = state.document.loaded.skeleton
-    return forward_kinematics(skeleton, state.document.values).end_world[state.document.chain.end]
+    document = state.session.document
+    return forward_kinematics(document.skeleton, document.values).end_world[document.chain.end]
 
 
 # ---- IK settings ---------------------------------------------------------------------------
 def test_set_end_bone_changes_the_chain_the_solver_uses() -> None:
     """A new end bone gives a new chain to the solver; the IK then moves that bone's tip."""
     state = make_state()
-    assert state.document.chain.names[-1] == "rhand"
+    assert state.session.document.chain.names[-1] == "rhand"
     assert actions.set_end_bone(state, "rradius")
-    assert state.document.chain.names == ("rclavicle", "rhumerus", "rradius")
-    assert state.solver.chain is state.document.chain
-    skeleton = state.document.loaded.skeleton
-    radius_tip = forward_kinematics(skeleton, state.document.values).end_world[
+    assert state.session.document.chain.names == ("rclavicle", "rhumerus", "rradius")
+    assert state.session.solver.chain is state.session.document.chain
+    skeleton = state.session.document.loaded.skeleton
+    radius_tip = forward_kinematics(skeleton, state.session.document.values).end_world[
         skeleton.index("rradius")]
     actions.set_target(state, radius_tip + np.array([2.0, -1.0, 1.0]))
     run_frames(state, 30)
-    assert state.status.state == "converged"
-    tip = forward_kinematics(skeleton, state.document.values).end_world[skeleton.index("rradius")]
-    assert np.linalg.norm(tip - state.document.target_world) <= state.params.epsilon
+    assert state.session.status.state == "converged"
+    tip = forward_kinematics(skeleton, state.session.document.values).end_world[
+        skeleton.index("rradius")]
+    assert np.linalg.norm(tip - state.session.document.target_world) <= state.session.params.epsilon
 
 
 def test_an_impossible_chain_keeps_the_old_one_and_shows_the_error() -> None:
     """An unknown bone name is refused with a message; the chain does not change."""
     state = make_state()
-    before = state.document.chain
+    before = state.session.document.chain
     assert not actions.set_end_bone(state, "no-such-bone")
-    assert state.document.chain is before
-    assert "no-such-bone" in state.error_message
+    assert state.session.document.chain is before
+    assert "no-such-bone" in state.ui.error_message
 
 
 def test_set_solver_changes_what_an_iteration_does() -> None:
@@ -73,17 +74,17 @@ def test_set_solver_changes_what_an_iteration_does() -> None:
     state = make_state()
     target = effector(state) + np.array([3.0, -3.0, 2.0])
     actions.set_target(state, target)
-    start = state.document.values.copy()
-    dls_step = state.solver.iterate(start, target, 1).values
+    start = state.session.document.values.copy()
+    dls_step = state.session.solver.iterate(start, target, 1).values
     assert actions.set_solver(state, "ccd")
-    assert state.params.solver is SolverName.CCD
-    ccd_step = state.solver.iterate(start, target, 1).values
-    expected = IKSolver(state.document.chain, dataclasses.replace(
+    assert state.session.params.solver is SolverName.CCD
+    ccd_step = state.session.solver.iterate(start, target, 1).values
+    expected = IKSolver(state.session.document.chain, dataclasses.replace(
         SolverParams(), solver=SolverName.CCD)).iterate(start, target, 1).values
     assert ccd_step == pytest.approx(expected)
     assert np.max(np.abs(ccd_step - dls_step)) > 1e-3
     assert not actions.set_solver(state, "nonsense")
-    assert state.params.solver is SolverName.CCD
+    assert state.session.params.solver is SolverName.CCD
 
 
 def test_a_smaller_step_takes_more_iterations() -> None:
@@ -93,17 +94,17 @@ def test_a_smaller_step_takes_more_iterations() -> None:
         state = make_state()
         assert actions.set_params(state, step=step)
         target = effector(state) + np.array([3.0, -3.0, 2.0])
-        counts[step] = state.solver.solve(state.document.values, target).iterations
+        counts[step] = state.session.solver.solve(state.session.document.values, target).iterations
     assert counts[0.2] > counts[1.0] * 2
 
 
 def test_invalid_settings_are_refused_with_a_message() -> None:
     """A step of zero is refused; the parameters stay as they were."""
     state = make_state()
-    before = state.params
+    before = state.session.params
     assert not actions.set_params(state, step=0.0)
-    assert state.params is before
-    assert "step" in state.error_message
+    assert state.session.params is before
+    assert "step" in state.ui.error_message
 
 
 def test_iterations_per_frame_bounds_each_frame() -> None:
@@ -112,8 +113,8 @@ def test_iterations_per_frame_bounds_each_frame() -> None:
     actions.set_iterations_per_frame(state, 3)
     actions.set_target(state, effector(state) + np.array([3.0, -3.0, 2.0]))
     actions.run_ik_frame(state)
-    assert state.status.frame_iterations == 3
-    assert state.status.state == "moving"
+    assert state.session.status.frame_iterations == 3
+    assert state.session.status.state == "moving"
 
 
 # ---- the per-frame IK ---------------------------------------------------------------------
@@ -122,12 +123,13 @@ def test_a_reachable_target_converges_then_costs_nothing() -> None:
     state = make_state()
     actions.set_target(state, effector(state) + np.array([2.0, -2.0, 1.5]))
     run_frames(state, 20)
-    assert state.status.state == "converged"
-    assert np.linalg.norm(effector(state) - state.document.target_world) <= state.params.epsilon
-    before = state.document.values.copy()
+    assert state.session.status.state == "converged"
+    distance = np.linalg.norm(effector(state) - state.session.document.target_world)
+    assert distance <= state.session.params.epsilon
+    before = state.session.document.values.copy()
     actions.run_ik_frame(state)
-    assert state.status.frame_iterations == 0
-    assert np.array_equal(state.document.values, before)
+    assert state.session.status.frame_iterations == 0
+    assert np.array_equal(state.session.document.values, before)
 
 
 def test_an_unreachable_target_settles_without_jitter() -> None:
@@ -135,12 +137,12 @@ def test_an_unreachable_target_settles_without_jitter() -> None:
     state = make_state()
     actions.set_target(state, effector(state) + np.array([-60.0, -20.0, 0.0]))
     run_frames(state, 60)
-    assert state.status.state == "unreachable"
-    distance = state.status.distance
-    values = state.document.values.copy()
+    assert state.session.status.state == "unreachable"
+    distance = state.session.status.distance
+    values = state.session.document.values.copy()
     run_frames(state, 10)
-    assert state.status.distance == distance
-    assert np.array_equal(state.document.values, values)
+    assert state.session.status.distance == distance
+    assert np.array_equal(state.session.document.values, values)
     assert distance > 30.0
 
 
@@ -149,105 +151,107 @@ def test_pause_stops_the_iterations() -> None:
     state = make_state()
     actions.set_target(state, effector(state) + np.array([2.0, -2.0, 1.5]))
     actions.toggle_pause(state)
-    before = state.document.values.copy()
+    before = state.session.document.values.copy()
     run_frames(state, 5)
-    assert state.status.state == "paused" and state.target_state == "paused"
-    assert np.array_equal(state.document.values, before)
+    assert state.session.status.state == "paused" and state.session.target_state == "paused"
+    assert np.array_equal(state.session.document.values, before)
     actions.toggle_pause(state)
     actions.run_ik_frame(state)
-    assert state.status.frame_iterations > 0
+    assert state.session.status.frame_iterations > 0
 
 
 def test_reset_pose_and_ball_to_effector() -> None:
     """Reset returns the loaded pose and it stays (the ball goes onto the hand, so the
     running IK has nothing to pull back); the ball button makes the distance zero."""
     state = make_state()
-    loaded = state.document.values.copy()
+    loaded = state.session.document.values.copy()
     actions.set_target(state, effector(state) + np.array([2.0, -2.0, 1.5]))
     run_frames(state, 10)
-    assert not np.array_equal(state.document.values, loaded)
+    assert not np.array_equal(state.session.document.values, loaded)
     actions.reset_pose(state)
     run_frames(state, 10)
-    assert np.array_equal(state.document.values, loaded)
-    assert state.document.target_world == pytest.approx(effector(state))
-    assert state.status.state == "converged"
+    assert np.array_equal(state.session.document.values, loaded)
+    assert state.session.document.target_world == pytest.approx(effector(state))
+    assert state.session.status.state == "converged"
     actions.set_target(state, effector(state) + np.array([1.0, 0.0, 0.0]))
     actions.ball_to_effector(state)
-    assert state.document.target_world == pytest.approx(effector(state))
+    assert state.session.document.target_world == pytest.approx(effector(state))
     actions.run_ik_frame(state)
-    assert state.status.state == "converged" and state.status.distance == pytest.approx(0.0)
+    status = state.session.status
+    assert status.state == "converged" and status.distance == pytest.approx(0.0)
 
 
 def test_a_new_end_bone_gets_the_ball_and_keeps_the_pose() -> None:
     """Picking another end bone puts the ball on its tip: the new chain does not lunge at the
     old target (which, for the other arm, would bend the whole body)."""
     state = make_state()
-    before = state.document.values.copy()
+    before = state.session.document.values.copy()
     assert actions.set_end_bone(state, "lradius")
-    skeleton = state.document.loaded.skeleton
+    skeleton = state.session.document.loaded.skeleton
     tip = forward_kinematics(skeleton, before).end_world[skeleton.index("lradius")]
-    assert state.document.target_world == pytest.approx(tip)
+    assert state.session.document.target_world == pytest.approx(tip)
     run_frames(state, 10)
-    assert np.array_equal(state.document.values, before)
+    assert np.array_equal(state.session.document.values, before)
     # A new start bone keeps the target: a longer chain may reach what a shorter could not.
     target = effector(state) + np.array([1.0, 1.0, 0.0])
     actions.set_target(state, target)
     assert actions.set_start_bone(state, "thorax")
-    assert np.array_equal(state.document.target_world, target)
+    assert np.array_equal(state.session.document.target_world, target)
 
 
 def test_the_floor_stays_when_a_through_chain_reaches_below_it() -> None:
     """A chain from the planted toes to the hand reaching below the feet leaves the grid at
     the loaded pose's feet (it used to follow the lowest bone, here the hand)."""
     state = make_state(Document.open(start="ltoes", end="rfingers"))
-    floor = state.scene.floor_y
+    floor = state.view.scene.floor_y
     actions.set_target(state, effector(state) + np.array([0.0, -30.0, 8.0]))
     run_frames(state, 40)
     actions.update_scene(state)
-    assert state.fk.end_world[:, 1].min() < floor - 1.0
-    assert state.scene.floor_y == floor
+    assert state.session.fk.end_world[:, 1].min() < floor - 1.0
+    assert state.view.scene.floor_y == floor
 
 
 def test_set_target_ignores_non_finite_values() -> None:
     """A NaN coordinate typed in the target fields leaves the target unchanged."""
     state = make_state()
-    before = state.document.target_world.copy()
+    before = state.session.document.target_world.copy()
     actions.set_target(state, np.array([np.nan, 0.0, 0.0]))
-    assert np.array_equal(state.document.target_world, before)
+    assert np.array_equal(state.session.document.target_world, before)
 
 
 def test_frame_scene_puts_the_skeleton_between_the_panels() -> None:
     """After framing, every joint projects inside the part of the window the panels leave."""
     state = make_state()
     left, right = actions.free_region_px(state)
-    points = np.vstack([state.fk.start_world, state.fk.end_world, state.document.target_world])
-    screen = state.camera.project(points, state.viewport_px).screen_px
+    fk = state.session.fk
+    points = np.vstack([fk.start_world, fk.end_world, state.session.document.target_world])
+    screen = state.view.camera.project(points, state.view.viewport_px).screen_px
     assert screen[:, 0].min() > left and screen[:, 0].max() < right
-    assert screen[:, 1].min() > 0 and screen[:, 1].max() < state.viewport_px[1]
+    assert screen[:, 1].min() > 0 and screen[:, 1].max() < state.view.viewport_px[1]
 
 
 # ---- files ---------------------------------------------------------------------------------
 def test_a_broken_file_shows_its_error_and_keeps_the_skeleton(tmp_path) -> None:
     """Opening a bad ASF reports "path:line: message" and changes nothing."""
     state = make_state()
-    document = state.document
+    document = state.session.document
     bad = tmp_path / "bad.asf"
     bad.write_text(":version 1.10\n:name x\n:units\n  length oops\n")
     assert not actions.open_file(state, bad)
-    assert state.error_message.startswith(f"{bad}:4:")
-    assert state.document is document
+    assert state.ui.error_message.startswith(f"{bad}:4:")
+    assert state.session.document is document
     assert not actions.open_file(state, tmp_path / "missing.bvh")
-    assert "missing.bvh" in state.error_message
+    assert "missing.bvh" in state.ui.error_message
 
 
 def test_dropping_asf_and_amc_opens_both(tmp_path) -> None:
     """An .asf dropped with an .amc opens the skeleton with that motion."""
     state = make_state()
     actions.open_dropped(state, [str(default_motion_path()), str(default_skeleton_path())])
-    assert state.error_message == ""
-    assert state.document.loaded.motion_path == default_motion_path()
+    assert state.ui.error_message == ""
+    assert state.session.document.loaded.motion_path == default_motion_path()
     actions.open_dropped(state, [str(tmp_path / "notes.txt")])
-    assert "notes.txt" in state.error_message
+    assert "notes.txt" in state.ui.error_message
 
 
 def test_an_amc_dropped_after_an_asf_applies_as_motion_keeping_the_chain() -> None:
@@ -255,36 +259,36 @@ def test_an_amc_dropped_after_an_asf_applies_as_motion_keeping_the_chain() -> No
     asf, amc = mocap_file("02.asf"), mocap_file("02_01.amc")
     state = make_state()
     assert actions.open_file(state, asf)
-    assert state.document.loaded.motion is None
+    assert state.session.document.loaded.motion is None
     actions.set_end_bone(state, "lhand")
     start, end = actions.chain_names(state)
     actions.open_dropped(state, [str(amc)])
-    assert state.error_message == ""
-    assert state.document.loaded.motion_path == amc
+    assert state.ui.error_message == ""
+    assert state.session.document.loaded.motion_path == amc
     assert actions.chain_names(state) == (start, end)
     numbers = actions.motion_frame_numbers(state)
-    assert numbers[0] == 1 and numbers.size == state.document.loaded.motion.n_frames
+    assert numbers[0] == 1 and numbers.size == state.session.document.loaded.motion.n_frames
     # The ball starts beside the hand of the motion's first frame (not where it was on the
     # rest pose, metres away).
-    reach = state.document.chain.reach
-    assert np.linalg.norm(state.document.target_world - effector(state)) <= 0.11 * reach
+    reach = state.session.document.chain.reach
+    assert np.linalg.norm(state.session.document.target_world - effector(state)) <= 0.11 * reach
     # Pick frame 100: the pose is that frame's and stays so (the ball is on its hand, the
     # camera moved with the root), and "reset pose" returns to it.
     motion = read_amc(amc, read_asf(asf))
     expected = motion.pose(100).values
-    camera_before = state.camera.target.copy()
+    camera_before = state.view.camera.target.copy()
     assert actions.set_motion_frame(state, 100)
-    assert state.document.values == pytest.approx(expected)
+    assert state.session.document.values == pytest.approx(expected)
     run_frames(state, 5)
-    assert state.document.values == pytest.approx(expected)
-    assert state.document.target_world == pytest.approx(effector(state))
+    assert state.session.document.values == pytest.approx(expected)
+    assert state.session.document.target_world == pytest.approx(effector(state))
     roots = forward_kinematics(read_asf(asf), motion.pose(100).values).start_world[0] - (
         forward_kinematics(read_asf(asf), motion.pose(1).values).start_world[0])
-    assert state.camera.target - camera_before == pytest.approx(roots)
+    assert state.view.camera.target - camera_before == pytest.approx(roots)
     actions.set_target(state, effector(state) + np.array([1.0, 1.0, 0.0]))
     run_frames(state, 5)
     actions.reset_pose(state)
-    assert state.document.values == pytest.approx(expected)
+    assert state.session.document.values == pytest.approx(expected)
     assert not actions.set_motion_frame(state, 10**6)
 
 
@@ -297,15 +301,15 @@ def test_save_pose_writes_an_amc_that_reads_back(tmp_path) -> None:
     assert actions.save_pose(state, out)
     motion = read_amc(out, read_asf(default_skeleton_path()))
     assert motion.n_frames == 1
-    assert motion.frames[0] == pytest.approx(state.document.values, abs=1e-9)
-    assert actions.default_save_path(state.document).endswith("default_edited.amc")
+    assert motion.frames[0] == pytest.approx(state.session.document.values, abs=1e-9)
+    assert actions.default_save_path(state.session.document).endswith("default_edited.amc")
 
 
 def test_built_in_skeleton_edits_are_proposed_in_the_current_folder(tmp_path, monkeypatch) -> None:
     """Save never proposes the package's own assets folder for the built-in skeleton."""
     monkeypatch.chdir(tmp_path)
     state = make_state()
-    proposed = Path(actions.default_save_path(state.document))
+    proposed = Path(actions.default_save_path(state.session.document))
     assert proposed == tmp_path / "default_edited.amc"
     assert proposed.parent != default_skeleton_path().parent
 
@@ -316,14 +320,14 @@ def test_save_pose_asks_before_replacing_and_never_overwrites_the_input(tmp_path
     out = tmp_path / "edited.amc"
     out.write_text("keep me")
     assert not actions.save_pose(state, out)
-    assert state.file_ui.confirm_overwrite
+    assert state.ui.file_ui.confirm_overwrite
     assert out.read_text() == "keep me"
     assert actions.save_pose(state, out, overwrite=True)
-    assert out.read_text() != "keep me" and not state.file_ui.confirm_overwrite
-    opened = state.document.loaded.motion_path
+    assert out.read_text() != "keep me" and not state.ui.file_ui.confirm_overwrite
+    opened = state.session.document.loaded.motion_path
     original = opened.read_bytes()
     assert not actions.save_pose(state, opened, overwrite=True)
-    assert "refusing" in state.error_message
+    assert "refusing" in state.ui.error_message
     assert opened.read_bytes() == original
 
 
@@ -331,12 +335,12 @@ def test_save_pose_writes_bvh_for_a_bvh_skeleton(tmp_path) -> None:
     """A BVH skeleton's pose is saved as a one-frame BVH that reads back to the same values."""
     bvh = mocap_file("131_01.bvh")
     state = make_state()
-    assert actions.open_file(state, bvh), state.error_message
-    assert actions.default_save_path(state.document).endswith("_edited.bvh")
+    assert actions.open_file(state, bvh), state.ui.error_message
+    assert actions.default_save_path(state.session.document).endswith("_edited.bvh")
     actions.set_target(state, effector(state) + np.array([1.0, 1.0, 1.0]))
     run_frames(state, 10)
     out = tmp_path / "edited.bvh"
-    assert actions.save_pose(state, out), state.error_message
+    assert actions.save_pose(state, out), state.ui.error_message
     back = read_bvh(out)
     assert back.motion.n_frames == 1
-    assert back.motion.frames[0] == pytest.approx(state.document.values, abs=1e-9)
+    assert back.motion.frames[0] == pytest.approx(state.session.document.values, abs=1e-9)

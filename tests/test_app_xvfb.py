@@ -277,11 +277,11 @@ def test_space_pauses_and_clicking_a_bone_makes_it_the_end(viewer: Viewer, xdoto
     # The same document in the same window size frames the same way: find the forearm.
     state = actions.create_state(Document.open(), SolverParams(), OrbitCamera(),
                                  DisplayOptions())
-    state.viewport_px = SIZE
+    state.view.viewport_px = SIZE
     actions.frame_scene(state)
-    forearm = state.document.loaded.skeleton.index("lradius")
-    middle = (state.fk.start_world[forearm] + state.fk.end_world[forearm]) / 2.0
-    x, y = state.camera.project(middle[None], SIZE).screen_px[0]
+    forearm = state.session.document.loaded.skeleton.index("lradius")
+    middle = (state.session.fk.start_world[forearm] + state.session.fk.end_world[forearm]) / 2.0
+    x, y = state.view.camera.project(middle[None], SIZE).screen_px[0]
     xdotool("mousemove", round(x), round(y))
     time.sleep(0.2)
     xdotool("key", "space")
@@ -291,7 +291,7 @@ def test_space_pauses_and_clicking_a_bone_makes_it_the_end(viewer: Viewer, xdoto
     time.sleep(0.4)
     after = viewer.records()[-1]
     assert after["state"] == "paused"
-    tip = state.fk.end_world[forearm]
+    tip = state.session.fk.end_world[forearm]
     assert after["end"] == pytest.approx(tip.tolist(), abs=1e-6)
 
 

@@ -7,22 +7,24 @@ import pytest
 from test_actions import make_state
 
 from ikviewer.viewer import actions, input
-from ikviewer.viewer.state import AppState, DragMode
+from ikviewer.viewer.picking import Hit, HitKind
+from ikviewer.viewer.state import AppState
+from ikviewer.viewer.ui import DragMode
 
 LEFT, RIGHT, MIDDLE = input.MOUSE_LEFT, input.MOUSE_RIGHT, input.MOUSE_MIDDLE
 
 
 def screen_of(state: AppState, point: np.ndarray) -> np.ndarray:
-    return state.camera.project(np.asarray(point)[None], state.viewport_px).screen_px[0]
+    return state.view.camera.project(np.asarray(point)[None], state.view.viewport_px).screen_px[0]
 
 
 def ball_px(state: AppState) -> np.ndarray:
-    return screen_of(state, state.document.target_world)
+    return screen_of(state, state.session.document.target_world)
 
 
 def bone_px(state: AppState, name: str) -> np.ndarray:
-    i = state.document.loaded.skeleton.index(name)
-    return screen_of(state, (state.fk.start_world[i] + state.fk.end_world[i]) / 2.0)
+    i = state.session.document.loaded.skeleton.index(name)
+    return screen_of(state, (state.session.fk.start_world[i] + state.session.fk.end_world[i]) / 2.0)
 
 
 def press(state: AppState, x: float, y: float, button: int = LEFT, mods: int = 0,
@@ -45,18 +47,21 @@ def test_dragged_ball_stays_exactly_under_the_cursor() -> None:
     """Press on the ball and move: the ball's projection follows the cursor pixel for pixel."""
     state = make_state()
     x, y = ball_px(state)
-    depth_before = state.camera.project(state.document.target_world[None], state.viewport_px)
+    view = state.view
+    depth_before = view.camera.project(state.session.document.target_world[None],
+                                       view.viewport_px)
     press(state, x, y)
-    assert state.drag is not None and state.drag.mode is DragMode.BALL
-    assert state.dragging_ball
+    assert state.ui.drag is not None and state.ui.drag.mode is DragMode.HANDLE
+    assert state.ui.dragging_handle
     for dx, dy in ((10, 0), (35, -20), (80, 60)):
         input.on_cursor_pos(state, x + dx, y + dy)
         assert ball_px(state) == pytest.approx([x + dx, y + dy], abs=1e-6)
     # The ball moved in the plane facing the camera: its view depth did not change.
-    depth_after = state.camera.project(state.document.target_world[None], state.viewport_px)
+    depth_after = view.camera.project(state.session.document.target_world[None],
+                                      view.viewport_px)
     assert depth_after.depth[0] == pytest.approx(depth_before.depth[0], rel=1e-9)
     release(state)
-    assert state.drag is None and not state.dragging_ball
+    assert state.ui.drag is None and not state.ui.dragging_handle
 
 
 def test_grabbing_the_ball_off_centre_does_not_make_it_jump() -> None:
@@ -65,7 +70,7 @@ def test_grabbing_the_ball_off_centre_does_not_make_it_jump() -> None:
     centre = ball_px(state)
     grab = centre + np.array([2.0, 1.0])
     press(state, *grab)
-    assert state.dragging_ball
+    assert state.ui.dragging_handle
     input.on_cursor_pos(state, grab[0] + 50.0, grab[1] - 30.0)
     assert ball_px(state) == pytest.approx(centre + [50.0, -30.0], abs=1e-6)
 
@@ -75,63 +80,63 @@ def test_wheel_while_dragging_moves_the_ball_in_depth_under_the_cursor() -> None
     state = make_state()
     x, y = ball_px(state)
     press(state, x, y)
-    eye = state.camera.eye
-    before = np.linalg.norm(state.document.target_world - eye)
+    eye = state.view.camera.eye
+    before = np.linalg.norm(state.session.document.target_world - eye)
     input.on_scroll(state, 3.0, ui_wants_mouse=False)
-    after = np.linalg.norm(state.document.target_world - eye)
+    after = np.linalg.norm(state.session.document.target_world - eye)
     assert after > before * 1.1
     assert ball_px(state) == pytest.approx([x, y], abs=1e-6)
     input.on_scroll(state, -6.0, ui_wants_mouse=False)
-    assert np.linalg.norm(state.document.target_world - eye) < before
+    assert np.linalg.norm(state.session.document.target_world - eye) < before
 
 
 def test_escape_cancels_a_drag_restoring_ball_and_pose() -> None:
     """Esc puts the ball (and the pose) back where they were at the press."""
     state = make_state()
-    target_before = state.document.target_world.copy()
-    values_before = state.document.values.copy()
+    target_before = state.session.document.target_world.copy()
+    values_before = state.session.document.values.copy()
     x, y = ball_px(state)
     press(state, x, y)
     input.on_cursor_pos(state, x + 60.0, y + 40.0)
     actions.run_ik_frame(state)
-    assert not np.array_equal(state.document.values, values_before)
+    assert not np.array_equal(state.session.document.values, values_before)
     input.on_key(state, input.KEY_ESCAPE, True, ui_wants_keyboard=True)
-    assert state.drag is None
-    assert np.array_equal(state.document.target_world, target_before)
-    assert np.array_equal(state.document.values, values_before)
+    assert state.ui.drag is None
+    assert np.array_equal(state.session.document.target_world, target_before)
+    assert np.array_equal(state.session.document.values, values_before)
 
 
 def test_left_drag_on_empty_space_orbits_only_past_the_threshold() -> None:
     """A few pixels of jitter do not turn the camera; a real drag does, the target stays."""
     state = make_state()
-    yaw = state.camera.yaw_deg
-    target = state.document.target_world.copy()
+    yaw = state.view.camera.yaw_deg
+    target = state.session.document.target_world.copy()
     x, y = empty_px(state)
     press(state, x, y)
     input.on_cursor_pos(state, x + 2.0, y + 1.0)
-    assert state.camera.yaw_deg == yaw
+    assert state.view.camera.yaw_deg == yaw
     input.on_cursor_pos(state, x + 40.0, y)
-    assert state.drag.mode is DragMode.ORBIT
-    assert state.camera.yaw_deg != yaw
+    assert state.ui.drag.mode is DragMode.ORBIT
+    assert state.view.camera.yaw_deg != yaw
     release(state)
-    assert np.array_equal(state.document.target_world, target)
+    assert np.array_equal(state.session.document.target_world, target)
 
 
 def test_right_drag_orbits_and_middle_or_shift_drag_pans() -> None:
     """Right-drag turns the view; middle-drag and shift+left-drag move the orbit centre."""
     state = make_state()
     x, y = ball_px(state)  # even over the ball: only the left button grabs it
-    yaw = state.camera.yaw_deg
+    yaw = state.view.camera.yaw_deg
     press(state, x, y, RIGHT)
     input.on_cursor_pos(state, x + 30.0, y)
     release(state, RIGHT)
-    assert state.camera.yaw_deg != yaw
+    assert state.view.camera.yaw_deg != yaw
     for button, mods in ((MIDDLE, 0), (LEFT, input.MOD_SHIFT)):
-        centre = state.camera.target.copy()
+        centre = state.view.camera.target.copy()
         press(state, *empty_px(state), button, mods)
         input.on_cursor_pos(state, empty_px(state)[0] - 50.0, 60.0)
         release(state, button)
-        assert np.linalg.norm(state.camera.target - centre) > 0.0
+        assert np.linalg.norm(state.view.camera.target - centre) > 0.0
 
 
 def test_clicking_a_bone_makes_it_the_end_and_shift_click_the_start() -> None:
@@ -149,13 +154,13 @@ def test_a_drag_that_starts_on_a_bone_orbits_and_keeps_the_chain() -> None:
     """Pressing on a bone and moving away orbits the camera instead of selecting the bone."""
     state = make_state()
     chain = actions.chain_names(state)
-    yaw = state.camera.yaw_deg
+    yaw = state.view.camera.yaw_deg
     x, y = bone_px(state, "lradius")
     press(state, x, y)
     input.on_cursor_pos(state, x + 30.0, y)
     release(state)
     assert actions.chain_names(state) == chain
-    assert state.camera.yaw_deg != yaw
+    assert state.view.camera.yaw_deg != yaw
 
 
 def test_imgui_keeps_the_mouse_and_keyboard_it_wants() -> None:
@@ -163,14 +168,14 @@ def test_imgui_keeps_the_mouse_and_keyboard_it_wants() -> None:
     state = make_state()
     x, y = ball_px(state)
     press(state, x, y, ui=True)
-    assert state.drag is None
-    distance = state.camera.distance
+    assert state.ui.drag is None
+    distance = state.view.camera.distance
     input.on_scroll(state, 2.0, ui_wants_mouse=True)
-    assert state.camera.distance == distance
+    assert state.view.camera.distance == distance
     input.on_key(state, input.KEY_SPACE, True, ui_wants_keyboard=True)
-    assert not state.paused
+    assert not state.session.paused
     input.update_hover(state, ui_wants_mouse=True)
-    assert not state.hover_target and state.hovered_bone is None
+    assert state.ui.hovered_handle is None and state.ui.hovered_bone is None
 
 
 def test_wheel_zooms_toward_the_cursor() -> None:
@@ -178,9 +183,9 @@ def test_wheel_zooms_toward_the_cursor() -> None:
     state = make_state()
     x, y = ball_px(state)
     input.on_cursor_pos(state, x, y)
-    distance = state.camera.distance
+    distance = state.view.camera.distance
     input.on_scroll(state, 2.0, ui_wants_mouse=False)
-    assert state.camera.distance < distance
+    assert state.view.camera.distance < distance
     assert ball_px(state) == pytest.approx([x, y], abs=0.5)
 
 
@@ -188,36 +193,36 @@ def test_keys_pause_reset_frame_and_quit() -> None:
     """Space toggles the IK, R resets the pose, F frames the skeleton again, Ctrl+Q quits."""
     state = make_state()
     input.on_key(state, input.KEY_SPACE, True, False)
-    assert state.paused
+    assert state.session.paused
     input.on_key(state, input.KEY_SPACE, False, False)  # releases do nothing
-    assert state.paused
+    assert state.session.paused
     input.on_key(state, input.KEY_SPACE, True, False)
-    assert not state.paused
-    loaded = state.document.values.copy()
-    actions.set_target(state, state.status.end_world + np.array([2.0, -2.0, 1.5]))
+    assert not state.session.paused
+    loaded = state.session.document.values.copy()
+    actions.set_target(state, state.session.status.end_world + np.array([2.0, -2.0, 1.5]))
     actions.run_ik_frame(state)
     input.on_key(state, input.KEY_R, True, False)
-    assert np.array_equal(state.document.values, loaded)
-    state.camera.zoom(5.0)
+    assert np.array_equal(state.session.document.values, loaded)
+    state.view.camera.zoom(5.0)
     input.on_key(state, input.KEY_F, True, False)
     left, right = actions.free_region_px(state)
     assert left < ball_px(state)[0] < right
     input.on_key(state, input.KEY_Q, True, False)
-    assert not state.quit_requested
+    assert not state.ui.quit_requested
     input.on_key(state, input.KEY_Q, True, True, input.MOD_CONTROL)
-    assert state.quit_requested
+    assert state.ui.quit_requested
 
 
 def _count_picks(monkeypatch: pytest.MonkeyPatch) -> list[int]:
-    """Count the bone picks `update_hover` runs (each call appends 1)."""
+    """Count the picks `update_hover` runs (each call appends 1)."""
     calls: list[int] = []
-    real = input.pick_bone
+    real = input.pick
 
-    def counting(*args: object, **kwargs: object) -> int | None:
+    def counting(*args: object, **kwargs: object) -> object:
         calls.append(1)
         return real(*args, **kwargs)
 
-    monkeypatch.setattr(input, "pick_bone", counting)
+    monkeypatch.setattr(input, "pick", counting)
     return calls
 
 
@@ -225,32 +230,32 @@ def test_hover_is_not_recomputed_while_nothing_moves(monkeypatch: pytest.MonkeyP
     """A still cursor over a still pose and camera picks once; moving any of them re-picks."""
     state = make_state()
     calls = _count_picks(monkeypatch)
-    lradius = state.document.loaded.skeleton.index("lradius")
+    lradius = state.session.document.loaded.skeleton.index("lradius")
     input.on_cursor_pos(state, *bone_px(state, "lradius"))
     for _ in range(5):
         input.update_hover(state, ui_wants_mouse=False)
-        assert state.hovered_bone == lradius and not state.hover_target
+        assert state.ui.hovered_bone == lradius and state.ui.hovered_handle is None
     assert len(calls) == 1
     input.on_cursor_pos(state, *empty_px(state))  # the mouse moves: re-pick, nothing there
     input.update_hover(state, ui_wants_mouse=False)
-    assert len(calls) == 2 and state.hovered_bone is None
+    assert len(calls) == 2 and state.ui.hovered_bone is None
     input.on_cursor_pos(state, *bone_px(state, "lradius"))
     input.update_hover(state, ui_wants_mouse=False)
-    assert len(calls) == 3 and state.hovered_bone == lradius
-    state.camera.orbit(120.0, 0.0)  # the camera turns: the forearm is elsewhere on screen
+    assert len(calls) == 3 and state.ui.hovered_bone == lradius
+    state.view.camera.orbit(120.0, 0.0)  # the camera turns: the forearm is elsewhere on screen
     input.update_hover(state, ui_wants_mouse=False)
     assert len(calls) == 4
-    state.camera.orbit(-120.0, 0.0)
+    state.view.camera.orbit(-120.0, 0.0)
     input.update_hover(state, ui_wants_mouse=False)
-    assert len(calls) == 5 and state.hovered_bone == lradius
+    assert len(calls) == 5 and state.ui.hovered_bone == lradius
     # The pose changes (a new FK result): the forearm swings away from under the cursor.
-    values = state.document.values.copy()
-    values[state.document.loaded.skeleton.dof_slice(lradius)] += 1.2
-    values[state.document.loaded.skeleton.dof_slice(state.document.loaded.skeleton.index(
+    values = state.session.document.values.copy()
+    values[state.session.document.loaded.skeleton.dof_slice(lradius)] += 1.2
+    values[state.session.document.loaded.skeleton.dof_slice(state.session.document.loaded.skeleton.index(
         "lhumerus"))] += 1.0
     actions.set_pose_values(state, values)
     input.update_hover(state, ui_wants_mouse=False)
-    assert len(calls) == 6 and state.hovered_bone != lradius
+    assert len(calls) == 6 and state.ui.hovered_bone != lradius
     input.update_hover(state, ui_wants_mouse=False)
     assert len(calls) == 6
 
@@ -261,41 +266,41 @@ def test_hover_sees_the_ball_arrive_under_a_still_cursor() -> None:
     x, y = empty_px(state)
     input.on_cursor_pos(state, x, y)
     input.update_hover(state, ui_wants_mouse=False)
-    assert not state.hover_target
-    ray = state.camera.ray((x, y), state.viewport_px)
-    depth = float(np.linalg.norm(state.document.target_world - ray.origin))
+    assert state.ui.hovered_handle is None
+    ray = state.view.camera.ray((x, y), state.view.viewport_px)
+    depth = float(np.linalg.norm(state.session.document.target_world - ray.origin))
     actions.set_target(state, ray.origin + depth * ray.direction)
     actions.update_scene(state)
     input.update_hover(state, ui_wants_mouse=False)
-    assert state.hover_target
+    assert state.ui.hovered_handle == 0
 
 
 def test_alt_click_picks_the_bone_under_the_ball() -> None:
     """rfingers lies under the ball at start-up: a click drags the ball, an Alt+click (Alt
     held while hovering too) does not grab the ball and makes rfingers the end bone."""
     state = make_state()
-    rfingers = state.document.loaded.skeleton.index("rfingers")
+    rfingers = state.session.document.loaded.skeleton.index("rfingers")
     x, y = bone_px(state, "rfingers")
-    assert input._ball_hit(state, x, y)  # the set-up: the ball covers the fingers
+    assert input.hit_at(state, x, y) == Hit(HitKind.HANDLE, 0)  # the ball covers the fingers
     input.on_cursor_pos(state, x, y)
     input.update_hover(state, ui_wants_mouse=False)
-    assert state.hover_target and state.hovered_bone is None
+    assert state.ui.hovered_handle == 0 and state.ui.hovered_bone is None
     input.update_hover(state, ui_wants_mouse=False, bones_only=True)
-    assert not state.hover_target and state.hovered_bone == rfingers
+    assert state.ui.hovered_handle is None and state.ui.hovered_bone == rfingers
     press(state, x, y)
-    assert state.dragging_ball  # a plain press still grabs the ball, as before
+    assert state.ui.dragging_handle  # a plain press still grabs the ball, as before
     release(state)
-    assert state.document.chain.names[-1] == "rhand"
-    target = state.document.target_world.copy()
+    assert state.session.document.chain.names[-1] == "rhand"
+    target = state.session.document.target_world.copy()
     press(state, x, y, mods=input.MOD_ALT)
-    assert not state.dragging_ball
+    assert not state.ui.dragging_handle
     input.on_cursor_pos(state, x + 1.0, y)  # a jitter below the click threshold
-    np.testing.assert_array_equal(state.document.target_world, target)  # not dragged
+    np.testing.assert_array_equal(state.session.document.target_world, target)  # not dragged
     release(state)
-    assert state.document.chain.names[-1] == "rfingers"
+    assert state.session.document.chain.names[-1] == "rfingers"
     press(state, *bone_px(state, "rhumerus"), mods=input.MOD_ALT | input.MOD_SHIFT)
     release(state)
-    assert state.document.chain.names[0] == "rhumerus"
+    assert state.session.document.chain.names[0] == "rhumerus"
 
 
 def test_hover_finds_the_ball_first_then_bones() -> None:
@@ -303,13 +308,13 @@ def test_hover_finds_the_ball_first_then_bones() -> None:
     state = make_state()
     input.on_cursor_pos(state, *ball_px(state))
     input.update_hover(state, ui_wants_mouse=False)
-    assert state.hover_target and state.hovered_bone is None
+    assert state.ui.hovered_handle == 0 and state.ui.hovered_bone is None
     input.on_cursor_pos(state, *bone_px(state, "lradius"))
     input.update_hover(state, ui_wants_mouse=False)
-    assert not state.hover_target
-    assert state.hovered_bone == state.document.loaded.skeleton.index("lradius")
+    assert state.ui.hovered_handle is None
+    assert state.ui.hovered_bone == state.session.document.loaded.skeleton.index("lradius")
     input.on_cursor_pos(state, *empty_px(state))
     input.update_hover(state, ui_wants_mouse=False)
-    assert not state.hover_target and state.hovered_bone is None
+    assert state.ui.hovered_handle is None and state.ui.hovered_bone is None
     input.on_cursor_leave(state)
-    assert state.cursor_px is None
+    assert state.ui.cursor_px is None

@@ -18,6 +18,7 @@ from ikviewer.model import Skeleton
 from ikviewer.resources import default_skeleton_path
 from ikviewer.viewer import actions, panels
 from ikviewer.viewer.document import Document
+from ikviewer.viewer.requests import apply_requests
 from ikviewer.viewer.state import AppState
 
 imgui = pytest.importorskip("imgui_bundle").imgui
@@ -55,6 +56,7 @@ class HeadlessUi:
         for _ in range(count):
             imgui.new_frame()
             panels.draw_panels(state)
+            apply_requests(state)
             imgui.render()
             for texture in imgui.get_platform_io().textures:
                 texture.status = imgui.ImTextureStatus.ok
@@ -96,7 +98,7 @@ def ui(monkeypatch: pytest.MonkeyPatch) -> Iterator[HeadlessUi]:
 
 
 def _solve_iterations(state: AppState, target: np.ndarray) -> int:
-    return state.solver.solve(state.document.values, target).iterations
+    return state.session.solver.solve(state.session.document.values, target).iterations
 
 
 # ---- pure helpers ----------------------------------------------------------------------------
@@ -138,7 +140,7 @@ def test_panels_draw_for_every_solver(ui: HeadlessUi) -> None:
     """Every solver's settings draw; damping shows for DLS/SDLS, the tolerance for pinv."""
     state = make_state()
     for name in SolverName:
-        state.params = SolverParams(solver=name)
+        state.session.params = SolverParams(solver=name)
         ui.rects.clear()
         ui.frame(state, 2)
         assert ("Damping" in ui.rects) == (name in (SolverName.DLS, SolverName.SDLS))
@@ -151,38 +153,39 @@ def test_pause_button_pauses_the_ik(ui: HeadlessUi) -> None:
     """Clicking "Pause" pauses the IK; the button then offers "Resume"."""
     state = make_state()
     ui.click(state, "Pause (Space)")
-    assert state.paused and state.target_state == "paused"
+    assert state.session.paused and state.session.target_state == "paused"
     ui.click(state, "Resume (Space)")
-    assert not state.paused
+    assert not state.session.paused
 
 
 def test_method_combo_changes_the_solver(ui: HeadlessUi) -> None:
     """Picking CCD in the Method combo makes the solver take CCD steps."""
     state = make_state()
-    target = state.status.end_world + np.array([3.0, -3.0, 2.0])
-    start = state.document.values.copy()
+    target = state.session.status.end_world + np.array([3.0, -3.0, 2.0])
+    start = state.session.document.values.copy()
     ui.click(state, "Method")
     ui.click(state, panels.SOLVER_LABELS["ccd"])
-    assert state.params.solver is SolverName.CCD
-    expected = IKSolver(state.document.chain, SolverParams(solver="ccd")).iterate(
+    assert state.session.params.solver is SolverName.CCD
+    expected = IKSolver(state.session.document.chain, SolverParams(solver="ccd")).iterate(
         start, target, 1).values
-    assert state.solver.iterate(start, target, 1).values == pytest.approx(expected)
-    dls = IKSolver(state.document.chain, SolverParams(solver="dls")).iterate(start, target, 1)
+    assert state.session.solver.iterate(start, target, 1).values == pytest.approx(expected)
+    dls = IKSolver(state.session.document.chain, SolverParams(solver="dls")).iterate(
+        start, target, 1)
     assert np.max(np.abs(expected - dls.values)) > 1e-3
 
 
 def test_end_bone_picker_filters_and_changes_the_chain(ui: HeadlessUi) -> None:
     """Open the end-bone combo, type "lrad", click lradius: the solver's chain ends there."""
     state = make_state()
-    skeleton = state.document.loaded.skeleton
+    skeleton = state.session.document.loaded.skeleton
     ui.click(state, "End bone")
     ui.type_text(state, "lrad")
     label = f"lradius  #{skeleton.index('lradius')}"
     assert label in ui.rects
     ui.click(state, label)
-    assert state.document.chain.names[-1] == "lradius"
-    assert state.solver.chain is state.document.chain
-    assert state.end_filter == "lrad"
+    assert state.session.document.chain.names[-1] == "lradius"
+    assert state.session.solver.chain is state.session.document.chain
+    assert state.ui.end_filter == "lrad"
 
 
 def test_escape_closes_the_bone_picker(ui: HeadlessUi) -> None:
@@ -198,7 +201,7 @@ def test_escape_closes_the_bone_picker(ui: HeadlessUi) -> None:
     ui.rects.clear()
     ui.frame(state)
     assert "##filter" not in ui.rects
-    assert state.document.chain.names[-1] == "rhand"
+    assert state.session.document.chain.names[-1] == "rhand"
 
 
 def test_start_bone_picker_enter_picks_the_first_match(ui: HeadlessUi) -> None:
@@ -206,16 +209,16 @@ def test_start_bone_picker_enter_picks_the_first_match(ui: HeadlessUi) -> None:
     state = make_state()
     ui.click(state, "Start bone")
     ui.type_text(state, "rhumer", enter=True)
-    assert state.document.chain.names[0] == "rhumerus"
+    assert state.session.document.chain.names[0] == "rhumerus"
 
 
 def test_step_slider_changes_the_iteration_count(ui: HeadlessUi) -> None:
     """Dragging the Step slider to its low end makes the solve take more iterations."""
     state = make_state()
-    target = state.status.end_world + np.array([3.0, -3.0, 2.0])
+    target = state.session.status.end_world + np.array([3.0, -3.0, 2.0])
     before = _solve_iterations(state, target)
     ui.click(state, "Step", fraction_x=0.15)
-    assert state.params.step < 0.1
+    assert state.session.params.step < 0.1
     assert _solve_iterations(state, target) > before * 2
 
 
@@ -237,10 +240,10 @@ def test_log_sliders_pick_values_inside_their_range(ui: HeadlessUi, label: str, 
     mode with a "%e" format jumped to 10 at the first touch, whatever the range)."""
     state = make_state(solver=solver)
     ui.click(state, label, fraction_x=0.05)
-    low_value = getattr(state.params, field)
+    low_value = getattr(state.session.params, field)
     ui.click(state, label, fraction_x=0.3)
-    high_value = getattr(state.params, field)
-    reach = state.document.chain.reach
+    high_value = getattr(state.session.params, field)
+    reach = state.session.document.chain.reach
     top = {"epsilon": 0.1 * reach, "damping": 1.0, "pinv_tolerance": 0.1}[field]
     assert 0.0 < low_value < high_value < top / 10.0
     assert high_value / low_value > 10.0  # log scale: 25% of the track spans decades
@@ -287,38 +290,38 @@ def test_ctrl_click_types_an_exact_log_slider_value(ui: HeadlessUi, label: str, 
                                                     expected: float) -> None:
     """Ctrl+click on a log slider opens a box; the typed value (clamped) is used exactly."""
     state = make_state(solver=solver)
-    before = getattr(state.params, field)
+    before = getattr(state.session.params, field)
     _ctrl_click_and_type(ui, state, label, text)
-    assert getattr(state.params, field) == pytest.approx(expected, rel=1e-12)
-    assert getattr(state.params, field) != before
+    assert getattr(state.session.params, field) == pytest.approx(expected, rel=1e-12)
+    assert getattr(state.session.params, field) != before
 
 
 def test_ctrl_click_refuses_a_non_positive_value(ui: HeadlessUi) -> None:
     """Typing 0 or a negative number in the exact box leaves epsilon as it was."""
     state = make_state(solver="dls")
-    before = state.params.epsilon
+    before = state.session.params.epsilon
     _ctrl_click_and_type(ui, state, "Epsilon", "-1e-3")
-    assert state.params.epsilon == before
+    assert state.session.params.epsilon == before
 
 
 def test_iterations_slider_is_logarithmic(ui: HeadlessUi) -> None:
     """The iterations-per-frame slider (1..100) is logarithmic: its middle is about 10."""
     state = make_state()
     ui.click(state, "Iterations/frame", fraction_x=0.05)
-    assert state.iterations_per_frame < 3
+    assert state.session.iterations_per_frame < 3
     # The widget's rect holds the track (1 - LABEL_WIDTH of it) and the label.
     ui.click(state, "Iterations/frame", fraction_x=(1.0 - panels.LABEL_WIDTH) / 2.0)
-    assert 5 <= state.iterations_per_frame <= 20
+    assert 5 <= state.session.iterations_per_frame <= 20
 
 
 def test_limits_checkbox_and_ball_button(ui: HeadlessUi) -> None:
     """The limits checkbox toggles use_limits; the ball button puts the ball on the hand."""
     state = make_state()
-    assert state.params.use_limits
+    assert state.session.params.use_limits
     ui.click(state, "Joint limits")
-    assert not state.params.use_limits
+    assert not state.session.params.use_limits
     ui.click(state, "Put ball at end effector")
-    assert state.document.target_world == pytest.approx(state.status.end_world)
+    assert state.session.document.target_world == pytest.approx(state.session.status.end_world)
 
 
 def test_save_asks_before_replacing_an_existing_file(ui: HeadlessUi, tmp_path: Path) -> None:
@@ -326,13 +329,13 @@ def test_save_asks_before_replacing_an_existing_file(ui: HeadlessUi, tmp_path: P
     state = make_state()
     out = tmp_path / "pose.amc"
     out.write_text("old")
-    state.file_ui.save_path = str(out)
+    state.ui.file_ui.save_path = str(out)
     ui.click(state, "Save pose as AMC")
-    assert state.file_ui.confirm_overwrite
+    assert state.ui.file_ui.confirm_overwrite
     assert out.read_text() == "old"
     ui.click(state, "Replace")
     assert out.read_text().startswith("# AMC")
-    assert "saved" in state.info_message
+    assert "saved" in state.ui.info_message
 
 
 def test_errors_show_until_dismissed(ui: HeadlessUi, tmp_path: Path) -> None:
@@ -341,9 +344,9 @@ def test_errors_show_until_dismissed(ui: HeadlessUi, tmp_path: Path) -> None:
     bad = tmp_path / "bad.bvh"
     bad.write_text("HIERARCHY\nROOT\n")
     assert not actions.open_file(state, bad)
-    assert state.error_message.startswith(str(bad))
+    assert state.ui.error_message.startswith(str(bad))
     ui.click(state, "Dismiss")
-    assert state.error_message == ""
+    assert state.ui.error_message == ""
 
 
 def test_open_through_the_built_in_browser(ui: HeadlessUi, monkeypatch) -> None:
@@ -352,10 +355,10 @@ def test_open_through_the_built_in_browser(ui: HeadlessUi, monkeypatch) -> None:
     asf = mocap_file("02.asf")
     state = make_state()
     ui.click(state, "Open skeleton...")
-    assert state.file_ui.browser is not None
+    assert state.ui.file_ui.browser is not None
     assert "##typedpath" in ui.rects
     # The browser lists the folder of the open file (the built-in assets).
-    names = [entry.name for entry in state.file_ui.browser.listing()]
+    names = [entry.name for entry in state.ui.file_ui.browser.listing()]
     assert default_skeleton_path().name in names
     ui.click(state, "##typedpath")
     ui.io.add_key_event(imgui.Key.mod_ctrl, True)
@@ -364,6 +367,27 @@ def test_open_through_the_built_in_browser(ui: HeadlessUi, monkeypatch) -> None:
     ui.io.add_key_event(imgui.Key.a, False)
     ui.io.add_key_event(imgui.Key.mod_ctrl, False)
     ui.type_text(state, str(asf), enter=True)
-    assert state.file_ui.browser is None
-    assert state.document.loaded.path == asf, state.error_message
-    assert state.document.loaded.skeleton.name != "ikviewer-default"
+    assert state.ui.file_ui.browser is None
+    assert state.session.document.loaded.path == asf, state.ui.error_message
+    assert state.session.document.loaded.skeleton.name != "ikviewer-default"
+
+
+def test_panels_post_requests_that_the_loop_applies(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Drawing the panels with a click on a solver changes nothing in the session; the change
+    is a request, applied by `apply_requests` (as the loop does after the panels)."""
+    state = make_state()
+    ui = HeadlessUi(monkeypatch, (1280, 720))
+    applied: list[int] = []
+    real_apply = apply_requests
+    monkeypatch.setattr(f"{__name__}.apply_requests",
+                        lambda s: applied.append(len(s.ui.requests)) or 0)
+    ui.click(state, "Reset pose (R)")
+    assert sum(applied) >= 1 and state.ui.requests
+    assert all(action is actions.reset_pose for action, _, _ in state.ui.requests)
+    values = state.session.document.values.copy()
+    values[5] += 0.3
+    actions.set_pose_values(state, values)
+    real_apply(state)
+    assert not state.ui.requests
+    np.testing.assert_array_equal(state.session.document.values,
+                                  state.session.document._initial_values)

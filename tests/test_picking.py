@@ -9,8 +9,12 @@ from hypothesis import strategies as st
 
 from ikviewer.kinematics.fk import FKResult
 from ikviewer.viewer.camera import OrbitCamera, Ray
+from ikviewer.viewer.handles import Handle, HandleKind
 from ikviewer.viewer.picking import (
+    Hit,
+    HitKind,
     drag_plane_point,
+    pick,
     pick_bone,
     ray_segment_distances,
     ray_sphere_hit,
@@ -109,3 +113,29 @@ def test_drag_plane_parallel_or_behind() -> None:
     assert drag_plane_point(_ray([0, 0, 0], [0, 0, -1]), np.array([0, 0, 5]), [0, 0, 1]) is None
     point = drag_plane_point(_ray([0, 0, 0], [0, 0, -1]), np.array([3, 3, -5]), [0, 0, 1])
     np.testing.assert_allclose(point, [0, 0, -5])
+
+
+def _ball(x: float, radius: float = 0.5, draggable: bool = True) -> Handle:
+    kind = HandleKind.BALL if draggable else HandleKind.PIN
+    return Handle(kind, np.array([x, 0.0, 0.0]), radius, "moving", -1, draggable)
+
+
+def test_pick_returns_the_nearest_handle_then_bones() -> None:
+    """Along a ray down -x from x = 10: of two balls on it the nearer (index 1) wins; a bone
+    behind them is hidden by them; with no handle hit the bone is returned; a miss is None."""
+    ray = _ray([10.0, 0.0, 0.0], [-1.0, 0.0, 0.0])
+    fk = _fk([[-5.0, -1.0, 0.0]], [[-5.0, 1.0, 0.0]])
+    handles = [_ball(0.0), _ball(4.0), _ball(2.0)]
+    assert pick(ray, handles, fk, 0.2) == Hit(HitKind.HANDLE, 1)
+    assert pick(ray, [], fk, 0.2) == Hit(HitKind.BONE, 0)
+    assert pick(ray, handles, fk, 0.2, bones_only=True) == Hit(HitKind.BONE, 0)
+    away = _ray([10.0, 5.0, 0.0], [-1.0, 0.0, 0.0])
+    assert pick(away, handles, fk, 0.2) is None
+
+
+def test_pick_skips_handles_that_cannot_be_dragged() -> None:
+    """A pin marker (not draggable) in front of a ball does not take the click."""
+    ray = _ray([10.0, 0.0, 0.0], [-1.0, 0.0, 0.0])
+    assert pick(ray, [_ball(6.0, draggable=False), _ball(0.0)], None, 0.2) == Hit(
+        HitKind.HANDLE, 1)
+    assert pick(ray, [_ball(6.0, draggable=False)], None, 0.2) is None

@@ -21,7 +21,7 @@ from ikviewer.viewer.renderer import (
     load_program,
     octahedron_mesh,
 )
-from ikviewer.viewer.scene import DisplayOptions, SceneArrays, build_scene
+from ikviewer.viewer.scene import DisplayOptions, SceneArrays, build_scene, target_handle
 
 SIZE = (640, 360)
 
@@ -66,8 +66,10 @@ def _draw(ctx: object, renderer: Renderer, scene: SceneArrays, camera: OrbitCame
 
 
 def _scene(document: Document, state: str = "moving", **kwargs: object) -> SceneArrays:
-    return build_scene(document.skeleton, document.fk(), document.chain, document.target_world,
-                       state, **kwargs)
+    options = kwargs.pop("options", None)
+    ball = target_handle(document.skeleton, document.target_world, state, options)
+    return build_scene(document.skeleton, document.fk(), document.chain, [ball],
+                       options=options, **kwargs)
 
 
 def _camera(scene: SceneArrays, size: tuple[int, int] = SIZE) -> OrbitCamera:
@@ -198,7 +200,8 @@ def test_a_hidden_ball_shows_through_what_hides_it(ctx: object, renderer: Render
     middle = (fk.start_world[spine] + fk.end_world[spine]) / 2
     camera = _camera(_scene(document))
     behind = middle + camera.forward * 2.0  # 2 units further from the eye, same pixel
-    scene = build_scene(skeleton, fk, document.chain, behind, "converged")
+    scene = build_scene(skeleton, fk, document.chain,
+                        [target_handle(skeleton, behind, "converged")])
     centre = camera.project(behind, SIZE).screen_px
     r, g, b = _pixel(_draw(ctx, renderer, scene, camera), centre)
     monkeypatch.setattr(renderer_module, "HIDDEN_MARKER_ALPHA", 0.0)

@@ -8,12 +8,15 @@ import pytest
 from ikviewer.ik.chain import build_chain
 from ikviewer.kinematics.fk import forward_kinematics
 from ikviewer.model import Bone, Skeleton
+from ikviewer.viewer.handles import Handle, HandleKind
+from ikviewer.viewer.picking import Hit, HitKind
 from ikviewer.viewer.scene import (
     TARGET_STATES,
     DisplayOptions,
     build_scene,
     nice_grid_spacing,
     skeleton_size,
+    target_handle,
 )
 
 
@@ -38,7 +41,10 @@ def _scene(scale: float = 1.0, state: str = "moving", **kwargs: object):  # noqa
     fk = forward_kinematics(skeleton, np.zeros(skeleton.n_dofs))
     chain = build_chain(skeleton, "arm", "hand")
     target = np.array([8.0, 12.0, 1.0]) * scale
-    return skeleton, fk, chain, build_scene(skeleton, fk, chain, target, state, **kwargs)
+    options = kwargs.pop("options", None)
+    handles = [target_handle(skeleton, target, state, options)]
+    return skeleton, fk, chain, build_scene(skeleton, fk, chain, handles, options=options,
+                                            **kwargs)
 
 
 def test_nice_grid_spacing_hand_worked() -> None:
@@ -89,7 +95,7 @@ def test_middle_chain_bone_has_chain_colour() -> None:
     skeleton = _skeleton()
     fk = forward_kinematics(skeleton, np.zeros(skeleton.n_dofs))
     chain = build_chain(skeleton, "spine", "hand")
-    scene = build_scene(skeleton, fk, chain, np.zeros(3), "moving")
+    scene = build_scene(skeleton, fk, chain, [target_handle(skeleton, np.zeros(3))])
     k = list(scene.bone_index).index(2)
     np.testing.assert_allclose(scene.bone_colour[k, :3], DisplayOptions().chain_colour)
 
@@ -119,10 +125,12 @@ def test_unknown_state_rejected() -> None:
 def test_hover_lightens_bone_and_ball() -> None:
     """The hovered bone and the hovered ball are drawn lighter than normal."""
     _, _, _, plain = _scene()
-    _, _, _, hovered = _scene(hovered_bone=4, hover_target=True)
+    _, _, _, bone = _scene(hovered=Hit(HitKind.BONE, 4))
+    _, _, _, ball = _scene(hovered=Hit(HitKind.HANDLE, 0))
     k = list(plain.bone_index).index(4)
-    assert hovered.bone_colour[k, :3].sum() > plain.bone_colour[k, :3].sum() + 0.1
-    assert hovered.marker_colour[-1, :3].sum() > plain.marker_colour[-1, :3].sum() + 0.1
+    assert bone.bone_colour[k, :3].sum() > plain.bone_colour[k, :3].sum() + 0.1
+    assert ball.marker_colour[-1, :3].sum() > plain.marker_colour[-1, :3].sum() + 0.1
+    np.testing.assert_allclose(ball.bone_colour, plain.bone_colour)
 
 
 def test_effector_anchor_markers_and_line_to_target() -> None:
@@ -206,7 +214,31 @@ def test_no_chain_still_draws_skeleton_and_ball() -> None:
     """Without a chain the skeleton and the ball are drawn, and no effector line."""
     skeleton = _skeleton()
     fk = forward_kinematics(skeleton, np.zeros(skeleton.n_dofs))
-    scene = build_scene(skeleton, fk, None, np.array([1.0, 2.0, 3.0]), "paused")
+    scene = build_scene(skeleton, fk, None,
+                        [target_handle(skeleton, np.array([1.0, 2.0, 3.0]), "paused")])
     assert len(scene.bone_index) == 4 and len(scene.line_vertices) == 0
     assert np.all(np.isnan(scene.effector_world))
     np.testing.assert_allclose(scene.marker_centre, [[1, 2, 3]])
+
+
+def test_any_number_of_handles_drawn_in_order() -> None:
+    """Three handles (two balls and a pin) become the last three markers, in order, each in its
+    own state's colour; the line goes to the first; framing includes every handle."""
+    skeleton = _skeleton()
+    fk = forward_kinematics(skeleton, np.zeros(skeleton.n_dofs))
+    chain = build_chain(skeleton, "arm", "hand")
+    handles = [
+        Handle(HandleKind.BALL, np.array([8.0, 12.0, 1.0]), 0.5, "moving", 0),
+        Handle(HandleKind.BALL, np.array([-3.0, 2.0, 0.0]), 0.4, "converged", 1),
+        Handle(HandleKind.PIN, np.array([0.0, -8.0, 0.0]), 0.3, "unreachable", 2, False),
+    ]
+    scene = build_scene(skeleton, fk, chain, handles, hovered=Hit(HitKind.HANDLE, 1))
+    colours = DisplayOptions().target_colours
+    assert scene.handle_count == 3 and len(scene.marker_centre) == 5
+    np.testing.assert_allclose(scene.marker_centre[-3:], [h.centre_world for h in handles])
+    np.testing.assert_allclose(scene.marker_radius[-3:], [0.5, 0.4, 0.3])
+    np.testing.assert_allclose(scene.marker_colour[-3, :3], colours["moving"])
+    np.testing.assert_allclose(scene.marker_colour[-1, :3], colours["unreachable"])
+    assert scene.marker_colour[-2, :3].sum() > np.sum(colours["converged"]) + 0.1  # hovered
+    np.testing.assert_allclose(scene.line_vertices[1, :3], [8, 12, 1])
+    assert np.any(np.all(np.isclose(scene.framing_points, [-3.0, 2.0, 0.0]), axis=1))

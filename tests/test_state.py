@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from ikviewer.viewer.state import CLICK_THRESHOLD_PX, DistanceHistory, Drag, DragMode
+from ikviewer.viewer.session import DistanceHistory
+from ikviewer.viewer.ui import CLICK_THRESHOLD_PX, Drag, DragMode
 
 
 def test_click_threshold_separates_clicks_from_drags() -> None:

@@ -14,7 +14,10 @@ from ikviewer.ik import IKSolver, IKState, SolverName, SolverParams
 from ikviewer.model import Motion
 from ikviewer.resources import resource_dir
 from ikviewer.viewer.document import Document
+from ikviewer.viewer.handles import Handle
+from ikviewer.viewer.session import EditSession
 from ikviewer.viewer.state import LEFT_PANEL_WIDTH_PX, RIGHT_PANEL_WIDTH_PX, AppState
+from ikviewer.viewer.view import ViewState
 
 if TYPE_CHECKING:
     from ikviewer.viewer.camera import OrbitCamera
@@ -30,49 +33,45 @@ def create_state(
     iterations_per_frame: int | None = None,
 ) -> AppState:
     """A fresh `AppState` on `document` with a solver for its chain, FK done, camera framed."""
-    state = AppState(
-        document=document,
-        params=params,
-        solver=IKSolver(document.chain, params),
-        camera=camera,
-        display=display,
-    )
+    session = EditSession(document=document, params=params,
+                          solver=IKSolver(document.chain, params))
+    state = AppState(session=session, view=ViewState(camera=camera, display=display))
     if iterations_per_frame is not None:
         set_iterations_per_frame(state, iterations_per_frame)
-    state.file_ui.save_path = default_save_path(document)
+    state.ui.file_ui.save_path = default_save_path(document)
     _refresh_fk(state)
     frame_scene(state)
     return state
 
 
 def _refresh_fk(state: AppState) -> None:
-    state.fk = state.document.fk()
-    end_bone = state.document.chain.end
-    state.status.end_world = np.array(state.fk.end_world[end_bone], dtype=float)
-    state.status.distance = float(
-        np.linalg.norm(state.status.end_world - state.document.target_world)
+    state.session.fk = state.session.document.fk()
+    end_bone = state.session.document.chain.end
+    state.session.status.end_world = np.array(state.session.fk.end_world[end_bone], dtype=float)
+    state.session.status.distance = float(
+        np.linalg.norm(state.session.status.end_world - state.session.document.target_world)
     )
 
 
 def _unsettle(state: AppState, reset_history: bool = True) -> None:
     """Something changed (target, pose, chain, settings): the IK must look again."""
-    state.status.settled = False
-    if state.status.state != "paused":
-        state.status.state = "moving"
+    state.session.status.settled = False
+    if state.session.status.state != "paused":
+        state.session.status.state = "moving"
     if reset_history:
-        state.solver.reset()
-        state.status.iterations_total = 0
+        state.session.solver.reset()
+        state.session.status.iterations_total = 0
 
 
 def _rebuild_solver(state: AppState) -> None:
-    state.solver = IKSolver(state.document.chain, state.params)
+    state.session.solver = IKSolver(state.session.document.chain, state.session.params)
     _unsettle(state)
 
 
 # ---- IK settings -------------------------------------------------------------------------
 def chain_names(state: AppState) -> tuple[str, str]:
     """(start bone name, end bone name) of the current chain."""
-    chain = state.document.chain
+    chain = state.session.document.chain
     bones = chain.skeleton.bones
     return bones[chain.start].name, bones[chain.end].name
 
@@ -99,11 +98,11 @@ def set_start_bone(state: AppState, name: str) -> bool:
 
 def _set_chain(state: AppState, start: str, end: str) -> bool:
     try:
-        state.document.set_chain(start, end)
+        state.session.document.set_chain(start, end)
     except IKViewerError as error:
-        state.error_message = str(error)
+        state.ui.error_message = str(error)
         return False
-    state.error_message = ""
+    state.ui.error_message = ""
     _rebuild_solver(state)
     _refresh_fk(state)
     return True
@@ -112,12 +111,12 @@ def _set_chain(state: AppState, start: str, end: str) -> bool:
 def set_params(state: AppState, **changes: object) -> bool:
     """Change solver settings (`SolverParams` field names); False (error shown) when invalid."""
     try:
-        params = dataclasses.replace(state.params, **changes)
+        params = dataclasses.replace(state.session.params, **changes)
     except (ValueError, TypeError, IKViewerError) as error:
-        state.error_message = f"invalid IK setting: {error}"
+        state.ui.error_message = f"invalid IK setting: {error}"
         return False
-    state.params = params
-    state.error_message = ""
+    state.session.params = params
+    state.ui.error_message = ""
     _rebuild_solver(state)
     return True
 
@@ -127,28 +126,28 @@ def set_solver(state: AppState, name: str) -> bool:
     try:
         solver = SolverName(name)
     except ValueError:
-        state.error_message = f"unknown solver {name!r}"
+        state.ui.error_message = f"unknown solver {name!r}"
         return False
     return set_params(state, solver=solver)
 
 
 def set_iterations_per_frame(state: AppState, count: int) -> None:
     """IK iterations per frame, clamped to 1..500."""
-    state.iterations_per_frame = int(np.clip(int(count), 1, 500))
+    state.session.iterations_per_frame = int(np.clip(int(count), 1, 500))
 
 
 def set_paused(state: AppState, paused: bool) -> None:
     """Pause or resume the IK."""
-    state.paused = bool(paused)
-    if state.paused:
-        state.status.state = "paused"
+    state.session.paused = bool(paused)
+    if state.session.paused:
+        state.session.status.state = "paused"
     else:
         _unsettle(state, reset_history=False)
 
 
 def toggle_pause(state: AppState) -> None:
     """Space: pause/resume the IK."""
-    set_paused(state, not state.paused)
+    set_paused(state, not state.session.paused)
 
 
 # ---- pose and target ---------------------------------------------------------------------
@@ -157,11 +156,17 @@ def set_target(state: AppState, target_world: np.ndarray) -> None:
     target = np.asarray(target_world, dtype=float).reshape(3)
     if not np.all(np.isfinite(target)):
         return
-    if np.array_equal(target, state.document.target_world):
+    if np.array_equal(target, state.session.document.target_world):
         return
-    state.document.target_world = target.copy()
+    state.session.document.target_world = target.copy()
     _unsettle(state)
-    state.status.distance = float(np.linalg.norm(state.status.end_world - target))
+    state.session.status.distance = float(np.linalg.norm(state.session.status.end_world - target))
+
+
+def move_handle(state: AppState, handle: int, centre_world: np.ndarray) -> None:
+    """Move handle number `handle` (in `handles(state)`) to `centre_world` (world, file units)."""
+    if handle == 0:
+        set_target(state, centre_world)
 
 
 def reset_pose(state: AppState) -> None:
@@ -170,7 +175,7 @@ def reset_pose(state: AppState) -> None:
     Were the ball left where it was, the running IK would pull the chain straight back to
     it within a frame and the reset would not be seen.
     """
-    state.document.reset_pose()
+    state.session.document.reset_pose()
     _unsettle(state)
     _refresh_fk(state)
     ball_to_effector(state)
@@ -178,35 +183,35 @@ def reset_pose(state: AppState) -> None:
 
 def ball_to_effector(state: AppState) -> None:
     """Put the target ball exactly on the end effector (the chain is then converged)."""
-    set_target(state, state.status.end_world)
+    set_target(state, state.session.status.end_world)
 
 
 def set_pose_values(state: AppState, values: np.ndarray) -> None:
     """Replace the whole pose (e.g. Esc restoring the pose from before a drag)."""
-    state.document.values = np.array(values, dtype=float)
+    state.session.document.values = np.array(values, dtype=float)
     _unsettle(state)
     _refresh_fk(state)
 
 
 def frame_scene(state: AppState) -> None:
     """F: frame the skeleton and the ball in the part of the window the panels leave free."""
-    points = np.vstack(
-        [state.fk.start_world, state.fk.end_world, state.document.target_world[None, :]]
-    )
-    width, height = state.viewport_px
+    fk = state.session.fk
+    points = np.vstack([fk.start_world, fk.end_world,
+                        *(h.centre_world[None, :] for h in handles(state))])
+    width, height = state.view.viewport_px
     left, right = free_region_px(state)
     free_width = max(right - left, 1.0)
-    state.camera.frame_points(points, aspect=free_width / max(height, 1))
+    state.view.camera.frame_points(points, aspect=free_width / max(height, 1))
     # Centre the framed skeleton in the free region, not in the whole window.
-    state.camera.pan((left + right) / 2.0 - width / 2.0, 0.0, state.viewport_px)
-    state.camera_moved_by_user = False
+    state.view.camera.pan((left + right) / 2.0 - width / 2.0, 0.0, state.view.viewport_px)
+    state.view.camera_moved_by_user = False
 
 
 def free_region_px(state: AppState) -> tuple[float, float]:
     """(left, right) window x range not covered by the side panels."""
-    width = float(state.viewport_px[0])
-    left = 0.0 if state.left_panel_collapsed else panel_width_px(state, left=True)
-    right = width - (0.0 if state.right_panel_collapsed else panel_width_px(state, left=False))
+    width = float(state.view.viewport_px[0])
+    left = 0.0 if state.ui.left_panel_collapsed else panel_width_px(state, left=True)
+    right = width - (0.0 if state.ui.right_panel_collapsed else panel_width_px(state, left=False))
     if right - left < width * 0.3:  # a tiny window: use it all
         return 0.0, width
     return left, right
@@ -215,29 +220,36 @@ def free_region_px(state: AppState) -> tuple[float, float]:
 def panel_width_px(state: AppState, left: bool) -> float:
     """Width of the left or right panel column in window pixels (at most 30% of the window)."""
     base = LEFT_PANEL_WIDTH_PX if left else RIGHT_PANEL_WIDTH_PX
-    return min(base * state.ui_scale, float(state.viewport_px[0]) * 0.3)
+    return min(base * state.view.ui_scale, float(state.view.viewport_px[0]) * 0.3)
 
 
 def reset_camera(state: AppState) -> None:
     """The camera's default orientation, framing the skeleton."""
-    state.camera.reset()
+    state.view.camera.reset()
     frame_scene(state)
 
 
+def handles(state: AppState) -> list[Handle]:
+    """The session's handles, in goal order: today the target ball of the chain."""
+    from ikviewer.viewer.scene import target_handle
+
+    session = state.session
+    return [target_handle(session.document.loaded.skeleton, session.document.target_world,
+                          session.target_state, state.view.display, goal=0)]
+
+
 def update_scene(state: AppState) -> None:
-    """Build this frame's scene arrays from the pose, chain, target and hover state."""
+    """Build this frame's scene arrays from the pose, chain, handles and hover state."""
     from ikviewer.viewer.scene import build_scene
 
-    document = state.document
-    state.scene = build_scene(
+    document = state.session.document
+    state.view.scene = build_scene(
         document.loaded.skeleton,
-        state.fk,
+        state.session.fk,
         document.chain,
-        document.target_world,
-        state.target_state,
-        hovered_bone=state.hovered_bone,
-        hover_target=state.hover_target,
-        options=state.display,
+        handles(state),
+        hovered=state.ui.hover,
+        options=state.view.display,
         floor_y=document.floor_y,
     )
 
@@ -249,20 +261,21 @@ def run_ik_frame(state: AppState) -> None:
     Does nothing while paused, or once the solver has settled (converged/unreachable) on the
     current target, so a settled chain neither costs time nor jitters.
     """
-    status = state.status
+    status = state.session.status
     status.frame_iterations = 0
     status.frame_ms = 0.0
-    if state.paused:
+    if state.session.paused:
         status.state = "paused"
         return
     if status.settled:
         return
     started = time.perf_counter()
-    result = state.solver.iterate(
-        state.document.values, state.document.target_world, state.iterations_per_frame
+    session = state.session
+    result = session.solver.iterate(
+        session.document.values, session.document.target_world, session.iterations_per_frame
     )
     status.frame_ms = (time.perf_counter() - started) * 1000.0
-    state.document.values = result.values
+    state.session.document.values = result.values
     status.frame_iterations = int(result.iterations)
     status.iterations_total += int(result.iterations)
     status.state = IKState(result.state).value
@@ -272,7 +285,7 @@ def run_ik_frame(state: AppState) -> None:
 
 def record_history(state: AppState) -> None:
     """Append this frame's distance to the plot's history."""
-    state.history.append(state.time_s, state.status.distance)
+    state.session.history.append(state.view.time_s, state.session.status.distance)
 
 
 # ---- files -------------------------------------------------------------------------------
@@ -292,13 +305,14 @@ def default_save_path(document: Document) -> str:
 
 
 def _replace_document(state: AppState, document: Document) -> None:
-    state.document = document
-    state.error_message = ""
-    state.history.clear()
-    state.file_ui.save_path = default_save_path(document)
-    state.file_ui.confirm_overwrite = False
-    state.hovered_bone = None
-    state.drag = None
+    state.session.document = document
+    state.ui.error_message = ""
+    state.session.history.clear()
+    state.ui.file_ui.save_path = default_save_path(document)
+    state.ui.file_ui.confirm_overwrite = False
+    state.ui.hover = None
+    state.ui.hover_cache = None
+    state.ui.drag = None
     _rebuild_solver(state)
     _refresh_fk(state)
     frame_scene(state)
@@ -312,35 +326,36 @@ def open_file(state: AppState, path: str | Path, motion: str | Path | None = Non
     try:
         document = Document.open(path, motion=motion)
     except IKViewerError as error:
-        state.error_message = str(error)
+        state.ui.error_message = str(error)
         return False
     except OSError as error:  # a reader that let one through: never crash the viewer
-        state.error_message = f"{path}: {error}"
+        state.ui.error_message = f"{path}: {error}"
         return False
     _replace_document(state, document)
-    state.info_message = f"opened {Path(path).name}" + (f" + {Path(motion).name}" if motion else "")
+    also = f" + {Path(motion).name}" if motion else ""
+    state.ui.info_message = f"opened {Path(path).name}{also}"
     return True
 
 
 def apply_motion(state: AppState, motion_path: str | Path) -> bool:
     """Apply an AMC to the current ASF skeleton, keeping the chain (first frame shown)."""
-    loaded = state.document.loaded
+    loaded = state.session.document.loaded
     if loaded.skeleton.source_format != "asf":
-        state.error_message = f"{motion_path}: an AMC motion needs an ASF skeleton open first"
+        state.ui.error_message = f"{motion_path}: an AMC motion needs an ASF skeleton open first"
         return False
     start, end = chain_names(state)
     try:
         document = Document.open(loaded.path, motion=motion_path, start=start, end=end)
     except IKViewerError as error:
-        state.error_message = str(error)
+        state.ui.error_message = str(error)
         return False
     except OSError as error:
-        state.error_message = f"{motion_path}: {error}"
+        state.ui.error_message = f"{motion_path}: {error}"
         return False
     # The new document's ball is beside the hand of the motion's first frame: the old one
     # was placed for another pose (often far away: CMU motions start anywhere in the room).
     _replace_document(state, document)
-    state.info_message = f"applied motion {Path(motion_path).name}"
+    state.ui.info_message = f"applied motion {Path(motion_path).name}"
     return True
 
 
@@ -354,7 +369,7 @@ def open_dropped(state: AppState, paths: list[str]) -> None:
         suffix = Path(raw).suffix.lower()
         kind = {".asf": "skeleton", ".bvh": "skeleton", ".amc": "motion"}.get(suffix)
         if kind is None:
-            state.error_message = f"{raw}: not an .asf, .amc or .bvh file"
+            state.ui.error_message = f"{raw}: not an .asf, .amc or .bvh file"
             continue
         by_kind.setdefault(kind, raw)
     if "skeleton" in by_kind:
@@ -366,10 +381,10 @@ def open_dropped(state: AppState, paths: list[str]) -> None:
 
 def motion_frame_numbers(state: AppState) -> np.ndarray:
     """The frame numbers the frame slider can pick ((0,) when there is no motion)."""
-    motion = state.document.loaded.motion
+    motion = state.session.document.loaded.motion
     if motion is None:
         return np.zeros(0, dtype=int)
-    if state.document.loaded.skeleton.source_format == "bvh":
+    if state.session.document.loaded.skeleton.source_format == "bvh":
         return np.arange(1, motion.n_frames + 1)
     return np.asarray(motion.frame_numbers, dtype=int)
 
@@ -381,24 +396,24 @@ def set_motion_frame(state: AppState, frame_number: int) -> bool:
     behind would have the IK bend it at once), and the camera moves with the root, so a
     subject walking across the room stays in view.
     """
-    motion = state.document.loaded.motion
+    motion = state.session.document.loaded.motion
     numbers = motion_frame_numbers(state)
     if motion is None or frame_number not in numbers:
-        state.error_message = f"frame {frame_number} does not exist"
+        state.ui.error_message = f"frame {frame_number} does not exist"
         return False
     row = int(np.nonzero(numbers == frame_number)[0][0])
-    old = state.document
-    root_before = state.fk.start_world[0].copy()
+    old = state.session.document
+    root_before = state.session.fk.start_world[0].copy()
     # A new Document on the same files: "reset pose" then returns to this frame.
-    state.document = Document(
+    state.session.document = Document(
         old.loaded, motion.frames[row].copy(), int(frame_number), old.chain, old.target_world,
         old.floor_y,
     )
-    state.error_message = ""
+    state.ui.error_message = ""
     _unsettle(state)
     _refresh_fk(state)
     ball_to_effector(state)
-    state.camera.translate(state.fk.start_world[0] - root_before)
+    state.view.camera.translate(state.session.fk.start_world[0] - root_before)
     return True
 
 
@@ -408,17 +423,17 @@ def save_pose(state: AppState, path: str | Path, overwrite: bool = False) -> boo
     Never overwrites the opened files. An existing file is only replaced with
     `overwrite=True`; otherwise `file_ui.confirm_overwrite` is set for the panel to ask.
     """
-    document = state.document
+    document = state.session.document
     loaded = document.loaded
     target = Path(path).expanduser()
     protect = tuple(p for p in (loaded.path, loaded.motion_path) if p is not None)
     if any(Path(p).resolve() == target.resolve() for p in protect):
-        state.error_message = f"{target}: refusing to overwrite the opened file"
+        state.ui.error_message = f"{target}: refusing to overwrite the opened file"
         return False
     if target.exists() and not overwrite:
-        state.file_ui.confirm_overwrite = True
+        state.ui.file_ui.confirm_overwrite = True
         return False
-    state.file_ui.confirm_overwrite = False
+    state.ui.file_ui.confirm_overwrite = False
     skeleton = loaded.skeleton
     frame_number = document.frame if document.frame is not None else 1
     frame_time = loaded.motion.frame_time_s if loaded.motion is not None else 1.0 / 120.0
@@ -434,11 +449,11 @@ def save_pose(state: AppState, path: str | Path, overwrite: bool = False) -> boo
 
             write_amc(target, motion, protect=protect)
     except IKViewerError as error:
-        state.error_message = str(error)
+        state.ui.error_message = str(error)
         return False
     except OSError as error:
-        state.error_message = f"{target}: {error.strerror or error}"
+        state.ui.error_message = f"{target}: {error.strerror or error}"
         return False
-    state.error_message = ""
-    state.info_message = f"saved {target}"
+    state.ui.error_message = ""
+    state.ui.info_message = f"saved {target}"
     return True

@@ -12,6 +12,7 @@ import numpy as np
 
 from ikviewer.errors import IKViewerError
 from ikviewer.viewer import actions, input
+from ikviewer.viewer.requests import apply_requests
 from ikviewer.viewer.state import AppState
 from ikviewer.viewer.trace import FpsCounter, TraceRecord, TraceWriter
 from ikviewer.viewer.window import Window
@@ -29,10 +30,10 @@ def _guarded(state: AppState, what: str, call: Callable[..., None]) -> Callable[
         try:
             call(*args)
         except IKViewerError as error:
-            state.error_message = str(error)
+            state.ui.error_message = str(error)
         except Exception as error:  # noqa: BLE001 - a bug must not kill the user's session
             logger.exception("error while handling %s", what)
-            state.error_message = f"internal error while handling {what}: {error}"
+            state.ui.error_message = f"internal error while handling {what}: {error}"
 
     return wrapper
 
@@ -55,7 +56,7 @@ def install_callbacks(window: Window, state: AppState) -> None:
         io.add_key_event(imgui.Key.mod_ctrl, bool(mods & glfw.MOD_CONTROL))
         if 0 <= button < 5:
             io.add_mouse_button_event(button, pressed)
-        if state.cursor_px is None:
+        if state.ui.cursor_px is None:
             x, y = glfw.get_cursor_pos(window.handle)
             input.on_cursor_pos(state, float(x), float(y))
         input.on_mouse_button(state, button, pressed, mods, io.want_capture_mouse)
@@ -116,22 +117,23 @@ def _msaa_samples(ctx: Any) -> int:
 
 
 def _trace_record(state: AppState, frame: int, time_s: float) -> TraceRecord:
-    target = state.document.target_world
-    end = state.status.end_world
-    projected = state.camera.project(np.vstack([target, end]), state.viewport_px).screen_px
+    target = state.session.document.target_world
+    end = state.session.status.end_world
+    view = state.view
+    projected = view.camera.project(np.vstack([target, end]), view.viewport_px).screen_px
     return TraceRecord(
         frame=frame,
         time=time_s,
-        fps=state.fps,
+        fps=state.view.fps,
         target=tuple(float(v) for v in target),
         target_screen=(float(projected[0, 0]), float(projected[0, 1])),
         end=tuple(float(v) for v in end),
         end_screen=(float(projected[1, 0]), float(projected[1, 1])),
-        distance=float(state.status.distance),
-        ik_iterations=state.status.frame_iterations,
-        ik_ms=state.status.frame_ms,
-        state=state.target_state,
-        dragging=state.dragging_ball,
+        distance=float(state.session.status.distance),
+        ik_iterations=state.session.status.frame_iterations,
+        ik_ms=state.session.status.frame_ms,
+        state=state.session.target_state,
+        dragging=state.ui.dragging_handle,
     )
 
 
@@ -140,7 +142,7 @@ def _ik_step_guarded(state: AppState) -> None:
         actions.run_ik_frame(state)
     except IKViewerError as error:
         actions.set_paused(state, True)
-        state.error_message = f"IK stopped: {error}"
+        state.ui.error_message = f"IK stopped: {error}"
 
 
 def run_loop(
@@ -163,27 +165,27 @@ def run_loop(
     samples = 0 if window.software_gl else _msaa_samples(ctx)
     msaa: _Msaa | None = None
     install_callbacks(window, state)
-    state.viewport_px = window.window_size()
-    state.framebuffer_px = window.framebuffer_size()
+    state.view.viewport_px = window.window_size()
+    state.view.framebuffer_px = window.framebuffer_size()
     actions.frame_scene(state)
     fps = FpsCounter()
-    titled = state.document.loaded.path
+    titled = state.session.document.loaded.path
     first_frame_s: float | None = None
     frame = 0
     try:
-        while not glfw.window_should_close(window.handle) and not state.quit_requested:
+        while not glfw.window_should_close(window.handle) and not state.ui.quit_requested:
             frame_start_s = time.perf_counter()
             if first_frame_s is None:
                 first_frame_s = frame_start_s
-            state.time_s = frame_start_s - first_frame_s
+            state.view.time_s = frame_start_s - first_frame_s
             glfw.poll_events()
             viewport_px = window.window_size()
-            resized = viewport_px != state.viewport_px
-            state.viewport_px = viewport_px
-            state.framebuffer_px = window.framebuffer_size()
-            if resized and not state.camera_moved_by_user and min(viewport_px) > 0:
+            resized = viewport_px != state.view.viewport_px
+            state.view.viewport_px = viewport_px
+            state.view.framebuffer_px = window.framebuffer_size()
+            if resized and not state.view.camera_moved_by_user and min(viewport_px) > 0:
                 actions.frame_scene(state)
-            if min(state.framebuffer_px) <= 0:  # minimised: nothing to draw
+            if min(state.view.framebuffer_px) <= 0:  # minimised: nothing to draw
                 glfw.wait_events_timeout(0.05)
                 continue
             impl.process_inputs()
@@ -195,34 +197,36 @@ def run_loop(
             actions.update_scene(state)
 
             if samples:
-                if msaa is None or msaa.size_px != state.framebuffer_px:
+                if msaa is None or msaa.size_px != state.view.framebuffer_px:
                     if msaa is not None:
                         msaa.release()
-                    msaa = _Msaa.create(ctx, state.framebuffer_px)
+                    msaa = _Msaa.create(ctx, state.view.framebuffer_px)
                 msaa.framebuffer.use()
             else:
                 ctx.screen.use()
             gizmo_margin = renderer.gizmo_margin_px[1]
             renderer.gizmo_margin_px = (actions.free_region_px(state)[0] + gizmo_margin,
                                         gizmo_margin)
-            renderer.render(state.scene, state.camera, state.framebuffer_px, state.viewport_px)
+            view = state.view
+            renderer.render(view.scene, view.camera, view.framebuffer_px, view.viewport_px)
             if msaa is not None:
                 ctx.copy_framebuffer(ctx.screen, msaa.framebuffer)
                 ctx.screen.use()
 
             draw_panels(state)
-            if state.document.loaded.path != titled:  # another file was opened
-                titled = state.document.loaded.path
-                glfw.set_window_title(window.handle, window_title(state.document))
+            apply_requests(state)
+            if state.session.document.loaded.path != titled:  # another file was opened
+                titled = state.session.document.loaded.path
+                glfw.set_window_title(window.handle, window_title(state.session.document))
             imgui.render()
             impl.render(imgui.get_draw_data())
             glfw.swap_buffers(window.handle)
 
-            state.fps = fps.tick(time.perf_counter())
+            state.view.fps = fps.tick(time.perf_counter())
             if trace is not None:
-                trace.write(_trace_record(state, frame, state.time_s))
+                trace.write(_trace_record(state, frame, state.view.time_s))
             frame += 1
-            state.frame = frame
+            state.view.frame = frame
             if frames is not None and frame >= frames:
                 break
     finally:
@@ -254,8 +258,8 @@ def run_viewer(
         state = actions.create_state(
             document, params, OrbitCamera(), DisplayOptions(), iterations_per_frame
         )
-        state.viewport_px = window.window_size()
-        state.ui_scale = window.ui_scale
+        state.view.viewport_px = window.window_size()
+        state.view.ui_scale = window.ui_scale
         run_loop(window, state, frames=frames, trace=trace)
     finally:
         window.close()

@@ -10,8 +10,10 @@ from __future__ import annotations
 import numpy as np
 
 from ikviewer.viewer import actions
-from ikviewer.viewer.picking import drag_plane_point, pick_bone, ray_sphere_hit
-from ikviewer.viewer.state import AppState, Drag, DragMode, HoverCache
+from ikviewer.viewer.handles import Handle
+from ikviewer.viewer.picking import Hit, HitKind, drag_plane_point, pick
+from ikviewer.viewer.state import AppState
+from ikviewer.viewer.ui import Drag, DragMode, HoverCache
 
 # glfw's codes (glfw.MOUSE_BUTTON_LEFT, glfw.MOD_SHIFT, glfw.KEY_SPACE...), spelled out so
 # that this module (and its tests) need no glfw library.
@@ -19,64 +21,57 @@ MOUSE_LEFT, MOUSE_RIGHT, MOUSE_MIDDLE = 0, 1, 2
 MOD_SHIFT, MOD_CONTROL, MOD_ALT, MOD_SUPER = 0x1, 0x2, 0x4, 0x8
 KEY_SPACE, KEY_ESCAPE, KEY_F, KEY_Q, KEY_R = 32, 256, 70, 81, 82
 DEPTH_FACTOR_PER_WHEEL_STEP = 1.08
-BALL_PICK_SLACK = 1.25  # the ball is a little easier to grab than it looks
-
-
-def ball_radius(state: AppState) -> float:
-    """The drawn radius of the target ball (world, file units)."""
-    from ikviewer.viewer.scene import skeleton_size
-
-    if state.scene is not None:
-        return float(state.scene.target_radius)
-    return state.display.target_radius * skeleton_size(state.document.loaded.skeleton)
 
 
 def bone_pick_radius(state: AppState) -> np.ndarray | float:
     """Per-bone capsule radius for hover and click picking (world, file units)."""
     from ikviewer.viewer.scene import skeleton_size
 
-    if state.scene is not None:
-        return state.scene.pick_radius
-    return 2.0 * state.display.min_bone_radius * skeleton_size(state.document.loaded.skeleton)
+    if state.view.scene is not None:
+        return state.view.scene.pick_radius
+    return 2.0 * state.view.display.min_bone_radius * skeleton_size(
+        state.session.document.loaded.skeleton)
 
 
 def _ray(state: AppState, x_px: float, y_px: float):  # noqa: ANN202 - camera.Ray
-    return state.camera.ray((x_px, y_px), state.viewport_px)
+    return state.view.camera.ray((x_px, y_px), state.view.viewport_px)
 
 
-def _ball_hit(state: AppState, x_px: float, y_px: float) -> bool:
-    ray = _ray(state, x_px, y_px)
-    radius = ball_radius(state) * BALL_PICK_SLACK
-    return ray_sphere_hit(ray, state.document.target_world, radius) is not None
-
-
-def _bone_under(state: AppState, x_px: float, y_px: float) -> int | None:
-    if state.fk is None:
-        return None
-    return pick_bone(_ray(state, x_px, y_px), state.fk, bone_pick_radius(state))
+def hit_at(state: AppState, x_px: float, y_px: float, bones_only: bool = False,
+           handles: list[Handle] | None = None) -> Hit | None:
+    """What is under the window pixel (x_px, y_px): a handle, a bone, or None."""
+    if handles is None:
+        handles = actions.handles(state)
+    return pick(_ray(state, x_px, y_px), handles, state.session.fk, bone_pick_radius(state),
+                bones_only=bones_only)
 
 
 # ---- mouse -------------------------------------------------------------------------------
 def on_mouse_button(
     state: AppState, button: int, pressed: bool, mods: int, ui_wants_mouse: bool
 ) -> None:
-    """A mouse button went down or up at `state.cursor_px`."""
+    """A mouse button went down or up at `state.ui.cursor_px`."""
     if not pressed:
         _release(state, button)
         return
-    if state.drag is not None or ui_wants_mouse or state.cursor_px is None:
+    if state.ui.drag is not None or ui_wants_mouse or state.ui.cursor_px is None:
         return
-    x, y = state.cursor_px
+    x, y = state.ui.cursor_px
     shift = bool(mods & MOD_SHIFT)
-    # Alt+click looks through the ball: it picks the bone under it (e.g. fingers at the hand).
-    through_ball = bool(mods & MOD_ALT)
-    if button == MOUSE_LEFT and not shift and not through_ball and _ball_hit(state, x, y):
-        _begin_ball_drag(state, x, y)
-        return
+    # Alt+click looks through the handles: it picks the bone under a ball (e.g. the fingers).
+    through_handles = bool(mods & MOD_ALT)
     if button not in (MOUSE_LEFT, MOUSE_RIGHT, MOUSE_MIDDLE):
         return
-    pressed_bone = _bone_under(state, x, y) if button == MOUSE_LEFT else None
-    state.drag = Drag(
+    hit = hit_at(state, x, y, bones_only=through_handles) if button == MOUSE_LEFT else None
+    if hit is not None and hit.kind is HitKind.HANDLE and not shift:
+        _begin_handle_drag(state, hit.id, x, y)
+        return
+    pressed_bone = hit.id if hit is not None and hit.kind is HitKind.BONE else None
+    if shift and hit is not None and hit.kind is HitKind.HANDLE:
+        # Shift+click on a ball picks the bone behind it as the start bone.
+        behind = hit_at(state, x, y, bones_only=True)
+        pressed_bone = behind.id if behind is not None else None
+    state.ui.drag = Drag(
         mode=DragMode.PENDING,
         button=button,
         press_px=(x, y),
@@ -87,32 +82,33 @@ def on_mouse_button(
     )
 
 
-def _begin_ball_drag(state: AppState, x_px: float, y_px: float) -> None:
-    target = state.document.target_world.copy()
-    normal = state.camera.forward.copy()
+def _begin_handle_drag(state: AppState, handle: int, x_px: float, y_px: float) -> None:
+    target = np.array(actions.handles(state)[handle].centre_world, dtype=float)
+    normal = state.view.camera.forward.copy()
     grabbed = drag_plane_point(_ray(state, x_px, y_px), target, normal)
     offset = target - grabbed if grabbed is not None else np.zeros(3)
-    state.drag = Drag(
-        mode=DragMode.BALL,
+    state.ui.drag = Drag(
+        mode=DragMode.HANDLE,
         button=MOUSE_LEFT,
+        handle=handle,
         press_px=(x_px, y_px),
         last_px=(x_px, y_px),
         plane_point=target,
         plane_normal=normal,
         grab_offset=offset,
         target_before=target.copy(),
-        values_before=state.document.values.copy(),
+        values_before=state.session.document.values.copy(),
     )
-    state.hover_target = True
+    state.ui.hover = Hit(HitKind.HANDLE, handle)
 
 
 def _release(state: AppState, button: int) -> None:
-    drag = state.drag
+    drag = state.ui.drag
     if drag is None or drag.button != button:
         return
-    state.drag = None
+    state.ui.drag = None
     if drag.mode is DragMode.PENDING and drag.pressed_bone is not None:
-        name = state.document.loaded.skeleton.bones[drag.pressed_bone].name
+        name = state.session.document.loaded.skeleton.bones[drag.pressed_bone].name
         if drag.make_start:
             actions.set_start_bone(state, name)
         else:
@@ -121,12 +117,12 @@ def _release(state: AppState, button: int) -> None:
 
 def on_cursor_pos(state: AppState, x_px: float, y_px: float) -> None:
     """The cursor moved to (x_px, y_px), window pixels from the top-left."""
-    state.cursor_px = (float(x_px), float(y_px))
-    drag = state.drag
+    state.ui.cursor_px = (float(x_px), float(y_px))
+    drag = state.ui.drag
     if drag is None:
         return
-    if drag.mode is DragMode.BALL:
-        _move_ball_under_cursor(state)
+    if drag.mode is DragMode.HANDLE:
+        _move_handle_under_cursor(state)
     elif drag.mode is DragMode.PENDING:
         if drag.moved_past_threshold(x_px, y_px):
             drag.mode = DragMode.PAN if drag.pan else DragMode.ORBIT
@@ -139,81 +135,82 @@ def on_cursor_pos(state: AppState, x_px: float, y_px: float) -> None:
 
 def _camera_motion(state: AppState, drag: Drag, x_px: float, y_px: float) -> None:
     dx, dy = x_px - drag.last_px[0], y_px - drag.last_px[1]
-    state.camera_moved_by_user = True
+    state.view.camera_moved_by_user = True
     if drag.mode is DragMode.PAN:
-        state.camera.pan(dx, dy, state.viewport_px)
+        state.view.camera.pan(dx, dy, state.view.viewport_px)
     else:
-        state.camera.orbit(dx, dy)
+        state.view.camera.orbit(dx, dy)
 
 
-def _move_ball_under_cursor(state: AppState) -> None:
-    drag = state.drag
-    if drag is None or state.cursor_px is None or drag.plane_point is None:
+def _move_handle_under_cursor(state: AppState) -> None:
+    drag = state.ui.drag
+    if drag is None or state.ui.cursor_px is None or drag.plane_point is None:
         return
-    point = drag_plane_point(_ray(state, *state.cursor_px), drag.plane_point, drag.plane_normal)
+    point = drag_plane_point(_ray(state, *state.ui.cursor_px), drag.plane_point, drag.plane_normal)
     if point is not None:
-        actions.set_target(state, point + drag.grab_offset)
+        actions.move_handle(state, drag.handle, point + drag.grab_offset)
 
 
 def on_scroll(state: AppState, wheel_steps: float, ui_wants_mouse: bool) -> None:
     """Mouse wheel: depth of the ball while dragging it, otherwise zoom toward the cursor."""
-    drag = state.drag
-    if drag is not None and drag.mode is DragMode.BALL:
-        eye = state.camera.eye
+    drag = state.ui.drag
+    if drag is not None and drag.mode is DragMode.HANDLE:
+        eye = state.view.camera.eye
         depth = float(np.dot(drag.plane_point - eye, drag.plane_normal))
         depth *= DEPTH_FACTOR_PER_WHEEL_STEP ** float(wheel_steps)
-        drag.plane_point = eye + drag.plane_normal * max(depth, state.camera.near * 2.0)
-        _move_ball_under_cursor(state)
+        drag.plane_point = eye + drag.plane_normal * max(depth, state.view.camera.near * 2.0)
+        _move_handle_under_cursor(state)
         return
     if ui_wants_mouse:
         return
-    state.camera.zoom(wheel_steps, state.cursor_px, state.viewport_px)
-    state.camera_moved_by_user = True
+    state.view.camera.zoom(wheel_steps, state.ui.cursor_px, state.view.viewport_px)
+    state.view.camera_moved_by_user = True
 
 
 def on_cursor_leave(state: AppState) -> None:
     """The cursor left the window: nothing is hovered."""
-    state.cursor_px = None
-    state.hovered_bone = None
-    state.hover_target = False
+    state.ui.cursor_px = None
+    state.ui.hover = None
 
 
-def _hover_key(state: AppState, x_px: float, y_px: float) -> tuple:
+def _hover_key(state: AppState, x_px: float, y_px: float, handles: list[Handle]) -> tuple:
     """Everything the hover pick depends on except the FK result (compared by identity)."""
-    camera = state.camera
+    camera = state.view.camera
     return (
-        x_px, y_px, tuple(state.viewport_px),
+        x_px, y_px, tuple(state.view.viewport_px),
         camera.target.tobytes(), camera.distance, camera.yaw_deg, camera.pitch_deg,
-        camera.fov_deg, state.document.target_world.tobytes(), ball_radius(state),
+        camera.fov_deg,
+        tuple((h.centre_world.tobytes(), h.radius, h.draggable) for h in handles),
         np.asarray(bone_pick_radius(state), dtype=float).tobytes(),
     )
 
 
 def update_hover(state: AppState, ui_wants_mouse: bool, bones_only: bool = False) -> None:
-    """Once per frame: what is under the cursor (the ball wins over bones, unless
+    """Once per frame: what is under the cursor (handles win over bones, unless
     `bones_only`: Alt is held, and an Alt+click would pick the bone under the ball).
 
-    The picks are redone only when the cursor, the camera, the viewport, the ball, the pick
-    sizes or the pose (`state.fk`, a new object whenever the pose changes) differ from the
-    last time; a still mouse over a settled pose costs a key comparison.
+    The picks are redone only when the cursor, the camera, the viewport, the handles, the
+    pick sizes or the pose (`session.fk`, a new object whenever the pose changes) differ
+    from the last time; a still mouse over a settled pose costs a key comparison.
     """
-    if state.dragging_ball:
-        state.hover_target, state.hovered_bone = True, None
+    ui = state.ui
+    if ui.dragging_handle:
+        ui.hover = Hit(HitKind.HANDLE, ui.drag.handle)
         return
-    if state.cursor_px is None or ui_wants_mouse or (
-        state.drag is not None and state.drag.mode is not DragMode.PENDING
+    if ui.cursor_px is None or ui_wants_mouse or (
+        ui.drag is not None and ui.drag.mode is not DragMode.PENDING
     ):
-        state.hover_target, state.hovered_bone = False, None
+        ui.hover = None
         return
-    x, y = state.cursor_px
-    key = (*_hover_key(state, x, y), bones_only)
-    cached = state.hover_cache
-    if cached is not None and cached.fk is state.fk and cached.key == key:
-        state.hover_target, state.hovered_bone = cached.over_ball, cached.bone
+    x, y = ui.cursor_px
+    handles = actions.handles(state)
+    key = (*_hover_key(state, x, y, handles), bones_only)
+    cached = ui.hover_cache
+    if cached is not None and cached.fk is state.session.fk and cached.key == key:
+        ui.hover = cached.hit
         return
-    state.hover_target = not bones_only and _ball_hit(state, x, y)
-    state.hovered_bone = None if state.hover_target else _bone_under(state, x, y)
-    state.hover_cache = HoverCache(key, state.fk, state.hover_target, state.hovered_bone)
+    ui.hover = hit_at(state, x, y, bones_only=bones_only, handles=handles)
+    ui.hover_cache = HoverCache(key, state.session.fk, ui.hover)
 
 
 # ---- keyboard ----------------------------------------------------------------------------
@@ -228,7 +225,7 @@ def on_key(
         cancel_drag(state)
         return
     if key == KEY_Q and mods & MOD_CONTROL:
-        state.quit_requested = True
+        state.ui.quit_requested = True
         return
     if ui_wants_keyboard:
         return
@@ -242,9 +239,9 @@ def on_key(
 
 def cancel_drag(state: AppState) -> None:
     """End any drag; a ball drag puts the ball and the pose back as they were at the press."""
-    drag = state.drag
-    state.drag = None
-    if drag is None or drag.mode is not DragMode.BALL:
+    drag = state.ui.drag
+    state.ui.drag = None
+    if drag is None or drag.mode is not DragMode.HANDLE:
         return
     if drag.values_before is not None:
         actions.set_pose_values(state, drag.values_before)

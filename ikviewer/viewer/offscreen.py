@@ -13,7 +13,7 @@ from ikviewer.errors import ResourceError
 from ikviewer.viewer.camera import OrbitCamera
 from ikviewer.viewer.document import Document
 from ikviewer.viewer.renderer import Renderer
-from ikviewer.viewer.scene import DisplayOptions, SceneArrays, build_scene
+from ikviewer.viewer.scene import DisplayOptions, SceneArrays, build_scene, target_handle
 
 
 def create_standalone_context() -> moderngl.Context:
@@ -150,7 +150,8 @@ def render_document(
     if options is None:
         options = DisplayOptions(background_gradient=True)
     scene = build_scene(
-        document.skeleton, document.fk(), document.chain, document.target_world, target_state,
+        document.skeleton, document.fk(), document.chain,
+        [target_handle(document.skeleton, document.target_world, target_state, options)],
         options=options, floor_y=document.floor_y,
     )
     if camera is None:

@@ -1,11 +1,61 @@
-"""Mouse picking (pure numpy): ray vs the target ball, ray vs bone capsules, the drag plane."""
+"""Mouse picking (pure numpy): ray vs handles and bone capsules -> `Hit(kind, id)`, ray vs
+spheres and segments, the drag plane."""
 
 from __future__ import annotations
+
+from collections.abc import Sequence
+from enum import Enum
+from typing import NamedTuple
 
 import numpy as np
 
 from ikviewer.kinematics.fk import FKResult
 from ikviewer.viewer.camera import Ray
+from ikviewer.viewer.handles import Handle
+
+HANDLE_PICK_SLACK = 1.25  # a handle is a little easier to grab than it looks
+
+
+class HitKind(str, Enum):
+    """What the cursor is over."""
+
+    HANDLE = "handle"
+    BONE = "bone"
+
+
+class Hit(NamedTuple):
+    """What a pick found: a handle (id = index in the handle list) or a bone (id = bone index)."""
+
+    kind: HitKind
+    id: int
+
+
+def pick(
+    ray: Ray,
+    handles: Sequence[Handle],
+    fk: FKResult | None,
+    bone_radius: float | np.ndarray,
+    bones_only: bool = False,
+) -> Hit | None:
+    """What the ray hits: the nearest draggable handle, else the nearest bone, else None.
+
+    Handles win over bones (a ball sits on the bone it moves); `bones_only` looks through
+    the handles (Alt+click picks the bone under a ball).
+    """
+    if not bones_only:
+        best: tuple[float, int] | None = None
+        for index, handle in enumerate(handles):
+            if not handle.draggable:
+                continue
+            t = ray_sphere_hit(ray, handle.centre_world, handle.radius * HANDLE_PICK_SLACK)
+            if t is not None and (best is None or t < best[0]):
+                best = (t, index)
+        if best is not None:
+            return Hit(HitKind.HANDLE, best[1])
+    if fk is None:
+        return None
+    bone = pick_bone(ray, fk, bone_radius)
+    return None if bone is None else Hit(HitKind.BONE, bone)
 
 
 def ray_sphere_hit(ray: Ray, centre: np.ndarray, radius: float) -> float | None:

@@ -10,6 +10,7 @@ the skeleton (file units vary: CMU ~30 units tall, BVH often ~170 cm). Colours a
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import NamedTuple
 
@@ -17,6 +18,8 @@ import numpy as np
 
 from ikviewer.kinematics.fk import FKResult, forward_kinematics
 from ikviewer.model.skeleton import Skeleton
+from ikviewer.viewer.handles import Handle, HandleKind
+from ikviewer.viewer.picking import Hit, HitKind
 
 TARGET_STATES = ("converged", "moving", "unreachable", "paused")
 GRID_HALF_EXTENT = 1.6  # grid half-width as a multiple of the skeleton size
@@ -102,7 +105,7 @@ class SceneArrays:
         joint_radius: (m,) radii.
         joint_colour: (m, 4) RGBA.
         marker_centre: (k, 3) the chain's anchor (start pivot) and end effector, if there is a
-            chain, then the target ball (always last).
+            chain, then every handle in order (the last `handle_count` rows).
         marker_radius: (k,) radii.
         marker_colour: (k, 4) RGBA.
         line_vertices: (2k, 7) xyz + RGBA, pairs of line ends (effector -> target).
@@ -114,8 +117,8 @@ class SceneArrays:
         size: the skeleton's size used for every proportion (file units).
         pick_radius: (n_bones,) capsule radius per skeleton bone for `pick_bone`.
         effector_world: (3,) the end effector (tip of the chain's end bone), or NaN.
-        target_world: (3,) the target ball's centre.
-        target_radius: the target ball's radius (for hit tests).
+        target_world: (3,) the first handle's centre (NaN without handles).
+        target_radius: the first handle's radius.
         framing_points: (p, 3) points the camera should fit (bones and target).
         background_top: (3,) RGB of the top of the background gradient.
         background_bottom: (3,) RGB of its bottom.
@@ -123,6 +126,7 @@ class SceneArrays:
         background_gradient: draw the gradient (else clear to `background_flat`).
         show_axes_gizmo: draw the corner axes gizmo.
         show_shadows: draw the shadows on the floor.
+        handle_count: how many handles the markers end with.
     """
 
     bone_index: np.ndarray
@@ -155,6 +159,7 @@ class SceneArrays:
     show_shadows: bool = True
     background_flat: np.ndarray = field(default_factory=lambda: np.array([0.14, 0.15, 0.18]))
     background_gradient: bool = False
+    handle_count: int = 0
 
 
 def skeleton_size(skeleton: Skeleton) -> float:
@@ -307,14 +312,29 @@ def _joint_spheres(
     return centres[keep], radii[keep], colours[keep]
 
 
+def target_handle(
+    skeleton: Skeleton, target_world: np.ndarray, state: str = "moving",
+    options: DisplayOptions | None = None, goal: int = -1,
+) -> Handle:
+    """A target ball at `target_world` with the drawn size `options` give for `skeleton`."""
+    options = options or DisplayOptions()
+    return Handle(HandleKind.BALL, np.asarray(target_world, dtype=float).reshape(3),
+                  options.target_radius * skeleton_size(skeleton), _check_state(state), goal)
+
+
+def _check_state(state: object) -> str:
+    name = str(getattr(state, "value", state))
+    if name not in TARGET_STATES:
+        raise ValueError(f"target state must be one of {TARGET_STATES}, got {state!r}")
+    return name
+
+
 def build_scene(
     skeleton: Skeleton,
     fk: FKResult,
     chain: object | None,
-    target_world: np.ndarray,
-    target_state: str,
-    hovered_bone: int | None = None,
-    hover_target: bool = False,
+    handles: Sequence[Handle],
+    hovered: Hit | None = None,
     options: DisplayOptions | None = None,
     floor_y: float | None = None,
 ) -> SceneArrays:
@@ -324,21 +344,20 @@ def build_scene(
         skeleton: the skeleton drawn.
         fk: forward kinematics of the pose drawn.
         chain: the IK chain (`ikviewer.ik.Chain`: ``bone_indices``, ``start``, ``end``), or None.
-        target_world: (3,) target ball centre, file units.
-        target_state: "converged", "moving", "unreachable" or "paused" (an `IKState` works).
-        hovered_bone: skeleton index of the bone under the mouse, or None.
-        hover_target: the mouse is over the target ball.
+        handles: the handles to draw (target balls, pins), any number; the first is "the
+            target" the line from the effector goes to.
+        hovered: what the mouse is over (a bone or a handle, lightened), or None.
         options: colours, sizes and switches (defaults when None).
         floor_y: height of the ground (grid and shadows), file units; None: the lowest
             point of this pose.
 
     Raises:
-        ValueError: unknown `target_state`.
+        ValueError: a handle with an unknown colour state.
     """
     options = options or DisplayOptions()
-    state = str(getattr(target_state, "value", target_state))
-    if state not in TARGET_STATES:
-        raise ValueError(f"target state must be one of {TARGET_STATES}, got {target_state!r}")
+    hovered_bone = hovered.id if hovered is not None and hovered.kind is HitKind.BONE else None
+    hovered_handle = (hovered.id if hovered is not None and hovered.kind is HitKind.HANDLE
+                      else None)
     size = skeleton_size(skeleton)
     tables = _tables(skeleton)
     starts = np.asarray(fk.start_world, dtype=float)
@@ -356,13 +375,19 @@ def build_scene(
     else:
         joints = (np.zeros((0, 3)), np.zeros(0), np.zeros((0, 4)))
 
-    # Markers: the chain's anchor and effector, then the target ball (always last).
-    target = np.asarray(target_world, dtype=float).reshape(3)
-    target_colour = _rgba(options.target_colours[state])
-    if hover_target:
-        target_colour = _lighten(target_colour, options.hover_lighten)
-    target_radius = options.target_radius * size
-    marker_centre, marker_radius, marker_colour = [target], [target_radius], [target_colour]
+    # Markers: the chain's anchor and effector, then every handle (in the list's order).
+    marker_centre: list[np.ndarray] = []
+    marker_radius: list[float] = []
+    marker_colour: list[np.ndarray] = []
+    for index, handle in enumerate(handles):
+        colour = _rgba(options.target_colours[_check_state(handle.state)])
+        if index == hovered_handle:
+            colour = _lighten(colour, options.hover_lighten)
+        marker_centre.append(np.asarray(handle.centre_world, dtype=float).reshape(3))
+        marker_radius.append(float(handle.radius))
+        marker_colour.append(colour)
+    target = marker_centre[0] if handles else np.full(3, np.nan)
+    target_radius = marker_radius[0] if handles else options.target_radius * size
     effector = np.full(3, np.nan)
     line_vertices = np.zeros((0, 7))
     if chain is not None and len(getattr(chain, "bone_indices", ())):
@@ -372,10 +397,9 @@ def build_scene(
         marker_centre[:0] = [starts[int(chain.start)], effector]
         marker_radius[:0] = [anchor_radius, options.effector_radius * size]
         marker_colour[:0] = [_rgba(options.anchor_colour), _rgba(options.effector_colour)]
-        if options.show_target_line:
-            line_colour = np.array([*target_colour[:3], 0.9])
+        if options.show_target_line and handles:
+            line_colour = np.array([*marker_colour[2][:3], 0.9])
             line_vertices = np.array([[*effector, *line_colour], [*target, *line_colour]])
-
     points = np.r_[starts, ends]
     finite = points[np.all(np.isfinite(points), axis=1)]
     if floor_y is None:
@@ -398,9 +422,9 @@ def build_scene(
         joint_centre=joints[0],
         joint_radius=joints[1],
         joint_colour=joints[2],
-        marker_centre=np.array(marker_centre),
-        marker_radius=np.array(marker_radius),
-        marker_colour=np.array(marker_colour),
+        marker_centre=np.array(marker_centre).reshape(-1, 3),
+        marker_radius=np.array(marker_radius, dtype=float),
+        marker_colour=np.array(marker_colour).reshape(-1, 4),
         line_vertices=line_vertices,
         grid_vertices=grid_vertices,
         grid_centre=grid_centre,
@@ -412,7 +436,8 @@ def build_scene(
         effector_world=effector,
         target_world=target,
         target_radius=target_radius,
-        framing_points=np.r_[finite, target[None]],
+        framing_points=np.vstack([finite, *(np.reshape(h.centre_world, (1, 3)) for h in handles)]),
+        handle_count=len(handles),
         background_top=np.array(options.background_top, dtype=float),
         background_bottom=np.array(options.background_bottom, dtype=float),
         show_axes_gizmo=options.show_axes,

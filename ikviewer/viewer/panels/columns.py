@@ -1,0 +1,45 @@
+"""The two side columns: the IK panel on the left, status and files on the right."""
+
+from __future__ import annotations
+
+from ikviewer.viewer.panels.chain import draw_chain_section
+from ikviewer.viewer.panels.file import draw_file_section
+from ikviewer.viewer.panels.help import draw_help_section
+from ikviewer.viewer.panels.solver import draw_solver_section
+from ikviewer.viewer.panels.status import draw_plot_section, draw_status_section
+from ikviewer.viewer.panels.target import draw_target_section
+from ikviewer.viewer.panels.view import draw_view_section
+from ikviewer.viewer.panels.widgets import (
+    end_side_window,
+    section,
+    side_window,
+)
+from ikviewer.viewer.state import AppState
+
+
+def draw_ik_panel(state: AppState) -> None:
+    """Left column: the chain, the solver settings, the target and play/pause/reset."""
+    expanded = side_window("Inverse kinematics", True, state)
+    if expanded:
+        if section("Chain", "The bones the IK moves, from the start bone to the end bone."):
+            draw_chain_section(state)
+        if section("Solver", "How the IK computes each step, and when it stops."):
+            draw_solver_section(state)
+        if section("Target", "Where the ball is; pause, reset."):
+            draw_target_section(state)
+        if section("Mouse and keys", "How to drive the viewer.", default_open=False):
+            draw_help_section(state)
+    end_side_window(expanded)
+
+
+def draw_info_panel(state: AppState) -> None:
+    """Right column: status and plot, file, view."""
+    expanded = side_window("Status and files", False, state)
+    if expanded:
+        draw_status_section(state)
+        draw_plot_section(state)
+        if section("File", "Open a skeleton or a motion, pick a frame, save the pose."):
+            draw_file_section(state)
+        if section("View", "Camera and what is drawn."):
+            draw_view_section(state)
+    end_side_window(expanded)

@@ -1,0 +1,107 @@
+"""The File section: open, motion frame, save."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from imgui_bundle import imgui
+
+from ikviewer.viewer import actions
+from ikviewer.viewer.document import length_unit_label
+from ikviewer.viewer.filebrowser import start_browser
+from ikviewer.viewer.panels.widgets import (
+    GREY,
+    tip,
+)
+from ikviewer.viewer.requests import post
+from ikviewer.viewer.state import AppState
+
+
+def draw_file_section(state: AppState) -> None:
+    """Open ASF/AMC/BVH, pick the motion frame, save the edited pose."""
+    loaded = state.session.document.loaded
+    skeleton = loaded.skeleton
+    imgui.text_wrapped(f"Skeleton: {Path(loaded.path).name} ({skeleton.n_bones} bones)")
+    tip(str(loaded.path))
+    imgui.text_disabled(f"Lengths in {length_unit_label(skeleton)}")
+    tip("Every distance, target and epsilon is in the file's own length unit; metres are "
+         "shown where the file says how long a unit is (ASF :units length).")
+    motion = loaded.motion
+    if loaded.motion_path is not None:
+        count = f"{motion.n_frames} frame" + ("" if motion.n_frames == 1 else "s")
+        imgui.text_wrapped(f"Motion: {Path(loaded.motion_path).name} ({count})")
+        tip(str(loaded.motion_path))
+    elif motion is not None and motion.n_frames:
+        imgui.text_wrapped(f"Motion: {motion.n_frames} frames in the BVH")
+    width = (imgui.get_content_region_avail().x - imgui.get_style().item_spacing.x) / 2.0
+    if imgui.button("Open skeleton...", imgui.ImVec2(width, 0)):
+        state.ui.file_ui.browser = start_browser("open", "Open a skeleton", (".asf", ".bvh"),
+                                              loaded.path)
+    tip("Open an ASF or BVH file (or drop one on the window).")
+    imgui.same_line()
+    imgui.begin_disabled(skeleton.source_format != "asf")
+    if imgui.button("Open motion...", imgui.ImVec2(width, 0)):
+        state.ui.file_ui.browser = start_browser("motion", "Open an AMC motion", (".amc",),
+                                              loaded.motion_path or loaded.path)
+    imgui.end_disabled()
+    tip("Apply an AMC motion to the open ASF skeleton (or drop an .amc on the window).",)
+
+    numbers = actions.motion_frame_numbers(state)
+    if numbers.size > 1:
+        index = int(np.searchsorted(numbers, state.session.document.frame)) if (
+            state.session.document.frame is not None) else 0
+        index = int(np.clip(index, 0, numbers.size - 1))
+        changed, index = imgui.slider_int("Frame", index, 0, int(numbers.size) - 1,
+                                          f"frame {int(numbers[index])}")
+        tip("The motion frame whose pose you edit (the pose resets to that frame and the "
+             "ball goes to its end effector). Ctrl+click to type a frame index.")
+        if changed:
+            row = int(np.clip(index, 0, numbers.size - 1))
+            post(state, actions.set_motion_frame, int(numbers[row]))
+
+    imgui.separator()
+    kind = "BVH" if skeleton.source_format == "bvh" else "AMC"
+    imgui.set_next_item_width(-imgui.get_frame_height() - imgui.get_style().item_spacing.x - 8)
+    changed, state.ui.file_ui.save_path = imgui.input_text(
+        "##savepath", state.ui.file_ui.save_path, imgui.InputTextFlags_.elide_left
+    )
+    if changed:
+        state.ui.file_ui.confirm_overwrite = False
+    tip(f"Where to save the edited pose ({kind}). The opened files are never overwritten.")
+    imgui.same_line()
+    if imgui.button("...##browse_save"):
+        state.ui.file_ui.browser = start_browser(
+            "save", f"Save the pose as {kind}", (f".{kind.lower()}",), state.ui.file_ui.save_path,
+            save=True,
+        )
+    tip("Choose where to save.")
+    if imgui.button(f"Save pose as {kind}", imgui.ImVec2(-1, 0)):
+        post(state, actions.save_pose, state.ui.file_ui.save_path)
+    tip(f"Write the edited pose as a one-frame {kind} file (asks before replacing a file).")
+    _draw_overwrite_popup(state)
+    if state.ui.info_message:
+        imgui.text_colored(GREY, state.ui.info_message)
+    imgui.push_style_color(imgui.Col_.text, imgui.get_style().color_(imgui.Col_.text_disabled))
+    imgui.text_wrapped("Drop .asf, .amc or .bvh files on the window to open them.")
+    imgui.pop_style_color()
+
+
+def _draw_overwrite_popup(state: AppState) -> None:
+    if state.ui.file_ui.confirm_overwrite and not imgui.is_popup_open("Replace file?"):
+        imgui.open_popup("Replace file?")
+    opened, _ = imgui.begin_popup_modal("Replace file?", None,
+                                        imgui.WindowFlags_.always_auto_resize)
+    if not opened:
+        return
+    imgui.text(f"{state.ui.file_ui.save_path}\nalready exists. Replace it?")
+    if imgui.button("Replace", imgui.ImVec2(120, 0)):
+        post(state, actions.save_pose, state.ui.file_ui.save_path, overwrite=True)
+        imgui.close_current_popup()
+    tip("Overwrite the existing file.")
+    imgui.same_line()
+    if imgui.button("Cancel", imgui.ImVec2(120, 0)) or imgui.is_key_pressed(imgui.Key.escape):
+        state.ui.file_ui.confirm_overwrite = False
+        imgui.close_current_popup()
+    tip("Keep the existing file.")
+    imgui.end_popup()

@@ -1,0 +1,73 @@
+"""The status rows and the live distance plot."""
+
+from __future__ import annotations
+
+import numpy as np
+from imgui_bundle import imgui, implot
+
+from ikviewer.viewer.panels.widgets import (
+    colour,
+    format_length,
+    tip,
+)
+from ikviewer.viewer.state import HISTORY_SECONDS, AppState
+
+
+def draw_status_section(state: AppState) -> None:
+    """IK state, distance with units, iterations, IK time, frames per second."""
+    status = state.session.status
+    skeleton = state.session.document.loaded.skeleton
+    shown = state.session.target_state
+    imgui.text("State")
+    imgui.same_line(90)
+    imgui.text_colored(colour(state.view.display.target_colours[shown]), shown)
+    tip("converged: within epsilon; moving: iterating; unreachable: the solver stopped "
+         "making progress; paused: Space to resume.")
+    rows = (
+        ("Distance", format_length(status.distance, skeleton),
+         "Distance from the end effector to the target."),
+        ("Iterations", f"{status.iterations_total}  ({status.frame_iterations} this frame)",
+         "IK iterations since the target, chain or settings last changed."),
+        ("IK time", f"{status.frame_ms:.2f} ms/frame" + ("  (settled)" if status.settled else ""),
+         "Time spent in the IK this frame; a settled solver (converged or unreachable) "
+         "rests until the target, the chain or a setting changes."),
+        ("Frame rate", f"{state.view.fps:.0f} fps",
+         "Frames drawn per second over the last second."),
+    )
+    for label, value, row_tip in rows:
+        imgui.text(label)
+        imgui.same_line(90)
+        imgui.text(value)
+        tip(row_tip)
+
+
+def plot_y_limits(distances: np.ndarray, epsilon: float) -> tuple[float, float]:
+    """Log-scale y range of the distance plot: the data and epsilon, with some margin."""
+    finite = distances[np.isfinite(distances) & (distances > 0)]
+    low = min(float(finite.min()) if finite.size else epsilon, epsilon)
+    high = max(float(finite.max()) if finite.size else epsilon * 10.0, epsilon * 10.0)
+    return low / 3.0, high * 3.0
+
+
+def draw_plot_section(state: AppState) -> None:
+    """A live plot of the distance to the target (log scale) over the last seconds."""
+    times, distances = state.session.history.recent(state.view.time_s, HISTORY_SECONDS)
+    epsilon = float(state.session.params.epsilon)
+    low, high = plot_y_limits(distances, epsilon)
+    flags = implot.Flags_.no_inputs | implot.Flags_.no_menus | implot.Flags_.no_mouse_text
+    if implot.begin_plot("##distance", imgui.ImVec2(-1, 160), flags):
+        implot.setup_axes("seconds", "", implot.AxisFlags_.no_menus, implot.AxisFlags_.no_menus)
+        implot.setup_axis_scale(implot.ImAxis_.y1, implot.Scale_.log10)
+        implot.setup_axis_format(implot.ImAxis_.y1, "%.0e")
+        implot.setup_axis_limits(implot.ImAxis_.x1, -HISTORY_SECONDS, 0.0, implot.Cond_.always)
+        implot.setup_axis_limits(implot.ImAxis_.y1, low, high, implot.Cond_.always)
+        implot.setup_legend(implot.Location_.north,
+                            implot.LegendFlags_.horizontal | implot.LegendFlags_.outside)
+        if len(times):
+            implot.plot_line("distance", times, np.maximum(distances, low))
+        spec = implot.Spec()
+        spec.flags = implot.InfLinesFlags_.horizontal
+        implot.plot_inf_lines("epsilon", np.array([epsilon]), spec)
+        implot.end_plot()
+    tip("Distance from the end effector to the target over the last seconds (file units, "
+         "log scale); the horizontal line is epsilon.")

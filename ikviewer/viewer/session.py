@@ -1,0 +1,108 @@
+"""`EditSession`: what is being edited and the IK working on it (the document, the solver
+settings, the solver and its outcome). No GL, no ImGui: the window and the tests share it."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from ikviewer.ik import IKSolver, SolverParams
+    from ikviewer.kinematics.fk import FKResult
+    from ikviewer.viewer.document import Document
+
+DEFAULT_ITERATIONS_PER_FRAME = 10
+
+
+class DistanceHistory:
+    """Distance to the target over time, for the live plot (a fixed-size ring buffer)."""
+
+    def __init__(self, capacity: int = 4096) -> None:
+        self._times = np.zeros(capacity)
+        self._distances = np.zeros(capacity)
+        self._count = 0
+        self._next = 0
+
+    def __len__(self) -> int:
+        return self._count
+
+    def clear(self) -> None:
+        """Forget everything."""
+        self._count = 0
+        self._next = 0
+
+    def append(self, time_s: float, distance: float) -> None:
+        """Add one sample (seconds since start, file units)."""
+        self._times[self._next] = time_s
+        self._distances[self._next] = distance
+        self._next = (self._next + 1) % self._times.size
+        self._count = min(self._count + 1, self._times.size)
+
+    def recent(self, now_s: float, seconds: float) -> tuple[np.ndarray, np.ndarray]:
+        """Samples of the last `seconds`, oldest first.
+
+        Returns:
+            (times relative to `now_s` (<= 0), distances), both (k,) float64.
+        """
+        if self._count == 0:
+            return np.zeros(0), np.zeros(0)
+        order = (np.arange(self._count) + self._next - self._count) % self._times.size
+        times = self._times[order]
+        keep = times >= now_s - seconds
+        return times[keep] - now_s, self._distances[order][keep].copy()
+
+
+@dataclass
+class IKStatus:
+    """The IK's outcome, updated every frame.
+
+    Attributes:
+        state: "converged" | "moving" | "unreachable" | "paused".
+        distance: |end - target| in file units.
+        end_world: (3,) the end effector, world, file units.
+        iterations_total: iterations since the last reset of the chain or target.
+        frame_iterations: iterations this frame.
+        frame_ms: IK time this frame, milliseconds.
+        settled: the solver reached a verdict (converged or unreachable) for this target;
+            no more iterations until something changes.
+    """
+
+    state: str = "moving"
+    distance: float = float("nan")
+    end_world: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    iterations_total: int = 0
+    frame_iterations: int = 0
+    frame_ms: float = 0.0
+    settled: bool = False
+
+
+@dataclass
+class EditSession:
+    """The editing session: the document, the IK settings, the solver and its outcome.
+
+    Attributes:
+        document: the skeleton, pose, chain and target being edited.
+        params: the IK solver settings.
+        solver: the IK solver for `document.chain` and `params`.
+        iterations_per_frame: IK iterations run each frame while not paused.
+        paused: the IK is paused.
+        status: the IK's outcome.
+        fk: forward kinematics of the current pose (refreshed after each IK step).
+        history: distance over time for the plot.
+    """
+
+    document: Document
+    params: SolverParams
+    solver: IKSolver
+    iterations_per_frame: int = DEFAULT_ITERATIONS_PER_FRAME
+    paused: bool = False
+    status: IKStatus = field(default_factory=IKStatus)
+    fk: FKResult | None = None
+    history: DistanceHistory = field(default_factory=DistanceHistory)
+
+    @property
+    def target_state(self) -> str:
+        """The ball's colour state: the IK state ("paused" while paused)."""
+        return "paused" if self.paused else self.status.state

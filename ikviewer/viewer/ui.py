@@ -1,0 +1,159 @@
+"""`UiState`: the interface's own state (the drag in progress, what is hovered, messages,
+the widgets' typed text, panel folding) and the requests the panels post for the loop."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from enum import Enum
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from ikviewer.viewer.picking import Hit, HitKind
+
+if TYPE_CHECKING:
+    from ikviewer.kinematics.fk import FKResult
+    from ikviewer.viewer.filebrowser import Browser
+
+CLICK_THRESHOLD_PX = 4.0
+
+
+class DragMode(str, Enum):
+    """What a held mouse button is doing."""
+
+    PENDING = "pending"  # pressed, not yet moved past the click threshold
+    HANDLE = "handle"  # moving a handle (a target ball) in its camera-facing plane
+    ORBIT = "orbit"
+    PAN = "pan"
+
+
+@dataclass
+class Drag:
+    """A mouse drag in progress (window pixels from the top-left, like glfw's cursor).
+
+    Attributes:
+        mode: what the drag does.
+        button: glfw mouse button that started it.
+        press_px: where the button went down.
+        last_px: the cursor at the previous event.
+        pan: True when the pending drag should pan once it moves (middle or shift).
+        pressed_bone: the bone under the cursor at the press (a click selects it), or None.
+        make_start: the click sets the start bone instead of the end bone (shift/ctrl).
+        handle: index of the dragged handle (mode HANDLE), else -1.
+        plane_point: (3,) a point of the handle's drag plane (the handle at the press), world.
+        plane_normal: (3,) the plane's normal (towards the camera), world.
+        grab_offset: (3,) handle centre minus the grabbed point, so the handle does not jump.
+        target_before: (3,) the target at the press (Esc puts it back).
+        values_before: the pose at the press (Esc puts it back).
+    """
+
+    mode: DragMode
+    button: int
+    press_px: tuple[float, float]
+    last_px: tuple[float, float]
+    pan: bool = False
+    pressed_bone: int | None = None
+    make_start: bool = False
+    handle: int = -1
+    plane_point: np.ndarray | None = None
+    plane_normal: np.ndarray | None = None
+    grab_offset: np.ndarray | None = None
+    target_before: np.ndarray | None = None
+    values_before: np.ndarray | None = None
+
+    def moved_past_threshold(self, x_px: float, y_px: float) -> bool:
+        """True once the cursor is more than `CLICK_THRESHOLD_PX` from the press."""
+        return float(np.hypot(x_px - self.press_px[0], y_px - self.press_px[1])) > (
+            CLICK_THRESHOLD_PX
+        )
+
+
+@dataclass
+class FileUi:
+    """The File panel's widgets' own state (typed paths, the file chooser, confirmations).
+
+    Attributes:
+        save_path: the path typed in the Save box (default: <stem>_edited.amc beside the file).
+        confirm_overwrite: a save waiting for "overwrite?" confirmation.
+        browser: the file chooser in progress (native dialog or built-in browser), if any.
+        last_folder: the folder a file was last chosen in (the chooser opens there).
+    """
+
+    save_path: str = ""
+    confirm_overwrite: bool = False
+    browser: Browser | None = None
+    last_folder: str = ""
+
+
+@dataclass(frozen=True)
+class HoverCache:
+    """The last hover pick and what it was computed from.
+
+    Attributes:
+        key: cursor, viewport, camera, handles and pick sizes (plain values and bytes).
+        fk: the forward kinematics the bones were picked on (compared by identity).
+        hit: what was under the cursor, if anything.
+    """
+
+    key: tuple
+    fk: FKResult | None
+    hit: Hit | None
+
+
+Request = Callable[..., Any]
+
+
+@dataclass
+class UiState:
+    """The interface's state.
+
+    Attributes:
+        drag: the mouse drag in progress, if any.
+        cursor_px: the last cursor position, window pixels (None when outside).
+        hover: what is under the cursor (a handle or a bone), if anything.
+        hover_cache: the last hover pick and what it depended on (`input.update_hover`).
+        error_message: the last error to show in the UI ('' = none), e.g. "path:line: msg".
+        info_message: the last informative message ('' = none), e.g. "saved x.amc".
+        file_ui: the File panel's own widget state.
+        start_filter: text typed in the start-bone picker's filter box.
+        end_filter: text typed in the end-bone picker's filter box.
+        picker_scrolled: label of the open bone picker already scrolled to its current bone.
+        left_panel_collapsed: the left (IK) panel is collapsed to its title bar.
+        right_panel_collapsed: the right (status/file) panel is collapsed.
+        quit_requested: the loop ends after this frame (Ctrl+Q).
+        requests: changes the panels asked for this frame, as (action, args, kwargs); the
+            loop applies them after the panels are drawn (`requests.apply_requests`).
+    """
+
+    drag: Drag | None = None
+    cursor_px: tuple[float, float] | None = None
+    hover: Hit | None = None
+    hover_cache: HoverCache | None = None
+    error_message: str = ""
+    info_message: str = ""
+    file_ui: FileUi = field(default_factory=FileUi)
+    start_filter: str = ""
+    end_filter: str = ""
+    picker_scrolled: str = ""
+    left_panel_collapsed: bool = False
+    right_panel_collapsed: bool = False
+    quit_requested: bool = False
+    requests: list[tuple[Request, tuple, dict]] = field(default_factory=list)
+
+    @property
+    def hovered_bone(self) -> int | None:
+        """The bone under the cursor, if that is what is hovered."""
+        hover = self.hover
+        return hover.id if hover is not None and hover.kind is HitKind.BONE else None
+
+    @property
+    def hovered_handle(self) -> int | None:
+        """The index of the handle under the cursor, if that is what is hovered."""
+        hover = self.hover
+        return hover.id if hover is not None and hover.kind is HitKind.HANDLE else None
+
+    @property
+    def dragging_handle(self) -> bool:
+        """True while a handle (the target ball) is being dragged."""
+        return self.drag is not None and self.drag.mode is DragMode.HANDLE

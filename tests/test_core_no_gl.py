@@ -18,7 +18,7 @@ BLOCKED = ("moderngl", "glfw", "imgui_bundle", "imgui", "OpenGL")
 
 # The numpy-only layers (STYLE.md) and the command-line entry points, which import the
 # viewer lazily so that `ikviewer fk` / `ikviewer solve` run on a machine without GL.
-CORE_PACKAGES = ("model", "formats", "kinematics", "ik", "commands")
+CORE_PACKAGES = ("model", "formats", "kinematics", "ik", "edit", "commands")
 CORE_MODULES = ("ikviewer", "ikviewer.errors", "ikviewer.fileio", "ikviewer.resources",
                 "ikviewer.cli")  # fmt: skip
 

@@ -155,15 +155,55 @@ def read_amc(path: str | Path, skeleton: Skeleton) -> Motion:
     return parse_amc(read_text(path), skeleton, path)
 
 
-def format_amc(motion: Motion) -> str:
-    """AMC text of `motion`: ``:FULLY-SPECIFIED``, the skeleton's angle unit, bones in tree order.
+def amc_header(text: str) -> tuple[str, ...]:
+    """The lines of AMC `text` before its first frame number (comments and ``:`` keywords).
+
+    Line ends are dropped; blank lines are kept. A text without frames gives all its lines.
+    """
+    header: list[str] = []
+    for raw in split_lines(text):
+        toks = tokens(raw)
+        if len(toks) == 1 and parse_int(toks[0]) is not None:
+            break
+        header.append(raw)
+    while header and not header[-1].strip():
+        header.pop()
+    return tuple(header)
+
+
+def _header_angle_unit(header: tuple[str, ...]) -> str | None:
+    """"deg" or "rad" when a header line says so (``:DEGREES``/``:RADIANS``), else None."""
+    unit = None
+    for raw in header:
+        toks = tokens(raw)
+        if toks and toks[0][0] == ":":
+            keyword = toks[0][1:].upper()
+            if keyword in ("DEGREES", "DEGREE", "DEG"):
+                unit = "deg"
+            elif keyword in ("RADIANS", "RADIAN", "RAD"):
+                unit = "rad"
+    return unit
+
+
+def format_amc(motion: Motion, header: tuple[str, ...] | None = None) -> str:
+    """AMC text of `motion`: a header, then every frame with its number, bones in tree order.
+
+    Args:
+        motion: the frames (radians) and their numbers.
+        header: the lines to write before the first frame, e.g. an opened file's `amc_header`
+            (its ``:DEGREES``/``:RADIANS`` decides the angle unit); None writes
+            ``:FULLY-SPECIFIED`` and the skeleton's angle unit.
 
     Values are written with 15 significant digits, so a read-back differs by < 1e-12 relative.
     """
     skeleton = motion.skeleton
-    unit = "rad" if skeleton.units.angle == "rad" else "deg"
-    out = ["# AMC written by ikviewer", ":FULLY-SPECIFIED", ":RADIANS" if unit == "rad"
-           else ":DEGREES"]
+    if header is None:
+        unit = "rad" if skeleton.units.angle == "rad" else "deg"
+        out = ["# AMC written by ikviewer", ":FULLY-SPECIFIED", ":RADIANS" if unit == "rad"
+               else ":DEGREES"]
+    else:
+        unit = _header_angle_unit(header) or ("rad" if skeleton.units.angle == "rad" else "deg")
+        out = list(header)
     values = np.array(motion.frames, dtype=float)
     if unit == "deg" and skeleton.n_dofs:
         values[:, skeleton.rotation_mask()] *= 180.0 / math.pi
@@ -175,6 +215,14 @@ def format_amc(motion: Motion) -> str:
     return "\n".join(out) + "\n"
 
 
-def write_amc(path: str | Path, motion: Motion, protect: tuple[str | Path, ...] = ()) -> None:
-    """Write `motion` as an AMC file atomically, refusing to overwrite any `protect` path."""
-    atomic_write_text(path, format_amc(motion), protect)
+def write_amc(
+    path: str | Path,
+    motion: Motion,
+    protect: tuple[str | Path, ...] = (),
+    header: tuple[str, ...] | None = None,
+) -> None:
+    """Write `motion` as an AMC file atomically, refusing to overwrite any `protect` path.
+
+    `header`: the lines before the first frame (see `format_amc`).
+    """
+    atomic_write_text(path, format_amc(motion, header), protect)

@@ -1,0 +1,352 @@
+"""An edit as frozen data: keys (goals at a frame, blended over a window) and plants.
+
+The edited clip is derived from the original clip and an `Edit` (`ikviewer.edit.derive`),
+so the same edit always gives the same clip and changing a key is replacing it.
+
+EDITS.json (the ``ikviewer edit --edits`` file; both lists optional)::
+
+    {"keys": [{"frame": 200, "before": 30, "after": 30,
+               "goals": [{"bone": "rhand", "position": [x, y, z]},
+                         {"bone": "lfoot", "pin": "pose"}],
+               "posture": {"weight": 0.1, "reference": "start"},   # optional
+               "fixed": ["head"], "root": "auto"}],                # optional
+     "plants": [{"bone": "lfoot", "frames": [120, 180], "blend": 10}]}
+
+A key's goals are the goal objects of ``solve --goals``: ``position`` [x, y, z] (the bone's
+tip, world, file units), ``orientation`` (row-major 3x3 world rotation G), both at once, or
+``pin`` ("position" | "pose": hold the bone where the original clip has it in each frame),
+each with an optional ``weight`` (> 0, default 1). Frames are the file's frame numbers;
+``before``/``after``/``blend`` count frames. `edit_from_json` checks shapes and numbers;
+`ikviewer.edit.resolve.resolve` then checks the edit against a clip (bones, frames,
+contradictions). Every message names the key or plant index and the field.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, replace
+from typing import Any
+
+from ikviewer.errors import UsageError
+
+MAX_COORDINATE = 1e12  # as `solve`: beyond this, file numbers are taken for a mistake
+PIN_MODES = ("position", "pose")
+ROOT_MODES = ("auto", "free", "fixed")
+POSTURE_REFERENCES = ("rest", "start")
+DEFAULT_BLEND = 10
+
+Vec3 = tuple[float, float, float]
+Mat3 = tuple[Vec3, Vec3, Vec3]
+
+
+@dataclass(frozen=True)
+class KeyGoal:
+    """One goal of a key.
+
+    Attributes:
+        bone: bone name.
+        position: target of the bone's tip (world, file units), or None.
+        orientation: target world rotation G of the bone, row-major, or None.
+        pin: "position" or "pose" to hold the bone where the original clip has it, or None.
+        weight: > 0.
+    """
+
+    bone: str
+    position: Vec3 | None = None
+    orientation: Mat3 | None = None
+    pin: str | None = None
+    weight: float = 1.0
+
+    @property
+    def kind(self) -> str:
+        """"position" | "orientation" | "pose" | "pin" (as the goals solver reports it)."""
+        if self.pin is not None:
+            return "pin"
+        if self.position is not None and self.orientation is not None:
+            return "pose"
+        return "position" if self.position is not None else "orientation"
+
+
+@dataclass(frozen=True)
+class Posture:
+    """A key's posture term: pull towards the ``reference`` ("rest" or "start") pose."""
+
+    weight: float = 0.1
+    reference: str = "start"
+
+
+@dataclass(frozen=True)
+class Key:
+    """Goals reached at one frame, faded in over `before` and out over `after` frames.
+
+    Attributes:
+        frame: the frame number where every goal is reached.
+        before: frames of fade-in before `frame` (0: none).
+        after: frames of fade-out after `frame`.
+        goals: the goals (at least one).
+        posture: optional posture term while the key is active.
+        fixed: bones held fixed while the key is active.
+        root: "auto" (the root moves iff some goal is a pin), "free" or "fixed".
+    """
+
+    frame: int
+    before: int = 30
+    after: int = 30
+    goals: tuple[KeyGoal, ...] = ()
+    posture: Posture | None = None
+    fixed: tuple[str, ...] = ()
+    root: str = "auto"
+
+
+@dataclass(frozen=True)
+class Plant:
+    """Hold `bone`'s tip at one point over frames ``first..last`` (numbers, inclusive).
+
+    The point is the original tip at the middle frame; over `blend` frames on each side the
+    tip moves smoothly between its original path and the point.
+    """
+
+    bone: str
+    first: int
+    last: int
+    blend: int = DEFAULT_BLEND
+
+
+@dataclass(frozen=True)
+class Edit:
+    """The whole edit of a clip: keys and plants (each list in the order given)."""
+
+    keys: tuple[Key, ...] = ()
+    plants: tuple[Plant, ...] = ()
+
+    def with_key(self, index: int, key: Key | None) -> Edit:
+        """A copy with key `index` replaced (None: removed; index == len: appended)."""
+        return replace(self, keys=_put(self.keys, index, key))
+
+    def with_plant(self, index: int, plant: Plant | None) -> Edit:
+        """A copy with plant `index` replaced (None: removed; index == len: appended)."""
+        return replace(self, plants=_put(self.plants, index, plant))
+
+    @property
+    def is_empty(self) -> bool:
+        """True when there is nothing to edit."""
+        return not self.keys and not self.plants
+
+
+def _put(items: tuple, index: int, item: object | None) -> tuple:
+    if not 0 <= index <= len(items):
+        raise IndexError(f"index {index} out of range 0..{len(items)}")
+    tail = items[index + 1 :] if index < len(items) else ()
+    return items[:index] + ((item,) if item is not None else ()) + tail
+
+
+# ---- JSON ---------------------------------------------------------------------------------
+
+
+def _number(value: Any, where: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise UsageError(f"{where}: {value!r} is not a number")
+    try:
+        number = float(value)
+    except OverflowError:
+        number = math.inf
+    if not math.isfinite(number):
+        raise UsageError(f"{where}: {str(value)[:40]} is not a finite number")
+    return number
+
+
+def _integer(value: Any, where: str, minimum: int | None = None) -> int:
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise UsageError(f"{where}: expected a whole number, got {value!r}")
+    if minimum is not None and value < minimum:
+        raise UsageError(f"{where}: must be at least {minimum}, got {value}")
+    return int(value)
+
+
+def _point(value: Any, where: str) -> Vec3:
+    if not isinstance(value, list) or len(value) != 3:
+        raise UsageError(f"{where}: expected a list [x, y, z] of 3 numbers, got {value!r}")
+    out = tuple(_number(v, where) for v in value)
+    if max(abs(v) for v in out) > MAX_COORDINATE:
+        raise UsageError(f"{where}: coordinates must be at most {MAX_COORDINATE:g}")
+    return out  # type: ignore[return-value]
+
+
+def _rotation(value: Any, where: str) -> Mat3:
+    if not isinstance(value, list) or len(value) != 3 or not all(
+        isinstance(row, list) and len(row) == 3 for row in value
+    ):
+        raise UsageError(f"{where}: expected a 3x3 row-major rotation matrix")
+    rows = tuple(tuple(_number(v, where) for v in row) for row in value)
+    gram = [[sum(rows[i][k] * rows[j][k] for k in range(3)) for j in range(3)] for i in range(3)]
+    if any(abs(gram[i][j] - (i == j)) > 1e-6 for i in range(3) for j in range(3)):
+        raise UsageError(f"{where}: not a rotation (rows not orthonormal within 1e-6)")
+    (a, b, c), (d, e, f), (g, h, i) = rows
+    det = a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g)
+    if det < 0:
+        raise UsageError(f"{where}: not a rotation (determinant {det:.3g}, a reflection)")
+    return rows  # type: ignore[return-value]
+
+
+def _keys_of(obj: Any, where: str, allowed: tuple[str, ...]) -> dict:
+    if not isinstance(obj, dict):
+        raise UsageError(f"{where}: expected a JSON object, got {type(obj).__name__}")
+    unknown = [name for name in obj if name not in allowed]
+    if unknown:
+        raise UsageError(f"{where}: unknown field {unknown[0]!r} (expected "
+                         f"{', '.join(allowed)})")
+    return obj
+
+
+def _goal_from_json(obj: Any, where: str) -> KeyGoal:
+    obj = _keys_of(obj, where, ("bone", "position", "orientation", "pin", "weight"))
+    bone = obj.get("bone")
+    if not isinstance(bone, str) or not bone:
+        raise UsageError(f"{where}.bone: expected a bone name, got {bone!r}")
+    position = _point(obj["position"], f"{where}.position") if "position" in obj else None
+    orientation = (_rotation(obj["orientation"], f"{where}.orientation")
+                   if "orientation" in obj else None)
+    pin = obj.get("pin")
+    if pin is not None and pin not in PIN_MODES:
+        raise UsageError(f"{where}.pin: expected \"position\" or \"pose\", got {pin!r}")
+    if pin is not None and (position is not None or orientation is not None):
+        raise UsageError(f"{where}: a pin holds the bone where it is; it cannot also have a "
+                         "position or orientation")
+    if pin is None and position is None and orientation is None:
+        raise UsageError(f"{where}: a goal needs a position, an orientation or a pin")
+    weight = _number(obj.get("weight", 1.0), f"{where}.weight")
+    if weight <= 0:
+        raise UsageError(f"{where}.weight: must be positive, got {weight:g}")
+    return KeyGoal(bone, position, orientation, pin, weight)
+
+
+def _key_from_json(obj: Any, where: str) -> Key:
+    obj = _keys_of(obj, where, ("frame", "before", "after", "goals", "posture", "fixed", "root"))
+    if "frame" not in obj:
+        raise UsageError(f"{where}.frame: missing")
+    frame = _integer(obj["frame"], f"{where}.frame")
+    before = _integer(obj.get("before", 30), f"{where}.before", 0)
+    after = _integer(obj.get("after", 30), f"{where}.after", 0)
+    goals_json = obj.get("goals")
+    if not isinstance(goals_json, list) or not goals_json:
+        raise UsageError(f"{where}.goals: expected a non-empty list of goals")
+    goals = tuple(_goal_from_json(g, f"{where}.goals[{j}]") for j, g in enumerate(goals_json))
+    posture = None
+    if obj.get("posture") is not None:
+        p = _keys_of(obj["posture"], f"{where}.posture", ("weight", "reference"))
+        weight = _number(p.get("weight", 0.1), f"{where}.posture.weight")
+        if weight <= 0:
+            raise UsageError(f"{where}.posture.weight: must be positive, got {weight:g}")
+        reference = p.get("reference", "start")
+        if reference not in POSTURE_REFERENCES:
+            raise UsageError(f"{where}.posture.reference: expected \"rest\" or \"start\", "
+                             f"got {reference!r}")
+        posture = Posture(weight, reference)
+    fixed = obj.get("fixed", [])
+    if not isinstance(fixed, list) or not all(isinstance(b, str) for b in fixed):
+        raise UsageError(f"{where}.fixed: expected a list of bone names")
+    root = obj.get("root", "auto")
+    if root not in ROOT_MODES:
+        raise UsageError(f"{where}.root: expected \"auto\", \"free\" or \"fixed\", got {root!r}")
+    return Key(frame, before, after, goals, posture, tuple(fixed), root)
+
+
+def _plant_from_json(obj: Any, where: str) -> Plant:
+    obj = _keys_of(obj, where, ("bone", "frames", "blend"))
+    bone = obj.get("bone")
+    if not isinstance(bone, str) or not bone:
+        raise UsageError(f"{where}.bone: expected a bone name, got {bone!r}")
+    frames = obj.get("frames")
+    if not isinstance(frames, list) or len(frames) != 2:
+        raise UsageError(f"{where}.frames: expected [first, last], got {frames!r}")
+    first = _integer(frames[0], f"{where}.frames[0]")
+    last = _integer(frames[1], f"{where}.frames[1]")
+    if last < first:
+        raise UsageError(f"{where}.frames: last frame {last} is before the first {first}")
+    blend = _integer(obj.get("blend", DEFAULT_BLEND), f"{where}.blend", 0)
+    return Plant(bone, first, last, blend)
+
+
+def edit_from_json(data: Any, where: str = "edits") -> Edit:
+    """An `Edit` from parsed JSON (see the module docstring for the form).
+
+    Raises:
+        UsageError: wrong types, shapes or numbers; the message names ``keys[i]`` or
+            ``plants[i]`` and the field.
+    """
+    data = _keys_of(data, where, ("keys", "plants"))
+    keys_json = data.get("keys", [])
+    plants_json = data.get("plants", [])
+    if not isinstance(keys_json, list):
+        raise UsageError(f"{where}.keys: expected a list")
+    if not isinstance(plants_json, list):
+        raise UsageError(f"{where}.plants: expected a list")
+    keys = tuple(_key_from_json(k, f"key {i}") for i, k in enumerate(keys_json))
+    plants = tuple(_plant_from_json(p, f"plant {i}") for i, p in enumerate(plants_json))
+    return Edit(keys, plants)
+
+
+def read_edit(path: str) -> Edit:
+    """Read an EDITS.json file.
+
+    Raises:
+        UsageError: unreadable file, invalid JSON or content (see `edit_from_json`).
+    """
+    try:
+        with open(path, encoding="utf-8") as handle:
+            text = handle.read()
+    except (OSError, UnicodeDecodeError) as exc:
+        reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
+        raise UsageError(f"cannot read edits file {path}: {reason}") from None
+
+    def reject_constant(name: str) -> None:
+        raise UsageError(f"{path}: {name} is not a finite number")
+
+    try:
+        data = json.loads(text, parse_constant=reject_constant)
+    except json.JSONDecodeError as exc:
+        raise UsageError(f"{path}:{exc.lineno}: not valid JSON: {exc.msg}") from None
+    except RecursionError:
+        raise UsageError(f"{path}: JSON nested too deeply") from None
+    try:
+        return edit_from_json(data)
+    except UsageError as exc:
+        raise UsageError(f"{path}: {exc}") from None
+
+
+def _goal_to_json(goal: KeyGoal) -> dict:
+    out: dict[str, Any] = {"bone": goal.bone}
+    if goal.position is not None:
+        out["position"] = list(goal.position)
+    if goal.orientation is not None:
+        out["orientation"] = [list(row) for row in goal.orientation]
+    if goal.pin is not None:
+        out["pin"] = goal.pin
+    if goal.weight != 1.0:
+        out["weight"] = goal.weight
+    return out
+
+
+def edit_to_json(edit: Edit) -> dict:
+    """The JSON form of `edit`; `edit_from_json` gives the same edit back."""
+    keys = []
+    for key in edit.keys:
+        item: dict[str, Any] = {"frame": key.frame, "before": key.before, "after": key.after,
+                                "goals": [_goal_to_json(g) for g in key.goals]}
+        if key.posture is not None:
+            item["posture"] = {"weight": key.posture.weight, "reference": key.posture.reference}
+        if key.fixed:
+            item["fixed"] = list(key.fixed)
+        if key.root != "auto":
+            item["root"] = key.root
+        keys.append(item)
+    plants = [{"bone": p.bone, "frames": [p.first, p.last], "blend": p.blend}
+              for p in edit.plants]
+    return {"keys": keys, "plants": plants}
+
+
+__all__ = [
+    "DEFAULT_BLEND", "Edit", "Key", "KeyGoal", "Plant", "Posture", "edit_from_json",
+    "edit_to_json", "read_edit",
+]

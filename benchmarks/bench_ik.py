@@ -1,14 +1,18 @@
-"""Benchmark ikviewer's five IK solvers against ikpy on the same chains and the same targets.
+"""Benchmark ikviewer's five IK solvers against peers on the same chains and the same targets.
 
-Run from the repository root (ikpy is the optional ``bench`` extra)::
+Run from the repository root (the peers are the optional ``bench`` extra, Blender is Debian's
+``blender`` package; a peer that is not installed is skipped with a note)::
 
     python benchmarks/bench_ik.py                      # the README table
     python benchmarks/bench_ik.py --targets 50 --ikpy-targets 20   # a quick look
+    python benchmarks/bench_ik.py --peers pinocchio,blender       # some peers only
 
 For each chain (thorax -> rhand, lowerback -> rhand and root -> rhand: 6, 8 and 9 bones, 12, 18
 and 21 DOFs, of the built-in skeleton and of CMU subject 02 when ``../shared/mocap/02.asf``
-exists) it draws seeded random poses of the chain's DOFs within their joint limits and takes
-the end effector of each as a target, so every target is reachable.
+exists) and for the 15-DOF right arm of the CMU BVH 131_01 (RightCollar -> rhand, 5 joints of
+3 rotations, when ``../shared/mocap/131_01.bvh`` exists; BVH has no limits, so its angles are
+drawn in +-180 degrees) it draws seeded random poses of the chain's DOFs within their joint
+limits and takes the end effector of each as a target, so every target is reachable.
 
 * **cold**: every solver starts from the rest pose, as ``ikviewer solve`` does;
 * **warm**: the solver starts from one of those random poses and the target is the effector
@@ -28,6 +32,18 @@ starting poses. Success is ``distance <= epsilon`` (the `SolverParams` default) 
 ikpy is also scored at 10x and 100x that tolerance. ikpy has no iteration count: its
 iterations are estimated as FK evaluations / (n_dofs + 1) (scipy's 2-point Jacobian costs n
 evaluations plus one per step) and marked "~".
+
+The other peers, every solution checked with ikviewer's FK (distance <= epsilon):
+
+* **pinocchio**: a hand-written CLIK loop (damped least squares, limits, the same damping and
+  angle cap as ours) on a Pinocchio model of the chain, one revolute joint per DOF, checked to
+  reproduce our FK to 1e-9 (`peers/pinocchio_chain.py`), same targets and starts as ours,
+  timed like ours (best of ``--repeats``).
+* **blender**: Blender's legacy IK constraint on the BVH arm, run headless, timed inside
+  Blender as the depsgraph update that solves it (`peers/blender_ik.py`); its FK is checked
+  against ours (single precision: ~1e-5) and its joint rotations are read back into our values.
+  Blender reports no iteration count ("n/a"); it solves cold from the rest pose or warm from
+  the warm-start pose like everyone else.
 """
 
 from __future__ import annotations
@@ -48,6 +64,7 @@ if str(REPO_ROOT) not in sys.path:  # run as a script from a checkout, no instal
     sys.path.insert(0, str(REPO_ROOT))
 
 from ikviewer.formats.asf import read_asf  # noqa: E402
+from ikviewer.formats.bvh import read_bvh  # noqa: E402
 from ikviewer.ik import Chain as IKChain  # noqa: E402
 from ikviewer.ik import IKSolver, IKState, SolverName, SolverParams, build_chain  # noqa: E402
 from ikviewer.kinematics.fk import forward_kinematics  # noqa: E402
@@ -57,6 +74,8 @@ MOCAP_DIR = REPO_ROOT.parent / "shared" / "mocap"
 # 12, 18 and 21 DOFs (root -> rhand: 9 bones, the root's 3 rotations; the largest chain of
 # at most 21 DOFs that these skeletons offer: no 8-bone chain has more than 18)
 CHAINS = (("thorax", "rhand"), ("lowerback", "rhand"), ("root", "rhand"))
+BVH_CHAIN = ("131_01.bvh", "RightCollar", "rhand")  # 5 joints x 3 rotations = 15 DOFs
+PEERS = ("ikpy", "pinocchio", "blender")
 TARGET_US_PER_ITERATION = 50.0
 TARGET_MS_PER_SOLVE = 2.0
 TARGET_SPEEDUP = 10.0
@@ -107,6 +126,7 @@ class Case:
     cold_targets: np.ndarray  # (n, 3)
     warm_starts: np.ndarray  # (n, n_dofs)
     warm_targets: np.ndarray  # (n, 3)
+    path: Path | None = None  # the skeleton's file (Blender reads it)
 
 
 def chain_limits(chain: IKChain) -> np.ndarray:
@@ -115,7 +135,7 @@ def chain_limits(chain: IKChain) -> np.ndarray:
 
 
 def make_case(label: str, skeleton: Skeleton, start: str, end: str, n: int, seed: int,
-              warm_deg: float) -> Case:
+              warm_deg: float, path: Path | None = None) -> Case:
     """Random reachable targets (cold and warm) for one chain, from a fixed seed."""
     chain = build_chain(skeleton, start=start, end=end)
     rng = np.random.default_rng(seed)
@@ -128,7 +148,8 @@ def make_case(label: str, skeleton: Skeleton, start: str, end: str, n: int, seed
     nudged[:, chain.dof_indices] = np.clip(poses[:, chain.dof_indices] + step,
                                            limits[:, 0], limits[:, 1])
     ends = [forward_kinematics(skeleton, p).end_world[chain.end] for p in (*poses, *nudged)]
-    return Case(label, skeleton, chain, rest, np.array(ends[:n]), poses, np.array(ends[n:]))
+    return Case(label, skeleton, chain, rest, np.array(ends[:n]), poses, np.array(ends[n:]),
+                path)
 
 
 def distance_to(skeleton: Skeleton, end: int, values: np.ndarray, target: np.ndarray) -> float:
@@ -230,6 +251,97 @@ def check_equivalence(case: Case, n: int, seed: int) -> float:
     return worst
 
 
+_PINOCCHIO: dict[int, object] = {}
+
+
+def pinocchio_chain(case: Case, use_limits: bool):  # -> peers.pinocchio_chain.PinocchioChain
+    """The Pinocchio model of a case's chain (built once)."""
+    from peers.pinocchio_chain import PinocchioChain
+
+    key = (id(case), use_limits)
+    if key not in _PINOCCHIO:
+        _PINOCCHIO[key] = PinocchioChain.build(case.chain, case.rest, use_limits=use_limits)
+    return _PINOCCHIO[key]
+
+
+def run_pinocchio(case: Case, params: SolverParams, warm: bool, repeats: int) -> Stats:
+    """The hand-written Pinocchio CLIK loop on every target (timed as the best of `repeats`)."""
+    from peers.pinocchio_chain import clik
+
+    pc = pinocchio_chain(case, params.use_limits)
+    data = pc.model.createData()
+    targets = case.warm_targets if warm else case.cold_targets
+    iterations, seconds, reached = [], [], []
+    for k, target in enumerate(targets):
+        q0 = pc.to_q(case.warm_starts[k] if warm else case.rest)
+        best = float("inf")
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            result = clik(pc, data, q0, target, epsilon=params.epsilon,
+                          max_iterations=params.max_iterations, damping=params.damping,
+                          max_angle_step_deg=params.max_angle_step_deg)
+            best = min(best, time.perf_counter() - t0)
+        seconds.append(best)
+        iterations.append(result.iterations)
+        distance = distance_to(case.skeleton, case.chain.end, pc.to_values(result.q), target)
+        reached.append(distance <= params.epsilon)
+    return Stats("pinocchio CLIK", "warm" if warm else "cold", np.array(reached),
+                 np.array(iterations), np.array(seconds))
+
+
+def run_blender(case: Case, params: SolverParams, repeats: int, seed: int) -> tuple[
+        list[Stats], float, float]:
+    """Blender's legacy IK on the case's targets, cold and warm, in one Blender run.
+
+    Returns:
+        (cold and warm `Stats`, the largest |Blender FK - ours| over random poses, the median
+        ms of the same depsgraph update with the IK constraint muted).
+    """
+    from peers.blender_ik import local_rotations, solve_in_blender, values_from_world_rotations
+
+    skeleton, chain = case.skeleton, case.chain
+    rng = np.random.default_rng(seed)
+    checks = []
+    for _ in range(5):
+        values = np.where(skeleton.rotation_mask(), rng.uniform(-np.pi, np.pi, skeleton.n_dofs),
+                          rng.uniform(-10.0, 10.0, skeleton.n_dofs))
+        checks.append(values)
+    n = len(case.cold_targets)
+    targets = np.concatenate([case.cold_targets, case.warm_targets]).tolist()
+    starts = [local_rotations(skeleton, case.rest)] * n + \
+        [local_rotations(skeleton, p) for p in case.warm_starts]
+    out = solve_in_blender(case.path, skeleton.bones[chain.end].name, len(chain.bone_indices),
+                           targets, [local_rotations(skeleton, v) for v in checks],
+                           starts=starts, repeats=repeats)
+    worst = 0.0
+    for values, heads in zip(checks, out["check_heads"], strict=True):
+        ours = forward_kinematics(skeleton, values).start_world
+        for name, head in heads.items():
+            worst = max(worst, float(np.abs(np.array(head) - ours[skeleton.index(name)]).max()))
+    assert worst <= 1e-4, f"Blender's FK differs from ours by {worst}"
+    bones = [skeleton.bones[i].name for i in chain.bone_indices]
+    stats = []
+    for label, part, bases in (("cold", slice(0, n), [case.rest] * n),
+                               ("warm", slice(n, 2 * n), list(case.warm_starts))):
+        reached = []
+        for solve, target, base in zip(out["solves"][part], targets[part], bases, strict=True):
+            values = values_from_world_rotations(skeleton, base, solve["world_rotations"], bones)
+            reached.append(distance_to(skeleton, chain.end, values, np.array(target))
+                           <= params.epsilon)
+        seconds = np.array([solve["seconds"] for solve in out["solves"][part]])
+        stats.append(Stats(f"Blender {out['version']} legacy IK", label, np.array(reached),
+                           np.full(n, np.nan), seconds))
+    no_ik = float(np.median([solve["seconds_no_ik"] for solve in out["solves"]]) * 1e3)
+    return stats, worst, no_ik
+
+
+def check_pinocchio(case: Case, seed: int) -> float:
+    """Max |Pinocchio FK - ours| of the tip over random chain poses; asserts <= 1e-9."""
+    worst = pinocchio_chain(case, True).check_fk(50, seed)
+    assert worst <= 1e-9, f"{case.label}: the Pinocchio chain differs from ours by {worst}"
+    return worst
+
+
 def fit_cost(iterations: np.ndarray, seconds: np.ndarray) -> tuple[float, float]:
     """(overhead µs, marginal µs per iteration) of ``seconds = a + b * iterations``."""
     design = np.column_stack([np.ones(iterations.size), iterations.astype(float)])
@@ -247,10 +359,14 @@ def row(case: Case, stats: Stats) -> str:
     success = f"{stats.success:.1%}"
     if stats.success_loose is not None:
         success += f" ({stats.success_loose[0]:.0%} / {stats.success_loose[1]:.0%})"
+    if np.isnan(stats.iterations).any():
+        its = "n/a | n/a | n/a"
+    else:
+        its = (f"{approx}{np.median(stats.iterations):.0f} | "
+               f"{approx}{np.percentile(stats.iterations, 95):.0f} | "
+               f"{approx}{stats.us_per_iteration():.1f}")
     return (f"| {case.label} | {stats.method} | {stats.start} | {stats.n} | {success} | "
-            f"{approx}{np.median(stats.iterations):.0f} | "
-            f"{approx}{np.percentile(stats.iterations, 95):.0f} | "
-            f"{approx}{stats.us_per_iteration():.1f} | {stats.ms_per_solve():.3f} |")
+            f"{its} | {stats.ms_per_solve():.3f} |")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -264,18 +380,39 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--repeats", type=int, default=3,
                         help="time each ikviewer solve this many times and keep the fastest")
     parser.add_argument("--no-ikpy", action="store_true", help="skip ikpy")
+    parser.add_argument("--peers", default=",".join(PEERS),
+                        help=f"comma-separated peers to run, of {', '.join(PEERS)}")
     args = parser.parse_args(argv)
 
     began = time.perf_counter()
     params = SolverParams()
     command = "python benchmarks/bench_ik.py" + "".join(f" {a}" for a in (argv or sys.argv[1:]))
-    have_ikpy = not args.no_ikpy
+    wanted = {p.strip() for p in args.peers.split(",") if p.strip()}
+    unknown = wanted - set(PEERS)
+    if unknown:
+        parser.error(f"unknown peers {sorted(unknown)}; choose from {', '.join(PEERS)}")
+    sys.path.insert(0, str(Path(__file__).resolve().parent))  # peers/
+    have_ikpy = not args.no_ikpy and "ikpy" in wanted
     if have_ikpy:
         try:
             import ikpy
         except ImportError:
             print("ikpy is not installed (pip install '.[bench]'): ikpy rows skipped")
             have_ikpy = False
+    have_pinocchio = "pinocchio" in wanted
+    if have_pinocchio:
+        try:
+            import pinocchio
+        except ImportError:
+            print("pinocchio is not installed (pip install '.[bench]'): its rows skipped")
+            have_pinocchio = False
+    have_blender = "blender" in wanted
+    if have_blender:
+        from peers.blender_ik import blender_executable
+
+        if blender_executable() is None:
+            print("blender is not installed (apt-get install blender): its rows skipped")
+            have_blender = False
 
     skeletons = [("default", read_asf(REPO_ROOT / "assets" / "default.asf"))]
     cmu = MOCAP_DIR / "02.asf"
@@ -285,11 +422,20 @@ def main(argv: list[str] | None = None) -> int:
         print(f"skipping the CMU skeleton: {cmu} is absent")
     cases = [make_case(label, skeleton, start, end, args.targets, args.seed + k, args.warm_deg)
              for label, skeleton in skeletons for k, (start, end) in enumerate(CHAINS)]
+    bvh_name, bvh_start, bvh_end = BVH_CHAIN
+    bvh_path = MOCAP_DIR / bvh_name
+    if bvh_path.is_file():
+        cases.append(make_case(f"CMU {Path(bvh_name).stem} BVH", read_bvh(bvh_path).skeleton,
+                               bvh_start, bvh_end, args.targets, args.seed + len(CHAINS),
+                               args.warm_deg, bvh_path))
+    else:
+        print(f"skipping the BVH arm: {bvh_path} is absent")
     for case in cases:
         case.label = f"{case.label} {describe(case.chain)}"
 
     print(f"python {platform.python_version()}, numpy {np.__version__}, "
           + (f"ikpy {ikpy.__version__}, " if have_ikpy else "")
+          + (f"pinocchio {pinocchio.__version__}, " if have_pinocchio else "")
           + f"{os.cpu_count()} CPUs, {platform.machine()}, load average at start "
           + " ".join(f"{v:.2f}" for v in os.getloadavg()))
     print(f"SolverParams defaults: {params}")
@@ -301,6 +447,21 @@ def main(argv: list[str] | None = None) -> int:
             worst = check_equivalence(case, 50, args.seed)
             print(f"equivalence {case.label}: max |ikpy FK - ikviewer FK| = {worst:.1e} "
                   "over 50 random poses (asserted <= 1e-9)")
+    if have_pinocchio:
+        for case in cases:
+            worst = check_pinocchio(case, args.seed)
+            print(f"equivalence {case.label}: max |Pinocchio FK - ikviewer FK| = {worst:.1e} "
+                  "over 50 random poses (asserted <= 1e-9)")
+    blender_rows: dict[str, list[Stats]] = {}
+    if have_blender:
+        for case in cases:
+            if case.path is None:
+                continue
+            blender_rows[case.label], worst, no_ik = run_blender(case, params, args.repeats,
+                                                                 args.seed)
+            print(f"equivalence {case.label}: max |Blender FK - ikviewer FK| = {worst:.1e} "
+                  "over 5 random poses, all joints (asserted <= 1e-4; Blender is single "
+                  f"precision); the same depsgraph update with the IK muted: {no_ik:.3f} ms")
     print()
 
     header = ("| chain | method | start | targets | success | median it | p95 it | "
@@ -316,6 +477,14 @@ def main(argv: list[str] | None = None) -> int:
             if have_ikpy:
                 stats = run_ikpy(case, params, args.ikpy_targets, warm)
                 results[(case.label, "ikpy", stats.start)] = stats
+                lines.append(row(case, stats))
+            if have_pinocchio:
+                stats = run_pinocchio(case, params, warm, args.repeats)
+                results[(case.label, "pinocchio", stats.start)] = stats
+                lines.append(row(case, stats))
+            if case.label in blender_rows:
+                stats = blender_rows[case.label][int(warm)]
+                results[(case.label, "blender", stats.start)] = stats
                 lines.append(row(case, stats))
     print("\n".join(lines))
     print()
@@ -365,6 +534,18 @@ def main(argv: list[str] | None = None) -> int:
                 verdict.append(f"{start}: {speedup:.0f}x faster than ikpy, success on the same "
                                f"{theirs.n} targets {same:.1%} vs {theirs.success:.1%} "
                                f"({'ok' if ok else 'MISSED'})")
+        for start in ("cold", "warm"):
+            peers = [results[key] for key in results
+                     if key[0] == case.label and key[2] == start and key[1] in PEERS]
+            if not peers:
+                continue
+            fastest = min(peers, key=Stats.ms_per_solve)
+            mine = results[(case.label, default, start)]
+            ok = mine.ms_per_solve() <= fastest.ms_per_solve() and mine.success == 1.0
+            verdict.append(f"{start}: fastest peer {fastest.method} {fastest.ms_per_solve():.3f} "
+                           f"ms ({fastest.success:.1%} reached), {default} "
+                           f"{mine.ms_per_solve():.3f} ms ({mine.success:.1%}) "
+                           f"({'ok' if ok else 'MISSED'}: at or below it, all reached)")
         print(f"- {case.label}: " + "; ".join(verdict))
     print()
     print(f"command: {command}   ({time.perf_counter() - began:.0f} s, load average at end "

@@ -268,10 +268,9 @@ def test_an_amc_dropped_after_an_asf_applies_as_motion_keeping_the_chain() -> No
     assert actions.chain_names(state) == (start, end)
     numbers = actions.motion_frame_numbers(state)
     assert numbers[0] == 1 and numbers.size == state.session.document.loaded.motion.n_frames
-    # The ball starts beside the hand of the motion's first frame (not where it was on the
+    # The ball starts on the hand of the motion's first frame (not where it was on the
     # rest pose, metres away).
-    reach = state.session.document.chain.reach
-    assert np.linalg.norm(state.session.document.target_world - effector(state)) <= 0.11 * reach
+    np.testing.assert_array_equal(state.session.document.target_world, effector(state))
     # Pick frame 100: the pose is that frame's and stays so (the ball is on its hand, the
     # camera moved with the root), and "reset pose" returns to it.
     motion = read_amc(amc, read_asf(asf))
@@ -344,3 +343,55 @@ def test_save_pose_writes_bvh_for_a_bvh_skeleton(tmp_path) -> None:
     back = read_bvh(out)
     assert back.motion.n_frames == 1
     assert back.motion.frames[0] == pytest.approx(state.session.document.values, abs=1e-9)
+
+
+# ---- defect 1: a file opens showing exactly its own pose -----------------------------------
+def _fk_cli(*args: str) -> dict:
+    """`ikviewer fk --json` in a subprocess: an independent computation of the file's pose."""
+    import json
+    import subprocess
+    import sys
+
+    out = subprocess.run([sys.executable, "-m", "ikviewer", "fk", "--json", *args],
+                         capture_output=True, text=True, check=True, timeout=60).stdout
+    return json.loads(out)
+
+
+@pytest.mark.parametrize(("files", "motion"), [
+    (("02.asf",), "02_01.amc"), (("02_lowerbody_trimmed.asf",), None), (("131_01.bvh",), None),
+])
+def test_a_file_opens_showing_its_own_pose(files: tuple[str, ...], motion: str | None,
+                                           tmp_path: Path) -> None:
+    """Opened (first frame), 30 IK frames later the pose is the file's bit for bit, every bone
+    where `ikviewer fk --frame 1` puts it; the ball sits on the effector; saving untouched
+    writes the same numbers back (to the file format's precision)."""
+    path = mocap_file(files[0])
+    motion_path = mocap_file(motion) if motion else None
+    document = Document.open(path, motion=motion_path)
+    state = make_state(document)
+    loaded_values = document.values.copy()
+    run_frames(state, 30)
+    assert state.session.status.state == "converged"
+    np.testing.assert_array_equal(state.session.document.values, loaded_values)
+    cli = _fk_cli(str(path), *(["--motion", str(motion_path), "--frame", "1"] if motion else []))
+    fk = state.session.fk
+    skeleton = document.skeleton
+    if "bones" in cli:
+        for name, ends in cli["bones"].items():
+            np.testing.assert_allclose(fk.end_world[skeleton.index(name)], ends["end"],
+                                       atol=1e-6)
+    else:
+        for name, position in cli["joints"].items():
+            if not name.endswith("_end"):
+                np.testing.assert_allclose(fk.start_world[skeleton.index(name)], position,
+                                           atol=1e-6)
+    np.testing.assert_array_equal(state.session.document.target_world,
+                                  fk.end_world[document.chain.end])
+    suffix = ".bvh" if skeleton.source_format == "bvh" else ".amc"
+    out = tmp_path / f"untouched{suffix}"
+    assert actions.save_pose(state, out), state.ui.error_message
+    if suffix == ".bvh":
+        saved = read_bvh(out).motion.frames[0]
+    else:
+        saved = read_amc(out, skeleton).frames[0]
+    np.testing.assert_allclose(saved, loaded_values, atol=1e-5)

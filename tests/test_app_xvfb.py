@@ -140,12 +140,12 @@ def test_exits_zero_after_frames_with_a_trace_line_per_frame(display: str, tmp_p
     assert records[0]["time"] == 0.0
     assert all(b["time"] > a["time"] for a, b in zip(records[:-1], records[1:], strict=True))
     assert records[-1]["fps"] > 0
-    # The built-in skeleton opens with the ball beside the hand, in the free centre of the
-    # window (the side panels take about 300 px each), and the arm reaches it.
+    # The built-in skeleton opens with the ball on the hand, in the free centre of the
+    # window (the side panels take about 300 px each), and nothing moves.
     x, y = records[0]["target_screen"]
     assert 310 < x < SIZE[0] - 300 and 0 < y < SIZE[1]
-    assert records[-1]["state"] == "converged"
-    assert records[-1]["distance"] <= EPSILON
+    assert all(r["state"] == "converged" and r["distance"] == 0.0 for r in records)
+    assert all(r["end"] == records[0]["end"] and r["ik_iterations"] == 0 for r in records)
 
 
 def test_a_bad_file_exits_2_with_path_and_line(tmp_path: Path):
@@ -323,3 +323,25 @@ def test_r_after_a_drag_brings_the_loaded_pose_back_and_keeps_it(viewer: Viewer,
     assert all(r["end"] == pytest.approx(loaded_hand.tolist(), abs=1e-9) for r in tail)
     assert all(r["target"] == pytest.approx(loaded_hand.tolist(), abs=1e-9) for r in tail)
     assert all(r["state"] == "converged" for r in tail)
+
+
+def test_a_file_opens_with_its_own_pose(display: str, tmp_path: Path) -> None:
+    """`view 02.asf --motion 02_01.amc`: every frame of the trace has the hand exactly where
+    `ikviewer fk --frame 1` puts it, the ball on it, and no IK iteration ran."""
+    mocap = REPO_ROOT.parent / "shared" / "mocap"
+    asf, amc = mocap / "02.asf", mocap / "02_01.amc"
+    if not (asf.is_file() and amc.is_file()):
+        pytest.skip("real mocap file not available (../shared/mocap is absent)")
+    out = subprocess.run([sys.executable, "-m", "ikviewer", "fk", "--json", str(asf),
+                          "--motion", str(amc), "--frame", "1"], env=_env(None),
+                         cwd=REPO_ROOT, capture_output=True, text=True, timeout=60, check=True)
+    hand = json.loads(out.stdout)["bones"]["rhand"]["end"]
+    run = Viewer(display, tmp_path / "t.jsonl", str(asf), "--motion", str(amc), frames=30)
+    _, err = run.process.communicate(timeout=60)
+    assert run.process.returncode == 0, err.decode()
+    records = run.records()
+    assert len(records) == 30
+    for record in records:
+        assert record["end"] == pytest.approx(hand, abs=1e-6)
+        assert record["target"] == pytest.approx(hand, abs=1e-6)
+        assert record["ik_iterations"] == 0 and record["state"] == "converged"

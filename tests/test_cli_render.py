@@ -111,7 +111,7 @@ def test_encode_png_round_trip() -> None:
 def test_render_writes_png_of_requested_size(tmp_path: Path) -> None:
     """`render --size 200x120` writes a 200x120 PNG with a yellow (moving) ball, atomically."""
     out = tmp_path / "shot.png"
-    result = run_render("--out", out, "--size", "200x120")
+    result = run_render("--out", out, "--size", "200x120", "--target", "-13", "26", "1.2")
     assert result.returncode == 0, result.stderr
     image = decode_png(out.read_bytes())
     assert image.shape == (120, 200, 3)

@@ -43,20 +43,11 @@ def test_default_document_is_builtin_right_arm() -> None:
     assert document.chain.names == ("rclavicle", "rhumerus", "rradius", "rwrist", "rhand")
 
 
-def test_default_target_is_beside_the_hand_and_reachable() -> None:
-    """The default target is ~10% of the reach from the effector and the solver reaches it."""
+def test_default_target_is_exactly_on_the_effector() -> None:
+    """Without --target the ball sits on the tip of the end bone, computed by a fresh FK."""
     document = Document.open()
-    offset = np.linalg.norm(document.target_world - document.effector_world())
-    assert 0.02 * document.chain.reach <= offset <= 0.11 * document.chain.reach
-    result = IKSolver(document.chain, SolverParams()).solve(document.values,
-                                                            document.target_world)
-    assert result.state == IKState.CONVERGED
-
-
-def test_default_target_in_front_of_the_builtin_skeleton() -> None:
-    """The built-in skeleton faces +z: the default target sits in front of (z >) the hand."""
-    document = Document.open()
-    assert document.target_world[2] > document.effector_world()[2]
+    fk = forward_kinematics(document.skeleton, document.values)
+    np.testing.assert_array_equal(document.target_world, fk.end_world[document.chain.end])
 
 
 def test_cmu_names() -> None:

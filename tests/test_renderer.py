@@ -48,8 +48,11 @@ def renderer(ctx: object) -> Iterator[Renderer]:
 
 @pytest.fixture(scope="module")
 def document() -> Document:
-    """The built-in skeleton with its default arm chain and target."""
-    return Document.open()
+    """The built-in skeleton with its default arm chain, the ball a little in front of and
+    inside the hand (so that the hand does not cover it)."""
+    document = Document.open()
+    document.set_target(document.effector_world() + np.array([1.0, 0.4, 1.0]))
+    return document
 
 
 def _draw(ctx: object, renderer: Renderer, scene: SceneArrays, camera: OrbitCamera,

@@ -40,6 +40,8 @@ def create_state(
         set_iterations_per_frame(state, iterations_per_frame)
     state.ui.file_ui.save_path = default_save_path(document)
     _refresh_fk(state)
+    if state.session.status.distance <= float(params.epsilon):
+        state.session.status.state, state.session.status.settled = "converged", True
     frame_scene(state)
     return state
 
@@ -259,7 +261,9 @@ def run_ik_frame(state: AppState) -> None:
     """Run this frame's IK iterations (warm start from the current pose) and refresh FK.
 
     Does nothing while paused, or once the solver has settled (converged/unreachable) on the
-    current target, so a settled chain neither costs time nor jitters.
+    current target, so a settled chain neither costs time nor jitters. A target already
+    within epsilon is converged without an iteration: a file opens showing exactly its own
+    pose (the ball sits on the effector) and only moving something starts the IK.
     """
     status = state.session.status
     status.frame_iterations = 0
@@ -269,8 +273,11 @@ def run_ik_frame(state: AppState) -> None:
         return
     if status.settled:
         return
-    started = time.perf_counter()
     session = state.session
+    if status.distance <= float(session.params.epsilon):
+        status.state, status.settled = "converged", True
+        return
+    started = time.perf_counter()
     result = session.solver.iterate(
         session.document.values, session.document.target_world, session.iterations_per_frame
     )

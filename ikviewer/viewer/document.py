@@ -18,7 +18,6 @@ from ikviewer.resources import default_motion_path, default_skeleton_path
 
 log = logging.getLogger(__name__)
 
-TARGET_OFFSET_FRACTION = 0.10  # default target: this fraction of the chain's reach from the hand
 FALLBACK_CHAIN_BONES = 4
 MAX_COORDINATE = 1e12  # largest |target coordinate| (file units), as `ikviewer solve` allows
 
@@ -82,53 +81,6 @@ def length_unit_label(skeleton: Skeleton) -> str:
     if metres is None:
         return "file units"
     return f"file units (1 unit = {metres:.4g} m)"
-
-
-def _chain_front(fk: FKResult, chain: Chain) -> np.ndarray:
-    """A horizontal unit vector toward the body's front, guessed from the chain's side."""
-    path = chain.bone_indices
-    shoulder = fk.start_world[path[1]] if len(path) > 1 else fk.end_world[chain.end]
-    lateral = shoulder - fk.start_world[0]
-    lateral[1] = 0.0
-    front = np.cross([0.0, 1.0, 0.0], lateral)
-    norm = np.linalg.norm(front)
-    return front / norm if norm > 1e-9 else np.array([0.0, 0.0, 1.0])
-
-
-def default_target(
-    fk: FKResult, chain: Chain, fraction: float = TARGET_OFFSET_FRACTION
-) -> np.ndarray:
-    """A target just beside the end effector (not checked for reachability).
-
-    `fraction` of the chain's reach from the effector, toward the front, slightly up and
-    toward the chain's first pivot, so that even a fully stretched arm can usually reach it
-    (the distance to the first pivot shrinks).
-    """
-    effector = fk.end_world[chain.end]
-    pivot = fk.start_world[chain.start]
-    inward = pivot - effector
-    norm = np.linalg.norm(inward)
-    inward = inward / norm if norm > 1e-9 else np.zeros(3)
-    direction = _chain_front(fk, chain) + 0.8 * inward + np.array([0.0, 0.3, 0.0])
-    direction /= np.linalg.norm(direction)
-    reach = float(getattr(chain, "reach", 0.0)) or float(norm)
-    return effector + fraction * max(reach, 1e-9) * direction
-
-
-def reachable_default_target(values: np.ndarray, fk: FKResult, chain: Chain) -> np.ndarray:
-    """`default_target`, moved closer until the default solver reaches it from `values`.
-
-    Tries 10%, 6% and 3% of the reach; if even that fails (a chain locked by its limits),
-    the effector itself, which is always reached.
-    """
-    from ikviewer.ik import IKSolver, IKState, SolverParams
-
-    for fraction in (TARGET_OFFSET_FRACTION, 0.06, 0.03):
-        candidate = default_target(fk, chain, fraction)
-        if IKSolver(chain, SolverParams()).solve(values, candidate).state == IKState.CONVERGED:
-            return candidate
-    log.info("no reachable target beside the effector; using the effector itself")
-    return fk.end_world[chain.end].copy()
 
 
 def ground_height(loaded: Loaded, values: np.ndarray) -> float:
@@ -212,7 +164,8 @@ class Document:
             frame: motion frame (AMC frame number / BVH row from 1); None: the first.
             start: chain start bone; None: `default_chain_names`.
             end: chain end bone; None: `default_chain_names`.
-            target: (3,) target in file units; None: just beside the end effector, reachable.
+            target: (3,) target in file units; None: on the end effector, so that the file
+                shows exactly its own pose until the user moves the ball.
 
         Raises:
             IKViewerError: SkeletonFormatError, PoseError, ChainError, UsageError.
@@ -230,12 +183,10 @@ class Document:
         skeleton = loaded.skeleton
         default_start, default_end = default_chain_names(skeleton)
         chain = build_chain(skeleton, start or default_start, end or default_end)
-        fk = forward_kinematics(skeleton, pose.values)
-        target_world = (
-            reachable_default_target(pose.values, fk, chain)
-            if target is None
-            else _check_point(target, "--target")
-        )
+        if target is None:
+            target_world = forward_kinematics(skeleton, pose.values).end_world[chain.end].copy()
+        else:
+            target_world = _check_point(target, "--target")
         return Document(loaded, pose.values.copy(), frame, chain, target_world)
 
     def fk(self) -> FKResult:

@@ -391,3 +391,99 @@ def test_panels_post_requests_that_the_loop_applies(monkeypatch: pytest.MonkeyPa
     assert not state.ui.requests
     np.testing.assert_array_equal(state.session.document.values,
                                   state.session.document._initial_values)
+
+
+# ---- defects 2 and 5: typed frame numbers and one clamping rule ----------------------------
+TINY_BVH = """HIERARCHY
+ROOT Hips
+{
+  OFFSET 0 0 0
+  CHANNELS 6 Xposition Yposition Zposition Zrotation Yrotation Xrotation
+  JOINT Spine
+  {
+    OFFSET 0 10 0
+    CHANNELS 3 Zrotation Yrotation Xrotation
+    End Site
+    {
+      OFFSET 0 10 0
+    }
+  }
+}
+MOTION
+Frames: 1
+Frame Time: 0.0333333
+0 0 0 0 0 0 0 0 0
+"""
+
+
+def _five_frame_document(tmp_path: Path) -> Document:
+    """The built-in skeleton with a 5-frame AMC (frames 1..5, each a different pose)."""
+    from ikviewer.formats.amc import write_amc
+    from ikviewer.model import Motion
+
+    skeleton = Document.open().skeleton
+    frames = np.zeros((5, skeleton.n_dofs))
+    frames[:, skeleton.dof_slice(skeleton.index("rhumerus"))] = np.arange(5)[:, None] * 0.1
+    amc = tmp_path / "five.amc"
+    write_amc(amc, Motion(skeleton, frames, np.arange(1, 6), 1.0 / 120.0))
+    return Document.open(default_skeleton_path(), motion=amc)
+
+
+@pytest.mark.parametrize(("typed", "expected"), [("1", 1), ("3", 3), ("5", 5), ("99", 5)])
+def test_typing_a_frame_number_shows_that_frame(ui: HeadlessUi, tmp_path: Path, typed: str,
+                                                expected: int) -> None:
+    """Ctrl+click on the Frame slider and typing N shows frame N (not N + 1); a number past
+    the last frame shows the last one and says it was clamped."""
+    state = make_state(_five_frame_document(tmp_path))
+    actions.set_motion_frame(state, 2)
+    _ctrl_click_and_type(ui, state, "Frame", typed)
+    assert state.session.document.frame == expected
+    if typed == "99":
+        assert state.ui.clamp_note is not None and "clamped to 5" in state.ui.clamp_note[1]
+    else:
+        assert state.ui.clamp_note is None
+
+
+@pytest.mark.parametrize(("label", "typed", "field", "expected"), [
+    ("Step", "17", "step", 1.0),
+    ("Angle cap", "100", "max_angle_step_deg", 90.0),
+    ("Epsilon", "1e9", "epsilon", None),  # the top of its range (10% of the reach)
+])
+def test_typed_values_are_clamped_to_the_slider_with_a_note(
+    ui: HeadlessUi, label: str, typed: str, field: str, expected: float | None
+) -> None:
+    """Every slider follows one rule: a typed value outside the range is clamped to it and a
+    note under the slider says so."""
+    state = make_state()
+    _ctrl_click_and_type(ui, state, label, typed)
+    value = getattr(state.session.params, field)
+    if expected is None:
+        expected = 0.1 * state.session.document.chain.reach
+    assert value == pytest.approx(expected, rel=1e-9)
+    assert state.ui.clamp_note is not None and state.ui.clamp_note[0] == label
+    assert "clamped" in state.ui.clamp_note[1] and typed.replace("1e9", "1e+09") in (
+        state.ui.clamp_note[1])
+
+
+def test_iterations_typed_past_the_slider_are_clamped(ui: HeadlessUi) -> None:
+    """Iterations/frame typed as 500 (the slider ends at 100) is 100, with the note."""
+    state = make_state()
+    _ctrl_click_and_type(ui, state, "Iterations/frame", "500")
+    assert state.session.iterations_per_frame == 100
+    assert state.ui.clamp_note is not None and "clamped to 100" in state.ui.clamp_note[1]
+
+
+def test_joint_limits_disabled_for_a_file_without_limits(ui: HeadlessUi, tmp_path: Path) -> None:
+    """A BVH (no limits) shows "Joint limits" unchecked and disabled: a click changes nothing;
+    the built-in ASF (limits) toggles it."""
+    bvh = tmp_path / "tiny.bvh"
+    bvh.write_text(TINY_BVH)
+    state = make_state(Document.open(bvh, start="Spine", end="Spine_end"))
+    assert not panels.file_has_limits(state.session.document.skeleton)
+    before = state.session.params.use_limits
+    ui.click(state, "Joint limits")
+    assert state.session.params.use_limits == before and not state.ui.requests
+    asf = make_state()
+    assert panels.file_has_limits(asf.session.document.skeleton)
+    ui.click(asf, "Joint limits")
+    assert asf.session.params.use_limits is not before

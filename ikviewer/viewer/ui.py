@@ -124,6 +124,8 @@ class UiState:
         quit_requested: the loop ends after this frame (Ctrl+Q).
         requests: changes the panels asked for this frame, as (action, args, kwargs); the
             loop applies them after the panels are drawn (`requests.apply_requests`).
+        clamp_note: (widget label, note) when a typed value was clamped into its slider's
+            range; shown under that widget until it changes again.
     """
 
     drag: Drag | None = None
@@ -140,6 +142,7 @@ class UiState:
     right_panel_collapsed: bool = False
     quit_requested: bool = False
     requests: list[tuple[Request, tuple, dict]] = field(default_factory=list)
+    clamp_note: tuple[str, str] | None = None
 
     @property
     def hovered_bone(self) -> int | None:

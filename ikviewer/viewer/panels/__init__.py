@@ -11,7 +11,7 @@ from __future__ import annotations
 from ikviewer.viewer.panels.columns import draw_ik_panel, draw_info_panel
 from ikviewer.viewer.panels.file_browser import draw_file_browser
 from ikviewer.viewer.panels.overlays import draw_error_overlay, draw_hover_tooltip
-from ikviewer.viewer.panels.solver import SOLVER_LABELS, SOLVER_TIPS
+from ikviewer.viewer.panels.solver import SOLVER_LABELS, SOLVER_TIPS, file_has_limits
 from ikviewer.viewer.panels.status import plot_y_limits
 from ikviewer.viewer.panels.widgets import (
     LABEL_WIDTH,
@@ -27,7 +27,7 @@ from ikviewer.viewer.state import AppState
 __all__ = [
     "LABEL_WIDTH", "SOLVER_LABELS", "SOLVER_TIPS", "BoneItem", "bone_items", "draw_panels",
     "exact_log_value", "format_length", "length_slider_range", "log_slider_value",
-    "plot_y_limits",
+    "file_has_limits", "plot_y_limits",
 ]
 
 

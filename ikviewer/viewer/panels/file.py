@@ -12,6 +12,7 @@ from ikviewer.viewer.document import length_unit_label
 from ikviewer.viewer.filebrowser import start_browser
 from ikviewer.viewer.panels.widgets import (
     GREY,
+    clamped_slider_int,
     tip,
 )
 from ikviewer.viewer.requests import post
@@ -49,16 +50,15 @@ def draw_file_section(state: AppState) -> None:
 
     numbers = actions.motion_frame_numbers(state)
     if numbers.size > 1:
-        index = int(np.searchsorted(numbers, state.session.document.frame)) if (
-            state.session.document.frame is not None) else 0
-        index = int(np.clip(index, 0, numbers.size - 1))
-        changed, index = imgui.slider_int("Frame", index, 0, int(numbers.size) - 1,
-                                          f"frame {int(numbers[index])}")
-        tip("The motion frame whose pose you edit (the pose resets to that frame and the "
-             "ball goes to its end effector). Ctrl+click to type a frame index.")
+        current = state.session.document.frame
+        current = int(numbers[0]) if current is None else int(current)
+        first, last = int(numbers[0]), int(numbers[-1])
+        changed, typed = clamped_slider_int(
+            state.ui, "Frame", current, first, last, "frame %d",
+            "The motion frame whose pose you edit, numbered as in the file (the pose resets "
+            "to that frame and the ball goes to its end effector).")
         if changed:
-            row = int(np.clip(index, 0, numbers.size - 1))
-            post(state, actions.set_motion_frame, int(numbers[row]))
+            post(state, actions.set_motion_frame, nearest_frame(numbers, typed))
 
     imgui.separator()
     kind = "BVH" if skeleton.source_format == "bvh" else "AMC"
@@ -105,3 +105,8 @@ def _draw_overwrite_popup(state: AppState) -> None:
         imgui.close_current_popup()
     tip("Keep the existing file.")
     imgui.end_popup()
+
+
+def nearest_frame(numbers: np.ndarray, typed: int) -> int:
+    """The file's frame number nearest to `typed` (AMC numbers may have gaps)."""
+    return int(numbers[int(np.argmin(np.abs(np.asarray(numbers) - int(typed))))])

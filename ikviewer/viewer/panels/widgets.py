@@ -10,6 +10,7 @@ from imgui_bundle import imgui
 from ikviewer.model import Skeleton
 from ikviewer.viewer import actions
 from ikviewer.viewer.state import AppState
+from ikviewer.viewer.ui import UiState
 
 PANEL_FLAGS = (
     imgui.WindowFlags_.no_move | imgui.WindowFlags_.no_resize | imgui.WindowFlags_.no_saved_settings
@@ -17,6 +18,7 @@ PANEL_FLAGS = (
 
 
 RED = imgui.ImVec4(1.0, 0.42, 0.38, 1.0)
+AMBER = imgui.ImVec4(1.0, 0.78, 0.35, 1.0)
 
 
 GREY = imgui.ImVec4(0.65, 0.67, 0.72, 1.0)
@@ -98,12 +100,62 @@ def exact_log_value(typed: float, low: float, high: float) -> float | None:
 
 
 def tip(text: str) -> None:
+    """The hovered widget's tooltip."""
     imgui.set_item_tooltip(text)
 
 
-def log_slider(label: str, value: float, low: float, high: float, help_text: str) -> tuple[
-    bool, float
-]:
+def clamp_typed(label: str, value: float, low: float, high: float) -> tuple[float, str]:
+    """The one rule for every typed value: clamp it into the slider's [low, high] and say so.
+
+    Returns:
+        (the value used, a note such as "Step: 17 is outside 0.01 .. 1, clamped to 1", or ""
+        when the value was in range).
+    """
+    used = min(max(value, low), high)
+    if used == value:
+        return used, ""
+    return used, f"{label}: {value:g} is outside {low:g} .. {high:g}, clamped to {used:g}"
+
+
+def show_clamp_note(ui: UiState, label: str, changed: bool, note: str) -> None:
+    """Remember the note of the widget `label` when it changed; draw it under the widget."""
+    if changed:
+        ui.clamp_note = (label, note) if note else None
+    if ui.clamp_note is not None and ui.clamp_note[0] == label:
+        imgui.push_text_wrap_pos(0.0)
+        imgui.text_colored(AMBER, ui.clamp_note[1])
+        imgui.pop_text_wrap_pos()
+
+
+def clamped_slider_float(ui: UiState, label: str, value: float, low: float, high: float,
+                         fmt: str, help_text: str, logarithmic: bool = False) -> tuple[bool, float]:
+    """A float slider whose Ctrl+click-typed values follow `clamp_typed` (with the note)."""
+    flags = imgui.SliderFlags_.logarithmic if logarithmic else 0
+    changed, picked = imgui.slider_float(label, value, low, high, fmt, flags)
+    tip(f"{help_text} Ctrl+click to type a value ({low:g} .. {high:g}).")
+    note = ""
+    if changed:
+        picked, note = clamp_typed(label, float(picked), low, high)
+    show_clamp_note(ui, label, changed, note)
+    return changed and picked != value, picked
+
+
+def clamped_slider_int(ui: UiState, label: str, value: int, low: int, high: int, fmt: str,
+                       help_text: str, logarithmic: bool = False) -> tuple[bool, int]:
+    """An int slider whose Ctrl+click-typed values follow `clamp_typed` (with the note)."""
+    flags = imgui.SliderFlags_.logarithmic if logarithmic else 0
+    changed, picked = imgui.slider_int(label, value, low, high, fmt, flags)
+    tip(f"{help_text} Ctrl+click to type a value ({low} .. {high}).")
+    note = ""
+    if changed:
+        used, note = clamp_typed(label, float(picked), float(low), float(high))
+        picked = int(used)
+    show_clamp_note(ui, label, changed, note)
+    return changed and picked != value, picked
+
+
+def log_slider(ui: UiState, label: str, value: float, low: float, high: float,
+               help_text: str) -> tuple[bool, float]:
     """A slider over [low, high] (low > 0) on a log10 scale, showing the value as 1.0e-03;
     Ctrl+click opens a small box to type an exact value (`exact_log_value` checks it).
 
@@ -124,19 +176,23 @@ def log_slider(label: str, value: float, low: float, high: float, help_text: str
         changed = False  # the Ctrl+click (and a drag after it) does not slide
     typed = exact_entry(popup, label, value, low, high)
     if typed is not None:
-        return typed != value, typed
+        show_clamp_note(ui, label, True, clamp_typed(label, typed[0], low, high)[1])
+        return typed[1] != value, typed[1]
+    show_clamp_note(ui, label, changed, "")
     if not changed:
         return False, value
     picked = log_slider_value(exponent, low, high)
     return picked != value, picked
 
 
-def exact_entry(popup: str, label: str, value: float, low: float, high: float) -> float | None:
-    """The Ctrl+click box of a log slider: the accepted value when Enter is pressed, else None."""
+def exact_entry(popup: str, label: str, value: float, low: float, high: float) -> tuple[
+    float, float
+] | None:
+    """The Ctrl+click box of a log slider: (typed, accepted) when Enter is pressed, else None."""
     if not imgui.begin_popup(popup):
         return None
     close_on_escape()
-    accepted: float | None = None
+    accepted: tuple[float, float] | None = None
     imgui.text(f"{label}: type a value, Enter applies")
     if imgui.is_window_appearing():
         imgui.set_keyboard_focus_here()
@@ -148,8 +204,9 @@ def exact_entry(popup: str, label: str, value: float, low: float, high: float) -
     tip(f"A positive number such as 2.5e-4; values outside {low:.2g} .. {high:.2g} are "
          "clamped to the slider's range. Enter applies, Esc cancels.")
     if entered:
-        accepted = exact_log_value(typed, low, high)
-        if accepted is not None:
+        used = exact_log_value(typed, low, high)
+        if used is not None:
+            accepted = (float(typed), used)
             imgui.close_current_popup()
     imgui.text_colored(GREY, f"positive, {low:.2g} .. {high:.2g}")
     imgui.end_popup()

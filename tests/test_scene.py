@@ -242,3 +242,80 @@ def test_any_number_of_handles_drawn_in_order() -> None:
     assert scene.marker_colour[-2, :3].sum() > np.sum(colours["converged"]) + 0.1  # hovered
     np.testing.assert_allclose(scene.line_vertices[1, :3], [8, 12, 1])
     assert np.any(np.all(np.isclose(scene.framing_points, [-3.0, 2.0, 0.0]), axis=1))
+
+
+MIXAMO_LIKE_BVH = """HIERARCHY
+ROOT Hips
+{
+  OFFSET 0 100 0
+  CHANNELS 6 Xposition Yposition Zposition Zrotation Yrotation Xrotation
+  JOINT LeftUpLeg
+  {
+    OFFSET 10 -5 0
+    CHANNELS 3 Zrotation Yrotation Xrotation
+    End Site
+    {
+      OFFSET 0 -45 0
+    }
+  }
+  JOINT RightUpLeg
+  {
+    OFFSET -10 -5 0
+    CHANNELS 3 Zrotation Yrotation Xrotation
+    End Site
+    {
+      OFFSET 0 -45 0
+    }
+  }
+  JOINT Spine
+  {
+    OFFSET 0 12 0
+    CHANNELS 3 Zrotation Yrotation Xrotation
+    End Site
+    {
+      OFFSET 0 30 0
+    }
+  }
+}
+MOTION
+Frames: 1
+Frame Time: 0.0333333
+0 0 0 0 0 30 0 0 0 0 0 0 0 0 0
+"""
+
+
+def test_a_joint_with_several_children_is_drawn_to_each_child(tmp_path) -> None:  # noqa: ANN001
+    """BVH hips with two legs and a spine (each at its own offset): three segments from the
+    hips to each child joint (as Blender draws them), none toward their mean; a pick on the
+    segment to the left leg is the hips."""
+    from ikviewer.formats.bvh import read_bvh
+    from ikviewer.viewer.camera import Ray
+    from ikviewer.viewer.picking import pick
+    from ikviewer.viewer.scene import bone_segments
+
+    path = tmp_path / "mixamo_like.bvh"
+    path.write_text(MIXAMO_LIKE_BVH)
+    loaded = read_bvh(path)
+    skeleton = loaded.skeleton
+    fk = forward_kinematics(skeleton, loaded.motion.frames[0])
+    scene = build_scene(skeleton, fk, None, [])
+    hips = skeleton.index("Hips")
+    mine = scene.bone_index == hips
+    assert mine.sum() == 3
+    heads = {tuple(np.round(end, 9)) for end in scene.bone_end[mine]}
+    children = [skeleton.index(n) for n in ("LeftUpLeg", "RightUpLeg", "Spine")]
+    assert heads == {tuple(np.round(fk.start_world[c], 9)) for c in children}
+    np.testing.assert_allclose(scene.bone_start[mine], np.tile(fk.start_world[hips], (3, 1)))
+    # The sides stay across each segment (the renderer's box needs it).
+    along = scene.bone_end - scene.bone_start
+    np.testing.assert_allclose(np.einsum("ij,ij->i", scene.bone_side, along), 0.0, atol=1e-9)
+    np.testing.assert_allclose(np.linalg.norm(scene.bone_side, axis=1), 1.0)
+    # A ray through the middle of hips -> LeftUpLeg, from the front, picks the hips.
+    middle = (fk.start_world[hips] + fk.start_world[children[0]]) / 2.0
+    ray = Ray(middle + np.array([0.0, 0.0, 200.0]), np.array([0.0, 0.0, -1.0]))
+    segments = bone_segments(skeleton, fk)
+    hit = pick(ray, [], segments, scene.pick_radius)
+    assert hit is not None and hit.id == hips
+    # The ASF-style test skeleton (children start at the tail) keeps one segment per bone.
+    _, _, _, plain = _scene()
+    assert sorted(plain.bone_index) == sorted(set(plain.bone_index))

@@ -42,7 +42,11 @@ def hit_at(state: AppState, x_px: float, y_px: float, bones_only: bool = False,
     """What is under the window pixel (x_px, y_px): a handle, a bone, or None."""
     if handles is None:
         handles = actions.handles(state)
-    return pick(_ray(state, x_px, y_px), handles, state.session.fk, bone_pick_radius(state),
+    from ikviewer.viewer.scene import bone_segments
+
+    fk = state.session.fk
+    segments = None if fk is None else bone_segments(state.session.document.skeleton, fk)
+    return pick(_ray(state, x_px, y_px), handles, segments, bone_pick_radius(state),
                 bones_only=bones_only)
 
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from enum import Enum
-from typing import NamedTuple
+from typing import NamedTuple, Protocol
 
 import numpy as np
 
@@ -33,14 +33,16 @@ class Hit(NamedTuple):
 def pick(
     ray: Ray,
     handles: Sequence[Handle],
-    fk: FKResult | None,
+    bones: FKResult | Segments | None,
     bone_radius: float | np.ndarray,
     bones_only: bool = False,
 ) -> Hit | None:
     """What the ray hits: the nearest draggable handle, else the nearest bone, else None.
 
     Handles win over bones (a ball sits on the bone it moves); `bones_only` looks through
-    the handles (Alt+click picks the bone under a ball).
+    the handles (Alt+click picks the bone under a ball). `bones` is the pose's FK (one
+    capsule per bone) or the drawn segments (`scene.bone_segments`: several per joint drawn
+    toward each child); `bone_radius` is one value or (n_bones,) per bone.
     """
     if not bones_only:
         best: tuple[float, int] | None = None
@@ -52,10 +54,36 @@ def pick(
                 best = (t, index)
         if best is not None:
             return Hit(HitKind.HANDLE, best[1])
-    if fk is None:
+    if bones is None:
         return None
-    bone = pick_bone(ray, fk, bone_radius)
+    if isinstance(bones, FKResult):
+        bone = pick_bone(ray, bones, bone_radius)
+    else:
+        bone = pick_segment(ray, bones.bone, bones.start, bones.end, bone_radius)
     return None if bone is None else Hit(HitKind.BONE, bone)
+
+
+class Segments(Protocol):
+    """Capsule axes that belong to bones (`scene.BoneSegments`)."""
+
+    bone: np.ndarray
+    start: np.ndarray
+    end: np.ndarray
+
+
+def pick_segment(ray: Ray, bone: np.ndarray, starts: np.ndarray, ends: np.ndarray,
+                 radius: float | np.ndarray) -> int | None:
+    """The bone of the segment the ray enters nearest the eye (radius per bone), or None."""
+    if len(bone) == 0:
+        return None
+    distance, t = ray_segment_distances(ray, starts, ends)
+    radius_all = np.asarray(radius, dtype=float)
+    radii = radius_all[bone] if radius_all.ndim else np.full(distance.shape, float(radius_all))
+    hit = distance <= radii
+    if not np.any(hit):
+        return None
+    order = np.lexsort((distance / np.maximum(radii, 1e-300), np.where(hit, t, np.inf)))
+    return int(bone[order[0]])
 
 
 def ray_sphere_hit(ray: Ray, centre: np.ndarray, radius: float) -> float | None:

@@ -95,7 +95,8 @@ class SceneArrays:
     """Everything the renderer draws this frame (world coordinates, file length units).
 
     Attributes:
-        bone_index: (n,) int skeleton index of each drawn bone (zero-length bones are skipped).
+        bone_index: (n,) int skeleton index of each drawn segment (zero-length bones are
+            skipped; a joint drawn toward each of its children appears once per child).
         bone_start: (n, 3) head of each drawn bone.
         bone_end: (n, 3) tail of each drawn bone.
         bone_side: (n, 3) unit vector across each bone (turns with the bone's roll).
@@ -274,6 +275,59 @@ def _tables(skeleton: Skeleton) -> _SkeletonTables:
     return skeleton.cached("viewer.scene_tables", build)
 
 
+class BoneSegments(NamedTuple):
+    """The drawn (and picked) bone segments of a pose.
+
+    A joint whose children do not start at its tail (a BVH hips or spine with legs and a
+    spine, each child at its own offset) is drawn as one segment from the joint to each
+    child joint, as Blender does, instead of one bone toward the mean of its children.
+
+    Attributes:
+        bone: (m,) skeleton index each segment belongs to (its colour and its pick).
+        start: (m, 3) segment starts, world.
+        end: (m, 3) segment ends, world.
+    """
+
+    bone: np.ndarray
+    start: np.ndarray
+    end: np.ndarray
+
+
+def _split_joints(skeleton: Skeleton) -> tuple[np.ndarray, np.ndarray]:
+    """(parent, child) index pairs of the joints drawn as a segment to each child."""
+
+    def build() -> tuple[np.ndarray, np.ndarray]:
+        fk = forward_kinematics(skeleton, np.zeros(skeleton.n_dofs))
+        tolerance = 1e-6 * skeleton_size(skeleton)
+        parents: list[int] = []
+        children: list[int] = []
+        for bone in skeleton.bones:
+            if len(bone.children) < 2:
+                continue
+            gaps = np.linalg.norm(fk.start_world[list(bone.children)]
+                                  - fk.end_world[bone.index], axis=1)
+            if np.any(gaps > tolerance):
+                parents.extend([bone.index] * len(bone.children))
+                children.extend(bone.children)
+        return np.array(parents, dtype=int), np.array(children, dtype=int)
+
+    return skeleton.cached("viewer.split_joints", build)
+
+
+def bone_segments(skeleton: Skeleton, fk: FKResult) -> BoneSegments:
+    """The segments to draw and pick for the pose `fk` (zero-length ones left out)."""
+    starts = np.asarray(fk.start_world, dtype=float)
+    ends = np.asarray(fk.end_world, dtype=float)
+    parents, children = _split_joints(skeleton)
+    whole = np.ones(skeleton.n_bones, dtype=bool)
+    whole[parents] = False
+    index = np.r_[np.flatnonzero(whole), parents].astype(int)
+    seg_start = np.r_[starts[whole], starts[parents]]
+    seg_end = np.r_[ends[whole], starts[children]]
+    keep = np.linalg.norm(seg_end - seg_start, axis=1) > 1e-6 * skeleton_size(skeleton)
+    return BoneSegments(index[keep], seg_start[keep], seg_end[keep])
+
+
 def _bone_colours(
     n: int, chain: object | None, hovered_bone: int | None, options: DisplayOptions
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -367,8 +421,20 @@ def build_scene(
         options.bone_width * lengths, options.min_bone_radius * size, options.max_bone_radius * size
     )
     colours, joint_colours = _bone_colours(skeleton.n_bones, chain, hovered_bone, options)
-    drawn = np.flatnonzero(lengths > 1e-6 * size)
-    sides = np.einsum("nij,nj->ni", fk.rotation_bone_to_world, tables.side_local)
+    segments = bone_segments(skeleton, fk)
+    drawn = segments.bone
+    along = segments.end - segments.start
+    seg_length = np.linalg.norm(along, axis=1)
+    seg_radius = np.clip(options.bone_width * seg_length, options.min_bone_radius * size,
+                         options.max_bone_radius * size)
+    sides = np.einsum("nij,nj->ni", fk.rotation_bone_to_world[drawn], tables.side_local[drawn])
+    # A segment toward a child is not along the bone's own direction: keep its side across it.
+    unit = along / np.maximum(seg_length, 1e-300)[:, None]
+    sides -= np.einsum("ni,ni->n", sides, unit)[:, None] * unit
+    side_norm = np.linalg.norm(sides, axis=1)
+    fallback = np.cross(unit, np.eye(3)[np.argmin(np.abs(unit), axis=1)])
+    sides = np.where((side_norm > 1e-6)[:, None], sides / np.maximum(side_norm, 1e-300)[:, None],
+                     fallback / np.maximum(np.linalg.norm(fallback, axis=1), 1e-300)[:, None])
 
     if options.show_joints:
         joints = _joint_spheres(tables, starts, ends, radius_all, joint_colours, size, options)
@@ -414,10 +480,10 @@ def build_scene(
 
     return SceneArrays(
         bone_index=drawn,
-        bone_start=starts[drawn],
-        bone_end=ends[drawn],
-        bone_side=sides[drawn],
-        bone_radius=radius_all[drawn],
+        bone_start=segments.start,
+        bone_end=segments.end,
+        bone_side=sides,
+        bone_radius=seg_radius,
         bone_colour=colours[drawn],
         joint_centre=joints[0],
         joint_radius=joints[1],

@@ -292,14 +292,6 @@ ERRORS = [
     ("more rows", CHAIN_ZXY.replace("Frames: 2", "Frames: 1"), 20, "data row 2"),
     ("duplicate name", CHAIN_ZXY.replace("JOINT B", "JOINT A"), 6, "duplicate joint name"),
     (
-        "end site clash",
-        CHAIN_ZXY.replace(
-            "    End Site", "    JOINT B_end\n    {\n      OFFSET 0 0 1\n    }\n    End Site"
-        ),
-        14,
-        "End Site name 'B_end' is already used",
-    ),
-    (
         "second root",
         CHAIN_ZXY.replace("MOTION", "ROOT Z\n{\nOFFSET 0 0 0\n}\nMOTION"),
         16,

@@ -146,9 +146,10 @@ def assert_same(a: BVHFile, b: BVHFile, atol: float) -> None:
 @FUZZ
 @given(spec_and_text())
 def test_generated_files_parse_to_their_spec_and_round_trip(case: tuple[FileSpec, str]) -> None:
-    """Generated files parse to the tree, channels and values they were written from."""
+    """Generated files parse to the tree, channels and values they were written from (read
+    as "add", where every offset is the file's OFFSET); auto round-trips with its choice."""
     spec, text = case
-    bvh = parse_bvh(text)
+    bvh = parse_bvh(text, positions="add")
     skel = bvh.skeleton
     order = dfs_order(spec)
     assert [n for n in skel.names if not n.endswith("_end")] == [spec.joints[k].name for k in order]
@@ -177,7 +178,11 @@ def test_generated_files_parse_to_their_spec_and_round_trip(case: tuple[FileSpec
                 for c, v in zip(joint.channels, want, strict=True)
             ]
             np.testing.assert_allclose(got, want, rtol=1e-15, atol=0)
-    assert_same(parse_bvh(format_bvh(bvh.motion)), bvh, atol=1e-9)
+    assert_same(parse_bvh(format_bvh(bvh.motion), positions="add"), bvh, atol=1e-9)
+    auto = parse_bvh(text)
+    again = parse_bvh(format_bvh(auto.motion))
+    assert again.skeleton.metadata["bvh_positions"] == auto.skeleton.metadata["bvh_positions"]
+    assert_same(again, auto, atol=1e-9)
 
 
 # ---- mutations -----------------------------------------------------------------------------

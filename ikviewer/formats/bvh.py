@@ -5,8 +5,13 @@ Mapping onto `ikviewer.model` (see the model's docstring for the FK equations):
 - every ROOT/JOINT is a `Bone` with ``offset`` = OFFSET, identity axis frame, ``dofs`` = its
   channels in listed order, and ``rotation_order`` = its rotation channels in listed order
   (``Zrotation Xrotation Yrotation`` -> ``"zxy"``, M = Rz @ Rx @ Ry) with absent axes appended;
-  position channels are translation DOFs added to the offset;
-- every ``End Site`` is a DOF-less leaf bone named ``"<joint>_end"``;
+  position channels are translation DOFs. Two conventions exist (`ikviewer.formats.bvh_positions`):
+  "add" (three.js, the BVH papers: translation = OFFSET + channels) and "replace" (Blender:
+  the channels are the whole translation; the bone's ``offset`` is then zero, the file's OFFSET
+  kept in ``Skeleton.metadata`` for writing). Either way the motion values are the file's
+  numbers, and ``metadata["bvh_positions"]`` says which convention was used;
+- every ``End Site`` is a DOF-less leaf bone named by `end_site_name`: ``"<joint>_end"``, or
+  ``"<joint>_end2"``, ``"_end3"``, ... when a real joint (or an earlier End Site) has that name;
 - a bone's drawn tail is the mean of its children's offsets (zero for leaves);
 - angles are degrees in the file and radians in `Motion.frames`; lengths stay file numbers.
 """
@@ -17,6 +22,7 @@ import re
 from dataclasses import dataclass, field
 from itertools import chain
 from pathlib import Path
+from types import MappingProxyType
 from typing import NamedTuple
 
 import numpy as np
@@ -24,6 +30,7 @@ import numpy as np
 from ikviewer.errors import PoseError, SkeletonFormatError, UsageError
 from ikviewer.fileio import atomic_write_text
 from ikviewer.formats._text import check_text, decode, read_bytes
+from ikviewer.formats.bvh_positions import BVHPositions, choose_positions, positions_differ
 from ikviewer.model import Bone, Dof, Motion, Skeleton, Units
 
 _CHANNEL_TO_DOF = {
@@ -67,16 +74,34 @@ class BVHFile(NamedTuple):
 class _Joint:
     """A joint or End Site while it is being parsed (mutable; frozen into a `Bone` later)."""
 
-    name: str
+    name: str  # an End Site's name is given by `end_site_name` once the whole file is read
     line: int
     parent: int
     is_end_site: bool
+    owner: str = ""  # an End Site's joint
     offset: tuple[float, float, float] | None = None
     channels: list[Dof] | None = None
     children: list[int] = field(default_factory=list)
 
     def describe(self) -> str:
-        return f"End Site of {self.name[:-4]}" if self.is_end_site else f"joint {self.name}"
+        return f"End Site of {self.owner}" if self.is_end_site else f"joint {self.name}"
+
+
+def end_site_name(joint: str, taken: set[str]) -> str:
+    """The name of an End Site of `joint`: ``<joint>_end``, else ``<joint>_end2``, ``_end3``...
+
+    Args:
+        joint: the name of the joint the End Site belongs to.
+        taken: every real joint name of the file and the End Site names given so far.
+
+    Returns:
+        The first of those names not in `taken`, so a real joint keeps its own name.
+    """
+    name, number = joint + "_end", 1
+    while name in taken:
+        number += 1
+        name = f"{joint}_end{number}"
+    return name
 
 
 class _Cursor:
@@ -145,6 +170,7 @@ class _Parser:
         stack = [self.open_joint(cur, tok[1], parent=-1, end_site=False)]
         while stack:
             stack = self.block_step(cur, stack)
+        self.name_end_sites()
         tok = cur.next()
         if tok is None:
             raise self.error(self.eof_line, "missing MOTION section after the hierarchy")
@@ -203,27 +229,39 @@ class _Parser:
     def open_joint(self, cur: _Cursor, line: int, parent: int, end_site: bool) -> int:
         """Read a ROOT/JOINT name (or ``End Site``) and its '{'; returns the new joint index."""
         words = cur.rest_of_line()
+        owner = self.joints[parent].name if end_site else ""
         if end_site:
             if [w.upper() for w in words] != ["SITE"]:
                 raise self.error(
                     line, f"expected 'End Site', found {_show(' '.join(['End', *words]))}"
                 )
-            name = self.joints[parent].name + "_end"
+            name, shown = "", f"End Site of {owner}"
         else:
             if not words:
                 raise self.error(line, "joint without a name")
             name = " ".join(words)
-        if name in self.names:
-            what = "End Site name" if end_site else "duplicate joint name"
-            raise self.error(line, f"{what} {name!r} is already used by another joint")
+            shown = repr(name)
+            if name in self.names:
+                raise self.error(
+                    line, f"duplicate joint name {name!r} is already used by another joint"
+                )
         tok = cur.next()
         if tok is None:
-            raise self.error(self.eof_line, f"file ended after {name!r}: missing '{{'")
+            raise self.error(self.eof_line, f"file ended after {shown}: missing '{{'")
         if tok[0] != "{":
-            raise self.error(tok[1], f"expected '{{' after {name!r}, found {_show(tok[0])}")
-        self.names.add(name)
-        self.joints.append(_Joint(name, line, parent, end_site))
+            raise self.error(tok[1], f"expected '{{' after {shown}, found {_show(tok[0])}")
+        if not end_site:
+            self.names.add(name)
+        self.joints.append(_Joint(name, line, parent, end_site, owner))
         return len(self.joints) - 1
+
+    def name_end_sites(self) -> None:
+        """Give every End Site its `end_site_name`, in file order, once all joints are known."""
+        taken = set(self.names)
+        for joint in self.joints:
+            if joint.is_end_site:
+                joint.name = end_site_name(joint.owner, taken)
+                taken.add(joint.name)
 
     def parse_offset(self, words: list[str], line: int) -> tuple[float, float, float]:
         if len(words) != 3:
@@ -329,7 +367,14 @@ class _Parser:
 
     # ---- model -----------------------------------------------------------------------------
 
-    def build_skeleton(self, name: str) -> Skeleton:
+    def n_dofs(self) -> int:
+        return sum(len(joint.channels or ()) for joint in self.joints)
+
+    def build_skeleton(
+        self, name: str, replaced: frozenset[int] = frozenset(),
+        metadata: dict[str, object] | None = None,
+    ) -> Skeleton:
+        """The skeleton; joints in `replaced` get a zero offset (their channels place them)."""
         bones = []
         for index, joint in enumerate(self.joints):
             assert joint.offset is not None  # checked when the joint was closed
@@ -343,7 +388,7 @@ class _Parser:
                     index=index,
                     parent=joint.parent,
                     children=tuple(joint.children),
-                    offset=joint.offset,
+                    offset=(0.0, 0.0, 0.0) if index in replaced else joint.offset,
                     direction=direction,
                     length=length,
                     dofs=dofs,
@@ -356,9 +401,31 @@ class _Parser:
                 bones=tuple(bones),
                 units=Units(length=1.0, angle="deg", metres_per_unit=None),
                 source_format="bvh",
+                metadata=metadata or {},
             )
         except ValueError as exc:  # the parser checks everything; this is a last defence
             raise self.error(self.joints[0].line, str(exc)) from None
+
+    def build_with_positions(
+        self, name: str, values: np.ndarray, positions: BVHPositions
+    ) -> Skeleton:
+        """The skeleton under `positions` (auto: chosen from `values`, the file's numbers)."""
+        as_add = self.build_skeleton(name)
+        chosen = choose_positions(as_add, values) if positions is BVHPositions.AUTO else positions
+        replaced = frozenset(
+            bone.index for bone in as_add.bones
+            if chosen is BVHPositions.REPLACE and any(not d.is_rotation for d in bone.dofs)
+        )
+        metadata: dict[str, object] = {
+            "bvh_positions": chosen.value,
+            "bvh_positions_requested": positions.value,
+            "bvh_positions_differ": positions_differ(as_add),
+            "bvh_end_sites": tuple(j.name for j in self.joints if j.is_end_site),
+            "bvh_file_offsets": MappingProxyType(
+                {as_add.bones[i].name: tuple(as_add.bones[i].offset.tolist()) for i in replaced}
+            ),
+        }
+        return self.build_skeleton(name, replaced, metadata)
 
 
 def _tail(joints: list[_Joint], joint: _Joint) -> tuple[np.ndarray, float]:
@@ -378,19 +445,26 @@ def _show(word: str, limit: int = 40) -> str:
     return repr(word if len(word) <= limit else word[:limit] + "...")
 
 
-def parse_bvh(text: str | bytes, path: str | Path = "<string>") -> BVHFile:
+def parse_bvh(
+    text: str | bytes, path: str | Path = "<string>",
+    positions: BVHPositions | str = BVHPositions.AUTO,
+) -> BVHFile:
     """Parse BVH text.
 
     Args:
         text: the file's content (str, or bytes which must be UTF-8).
         path: the name used in error messages; its stem becomes the skeleton's name.
+        positions: "add", "replace" or "auto" (`ikviewer.formats.bvh_positions`); the one
+            used is ``skeleton.metadata["bvh_positions"]`` ("add" or "replace").
 
     Returns:
         The skeleton and its motion (frames numbered 1..F, rotations in radians).
 
     Raises:
         SkeletonFormatError: for every problem, with the 1-based line number.
+        UsageError: an unknown `positions`.
     """
+    convention = BVHPositions.parse(positions)
     path_text = str(path)
     if isinstance(text, bytes):
         text = decode(text, path_text)
@@ -398,10 +472,11 @@ def parse_bvh(text: str | bytes, path: str | Path = "<string>") -> BVHFile:
     check_text(text, path_text)
     parser = _Parser(text, path_text)
     motion_start = parser.parse_hierarchy()
-    skeleton = parser.build_skeleton(Path(path_text).stem)
-    if skeleton.n_dofs == 0:
+    n_dofs = parser.n_dofs()
+    if n_dofs == 0:
         raise parser.error(motion_start, "the hierarchy declares no channels")
-    values, frame_time = parser.parse_motion(motion_start, skeleton.n_dofs)
+    values, frame_time = parser.parse_motion(motion_start, n_dofs)
+    skeleton = parser.build_with_positions(Path(path_text).stem, values, convention)
     rotation = skeleton.rotation_mask()
     values[:, rotation] = np.radians(values[:, rotation])
     motion = Motion(
@@ -413,11 +488,12 @@ def parse_bvh(text: str | bytes, path: str | Path = "<string>") -> BVHFile:
     return BVHFile(skeleton, motion)
 
 
-def read_bvh(path: str | Path) -> BVHFile:
+def read_bvh(path: str | Path, positions: BVHPositions | str = BVHPositions.AUTO) -> BVHFile:
     """Read a BVH file (never modifies it).
 
     Args:
         path: the file.
+        positions: "add", "replace" or "auto", as for `parse_bvh`.
 
     Returns:
         The skeleton (named after the file's stem) and its motion.
@@ -425,19 +501,28 @@ def read_bvh(path: str | Path) -> BVHFile:
     Raises:
         SkeletonFormatError: when the file cannot be read or is not valid BVH.
     """
-    return parse_bvh(read_bytes(path), path)
+    return parse_bvh(read_bytes(path), path, positions)
 
 
 # ---- writer --------------------------------------------------------------------------------
 
 
 def _is_end_site(skeleton: Skeleton, bone: Bone) -> bool:
-    return (
-        not bone.is_root
-        and not bone.dofs
-        and not bone.children
-        and bone.name == skeleton.bones[bone.parent].name + "_end"
-    )
+    """True for a bone written as an ``End Site``: listed in the metadata a BVH reader leaves,
+    else a DOF-less leaf named ``<parent>_end`` (or ``_end2``, ...)."""
+    if bone.is_root or bone.dofs or bone.children:
+        return False
+    listed = skeleton.metadata.get("bvh_end_sites")
+    if listed is not None:
+        return bone.name in listed  # type: ignore[operator]
+    return re.fullmatch(re.escape(skeleton.bones[bone.parent].name) + r"_end\d*",
+                        bone.name) is not None
+
+
+def _file_offset(skeleton: Skeleton, bone: Bone) -> np.ndarray:
+    """The OFFSET to write: the file's own for a joint read as "replace", else the offset."""
+    kept = skeleton.metadata.get("bvh_file_offsets", {})
+    return np.asarray(kept.get(bone.name, bone.offset), dtype=float)  # type: ignore[union-attr]
 
 
 def _channel_order(bone: Bone) -> list[int]:
@@ -502,7 +587,8 @@ def format_bvh(motion: Motion) -> str:
         else:
             out.append(pad + ("ROOT " if bone.is_root else "JOINT ") + bone.name)
         out.append(pad + "{")
-        out.append(pad + "\tOFFSET " + " ".join(_NUMBER_FORMAT % v for v in bone.offset))
+        offset = _file_offset(skeleton, bone)
+        out.append(pad + "\tOFFSET " + " ".join(_NUMBER_FORMAT % v for v in offset))
         if not _is_end_site(skeleton, bone):
             order = _channel_order(bone)
             names = " ".join(_DOF_TO_CHANNEL[bone.dofs[k]] for k in order)

@@ -1,0 +1,205 @@
+"""Tests for the two BVH position conventions (ikviewer.formats.bvh_positions) and End Site names.
+
+The files in tests/data are hand-written: ``blender_style.bvh`` has six channels on an inner
+joint whose values include its OFFSET (as Blender's exporter writes them), ``root_offset.bvh``
+has position channels on the root only and a non-zero root OFFSET equal to frame 1's root
+position. Every expected position below is worked by hand in the comments.
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from conftest import REPO_ROOT
+
+from ikviewer.errors import UsageError
+from ikviewer.formats import load
+from ikviewer.formats.bvh import end_site_name, format_bvh, parse_bvh, read_bvh
+from ikviewer.formats.bvh_positions import BVHPositions, choose_positions
+from ikviewer.kinematics.fk import forward_kinematics_batch
+
+DATA = Path(__file__).resolve().parent / "data"
+BLENDER_STYLE = DATA / "blender_style.bvh"
+ROOT_OFFSET = DATA / "root_offset.bvh"
+COLLISION = DATA / "end_site_collision.bvh"
+
+# blender_style.bvh. Rz(90) maps x -> y, y -> -x.
+# replace, frame 1: Hips (0,1,0); Spine = Hips + (0,2,0); Head = Spine + (0,3,0); end + (0,1,0).
+# replace, frame 2: Hips (1,1,0) turned Rz(90); Spine = Hips + Rz90 (0.5,2,0) = (1,1,0) +
+#   (-2,0.5,0) = (-1,1.5,0); Head = Spine + Rz90 (0,3,0) = (-4,1.5,0); end = (-5,1.5,0).
+# add, frame 1: Hips (0,1,0)+(0,1,0) = (0,2,0); Spine = Hips + (0,2,0)+(0,2,0) = (0,6,0);
+#   Head (0,9,0); end (0,10,0).
+# add, frame 2: Hips (0,1,0)+(1,1,0) = (1,2,0); Spine = Hips + Rz90 (0.5,4,0) = (1,2,0) +
+#   (-4,0.5,0) = (-3,2.5,0); Head = Spine + (-3,0,0) = (-6,2.5,0); end = (-7,2.5,0).
+BLENDER_STYLE_FK = {
+    "replace": [
+        [[0, 1, 0], [0, 3, 0], [0, 6, 0], [0, 7, 0]],
+        [[1, 1, 0], [-1, 1.5, 0], [-4, 1.5, 0], [-5, 1.5, 0]],
+    ],
+    "add": [
+        [[0, 2, 0], [0, 6, 0], [0, 9, 0], [0, 10, 0]],
+        [[1, 2, 0], [-3, 2.5, 0], [-6, 2.5, 0], [-7, 2.5, 0]],
+    ],
+}
+# root_offset.bvh, joints Hips, Leg, Leg_end.
+# replace: frame 1 Hips (0,10,0), Leg (0,5,0), end (0,0,0); frame 2 Hips (2,10,0) turned
+#   Rz(90): Leg = Hips + Rz90 (0,-5,0) = (7,10,0), end = (12,10,0).
+# add: the root OFFSET (0,10,0) is added: every y is 10 higher.
+ROOT_OFFSET_FK = {
+    "replace": [[[0, 10, 0], [0, 5, 0], [0, 0, 0]], [[2, 10, 0], [7, 10, 0], [12, 10, 0]]],
+    "add": [[[0, 20, 0], [0, 15, 0], [0, 10, 0]], [[2, 20, 0], [7, 20, 0], [12, 20, 0]]],
+}
+
+
+def joint_positions(path: Path | str, positions: str) -> np.ndarray:
+    """(F, n_joints, 3) FK joint origins of every frame of a BVH file."""
+    bvh = read_bvh(path, positions)
+    return forward_kinematics_batch(bvh.skeleton, bvh.motion.frames).start_world
+
+
+@pytest.mark.parametrize(("path", "expected"), [(BLENDER_STYLE, BLENDER_STYLE_FK),
+                                                (ROOT_OFFSET, ROOT_OFFSET_FK)])
+@pytest.mark.parametrize("positions", ["add", "replace"])
+def test_add_and_replace_each_match_the_hand_worked_fk(path, expected, positions) -> None:
+    """--bvh-positions add and replace each give the positions worked by hand."""
+    np.testing.assert_allclose(joint_positions(path, positions), expected[positions],
+                               atol=1e-12)
+
+
+@pytest.mark.parametrize("path", [BLENDER_STYLE, ROOT_OFFSET])
+def test_auto_reads_blender_style_files_as_replace(path: Path) -> None:
+    """auto picks replace for both Blender-style files and says so in the metadata."""
+    bvh = read_bvh(path)
+    assert bvh.skeleton.metadata["bvh_positions"] == "replace"
+    assert bvh.skeleton.metadata["bvh_positions_requested"] == "auto"
+    assert bvh.skeleton.metadata["bvh_positions_differ"] is True
+    np.testing.assert_allclose(joint_positions(path, "auto"), joint_positions(path, "replace"))
+
+
+def test_auto_keeps_add_for_displacement_channels() -> None:
+    """Inner position channels near zero (displacements) and a moving root stay add."""
+    header = BLENDER_STYLE.read_text().split("Frame Time: 0.041667\n")[0]
+    text = header + "Frame Time: 0.041667\n" + "0 1 0 0 0 0 0 0.1 0 0 0 0 0 0 0\n" \
+        "1 1 0 90 0 0 0.5 0 0 0 0 0 0 0 0\n"
+    assert parse_bvh(text).skeleton.metadata["bvh_positions"] == "add"
+    moved = ROOT_OFFSET.read_text().replace("\n0 10 0 0 0 0 0 0 0\n", "\n0 10.1 0 0 0 0 0 0 0\n")
+    assert parse_bvh(moved).skeleton.metadata["bvh_positions"] == "add"
+
+
+def test_root_rule_tolerance_is_relative_to_the_offset() -> None:
+    """Frame 1 within 1e-4 x |OFFSET| of a large root OFFSET counts as equal (replace)."""
+    text = ROOT_OFFSET.read_text().replace("OFFSET 0 10 0", "OFFSET 0 1000 0")
+    near = text.replace("\n0 10 0 0 0 0 0 0 0\n", "\n0 1000.05 0 0 0 0 0 0 0\n")
+    far = text.replace("\n0 10 0 0 0 0 0 0 0\n", "\n0 1000.2 0 0 0 0 0 0 0\n")
+    assert parse_bvh(near).skeleton.metadata["bvh_positions"] == "replace"
+    assert parse_bvh(far).skeleton.metadata["bvh_positions"] == "add"
+
+
+def test_files_where_the_conventions_agree_read_as_add() -> None:
+    """A zero root OFFSET and no inner position channels: add, and nothing differs."""
+    text = ROOT_OFFSET.read_text().replace("OFFSET 0 10 0", "OFFSET 0 0 0")
+    skeleton = parse_bvh(text, positions="replace").skeleton
+    assert skeleton.metadata["bvh_positions_differ"] is False
+    assert choose_positions(parse_bvh(text, positions="add").skeleton, np.zeros((1, 9))) \
+        is BVHPositions.ADD
+
+
+def test_replace_zeroes_the_model_offset_and_keeps_the_tail() -> None:
+    """Under replace the joint's model offset is zero; the drawn tails still follow OFFSET."""
+    skeleton = read_bvh(BLENDER_STYLE, "replace").skeleton
+    np.testing.assert_array_equal(skeleton.bone("Spine").offset, [0, 0, 0])
+    np.testing.assert_array_equal(skeleton.bone("Head").offset, [0, 3, 0])  # no channels
+    np.testing.assert_allclose(skeleton.bone("Hips").tail, [0, 2, 0])
+    assert dict(skeleton.metadata["bvh_file_offsets"]) == {"Hips": (0, 1, 0), "Spine": (0, 2, 0)}
+
+
+@pytest.mark.parametrize("path", [BLENDER_STYLE, ROOT_OFFSET])
+@pytest.mark.parametrize("positions", ["add", "replace"])
+def test_writing_keeps_the_convention_so_a_round_trip_is_exact(path, positions) -> None:
+    """Written back, the OFFSETs and values are the file's; read again it gives the same FK."""
+    original = read_bvh(path, positions)
+    text = format_bvh(original.motion)
+    offsets = [line.split()[1:] for line in text.splitlines() if "OFFSET" in line]
+    file_offsets = [line.split()[1:] for line in path.read_text().splitlines() if "OFFSET" in line]
+    assert [[float(v) for v in o] for o in offsets] == \
+        [[float(v) for v in o] for o in file_offsets]
+    again = parse_bvh(text, positions=positions)
+    np.testing.assert_array_equal(again.motion.frames, original.motion.frames)
+    assert again.skeleton.metadata["bvh_positions"] == positions
+    auto = parse_bvh(text)  # auto decides the same from the same numbers
+    assert auto.skeleton.metadata["bvh_positions"] == read_bvh(path).skeleton.metadata[
+        "bvh_positions"]
+
+
+def test_unknown_positions_value_is_a_usage_error() -> None:
+    """A convention that is not add, replace or auto is refused with the choices listed."""
+    with pytest.raises(UsageError, match="add, replace, auto"):
+        read_bvh(BLENDER_STYLE, "absolute")
+    with pytest.raises(UsageError, match="add, replace, auto"):
+        load(BLENDER_STYLE, bvh_positions="sum")
+
+
+def test_load_passes_the_convention_and_ignores_it_for_asf(tmp_path: Path) -> None:
+    """load(..., bvh_positions=...) reads a BVH file both ways (the viewer's reload)."""
+    assert load(BLENDER_STYLE, bvh_positions="add").skeleton.metadata["bvh_positions"] == "add"
+    assert load(BLENDER_STYLE).skeleton.metadata["bvh_positions"] == "replace"
+
+
+def run_cli(*args: str | Path) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([sys.executable, "-m", "ikviewer", *map(str, args)], cwd=REPO_ROOT,
+                          capture_output=True, text=True, timeout=60, check=False)
+
+
+@pytest.mark.parametrize("positions", ["add", "replace", "auto"])
+def test_fk_command_takes_bvh_positions(positions: str) -> None:
+    """`ikviewer fk --bvh-positions P --frame 2 --json` prints the hand-worked positions."""
+    import json
+
+    done = run_cli("fk", BLENDER_STYLE, "--frame", "2", "--bvh-positions", positions, "--json")
+    assert done.returncode == 0, done.stderr
+    joints = json.loads(done.stdout)["joints"]
+    expected = BLENDER_STYLE_FK["add" if positions == "add" else "replace"][1]
+    np.testing.assert_allclose(list(joints.values()), expected, atol=1e-12)
+
+
+def test_commands_refuse_an_unknown_convention() -> None:
+    """An unknown --bvh-positions is an argparse error (exit 2) naming the choices."""
+    done = run_cli("fk", BLENDER_STYLE, "--bvh-positions", "absolute")
+    assert done.returncode == 2 and "add" in done.stderr and "replace" in done.stderr
+
+
+# ---- End Site names -------------------------------------------------------------------------
+
+
+def test_end_site_name_rule() -> None:
+    """<joint>_end, else the first free <joint>_end2, _end3, ..."""
+    assert end_site_name("Head", set()) == "Head_end"
+    assert end_site_name("Head", {"Head_end"}) == "Head_end2"
+    assert end_site_name("Head", {"Head_end", "Head_end2"}) == "Head_end3"
+
+
+def test_a_real_joint_named_like_an_end_site_keeps_its_name() -> None:
+    """The collision file loads: the real 'Head_end' keeps its name, Head's End Site moves on."""
+    bvh = read_bvh(COLLISION)
+    skeleton = bvh.skeleton
+    assert skeleton.names == ("Hips", "Head", "Head_end2", "Head_end", "Head_end_end")
+    assert skeleton.bone("Head_end").dofs  # the real joint, with its channels
+    assert not skeleton.bone("Head_end2").dofs
+    # Head turned Rz(90): its End Site (0,1,0) -> (-1,0,0), so at (0,2,0) + (-1,0,0).
+    start = forward_kinematics_batch(skeleton, bvh.motion.frames).start_world[0]
+    np.testing.assert_allclose(start[skeleton.index("Head_end2")], [-1, 2, 0], atol=1e-12)
+    np.testing.assert_allclose(start[skeleton.index("Head_end_end")], [1, 0, 1], atol=1e-12)
+
+
+def test_the_collision_file_round_trips_with_the_same_names() -> None:
+    """Written back, End Sites stay End Sites and the real joint stays a joint."""
+    bvh = read_bvh(COLLISION)
+    text = format_bvh(bvh.motion)
+    assert text.count("End Site") == 2 and "JOINT Head_end\n" in text
+    again = parse_bvh(text)
+    assert again.skeleton.names == bvh.skeleton.names
+    np.testing.assert_array_equal(again.motion.frames, bvh.motion.frames)

@@ -14,7 +14,8 @@ class SkeletonFormatError(IKViewerError):
 
     Attributes:
         path: the file that was being read (or "<string>").
-        line: 1-based line number where the problem was found (0 when unknown).
+        line: 1-based line number where the problem was found (0 when no line applies, e.g.
+            a file that cannot be read; the text is then ``path: message``).
         message: a plain description of the problem, without path or line.
     """
 
@@ -22,7 +23,8 @@ class SkeletonFormatError(IKViewerError):
         self.path = str(path)
         self.line = int(line)
         self.message = message
-        super().__init__(f"{self.path}:{self.line}: {message}")
+        where = f"{self.path}:{self.line}" if self.line > 0 else self.path
+        super().__init__(f"{where}: {message}")
 
 
 class ChainError(IKViewerError):
@@ -39,3 +41,18 @@ class UsageError(IKViewerError):
 
 class ResourceError(IKViewerError):
     """A bundled file (shader, asset) could not be found or loaded."""
+
+
+class TruncatedFileError(SkeletonFormatError):
+    """A file that ends in the middle of its content (cut off while copying or downloading).
+
+    Attributes:
+        partial: what the complete part of the file holds, when that is usable on its own
+            (AMC: a `Motion` of the complete frames), else None.
+    """
+
+    def __init__(
+        self, path: str | Path, line: int, message: str, partial: object | None = None
+    ) -> None:
+        super().__init__(path, line, message)
+        self.partial = partial

@@ -17,13 +17,13 @@ def read_bytes(path: str | Path) -> bytes:
     """The whole file, never raising OSError.
 
     Raises:
-        SkeletonFormatError: the file cannot be read (line 0).
+        SkeletonFormatError: the file cannot be read (line 0: ``path: cannot read file (...)``).
     """
     try:
         return Path(path).read_bytes()
     except OSError as error:
         reason = error.strerror or type(error).__name__
-        raise SkeletonFormatError(path, 0, f"cannot read file: {reason}") from None
+        raise SkeletonFormatError(path, 0, f"cannot read file ({reason})") from None
 
 
 def decode(data: bytes, path: str | Path) -> str:

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ikviewer.errors import SkeletonFormatError
+from ikviewer.errors import SkeletonFormatError, TruncatedFileError
 from ikviewer.fileio import atomic_write_text
 from ikviewer.formats._text import (
     check_text,
@@ -42,11 +42,43 @@ def parse_amc(text: str, skeleton: Skeleton, path: str | Path = "<string>") -> M
         A `Motion` whose ``frame_numbers`` are the numbers the file gives, values in radians.
 
     Raises:
-        SkeletonFormatError: for every problem, with the 1-based line number.
+        TruncatedFileError: the file ends inside a frame (its last line is cut short, or the
+            last frame lacks bones); ``partial`` holds the complete frames before it (None
+            when there are none).
+        SkeletonFormatError: for every other problem, with the 1-based line number.
     """
     path = str(path)
     check_text(text, path)
     lines = split_lines(text)
+    last_content = max((n for n, raw in enumerate(lines, 1) if tokens(raw)), default=0)
+    try:
+        return _parse_lines(lines, skeleton, path, last_content)
+    except _CutShortError as cut:
+        complete = cut.frames
+        if complete.n_frames:
+            numbers = complete.frame_numbers
+            kept = (f"frames {numbers[0]}..{numbers[-1]} are complete" if complete.n_frames > 1
+                    else f"frame {numbers[0]} is complete")
+            where = f"inside frame {cut.frame} ({kept})"
+        else:
+            where, complete = "inside its first frame", None
+        raise TruncatedFileError(
+            path, cut.line, f"the file looks truncated: it ends here, {where}; {cut.reason}",
+            partial=complete,
+        ) from None
+
+
+class _CutShortError(Exception):
+    """The text ends inside frame `frame`; `frames` holds the complete frames before it."""
+
+    def __init__(self, line: int, frame: int, reason: str, frames: Motion) -> None:
+        super().__init__(reason)
+        self.line, self.frame, self.reason, self.frames = line, frame, reason, frames
+
+
+def _parse_lines(lines: list[str], skeleton: Skeleton, path: str, last_content: int) -> Motion:
+    """`parse_amc` on split lines; raises `_CutShortError` for an error on the last frame at the
+    file's end (`last_content` is the number of the last line that holds anything)."""
     slots: dict[str, tuple[int, int]] = {}
     dofless: set[str] = set()
     for bone in skeleton.bones:
@@ -63,13 +95,19 @@ def parse_amc(text: str, skeleton: Skeleton, path: str | Path = "<string>") -> M
     filled: set[str] = set()
     any_content = False
 
-    def finish_frame(line: int) -> None:
+    def fail(line: int, message: str) -> Exception:
+        """The error for a bad bone line: `_CutShortError` on the file's last line, in a frame."""
+        if line < last_content or row is None:
+            return SkeletonFormatError(path, line, message)
+        complete = _motion(path, skeleton, rows[:-1], numbers[:-1], number_lines, angle_unit)
+        return _CutShortError(line, numbers[-1], message, complete)
+
+    def finish_frame(line: int, at_end: bool = False) -> None:
         if len(filled) != len(slots):
             missing = [name for name in slots if name not in filled]
-            raise SkeletonFormatError(
-                path, line, f"frame {numbers[-1]} has no values for "
-                f"{', '.join(missing[:5])}{' ...' if len(missing) > 5 else ''}"
-            )
+            message = (f"frame {numbers[-1]} has no values for "
+                       f"{', '.join(missing[:5])}{' ...' if len(missing) > 5 else ''}")
+            raise fail(line, message) if at_end else SkeletonFormatError(path, line, message)
 
     for number, raw in enumerate(lines, start=1):
         toks = tokens(raw)
@@ -106,18 +144,16 @@ def parse_amc(text: str, skeleton: Skeleton, path: str | Path = "<string>") -> M
         if slot is None:
             if head in dofless:
                 if len(toks) > 1:
-                    raise SkeletonFormatError(path, number, f"bone {head!r} has no DOFs, "
-                                              f"found {len(toks) - 1} values")
+                    raise fail(number, f"bone {head!r} has no DOFs, found {len(toks) - 1} "
+                               "values")
                 continue
-            raise SkeletonFormatError(path, number, f"bone {head!r} is not in skeleton "
-                                      f"{skeleton.name!r}")
+            raise fail(number, f"bone {head!r} is not in skeleton {skeleton.name!r}")
         if row is None:
             raise SkeletonFormatError(path, number, f"data before the first frame number: "
                                       f"{head!r}")
         start, count = slot
         if len(toks) != count + 1:
-            raise SkeletonFormatError(path, number, f"bone {head!r} has {count} DOFs, found "
-                                      f"{len(toks) - 1} values")
+            raise fail(number, f"bone {head!r} has {count} DOFs, found {len(toks) - 1} values")
         if head in filled:
             raise SkeletonFormatError(path, number, f"bone {head!r} appears twice in frame "
                                       f"{numbers[-1]}")
@@ -126,14 +162,22 @@ def parse_amc(text: str, skeleton: Skeleton, path: str | Path = "<string>") -> M
             row[start:start + count] = [float(v) for v in toks[1:]]
         except ValueError:
             bad = next(v for v in toks[1:] if not is_number(v))
-            raise SkeletonFormatError(path, number, f"bone {head!r}: expected a number, "
-                                      f"found {bad!r}") from None
+            raise fail(number, f"bone {head!r}: expected a number, found {bad!r}") from None
     if not any_content:
         raise SkeletonFormatError(path, 1, "empty file")
     last_line = len(lines) - 1 if len(lines) > 1 and not lines[-1] else len(lines)
     if row is None:
         raise SkeletonFormatError(path, last_line, "truncated file: no frames")
-    finish_frame(last_line)
+    finish_frame(last_content, at_end=True)
+    return _motion(path, skeleton, rows, numbers, number_lines, angle_unit)
+
+
+def _motion(
+    path: str, skeleton: Skeleton, rows: list[list[float]], numbers: list[int],
+    number_lines: dict[int, int], angle_unit: str,
+) -> Motion:
+    """The frames as a `Motion` in radians, after checking every value is finite."""
+    n_dofs = skeleton.n_dofs
     frames = np.array(rows, dtype=float).reshape(len(rows), n_dofs)
     finite = np.isfinite(frames)
     if not finite.all():

@@ -28,7 +28,7 @@ from types import MappingProxyType
 
 import numpy as np
 
-from ikviewer.errors import SkeletonFormatError, UsageError
+from ikviewer.errors import SkeletonFormatError, TruncatedFileError, UsageError
 from ikviewer.fileio import atomic_write_text
 from ikviewer.formats._text import (
     check_text,
@@ -389,12 +389,44 @@ def parse_asf(text: str, path: str | Path = "<string>") -> Skeleton:
         The skeleton (``source_format="asf"``).
 
     Raises:
-        SkeletonFormatError: for every problem, with the 1-based line number.
+        TruncatedFileError: the file ends before its :hierarchy is closed and the problem is
+            on its last line (say ``length`` cut to ``lengt``).
+        SkeletonFormatError: for every other problem, with the 1-based line number.
     """
     path = str(path)
-    parser = _Parser(path)
     check_text(text, path)
     lines = split_lines(text)
+    try:
+        return _parse_lines(lines, path)
+    except SkeletonFormatError as error:
+        last_content = max((n for n, raw in enumerate(lines, 1) if tokens(raw)), default=0)
+        if not 0 < last_content <= error.line or not _ends_early(lines):
+            raise
+        reason = error.message.removeprefix("truncated file: ")
+        raise TruncatedFileError(
+            path, last_content, f"the file looks truncated: it ends here, before the end of "
+            f":hierarchy ({reason})"
+        ) from None
+
+
+def _ends_early(lines: list[str]) -> bool:
+    """True for an ASF cut off: it has begun :root or :bonedata, and no 'end' closes a
+    :hierarchy section."""
+    begun = inside = False
+    for raw in lines:
+        words = [w.lower() for w in tokens(raw)]
+        if words[:1] in ([":root"], [":bonedata"]):
+            begun = True
+        elif words[:1] == [":hierarchy"]:
+            inside = True
+        elif inside and words == ["end"]:
+            return False
+    return begun
+
+
+def _parse_lines(lines: list[str], path: str) -> Skeleton:
+    """`parse_asf` on split lines."""
+    parser = _Parser(path)
     if not any(tokens(line) for line in lines):
         raise parser.error(1, "empty file")
     last_line = len(lines) - 1 if len(lines) > 1 and not lines[-1] else len(lines)

@@ -10,9 +10,11 @@ import sys
 from collections.abc import Sequence
 
 from ikviewer import __version__
+from ikviewer.commands._options import add_bvh_positions_option
 from ikviewer.errors import IKViewerError, SkeletonFormatError
 
 SOLVER_NAMES = ("pinv", "dls", "sdls", "transpose", "ccd")
+SIZE_RANGE = (16, 16384)  # window/image width and height, pixels
 # What argparse takes for a negative number rather than an option: its own pattern misses
 # exponents, so `--target 1 -2e-3 0` would fail with "expected 3 arguments".
 _NEGATIVE_NUMBER = re.compile(r"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$|^-inf(inity)?$", re.I)
@@ -23,8 +25,11 @@ def _size(text: str) -> tuple[int, int]:
         width, height = (int(part) for part in text.lower().split("x"))
     except ValueError:
         raise argparse.ArgumentTypeError(f"size must look like 1280x720, got {text!r}") from None
-    if not (16 <= width <= 16384 and 16 <= height <= 16384):
-        raise argparse.ArgumentTypeError(f"size out of range: {text!r}")
+    low, high = SIZE_RANGE
+    if not (low <= width <= high and low <= height <= high):
+        raise argparse.ArgumentTypeError(
+            f"size {text!r} out of range: width and height must each be {low}..{high} pixels"
+        )
     return width, height
 
 
@@ -53,6 +58,7 @@ def _add_pose_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--frame", type=int, metavar="N", help="AMC frame number, or BVH data row counted from 1"
     )
+    add_bvh_positions_option(parser)
 
 
 def _add_solver_options(parser: argparse.ArgumentParser) -> None:
@@ -95,13 +101,13 @@ def build_parser() -> argparse.ArgumentParser:
     render.add_argument("--out", required=True, metavar="FILE.png", help="PNG to write")
     render.add_argument("--solve", action="store_true", help="run the IK to convergence first")
 
-    fk = sub.add_parser("fk", help="print world positions of a pose as JSON")
-    fk.add_argument("file", metavar="FILE", help="ASF or BVH file")
+    fk = sub.add_parser("fk", help="print world positions of a pose (JSON with --json)")
+    fk.add_argument("file", nargs="?", metavar="FILE", help="ASF or BVH (default: built-in)")
     _add_pose_options(fk)
-    fk.add_argument("--json", action="store_true", required=True, help="print JSON (required)")
+    fk.add_argument("--json", action="store_true", help="print JSON (else a readable table)")
 
-    solve = sub.add_parser("solve", help="solve IK for one or more targets and print JSON")
-    solve.add_argument("file", metavar="FILE", help="ASF or BVH file")
+    solve = sub.add_parser("solve", help="solve IK for one or more targets (JSON with --json)")
+    solve.add_argument("file", nargs="?", metavar="FILE", help="ASF or BVH (default: built-in)")
     solve.add_argument("--start", required=True, metavar="NAME")
     solve.add_argument("--end", required=True, metavar="NAME")
     targets = solve.add_mutually_exclusive_group(required=True)
@@ -114,7 +120,7 @@ def build_parser() -> argparse.ArgumentParser:
     saves = solve.add_mutually_exclusive_group()
     saves.add_argument("--save-amc", metavar="OUT.amc", help="write the solved poses as AMC")
     saves.add_argument("--save-bvh", metavar="OUT.bvh", help="write the solved poses as BVH")
-    solve.add_argument("--json", action="store_true", required=True, help="print JSON (required)")
+    solve.add_argument("--json", action="store_true", help="print JSON (else a short summary)")
     for each in (parser, *sub.choices.values()):
         each._negative_number_matcher = _NEGATIVE_NUMBER  # argparse's private hook, 3.10-3.13
     return parser

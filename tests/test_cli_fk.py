@@ -136,13 +136,16 @@ def test_fk_malformed_amc_exact_stderr(tiny: tuple[Path, Path]) -> None:
 
 @pytest.mark.parametrize("name", ["absent.asf", "notes.txt"])
 def test_fk_missing_or_unknown_file_exits_2(tmp_path: Path, name: str) -> None:
-    """A missing file or an unknown extension gives exit 2 and a 'path:0:' message."""
+    """A missing file or an unknown extension gives exit 2 and a 'path: message' (no line 0)."""
     path = tmp_path / name
     if name.endswith(".txt"):
         path.write_text("hello\n")
     done = run_fk(path, "--json")
     assert done.returncode == 2
-    assert done.stderr.startswith(f"{path}:0: ") and "Traceback" not in done.stderr
+    assert done.stderr.startswith(f"{path}: ") and "Traceback" not in done.stderr
+    assert ":0:" not in done.stderr
+    if name == "absent.asf":
+        assert done.stderr == f"{path}: cannot read file (No such file or directory)\n"
 
 
 def test_fk_bvh_joints_by_hand(tmp_path: Path) -> None:
@@ -255,3 +258,46 @@ def test_fk_into_a_full_disk_exits_2_with_one_line(tiny: tuple[Path, Path]) -> N
         )
     assert done.returncode == 2
     assert done.stderr == "ikviewer: error: cannot write the output: No space left on device\n"
+
+
+def test_fk_without_json_prints_a_readable_table(tiny: tuple[Path, Path]) -> None:
+    """No --json: exit 0, a header line and one line per bone with its tip, 4 decimals."""
+    asf, amc = tiny
+    done = run_fk(asf, "--motion", amc, "--frame", "10")
+    assert done.returncode == 0, done.stderr
+    lines = done.stdout.splitlines()
+    assert lines[0] == "tiny.asf (ASF, 4 bones), frame 10 of tiny.amc"
+    tips = json.loads(run_fk(asf, "--motion", amc, "--frame", "10", "--json").stdout)["bones"]
+    for name, record in tips.items():
+        row = next(line for line in lines if line.split()[:1] == [name])
+        shown = [float(v) for v in row.split("(")[1].rstrip(")").split(",")]
+        np.testing.assert_allclose(shown, record["end"], atol=5e-5)
+    assert "--json" in lines[-1]
+
+
+def test_fk_json_output_is_unchanged_by_the_summary(tiny: tuple[Path, Path]) -> None:
+    """With --json stdout is exactly one JSON line, as before."""
+    asf, _ = tiny
+    done = run_fk(asf, "--json")
+    assert done.stdout.count("\n") == 1 and done.stdout.startswith('{"bones": {"root": ')
+
+
+def test_fk_without_file_uses_the_built_in_skeleton() -> None:
+    """No FILE: the built-in skeleton and its rest AMC, as `view` and `render` open."""
+    from ikviewer.kinematics.fk import forward_kinematics
+    from ikviewer.resources import default_motion_path, default_skeleton_path
+
+    done = run_fk("--json")
+    assert done.returncode == 0, done.stderr
+    bones = json.loads(done.stdout)["bones"]
+    loaded = load(default_skeleton_path(), default_motion_path())
+    fk = forward_kinematics(loaded.skeleton, loaded.motion.frames[0])
+    np.testing.assert_allclose(bones["rhand"]["end"], fk.end_world[loaded.skeleton.index("rhand")])
+    assert run_fk().stdout.startswith("default.asf (ASF, 31 bones), frame ")
+
+
+def test_fk_summary_of_a_bvh_names_the_convention() -> None:
+    """A BVH summary says which position convention was used."""
+    path = Path(__file__).resolve().parent / "data" / "blender_style.bvh"
+    first = run_fk(path).stdout.splitlines()[0]
+    assert first == "blender_style.bvh (BVH, 4 joints and End Sites, positions replace), row 1 of 2"

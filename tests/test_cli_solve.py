@@ -588,3 +588,40 @@ def test_huge_numbers_exit_2_without_traceback(tmp_path: Path) -> None:
         assert (proc.returncode, proc.stdout) == (2, "")
         assert proc.stderr.startswith("ikviewer: error: ") and proc.stderr.count("\n") == 1
     assert not (tmp_path / "out.bvh").exists()
+
+
+def _built_in_target(skeleton: Skeleton, seed: int) -> np.ndarray:
+    """A reachable rclavicle -> rhand target from the built-in skeleton's rest AMC frame."""
+    from ikviewer.formats.amc import read_amc
+    from ikviewer.resources import default_motion_path
+
+    base = read_amc(default_motion_path(), skeleton).frames[0]
+    return random_target(skeleton, "rclavicle", "rhand", seed=seed, base=base)[0]
+
+
+def test_solve_without_json_prints_a_short_summary(default_skeleton: Skeleton) -> None:
+    """No --json: the same exit status, a reached line with distance and iterations."""
+    target = _built_in_target(default_skeleton, seed=3)
+    words = ("--start", "rclavicle", "--end", "rhand", "--target", *as_args(target))
+    text = run_cli("solve", *words)
+    data = run_cli("solve", *words, "--json")
+    assert text.returncode == data.returncode == 0, text.stderr
+    result = json.loads(data.stdout)
+    lines = text.stdout.splitlines()
+    assert lines[0].startswith("default.asf (ASF, 31 bones)")
+    assert lines[1].startswith("reached: rclavicle -> rhand (5 bones), distance ")
+    assert f"{result['iterations']} iterations" in lines[1]
+    far = run_cli("solve", "--start", "rclavicle", "--end", "rhand", "--target", "500", "0", "0")
+    assert far.returncode == 1 and "NOT reached" in far.stdout
+
+
+def test_solve_without_file_uses_the_built_in_skeleton(default_skeleton: Skeleton) -> None:
+    """No FILE: the built-in skeleton (and its rest AMC), the same result as naming it."""
+    from ikviewer.resources import default_motion_path, default_skeleton_path
+
+    target = _built_in_target(default_skeleton, seed=4)
+    words = ("--start", "rclavicle", "--end", "rhand", "--target", *as_args(target), "--json")
+    implicit = json.loads(run_cli("solve", *words).stdout)
+    explicit = json.loads(run_cli("solve", default_skeleton_path(), "--motion",
+                                  default_motion_path(), *words).stdout)
+    assert implicit["pose"] == explicit["pose"]

@@ -1,4 +1,4 @@
-"""`ikviewer fk FILE [--motion FILE.amc] [--frame N] --json`: world positions of one pose."""
+"""`ikviewer fk [FILE] [--motion FILE.amc] [--frame N] [--json]`: world positions of one pose."""
 
 from __future__ import annotations
 
@@ -7,9 +7,11 @@ import json
 
 import numpy as np
 
+from ikviewer.commands._options import load_from_args
+from ikviewer.commands._summary import fk_summary
 from ikviewer.errors import PoseError
 from ikviewer.fileio import print_line
-from ikviewer.formats import load, pose_for_frame
+from ikviewer.formats import pose_for_frame
 from ikviewer.kinematics.fk import FKResult, forward_kinematics
 from ikviewer.model import Skeleton
 
@@ -48,9 +50,12 @@ def positions_json(skeleton: Skeleton, fk: FKResult) -> dict[str, object]:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Load the file, pick the pose, run FK and print the JSON on one line."""
-    loaded = load(args.file, args.motion)
+    """Load the file, pick the pose, run FK and print the JSON on one line (or a table)."""
+    loaded = load_from_args(args)
     pose = pose_for_frame(loaded, args.frame)
     fk = checked_fk(loaded.skeleton, pose.values)
-    print_line(json.dumps(positions_json(loaded.skeleton, fk), allow_nan=False))
+    if args.json:
+        print_line(json.dumps(positions_json(loaded.skeleton, fk), allow_nan=False))
+    else:
+        print_line(fk_summary(loaded, args.frame, fk))
     return 0

@@ -16,7 +16,8 @@ def run(args: argparse.Namespace) -> int:
     from ikviewer.viewer.offscreen import create_standalone_context, encode_png, render_document
 
     document = Document.open(
-        args.file, args.motion, args.frame, args.start, args.end, args.target
+        args.file, args.motion, args.frame, args.start, args.end, args.target,
+        bvh_positions=args.bvh_positions,
     )
     params = solver_params_from_args(args)
     if args.solve:

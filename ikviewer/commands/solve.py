@@ -33,10 +33,12 @@ from typing import Any
 
 import numpy as np
 
+from ikviewer.commands._options import load_from_args
+from ikviewer.commands._summary import solve_summary
 from ikviewer.commands.fk import MAX_COORDINATE, checked_fk
 from ikviewer.errors import PoseError, UsageError
 from ikviewer.fileio import check_destination, print_line
-from ikviewer.formats import Loaded, load, pose_for_frame
+from ikviewer.formats import Loaded, pose_for_frame
 from ikviewer.ik import IKResult, IKSolver, IKState, SolverName, SolverParams, build_chain
 from ikviewer.model import Motion, Pose, Skeleton
 
@@ -109,12 +111,12 @@ def _check_output(args: argparse.Namespace, skeleton: Skeleton, inputs: list[str
         return
     if args.save_amc and skeleton.source_format != "asf":
         raise UsageError(
-            f"--save-amc needs an ASF skeleton; {args.file} is {skeleton.source_format.upper()}"
+            f"--save-amc needs an ASF skeleton; {inputs[0]} is {skeleton.source_format.upper()}"
             " (use --save-bvh)"
         )
     if args.save_bvh and skeleton.source_format != "bvh":
         raise UsageError(
-            f"--save-bvh needs a BVH input; {args.file} is {skeleton.source_format.upper()}"
+            f"--save-bvh needs a BVH input; {inputs[0]} is {skeleton.source_format.upper()}"
             " (use --save-amc)"
         )
     check_destination(out, inputs)
@@ -159,8 +161,8 @@ def run(args: argparse.Namespace) -> int:
         targets = [_check_point(list(args.target), "--target")]
     else:
         targets = read_targets(args.targets)
-    loaded = load(args.file, args.motion)
-    inputs = [p for p in (args.file, args.motion, args.targets) if p is not None]
+    loaded = load_from_args(args)
+    inputs = [p for p in (loaded.path, loaded.motion_path, args.targets) if p is not None]
     skeleton = loaded.skeleton
     start_pose = pose_for_frame(loaded, args.frame)
     checked_fk(skeleton, start_pose.values)
@@ -190,5 +192,8 @@ def run(args: argparse.Namespace) -> int:
                         "numbers may be too large") from None
     if args.save_amc or args.save_bvh:
         _save(args, loaded, frames, inputs)
-    print_line(text)
+    if args.json:
+        print_line(text)
+    else:
+        print_line(solve_summary(loaded, args.frame, records, args.save_amc or args.save_bvh))
     return 0 if all(r["reached"] for r in records) else 1

@@ -39,7 +39,7 @@ def run(args: argparse.Namespace) -> int:
 
     document = Document.open(
         args.file, motion=args.motion, frame=args.frame, start=args.start, end=args.end,
-        target=args.target,
+        target=args.target, bvh_positions=args.bvh_positions,
     )
     params = solver_params_from_args(args)
 

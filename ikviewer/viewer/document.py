@@ -155,6 +155,7 @@ class Document:
         start: str | None = None,
         end: str | None = None,
         target: object | None = None,
+        bvh_positions: str = "auto",
     ) -> Document:
         """Load a file (None: the built-in skeleton and its rest-pose AMC) and set it up.
 
@@ -166,6 +167,8 @@ class Document:
             end: chain end bone; None: `default_chain_names`.
             target: (3,) target in file units; None: on the end effector, so that the file
                 shows exactly its own pose until the user moves the ball.
+            bvh_positions: "add", "replace" or "auto" for a BVH file (see `load`); the one
+                used is ``skeleton.metadata["bvh_positions"]``.
 
         Raises:
             IKViewerError: SkeletonFormatError, PoseError, ChainError, UsageError.
@@ -174,7 +177,7 @@ class Document:
             file = default_skeleton_path()
             if motion is None:
                 motion = default_motion_path()
-        loaded = load(file, motion)
+        loaded = load(file, motion, bvh_positions=bvh_positions)
         pose = pose_for_frame(loaded, frame)
         if frame is None and loaded.motion is not None and loaded.motion.n_frames:
             frame = 1 if loaded.skeleton.source_format == "bvh" else int(

@@ -198,3 +198,19 @@ def test_project_target_lands_at_viewport_centre() -> None:
     np.testing.assert_allclose(screen, [640, 360], atol=1e-9)
     above = camera.project(camera.target + [0, 1, 0], VIEWPORT).screen_px
     assert above[1] < 360
+
+
+def test_zoom_stops_at_its_limits() -> None:
+    """However far the wheel turns, the eye stays between 0.15 and 12 framed radii away."""
+    from ikviewer.viewer.camera import MAX_ZOOM_RADII, MIN_ZOOM_RADII
+
+    camera = OrbitCamera()
+    camera.frame_points(np.array([[0.0, 0.0, 0.0], [0.0, 30.0, 0.0]]))
+    radius = camera.scene_radius
+    for _ in range(300):
+        camera.zoom(1.0, (640.0, 360.0), VIEWPORT)
+    assert camera.distance == pytest.approx(MIN_ZOOM_RADII * radius)
+    for _ in range(300):
+        camera.zoom(-1.0)
+    assert camera.distance == pytest.approx(MAX_ZOOM_RADII * radius)
+    assert MIN_ZOOM_RADII >= 0.1 and MAX_ZOOM_RADII <= 20.0

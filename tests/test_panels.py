@@ -178,7 +178,7 @@ def test_end_bone_picker_filters_and_changes_the_chain(ui: HeadlessUi) -> None:
     """Open the end-bone combo, type "lrad", click lradius: the solver's chain ends there."""
     state = make_state()
     skeleton = state.session.document.loaded.skeleton
-    ui.click(state, "End bone")
+    ui.click(state, "##End bone")
     ui.type_text(state, "lrad")
     label = f"lradius  #{skeleton.index('lradius')}"
     assert label in ui.rects
@@ -191,7 +191,7 @@ def test_end_bone_picker_filters_and_changes_the_chain(ui: HeadlessUi) -> None:
 def test_escape_closes_the_bone_picker(ui: HeadlessUi) -> None:
     """Esc closes an open bone picker (its filter box has the keyboard) without a change."""
     state = make_state()
-    ui.click(state, "End bone")
+    ui.click(state, "##End bone")
     ui.type_text(state, "lrad")
     assert "##filter" in ui.rects
     ui.io.add_key_event(imgui.Key.escape, True)
@@ -207,7 +207,7 @@ def test_escape_closes_the_bone_picker(ui: HeadlessUi) -> None:
 def test_start_bone_picker_enter_picks_the_first_match(ui: HeadlessUi) -> None:
     """Typing a filter and pressing Enter picks the first matching bone as the start."""
     state = make_state()
-    ui.click(state, "Start bone")
+    ui.click(state, "##Start bone")
     ui.type_text(state, "rhumer", enter=True)
     assert state.session.document.chain.names[0] == "rhumerus"
 
@@ -357,9 +357,8 @@ def test_open_through_the_built_in_browser(ui: HeadlessUi, monkeypatch) -> None:
     ui.click(state, "Open skeleton...")
     assert state.ui.file_ui.browser is not None
     assert "##typedpath" in ui.rects
-    # The browser lists the folder of the open file (the built-in assets).
-    names = [entry.name for entry in state.ui.file_ui.browser.listing()]
-    assert default_skeleton_path().name in names
+    # The built-in skeleton lives in the package: the browser lists the current folder.
+    assert state.ui.file_ui.browser.folder == str(Path.cwd())
     ui.click(state, "##typedpath")
     ui.io.add_key_event(imgui.Key.mod_ctrl, True)
     ui.io.add_key_event(imgui.Key.a, True)
@@ -487,3 +486,98 @@ def test_joint_limits_disabled_for_a_file_without_limits(ui: HeadlessUi, tmp_pat
     assert panels.file_has_limits(asf.session.document.skeleton)
     ui.click(asf, "Joint limits")
     assert asf.session.params.use_limits is not before
+
+
+@pytest.mark.parametrize("size", [(800, 600), (1920, 1080)])
+def test_every_widget_fits_its_column(monkeypatch: pytest.MonkeyPatch, size: tuple[int, int],
+                                      tmp_path: Path) -> None:
+    """At 800x600 one column holds every section (the File and solver widgets too) and no
+    widget reaches past it; at 1920x1080 two columns. A long BVH bone name fits the picker."""
+    from ikviewer.viewer.layout import panel_layout
+
+    bvh = tmp_path / "long.bvh"
+    bvh.write_text(TINY_BVH.replace("Spine", "mixamorig:RightForeArmTwist"))
+    state = make_state(Document.open(bvh))
+    state.view.viewport_px = size
+    headless = HeadlessUi(monkeypatch, size)
+    try:
+        headless.frame(state, 4)
+        layout = panel_layout(size)
+        assert layout.columns == (1 if size[0] == 800 else 2)
+        assert "Frame (F)" in headless.rects and "Method" not in ("",)
+        for label, (x0, _, x1, _) in headless.rects.items():
+            if x0 < size[0] / 2:
+                assert x1 <= layout.left_px + 0.5, f"{label} reaches past the left column"
+            else:
+                assert x0 >= size[0] - layout.right_px - 0.5, label
+        x0, _, x1, _ = headless.rects["##End bone"]
+        name = state.session.document.skeleton.bones[state.session.document.chain.end].name
+        assert "mixamorig:RightForeArmTwist" in name
+        needed = imgui.calc_text_size(f"{name}  #99").x + imgui.get_frame_height()
+        assert x1 - x0 >= needed
+    finally:
+        headless.close()
+
+
+# ---- defect 7: the small ones --------------------------------------------------------------
+def test_slider_grabs_are_thin_and_translucent(ui: HeadlessUi) -> None:
+    """The viewer's style: slider grabs at most 6 px wide and half transparent, so the value
+    printed on a slider shows through; sizes scale with the UI."""
+    from ikviewer.viewer.panels.style import apply_style
+
+    style = imgui.get_style()
+    apply_style(style)
+    assert style.grab_min_size <= 6.0
+    assert style.color_(imgui.Col_.slider_grab).w <= 0.5
+    assert style.color_(imgui.Col_.slider_grab_active).w <= 0.5
+    apply_style(style, 2.0)
+    assert style.grab_min_size == pytest.approx(10.0)
+
+
+def test_frame_counts_read_as_english() -> None:
+    """"1 frame", "2 frames", in the File section's motion line."""
+    from types import SimpleNamespace
+
+    from ikviewer.viewer.panels.file import frames_text, motion_summary
+
+    assert frames_text(1) == "1 frame" and frames_text(517) == "517 frames"
+    one = SimpleNamespace(motion=SimpleNamespace(n_frames=1), motion_path=None)
+    assert motion_summary(one) == "Motion: 1 frame in the BVH"
+    amc = SimpleNamespace(motion=SimpleNamespace(n_frames=1), motion_path=Path("/x/a.amc"))
+    assert motion_summary(amc) == "Motion: a.amc (1 frame)"
+    assert motion_summary(SimpleNamespace(motion=None, motion_path=None)) == ""
+
+
+@pytest.mark.parametrize("typed", ["x.amcfr ", "x.amcfr", " x.amc", "x.amc ", "x.bvh", ".amc",
+                                   "", "   "])
+def test_save_refuses_a_name_that_is_not_an_amc(tmp_path: Path, typed: str,
+                                                monkeypatch: pytest.MonkeyPatch) -> None:
+    """The save field's "x.amcfr " (or spaces, another extension, no name) is refused with a
+    message and nothing is written; "x.AMC" is fine."""
+    monkeypatch.chdir(tmp_path)
+    state = make_state()
+    assert not actions.save_pose(state, typed)
+    assert state.ui.error_message
+    assert list(tmp_path.iterdir()) == []
+    assert actions.save_pose(state, "x.AMC"), state.ui.error_message
+    assert [p.name for p in tmp_path.iterdir()] == ["x.AMC"]
+
+
+def test_file_browser_starts_in_the_current_or_last_folder(tmp_path: Path,
+                                                           monkeypatch: pytest.MonkeyPatch
+                                                           ) -> None:
+    """With the built-in skeleton (inside the package) the chooser opens in the current
+    folder, not site-packages; after a file was chosen, in that file's folder."""
+    from ikviewer.viewer.panels.file_browser import _use_chosen_path
+
+    monkeypatch.chdir(tmp_path)
+    state = make_state()
+    loaded = state.session.document.loaded
+    assert actions.browser_start(state, loaded.path) == tmp_path
+    other = tmp_path / "elsewhere"
+    other.mkdir()
+    _use_chosen_path(state, "save", str(other / "pose.amc"))
+    assert actions.browser_start(state, loaded.path) == other
+    fresh = make_state()
+    outside = tmp_path / "a.asf"
+    assert actions.browser_start(fresh, outside) == outside

@@ -357,3 +357,24 @@ def test_offscreen_size_beyond_limit_is_resource_error(ctx: object) -> None:
     limit = int(ctx.info["GL_MAX_RENDERBUFFER_SIZE"])
     with pytest.raises(ResourceError, match="beyond"):
         OffscreenTarget(ctx, (limit + 1, 16), samples=0)
+
+
+def test_no_shadow_over_the_body_seen_from_below(ctx: object, renderer: Renderer,
+                                                document: Document) -> None:
+    """From below the floor the image is the same with shadows on or off (they would print
+    over the body); from above, shadows change it."""
+    from ikviewer.viewer.renderer import shadows_visible
+
+    with_shadows = _scene(document, options=DisplayOptions(show_shadows=True))
+    without = _scene(document, options=DisplayOptions(show_shadows=False))
+    below = OrbitCamera(pitch_deg=-35.0)
+    below.frame_points(with_shadows.framing_points, aspect=SIZE[0] / SIZE[1])
+    assert below.eye[1] < with_shadows.floor_y
+    assert not shadows_visible(with_shadows, below)
+    np.testing.assert_array_equal(_draw(ctx, renderer, with_shadows, below),
+                                  _draw(ctx, renderer, without, below))
+    above = OrbitCamera(pitch_deg=35.0)
+    above.frame_points(with_shadows.framing_points, aspect=SIZE[0] / SIZE[1])
+    assert shadows_visible(with_shadows, above)
+    assert np.abs(_draw(ctx, renderer, with_shadows, above)
+                  - _draw(ctx, renderer, without, above)).sum() > 1000

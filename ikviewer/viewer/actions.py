@@ -15,8 +15,9 @@ from ikviewer.model import Motion
 from ikviewer.resources import resource_dir
 from ikviewer.viewer.document import Document
 from ikviewer.viewer.handles import Handle
+from ikviewer.viewer.layout import panel_layout
 from ikviewer.viewer.session import EditSession
-from ikviewer.viewer.state import LEFT_PANEL_WIDTH_PX, RIGHT_PANEL_WIDTH_PX, AppState
+from ikviewer.viewer.state import AppState
 from ikviewer.viewer.view import ViewState
 
 if TYPE_CHECKING:
@@ -212,17 +213,18 @@ def frame_scene(state: AppState) -> None:
 def free_region_px(state: AppState) -> tuple[float, float]:
     """(left, right) window x range not covered by the side panels."""
     width = float(state.view.viewport_px[0])
-    left = 0.0 if state.ui.left_panel_collapsed else panel_width_px(state, left=True)
-    right = width - (0.0 if state.ui.right_panel_collapsed else panel_width_px(state, left=False))
+    layout = panel_layout(state.view.viewport_px, state.view.ui_scale)
+    left = 0.0 if state.ui.left_panel_collapsed else layout.left_px
+    right = width - (0.0 if state.ui.right_panel_collapsed else layout.right_px)
     if right - left < width * 0.3:  # a tiny window: use it all
         return 0.0, width
     return left, right
 
 
 def panel_width_px(state: AppState, left: bool) -> float:
-    """Width of the left or right panel column in window pixels (at most 30% of the window)."""
-    base = LEFT_PANEL_WIDTH_PX if left else RIGHT_PANEL_WIDTH_PX
-    return min(base * state.view.ui_scale, float(state.view.viewport_px[0]) * 0.3)
+    """Width of the left or right panel column in window pixels (`layout.panel_layout`)."""
+    layout = panel_layout(state.view.viewport_px, state.view.ui_scale)
+    return layout.left_px if left else layout.right_px
 
 
 def reset_camera(state: AppState) -> None:
@@ -309,6 +311,35 @@ def default_save_path(document: Document) -> str:
     if source.resolve().parent == resource_dir("assets").resolve():
         return str(Path.cwd() / name)
     return str(source.with_name(name))
+
+
+def browser_start(state: AppState, current: str | Path | None) -> Path:
+    """Where the file chooser opens: the folder a file was last chosen in, else beside
+    `current` (the open file), except for the built-in skeleton, which lives inside the
+    installed package: then the current folder."""
+    last = state.ui.file_ui.last_folder
+    if last and Path(last).is_dir():
+        return Path(last)
+    if current is None:
+        return Path.cwd()
+    current = Path(current)
+    if current.resolve().parent == resource_dir("assets").resolve():
+        return Path.cwd()
+    return current
+
+
+def check_save_path(path: str | Path, extension: str) -> str:
+    """'' when `path` is a usable file name ending in `extension` (".amc" / ".bvh", any case),
+    else the reason, e.g. "x.amcfr : the name must end in .amc (no spaces around it)"."""
+    text = str(path)
+    name = Path(text).name
+    if not text.strip() or not name:
+        return "type a file name to save to"
+    if text != text.strip():
+        return f"{text!r}: the name has spaces around it"
+    if Path(text).suffix.lower() != extension or name.lower() == extension:
+        return f"{text}: the name must end in {extension}"
+    return ""
 
 
 def _replace_document(state: AppState, document: Document) -> None:
@@ -432,6 +463,11 @@ def save_pose(state: AppState, path: str | Path, overwrite: bool = False) -> boo
     """
     document = state.session.document
     loaded = document.loaded
+    extension = ".bvh" if loaded.skeleton.source_format == "bvh" else ".amc"
+    problem = check_save_path(path, extension)
+    if problem:
+        state.ui.error_message = problem
+        return False
     target = Path(path).expanduser()
     protect = tuple(p for p in (loaded.path, loaded.motion_path) if p is not None)
     if any(Path(p).resolve() == target.resolve() for p in protect):

@@ -20,6 +20,8 @@ DEFAULT_PITCH_DEG = 14.0
 DEFAULT_FOV_DEG = 40.0
 ORBIT_DEG_PER_PX = 0.35
 ZOOM_FACTOR_PER_STEP = 0.85
+MIN_ZOOM_RADII = 0.15  # the closest the wheel brings the eye: 0.15 x the framed radius
+MAX_ZOOM_RADII = 12.0  # and the farthest (the skeleton then spans a few percent of the view)
 MAX_PITCH_DEG = 89.0
 FRAME_FILL = 0.86
 
@@ -182,7 +184,8 @@ class OrbitCamera:
         """
         factor = ZOOM_FACTOR_PER_STEP ** float(wheel_steps)
         new_distance = float(
-            np.clip(self.distance * factor, self.scene_radius * 1e-3, self.scene_radius * 200.0)
+            np.clip(self.distance * factor, self.scene_radius * MIN_ZOOM_RADII,
+                    self.scene_radius * MAX_ZOOM_RADII)
         )
         factor = new_distance / self.distance
         if toward_screen_px is not None and viewport_px is not None:

@@ -169,6 +169,12 @@ class _SphereDraw(NamedTuple):
     shaded: bool
 
 
+
+def shadows_visible(scene: SceneArrays, camera: OrbitCamera) -> bool:
+    """Shadows are drawn only when asked for and seen from above the floor: from below, the
+    floor's far side would show them printed over the body."""
+    return bool(scene.show_shadows) and float(camera.eye[1]) > float(scene.floor_y)
+
 class Renderer:
     """Draws a scene with one instanced call per kind; owns the programs, meshes and buffers.
 
@@ -341,7 +347,7 @@ class Renderer:
             ctx.line_width = 1.0 * pixel_scale
             self._grid_vao.render(moderngl.LINES, vertices=self._grid.count)
             ctx.fbo.depth_mask = True
-        if scene.show_shadows:
+        if shadows_visible(scene, camera):
             self._draw_shapes(shaded=False)
         ctx.disable(moderngl.BLEND)
         ctx.enable(moderngl.CULL_FACE)

@@ -9,8 +9,6 @@ from ikviewer.viewer.ui import UiState
 from ikviewer.viewer.view import ViewState
 
 HISTORY_SECONDS = 6.0
-LEFT_PANEL_WIDTH_PX = 310.0
-RIGHT_PANEL_WIDTH_PX = 290.0
 
 
 @dataclass

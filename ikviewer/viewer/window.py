@@ -102,21 +102,9 @@ def _setup_imgui_style(content_scale: float) -> None:
     font = _font_path()
     if font is not None:
         io.fonts.add_font_from_file_ttf(str(font), FONT_SIZE_PX * content_scale)
-    imgui.style_colors_dark()
-    style = imgui.get_style()
-    style.window_rounding = 4.0
-    style.frame_rounding = 3.0
-    style.grab_rounding = 3.0
-    style.window_border_size = 0.0
-    style.frame_padding = imgui.ImVec2(6.0, 4.0)
-    style.item_spacing = imgui.ImVec2(8.0, 6.0)
-    bg = style.color_(imgui.Col_.window_bg)
-    style.set_color_(imgui.Col_.window_bg, imgui.ImVec4(bg.x, bg.y, bg.z, 0.92))
-    # Opaque popups: the bone list would otherwise show the panel's text through it.
-    popup = style.color_(imgui.Col_.popup_bg)
-    style.set_color_(imgui.Col_.popup_bg, imgui.ImVec4(popup.x, popup.y, popup.z, 1.0))
-    if content_scale != 1.0:
-        style.scale_all_sizes(content_scale)
+    from ikviewer.viewer.panels.style import apply_style
+
+    apply_style(imgui.get_style(), content_scale)
 
 
 def open_window(size_px: tuple[int, int], title: str = "ikviewer", vsync: bool = True) -> Window:

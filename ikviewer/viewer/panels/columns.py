@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from ikviewer.viewer.layout import panel_layout
 from ikviewer.viewer.panels.chain import draw_chain_section
 from ikviewer.viewer.panels.file import draw_file_section
 from ikviewer.viewer.panels.help import draw_help_section
@@ -18,8 +19,10 @@ from ikviewer.viewer.state import AppState
 
 
 def draw_ik_panel(state: AppState) -> None:
-    """Left column: the chain, the solver settings, the target and play/pause/reset."""
-    expanded = side_window("Inverse kinematics", True, state)
+    """Left column: the chain, the solver settings, the target and play/pause/reset (with one
+    column, `layout.panel_layout`, the status and file sections follow in it)."""
+    single = panel_layout(state.view.viewport_px, state.view.ui_scale).columns == 1
+    expanded = side_window("ikviewer" if single else "Inverse kinematics", True, state)
     if expanded:
         if section("Chain", "The bones the IK moves, from the start bone to the end bone."):
             draw_chain_section(state)
@@ -29,17 +32,33 @@ def draw_ik_panel(state: AppState) -> None:
             draw_target_section(state)
         if section("Mouse and keys", "How to drive the viewer.", default_open=False):
             draw_help_section(state)
+        if single:
+            if section("Status", "The IK's state, distance, time and the distance plot."):
+                _draw_info_sections(state)
+            else:
+                _draw_file_and_view(state)
     end_side_window(expanded)
 
 
 def draw_info_panel(state: AppState) -> None:
-    """Right column: status and plot, file, view."""
+    """Right column: status and plot, file, view (nothing with one column)."""
+    if panel_layout(state.view.viewport_px, state.view.ui_scale).columns == 1:
+        state.ui.right_panel_collapsed = True  # nothing covers the right side
+        return
     expanded = side_window("Status and files", False, state)
     if expanded:
-        draw_status_section(state)
-        draw_plot_section(state)
-        if section("File", "Open a skeleton or a motion, pick a frame, save the pose."):
-            draw_file_section(state)
-        if section("View", "Camera and what is drawn."):
-            draw_view_section(state)
+        _draw_info_sections(state)
     end_side_window(expanded)
+
+
+def _draw_info_sections(state: AppState) -> None:
+    draw_status_section(state)
+    draw_plot_section(state)
+    _draw_file_and_view(state)
+
+
+def _draw_file_and_view(state: AppState) -> None:
+    if section("File", "Open a skeleton or a motion, pick a frame, save the pose."):
+        draw_file_section(state)
+    if section("View", "Camera and what is drawn."):
+        draw_view_section(state)

@@ -28,23 +28,22 @@ def draw_file_section(state: AppState) -> None:
     imgui.text_disabled(f"Lengths in {length_unit_label(skeleton)}")
     tip("Every distance, target and epsilon is in the file's own length unit; metres are "
          "shown where the file says how long a unit is (ASF :units length).")
-    motion = loaded.motion
-    if loaded.motion_path is not None:
-        count = f"{motion.n_frames} frame" + ("" if motion.n_frames == 1 else "s")
-        imgui.text_wrapped(f"Motion: {Path(loaded.motion_path).name} ({count})")
-        tip(str(loaded.motion_path))
-    elif motion is not None and motion.n_frames:
-        imgui.text_wrapped(f"Motion: {motion.n_frames} frames in the BVH")
+    summary = motion_summary(loaded)
+    if summary:
+        imgui.text_wrapped(summary)
+        if loaded.motion_path is not None:
+            tip(str(loaded.motion_path))
     width = (imgui.get_content_region_avail().x - imgui.get_style().item_spacing.x) / 2.0
     if imgui.button("Open skeleton...", imgui.ImVec2(width, 0)):
         state.ui.file_ui.browser = start_browser("open", "Open a skeleton", (".asf", ".bvh"),
-                                              loaded.path)
+                                                 actions.browser_start(state, loaded.path))
     tip("Open an ASF or BVH file (or drop one on the window).")
     imgui.same_line()
     imgui.begin_disabled(skeleton.source_format != "asf")
     if imgui.button("Open motion...", imgui.ImVec2(width, 0)):
-        state.ui.file_ui.browser = start_browser("motion", "Open an AMC motion", (".amc",),
-                                              loaded.motion_path or loaded.path)
+        state.ui.file_ui.browser = start_browser(
+            "motion", "Open an AMC motion", (".amc",),
+            actions.browser_start(state, loaded.motion_path or loaded.path))
     imgui.end_disabled()
     tip("Apply an AMC motion to the open ASF skeleton (or drop an .amc on the window).",)
 
@@ -110,3 +109,19 @@ def _draw_overwrite_popup(state: AppState) -> None:
 def nearest_frame(numbers: np.ndarray, typed: int) -> int:
     """The file's frame number nearest to `typed` (AMC numbers may have gaps)."""
     return int(numbers[int(np.argmin(np.abs(np.asarray(numbers) - int(typed))))])
+
+
+def frames_text(count: int) -> str:
+    """"1 frame", "517 frames"."""
+    return f"{count} frame" + ("" if count == 1 else "s")
+
+
+def motion_summary(loaded: object) -> str:
+    """The File section's motion line ("Motion: 02_01.amc (1 frame)"), or "" without one."""
+    motion = getattr(loaded, "motion", None)
+    if motion is None or not motion.n_frames:
+        return ""
+    motion_path = getattr(loaded, "motion_path", None)
+    if motion_path is not None:
+        return f"Motion: {Path(motion_path).name} ({frames_text(motion.n_frames)})"
+    return f"Motion: {frames_text(motion.n_frames)} in the BVH"

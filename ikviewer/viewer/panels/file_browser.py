@@ -98,6 +98,7 @@ def _draw_browser_body(browser: Browser) -> str | None:
 
 
 def _use_chosen_path(state: AppState, purpose: str, path: str) -> None:
+    state.ui.file_ui.last_folder = str(Path(path).expanduser().resolve().parent)
     if purpose == "open":
         post(state, actions.open_file, path)
     elif purpose == "motion":

@@ -241,8 +241,12 @@ def bone_picker(
     # A popup wider than the combo, so that deep bones keep a readable indentation.
     imgui.set_next_window_size_constraints(imgui.ImVec2(270.0 * state.view.ui_scale, 0.0),
                                            imgui.ImVec2(420.0 * state.view.ui_scale, 600.0))
-    opened = imgui.begin_combo(label, preview, imgui.ComboFlags_.height_large)
-    tip(help_text)
+    # The label on its own line and the combo across the column: long names (BVH
+    # "mixamorig:RightForeArm") stay readable in narrow windows.
+    imgui.text(label)
+    imgui.set_next_item_width(-1)
+    opened = imgui.begin_combo(f"##{label}", preview, imgui.ComboFlags_.height_large)
+    tip(f"{preview}\n{help_text}")
     if not opened:
         return None, filter_text
     close_on_escape()

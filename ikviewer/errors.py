@@ -56,3 +56,8 @@ class TruncatedFileError(SkeletonFormatError):
     ) -> None:
         super().__init__(path, line, message)
         self.partial = partial
+
+
+class GoalError(UsageError):
+    """An impossible IK goal: unknown bone, a target on a bone that cannot move,
+    contradictory goals on one bone, a matrix that is not a rotation, NaN or huge numbers."""

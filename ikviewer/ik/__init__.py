@@ -1,37 +1,37 @@
-"""Inverse kinematics: chains, Jacobians, solvers and joint limits (numpy only).
+"""Inverse kinematics on goals (numpy only): goals, problems, methods, the driver, chains.
 
-``chain = build_chain(skeleton, "rclavicle", "rhand")``; ``solver = IKSolver(chain)``;
-``result = solver.solve(values, target_world)`` or, a few iterations per frame,
-``solver.iterate(values, target_world, 5)``. Modules: `chain` (paths and DOFs), `chain_fk`
-(chain-local FK and Jacobian), `solver` (driver, params, results, the `Solver` protocol),
-`limits`, and one file per solver (`pinv`, `dls`, `sdls`, `transpose`, `ccd`).
+Goals API: ``problem = build_problem(skeleton, [PositionGoal("rhand", p), PinGoal("lfoot",
+"pose")], posture=Posture(0.1))``; ``solve(problem, values)``; ``Stepper(problem).iterate(values,
+5)`` a few iterations per frame; ``solve_batch(problem, frames)`` for F frames at once.
+Chain API: ``IKSolver(build_chain(skeleton, "rclavicle", "rhand")).solve(values, target)``.
+Modules: `goals` (one file per kind), `problem`, `params`, `methods` (one file per method),
+`driver`, `results`, `reduced` (the reduced kinematic model), `limits`, `chain`, `solver`.
 """
 
 from ikviewer.ik.chain import Chain, build_chain
-from ikviewer.ik.limits import ChainLimits
-from ikviewer.ik.solver import (
-    IKResult,
-    IKSolver,
-    IKState,
-    Solver,
-    SolverName,
-    SolverParams,
-    SolverParamsError,
-    StepProblem,
-    make_solver,
+from ikviewer.ik.driver import Stepper, solve, solve_batch
+from ikviewer.ik.goals import (
+    GoalKind,
+    OrientationGoal,
+    PinGoal,
+    PinMode,
+    PoseGoal,
+    PositionGoal,
+    Posture,
+    PostureReference,
 )
+from ikviewer.ik.limits import LimitViolation, clamp_into_limits, limit_violations
+from ikviewer.ik.methods import METHODS, MethodInfo, MethodName, make_method
+from ikviewer.ik.params import GoalParams, SolverName, SolverParams, SolverParamsError
+from ikviewer.ik.problem import Problem, RootMode, build_problem
+from ikviewer.ik.results import BatchResult, GoalReport, IKState, SolveResult
+from ikviewer.ik.solver import IKResult, IKSolver, chain_problem
 
 __all__ = [
-    "Chain",
-    "ChainLimits",
-    "IKResult",
-    "IKSolver",
-    "IKState",
-    "Solver",
-    "SolverName",
-    "SolverParams",
-    "SolverParamsError",
-    "StepProblem",
-    "build_chain",
-    "make_solver",
+    "METHODS", "BatchResult", "Chain", "GoalKind", "GoalParams", "GoalReport", "IKResult",
+    "IKSolver", "IKState", "LimitViolation", "MethodInfo", "MethodName", "OrientationGoal",
+    "PinGoal", "PinMode", "PoseGoal", "PositionGoal", "Posture", "PostureReference", "Problem",
+    "RootMode", "SolveResult", "SolverName", "SolverParams", "SolverParamsError", "Stepper",
+    "build_chain", "build_problem", "chain_problem", "clamp_into_limits", "limit_violations",
+    "make_method", "solve", "solve_batch",
 ]

@@ -1,15 +1,10 @@
-"""Joint limits for IK: clamp at a limit, pin the DOF there, release it when pushed back inside.
+"""Joint limits outside the solver: which values break them, and moving a pose inside.
 
-A DOF that an update drives into its limit is clamped to it and counts as *pinned*; a pinned
-DOF is left out of the Jacobian of the following iterations, so the other DOFs take over the
-motion it can no longer make. It is released as soon as the unconstrained update (the one
-computed with every DOF free) would move it back inside its range. ``(-inf, inf)`` is free.
-Pinning is a function of the values alone (a value sitting exactly on a bound is pinned), so it
-carries over between calls without any hidden state.
-
-A pose may start outside its limits (an AMC frame slightly past a limit, a rest pose of 0
-outside a range that excludes it). Such a DOF is never snapped inside: its bound is widened
-to the current value, so it can move inwards but not further out.
+Inside a solve, a DOF that reaches its limit is clamped and leaves the system while the
+update would push it further out (`ikviewer.ik.driver`); a DOF that starts outside its range
+may come back in, never go further out. A loaded pose can break its file's limits (an AMC
+frame slightly past a limit): `limit_violations` names each case, and `clamp_into_limits`
+moves chosen DOFs inside (the viewer does it when limits are switched on).
 """
 
 from __future__ import annotations
@@ -18,54 +13,49 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ikviewer.ik.chain import Chain
+from ikviewer.model.skeleton import Skeleton
 
 
-class Bounds(NamedTuple):
-    """Lower/upper bounds (n,) each, value units; -inf/inf where free."""
+class LimitViolation(NamedTuple):
+    """One DOF outside its range: bone, DOF name, value and range in degrees for rotations
+    (file units for translations), and the unit used."""
 
-    lower: np.ndarray
-    upper: np.ndarray
+    bone: str
+    dof: str
+    value: float
+    lower: float
+    upper: float
+    unit: str
 
-    def pinned(self, x: np.ndarray) -> np.ndarray:
-        """(n,) bool, True where `x` sits on a bound."""
-        return (x <= self.lower) | (x >= self.upper)
-
-    def pushed_inside(self, x: np.ndarray, delta: np.ndarray) -> np.ndarray:
-        """(n,) bool, True where adding `delta` would move `x` strictly into its range."""
-        return ((delta > 0.0) & (x < self.upper)) | ((delta < 0.0) & (x > self.lower))
-
-    def clamp(self, x: np.ndarray) -> np.ndarray:
-        """`x` clipped into the bounds."""
-        return np.minimum(np.maximum(x, self.lower), self.upper)
-
-    def contains(self, x: np.ndarray, tolerance: float = 0.0) -> bool:
-        """True when every value lies within the bounds (up to `tolerance`)."""
-        return bool(np.all(x >= self.lower - tolerance) and np.all(x <= self.upper + tolerance))
+    def message(self) -> str:
+        """A plain sentence, e.g. ``rtibia rx = 172.3 deg is outside [0, 170] deg``."""
+        return (f"{self.bone} {self.dof} = {self.value:.4g} {self.unit} is outside "
+                f"[{self.lower:.4g}, {self.upper:.4g}] {self.unit}")
 
 
-class ChainLimits:
-    """The joint limits of a chain's DOFs (value units: radians, file length units)."""
+def limit_violations(skeleton: Skeleton, values: np.ndarray,
+                     tolerance_rad: float = 1e-9) -> list[LimitViolation]:
+    """The DOFs of a pose outside the skeleton's limits (beyond `tolerance_rad`)."""
+    values = np.asarray(values, dtype=float)
+    limits = skeleton.limits()
+    out = []
+    for bone in skeleton.bones:
+        for k, dof in enumerate(bone.dofs):
+            v = int(skeleton.dof_start[bone.index]) + k
+            low, high = limits[v]
+            if values[v] < low - tolerance_rad or values[v] > high + tolerance_rad:
+                scale = 180.0 / np.pi if dof.is_rotation else 1.0
+                out.append(LimitViolation(bone.name, dof.value, float(values[v] * scale),
+                                          float(low * scale), float(high * scale),
+                                          "deg" if dof.is_rotation else "units"))
+    return out
 
-    def __init__(self, lower: np.ndarray, upper: np.ndarray) -> None:
-        """Bounds (n,) each; -inf/inf for free DOFs."""
-        self.bounds = Bounds(np.asarray(lower, dtype=float), np.asarray(upper, dtype=float))
-        if self.bounds.lower.shape != self.bounds.upper.shape or np.any(
-                self.bounds.lower > self.bounds.upper):
-            raise ValueError("limits need lower <= upper, same shape")
-        self.any_finite = bool(np.isfinite(self.bounds.lower).any()
-                               or np.isfinite(self.bounds.upper).any())
 
-    @staticmethod
-    def of_chain(chain: Chain, enabled: bool = True) -> ChainLimits:
-        """The skeleton's limits for the chain DOFs, or free bounds when not `enabled`."""
-        if not enabled:
-            return ChainLimits(np.full(chain.n_dofs, -np.inf), np.full(chain.n_dofs, np.inf))
-        limits = chain.limits()
-        return ChainLimits(limits[:, 0], limits[:, 1])
-
-    def widened_to(self, x: np.ndarray) -> Bounds:
-        """The bounds stretched to contain `x` (a value outside may go back in, not further)."""
-        if not self.any_finite:
-            return self.bounds
-        return Bounds(np.minimum(self.bounds.lower, x), np.maximum(self.bounds.upper, x))
+def clamp_into_limits(skeleton: Skeleton, values: np.ndarray,
+                      dofs: np.ndarray | None = None) -> np.ndarray:
+    """A copy of `values` with the chosen DOFs (default: all) clipped into their limits."""
+    out = np.array(values, dtype=float)
+    limits = skeleton.limits()
+    where = np.arange(skeleton.n_dofs) if dofs is None else np.asarray(dofs, dtype=int)
+    out[where] = np.clip(out[where], limits[where, 0], limits[where, 1])
+    return out

@@ -87,3 +87,91 @@ def matrix_to_euler(rotation: np.ndarray, order: str) -> np.ndarray:
     i, j = (a + 1) % 3, (a + 2) % 3
     t0 = math.atan2(float(residual[j, i]), float(residual[i, i]))
     return np.array([t0, t1, t2])
+
+
+def rotation_log(rotation: np.ndarray) -> np.ndarray:
+    """Rotation vectors (axis * angle, radians) of rotation matrices, batched.
+
+    Accurate everywhere: the skew part near 0, the symmetric part near pi (where the skew
+    part vanishes and the angle from it would lose all digits).
+
+    Args:
+        rotation: (..., 3, 3) proper rotations.
+
+    Returns:
+        (..., 3) rotation vectors with angles in [0, pi].
+    """
+    r = np.asarray(rotation, dtype=float)
+    skew = 0.5 * np.stack([r[..., 2, 1] - r[..., 1, 2], r[..., 0, 2] - r[..., 2, 0],
+                           r[..., 1, 0] - r[..., 0, 1]], axis=-1)
+    sin_angle = np.sqrt(np.sum(skew * skew, axis=-1))
+    cos_angle = 0.5 * (r[..., 0, 0] + r[..., 1, 1] + r[..., 2, 2] - 1.0)
+    angle = np.arctan2(sin_angle, cos_angle)
+    # angle / sin(angle), with its series near 0
+    small = sin_angle < 1e-8
+    factor = np.where(small, 1.0 + angle * angle / 6.0,
+                      angle / np.where(small, 1.0, sin_angle))
+    out = skew * factor[..., None]
+    near_pi = (cos_angle < 0.0) & (sin_angle < 1e-4)
+    if np.any(near_pi):
+        # R = I cos + (1 - cos) a a^T + sin [a]x: take a from the largest diagonal of the
+        # symmetric part, its sign from the (small) skew part.
+        rp = r[near_pi]
+        sym = 0.5 * (rp + np.swapaxes(rp, -1, -2)) - cos_angle[near_pi][:, None, None] * np.eye(3)
+        col = np.argmax(np.diagonal(sym, axis1=-2, axis2=-1), axis=-1)
+        axis = sym[np.arange(len(rp)), :, col]
+        axis /= np.linalg.norm(axis, axis=-1, keepdims=True)
+        sign = np.where(np.sum(axis * skew[near_pi], axis=-1) < 0.0, -1.0, 1.0)
+        out[near_pi] = axis * (sign * angle[near_pi])[:, None]
+    return out
+
+
+def skew_matrix(vector: np.ndarray) -> np.ndarray:
+    """(..., 3, 3) the cross-product matrices [v]x of (..., 3) vectors."""
+    v = np.asarray(vector, dtype=float)
+    out = np.zeros(v.shape[:-1] + (3, 3))
+    out[..., 0, 1], out[..., 0, 2] = -v[..., 2], v[..., 1]
+    out[..., 1, 0], out[..., 1, 2] = v[..., 2], -v[..., 0]
+    out[..., 2, 0], out[..., 2, 1] = -v[..., 1], v[..., 0]
+    return out
+
+
+def right_jacobian_inverse(vector: np.ndarray) -> np.ndarray:
+    """(..., 3, 3) the inverse right Jacobian of SO(3) at rotation vectors (..., 3).
+
+    ``log(exp(phi) exp(eps)) = phi + J_r^-1(phi) eps + O(eps^2)``:
+    ``J_r^-1 = I + [phi]x / 2 + (1/t^2 - (1 + cos t) / (2 t sin t)) [phi]x^2`` (t = |phi|;
+    the coefficient tends to 1/12 as t -> 0).
+    """
+    v = np.asarray(vector, dtype=float)
+    angle_sq = np.sum(v * v, axis=-1)
+    angle = np.sqrt(angle_sq)
+    small = angle < 1e-4
+    safe = np.where(small, 1.0, angle)
+    coefficient = np.where(
+        small, 1.0 / 12.0 + angle_sq / 720.0,
+        1.0 / (safe * safe) - (1.0 + np.cos(safe)) / (2.0 * safe * np.sin(safe)))
+    k = skew_matrix(v)
+    return np.eye(3) + 0.5 * k + coefficient[..., None, None] * (k @ k)
+
+
+def matrix_to_euler_batch(rotation: np.ndarray, order: str) -> np.ndarray:
+    """`matrix_to_euler` for (..., 3, 3) rotations at once (same formula, same accuracy).
+
+    Returns:
+        (..., 3) angles in radians, ``angles[..., k]`` about ``order[k]``.
+    """
+    order = order.lower()
+    if len(order) != 3 or len(set(order)) != 3:
+        raise ValueError(f"matrix_to_euler_batch needs three distinct axes, got {order!r}")
+    a, b, c = (AXIS_INDEX[letter] for letter in order)
+    sign = 1.0 if (b - a) % 3 == 1 else -1.0
+    r = np.asarray(rotation, dtype=float)
+    row_a, row_b, row_c = r[..., a, a], r[..., a, b], r[..., a, c]
+    across = np.hypot(row_a, row_b)
+    t1 = np.arctan2(sign * row_c, across)
+    t2 = np.where(across > 1e-15, np.arctan2(-sign * row_b, row_a), 0.0)
+    residual = r @ np.swapaxes(axis_rotation(b, t1) @ axis_rotation(c, t2), -1, -2)
+    i, j = (a + 1) % 3, (a + 2) % 3
+    t0 = np.arctan2(residual[..., j, i], residual[..., i, i])
+    return np.stack([t0, t1, t2], axis=-1)

@@ -1,0 +1,78 @@
+"""What every IK goal is: a bone, a weight, and which rows (position, orientation) it adds.
+
+A goal is data: it says what a bone must do. The residual and its exact Jacobian are computed
+by the kernels in `position` and `orientation`, batched over frames and over all goals of a
+kind at once (fewer numpy calls than one call per goal). `PinGoal` takes its targets from the
+start values of the solve; the others carry them.
+"""
+
+from __future__ import annotations
+
+import math
+from enum import Enum
+
+import numpy as np
+
+from ikviewer.errors import GoalError
+
+HUGE = 1e12  # coordinates beyond this many file units are refused (as `solve --target`)
+
+
+class GoalKind(str, Enum):
+    """The kinds a goal reports as (the ``kind`` of ``solve --goals`` output)."""
+
+    POSITION = "position"
+    ORIENTATION = "orientation"
+    POSE = "pose"
+    PIN = "pin"
+
+
+def check_weight(weight: object, where: str) -> float:
+    """A finite weight > 0 as a float, else `GoalError` naming `where`."""
+    if isinstance(weight, bool) or not isinstance(weight, (int, float, np.floating)) \
+            or not math.isfinite(float(weight)) or float(weight) <= 0.0:
+        raise GoalError(f"{where}: weight must be a finite number > 0, got {weight!r}")
+    return float(weight)
+
+
+def check_point(point: object, where: str) -> np.ndarray:
+    """A read-only (3,) float array of finite, not huge coordinates, else `GoalError`."""
+    try:
+        out = np.array(point, dtype=float)
+    except (TypeError, ValueError):
+        raise GoalError(f"{where}: expected 3 numbers, got {point!r}") from None
+    if out.shape != (3,):
+        raise GoalError(f"{where}: expected 3 numbers, got shape {out.shape}")
+    if not np.isfinite(out).all():
+        raise GoalError(f"{where}: coordinates must be finite, got {out.tolist()}")
+    if np.abs(out).max() > HUGE:
+        raise GoalError(f"{where}: coordinates beyond {HUGE:g} file units: {out.tolist()}")
+    out.setflags(write=False)
+    return out
+
+
+def check_rotation(matrix: object, where: str, tolerance: float = 1e-6) -> np.ndarray:
+    """A read-only (3, 3) proper rotation (orthonormal within `tolerance`, det +1)."""
+    try:
+        out = np.array(matrix, dtype=float)
+    except (TypeError, ValueError):
+        raise GoalError(f"{where}: expected a 3x3 matrix, got {matrix!r}") from None
+    if out.shape != (3, 3):
+        raise GoalError(f"{where}: expected a 3x3 matrix (3 rows of 3), got shape {out.shape}")
+    if not np.isfinite(out).all():
+        raise GoalError(f"{where}: the matrix must be finite")
+    error = float(np.abs(out @ out.T - np.eye(3)).max())
+    if error > tolerance:
+        raise GoalError(f"{where}: not a rotation matrix (R R^T differs from I by {error:.3g}, "
+                        f"more than {tolerance:g})")
+    if np.linalg.det(out) < 0.0:
+        raise GoalError(f"{where}: not a rotation matrix (determinant -1: a reflection)")
+    out.setflags(write=False)
+    return out
+
+
+def check_bone(bone: object, where: str) -> str:
+    """A non-empty bone name, else `GoalError`."""
+    if not isinstance(bone, str) or not bone:
+        raise GoalError(f"{where}: bone must be a bone name, got {bone!r}")
+    return bone

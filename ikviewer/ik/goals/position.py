@@ -1,0 +1,62 @@
+"""Position goal: the tip of a bone at a world point; and the batched position kernels.
+
+Residual (as the solver uses it): ``e = target - tip`` (file units). Jacobian of the tip,
+``d tip / d q_j``: ``w_j x (tip - pivot_j)`` for a rotation DOF turning about world axis w_j
+through its bone's start, ``w_j`` for a translation DOF, and 0 for a DOF that is not on the
+bone's path to the root. Solving ``J dq = e`` moves the tip towards the target.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ikviewer.ik.goals.base import GoalKind, check_bone, check_point, check_weight
+
+
+@dataclass(frozen=True, eq=False)
+class PositionGoal:
+    """The tip of `bone` at `target_world` (3,) file units, with a weight > 0."""
+
+    bone: str
+    target_world: np.ndarray
+    weight: float = 1.0
+
+    kind = GoalKind.POSITION
+    has_position = True
+    has_orientation = False
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "bone", check_bone(self.bone, "goal"))
+        object.__setattr__(self, "target_world",
+                           check_point(self.target_world, f"goal on {self.bone}: position"))
+        object.__setattr__(self, "weight", check_weight(self.weight, f"goal on {self.bone}"))
+
+
+def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Cross products over the last axis, broadcasting (cheaper than np.cross when small)."""
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack((a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0), axis=-1)
+
+
+def position_jacobian(axes: np.ndarray, pivots: np.ndarray, tips: np.ndarray,
+                      depends: np.ndarray, is_rotation: np.ndarray) -> np.ndarray:
+    """d tip / d q for several tips at once.
+
+    Args:
+        axes: (F, n, 3) world axes of the moving DOFs.
+        pivots: (F, n, 3) pivot (bone start) of each DOF.
+        tips: (F, m, 3) the goals' tips.
+        depends: (m, n) 1 where DOF j lies on goal i's path to the root, else 0 (-1: it
+            moves the rest of the body about the goal; see `ikviewer.ik.driver`).
+        is_rotation: (n,) bool.
+
+    Returns:
+        (F, m, 3, n) Jacobian blocks.
+    """
+    lever = tips[:, :, None, :] - pivots[:, None, :, :]  # (F, m, n, 3)
+    moment = cross(axes[:, None], lever)
+    moment = np.where(is_rotation[:, None], moment, axes[:, None])
+    return np.swapaxes(moment * depends[None, :, :, None], -1, -2)

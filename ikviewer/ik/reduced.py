@@ -1,0 +1,169 @@
+"""The part of a skeleton an IK problem touches: batched FK and the DOF axes, nothing else.
+
+A problem's goals sit on a few bones; only those bones and their ancestors affect them. This
+module builds that ancestor-closed sub-skeleton once (cached on the skeleton), so each IK
+iteration runs FK over, say, 9 bones instead of 31, and computes the world axis and pivot of
+every moving DOF for F frames at once.
+
+Axis of a moving DOF (see `ikviewer.kinematics.jacobian` for the derivation): for rotation
+slot k of a bone with rotation order (a, b, c) and axis frame C, the world axis is
+``G_parent C R_a(t_a) ... e_k`` (the factors before slot k). That is a bilinear function of
+``u0 = (1, cos t_a, sin t_a)`` and ``u1 = (1, cos t_b, sin t_b)`` (an elementary rotation is
+``P0 + cos P1 + sin P2``), so its 9 coefficient vectors are tabulated per DOF and one small
+matrix product per iteration gives every axis in the parent frame. A translation DOF moves
+along ``G_parent e_axis``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import NamedTuple
+
+import numpy as np
+
+from ikviewer.kinematics.fk import FKPlan
+from ikviewer.kinematics.rotations import AXIS_INDEX
+from ikviewer.model.skeleton import Skeleton
+
+
+class Frames(NamedTuple):
+    """World frames of the reduced bones for F frames.
+
+    Attributes:
+        rotation: (F, nb + 1, 3, 3) G per reduced bone; row nb is the identity (world).
+        start: (F, nb, 3) bone starts (the pivots), file units.
+        tip: (F, nb, 3) bone tips, file units.
+    """
+
+    rotation: np.ndarray
+    start: np.ndarray
+    tip: np.ndarray
+
+
+def _elementary_parts(axis: int) -> np.ndarray:
+    """(3, 3, 3): P0, P1, P2 with R_axis(t) = P0 + cos t P1 + sin t P2."""
+    parts = np.zeros((3, 3, 3))
+    i, j = (axis + 1) % 3, (axis + 2) % 3
+    parts[0, axis, axis] = 1.0
+    parts[1, i, i] = parts[1, j, j] = 1.0
+    parts[2, i, j], parts[2, j, i] = -1.0, 1.0
+    return parts
+
+
+class ReducedModel:
+    """Ancestor-closed sub-skeleton of some bones, with FK and DOF axes for chosen DOFs.
+
+    Attributes:
+        skeleton: the full skeleton.
+        bones: (nb,) full-skeleton indices of the reduced bones, tree order.
+        value_index: (n_sub,) full value index of each reduced value.
+        moving: (n,) position of each moving DOF among the reduced values.
+        dof_bone: (n,) reduced bone index of each moving DOF.
+        dof_parent: (n,) reduced index of that bone's parent (nb for the world).
+        is_rotation: (n,) bool.
+        dof_slot: (n,) a rotation's slot in its bone's rotation_order (0 applied last to
+            vectors), -1 for translations.
+        ancestor: (nb, nb) bool, ``ancestor[g, b]``: b is g or an ancestor of g.
+    """
+
+    def __init__(self, skeleton: Skeleton, bone_indices: list[int], moving_dofs: np.ndarray):
+        """Args: skeleton; the bones whose frames are needed (full indices); the moving DOFs
+        (full value indices; each must belong to one of those bones or their ancestors)."""
+        keep: set[int] = set()
+        for b in bone_indices:
+            keep.update(skeleton.ancestors(int(b)))
+        bones = np.array(sorted(keep), dtype=int)
+        self.skeleton = skeleton
+        self.bones = bones
+        self.reduced_index = {int(b): i for i, b in enumerate(bones)}
+        self.sub = skeleton.cached(f"reduced:{bones.tobytes().hex()}",
+                                   lambda: _sub_skeleton(skeleton, bones))
+        self.plan = FKPlan(self.sub)
+        self.value_index = np.concatenate(
+            [np.arange(skeleton.dof_start[b], skeleton.dof_start[b + 1]) for b in bones]
+            + [np.zeros(0, dtype=int)]).astype(int)
+        position = {int(v): i for i, v in enumerate(self.value_index)}
+        moving_dofs = np.asarray(moving_dofs, dtype=int)
+        missing = [int(v) for v in moving_dofs if int(v) not in position]
+        if missing:
+            raise ValueError(f"moving DOFs {missing} do not lie on the goal bones' paths")
+        self.moving = np.array([position[int(v)] for v in moving_dofs], dtype=int)
+        nb = len(bones)
+        self.n_bones = nb
+        owner = np.searchsorted(self.plan.skeleton.dof_start, self.moving, side="right") - 1
+        self.dof_bone = owner.astype(int)
+        self.dof_parent = np.array([self.sub.bones[b].parent if self.sub.bones[b].parent >= 0
+                                    else nb for b in owner], dtype=int)
+        self.ancestor = np.zeros((nb, nb), dtype=bool)
+        for g in range(nb):
+            for a in self.sub.ancestors(g):
+                self.ancestor[g, a] = True
+        self._tabulate_axes()
+
+    def _tabulate_axes(self) -> None:
+        sub = self.sub
+        n = self.moving.size
+        zero = sub.n_dofs  # the padded zero value
+        self.is_rotation = np.zeros(n, dtype=bool)
+        self.dof_slot = np.full(n, -1, dtype=int)  # rotations: slot in rotation_order
+        self._angle_index = np.full((n, 2), zero, dtype=int)
+        coefficients = np.zeros((n, 9, 3))
+        for j, v in enumerate(self.moving):
+            bone = sub.bones[self.dof_bone[j]]
+            dof = bone.dofs[int(v - sub.dof_start[bone.index])]
+            if not dof.is_rotation:
+                coefficients[j, 0] = np.eye(3)[dof.axis]
+                continue
+            self.is_rotation[j] = True
+            order = [AXIS_INDEX[c] for c in bone.rotation_order]
+            slot = order.index(dof.axis)
+            self.dof_slot[j] = slot
+            base = int(sub.dof_start[bone.index])
+            for k, other in enumerate(bone.dofs):
+                if other.is_rotation and order.index(other.axis) < min(slot, 2):
+                    self._angle_index[j, order.index(other.axis)] = base + k
+            own = np.eye(3)[dof.axis]
+            first = _elementary_parts(order[0])
+            second = _elementary_parts(order[1])
+            for a in range(3 if slot >= 1 else 1):
+                for b in range(3 if slot >= 2 else 1):
+                    vec = second[b] @ own if slot >= 2 else own
+                    vec = first[a] @ vec if slot >= 1 else vec
+                    coefficients[j, 3 * a + b] = bone.axis_rotation @ vec
+        self._coefficients = coefficients  # (n, 9, 3): terms (F, n, 1, 9) @ it
+        self._bias = np.array([np.pi / 2, np.pi / 2, 0.0])  # sin(t + bias) = (1, cos, sin)
+
+    def sub_values(self, values: np.ndarray) -> np.ndarray:
+        """(F, n_sub) reduced values from (F, n_dofs) full values."""
+        return values[:, self.value_index]
+
+    def frames(self, sub_values: np.ndarray) -> Frames:
+        """World frames of the reduced bones at (F, n_sub) values."""
+        plan = self.plan
+        world = plan._world_with_sentinel(sub_values)
+        tip = np.matmul(world[:, : self.n_bones], plan._tail_homogeneous)[..., :3, 0]
+        return Frames(world[..., :3, :3], world[:, : self.n_bones, :3, 3], tip)
+
+    def axes(self, sub_values: np.ndarray, frames: Frames) -> np.ndarray:
+        """(F, n, 3) world axis of each moving DOF (unit; translations: their direction)."""
+        count = sub_values.shape[0]
+        padded = np.concatenate((sub_values, np.zeros((count, 1))), axis=1)
+        angles = padded[:, self._angle_index]  # (F, n, 2)
+        u = np.sin(angles[..., None] * np.array([0.0, 1.0, 1.0]) + self._bias)  # (F, n, 2, 3)
+        terms = (u[..., 0, :, None] * u[..., 1, None, :]).reshape(count, -1, 1, 9)
+        local = np.matmul(terms, self._coefficients)  # (F, n, 1, 3)
+        parent = frames.rotation[:, self.dof_parent]  # (F, n, 3, 3)
+        return np.matmul(parent, np.swapaxes(local, -1, -2))[..., 0]
+
+
+def _sub_skeleton(skeleton: Skeleton, bones: np.ndarray) -> Skeleton:
+    """The skeleton made of `bones` (ancestor-closed, tree order), re-indexed."""
+    new_index = {int(b): i for i, b in enumerate(bones)}
+    out = []
+    for i, b in enumerate(bones):
+        bone = skeleton.bones[int(b)]
+        out.append(dataclasses.replace(
+            bone, index=i, parent=new_index.get(bone.parent, -1),
+            children=tuple(new_index[c] for c in bone.children if c in new_index)))
+    return Skeleton(name=f"{skeleton.name}[reduced]", bones=tuple(out), units=skeleton.units,
+                    source_format=skeleton.source_format)

@@ -61,3 +61,7 @@ class TruncatedFileError(SkeletonFormatError):
 class GoalError(UsageError):
     """An impossible IK goal: unknown bone, a target on a bone that cannot move,
     contradictory goals on one bone, a matrix that is not a rotation, NaN or huge numbers."""
+
+
+class SolverParamsError(UsageError, ValueError):
+    """A solver parameter with a value that makes no sense (an unknown method name, say)."""

@@ -7,7 +7,7 @@ import dataclasses
 import numpy as np
 import pytest
 from conftest import mocap_file
-from ik_testing import arm_skeleton, random_skeleton, random_values
+from ik_testing import arm_skeleton, effector_with_frame_held, random_skeleton, random_values
 
 from ikviewer.errors import ChainError, PoseError, UsageError
 from ikviewer.ik import (
@@ -354,35 +354,38 @@ def test_restart_escapes_the_limit_trap_on_cmu_arm():
     assert without < with_restart
 
 
-def test_root_rederivation_is_exact_near_gimbal_lock():
-    """The Euler decomposition used to re-derive the root round-trips to 1e-15 for every
-    order, also within 1e-12 of gimbal lock (an arcsin would lose ~1e-6)."""
+def test_batched_euler_decomposition_is_exact_near_gimbal_lock():
+    """matrix_to_euler_batch (used to re-derive the root) round-trips to 1e-14 for every
+    order, also within 1e-12 of gimbal lock, and equals matrix_to_euler."""
     import itertools
 
-    from ikviewer.ik.chain_fk import euler_from_matrix
-    from ikviewer.kinematics.rotations import euler_to_matrix
+    from ikviewer.kinematics.rotations import (
+        euler_to_matrix,
+        matrix_to_euler,
+        matrix_to_euler_batch,
+    )
 
     rng = np.random.default_rng(0)
     for order in ("".join(p) for p in itertools.permutations("xyz")):
+        angles = []
         for gap in (0.0, 1e-12, 1e-8, 1e-4, 0.7):
             for sign in (1, -1):
-                angles = np.array([rng.uniform(-3, 3), sign * (np.pi / 2 - gap),
-                                   rng.uniform(-3, 3)])
-                rotation = euler_to_matrix(angles, order)
-                back = euler_to_matrix(euler_from_matrix(rotation, order), order)
-                np.testing.assert_allclose(back, rotation, atol=1e-14)
+                angles.append([rng.uniform(-3, 3), sign * (np.pi / 2 - gap), rng.uniform(-3, 3)])
+        rotation = euler_to_matrix(np.array(angles), order)
+        back = matrix_to_euler_batch(rotation, order)
+        np.testing.assert_allclose(euler_to_matrix(back, order), rotation, atol=1e-14)
+        for k in range(len(angles)):
+            np.testing.assert_allclose(back[k], matrix_to_euler(rotation[k], order), atol=1e-15)
 
 
 def test_matrix_to_euler_is_exact_near_gimbal_lock():
-    """rotations.matrix_to_euler (the one decomposition; chain_fk's old name points at it)
-    rebuilds R to 1e-14 within 1e-12 of gimbal lock, where the arcsin version lost ~1e-6,
-    and keeps its convention: middle angle in [-pi/2, pi/2], last angle 0 at exact lock."""
+    """rotations.matrix_to_euler rebuilds R to 1e-14 within 1e-12 of gimbal lock, where the
+    arcsin version lost ~1e-6, and keeps its convention: middle angle in [-pi/2, pi/2], last
+    angle 0 at exact lock."""
     import itertools
 
-    from ikviewer.ik.chain_fk import euler_from_matrix
     from ikviewer.kinematics.rotations import euler_to_matrix, matrix_to_euler
 
-    assert euler_from_matrix is matrix_to_euler
     rng = np.random.default_rng(1)
     for order in ("".join(p) for p in itertools.permutations("xyz")):
         for sign in (1, -1):
@@ -399,25 +402,44 @@ def test_matrix_to_euler_is_exact_near_gimbal_lock():
                 np.testing.assert_allclose(euler_to_matrix(back, order), rotation, atol=1e-14)
 
 
-def test_root_set_exactly_near_gimbal_lock():
-    """Setting the root's world transform (what a through solve does after each call) is
-    exact to 1e-12 also 1e-7 rad off gimbal lock, for a root with an axis frame."""
-    from ikviewer.ik.chain_fk import set_root_world
-    from ikviewer.kinematics.rotations import euler_to_matrix
+def test_through_solve_holds_the_start_frame_near_gimbal_lock():
+    """A through-chain solve whose root sits 1e-7 rad off gimbal lock (root with an axis
+    frame) keeps the start bone's world frame to 1e-9 while reaching the target."""
+    from ikviewer.kinematics.rotations import AXIS_INDEX
 
     rng = np.random.default_rng(3)
-    for _ in range(5):
-        skeleton = random_skeleton(rng, n_bones=4)
+    done = 0
+    while done < 4:
+        skeleton = random_skeleton(rng, n_bones=8)
+        leaves = [b.index for b in skeleton.bones if not b.children]
+        if len(leaves) < 2:
+            continue
+        try:
+            chain = build_chain(skeleton, skeleton.bones[leaves[0]].name,
+                                skeleton.bones[leaves[1]].name)
+        except ChainError:
+            continue
+        if not chain.through_ancestor:
+            continue
+        values = random_values(rng, skeleton, 0.4)
         root = skeleton.root
-        angles = np.array([rng.uniform(-3, 3), np.pi / 2 - 1e-7, rng.uniform(-3, 3)])
-        c = root.axis_rotation
-        world = np.eye(4)
-        world[:3, :3] = c @ euler_to_matrix(angles, root.rotation_order) @ c.T
-        world[:3, 3] = rng.normal(size=3)
-        values = set_root_world(skeleton, random_values(rng, skeleton), world)
-        fk = forward_kinematics(skeleton, values)
-        np.testing.assert_allclose(fk.rotation_bone_to_world[0], world[:3, :3], atol=1e-12)
-        np.testing.assert_allclose(fk.start_world[0], world[:3, 3], atol=1e-12)
+        middle = root.rotation_order[1]
+        k = next(i for i, d in enumerate(root.dofs) if d.is_rotation and d.axis ==
+                 AXIS_INDEX[middle])
+        values[int(skeleton.dof_start[0]) + k] = np.pi / 2 - 1e-7
+        posed = values.copy()
+        posed[chain.dof_indices] += rng.uniform(-0.3, 0.3, chain.n_dofs)
+        target = effector_with_frame_held(chain, posed, values)
+        result = IKSolver(chain, SolverParams(use_limits=False)).solve(values, target)
+        before = forward_kinematics(skeleton, values)
+        after = forward_kinematics(skeleton, result.values)
+        s = chain.start
+        np.testing.assert_allclose(after.rotation_bone_to_world[s],
+                                   before.rotation_bone_to_world[s], atol=1e-9)
+        np.testing.assert_allclose(after.start_world[s], before.start_world[s], atol=1e-9)
+        if result.reached:
+            assert np.linalg.norm(after.end_world[chain.end] - target) <= 1e-3
+            done += 1
 
 
 def test_equal_params_keep_the_history_new_params_reset_it():
@@ -432,24 +454,17 @@ def test_equal_params_keep_the_history_new_params_reset_it():
     assert ik.iterate(values, target, 5).iterations > 0
 
 
-def test_warm_call_reuses_the_binding(monkeypatch):
-    """A call from the values the last call returned binds nothing new (no FK of the
-    anchor path) and ends exactly where a fresh solver from those values ends."""
-    from ikviewer.ik.chain_fk import ChainFK
-
+def test_warm_call_continues_exactly_like_a_fresh_solver():
+    """A call from the values the last call returned, with the target moved a little, ends
+    exactly where a fresh solver from those values ends."""
     skeleton, chain = _arm()
     ik = IKSolver(chain)
     target = _posed_target(chain, TARGET_POSE)
     values = ik.solve(np.zeros(skeleton.n_dofs), target).values
-    binds = []
-    plain_bind = ChainFK.bind
-    monkeypatch.setattr(ChainFK, "bind", lambda self, v, **kwargs: binds.append(1)
-                        or plain_bind(self, v, **kwargs))
     moved = target + np.array([0.02, -0.01, 0.03])
     warm = ik.solve(values, moved)
-    assert binds == [] and warm.state is IKState.CONVERGED
+    assert warm.state is IKState.CONVERGED
     fresh = IKSolver(chain).solve(values, moved)
-    assert binds == [1]
     assert warm.iterations == fresh.iterations
     np.testing.assert_allclose(warm.values, fresh.values, atol=1e-12)
     np.testing.assert_allclose(warm.distances, fresh.distances, atol=1e-12)

@@ -1,5 +1,6 @@
-"""Tests for ikviewer.kinematics.jacobian (and the chain-local version in ikviewer.ik.chain_fk):
-every column against central finite differences of plain FK, on random and real skeletons."""
+"""Tests for ikviewer.kinematics.jacobian (and the goals core's Jacobian of a chain problem,
+`ikviewer.ik.driver.goal_system`): every column against central finite differences of plain
+FK, on random and real skeletons."""
 
 from __future__ import annotations
 
@@ -16,7 +17,8 @@ from ik_testing import (
 
 from ikviewer.errors import ChainError
 from ikviewer.ik import build_chain
-from ikviewer.ik.chain_fk import ChainFK
+from ikviewer.ik.driver import goal_system
+from ikviewer.ik.solver import chain_problem
 from ikviewer.kinematics.fk import forward_kinematics
 from ikviewer.kinematics.jacobian import chain_jacobian, elementary_rotations
 from ikviewer.kinematics.rotations import axis_rotation
@@ -35,11 +37,18 @@ def _check_chain(chain, values: np.ndarray) -> None:
     numeric = fd_jacobian(chain, values)
     reference = chain_jacobian(chain, values)
     assert _relative_error(reference.jacobian, numeric) < TOLERANCE
-    fast = ChainFK(chain).bind(values).linearize(values[chain.dof_indices])
-    assert _relative_error(fast.jacobian, numeric) < TOLERANCE
-    np.testing.assert_allclose(fast.jacobian, reference.jacobian, atol=1e-9)
-    np.testing.assert_allclose(fast.end_world, reference.end_world, atol=1e-9)
-    np.testing.assert_allclose(fast.axes_world, reference.axes_world, atol=1e-9)
+    core = _core_jacobian(chain, values)
+    assert _relative_error(core, numeric) < TOLERANCE
+    np.testing.assert_allclose(core, reference.jacobian, atol=1e-9)
+
+
+def _core_jacobian(chain, values: np.ndarray) -> np.ndarray:
+    """(3, n) the goals core's Jacobian of the chain's effector, columns in chain order."""
+    problem = chain_problem(chain, np.zeros(3), use_limits=False)
+    system = goal_system(problem, values)
+    column = {int(v): j for j, v in enumerate(system.variables)}
+    assert set(column) == {int(v) for v in chain.dof_indices}
+    return system.jacobian[0, :3, [column[int(v)] for v in chain.dof_indices]].T
 
 
 def _chains(skeleton: Skeleton, rng: np.random.Generator, count: int,
@@ -211,59 +220,11 @@ def test_fd_helper_holds_the_start_frame():
                        forward_kinematics(skeleton, values).end_world[chain.end])
 
 
-def test_bound_buffer_evaluate_and_jacobian_here():
-    """A binding holds the bound pose (tip and Jacobian equal plain FK and the reference);
-    `evaluate` moves the buffer to new chain values, whose tip is the FK effector with the
-    start frame held and whose Jacobian matches finite differences there."""
-    rng = np.random.default_rng(17)
-    kinds = {True: 0, False: 0}
-    for trial in range(12):
-        skeleton = random_skeleton(rng, n_bones=10, translations=trial % 3 == 0,
-                                   asf_like=trial % 2 == 0)
-        for chain in _chains(skeleton, rng, 3, include_translations=trial % 3 == 0):
-            values = random_values(rng, skeleton)
-            bound = ChainFK(chain).bind(values)
-            x0 = values[chain.dof_indices]
-            assert bound.holds(x0)
-            np.testing.assert_allclose(bound.tip_here(), forward_kinematics(
-                skeleton, values).end_world[chain.end], atol=1e-12)
-            reference = chain_jacobian(chain, values)
-            np.testing.assert_allclose(bound.jacobian_here(), reference.jacobian, atol=1e-9)
-            x1 = x0 + rng.uniform(-0.5, 0.5, x0.size)
-            moved = values.copy()
-            moved[chain.dof_indices] = x1
-            tip = bound.evaluate(x1)
-            assert bound.holds(x1) and not bound.holds(x0)
-            np.testing.assert_allclose(tip, effector_with_frame_held(chain, moved, values),
-                                       atol=1e-9)
-            here = bound.linearization_here()
-            np.testing.assert_array_equal(here.jacobian, bound.jacobian_here())
-            np.testing.assert_array_equal(here.end_world, tip)
-            numeric = np.array([
-                (effector_with_frame_held(chain, _nudged(moved, i, 1e-6), values)
-                 - effector_with_frame_held(chain, _nudged(moved, i, -1e-6), values)) / 2e-6
-                for i in chain.dof_indices]).T
-            assert _relative_error(here.jacobian, numeric) < TOLERANCE
-            plan = bound.plan  # re-binding in place equals a fresh binding, bit for bit
-            assert plan.bind(moved, reuse=bound) is bound and bound.holds(x1)
-            fresh = ChainFK(chain).bind(moved)
-            np.testing.assert_array_equal(bound.jacobian_here(), fresh.jacobian_here())
-            np.testing.assert_array_equal(bound.tip_here(), fresh.tip_here())
-            np.testing.assert_array_equal(bound.full_values(x0), fresh.full_values(x0))
-            kinds[chain.through_ancestor] += 1
-    assert min(kinds.values()) >= 5
-
-
-def _nudged(values: np.ndarray, index: int, h: float) -> np.ndarray:
-    out = values.copy()
-    out[index] += h
-    return out
-
-
-def test_full_values_of_a_through_chain_hold_the_start_frame():
-    """`full_values` re-derives the root (from the chain's own frames, no FK) so that plain
-    FK of the new pose puts the start bone exactly where the bound pose had it, with the
-    effector where `evaluate` says."""
+def test_core_root_rederivation_holds_the_start_frame():
+    """For a through chain the goals core re-derives the root (anchored pose pin): plain FK
+    of the result puts the start bone exactly where the start pose had it, the effector where
+    the FD helper's re-rooted FK says, and the Jacobian there matches finite differences of
+    that re-rooted effector."""
     rng = np.random.default_rng(23)
     checked = 0
     while checked < 10:
@@ -272,17 +233,30 @@ def test_full_values_of_a_through_chain_hold_the_start_frame():
             if not chain.through_ancestor:
                 continue
             values = random_values(rng, skeleton, 0.5)
-            bound = ChainFK(chain).bind(values)
-            x1 = bound.x0 + rng.uniform(-0.7, 0.7, chain.n_dofs)
-            tip = bound.evaluate(x1)
-            out = bound.full_values(x1)
+            moved = values.copy()
+            moved[chain.dof_indices] += rng.uniform(-0.7, 0.7, chain.n_dofs)
+            problem = chain_problem(chain, np.zeros(3), use_limits=False)
+            system = goal_system(problem, moved, start=values)
+            out = system.values[0]
             before, after = forward_kinematics(skeleton, values), forward_kinematics(skeleton, out)
             s = chain.start
             np.testing.assert_allclose(after.rotation_bone_to_world[s],
                                        before.rotation_bone_to_world[s], atol=1e-9)
             np.testing.assert_allclose(after.start_world[s], before.start_world[s], atol=1e-9)
-            np.testing.assert_allclose(after.end_world[chain.end], tip, atol=1e-9)
-            np.testing.assert_array_equal(out[chain.dof_indices], x1)
-            bound.evaluate(bound.x0)  # the buffer elsewhere: full_values evaluates x1 again
-            np.testing.assert_allclose(bound.full_values(x1), out, atol=1e-12)
+            np.testing.assert_allclose(after.end_world[chain.end],
+                                       effector_with_frame_held(chain, moved, values), atol=1e-9)
+            np.testing.assert_array_equal(out[chain.dof_indices], moved[chain.dof_indices])
+            column = {int(v): j for j, v in enumerate(system.variables)}
+            core = system.jacobian[0, :3, [column[int(v)] for v in chain.dof_indices]].T
+            numeric = np.array([
+                (effector_with_frame_held(chain, _nudged(moved, i, 1e-6), values)
+                 - effector_with_frame_held(chain, _nudged(moved, i, -1e-6), values)) / 2e-6
+                for i in chain.dof_indices]).T
+            assert _relative_error(core, numeric) < TOLERANCE
             checked += 1
+
+
+def _nudged(values: np.ndarray, index: int, h: float) -> np.ndarray:
+    out = values.copy()
+    out[index] += h
+    return out

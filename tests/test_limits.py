@@ -8,38 +8,29 @@ from conftest import mocap_file
 from ik_testing import arm_skeleton
 
 from ikviewer.ik import IKSolver, IKState, SolverName, SolverParams, build_chain
-from ikviewer.ik.limits import Bounds, ChainLimits
+from ikviewer.ik.limits import clamp_into_limits, limit_violations
 from ikviewer.kinematics.fk import forward_kinematics
 from ikviewer.model import Bone, Skeleton
 
 
-def test_bounds_helpers():
-    """pinned / pushed_inside / clamp / contains on hand-made bounds."""
-    bounds = Bounds(np.array([-1.0, -np.inf, 0.0]), np.array([1.0, np.inf, 0.5]))
-    x = np.array([1.0, 3.0, 0.2])
-    assert bounds.pinned(x).tolist() == [True, False, False]
-    assert bounds.pushed_inside(x, np.array([-0.1, 0.0, 0.1])).tolist() == [True, False, True]
-    assert bounds.pushed_inside(x, np.array([0.1, 1.0, 0.0])).tolist() == [False, True, False]
-    np.testing.assert_array_equal(bounds.clamp(np.array([2.0, -9.0, 0.7])), [1.0, -9.0, 0.5])
-    assert bounds.contains(x) and not bounds.contains(np.array([1.1, 0, 0]))
-
-
-def test_widened_bounds_let_an_outside_value_back_but_not_further():
-    """A value outside its range widens the bound to itself, never further out."""
-    limits = ChainLimits(np.array([0.0, -1.0]), np.array([1.0, 1.0]))
-    bounds = limits.widened_to(np.array([-0.5, 0.0]))
-    np.testing.assert_array_equal(bounds.lower, [-0.5, -1.0])
-    assert bounds.pinned(np.array([-0.5, 0.0])).tolist() == [True, False]
-    with pytest.raises(ValueError):
-        ChainLimits(np.array([1.0]), np.array([0.0]))
-
-
-def test_disabled_limits_are_free():
-    """use_limits=False gives infinite bounds."""
-    chain = build_chain(arm_skeleton(limits=True), "j1", "j3")
-    limits = ChainLimits.of_chain(chain, enabled=False)
-    assert not limits.any_finite
-    assert ChainLimits.of_chain(chain).any_finite
+def test_limit_violations_name_bone_dof_value_and_range():
+    """A pose past a limit is reported with the bone, the DOF, the value and the range in
+    degrees; clamp_into_limits moves only the chosen DOFs inside."""
+    skeleton = _planar_three_link((0.0, 0.5))
+    values = np.zeros(skeleton.n_dofs)
+    l1 = int(skeleton.dof_start[1])
+    values[l1] = 0.6  # 34.4 degrees, range [0, 28.6]
+    found = limit_violations(skeleton, values)
+    assert [(v.bone, v.dof, v.unit) for v in found] == [("l1", "rz", "deg")]
+    assert found[0].value == pytest.approx(np.degrees(0.6))
+    assert found[0].upper == pytest.approx(np.degrees(0.5))
+    assert found[0].message() == "l1 rz = 34.38 deg is outside [0, 28.65] deg"
+    assert limit_violations(skeleton, np.zeros(skeleton.n_dofs)) == []
+    untouched = clamp_into_limits(skeleton, values, dofs=np.array([0]))
+    assert untouched[l1] == 0.6
+    clamped = clamp_into_limits(skeleton, values)
+    assert clamped[l1] == 0.5 and limit_violations(skeleton, clamped) == []
+    assert values[l1] == 0.6  # a copy, the input is not changed
 
 
 def _limited_targets(chain, count: int, seed: int, spread: float = 1.5) -> list[np.ndarray]:

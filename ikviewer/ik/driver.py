@@ -541,8 +541,10 @@ class _Run:
                  reference: np.ndarray) -> None:
         self.engine = engine
         count = x_sub.shape[0]
-        ev = engine.evaluate(x_sub, targets.position, targets.rotation, targets.weights)
-        problem = engine.problem
+        ev = engine.evaluate(x_sub.copy(), targets.position, targets.rotation, targets.weights)
+        # (with an anchor the evaluation re-derived the root, equal to rounding: keep the
+        # values exactly as given until a step is taken)
+        ev = ev._replace(x_sub=x_sub.copy())
         x = x_sub[:, engine.moving]
         lower = np.minimum(engine.lower, x) if engine.use_limits else \
             np.full_like(x, -np.inf)
@@ -554,7 +556,8 @@ class _Run:
         self.total = ev.total.copy()
         self.reached = ev.reached.copy()
         self.iterations = np.zeros(count, dtype=int)
-        self.state = np.full(count, IKState.MOVING, dtype=object)
+        self.state = np.empty(count, dtype=object)  # (np.full mangles str enums)
+        self.state[:] = IKState.MOVING
         self.errors: list[np.ndarray] = []
         engine.stalled(self.live)  # the start counts as the first entry of the history
         first = ev.reached
@@ -635,7 +638,7 @@ def _restart(engine: _Engine, run: _Run, targets: _Targets, rows: np.ndarray) ->
 
 def _reports(engine: _Engine, x_sub: np.ndarray, targets: _Targets) -> tuple[np.ndarray, ...]:
     """(F, m) position errors and (F, m) angle errors (deg), nan where a goal has none."""
-    ev = engine.evaluate(x_sub, targets.position, targets.rotation, targets.weights)
+    ev = engine.evaluate(x_sub.copy(), targets.position, targets.rotation, targets.weights)
     count, m = x_sub.shape[0], len(engine.problem.goals)
     position = np.full((count, m), np.nan)
     angle = np.full((count, m), np.nan)
@@ -739,12 +742,13 @@ class Stepper:
         self._run: _Run | None = None
         self._resolved: _Targets | None = None
         self._last: np.ndarray | None = None
-        self._last_result: SolveResult | None = None
+        self._idle: SolveResult | None = None  # the answer of a call that can do nothing
 
     def reset(self) -> None:
         """Forget the warm state."""
         self._run = None
         self._last = None
+        self._idle = None
 
     def retarget(self, goal_index: int, target_world: np.ndarray | None = None,
                  rotation_world: np.ndarray | None = None) -> None:
@@ -783,21 +787,21 @@ class Stepper:
     def _restart_history(self, moved_far: bool) -> None:
         run, resolved = self._run, self._resolved
         assert run is not None and resolved is not None
+        self._idle = None
+        finished = run.live.frame_index.size == 0
+        if not moved_far and finished:
+            return  # a stall (or convergence) stands until the target moves beyond epsilon
         x_sub = run.x_sub.copy()
-        if run.live.frame_index.size:
+        if not finished:
             x_sub[run.live.frame_index] = run.live.ev.x_sub
-        if moved_far:
-            self._run = _Run(self._engine, x_sub, resolved, run.live.reference
-                             if run.live.frame_index.size else _reference(self._engine, x_sub))
-        else:  # the same run: re-evaluate the residuals at the current values
-            fresh = _Run(self._engine, x_sub, resolved, _reference(self._engine, x_sub))
-            if run.live.frame_index.size and fresh.live.frame_index.size:
-                fresh.live.trust = run.live.trust
-                fresh.live.recent = run.live.recent
-                fresh.live.best_before = run.live.best_before
-                fresh.live.count = run.live.count
-            self._run = fresh
-        self._last_result = None
+        fresh = _Run(self._engine, x_sub, resolved, run.live.reference if not finished
+                     else _reference(self._engine, x_sub))
+        if not moved_far and fresh.live.frame_index.size:
+            fresh.live.trust = run.live.trust  # the same run, residuals re-evaluated
+            fresh.live.recent = run.live.recent
+            fresh.live.best_before = run.live.best_before
+            fresh.live.count = run.live.count
+        self._run = fresh
 
     def iterate(self, values: np.ndarray, n_iterations: int, *,
                 restart: bool = False) -> SolveResult:
@@ -823,28 +827,71 @@ class Stepper:
             self._resolved = _resolve_targets(engine, start, 1, self._targets, None)
             self._run = _Run(engine, x_sub, self._resolved, _reference(engine, x_sub))
             self._full = full
-            self._last_result = None
-        elif self._last_result is not None and (
-                n_iterations == 0 or self._run.live.frame_index.size == 0):
-            return self._last_result  # nothing can change: the same answer, no work
+            self._idle = None
         run = self._run
         assert run is not None and self._resolved is not None
+        if n_iterations == 0 or run.live.frame_index.size == 0:
+            if self._idle is None:
+                self._idle = self._result(np.zeros(0), 0, 0.0)
+                self._last = self._idle.values.copy()
+            return self._idle  # nothing can change: the same answer, no work
         before = len(run.errors)
-        start_iterations = int(run.iterations[0]) if run.live.frame_index.size == 0 \
-            else int(run.live.iterations[0])
+        start_iterations = int(run.live.iterations[0])
         run.run(n_iterations)
         if restart and run.state[0] is IKState.UNREACHABLE and self.params.restart_on_stall:
             _restart(engine, run, self._resolved, np.array([0]))
-        position, angle = _reports(engine, run.x_sub, self._resolved)
-        new_values = _full_values(engine, self._full, run.x_sub)[0]
         errors = np.array([e[0] for e in run.errors[before:]])
-        result = SolveResult(
-            values=new_values, state=run.state[0],
-            iterations=int(run.iterations[0]) - start_iterations, seconds=0.0,
-            errors=errors, goals=_goal_reports(engine, position[0], angle[0],
-                                               self._resolved.weights[0]))
-        object.__setattr__(result, "seconds", time.perf_counter() - began)
-        self._last = new_values.copy()
+        result = self._result(errors, int(run.iterations[0]) - start_iterations,
+                              time.perf_counter() - began)
+        self._last = result.values.copy()
         self._full = self._last[None].copy()
-        self._last_result = result if run.live.frame_index.size == 0 else None
+        self._idle = None
         return result
+
+    def _result(self, errors: np.ndarray, iterations: int, seconds: float) -> SolveResult:
+        run, resolved, engine = self._run, self._resolved, self._engine
+        assert run is not None and resolved is not None
+        position, angle = _reports(engine, run.x_sub, resolved)
+        return SolveResult(
+            values=_full_values(engine, self._full, run.x_sub)[0], state=run.state[0],
+            iterations=iterations, seconds=seconds, errors=errors,
+            goals=_goal_reports(engine, position[0], angle[0], resolved.weights[0]))
+
+
+class GoalSystem(NamedTuple):
+    """The stacked, weighted system a method sees, at some values (see `goal_system`).
+
+    Attributes:
+        jacobian: (F, k, n) d(tip, orientation)/d(DOF), weighted: solving ``J dq = error``
+            reduces the error; equals ``-d error / d q`` (checked by finite differences).
+        error: (F, k) weighted residuals: position rows ``w (target - tip)``, then orientation
+            rows ``w * orientation_scale * log(R_goal G^T)``.
+        variables: (n,) value indices of the DOFs the columns belong to (the root's are
+            left out when it is re-derived for an anchored pose pin).
+        values: (F, n_dofs) the values evaluated (with an anchor: the root re-derived).
+    """
+
+    jacobian: np.ndarray
+    error: np.ndarray
+    variables: np.ndarray
+    values: np.ndarray
+
+
+def goal_system(problem: Problem, values: np.ndarray, start: np.ndarray | None = None,
+                params: GoalParams | None = None) -> GoalSystem:
+    """The goals' stacked residuals and exact Jacobian at `values` (F, n_dofs) or (n_dofs,),
+    with pins holding where `start` (default: `values`) puts them."""
+    engine = _Engine(problem, params if params is not None else GoalParams())
+    full = _check_values(values, problem.skeleton.n_dofs)
+    origin = full if start is None else _check_values(start, problem.skeleton.n_dofs)
+    x_start = engine.model.sub_values(origin)
+    first = engine.evaluate(x_start, *_placeholder(engine, x_start.shape[0]), derive=False)
+    targets = _resolve_targets(engine, first, x_start.shape[0], None, None)
+    x_sub = engine.model.sub_values(full)
+    ev = engine.evaluate(x_sub, targets.position, targets.rotation, targets.weights)
+    live = _Live(np.arange(x_sub.shape[0]), ev, targets.position, targets.rotation,
+                 targets.weights, np.zeros(0), np.zeros(0), np.zeros(0), 2)
+    jacobian, error, _ = engine.system(live)
+    value_index = engine.model.value_index
+    return GoalSystem(jacobian, error, value_index[engine.moving],
+                      _full_values(engine, full, ev.x_sub))

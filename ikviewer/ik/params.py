@@ -13,13 +13,8 @@ from enum import Enum
 
 import numpy as np
 
-from ikviewer.errors import UsageError
+from ikviewer.errors import SolverParamsError
 from ikviewer.ik.methods import METHODS, MethodName
-
-
-class SolverParamsError(UsageError, ValueError):
-    """A parameter with a value that makes no sense."""
-
 
 _POSITIVE = ("step", "epsilon", "max_angle_step_deg", "angle_epsilon_deg")
 _NON_NEGATIVE = ("damping", "pinv_tolerance", "stall_progress")

@@ -11,7 +11,7 @@ import importlib
 import pkgutil
 from enum import Enum
 
-from ikviewer.errors import UsageError
+from ikviewer.errors import SolverParamsError
 from ikviewer.ik.methods.base import Method, MethodInfo, StackedSystem
 
 
@@ -31,10 +31,10 @@ MethodName.__doc__ = "The IK methods, selectable by name (their `MethodInfo.name
 
 
 def make_method(name: str | Enum) -> Method:
-    """A method instance by name (`UsageError` listing the names on an unknown one)."""
+    """A method instance by name (`SolverParamsError` listing the names on an unknown one)."""
     key = name.value if isinstance(name, Enum) else name
     if key not in METHODS:
-        raise UsageError(f"unknown solver {name!r}; choose one of {', '.join(METHODS)}")
+        raise SolverParamsError(f"unknown solver {name!r}; choose one of {', '.join(METHODS)}")
     return METHODS[key].factory()
 
 

@@ -1,5 +1,5 @@
-"""Tests for the five solvers (pinv, dls, sdls, transpose, ccd): their update rules against
-independent formulas, and convergence on seeded random reachable targets."""
+"""Tests for the IK methods (ikviewer.ik.methods) on the stacked system: each against its
+formula or a textbook version, and each end to end through the chain API."""
 
 from __future__ import annotations
 
@@ -11,34 +11,64 @@ import pytest
 from ik_testing import DEFAULT_ASF, effector_with_frame_held, random_skeleton
 
 from ikviewer.errors import ChainError
-from ikviewer.ik import IKSolver, IKState, SolverName, SolverParams, build_chain, make_solver
-from ikviewer.ik.ccd import CCDSolver
-from ikviewer.ik.chain_fk import ChainFK
-from ikviewer.ik.dls import DLSSolver, solve_symmetric_3x3
-from ikviewer.ik.pinv import PinvSolver
-from ikviewer.ik.sdls import SDLSSolver
-from ikviewer.ik.solver import StepProblem
-from ikviewer.ik.transpose import TransposeSolver
+from ikviewer.ik import (
+    METHODS,
+    GoalParams,
+    IKSolver,
+    IKState,
+    SolverName,
+    SolverParams,
+    build_chain,
+    make_method,
+)
+from ikviewer.ik.methods.base import Geometry, StackedSystem
+from ikviewer.ik.methods.ccd import CCDMethod
+from ikviewer.ik.methods.dls import DLSMethod
+from ikviewer.ik.methods.pinv import PinvMethod
+from ikviewer.ik.methods.sdls import SDLSMethod
+from ikviewer.ik.methods.transpose import TransposeMethod
 from ikviewer.kinematics.fk import forward_kinematics
-from ikviewer.kinematics.jacobian import Linearization
+from ikviewer.kinematics.jacobian import chain_jacobian
+
+CLASSES = {"pinv": PinvMethod, "dls": DLSMethod, "sdls": SDLSMethod,
+           "transpose": TransposeMethod, "ccd": CCDMethod}
 
 
-def _problem(jacobian: np.ndarray, error: np.ndarray, reach: float = 1.0) -> StepProblem:
-    n = jacobian.shape[1]
-    lin = Linearization(jacobian, np.zeros(3), np.zeros((n, 3)), np.zeros((n, 3)), np.ones(n),
-                        np.ones(n, dtype=bool))
-    return StepProblem(lin, error, reach, np.full(n, -np.inf), np.full(n, np.inf))
+def _update(name: str, jacobian: np.ndarray, error: np.ndarray, params: SolverParams,
+            reach: float = 1.0) -> np.ndarray:
+    """One method's update for a single (k, n) system (as a batch of one frame)."""
+    blocks = tuple(slice(3 * i, 3 * i + 3) for i in range(jacobian.shape[0] // 3))
+    system = StackedSystem(jacobian[None], error[None], reach, blocks)
+    return CLASSES[name]().update(system, params.goal_params())[0]
 
 
-def test_make_solver_by_name():
-    """make_solver maps every name to its class and rejects unknown names."""
-    expected = {"pinv": PinvSolver, "dls": DLSSolver, "sdls": SDLSSolver,
-                "transpose": TransposeSolver, "ccd": CCDSolver}
-    for name, cls in expected.items():
-        assert isinstance(make_solver(name), cls)
-        assert isinstance(make_solver(SolverName(name)), cls)
+def test_methods_are_registered_once_with_label_and_tooltip():
+    """Every method file registers itself (name, label, tooltip); make_method builds each by
+    name or enum and rejects unknown names."""
+    assert list(METHODS) == ["pinv", "dls", "sdls", "transpose", "ccd"]
+    for name, cls in CLASSES.items():
+        info = METHODS[name]
+        assert info.label and len(info.tooltip) > 20
+        assert isinstance(make_method(name), cls)
+        assert isinstance(make_method(SolverName(name)), cls)
+        assert all(hasattr(GoalParams(), p) for p in info.parameters)
     with pytest.raises(ValueError, match="unknown solver"):
-        make_solver("jacobian")
+        make_method("jacobian")
+
+
+def test_batched_update_equals_frame_by_frame():
+    """A batch of F systems gives, row by row, the single-system updates (every method but
+    CCD, which needs geometry)."""
+    rng = np.random.default_rng(5)
+    jacobian, error = rng.normal(size=(7, 6, 9)), rng.normal(size=(7, 6))
+    blocks = (slice(0, 3), slice(3, 6))
+    for name in ("pinv", "dls", "sdls", "transpose"):
+        params = GoalParams(method=name)
+        batch = CLASSES[name]().update(StackedSystem(jacobian, error, 2.0, blocks), params)
+        for f in range(7):
+            one = CLASSES[name]().update(StackedSystem(jacobian[f:f + 1], error[f:f + 1], 2.0,
+                                                       blocks), params)
+            np.testing.assert_allclose(batch[f], one[0], atol=1e-12)
 
 
 def test_pinv_matches_numpy_and_drops_small_singular_values():
@@ -47,14 +77,13 @@ def test_pinv_matches_numpy_and_drops_small_singular_values():
     jacobian = rng.normal(size=(3, 6))
     error = rng.normal(size=3)
     params = SolverParams(solver="pinv", pinv_tolerance=1e-9)
-    np.testing.assert_allclose(PinvSolver().update(_problem(jacobian, error), params),
+    np.testing.assert_allclose(_update("pinv", jacobian, error, params),
                                np.linalg.pinv(jacobian) @ error, atol=1e-12)
     u, _, vt = np.linalg.svd(jacobian, full_matrices=False)
     weak = u @ np.diag([3.0, 1.0, 1e-4]) @ vt  # same singular vectors, one tiny value
-    kept = PinvSolver().update(_problem(weak, u[:, 2]), params)
+    kept = _update("pinv", weak, u[:, 2], params)
     assert np.linalg.norm(kept) == pytest.approx(1e4, rel=1e-6)
-    dropped = PinvSolver().update(_problem(weak, u[:, 2]),
-                                  dataclasses.replace(params, pinv_tolerance=1e-3))
+    dropped = _update("pinv", weak, u[:, 2], dataclasses.replace(params, pinv_tolerance=1e-3))
     assert np.linalg.norm(dropped) < 1e-9
 
 
@@ -65,43 +94,25 @@ def test_dls_matches_formula_and_tends_to_pinv():
     params = SolverParams(damping=0.1)
     lam = 0.1 * 2.0
     expected = jacobian.T @ np.linalg.solve(jacobian @ jacobian.T + lam**2 * np.eye(3), error)
-    np.testing.assert_allclose(DLSSolver().update(_problem(jacobian, error, reach=2.0), params),
+    np.testing.assert_allclose(_update("dls", jacobian, error, params, reach=2.0),
                                expected, atol=1e-12)
-    tiny = DLSSolver().update(_problem(jacobian, error), dataclasses.replace(params, damping=0.0))
+    tiny = _update("dls", jacobian, error, dataclasses.replace(params, damping=0.0))
     np.testing.assert_allclose(tiny, np.linalg.pinv(jacobian) @ error, atol=1e-9)
 
 
 def test_dls_without_damping_at_a_singular_jacobian_stays_finite():
     """λ = 0 with a rank-deficient J falls back to the minimum-norm answer, no NaN."""
     jacobian = np.array([[1.0, 2.0], [0.0, 0.0], [0.0, 0.0]])
-    out = DLSSolver().update(_problem(jacobian, np.array([1.0, 1.0, 0.0])),
-                             SolverParams(damping=0.0))
+    out = _update("dls", jacobian, np.array([1.0, 1.0, 0.0]), SolverParams(damping=0.0))
     assert np.all(np.isfinite(out))
     np.testing.assert_allclose(out, np.linalg.pinv(jacobian) @ [1.0, 1.0, 0.0], atol=1e-12)
-
-
-def test_symmetric_solver():
-    """The cofactor 3x3 solver agrees with numpy and refuses singular matrices."""
-    rng = np.random.default_rng(2)
-    for _ in range(20):
-        j = rng.normal(size=(3, 4))
-        a, b = j @ j.T + 0.01 * np.eye(3), rng.normal(size=3)
-        np.testing.assert_allclose(solve_symmetric_3x3(a, b), np.linalg.solve(a, b), atol=1e-9)
-    assert solve_symmetric_3x3(np.ones((3, 3)), np.ones(3)) is None
-
-
-def test_symmetric_solver_survives_huge_entries():
-    """Entries near 1e200 (lengths ~1e100) give an answer or None, never OverflowError."""
-    a = np.diag([1e200, 2e200, 3e200])
-    out = solve_symmetric_3x3(a, np.ones(3))
-    assert out is None or np.all(np.isfinite(out))
 
 
 def test_transpose_uses_the_optimal_step():
     """transpose returns α Jᵀe with α = <e, JJᵀe>/|JJᵀe|², the minimiser along Jᵀe."""
     rng = np.random.default_rng(3)
     jacobian, error = rng.normal(size=(3, 7)), rng.normal(size=3)
-    out = TransposeSolver().update(_problem(jacobian, error), SolverParams())
+    out = _update("transpose", jacobian, error, SolverParams())
     gradient = jacobian.T @ error
 
     def residual(alpha: float) -> float:
@@ -109,7 +120,7 @@ def test_transpose_uses_the_optimal_step():
 
     alpha = out @ gradient / (gradient @ gradient)
     assert residual(alpha) <= residual(alpha * 1.01) and residual(alpha) <= residual(alpha * 0.99)
-    zero = TransposeSolver().update(_problem(np.zeros((3, 4)), error), SolverParams())
+    zero = _update("transpose", np.zeros((3, 4)), error, SolverParams())
     assert not zero.any()
 
 
@@ -119,10 +130,10 @@ def test_sdls_is_pinv_when_nothing_clamps_and_respects_gamma_max():
     jacobian = rng.normal(size=(3, 6))
     small = 1e-4 * rng.normal(size=3)
     params = SolverParams(max_angle_step_deg=30.0)
-    np.testing.assert_allclose(SDLSSolver().update(_problem(jacobian, small), params),
+    np.testing.assert_allclose(_update("sdls", jacobian, small, params),
                                np.linalg.pinv(jacobian) @ small, rtol=1e-9, atol=1e-15)
     big = 100.0 * rng.normal(size=3)
-    out = SDLSSolver().update(_problem(jacobian, big), params)
+    out = _update("sdls", jacobian, big, params)
     assert np.max(np.abs(out)) <= math.radians(30.0) + 1e-12
 
 
@@ -138,7 +149,7 @@ def test_sdls_damps_each_direction_by_its_own_gain():
     gamma = gamma_max * min(1.0, 1.0 / m_weak)
     raw = (u[:, 1] @ error) / sigma[1] * vt[1]
     expected = raw * (gamma / np.max(np.abs(raw)))
-    out = SDLSSolver().update(_problem(jacobian, error),
+    out = _update("sdls", jacobian, error,
                               SolverParams(max_angle_step_deg=20.0, pinv_tolerance=1e-9))
     np.testing.assert_allclose(out, expected, atol=1e-12)
 
@@ -169,8 +180,23 @@ def _slow_ccd_sweep(chain, values: np.ndarray, target: np.ndarray) -> np.ndarray
     return values
 
 
+def _ccd_geometry(chain, values: np.ndarray, target: np.ndarray, low=None, high=None):
+    """CCD's geometry for a chain's effector from the reference Jacobian (signed axes)."""
+    lin = chain_jacobian(chain, values)
+    n = chain.n_dofs
+    return lin, Geometry(
+        axes=lin.axes_world[None], pivots=lin.pivots_world[None], is_rotation=lin.is_rotation,
+        tips=lin.end_world[None, None], targets=target[None, None],
+        position_depends=lin.signs[None], rotation_error=np.zeros((1, 0, 3)),
+        rotation_depends=np.zeros((0, n)), weights=np.ones((1, 1)),
+        delta_low=np.full((1, n), -np.inf) if low is None else low[None],
+        delta_high=np.full((1, n), np.inf) if high is None else high[None],
+        order=[np.arange(n)[::-1]])
+
+
 def test_ccd_single_sweep_equals_slow_per_dof_fk_ccd():
-    """One fast CCD sweep (one linearization) equals the slow per-DOF-FK CCD sweep."""
+    """One CCD sweep (one linearization) equals the slow per-DOF-FK CCD sweep, on ancestor
+    chains and on chains through the common ancestor (signed axes)."""
     rng = np.random.default_rng(9)
     checked = {True: 0, False: 0}
     while min(checked.values()) < 3:
@@ -184,14 +210,13 @@ def test_ccd_single_sweep_equals_slow_per_dof_fk_ccd():
             continue
         values = np.where(skeleton.rotation_mask(), rng.uniform(-1, 1, skeleton.n_dofs), 0.0)
         target = forward_kinematics(skeleton, values).end_world[chain.end] + rng.normal(size=3)
-        bound = ChainFK(chain).bind(values)
-        lin = bound.linearize(bound.x0)
+        lin, geometry = _ccd_geometry(chain, values, target)
         if np.min(np.linalg.norm(lin.jacobian, axis=0)) < 0.1:
             continue  # effector (nearly) on some joint axis: the best turn is not unique
-        n = chain.n_dofs
-        problem = StepProblem(lin, target - lin.end_world, chain.reach, np.full(n, -np.inf),
-                              np.full(n, np.inf))
-        fast = bound.full_values(bound.x0 + CCDSolver().update(problem, SolverParams()))
+        system = StackedSystem(lin.jacobian[None], (target - lin.end_world)[None], chain.reach,
+                               (slice(0, 3),), geometry)
+        fast = values.copy()
+        fast[chain.dof_indices] += CCDMethod().update(system, GoalParams(method="ccd"))[0]
         slow = _slow_ccd_sweep(chain, values, target)
         fast_end = effector_with_frame_held(chain, fast, values)
         slow_end = effector_with_frame_held(chain, slow, values)
@@ -201,17 +226,18 @@ def test_ccd_single_sweep_equals_slow_per_dof_fk_ccd():
 
 
 def test_ccd_respects_per_dof_bounds():
-    """CCD clamps each joint's turn to [delta_min, delta_max]."""
+    """CCD clamps each joint's total turn to [delta_low, delta_high]."""
     skeleton = random_skeleton(np.random.default_rng(12), n_bones=6, zero_lengths=False)
     chain = next(build_chain(skeleton, "b0", b.name) for b in skeleton.bones[1:]
                  if len(skeleton.ancestors(b.index)) > 3)
-    bound = ChainFK(chain).bind(np.zeros(skeleton.n_dofs))
-    lin = bound.linearize(bound.x0)
     n = chain.n_dofs
     low, high = np.full(n, -0.01), np.full(n, 0.02)
-    out = CCDSolver().update(StepProblem(lin, np.array([5.0, -3.0, 2.0]), 1.0, low, high),
-                             SolverParams())
+    values = np.zeros(skeleton.n_dofs)
+    lin, geometry = _ccd_geometry(chain, values, np.array([5.0, -3.0, 2.0]), low, high)
+    out = CCDMethod().update(StackedSystem(lin.jacobian[None], np.ones((1, 3)), 1.0,
+                                           (slice(0, 3),), geometry), GoalParams())[0]
     assert np.all(out >= low - 1e-15) and np.all(out <= high + 1e-15)
+    assert np.any(np.abs(out) > 0.005)  # it did move
 
 
 def _random_targets(chain, count: int, seed: int) -> list[np.ndarray]:
@@ -272,33 +298,22 @@ def test_each_solver_converges_on_random_chains(solver):
     assert np.mean(rates) >= MINIMUM_RATE[solver.value] - 0.1, rates
 
 
-def test_pinv_direct_gram_solve_equals_the_svd_answer(monkeypatch):
-    """Well-conditioned Jacobians (3 to 21 columns) take the direct 3x3 Gram solve, whose
-    answer is numpy's pseudo-inverse to 1e-12; near the tolerance the SVD path runs and
-    still drops exactly the singular values under it."""
+def test_pinv_drops_exactly_the_singular_values_under_the_tolerance():
+    """Near the tolerance pinv keeps a singular value just above it and drops one just
+    below, and equals numpy's pseudo-inverse on well-conditioned Jacobians (3 to 21 DOFs)."""
     rng = np.random.default_rng(41)
     params = SolverParams(solver="pinv")
-    cases = []
     for n in (3, 5, 9, 14, 21):
-        for _ in range(4):
-            jacobian, error = rng.normal(size=(3, n)), rng.normal(size=3)
-            cases.append((jacobian, error, np.linalg.pinv(jacobian) @ error))
-
-    def no_svd(*args, **kwargs):
-        raise AssertionError("the SVD should not run for a well-conditioned Jacobian")
-
-    with monkeypatch.context() as patch:
-        patch.setattr(np.linalg, "svd", no_svd)
-        for jacobian, error, expected in cases:
-            np.testing.assert_allclose(PinvSolver().update(_problem(jacobian, error), params),
-                                       expected, atol=1e-12)
+        jacobian, error = rng.normal(size=(3, n)), rng.normal(size=3)
+        np.testing.assert_allclose(_update("pinv", jacobian, error, params),
+                                   np.linalg.pinv(jacobian) @ error, atol=1e-12)
     u, _, vt = np.linalg.svd(rng.normal(size=(3, 8)), full_matrices=False)
     error = rng.normal(size=3)
     for weak in (2e-3, 5e-4):  # just above / below the 1e-3 tolerance (relative to 1.0)
         jacobian = u @ np.diag([1.0, 0.5, weak]) @ vt
         kept = [1.0, 0.5] + ([weak] if weak > 1e-3 else [])
         expected = sum(vt[i] * (u[:, i] @ error) / s for i, s in enumerate(kept))
-        np.testing.assert_allclose(PinvSolver().update(_problem(jacobian, error), params),
+        np.testing.assert_allclose(_update("pinv", jacobian, error, params),
                                    expected, rtol=1e-9, atol=1e-12)
 
 
@@ -332,5 +347,5 @@ def test_sdls_vectorised_equals_the_per_direction_loop():
         error = rng.normal(size=3) * 10.0 ** rng.uniform(-4, 1)
         params = SolverParams(solver="sdls", max_angle_step_deg=float(rng.uniform(5, 90)),
                               step=float(rng.uniform(0.3, 1.0)))
-        np.testing.assert_allclose(SDLSSolver().update(_problem(jacobian, error), params),
+        np.testing.assert_allclose(_update("sdls", jacobian, error, params),
                                    _sdls_loop(jacobian, error, params), atol=1e-12)

@@ -1,4 +1,5 @@
-"""Command line: argparse subcommands (view, render, fk, solve) that call the core and viewer."""
+"""Command line: argparse subcommands (view, render, fk, solve, convert) that call the core
+and viewer."""
 
 from __future__ import annotations
 
@@ -81,7 +82,7 @@ def _add_scene_options(parser: argparse.ArgumentParser) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    """The full argument parser (subcommands view, render, fk, solve)."""
+    """The full argument parser (subcommands view, render, fk, solve, convert)."""
     parser = argparse.ArgumentParser(
         prog="ikviewer",
         description="Interactive inverse-kinematics viewer for ASF/AMC and BVH skeletons. "
@@ -121,6 +122,10 @@ def build_parser() -> argparse.ArgumentParser:
     saves.add_argument("--save-amc", metavar="OUT.amc", help="write the solved poses as AMC")
     saves.add_argument("--save-bvh", metavar="OUT.bvh", help="write the solved poses as BVH")
     solve.add_argument("--json", action="store_true", help="print JSON (else a short summary)")
+    convert = sub.add_parser("convert", help="write an ASF/AMC clip as a BVH file")
+    from ikviewer.commands.convert import add_arguments as add_convert_arguments
+
+    add_convert_arguments(convert, _positive_float)
     for each in (parser, *sub.choices.values()):
         each._negative_number_matcher = _NEGATIVE_NUMBER  # argparse's private hook, 3.10-3.13
     return parser

@@ -279,3 +279,13 @@ def test_real_round_trip(asf: str, amc: str, tmp_path) -> None:
     again = read_amc(out, skeleton)
     np.testing.assert_array_equal(again.frame_numbers, motion.frame_numbers)
     np.testing.assert_allclose(again.frames, motion.frames, rtol=0, atol=1e-9)
+
+
+def test_samples_per_second_sets_the_frame_time() -> None:
+    """:SAMPLES-PER-SECOND 60 gives 1/60 s per frame; absent, 1/120; a bad value is an error."""
+    skeleton = parse_asf(TINY_C)
+    assert parse_amc(TINY_AMC, skeleton).frame_time_s == 1 / 120
+    rated = TINY_AMC.replace(":DEGREES", ":DEGREES\n:SAMPLES-PER-SECOND 60")
+    assert parse_amc(rated, skeleton).frame_time_s == 1 / 60
+    with pytest.raises(SkeletonFormatError, match="SAMPLES-PER-SECOND needs one positive"):
+        parse_amc(rated.replace(" 60", " -3"), skeleton)

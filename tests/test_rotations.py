@@ -128,3 +128,19 @@ def test_euler_matrices_are_proper_rotations(order: str) -> None:
         np.swapaxes(r, -1, -2) @ r, np.broadcast_to(np.eye(3), r.shape), atol=1e-12
     )
     np.testing.assert_allclose(np.linalg.det(r), 1.0, atol=1e-12)
+
+
+@pytest.mark.parametrize("order", ["xyz", "xzy", "yxz", "yzx", "zxy", "zyx"])
+def test_matrix_to_euler_batch_equals_the_single_version_and_rebuilds(order: str) -> None:
+    """The stacked decomposition gives matrix_to_euler's angles, also at gimbal lock."""
+    from ikviewer.kinematics.rotations import matrix_to_euler_batch
+
+    rng = np.random.default_rng(11)
+    angles = rng.uniform(-np.pi, np.pi, (60, 3))
+    angles[:10, 1] = np.pi / 2
+    angles[10:20, 1] = -np.pi / 2 + 1e-9
+    rotations = euler_to_matrix(angles, order)
+    stacked = matrix_to_euler_batch(rotations.reshape(6, 10, 3, 3), order).reshape(60, 3)
+    single = np.array([matrix_to_euler(r, order) for r in rotations])
+    np.testing.assert_allclose(stacked, single, atol=1e-14)
+    np.testing.assert_allclose(euler_to_matrix(stacked, order), rotations, atol=1e-14)

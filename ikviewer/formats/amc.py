@@ -1,7 +1,9 @@
 """Acclaim AMC motion files: read into a `Motion` of a given ASF skeleton and write one back.
 
-Each frame is a line holding its frame number, then one line per bone: the bone's name and its
-values in the order of the bone's ``dof`` line. Bones may come in any order (matched by name);
+Headers: ``:FULLY-SPECIFIED``, ``:DEGREES`` or ``:RADIANS``, and ``:SAMPLES-PER-SECOND N``
+(the frame rate; 120, the CMU rate, when absent). Each frame is a line holding its frame
+number, then one line per bone: the bone's name and its values in the order of the bone's
+``dof`` line. Bones may come in any order (matched by name);
 bones without DOFs may be absent. Angles are in ``:DEGREES`` or ``:RADIANS`` as the header says
 (default: the skeleton's ``units.angle``); a `Motion` always holds radians.
 """
@@ -24,6 +26,8 @@ from ikviewer.formats._text import (
     tokens,
 )
 from ikviewer.model import Motion, Skeleton
+
+DEFAULT_FRAME_TIME_S = 1.0 / 120.0  # CMU clips: 120 frames per second unless the file says
 
 
 def _angle_scale(angle_unit: str) -> float:
@@ -88,6 +92,7 @@ def _parse_lines(lines: list[str], skeleton: Skeleton, path: str, last_content: 
             dofless.add(bone.name)
     n_dofs = skeleton.n_dofs
     angle_unit = ""
+    frame_time = DEFAULT_FRAME_TIME_S
     rows: list[list[float]] = []
     numbers: list[int] = []
     number_lines: dict[int, int] = {}
@@ -99,7 +104,8 @@ def _parse_lines(lines: list[str], skeleton: Skeleton, path: str, last_content: 
         """The error for a bad bone line: `_CutShortError` on the file's last line, in a frame."""
         if line < last_content or row is None:
             return SkeletonFormatError(path, line, message)
-        complete = _motion(path, skeleton, rows[:-1], numbers[:-1], number_lines, angle_unit)
+        complete = _motion(path, skeleton, rows[:-1], numbers[:-1], number_lines, angle_unit,
+                           frame_time)
         return _CutShortError(line, numbers[-1], message, complete)
 
     def finish_frame(line: int, at_end: bool = False) -> None:
@@ -123,6 +129,12 @@ def _parse_lines(lines: list[str], skeleton: Skeleton, path: str, last_content: 
                 angle_unit = "deg"
             elif keyword in ("RADIANS", "RADIAN", "RAD"):
                 angle_unit = "rad"
+            elif keyword == "SAMPLES-PER-SECOND":
+                rate = float(toks[1]) if len(toks) == 2 and is_number(toks[1]) else math.nan
+                if not (math.isfinite(rate) and rate > 0):
+                    raise SkeletonFormatError(path, number, ":SAMPLES-PER-SECOND needs one "
+                                              "positive number")
+                frame_time = 1.0 / rate
             continue  # :FULLY-SPECIFIED and other headers carry nothing the model needs
         frame = parse_int(head) if len(toks) == 1 else None
         if frame is not None:  # a lone integer is a frame number, even if a bone has that name
@@ -169,12 +181,12 @@ def _parse_lines(lines: list[str], skeleton: Skeleton, path: str, last_content: 
     if row is None:
         raise SkeletonFormatError(path, last_line, "truncated file: no frames")
     finish_frame(last_content, at_end=True)
-    return _motion(path, skeleton, rows, numbers, number_lines, angle_unit)
+    return _motion(path, skeleton, rows, numbers, number_lines, angle_unit, frame_time)
 
 
 def _motion(
     path: str, skeleton: Skeleton, rows: list[list[float]], numbers: list[int],
-    number_lines: dict[int, int], angle_unit: str,
+    number_lines: dict[int, int], angle_unit: str, frame_time: float,
 ) -> Motion:
     """The frames as a `Motion` in radians, after checking every value is finite."""
     n_dofs = skeleton.n_dofs
@@ -187,7 +199,7 @@ def _motion(
     scale = _angle_scale(angle_unit or skeleton.units.angle)
     if scale != 1.0 and n_dofs:
         frames[:, skeleton.rotation_mask()] *= scale
-    return Motion(skeleton, frames, np.array(numbers, dtype=np.int64))
+    return Motion(skeleton, frames, np.array(numbers, dtype=np.int64), frame_time)
 
 
 def read_amc(path: str | Path, skeleton: Skeleton) -> Motion:

@@ -554,21 +554,36 @@ def _check_writable(motion: Motion) -> None:
         raise PoseError("the motion holds NaN or infinite values; BVH cannot store them")
 
 
-def format_bvh(motion: Motion) -> str:
+def format_bvh(motion: Motion, decimals: int | None = None) -> str:
     """BVH text (LF line ends, tab indentation) for a motion of a BVH-style skeleton.
+
+    The position convention is the one the skeleton was read with: a joint read as
+    "replace" gets its file OFFSET back (``metadata["bvh_file_offsets"]``) and its channel
+    values unchanged, so reading the text with the same convention gives the same numbers.
 
     Args:
         motion: frames in radians; its skeleton must have identity axis frames.
+        decimals: None: 15 significant digits (decimal inputs come back unchanged); else that
+            many digits after the point for OFFSETs and values (Frame Time: 10 digits).
 
     Returns:
         The whole file. Rotation channels are written in each bone's rotation order, values
-        in degrees with 15 significant digits.
+        in degrees.
 
     Raises:
         UsageError: when the skeleton cannot be expressed in BVH (axis frames, odd names).
         PoseError: when the motion holds NaN or infinite values.
     """
     _check_writable(motion)
+    if decimals is None:
+        def number(v: float) -> str:
+            return _NUMBER_FORMAT % v
+    else:
+        if not 0 <= decimals <= 17:
+            raise UsageError(f"decimals must be 0..17, got {decimals}")
+
+        def number(v: float) -> str:
+            return f"{round(v, decimals) + 0.0:.{decimals}f}"  # + 0.0: no "-0.000"
     skeleton = motion.skeleton
     out = ["HIERARCHY"]
     columns: list[int] = []
@@ -588,7 +603,7 @@ def format_bvh(motion: Motion) -> str:
             out.append(pad + ("ROOT " if bone.is_root else "JOINT ") + bone.name)
         out.append(pad + "{")
         offset = _file_offset(skeleton, bone)
-        out.append(pad + "\tOFFSET " + " ".join(_NUMBER_FORMAT % v for v in offset))
+        out.append(pad + "\tOFFSET " + " ".join(number(v) for v in offset.tolist()))
         if not _is_end_site(skeleton, bone):
             order = _channel_order(bone)
             names = " ".join(_DOF_TO_CHANNEL[bone.dofs[k]] for k in order)
@@ -602,22 +617,28 @@ def format_bvh(motion: Motion) -> str:
     values[:, rotation] = np.degrees(values[:, rotation])
     out.append("MOTION")
     out.append(f"Frames: {motion.n_frames}")
-    out.append("Frame Time: " + _NUMBER_FORMAT % motion.frame_time_s)
-    out.extend(" ".join(_NUMBER_FORMAT % v for v in row) for row in values.tolist())
+    frame_time = motion.frame_time_s
+    out.append("Frame Time: " + (_NUMBER_FORMAT % frame_time if decimals is None else
+                                 f"{frame_time:.10g}"))
+    out.extend(" ".join(number(v) for v in row) for row in values.tolist())
     return "\n".join(out) + "\n"
 
 
-def write_bvh(path: str | Path, motion: Motion, protect: tuple[str | Path, ...] = ()) -> None:
+def write_bvh(
+    path: str | Path, motion: Motion, protect: tuple[str | Path, ...] = (),
+    decimals: int | None = None,
+) -> None:
     """Write `motion` as a BVH file atomically.
 
     Args:
         path: destination.
         motion: what to write (see `format_bvh`).
         protect: paths that must never be overwritten (the opened input files).
+        decimals: as for `format_bvh`.
 
     Raises:
         UsageError: when `path` is protected, its folder is missing, or the skeleton cannot be
             expressed in BVH.
         PoseError: when the motion holds NaN or infinite values.
     """
-    atomic_write_text(path, format_bvh(motion), protect)
+    atomic_write_text(path, format_bvh(motion, decimals), protect)

@@ -109,13 +109,17 @@ def build_parser() -> argparse.ArgumentParser:
 
     solve = sub.add_parser("solve", help="solve IK for one or more targets (JSON with --json)")
     solve.add_argument("file", nargs="?", metavar="FILE", help="ASF or BVH (default: built-in)")
-    solve.add_argument("--start", required=True, metavar="NAME")
-    solve.add_argument("--end", required=True, metavar="NAME")
-    targets = solve.add_mutually_exclusive_group(required=True)
+    solve.add_argument("--start", metavar="NAME", help="chain start bone (chain form)")
+    solve.add_argument("--end", metavar="NAME", help="chain end bone (chain form)")
+    targets = solve.add_mutually_exclusive_group()
     targets.add_argument("--target", type=float, nargs=3, metavar=("X", "Y", "Z"))
     targets.add_argument("--targets", metavar="FILE.json", help="JSON list of [x, y, z]")
+    targets.add_argument("--goals", metavar="GOALS.json",
+                         help="several goals at once (positions, orientations, pins, posture)")
     _add_pose_options(solve)
     _add_solver_options(solve)
+    solve.add_argument("--angle-epsilon", type=_positive_float, metavar="DEG",
+                       help="angle at which an orientation counts as reached (default 0.1)")
     solve.add_argument("--max-iterations", type=_positive_int, metavar="N")
     solve.add_argument("--no-limits", action="store_true", help="ignore joint limits")
     saves = solve.add_mutually_exclusive_group()

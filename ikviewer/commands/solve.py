@@ -1,6 +1,9 @@
 """`ikviewer solve`: run the IK to convergence for one or more targets and print JSON.
 
-Output (one object for ``--target``, a list of them for ``--targets``)::
+Two forms: the chain form (``--start --end --target|--targets``, below) and the goals form
+(``--goals GOALS.json``, see `ikviewer.commands.solve_goals`).
+
+Output of the chain form (one object for ``--target``, a list of them for ``--targets``)::
 
     {"reached": bool, "distance": float, "iterations": int, "seconds": float,
      "target": [x, y, z], "end_position": [x, y, z], "chain": [start, ..., end],
@@ -155,8 +158,29 @@ def _save(args: argparse.Namespace, loaded: Loaded, frames: np.ndarray, inputs: 
         raise UsageError(f"cannot write {out}: {exc.strerror or exc}") from None
 
 
+def _check_form(args: argparse.Namespace) -> None:
+    """The chain form needs --start, --end and a target; the goals form takes neither."""
+    if args.goals is not None:
+        extra = [name for name in ("start", "end") if getattr(args, name) is not None]
+        if extra:
+            raise UsageError(f"--goals names its bones itself; drop --{extra[0]}")
+        return
+    if args.angle_epsilon is not None:
+        raise UsageError("--angle-epsilon goes with --goals (chains have no orientations)")
+    missing = [f"--{name}" for name in ("start", "end") if getattr(args, name) is None]
+    if args.target is None and args.targets is None:
+        missing.append("--target or --targets (or --goals)")
+    if missing:
+        raise UsageError(f"solve needs {', '.join(missing)}")
+
+
 def run(args: argparse.Namespace) -> int:
     """Solve, optionally save, print the JSON on one line; returns 0, 1 or 2 (see module)."""
+    _check_form(args)
+    if args.goals is not None:
+        from ikviewer.commands.solve_goals import run_goals
+
+        return run_goals(args)
     if args.target is not None:
         targets = [_check_point(list(args.target), "--target")]
     else:

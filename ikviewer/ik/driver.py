@@ -77,7 +77,7 @@ class _Live:
         self.trust = np.ones(count)
         self.recent = np.full((count, window), np.inf)
         self.best_before = np.full(count, np.inf)
-        self.count = np.zeros(count, dtype=int)
+        self.count = 0  # iterations recorded (the same for every live frame)
         self.iterations = np.zeros(count, dtype=int)
         self.settled = np.zeros(count, dtype=bool)
 
@@ -88,7 +88,7 @@ class _Live:
         self.ev = _Eval(ev.x_sub[mask], frames, ev.position_error[mask],
                         ev.rotation_error[mask], ev.total[mask], ev.reached[mask])
         for name in ("frame_index", "position_target", "rotation_target", "weights", "lower",
-                     "upper", "reference", "trust", "recent", "best_before", "count",
+                     "upper", "reference", "trust", "recent", "best_before",
                      "iterations", "settled"):
             setattr(self, name, getattr(self, name)[mask])
 
@@ -234,16 +234,17 @@ class _Engine:
 
     def _score(self, position_error: np.ndarray, rotation_error: np.ndarray,
                weights: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        distance_sq = np.sum(position_error * position_error, axis=-1)
-        angle_sq = np.sum(rotation_error * rotation_error, axis=-1)
+        distance_sq = np.add.reduce(position_error * position_error, axis=-1)
         w_pos = weights[:, self.position_goals]
-        w_rot = weights[:, self.rotation_goals]
-        scale = self.problem.orientation_scale
-        total = np.sqrt(np.sum(w_pos * w_pos * distance_sq, axis=-1)
-                        + np.sum(w_rot * w_rot * angle_sq, axis=-1) * (scale * scale))
-        ok = (distance_sq <= self.epsilon * self.epsilon) | (w_pos <= 0.0)
-        ok_rot = (angle_sq <= self.angle_epsilon * self.angle_epsilon) | (w_rot <= 0.0)
-        return total, ok.all(axis=-1) & ok_rot.all(axis=-1)
+        total_sq = np.add.reduce(w_pos * w_pos * distance_sq, axis=-1)
+        ok = ((distance_sq <= self.epsilon * self.epsilon) | (w_pos <= 0.0)).all(axis=-1)
+        if self.rotation_goals.size:
+            angle_sq = np.add.reduce(rotation_error * rotation_error, axis=-1)
+            w_rot = weights[:, self.rotation_goals] * self.problem.orientation_scale
+            total_sq += np.add.reduce(w_rot * w_rot * angle_sq, axis=-1)
+            ok &= ((angle_sq <= self.angle_epsilon * self.angle_epsilon)
+                   | (w_rot <= 0.0)).all(axis=-1)
+        return np.sqrt(total_sq), ok
 
     def system(self, live: _Live) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(J (L, k, n), e (L, k), axes (L, n, 3)) weighted, at the live values."""
@@ -317,15 +318,18 @@ class _Engine:
             stay = ((x <= lower) & (update <= 0.0)) | ((x >= upper) & (update >= 0.0))
             if stay.any():
                 free = ~stay
-                rows = stay.any(axis=1)
-                update[rows] = self._solve(jacobian[rows], error[rows], free[rows])
+                rows = _rows(stay)
+                if rows is None:
+                    update = self._solve(jacobian, error, free)
+                else:
+                    update[rows] = self._solve(jacobian[rows], error[rows], free[rows])
         if self.posture is not None:
             # The posture pulls while the goals are far (it shapes the path) and once they
             # are reached (it settles the pose); not in between, where its second-order
-            # effect would slow the goals' final, fast convergence.
-            # Once reached, the pull is the whole way (a Gauss-Newton step of "closest to
-            # the reference" in the goals' null space), taken only while the goals stay
-            # reached and shortened by the trust factor.
+            # effect would slow the goals' final, fast convergence. Once reached, the pull
+            # is the whole way (a Gauss-Newton step of "closest to the reference" in the
+            # goals' null space), taken only while the goals stay reached and shortened by
+            # the trust factor.
             reached = live.ev.reached
             pulling = (live.ev.total > 10.0 * self.epsilon) | reached
             if pulling.any():
@@ -337,27 +341,38 @@ class _Engine:
         if self.use_limits:
             over = (moved < lower) | (moved > upper)
             if over.any():
-                rows = over.any(axis=1)
-                xr, over_r = x[rows], over[rows]
-                lo, hi = lower[rows], upper[rows]
-                delta = (np.clip(moved[rows], lo, hi) - xr) * over_r
-                still = ~over_r if free is None else (free[rows] & ~over_r)
-                goal = error[rows] * scale[rows, None] - np.matmul(
-                    jacobian[rows], delta[..., None])[..., 0]
-                again, _ = self._capped(self._solve(jacobian[rows], goal, still))
-                resolved = np.clip(xr + delta + again * still, lo, hi)
-                clamped = np.clip(moved[rows], lo, hi)
-                # keep whichever the linear model says reduces the error more (near a
-                # singular pose the re-solve can point anywhere once capped)
-                jr, er = jacobian[rows], error[rows]
-                miss_a = er - np.matmul(jr, (resolved - xr)[..., None])[..., 0]
-                miss_b = er - np.matmul(jr, (clamped - xr)[..., None])[..., 0]
-                better = np.sum(miss_a * miss_a, axis=1) <= np.sum(miss_b * miss_b, axis=1)
-                moved[rows] = np.where(better[:, None], resolved, clamped)
-        bad = ~np.isfinite(moved).all(axis=1)
-        if bad.any():
+                rows = _rows(over)
+                if rows is None:
+                    moved = self._resolve_over(x, moved, over, scale, jacobian, error, lower,
+                                               upper, free)
+                else:
+                    moved[rows] = self._resolve_over(
+                        x[rows], moved[rows], over[rows], scale[rows], jacobian[rows],
+                        error[rows], lower[rows], upper[rows],
+                        None if free is None else free[rows])
+        if not np.isfinite(np.add.reduce(moved, axis=None)):
+            bad = ~np.isfinite(moved).all(axis=1)
             moved[bad] = x[bad]
         return moved
+
+    def _resolve_over(self, x: np.ndarray, moved: np.ndarray, over: np.ndarray,
+                      scale: np.ndarray, jacobian: np.ndarray, error: np.ndarray,
+                      lower: np.ndarray, upper: np.ndarray, free: np.ndarray | None
+                      ) -> np.ndarray:
+        """Clamp the DOFs the step carries past a limit and let the others re-solve once for
+        what they could not do; keep that or the plain clamp, whichever the linear model
+        says reduces the error more (near a singular pose the capped re-solve can point
+        anywhere)."""
+        clamped = np.clip(moved, lower, upper)
+        delta = (clamped - x) * over
+        still = ~over if free is None else (free & ~over)
+        goal = error * scale[:, None] - np.matmul(jacobian, delta[..., None])[..., 0]
+        again, _ = self._capped(self._solve(jacobian, goal, still))
+        resolved = np.clip(x + delta + again * still, lower, upper)
+        miss_a = error - np.matmul(jacobian, (resolved - x)[..., None])[..., 0]
+        miss_b = error - np.matmul(jacobian, (clamped - x)[..., None])[..., 0]
+        better = np.add.reduce(miss_a * miss_a, axis=1) <= np.add.reduce(miss_b * miss_b, axis=1)
+        return np.where(better[:, None], resolved, clamped)
 
     def _ccd_proposal(self, live: _Live, x: np.ndarray, jacobian: np.ndarray,
                       error: np.ndarray, axes: np.ndarray) -> np.ndarray:
@@ -418,25 +433,32 @@ class _Engine:
         live.iterations += 1
 
     def stalled(self, live: _Live) -> np.ndarray:
-        """Record the live totals; (L,) bool where progress over the window is too small."""
+        """Record the live totals; (L,) bool where progress over the window is too small.
+
+        Every live frame has done the same number of iterations (frames only leave), so the
+        history is a ring of the last `window` totals per frame and one counter."""
         window = self.params.stall_window
-        total = live.ev.total
         slot = live.count % window
-        rows = np.arange(total.size)
-        oldest = live.recent[rows, slot]  # the value leaving the window
-        live.best_before = np.where(live.count >= window,
-                                    np.minimum(live.best_before, oldest), live.best_before)
-        live.recent[rows, slot] = total
+        if live.count >= window:  # the value leaving the window joins "before"
+            np.minimum(live.best_before, live.recent[:, slot], out=live.best_before)
+        live.recent[:, slot] = live.ev.total
         live.count += 1
+        if live.count <= window:
+            return np.zeros(live.recent.shape[0], dtype=bool)
         recent = live.recent.min(axis=1)
-        needed = self.params.needed_progress
-        return (live.count > window) & (live.best_before - recent <= needed * recent)
+        return live.best_before - recent <= self.params.needed_progress * recent
 
     def done(self, live: _Live) -> np.ndarray:
         """(L,) bool: every goal reached (and, with a posture, settled)."""
         if self.posture is None:
             return live.ev.reached
         return live.ev.reached & live.settled
+
+
+def _rows(mask: np.ndarray) -> np.ndarray | None:
+    """The rows of an (L, n) mask with any True, or None when that is every row."""
+    rows = mask.any(axis=1)
+    return None if rows.all() else rows
 
 
 def _find_anchor(problem: Problem) -> int | None:

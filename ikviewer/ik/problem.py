@@ -49,7 +49,8 @@ class Problem:
         fixed: names of the bones held fixed.
         root: the root mode asked for.
         moving_dofs: (n,) value indices of the DOFs that move.
-        moving_bones: names of the bones whose world frame can change.
+        moving_bones: names of the bones with a moving DOF, tree order (their children move
+            with them).
         lower: (n,) lower limits of the moving DOFs (-inf when free or limits off).
         upper: (n,) upper limits.
         stiffness: (n,) per-DOF stiffness (1 by default).
@@ -202,11 +203,8 @@ def build_problem(skeleton: Skeleton, goals: Iterable[Goal], *, posture: Posture
     if posture is not None:
         for name, value in posture.stiffness.items():
             stiffness[owner == index(name, "posture stiffness")] = value
-    moved_bones = set()
-    for b in owner:
-        moved_bones.add(int(b))
-    changing = tuple(bone.name for bone in skeleton.bones
-                     if any(a in moved_bones for a in skeleton.ancestors(bone.index)))
+    owners = {int(b) for b in owner}
+    changing = tuple(bone.name for bone in skeleton.bones if bone.index in owners)
     if length_scale is None:
         rest = forward_kinematics(skeleton, np.zeros(skeleton.n_dofs))
         moving_set = {int(v) for v in moving}

@@ -1,0 +1,204 @@
+"""The GOALS.json format of ``solve --goals`` (and of ``view --goals`` and the keys of
+``edit``): goal objects, posture, fixed bones and root mode, read with messages that name the
+problem index and the field.
+
+One problem::
+
+    {"goals": [{"bone": "rhand", "position": [x, y, z]},
+               {"bone": "lhand", "position": [x, y, z], "orientation": [[...], [...], [...]],
+                "weight": 1.0},
+               {"bone": "lfoot", "pin": "pose"}, {"bone": "rfoot", "pin": "position"}],
+     "posture": {"weight": 0.1, "reference": "rest"}, "fixed": ["head"], "root": "auto"}
+
+or a list of such objects. ``orientation`` is a row-major world rotation (the bone's G).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from ikviewer.errors import GoalError, UsageError
+from ikviewer.ik.goals import (
+    Goal,
+    OrientationGoal,
+    PinGoal,
+    PinMode,
+    PoseGoal,
+    PositionGoal,
+    Posture,
+)
+from ikviewer.ik.goals.base import HUGE
+from ikviewer.ik.problem import Problem, RootMode, build_problem
+from ikviewer.model.skeleton import Skeleton
+
+_GOAL_FIELDS = {"bone", "position", "orientation", "pin", "weight"}
+_PROBLEM_FIELDS = {"goals", "posture", "fixed", "root"}
+
+
+@dataclass(frozen=True)
+class ProblemSpec:
+    """One problem as the file gives it (bones by name; not yet checked against a skeleton).
+
+    Attributes:
+        goals: the goal objects.
+        posture: the posture term, or None.
+        fixed: bones held fixed.
+        root: the root mode.
+        where: how messages name it ("GOALS.json: problem 2").
+    """
+
+    goals: tuple[Goal, ...]
+    posture: Posture | None
+    fixed: tuple[str, ...]
+    root: RootMode
+    where: str
+
+    def build(self, skeleton: Skeleton, use_limits: bool = True) -> Problem:
+        """The frozen `Problem` on `skeleton` (GoalError naming the problem on bad bones)."""
+        try:
+            return build_problem(skeleton, self.goals, posture=self.posture, fixed=self.fixed,
+                                 root=self.root, use_limits=use_limits)
+        except GoalError as exc:
+            raise GoalError(f"{self.where}: {exc}") from None
+
+
+def _number(value: Any, where: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise GoalError(f"{where}: {value!r} is not a number")
+    try:
+        number = float(value)
+    except OverflowError:
+        raise GoalError(f"{where}: {str(value)[:40]} is out of range") from None
+    if not math.isfinite(number):
+        raise GoalError(f"{where}: {value!r} is not a finite number")
+    if abs(number) > HUGE:
+        raise GoalError(f"{where}: {number:g} is out of range (at most {HUGE:g})")
+    return number
+
+
+def _vector(value: Any, where: str) -> list[float]:
+    if not isinstance(value, list) or len(value) != 3:
+        raise GoalError(f"{where}: expected a list [x, y, z] of 3 numbers, got {value!r}")
+    return [_number(v, f"{where}[{k}]") for k, v in enumerate(value)]
+
+
+def _matrix(value: Any, where: str) -> list[list[float]]:
+    if not isinstance(value, list) or len(value) != 3:
+        raise GoalError(f"{where}: expected a 3x3 matrix as 3 rows of 3 numbers, got {value!r}")
+    return [_vector(row, f"{where}[{k}]") for k, row in enumerate(value)]
+
+
+def parse_goal(entry: Any, where: str) -> Goal:
+    """One goal object from its JSON form (`where` prefixes every message)."""
+    if not isinstance(entry, dict):
+        raise GoalError(f"{where}: expected an object with \"bone\", got {entry!r}")
+    unknown = sorted(set(entry) - _GOAL_FIELDS)
+    if unknown:
+        raise GoalError(f"{where}: unknown field {unknown[0]!r} (a goal has "
+                        f"{', '.join(sorted(_GOAL_FIELDS))})")
+    bone = entry.get("bone")
+    if not isinstance(bone, str) or not bone:
+        raise GoalError(f"{where}.bone: expected a bone name, got {bone!r}")
+    weight = 1.0 if "weight" not in entry else _number(entry["weight"], f"{where}.weight")
+    if weight <= 0:
+        raise GoalError(f"{where}.weight: must be > 0, got {weight:g}")
+    has_pin = "pin" in entry
+    position = _vector(entry["position"], f"{where}.position") if "position" in entry else None
+    rotation = _matrix(entry["orientation"], f"{where}.orientation") \
+        if "orientation" in entry else None
+    if has_pin and (position is not None or rotation is not None):
+        raise GoalError(f"{where}: a pin holds the bone where it starts; it takes no "
+                        "position or orientation (contradictory goals on one bone)")
+    try:
+        if has_pin:
+            if entry["pin"] not in ("position", "pose"):
+                raise GoalError(f"{where}.pin: must be \"position\" or \"pose\", "
+                                f"got {entry['pin']!r}")
+            return PinGoal(bone, PinMode(entry["pin"]), weight)
+        if position is not None and rotation is not None:
+            return PoseGoal(bone, position, rotation, weight)
+        if position is not None:
+            return PositionGoal(bone, position, weight)
+        if rotation is not None:
+            return OrientationGoal(bone, rotation, weight)
+    except GoalError as exc:
+        text = str(exc)
+        if "orientation" in text and not text.startswith(where):
+            raise GoalError(f"{where}.orientation: {text.split(': ', 2)[-1]}") from None
+        raise
+    raise GoalError(f"{where}: needs \"position\", \"orientation\" or \"pin\"")
+
+
+def parse_problem(data: Any, where: str) -> ProblemSpec:
+    """One problem object (goals, posture, fixed, root) from its JSON form."""
+    if not isinstance(data, dict):
+        raise GoalError(f"{where}: expected an object with \"goals\", got "
+                        f"{type(data).__name__}")
+    unknown = sorted(set(data) - _PROBLEM_FIELDS)
+    if unknown:
+        raise GoalError(f"{where}: unknown field {unknown[0]!r} (a problem has "
+                        f"{', '.join(sorted(_PROBLEM_FIELDS))})")
+    goals = data.get("goals")
+    if not isinstance(goals, list) or not goals:
+        raise GoalError(f"{where}.goals: expected a non-empty list of goals, got {goals!r}")
+    parsed = tuple(parse_goal(g, f"{where}.goals[{k}]") for k, g in enumerate(goals))
+    posture = None
+    if data.get("posture") is not None:
+        raw = data["posture"]
+        if not isinstance(raw, dict) or set(raw) - {"weight", "reference", "stiffness"}:
+            raise GoalError(f"{where}.posture: expected {{\"weight\": w, \"reference\": "
+                            f"\"rest\"|\"start\"}}, got {raw!r}")
+        weight = _number(raw.get("weight", 0.1), f"{where}.posture.weight")
+        stiffness = raw.get("stiffness", {})
+        if not isinstance(stiffness, dict):
+            raise GoalError(f"{where}.posture.stiffness: expected {{bone: number}}")
+        stiffness = {str(k): _number(v, f"{where}.posture.stiffness.{k}")
+                     for k, v in stiffness.items()}
+        try:
+            posture = Posture(weight, raw.get("reference", "rest"), stiffness)
+        except GoalError as exc:
+            raise GoalError(f"{where}.{exc}") from None
+    fixed = data.get("fixed", [])
+    if not isinstance(fixed, list) or not all(isinstance(b, str) for b in fixed):
+        raise GoalError(f"{where}.fixed: expected a list of bone names, got {fixed!r}")
+    root = data.get("root", "auto")
+    try:
+        root_mode = RootMode(root)
+    except ValueError:
+        raise GoalError(f"{where}.root: must be \"auto\", \"free\" or \"fixed\", "
+                        f"got {root!r}") from None
+    return ProblemSpec(parsed, posture, tuple(fixed), root_mode, where)
+
+
+def read_goals_file(path: str | Path) -> tuple[list[ProblemSpec], bool]:
+    """The problems of a GOALS.json file, and whether the file held a list of them.
+
+    Raises:
+        UsageError: unreadable file or bad JSON.
+        GoalError: any field that makes no sense (the message names problem and field).
+    """
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
+        raise UsageError(f"cannot read goals file {path}: {reason}") from None
+
+    def reject_constant(name: str) -> None:
+        raise GoalError(f"{path}: {name} is not a finite number")
+
+    try:
+        data = json.loads(text, parse_constant=reject_constant)
+    except json.JSONDecodeError as exc:
+        raise UsageError(f"{path}:{exc.lineno}: not valid JSON: {exc.msg}") from None
+    except RecursionError:
+        raise UsageError(f"{path}: JSON nested too deeply") from None
+    if isinstance(data, list):
+        if not data:
+            raise GoalError(f"{path}: the list of problems is empty")
+        return [parse_problem(p, f"{path}: problem {k}") for k, p in enumerate(data)], True
+    return [parse_problem(data, f"{path}: problem 0")], False

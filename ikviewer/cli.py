@@ -96,6 +96,7 @@ def build_parser() -> argparse.ArgumentParser:
     view.add_argument("--no-vsync", action="store_true", help="render as fast as possible")
     view.add_argument("--frames", type=_positive_int, metavar="N", help="exit after N frames")
     view.add_argument("--trace", metavar="OUT.jsonl", help="write one JSON object per frame")
+    view.add_argument("--play", action="store_true", help="start playing the motion")
 
     render = sub.add_parser("render", help="draw one frame offscreen to a PNG (no window)")
     _add_scene_options(render)

@@ -136,7 +136,15 @@ def test_exits_zero_after_frames_with_a_trace_line_per_frame(display: str, tmp_p
     assert [r["frame"] for r in records] == list(range(40))
     assert list(records[0]) == ["frame", "time", "fps", "target", "target_screen", "end",
                                 "end_screen", "distance", "ik_iterations", "ik_ms", "state",
-                                "dragging"]
+                                "dragging", "clip_frame", "playing", "undo_depth", "goals"]
+    goal = records[0]["goals"][0]
+    assert list(goal) == ["bone", "kind", "target", "screen", "position_error",
+                          "orientation_error_deg", "reached"]
+    assert goal["bone"] == "rhand" and goal["kind"] == "position"
+    assert goal["target"] == records[0]["target"]
+    assert goal["screen"] == pytest.approx(records[0]["target_screen"], abs=1e-9)
+    assert goal["orientation_error_deg"] is None and goal["reached"] is True
+    assert records[0]["clip_frame"] == 1 and records[0]["playing"] is False
     assert records[0]["time"] == 0.0
     assert all(b["time"] > a["time"] for a, b in zip(records[:-1], records[1:], strict=True))
     assert records[-1]["fps"] > 0
@@ -266,8 +274,8 @@ def test_escape_during_a_drag_puts_the_ball_back(viewer: Viewer, xdotool) -> Non
     assert after["target"] == pytest.approx(start["target"], abs=1e-9)
 
 
-def test_space_pauses_and_clicking_a_bone_makes_it_the_end(viewer: Viewer, xdotool) -> None:
-    """Space pauses the IK; a click on the left forearm moves the effector to that bone's tip."""
+def test_p_pauses_and_clicking_a_bone_makes_it_the_end(viewer: Viewer, xdotool) -> None:
+    """P pauses the IK; a click on the left forearm moves the effector to that bone's tip."""
     from ikviewer.ik import SolverParams
     from ikviewer.viewer import actions
     from ikviewer.viewer.camera import OrbitCamera
@@ -284,7 +292,7 @@ def test_space_pauses_and_clicking_a_bone_makes_it_the_end(viewer: Viewer, xdoto
     x, y = state.view.camera.project(middle[None], SIZE).screen_px[0]
     xdotool("mousemove", round(x), round(y))
     time.sleep(0.2)
-    xdotool("key", "space")
+    xdotool("key", "p")
     records = viewer.wait_for(lambda r: r["state"] == "paused", after=len(viewer.records()) - 1)
     assert records[-1]["state"] == "paused"
     xdotool("click", 1)
@@ -345,3 +353,37 @@ def test_a_file_opens_with_its_own_pose(display: str, tmp_path: Path) -> None:
         assert record["end"] == pytest.approx(hand, abs=1e-6)
         assert record["target"] == pytest.approx(hand, abs=1e-6)
         assert record["ik_iterations"] == 0 and record["state"] == "converged"
+
+
+def test_playback_advances_at_the_clip_rate_and_loops(display: str, tmp_path: Path) -> None:
+    """`--play` on a 120-frame AMC (120 fps): clip_frame follows the time at 120 frames per
+    second and wraps from 120 to 1."""
+    import numpy as np
+
+    from ikviewer.formats.amc import write_amc
+    from ikviewer.model import Motion
+    from ikviewer.resources import default_skeleton_path
+    from ikviewer.viewer.document import Document
+
+    skeleton = Document.open().skeleton
+    values = np.zeros((120, skeleton.n_dofs))
+    values[:, skeleton.dof_slice(skeleton.index("rhumerus"))] = np.linspace(0, 1, 120)[:, None]
+    amc = tmp_path / "second.amc"
+    write_amc(amc, Motion(skeleton, values, np.arange(1, 121), 1.0 / 120.0))
+    run = Viewer(display, tmp_path / "t.jsonl", str(default_skeleton_path()), "--motion",
+                 str(amc), "--play")
+    try:
+        records = run.wait_for(lambda r: r["time"] > 2.6, after=0, timeout_s=40)
+    finally:
+        run.stop()
+    playing = [r for r in records if r["playing"]]
+    assert len(playing) > 20 and all(r["clip_frame"] is not None for r in playing)
+    pairs = list(zip(playing, playing[1:], strict=False))
+    wraps = sum(1 for a, b in pairs if b["clip_frame"] < a["clip_frame"])
+    assert wraps >= 2
+    rates = []
+    for a, b in pairs:
+        if b["clip_frame"] > a["clip_frame"] and b["time"] - a["time"] > 0.05:
+            rates.append((b["clip_frame"] - a["clip_frame"]) / (b["time"] - a["time"]))
+    # Each record's time is taken before the frame's playback update: allow one frame's jitter.
+    assert rates and 90.0 < float(np.median(rates)) < 150.0, rates

@@ -172,7 +172,7 @@ def test_imgui_keeps_the_mouse_and_keyboard_it_wants() -> None:
     distance = state.view.camera.distance
     input.on_scroll(state, 2.0, ui_wants_mouse=True)
     assert state.view.camera.distance == distance
-    input.on_key(state, input.KEY_SPACE, True, ui_wants_keyboard=True)
+    input.on_key(state, input.KEY_P, True, ui_wants_keyboard=True)
     assert not state.session.paused
     input.update_hover(state, ui_wants_mouse=True)
     assert state.ui.hovered_handle is None and state.ui.hovered_bone is None
@@ -190,14 +190,17 @@ def test_wheel_zooms_toward_the_cursor() -> None:
 
 
 def test_keys_pause_reset_frame_and_quit() -> None:
-    """Space toggles the IK, R resets the pose, F frames the skeleton again, Ctrl+Q quits."""
+    """P toggles the IK (Space is playback now), R resets the pose, F frames the skeleton
+    again, Ctrl+Q quits."""
     state = make_state()
-    input.on_key(state, input.KEY_SPACE, True, False)
+    input.on_key(state, input.KEY_P, True, False)
     assert state.session.paused
-    input.on_key(state, input.KEY_SPACE, False, False)  # releases do nothing
+    input.on_key(state, input.KEY_P, False, False)  # releases do nothing
     assert state.session.paused
-    input.on_key(state, input.KEY_SPACE, True, False)
+    input.on_key(state, input.KEY_P, True, False)
     assert not state.session.paused
+    input.on_key(state, input.KEY_SPACE, True, False)  # one frame: nothing to play
+    assert not state.session.paused and not state.session.clock.playing
     loaded = state.session.document.values.copy()
     actions.set_target(state, state.session.status.end_world + np.array([2.0, -2.0, 1.5]))
     actions.run_ik_frame(state)
@@ -318,3 +321,82 @@ def test_hover_finds_the_ball_first_then_bones() -> None:
     assert state.ui.hovered_handle is None and state.ui.hovered_bone is None
     input.on_cursor_leave(state)
     assert state.ui.cursor_px is None
+
+
+def _clip_state(tmp_path, frames: int = 6):  # noqa: ANN001, ANN202
+    """The built-in skeleton with a `frames`-frame AMC numbered from 11 (rhumerus turning)."""
+    from ikviewer.formats.amc import write_amc
+    from ikviewer.model import Motion
+    from ikviewer.resources import default_skeleton_path
+    from ikviewer.viewer.document import Document
+
+    skeleton = Document.open().skeleton
+    values = np.zeros((frames, skeleton.n_dofs))
+    values[:, skeleton.dof_slice(skeleton.index("rhumerus"))] = np.arange(frames)[:, None] * 0.1
+    amc = tmp_path / "clip.amc"
+    write_amc(amc, Motion(skeleton, values, np.arange(11, 11 + frames), 1.0 / 120.0))
+    return make_state(Document.open(default_skeleton_path(), motion=amc)), values
+
+
+def test_arrow_keys_step_and_jump_through_the_clip(tmp_path) -> None:  # noqa: ANN001
+    """Right/Left step one frame (wrapping when looping), Shift+Right/Left go to the last/first
+    frame; each shows that frame's values."""
+    state, values = _clip_state(tmp_path)
+    document = state.session.document
+    assert document.frame == 11
+    input.on_key(state, input.KEY_RIGHT, True, False)
+    assert document.frame == 12
+    np.testing.assert_allclose(document.values, values[1], atol=1e-9)
+    input.on_key(state, input.KEY_RIGHT, True, False, repeat=True)  # held: repeats
+    assert document.frame == 13
+    input.on_key(state, input.KEY_RIGHT, True, False, mods=input.MOD_SHIFT)
+    assert document.frame == 16
+    input.on_key(state, input.KEY_RIGHT, True, False)
+    assert document.frame == 11  # looping wraps
+    input.on_key(state, input.KEY_LEFT, True, False)
+    assert document.frame == 16
+    input.on_key(state, input.KEY_LEFT, True, False, mods=input.MOD_SHIFT)
+    assert document.frame == 11
+    input.on_key(state, input.KEY_SPACE, True, False)
+    assert state.session.clock.playing
+    input.on_key(state, input.KEY_SPACE, True, False, repeat=True)  # a held Space: once
+    assert state.session.clock.playing
+    input.on_key(state, input.KEY_SPACE, True, False)
+    assert not state.session.clock.playing
+
+
+def test_edits_to_a_frame_survive_choosing_another(tmp_path) -> None:  # noqa: ANN001
+    """Defect 3: move the ball at frame 12, go to 14 and back: frame 12 still has the edit,
+    frame 14 its own values; R at 12 brings back its original values."""
+    state, values = _clip_state(tmp_path)
+    actions.set_motion_frame(state, 12)
+    actions.set_target(state, state.session.status.end_world + np.array([1.5, -1.0, 1.0]))
+    for _ in range(40):
+        actions.run_ik_frame(state)
+    edited = state.session.document.values.copy()
+    assert np.abs(edited - values[1]).max() > 1e-3
+    actions.set_motion_frame(state, 14)
+    np.testing.assert_allclose(state.session.document.values, values[3], atol=1e-9)
+    actions.set_motion_frame(state, 12)
+    np.testing.assert_array_equal(state.session.document.values, edited)
+    assert state.session.document.clip.changed_rows().tolist() == [False, True] + [False] * 4
+    input.on_key(state, input.KEY_R, True, False)
+    np.testing.assert_allclose(state.session.document.values, values[1], atol=1e-9)
+    assert not state.session.document.clip.changed_rows().any()
+
+
+def test_playback_follows_the_clock(tmp_path) -> None:  # noqa: ANN001
+    """While playing, each loop frame shows the clock's row; a fake clock at 2.5 frame times
+    shows the third frame, and past the end it loops."""
+    state, values = _clip_state(tmp_path)
+    now = [0.0]
+    clock = state.session.clock
+    clock._now = lambda: now[0]  # a fake time source
+    actions.set_playing(state, True)
+    now[0] = 2.5 / 120.0
+    actions.update_playback(state)
+    assert state.session.document.frame == 13
+    np.testing.assert_allclose(state.session.document.values, values[2], atol=1e-9)
+    now[0] = 7.5 / 120.0
+    actions.update_playback(state)
+    assert state.session.document.frame == 12

@@ -330,7 +330,7 @@ def test_save_asks_before_replacing_an_existing_file(ui: HeadlessUi, tmp_path: P
     out = tmp_path / "pose.amc"
     out.write_text("old")
     state.ui.file_ui.save_path = str(out)
-    ui.click(state, "Save pose as AMC")
+    ui.click(state, "Save pose")
     assert state.ui.file_ui.confirm_overwrite
     assert out.read_text() == "old"
     ui.click(state, "Replace")
@@ -581,3 +581,28 @@ def test_file_browser_starts_in_the_current_or_last_folder(tmp_path: Path,
     fresh = make_state()
     outside = tmp_path / "a.asf"
     assert actions.browser_start(fresh, outside) == outside
+
+
+def test_save_clip_writes_every_frame_with_the_edits(ui: HeadlessUi, tmp_path: Path) -> None:
+    """"Save clip" writes all five frames with the file's numbers, frame 3 edited and the
+    others as opened; "unsaved changes" shows until then."""
+    from ikviewer.formats.amc import read_amc
+
+    state = make_state(_five_frame_document(tmp_path))
+    original = state.session.document.clip.original.copy()
+    actions.set_motion_frame(state, 3)
+    actions.set_target(state, state.session.status.end_world + np.array([1.0, -1.0, 1.0]))
+    for _ in range(30):
+        actions.run_ik_frame(state)
+    edited = state.session.document.values.copy()
+    actions.set_motion_frame(state, 4)
+    assert actions.unsaved(state)
+    out = tmp_path / "whole.amc"
+    state.ui.file_ui.save_path = str(out)
+    ui.click(state, "Save clip")
+    assert not actions.unsaved(state), state.ui.error_message
+    saved = read_amc(out, state.session.document.skeleton)
+    assert saved.frame_numbers.tolist() == [1, 2, 3, 4, 5]
+    np.testing.assert_allclose(saved.frames[2], edited, atol=1e-5)
+    np.testing.assert_allclose(np.delete(saved.frames, 2, axis=0), np.delete(original, 2, axis=0),
+                               atol=1e-5)

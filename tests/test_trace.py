@@ -8,11 +8,12 @@ import math
 import pytest
 
 from ikviewer.errors import UsageError
-from ikviewer.viewer.trace import FpsCounter, TraceRecord, TraceWriter
+from ikviewer.viewer.trace import FpsCounter, GoalTrace, TraceRecord, TraceWriter
 
 KEYS = [
     "frame", "time", "fps", "target", "target_screen", "end", "end_screen", "distance",
-    "ik_iterations", "ik_ms", "state", "dragging",
+    "ik_iterations", "ik_ms", "state", "dragging", "clip_frame", "playing", "undo_depth",
+    "goals",
 ]
 
 
@@ -84,3 +85,23 @@ def test_fps_counts_frames_over_the_last_second() -> None:
         t += 0.020
         fps = counter.tick(t)
     assert fps == pytest.approx(50.0, rel=1e-6)
+
+
+def test_clip_and_goal_fields_in_the_issues_form() -> None:
+    """clip_frame (int or null), playing, undo_depth and goals with their exact keys; null
+    where a kind has none, never NaN."""
+    goals = (
+        GoalTrace("rhand", "position", (1.0, 2.0, 3.0), (640.0, 360.0), 0.25, None, False),
+        GoalTrace("lhand", "orientation", None, None, None, float("nan"), True),
+    )
+    data = json.loads(_record(clip_frame=17, playing=True, undo_depth=2, goals=goals).to_json())
+    assert data["clip_frame"] == 17 and data["playing"] is True and data["undo_depth"] == 2
+    assert [list(g) for g in data["goals"]] == [["bone", "kind", "target", "screen",
+                                                  "position_error", "orientation_error_deg",
+                                                  "reached"]] * 2
+    assert data["goals"][0] == {"bone": "rhand", "kind": "position", "target": [1.0, 2.0, 3.0],
+                                "screen": [640.0, 360.0], "position_error": 0.25,
+                                "orientation_error_deg": None, "reached": False}
+    assert data["goals"][1]["target"] is None and data["goals"][1]["screen"] is None
+    assert data["goals"][1]["orientation_error_deg"] == 0.0
+    assert json.loads(_record().to_json())["clip_frame"] is None

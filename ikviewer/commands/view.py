@@ -50,7 +50,7 @@ def run(args: argparse.Namespace) -> int:
         from ikviewer.viewer.app import run_viewer
 
         run_viewer(document, params, size_px=tuple(args.size), vsync=not args.no_vsync,
-                   frames=args.frames, trace=trace)
+                   frames=args.frames, trace=trace, play=getattr(args, "play", False))
     finally:
         if trace is not None:
             trace.close()

@@ -5,10 +5,11 @@ from __future__ import annotations
 import dataclasses
 import time
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
+from ikviewer.edit.clock import PlaybackClock
 from ikviewer.errors import IKViewerError
 from ikviewer.ik import IKSolver, IKState, SolverName, SolverParams
 from ikviewer.model import Motion
@@ -35,7 +36,7 @@ def create_state(
 ) -> AppState:
     """A fresh `AppState` on `document` with a solver for its chain, FK done, camera framed."""
     session = EditSession(document=document, params=params,
-                          solver=IKSolver(document.chain, params))
+                          solver=IKSolver(document.chain, params), clock=_clock(document))
     state = AppState(session=session, view=ViewState(camera=camera, display=display))
     if iterations_per_frame is not None:
         set_iterations_per_frame(state, iterations_per_frame)
@@ -45,6 +46,13 @@ def create_state(
         state.session.status.state, state.session.status.settled = "converged", True
     frame_scene(state)
     return state
+
+
+def _clock(document: Document) -> PlaybackClock:
+    clip = document.clip
+    clock = PlaybackClock(clip.n_frames, clip.frame_time_s)
+    clock.seek(document.row)
+    return clock
 
 
 def _refresh_fk(state: AppState) -> None:
@@ -192,6 +200,7 @@ def ball_to_effector(state: AppState) -> None:
 def set_pose_values(state: AppState, values: np.ndarray) -> None:
     """Replace the whole pose (e.g. Esc restoring the pose from before a drag)."""
     state.session.document.values = np.array(values, dtype=float)
+    state.session.document.store()
     _unsettle(state)
     _refresh_fk(state)
 
@@ -231,6 +240,38 @@ def reset_camera(state: AppState) -> None:
     """The camera's default orientation, framing the skeleton."""
     state.view.camera.reset()
     frame_scene(state)
+
+
+class GoalReport(NamedTuple):
+    """A goal as the panels and the trace show it (None where the kind has none)."""
+
+    bone: str
+    kind: str
+    target: tuple[float, float, float] | None
+    position_error: float | None
+    orientation_error_deg: float | None
+    reached: bool
+
+
+def goal_reports(state: AppState) -> list[GoalReport]:
+    """The session's goals: the chain's position goal on the end bone, and for a chain
+    through a common ancestor the pin holding the start bone."""
+    session = state.session
+    chain = session.document.chain
+    bones = session.document.skeleton.bones
+    target = tuple(float(v) for v in session.document.target_world)
+    distance = float(session.status.distance)
+    reports = [GoalReport(bones[chain.end].name, "position", target, distance, None,
+                          distance <= float(session.params.epsilon))]
+    if getattr(chain, "through_ancestor", False):
+        anchor = tuple(float(v) for v in session.fk.start_world[chain.start])
+        reports.append(GoalReport(bones[chain.start].name, "pin", anchor, 0.0, None, True))
+    return reports
+
+
+def undo_depth(state: AppState) -> int:
+    """How many steps Ctrl+Z can undo."""
+    return 0
 
 
 def handles(state: AppState) -> list[Handle]:
@@ -285,6 +326,7 @@ def run_ik_frame(state: AppState) -> None:
     )
     status.frame_ms = (time.perf_counter() - started) * 1000.0
     state.session.document.values = result.values
+    state.session.document.store()
     status.frame_iterations = int(result.iterations)
     status.iterations_total += int(result.iterations)
     status.state = IKState(result.state).value
@@ -344,6 +386,8 @@ def check_save_path(path: str | Path, extension: str) -> str:
 
 def _replace_document(state: AppState, document: Document) -> None:
     state.session.document = document
+    state.session.saved_values = None
+    state.session.clock = _clock(document)
     state.ui.error_message = ""
     state.session.history.clear()
     state.ui.file_ui.save_path = default_save_path(document)
@@ -428,31 +472,99 @@ def motion_frame_numbers(state: AppState) -> np.ndarray:
 
 
 def set_motion_frame(state: AppState, frame_number: int) -> bool:
-    """Load motion frame `frame_number` (AMC number; BVH row from 1) as the pose to edit.
+    """Show motion frame `frame_number` (the file's number: AMC number, BVH row from 1).
 
-    The ball goes onto the frame's end effector, so the frame shows as recorded (a ball left
-    behind would have the IK bend it at once), and the camera moves with the root, so a
-    subject walking across the room stays in view.
+    The pose shown before is kept in the clip (edits are never lost by choosing another
+    frame); the new frame shows its edited values with the ball on its end effector, and the
+    camera moves with the root, so a subject walking across the room stays in view.
     """
-    motion = state.session.document.loaded.motion
-    numbers = motion_frame_numbers(state)
-    if motion is None or frame_number not in numbers:
+    clip = state.session.document.clip
+    if state.session.document.loaded.motion is None or not clip.has_frame(frame_number):
         state.ui.error_message = f"frame {frame_number} does not exist"
         return False
-    row = int(np.nonzero(numbers == frame_number)[0][0])
-    old = state.session.document
-    root_before = state.session.fk.start_world[0].copy()
-    # A new Document on the same files: "reset pose" then returns to this frame.
-    state.session.document = Document(
-        old.loaded, motion.frames[row].copy(), int(frame_number), old.chain, old.target_world,
-        old.floor_y,
-    )
     state.ui.error_message = ""
+    row = clip.index(frame_number)
+    state.session.clock.seek(row)
+    show_row(state, row)
+    return True
+
+
+def show_row(state: AppState, row: int) -> None:
+    """Show clip row `row` (see `set_motion_frame`); nothing happens for the current row."""
+    document = state.session.document
+    if row == document.row and document.frame is not None:
+        return
+    root_before = state.session.fk.start_world[0].copy()
+    document.go_to_row(row)
     _unsettle(state)
     _refresh_fk(state)
     ball_to_effector(state)
+    _settle_if_reached(state)
     state.view.camera.translate(state.session.fk.start_world[0] - root_before)
-    return True
+
+
+def _settle_if_reached(state: AppState) -> None:
+    status = state.session.status
+    if status.distance <= float(state.session.params.epsilon) and not state.session.paused:
+        status.state, status.settled = "converged", True
+
+
+# ---- playback ----------------------------------------------------------------------------
+def has_timeline(state: AppState) -> bool:
+    """True when the motion has more than one frame (then the timeline shows)."""
+    document = state.session.document
+    return document.loaded.motion is not None and document.clip.n_frames > 1
+
+
+def toggle_playback(state: AppState) -> None:
+    """Space: play or pause the motion (nothing for a single frame)."""
+    if has_timeline(state):
+        state.session.clock.toggle()
+
+
+def set_playing(state: AppState, playing: bool) -> None:
+    """Play (True) or pause the motion."""
+    if not has_timeline(state):
+        return
+    if playing:
+        state.session.clock.play()
+    else:
+        state.session.clock.pause()
+
+
+def step_frames(state: AppState, frames: int) -> None:
+    """Left/Right: pause and go `frames` rows on (negative: back), wrapping when looping."""
+    if not has_timeline(state):
+        return
+    state.session.clock.step(int(frames))
+    show_row(state, state.session.clock.frame_index)
+
+
+def go_to_end(state: AppState, last: bool) -> None:
+    """Shift+Left/Right: pause on the first (False) or the last (True) frame."""
+    if not has_timeline(state):
+        return
+    clock = state.session.clock
+    clock.pause()
+    clock.seek(clock.n_frames - 1 if last else 0)
+    show_row(state, clock.frame_index)
+
+
+def set_loop(state: AppState, loop: bool) -> None:
+    """Loop the playback at the ends (else stop at the last frame)."""
+    state.session.clock.loop = bool(loop)
+
+
+def set_speed(state: AppState, speed: float) -> None:
+    """Playback rate (1 = the file's frame rate), clamped to 0.05..4."""
+    state.session.clock.speed = float(np.clip(float(speed), 0.05, 4.0))
+
+
+def update_playback(state: AppState) -> None:
+    """Once per loop frame: while playing, show the clock's row (edits applied live)."""
+    clock = state.session.clock
+    if has_timeline(state) and clock.playing:
+        show_row(state, clock.frame_index)
 
 
 def save_pose(state: AppState, path: str | Path, overwrite: bool = False) -> bool:
@@ -475,6 +587,7 @@ def save_pose(state: AppState, path: str | Path, overwrite: bool = False) -> boo
         return False
     if target.exists() and not overwrite:
         state.ui.file_ui.confirm_overwrite = True
+        state.ui.file_ui.confirm_clip = False
         return False
     state.ui.file_ui.confirm_overwrite = False
     skeleton = loaded.skeleton
@@ -500,3 +613,43 @@ def save_pose(state: AppState, path: str | Path, overwrite: bool = False) -> boo
     state.ui.error_message = ""
     state.ui.info_message = f"saved {target}"
     return True
+
+
+def save_clip(state: AppState, path: str | Path, overwrite: bool = False) -> bool:
+    """Save the whole edited clip (every frame; AMC with the opened header and frame numbers,
+    or BVH), with the same checks and confirmation as `save_pose`. Clears "unsaved"."""
+    document = state.session.document
+    loaded = document.loaded
+    extension = ".bvh" if loaded.skeleton.source_format == "bvh" else ".amc"
+    problem = check_save_path(path, extension)
+    if problem:
+        state.ui.error_message = problem
+        return False
+    target = Path(path).expanduser()
+    protect = tuple(p for p in (loaded.path, loaded.motion_path) if p is not None)
+    if any(Path(p).resolve() == target.resolve() for p in protect):
+        state.ui.error_message = f"{target}: refusing to overwrite the opened file"
+        return False
+    if target.exists() and not overwrite:
+        state.ui.file_ui.confirm_overwrite = True
+        state.ui.file_ui.confirm_clip = True
+        return False
+    state.ui.file_ui.confirm_overwrite = False
+    document.store()
+    try:
+        document.clip.save(target, protect=protect)
+    except IKViewerError as error:
+        state.ui.error_message = str(error)
+        return False
+    state.session.saved_values = document.clip.values.copy()
+    state.ui.error_message = ""
+    state.ui.info_message = f"saved {document.clip.n_frames} frames to {target}"
+    return True
+
+
+def unsaved(state: AppState) -> bool:
+    """True when the clip differs from what was opened or last saved."""
+    clip = state.session.document.clip
+    saved = state.session.saved_values
+    reference = clip.original if saved is None or saved.shape != clip.values.shape else saved
+    return bool(np.any(clip.values != reference))

@@ -14,7 +14,7 @@ from ikviewer.errors import IKViewerError
 from ikviewer.viewer import actions, input
 from ikviewer.viewer.requests import apply_requests
 from ikviewer.viewer.state import AppState
-from ikviewer.viewer.trace import FpsCounter, TraceRecord, TraceWriter
+from ikviewer.viewer.trace import FpsCounter, GoalTrace, TraceRecord, TraceWriter
 from ikviewer.viewer.window import Window
 
 logger = logging.getLogger(__name__)
@@ -67,7 +67,8 @@ def install_callbacks(window: Window, state: AppState) -> None:
 
     def on_key(win: Any, key: int, scancode: int, action: int, mods: int) -> None:
         impl.keyboard_callback(win, key, scancode, action, mods)
-        input.on_key(state, key, action == glfw.PRESS, io.want_capture_keyboard, mods)
+        input.on_key(state, key, action in (glfw.PRESS, glfw.REPEAT), io.want_capture_keyboard,
+                     mods, repeat=action == glfw.REPEAT)
 
     def on_char(win: Any, char: int) -> None:
         impl.char_callback(win, char)
@@ -134,7 +135,24 @@ def _trace_record(state: AppState, frame: int, time_s: float) -> TraceRecord:
         ik_ms=state.session.status.frame_ms,
         state=state.session.target_state,
         dragging=state.ui.dragging_handle,
+        clip_frame=state.session.document.frame,
+        playing=actions.has_timeline(state) and state.session.clock.playing,
+        undo_depth=actions.undo_depth(state),
+        goals=_goal_traces(state),
     )
+
+
+def _goal_traces(state: AppState) -> tuple[GoalTrace, ...]:
+    """The trace's goals: every handle's goal, with its screen position."""
+    goals = actions.goal_reports(state)
+    points = np.array([g.target for g in goals if g.target is not None]).reshape(-1, 3)
+    screens = iter(state.view.camera.project(points, state.view.viewport_px).screen_px)
+    traced = []
+    for goal in goals:
+        screen = None if goal.target is None else tuple(float(v) for v in next(screens))
+        traced.append(GoalTrace(goal.bone, goal.kind, goal.target, screen, goal.position_error,
+                                goal.orientation_error_deg, goal.reached))
+    return tuple(traced)
 
 
 def _ik_step_guarded(state: AppState) -> None:
@@ -192,6 +210,7 @@ def run_loop(
             imgui.new_frame()
             input.update_hover(state, imgui.get_io().want_capture_mouse,
                                bones_only=imgui.get_io().key_alt)
+            actions.update_playback(state)
             _ik_step_guarded(state)
             actions.record_history(state)
             actions.update_scene(state)
@@ -243,6 +262,7 @@ def run_viewer(
     frames: int | None = None,
     trace: TraceWriter | None = None,
     iterations_per_frame: int | None = None,
+    play: bool = False,
 ) -> None:
     """Open the window on `document` and run the loop until it closes.
 
@@ -260,6 +280,8 @@ def run_viewer(
         )
         state.view.viewport_px = window.window_size()
         state.view.ui_scale = window.ui_scale
+        if play:
+            actions.set_playing(state, True)
         run_loop(window, state, frames=frames, trace=trace)
     finally:
         window.close()

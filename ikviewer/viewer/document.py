@@ -13,6 +13,7 @@ from ikviewer.errors import PoseError
 from ikviewer.formats import Loaded, load, pose_for_frame
 from ikviewer.ik.chain import Chain, build_chain
 from ikviewer.kinematics.fk import FKResult, forward_kinematics, forward_kinematics_batch
+from ikviewer.model.clip import Clip
 from ikviewer.model.skeleton import Skeleton
 from ikviewer.resources import default_motion_path, default_skeleton_path
 
@@ -132,6 +133,7 @@ class Document:
     chain: Chain
     target_world: np.ndarray
     floor_y: float | None = None
+    clip: Clip | None = None
     _initial_values: np.ndarray = field(init=False, repr=False)
     _fk_cache: tuple[bytes, FKResult] | None = field(default=None, init=False, repr=False)
 
@@ -141,6 +143,32 @@ class Document:
         self._initial_values = self.values.copy()
         if self.floor_y is None:
             self.floor_y = ground_height(self.loaded, self.values)
+        if self.clip is None:
+            self.clip = clip_of(self.loaded, self.values)
+        if self.frame is not None and self.clip.has_frame(self.frame):
+            row = self.clip.index(self.frame)
+            self._initial_values = self.clip.original[row].copy()
+            self.clip.values[row] = self.values
+
+    @property
+    def row(self) -> int:
+        """The clip row shown and edited (0 without a motion)."""
+        if self.frame is None or not self.clip.has_frame(self.frame):
+            return 0
+        return self.clip.index(self.frame)
+
+    def go_to_row(self, row: int) -> None:
+        """Show clip row `row`: the current pose is kept in the clip first (edits to a frame
+        are never lost), then the row's edited values become the pose."""
+        self.store()
+        row = int(np.clip(row, 0, self.clip.n_frames - 1))
+        self.frame = int(self.clip.frame_numbers[row]) if self.loaded.motion is not None else None
+        self.values = self.clip.values[row].copy()
+        self._initial_values = self.clip.original[row].copy()
+
+    def store(self) -> None:
+        """Write the pose into the clip at the current row."""
+        self.clip.values[self.row] = self.values
 
     @property
     def skeleton(self) -> Skeleton:
@@ -214,4 +242,27 @@ class Document:
     def reset_pose(self) -> None:
         """Back to the pose as loaded (the motion frame, or the rest pose)."""
         self.values = self._initial_values.copy()
+        self.store()
+
+
+def clip_of(loaded: Loaded, values: np.ndarray) -> Clip:
+    """The editable clip of a loaded file: its motion (an AMC keeps its header for the whole-
+    clip save), or one frame of `values` for a skeleton without a motion."""
+    from ikviewer.model.clip import ClipSource
+
+    motion = loaded.motion
+    skeleton = loaded.skeleton
+    if motion is None or motion.n_frames == 0:
+        return Clip(skeleton, np.asarray(values, dtype=float)[None, :], np.array([1]))
+    if loaded.motion_path is not None:
+        from ikviewer.formats._text import read_text
+        from ikviewer.formats.amc import amc_header
+
+        header = amc_header(read_text(loaded.motion_path))
+        source = ClipSource(Path(loaded.path), Path(loaded.motion_path), header)
+    else:
+        source = ClipSource(Path(loaded.path))
+    numbers = (np.arange(1, motion.n_frames + 1) if skeleton.source_format == "bvh"
+               else motion.frame_numbers)
+    return Clip(skeleton, motion.frames, numbers, motion.frame_time_s, source)
 

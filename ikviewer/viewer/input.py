@@ -19,7 +19,8 @@ from ikviewer.viewer.ui import Drag, DragMode, HoverCache
 # that this module (and its tests) need no glfw library.
 MOUSE_LEFT, MOUSE_RIGHT, MOUSE_MIDDLE = 0, 1, 2
 MOD_SHIFT, MOD_CONTROL, MOD_ALT, MOD_SUPER = 0x1, 0x2, 0x4, 0x8
-KEY_SPACE, KEY_ESCAPE, KEY_F, KEY_Q, KEY_R = 32, 256, 70, 81, 82
+KEY_SPACE, KEY_ESCAPE, KEY_F, KEY_Q, KEY_R, KEY_P = 32, 256, 70, 81, 82, 80
+KEY_RIGHT, KEY_LEFT, KEY_F1, KEY_Y, KEY_Z = 262, 263, 290, 89, 90
 DEPTH_FACTOR_PER_WHEEL_STEP = 1.08
 
 
@@ -219,21 +220,39 @@ def update_hover(state: AppState, ui_wants_mouse: bool, bones_only: bool = False
 
 # ---- keyboard ----------------------------------------------------------------------------
 def on_key(
-    state: AppState, key: int, pressed: bool, ui_wants_keyboard: bool, mods: int = 0
+    state: AppState, key: int, pressed: bool, ui_wants_keyboard: bool, mods: int = 0,
+    repeat: bool = False,
 ) -> None:
-    """Space pauses/resumes the IK, R resets the pose, F frames, Esc cancels a ball drag,
-    Ctrl+Q quits."""
+    """The keys (as in Blender where it has one): Space plays/pauses the motion, Left/Right
+    step a frame (held: repeat), Shift+Left/Right go to the first/last frame, P pauses the
+    IK, R resets the pose, F frames, F1 shows the help, Esc cancels a drag (or closes the
+    help), Ctrl+Q quits."""
     if not pressed:
         return
+    if repeat and key not in (KEY_LEFT, KEY_RIGHT):
+        return
     if key == KEY_ESCAPE:
+        if state.ui.show_help:
+            state.ui.show_help = False
         cancel_drag(state)
         return
     if key == KEY_Q and mods & MOD_CONTROL:
         state.ui.quit_requested = True
         return
+    if key == KEY_F1:
+        state.ui.show_help = not state.ui.show_help
+        return
     if ui_wants_keyboard:
         return
+    shift = bool(mods & MOD_SHIFT)
     if key == KEY_SPACE:
+        actions.toggle_playback(state)
+    elif key in (KEY_LEFT, KEY_RIGHT):
+        if shift:
+            actions.go_to_end(state, last=key == KEY_RIGHT)
+        else:
+            actions.step_frames(state, 1 if key == KEY_RIGHT else -1)
+    elif key == KEY_P:
         actions.toggle_pause(state)
     elif key == KEY_R:
         actions.reset_pose(state)

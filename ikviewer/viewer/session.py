@@ -9,6 +9,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 if TYPE_CHECKING:
+    from ikviewer.edit.clock import PlaybackClock
     from ikviewer.ik import IKSolver, SolverParams
     from ikviewer.kinematics.fk import FKResult
     from ikviewer.viewer.document import Document
@@ -91,6 +92,9 @@ class EditSession:
         status: the IK's outcome.
         fk: forward kinematics of the current pose (refreshed after each IK step).
         history: distance over time for the plot.
+        clock: the playback clock over the document's clip rows.
+        saved_values: the clip's values when it was last saved (None: never saved, the
+            reference for "unsaved changes" is the opened clip).
     """
 
     document: Document
@@ -101,6 +105,8 @@ class EditSession:
     status: IKStatus = field(default_factory=IKStatus)
     fk: FKResult | None = None
     history: DistanceHistory = field(default_factory=DistanceHistory)
+    clock: PlaybackClock | None = None
+    saved_values: np.ndarray | None = None
 
     @property
     def target_state(self) -> str:

@@ -17,6 +17,45 @@ TRACE_STATES = ("converged", "moving", "unreachable", "paused")
 
 
 @dataclass(frozen=True)
+class GoalTrace:
+    """One goal in a trace record (None where a kind has none).
+
+    Attributes:
+        bone: the goal's bone.
+        kind: "position" | "orientation" | "pose" | "pin".
+        target: (3,) the handle's target, world, file units, or None.
+        screen: (2,) the handle's position in window pixels from the top-left, or None.
+        position_error: file units, or None.
+        orientation_error_deg: degrees, or None.
+        reached: within epsilon (and the angle tolerance).
+    """
+
+    bone: str
+    kind: str
+    target: tuple[float, float, float] | None
+    screen: tuple[float, float] | None
+    position_error: float | None
+    orientation_error_deg: float | None
+    reached: bool
+
+    def to_dict(self) -> dict:
+        """The exact keys of the trace's "goals" entries, in order."""
+        return {
+            "bone": self.bone,
+            "kind": self.kind,
+            "target": None if self.target is None else [_finite(v) for v in self.target],
+            "screen": None if self.screen is None else [_finite(v) for v in self.screen],
+            "position_error": _maybe(self.position_error),
+            "orientation_error_deg": _maybe(self.orientation_error_deg),
+            "reached": bool(self.reached),
+        }
+
+
+def _maybe(value: float | None) -> float | None:
+    return None if value is None else _finite(value)
+
+
+@dataclass(frozen=True)
 class TraceRecord:
     """What one frame reports. Screen positions are window pixels from the top-left.
 
@@ -33,6 +72,11 @@ class TraceRecord:
         ik_ms: IK time this frame, milliseconds.
         state: "converged" | "moving" | "unreachable" | "paused".
         dragging: True while the ball is being dragged.
+        clip_frame: the file's frame number shown, or None without a motion.
+        playing: the motion is playing.
+        undo_depth: how many steps Ctrl+Z can undo.
+        goals: one `GoalTrace` per goal (the first position goal is the one the fields
+            above describe).
     """
 
     frame: int
@@ -47,6 +91,10 @@ class TraceRecord:
     ik_ms: float
     state: str
     dragging: bool
+    clip_frame: int | None = None
+    playing: bool = False
+    undo_depth: int = 0
+    goals: tuple[GoalTrace, ...] = ()
 
     def to_json(self) -> str:
         """The record as one line of JSON with exactly the documented keys, in order."""
@@ -65,6 +113,10 @@ class TraceRecord:
             "ik_ms": _finite(self.ik_ms),
             "state": self.state,
             "dragging": bool(self.dragging),
+            "clip_frame": None if self.clip_frame is None else int(self.clip_frame),
+            "playing": bool(self.playing),
+            "undo_depth": int(self.undo_depth),
+            "goals": [goal.to_dict() for goal in self.goals],
         }
         return json.dumps(data, separators=(", ", ": "))
 

@@ -78,12 +78,14 @@ class FileUi:
         confirm_overwrite: a save waiting for "overwrite?" confirmation.
         browser: the file chooser in progress (native dialog or built-in browser), if any.
         last_folder: the folder a file was last chosen in (the chooser opens there).
+        confirm_clip: the save waiting for confirmation is the whole clip (else the pose).
     """
 
     save_path: str = ""
     confirm_overwrite: bool = False
     browser: Browser | None = None
     last_folder: str = ""
+    confirm_clip: bool = False
 
 
 @dataclass(frozen=True)
@@ -126,6 +128,8 @@ class UiState:
             loop applies them after the panels are drawn (`requests.apply_requests`).
         clamp_note: (widget label, note) when a typed value was clamped into its slider's
             range; shown under that widget until it changes again.
+        show_help: the F1 help overlay is open.
+        timeline_height_px: the timeline's height as last drawn (0: none).
     """
 
     drag: Drag | None = None
@@ -143,6 +147,8 @@ class UiState:
     quit_requested: bool = False
     requests: list[tuple[Request, tuple, dict]] = field(default_factory=list)
     clamp_note: tuple[str, str] | None = None
+    show_help: bool = False
+    timeline_height_px: float = 0.0
 
     @property
     def hovered_bone(self) -> int | None:

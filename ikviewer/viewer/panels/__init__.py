@@ -10,9 +10,11 @@ from __future__ import annotations
 
 from ikviewer.viewer.panels.columns import draw_ik_panel, draw_info_panel
 from ikviewer.viewer.panels.file_browser import draw_file_browser
+from ikviewer.viewer.panels.help import draw_help_overlay
 from ikviewer.viewer.panels.overlays import draw_error_overlay, draw_hover_tooltip
 from ikviewer.viewer.panels.solver import SOLVER_LABELS, SOLVER_TIPS, file_has_limits
 from ikviewer.viewer.panels.status import plot_y_limits
+from ikviewer.viewer.panels.timeline import draw_timeline
 from ikviewer.viewer.panels.widgets import (
     LABEL_WIDTH,
     BoneItem,
@@ -35,6 +37,8 @@ def draw_panels(state: AppState) -> None:
     """Every panel, overlay and popup of one frame (the loop then applies their requests)."""
     draw_ik_panel(state)
     draw_info_panel(state)
+    draw_timeline(state)
+    draw_help_overlay(state)
     draw_error_overlay(state)
     draw_hover_tooltip(state)
     draw_file_browser(state)

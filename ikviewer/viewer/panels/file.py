@@ -4,15 +4,14 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import numpy as np
 from imgui_bundle import imgui
 
 from ikviewer.viewer import actions
 from ikviewer.viewer.document import length_unit_label
 from ikviewer.viewer.filebrowser import start_browser
 from ikviewer.viewer.panels.widgets import (
+    AMBER,
     GREY,
-    clamped_slider_int,
     tip,
 )
 from ikviewer.viewer.requests import post
@@ -47,18 +46,6 @@ def draw_file_section(state: AppState) -> None:
     imgui.end_disabled()
     tip("Apply an AMC motion to the open ASF skeleton (or drop an .amc on the window).",)
 
-    numbers = actions.motion_frame_numbers(state)
-    if numbers.size > 1:
-        current = state.session.document.frame
-        current = int(numbers[0]) if current is None else int(current)
-        first, last = int(numbers[0]), int(numbers[-1])
-        changed, typed = clamped_slider_int(
-            state.ui, "Frame", current, first, last, "frame %d",
-            "The motion frame whose pose you edit, numbered as in the file (the pose resets "
-            "to that frame and the ball goes to its end effector).")
-        if changed:
-            post(state, actions.set_motion_frame, nearest_frame(numbers, typed))
-
     imgui.separator()
     kind = "BVH" if skeleton.source_format == "bvh" else "AMC"
     imgui.set_next_item_width(-imgui.get_frame_height() - imgui.get_style().item_spacing.x - 8)
@@ -75,9 +62,18 @@ def draw_file_section(state: AppState) -> None:
             save=True,
         )
     tip("Choose where to save.")
-    if imgui.button(f"Save pose as {kind}", imgui.ImVec2(-1, 0)):
+    half = (imgui.get_content_region_avail().x - imgui.get_style().item_spacing.x) / 2.0
+    if imgui.button("Save clip", imgui.ImVec2(half, 0)):
+        post(state, actions.save_clip, state.ui.file_ui.save_path)
+    tip(f"Write every frame of the edited clip as {kind} (the opened file's header and frame "
+        "numbers; asks before replacing a file).")
+    imgui.same_line()
+    if imgui.button("Save pose", imgui.ImVec2(half, 0)):
         post(state, actions.save_pose, state.ui.file_ui.save_path)
-    tip(f"Write the edited pose as a one-frame {kind} file (asks before replacing a file).")
+    tip(f"Write the pose shown as a one-frame {kind} file (asks before replacing a file).")
+    if actions.unsaved(state):
+        imgui.text_colored(AMBER, "unsaved changes")
+        tip("Some frames differ from the opened (or last saved) clip.")
     _draw_overwrite_popup(state)
     if state.ui.info_message:
         imgui.text_colored(GREY, state.ui.info_message)
@@ -95,7 +91,8 @@ def _draw_overwrite_popup(state: AppState) -> None:
         return
     imgui.text(f"{state.ui.file_ui.save_path}\nalready exists. Replace it?")
     if imgui.button("Replace", imgui.ImVec2(120, 0)):
-        post(state, actions.save_pose, state.ui.file_ui.save_path, overwrite=True)
+        save = actions.save_clip if state.ui.file_ui.confirm_clip else actions.save_pose
+        post(state, save, state.ui.file_ui.save_path, overwrite=True)
         imgui.close_current_popup()
     tip("Overwrite the existing file.")
     imgui.same_line()
@@ -104,11 +101,6 @@ def _draw_overwrite_popup(state: AppState) -> None:
         imgui.close_current_popup()
     tip("Keep the existing file.")
     imgui.end_popup()
-
-
-def nearest_frame(numbers: np.ndarray, typed: int) -> int:
-    """The file's frame number nearest to `typed` (AMC numbers may have gaps)."""
-    return int(numbers[int(np.argmin(np.abs(np.asarray(numbers) - int(typed))))])
 
 
 def frames_text(count: int) -> str:

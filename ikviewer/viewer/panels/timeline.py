@@ -1,0 +1,112 @@
+"""The timeline under the scene (a motion with more than one frame): play/pause, loop,
+speed, step, first/last, the file's frame numbers, and the edited frames drawn on it."""
+
+from __future__ import annotations
+
+import numpy as np
+from imgui_bundle import imgui
+
+from ikviewer.viewer import actions
+from ikviewer.viewer.panels.widgets import GREY, PANEL_FLAGS, clamped_slider_int, tip
+from ikviewer.viewer.requests import post
+from ikviewer.viewer.state import AppState
+
+EDITED_COLOUR = 0xFF2E8CF5  # ABGR: the orange of the chain, for frames whose pose was edited
+
+
+def nearest_frame(numbers: np.ndarray, typed: int) -> int:
+    """The file's frame number nearest to `typed` (AMC numbers may have gaps)."""
+    return int(numbers[int(np.argmin(np.abs(np.asarray(numbers) - int(typed))))])
+
+
+def draw_timeline(state: AppState) -> None:
+    """The timeline strip across the bottom of the free part of the window."""
+    if not actions.has_timeline(state):
+        state.ui.timeline_height_px = 0.0
+        return
+    left, right = actions.free_region_px(state)
+    width, height = state.view.viewport_px
+    imgui.set_next_window_pos(imgui.ImVec2(left, float(height)), imgui.Cond_.always,
+                              imgui.ImVec2(0.0, 1.0))
+    imgui.set_next_window_size(imgui.ImVec2(right - left, 0.0), imgui.Cond_.always)
+    flags = PANEL_FLAGS | imgui.WindowFlags_.no_title_bar | imgui.WindowFlags_.no_scrollbar
+    imgui.begin("##timeline", None, flags)
+    _draw_transport(state)
+    _draw_frame_slider(state)
+    state.ui.timeline_height_px = imgui.get_window_height()
+    imgui.end()
+
+
+def _draw_transport(state: AppState) -> None:
+    clock = state.session.clock
+    document = state.session.document
+    if imgui.button("|<"):
+        post(state, actions.go_to_end, False)
+    tip("First frame (Shift+Left).")
+    imgui.same_line()
+    if imgui.button("<"):
+        post(state, actions.step_frames, -1)
+    tip("One frame back (Left).")
+    imgui.same_line()
+    playing = clock.playing
+    if imgui.button("Pause" if playing else "Play", imgui.ImVec2(imgui.get_font_size() * 3.5, 0)):
+        post(state, actions.set_playing, not playing)
+    tip("Play or pause the motion at its frame rate x the speed (Space).")
+    imgui.same_line()
+    if imgui.button(">"):
+        post(state, actions.step_frames, 1)
+    tip("One frame on (Right).")
+    imgui.same_line()
+    if imgui.button(">|"):
+        post(state, actions.go_to_end, True)
+    tip("Last frame (Shift+Right).")
+    imgui.same_line()
+    changed, loop = imgui.checkbox("Loop", clock.loop)
+    tip("Start again at the first frame after the last (else stop there).")
+    if changed:
+        post(state, actions.set_loop, loop)
+    imgui.same_line()
+    imgui.set_next_item_width(imgui.get_font_size() * 7.0)
+    changed, speed = imgui.slider_float("Speed", float(clock.speed), 0.05, 4.0, "%.2fx",
+                                        imgui.SliderFlags_.logarithmic
+                                        | imgui.SliderFlags_.always_clamp)
+    tip("Playback speed: 1x is the file's frame rate.")
+    if changed:
+        post(state, actions.set_speed, speed)
+    imgui.same_line()
+    clip = document.clip
+    rate = 1.0 / clip.frame_time_s
+    imgui.text_colored(GREY, f"{document.row + 1}/{clip.n_frames}  "
+                             f"{document.row * clip.frame_time_s:.2f} s  {rate:.0f} fps")
+    tip("Row in the clip, time from the first frame, the file's frame rate.")
+
+
+def _draw_frame_slider(state: AppState) -> None:
+    document = state.session.document
+    clip = document.clip
+    numbers = np.asarray(clip.frame_numbers)
+    current = int(document.frame if document.frame is not None else numbers[0])
+    imgui.set_next_item_width(-1)
+    changed, typed = clamped_slider_int(
+        state.ui, "Frame", current, int(numbers[0]), int(numbers[-1]), "frame %d",
+        "The frame shown and edited, numbered as in the file (edits stay with their frame; "
+        "marks above the bar are edited frames).")
+    low, high = imgui.get_item_rect_min(), imgui.get_item_rect_max()
+    if changed:
+        post(state, actions.set_motion_frame, nearest_frame(numbers, typed))
+    _draw_marks(state, low, high)
+
+
+def _draw_marks(state: AppState, low: imgui.ImVec2, high: imgui.ImVec2) -> None:
+    """Ticks over the slider at every edited frame."""
+    clip = state.session.document.clip
+    edited = np.flatnonzero(clip.changed_rows())
+    if not edited.size:
+        return
+    draw = imgui.get_window_draw_list()
+    grab = imgui.get_style().grab_min_size
+    span = max(high.x - low.x - grab, 1.0)
+    xs = low.x + grab / 2.0 + span * edited / max(clip.n_frames - 1, 1)
+    for x in xs[:: max(1, edited.size // 400)]:
+        draw.add_line(imgui.ImVec2(float(x), low.y), imgui.ImVec2(float(x), low.y + 4.0),
+                      EDITED_COLOUR, 2.0)

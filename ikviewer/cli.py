@@ -1,5 +1,5 @@
-"""Command line: argparse subcommands (view, render, fk, solve, convert) that call the core
-and viewer."""
+"""Command line: argparse subcommands (view, render, fk, solve, convert, edit) that call the
+core and viewer."""
 
 from __future__ import annotations
 
@@ -82,7 +82,7 @@ def _add_scene_options(parser: argparse.ArgumentParser) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    """The full argument parser (subcommands view, render, fk, solve, convert)."""
+    """The full argument parser (subcommands view, render, fk, solve, convert, edit)."""
     parser = argparse.ArgumentParser(
         prog="ikviewer",
         description="Interactive inverse-kinematics viewer for ASF/AMC and BVH skeletons. "
@@ -131,6 +131,10 @@ def build_parser() -> argparse.ArgumentParser:
     from ikviewer.commands.convert import add_arguments as add_convert_arguments
 
     add_convert_arguments(convert, _positive_float)
+
+    from ikviewer.commands.edit import add_parser as add_edit_parser
+
+    add_edit_parser(sub, SOLVER_NAMES, _positive_float)
     for each in (parser, *sub.choices.values()):
         each._negative_number_matcher = _NEGATIVE_NUMBER  # argparse's private hook, 3.10-3.13
     return parser

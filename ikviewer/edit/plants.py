@@ -14,7 +14,11 @@ For each bone, over the original clip (heights along the up axis, y in ASF/AMC a
    limit (noise at the threshold, not a glitch's jump); runs shorter than ``min_seconds``
    are dropped;
 4. each run is a `Plant`; its blend is `blend` frames, less where the next plant of the same
-   bone is closer (so the two never act on one frame).
+   bone is closer (so the two never act on one frame) or where a glitch is closer: a frame
+   where a DOF the plant moves jumps by more than `jump_deg` (07_05-walk's right ankle
+   between frames 7 and 8). The blend stops short of a glitch, so the edit neither smooths
+   nor sharpens a jump of the capture (the edited steps stay within 5 degrees of the
+   original's).
 
 Defaults scale with the skeleton's size S, the height of its rest pose along the up axis
 (CMU 07: 26.8 units, about 1.5 m): ``height = 0.03 S`` (0.8 units), ``speed = 0.3 S`` per
@@ -48,6 +52,7 @@ class DetectParams:
         floor_window_s: half-width of the window the local floor is judged over, seconds.
         floor_percentile: percentile of the slow frames' heights taken as the floor.
         blend: frames eased in and out on each side of a plant.
+        jump_deg: a one-frame change of a moved DOF above this is a glitch (see step 4).
     """
 
     height: float | None = None
@@ -57,6 +62,7 @@ class DetectParams:
     floor_window_s: float = 1.0
     floor_percentile: float = 20.0
     blend: int = DEFAULT_BLEND
+    jump_deg: float = 10.0
 
 
 def skeleton_size(skeleton: Skeleton) -> float:
@@ -123,16 +129,29 @@ def detect_plants(clip: Clip, bones: list[str] | tuple[str, ...],
         if not clip.skeleton.has_bone(name):
             raise UsageError(f"--detect-plants: no bone named {name!r} in skeleton "
                              f"{clip.skeleton.name!r}")
+    from ikviewer.edit.resolve import plant_dofs
+
     fk = forward_kinematics_batch(clip.skeleton, clip.original)
     numbers = clip.frame_numbers
+    rotation = clip.skeleton.rotation_mask()
     plants: list[Plant] = []
     for name in bones:
         runs = contact_rows(clip, name, params, fk)
+        moved = [d for d in plant_dofs(clip, name).tolist() if rotation[d]]
+        steps = np.degrees(np.abs(np.diff(clip.original[:, moved], axis=0)))
+        # A glitch between rows r and r + 1: the blend must leave row r + 1 untouched
+        # (before a plant) or row r (after one).
+        jumps = np.nonzero((steps > params.jump_deg).any(axis=1))[0] if moved else []
         for k, (a, b) in enumerate(runs):
             blend = params.blend
             if k > 0:
                 blend = min(blend, (a - runs[k - 1][1] - 1) // 2)
             if k + 1 < len(runs):
                 blend = min(blend, (runs[k + 1][0] - b - 1) // 2)
-            plants.append(Plant(name, int(numbers[a]), int(numbers[b]), max(blend, 0)))
+            for r in jumps:
+                if r + 1 <= a:
+                    blend = min(blend, a - (r + 1))
+                if r >= b:
+                    blend = min(blend, r - b)
+            plants.append(Plant(name, int(numbers[a]), int(numbers[b]), max(int(blend), 0)))
     return tuple(plants)

@@ -1,0 +1,118 @@
+"""`ikviewer edit`: derive a whole edited clip from keys and plants, save it, print JSON.
+
+``ikviewer edit FILE [--motion IN.amc] [--edits EDITS.json] [--detect-plants BONE[,BONE...]]
+--out OUT.amc|OUT.bvh [--solver NAME] [--epsilon E] [--sequential] --json``
+
+At least one of ``--edits`` (keys and plants, see `ikviewer.edit.data`) and
+``--detect-plants`` (foot plants found in the clip, see `ikviewer.edit.plants`; added to the
+file's plants). Output, one line::
+
+    {"frames": int, "changed_frames": int, "seconds": float,
+     "keys": [{"frame": int, "goals": [{"bone", "kind", "position_error",
+                                        "orientation_error_deg", "reached"}]}],
+     "plants": [{"bone": str, "frames": [a, b], "max_drift": float}], "out": path}
+
+``seconds`` is the solve time; ``max_drift`` the largest distance of the planted tip from
+its point over ``[a, b]`` (file units). Notes go to stderr: windows cut at the clip's ends,
+each plant's drift before the edit, a DOF step beyond the 5-degree bound or a broken limit.
+Exit 0 when every key is reached and every plant holds within epsilon, 1 otherwise, 2 for
+bad input. The input files are never changed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+from ikviewer.edit.data import Edit, read_edit
+from ikviewer.edit.derive import SMOOTHNESS_BOUND_DEG, Derived, DeriveParams, derive
+from ikviewer.edit.plants import detect_plants
+from ikviewer.errors import UsageError
+from ikviewer.fileio import check_destination, print_line
+from ikviewer.model.clip import Clip
+
+
+def add_parser(sub: argparse._SubParsersAction, solver_names: tuple[str, ...],
+               positive_float) -> None:
+    """The ``edit`` subcommand's arguments."""
+    edit = sub.add_parser("edit", help="edit a whole clip with keys and foot plants, save it")
+    edit.add_argument("file", metavar="FILE", help="ASF (with --motion) or BVH file")
+    edit.add_argument("--motion", metavar="IN.amc", help="the AMC motion of an ASF skeleton")
+    edit.add_argument("--edits", metavar="EDITS.json", help="keys and plants (JSON)")
+    edit.add_argument("--detect-plants", metavar="BONE[,BONE...]",
+                      help="find the frames where these bones rest on the floor; plant them")
+    edit.add_argument("--out", required=True, metavar="OUT.amc|OUT.bvh",
+                      help="the edited clip (never an input file)")
+    edit.add_argument("--solver", choices=solver_names, help="IK method (default: dls)")
+    edit.add_argument("--epsilon", type=positive_float, metavar="E",
+                      help="distance at which a goal counts as reached (file units)")
+    edit.add_argument("--sequential", action="store_true",
+                      help="solve frame by frame instead of in one batch (for benchmarks)")
+    edit.add_argument("--json", action="store_true", required=True, help="print JSON (required)")
+
+
+def _bones(text: str) -> list[str]:
+    names = [name.strip() for name in text.split(",")]
+    if not all(names):
+        raise UsageError(f"--detect-plants: expected BONE[,BONE...], got {text!r}")
+    return names
+
+
+def _output(clip: Clip, derived: Derived, out: str) -> dict:
+    return {
+        "frames": clip.n_frames,
+        "changed_frames": int(clip.changed_rows().sum()),
+        "seconds": float(derived.seconds),
+        "keys": [{"frame": k.frame, "goals": [g._asdict() for g in k.goals]}
+                 for k in derived.keys],
+        "plants": [{"bone": p.bone, "frames": list(p.frames), "max_drift": p.max_drift}
+                   for p in derived.plants],
+        "out": out,
+    }
+
+
+def _notes(derived: Derived) -> list[str]:
+    notes = list(derived.notes)
+    for i, p in enumerate(derived.plants):
+        notes.append(f"plant {i} ({p.bone}, frames {p.frames[0]}..{p.frames[1]}): foot slide "
+                     f"{p.max_drift_before:.4g} before the edit, {p.max_drift:.4g} after")
+    if derived.max_step_change_deg > SMOOTHNESS_BOUND_DEG:
+        notes.append(f"a DOF's frame-to-frame step differs from the original's by "
+                     f"{derived.max_step_change_deg:.3g} degrees (bound "
+                     f"{SMOOTHNESS_BOUND_DEG:g})")
+    if derived.limit_breaks.size:
+        notes.append(f"{derived.limit_breaks.size} frames leave a joint limit the original "
+                     "keeps")
+    return notes
+
+
+def run(args: argparse.Namespace) -> int:
+    """Open, build the edit, derive, save, print; returns 0, 1 or 2 (see module)."""
+    if args.edits is None and args.detect_plants is None:
+        raise UsageError("give --edits EDITS.json, --detect-plants BONE[,BONE...], or both")
+    bones = _bones(args.detect_plants) if args.detect_plants is not None else []
+    inputs = [p for p in (args.file, args.motion, args.edits) if p is not None]
+    edit = read_edit(args.edits) if args.edits is not None else Edit()
+    clip = Clip.open(args.file, args.motion)
+    suffix = args.out.lower().rsplit(".", 1)[-1] if "." in args.out else ""
+    want = "amc" if clip.skeleton.source_format == "asf" else "bvh"
+    if suffix != want:
+        raise UsageError(f"--out: a {clip.skeleton.source_format.upper()} clip is saved as "
+                         f".{want}, got {args.out}")
+    check_destination(args.out, inputs)
+    if bones:
+        edit = Edit(edit.keys, edit.plants + detect_plants(clip, bones))
+    params = DeriveParams(method=args.solver or "dls",
+                          epsilon=args.epsilon if args.epsilon is not None else 1e-3,
+                          sequential=args.sequential)
+    derived = derive(clip, edit, params)
+    clip.values[:] = derived.values
+    text = json.dumps(_output(clip, derived, args.out), allow_nan=False)
+    clip.save(args.out, protect=tuple(inputs))
+    for note in _notes(derived):
+        print(f"ikviewer: note: {note}", file=sys.stderr)
+    print_line(text)
+    ok = all(k.reached for k in derived.keys) and all(
+        p.max_drift <= params.epsilon for p in derived.plants)
+    return 0 if ok else 1

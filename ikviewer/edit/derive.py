@@ -1,0 +1,420 @@
+"""Derive the edited clip from the original and an edit, with the batch goals solver.
+
+1. `resolve` the edit: the rows each key and plant acts on, and their blend weights.
+2. Every acted-on row gets a *structure*: the moving DOFs (the union of its keys' default
+   moving sets, as `build_problem` chooses them, and its plants' legs: the planted bone up
+   to, not including, the root), the goals (one per bone and kind), the posture (the first
+   active key's that has one), the fixed bones and the root mode.
+3. Rows with the same structure are solved in one `solve_batch` call, with per-row targets
+   (`ikviewer.edit.resolve`), warm-started from the original values. Rows where nothing
+   acts are never touched: bit-equal to the original.
+4. Reports come from FK of the result, independent of the solver: each key goal's error at
+   its key frame, each plant's largest drift from its point over its frames (before and
+   after), the largest change of a DOF's frame-to-frame step against the original's
+   (`max_step_change_deg`, the no-pop bound is 5 degrees) and the rows that leave a joint
+   limit the original kept.
+
+``sequential=True`` solves the same rows one by one with `solve` (same results within
+epsilon; for benchmarks). ``rows=`` restricts the solve to some rows (the viewer re-solving
+the window of a dragged key); other rows are then returned as the original values.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+
+from ikviewer.edit.data import Edit, Key, KeyGoal
+from ikviewer.edit.resolve import (
+    Activity,
+    Resolved,
+    key_targets,
+    plant_dofs,
+    plant_targets,
+    resolve,
+    rotation_log,
+)
+from ikviewer.errors import IKViewerError, UsageError
+from ikviewer.kinematics.fk import FKResult, forward_kinematics_batch
+from ikviewer.model.clip import Clip
+
+SMOOTHNESS_BOUND_DEG = 5.0
+
+
+@dataclass(frozen=True)
+class DeriveParams:
+    """How to solve.
+
+    Attributes:
+        method: goals solver method name ("dls", "pinv", "sdls", "transpose", "ccd").
+        epsilon: position tolerance, file units (a plant holds when its drift is <= this).
+        angle_epsilon_deg: orientation tolerance, degrees.
+        max_iterations: per frame.
+        use_limits: keep joint limits.
+        sequential: solve frame by frame instead of one batch per structure.
+    """
+
+    method: str = "dls"
+    epsilon: float = 1e-3
+    angle_epsilon_deg: float = 0.1
+    max_iterations: int = 500
+    use_limits: bool = True
+    sequential: bool = False
+
+
+class GoalError(NamedTuple):
+    """One key goal at its key frame (measured by FK of the derived clip)."""
+
+    bone: str
+    kind: str
+    position_error: float | None
+    orientation_error_deg: float | None
+    reached: bool
+
+
+class KeyReport(NamedTuple):
+    """A key: its frame number and its goals' errors there."""
+
+    frame: int
+    goals: tuple[GoalError, ...]
+
+    @property
+    def reached(self) -> bool:
+        """True when every goal is reached."""
+        return all(g.reached for g in self.goals)
+
+
+class PlantReport(NamedTuple):
+    """A plant: the largest distance of the tip from its point over its frames."""
+
+    bone: str
+    frames: tuple[int, int]
+    max_drift: float
+    max_drift_before: float
+
+
+class Derived(NamedTuple):
+    """The derived clip and what it achieved.
+
+    Attributes:
+        values: (F, n_dofs) the edited clip (original values where nothing acts).
+        solved_rows: (m,) rows that were solved.
+        keys: one report per key, in edit order.
+        plants: one report per plant.
+        seconds: time spent solving (building problems and solver calls).
+        structures: number of distinct problem structures (batch calls).
+        notes: messages for the user (windows cut at the clip's ends).
+        max_step_change_deg: largest |edited step - original step| of a rotation DOF
+            between consecutive frames, degrees.
+        limit_breaks: rows where a DOF leaves a limit the original kept there.
+    """
+
+    values: np.ndarray
+    solved_rows: np.ndarray
+    keys: tuple[KeyReport, ...]
+    plants: tuple[PlantReport, ...]
+    seconds: float
+    structures: int
+    notes: tuple[str, ...]
+    max_step_change_deg: float
+    limit_breaks: np.ndarray
+
+
+class _Slot(NamedTuple):
+    """A goal of a structure: bone and kind ("position", "orientation", "pose", "pin-...")."""
+
+    bone: str
+    kind: str
+
+
+def _goal_kind(goal: KeyGoal) -> str:
+    return f"pin-{goal.pin}" if goal.pin is not None else goal.kind
+
+
+def _ik():
+    from ikviewer import ik
+
+    return ik
+
+
+def _make_goal(ik, slot: _Slot, weight: float, position=None, rotation=None):
+    """An ikviewer.ik goal for `slot` (targets are placeholders; per-row ones go to the batch)."""
+    if slot.kind.startswith("pin-"):
+        mode = ik.PinMode.POSE if slot.kind == "pin-pose" else ik.PinMode.POSITION
+        return ik.PinGoal(bone=slot.bone, mode=mode, weight=weight)
+    if slot.kind == "position":
+        return ik.PositionGoal(bone=slot.bone, target_world=position, weight=weight)
+    if slot.kind == "orientation":
+        return ik.OrientationGoal(bone=slot.bone, rotation_world=rotation, weight=weight)
+    return ik.PoseGoal(bone=slot.bone, target_world=position, rotation_world=rotation,
+                       weight=weight)
+
+
+def _posture(ik, key: Key | None):
+    if key is None or key.posture is None:
+        return None
+    return ik.Posture(weight=key.posture.weight, reference=key.posture.reference)
+
+
+def _key_default_dofs(ik, clip: Clip, key: Key, label: str) -> np.ndarray:
+    """The DOFs `build_problem` moves for this key's goals alone."""
+    goals = [_make_goal(ik, _Slot(g.bone, _goal_kind(g)), g.weight,
+                        np.zeros(3), np.eye(3)) for g in key.goals]
+    try:
+        problem = ik.build_problem(clip.skeleton, goals, posture=_posture(ik, key),
+                                   fixed=key.fixed, root=ik.RootMode(key.root))
+    except IKViewerError as exc:
+        raise UsageError(f"{label}: {exc}") from None
+    return np.asarray(problem.moving_dofs, dtype=int)
+
+
+class _Row(NamedTuple):
+    """What acts on one row: per slot, the target source."""
+
+    signature: tuple
+    sources: dict  # _Slot -> (item kind "key"/"plant", item index, goal index or -1)
+
+
+def _rows_plan(clip: Clip, resolved: Resolved, key_dofs: list[np.ndarray],
+               leg_dofs: list[np.ndarray], only: np.ndarray | None) -> dict[int, _Row]:
+    """For every acted-on row (within `only`), its structure signature and target sources."""
+    edit = resolved.edit
+    acting: dict[int, list[tuple[str, int]]] = {}
+    for i, act in enumerate(resolved.keys):
+        for row in act.rows.tolist():
+            acting.setdefault(row, []).append(("key", i))
+    for j, act in enumerate(resolved.plants):
+        for row in act.rows.tolist():
+            acting.setdefault(row, []).append(("plant", j))
+    if only is not None:
+        wanted = set(np.asarray(only, dtype=int).tolist())
+        acting = {row: items for row, items in acting.items() if row in wanted}
+    plan: dict[int, _Row] = {}
+    for row, items in acting.items():
+        dofs: set[int] = set()
+        sources: dict[_Slot, tuple[str, int, int]] = {}
+        posture_key: Key | None = None
+        fixed: set[str] = set()
+        for kind, index in items:
+            if kind == "key":
+                key = edit.keys[index]
+                dofs.update(key_dofs[index].tolist())
+                fixed.update(key.fixed)
+                if posture_key is None and key.posture is not None:
+                    posture_key = key
+                for g, goal in enumerate(key.goals):
+                    sources[_Slot(goal.bone, _goal_kind(goal))] = ("key", index, g)
+            else:
+                dofs.update(leg_dofs[index].tolist())
+                sources[_Slot(edit.plants[index].bone, "position")] = ("plant", index, -1)
+        slots = tuple(sorted(sources))
+        weights = tuple(_source_weight(edit, sources[s]) for s in slots)
+        posture = None if posture_key is None else posture_key.posture
+        signature = (tuple(sorted(dofs)), slots, weights, posture, tuple(sorted(fixed)))
+        plan[row] = _Row(signature, sources)
+    return plan
+
+
+def _source_weight(edit: Edit, source: tuple[str, int, int]) -> float:
+    kind, index, goal = source
+    return edit.keys[index].goals[goal].weight if kind == "key" else 1.0
+
+
+class _Targets:
+    """Per-row targets of every key goal and plant, computed once from the original FK."""
+
+    def __init__(self, clip: Clip, resolved: Resolved, fk: FKResult) -> None:
+        skeleton = clip.skeleton
+        self.key: dict[tuple[int, int], tuple] = {}
+        for i, (key, act) in enumerate(zip(resolved.edit.keys, resolved.keys, strict=True)):
+            for g, goal in enumerate(key.goals):
+                position, rotation = key_targets(goal, act, fk, skeleton.index(goal.bone))
+                self.key[(i, g)] = (act, position, rotation)
+        self.plant: dict[int, tuple] = {}
+        for j, (plant, act) in enumerate(zip(resolved.edit.plants, resolved.plants,
+                                             strict=True)):
+            self.plant[j] = (act, plant_targets(act, fk, skeleton.index(plant.bone)), None)
+
+    def at(self, source: tuple[str, int, int], row: int) -> tuple:
+        """(position (3,) or None, rotation (3, 3) or None) of a source at `row`."""
+        kind, index, goal = source
+        act, position, rotation = self.key[(index, goal)] if kind == "key" else self.plant[index]
+        k = row - int(act.rows[0])
+        return (None if position is None else position[k],
+                None if rotation is None else rotation[k])
+
+
+def _solve_structure(ik, clip: Clip, signature: tuple, rows: np.ndarray, plan: dict,
+                     targets: _Targets, goal_params, sequential: bool) -> np.ndarray:
+    """Solved values (len(rows), n_dofs) of rows sharing one structure."""
+    dofs, slots, weights, posture, fixed = signature
+    per_slot = []
+    for slot in slots:
+        pairs = [targets.at(plan[r].sources[slot], r) for r in rows.tolist()]
+        position = None if pairs[0][0] is None else np.array([p for p, _ in pairs])
+        rotation = None if pairs[0][1] is None else np.array([q for _, q in pairs])
+        per_slot.append((position, rotation))
+    ik_posture = None if posture is None else ik.Posture(weight=posture.weight,
+                                                         reference=posture.reference)
+    start = clip.original[rows]
+
+    def problem_at(k: int):
+        goals = [_make_goal(ik, slot, w, None if p is None else p[k], None if q is None else q[k])
+                 for slot, w, (p, q) in zip(slots, weights, per_slot, strict=True)]
+        return ik.build_problem(clip.skeleton, goals, posture=ik_posture, fixed=fixed,
+                                root=ik.RootMode.AUTO, use_limits=goal_params.use_limits,
+                                moving_dofs=np.array(dofs, dtype=int))
+
+    if sequential:
+        out = np.empty_like(start)
+        for k in range(rows.size):
+            out[k] = ik.solve(problem_at(k), start[k], goal_params).values
+        return out
+    batch_targets = []
+    for slot, (p, q) in zip(slots, per_slot, strict=True):
+        if slot.kind.startswith("pin-"):
+            batch_targets.append(None)
+        elif slot.kind == "pose":
+            batch_targets.append((p, q))
+        else:
+            batch_targets.append(p if p is not None else q)
+    result = ik.solve_batch(problem_at(0), start, goal_params, targets=batch_targets)
+    return np.asarray(result.values)
+
+
+def goal_params(params: DeriveParams):
+    """The ikviewer.ik GoalParams for `params`."""
+    ik = _ik()
+    method = ik.MethodName(params.method) if hasattr(ik, "MethodName") else params.method
+    return ik.GoalParams(method=method, epsilon=params.epsilon,
+                         angle_epsilon_deg=params.angle_epsilon_deg,
+                         max_iterations=params.max_iterations, use_limits=params.use_limits)
+
+
+def derive(clip: Clip, edit: Edit, params: DeriveParams = DeriveParams(),
+           rows: np.ndarray | None = None, original_fk: FKResult | None = None,
+           base: np.ndarray | None = None, report: bool = True) -> Derived:
+    """The edited clip of `edit` (see the module docstring).
+
+    Args:
+        clip: the clip; only its `original` is read.
+        edit: keys and plants.
+        params: solver settings.
+        rows: solve only these rows (the others come back from `base`).
+        original_fk: FK of ``clip.original`` when the caller has it (the session caches it).
+        base: (F, n_dofs) values of the rows not solved (default: the original); a session
+            passes its current clip when it re-solves some rows.
+        report: measure the keys and plants (FK of their rows); False returns empty reports.
+
+    Raises:
+        UsageError: the edit does not fit the clip (see `resolve`), or a goal the solver
+            refuses; the message names the key or plant.
+    """
+    ik = _ik()
+    resolved = resolve(edit, clip)
+    fk = forward_kinematics_batch(clip.skeleton, clip.original) if original_fk is None \
+        else original_fk
+    key_dofs = [_key_default_dofs(ik, clip, key, f"key {i}") for i, key in enumerate(edit.keys)]
+    leg_dofs = [plant_dofs(clip, plant.bone) for plant in edit.plants]
+    plan = _rows_plan(clip, resolved, key_dofs, leg_dofs, rows)
+    groups: dict[tuple, list[int]] = {}
+    for row in sorted(plan):
+        groups.setdefault(plan[row].signature, []).append(row)
+    targets = _Targets(clip, resolved, fk)
+    values = np.array(clip.original if base is None else base, dtype=float)
+    settings = goal_params(params)
+    started = time.perf_counter()
+    with np.errstate(all="ignore"):
+        for signature, group_rows in groups.items():
+            group = np.array(group_rows, dtype=int)
+            try:
+                values[group] = _solve_structure(ik, clip, signature, group, plan, targets,
+                                                 settings, params.sequential)
+            except IKViewerError as exc:
+                labels = sorted({f"{s[0]} {s[1]}" for r in group_rows[:1]
+                                 for s in plan[r].sources.values()})
+                raise UsageError(f"{', '.join(labels)}: {exc}") from None
+    seconds = time.perf_counter() - started
+    solved = np.array(sorted(plan), dtype=int)
+    if not report:
+        return Derived(values, solved, (), (), seconds, len(groups), resolved.notes, 0.0,
+                       np.zeros(0, dtype=int))
+    return _report(clip, resolved, values, solved, fk, params, seconds, len(groups))
+
+
+def _report(clip: Clip, resolved: Resolved, values: np.ndarray, solved: np.ndarray,
+            fk: FKResult, params: DeriveParams, seconds: float, structures: int) -> Derived:
+    skeleton = clip.skeleton
+    needed = sorted({a.hold_row for a in resolved.keys}
+                    | {r for a in resolved.plants for r in range(a.span[0], a.span[1] + 1)})
+    after = forward_kinematics_batch(skeleton, values[needed]) if needed else None
+    where = {int(r): k for k, r in enumerate(needed)}
+
+    def tip(row: int, bone: int) -> tuple[np.ndarray, np.ndarray]:
+        k = where[row]
+        return after.end_world[k, bone], after.rotation_bone_to_world[k, bone]
+
+    keys = []
+    for key, act in zip(resolved.edit.keys, resolved.keys, strict=True):
+        reports = []
+        for goal in key.goals:
+            b = skeleton.index(goal.bone)
+            end, rot = tip(act.hold_row, b)
+            pos_err = rot_err = None
+            if goal.pin is not None:
+                pos_err = float(np.linalg.norm(end - fk.end_world[act.hold_row, b]))
+                if goal.pin == "pose":
+                    rot_err = _angle_deg(fk.rotation_bone_to_world[act.hold_row, b] @ rot.T)
+            else:
+                if goal.position is not None:
+                    pos_err = float(np.linalg.norm(end - np.asarray(goal.position)))
+                if goal.orientation is not None:
+                    rot_err = _angle_deg(np.asarray(goal.orientation) @ rot.T)
+            reached = ((pos_err is None or pos_err <= params.epsilon)
+                       and (rot_err is None or rot_err <= params.angle_epsilon_deg))
+            reports.append(GoalError(goal.bone, goal.kind, pos_err, rot_err, reached))
+        keys.append(KeyReport(key.frame, tuple(reports)))
+    plants = []
+    for plant, act in zip(resolved.edit.plants, resolved.plants, strict=True):
+        b = skeleton.index(plant.bone)
+        point = fk.end_world[act.hold_row, b]
+        span = range(act.span[0], act.span[1] + 1)
+        drift = max(float(np.linalg.norm(tip(r, b)[0] - point)) for r in span)
+        before = float(np.linalg.norm(fk.end_world[act.span[0]:act.span[1] + 1, b] - point,
+                                      axis=1).max())
+        plants.append(PlantReport(plant.bone, (plant.first, plant.last), drift, before))
+    step_change, breaks = smoothness(clip.original, values, skeleton)
+    return Derived(values, solved, tuple(keys), tuple(plants), seconds, structures,
+                   resolved.notes, step_change, breaks)
+
+
+def _angle_deg(rotation: np.ndarray) -> float:
+    return float(np.degrees(np.linalg.norm(rotation_log(rotation))))
+
+
+def smoothness(original: np.ndarray, values: np.ndarray, skeleton) -> tuple[float, np.ndarray]:
+    """(largest |edited step - original step| of a rotation DOF in degrees, rows that break
+    a joint limit the original keeps)."""
+    rotation = skeleton.rotation_mask()
+    if original.shape[0] > 1 and rotation.any():
+        change = np.diff(values[:, rotation], axis=0) - np.diff(original[:, rotation], axis=0)
+        step = float(np.degrees(np.abs(change).max()))
+    else:
+        step = 0.0
+    limits = skeleton.limits()
+    tolerance = 1e-9
+    kept = (original >= limits[:, 0] - tolerance) & (original <= limits[:, 1] + tolerance)
+    inside = (values >= limits[:, 0] - tolerance) & (values <= limits[:, 1] + tolerance)
+    breaks = np.nonzero(np.any(kept & ~inside, axis=1))[0]
+    return step, breaks
+
+
+def activity_rows(resolved: Resolved) -> np.ndarray:
+    """All rows some key or plant acts on."""
+    parts: list[Activity] = list(resolved.keys) + list(resolved.plants)
+    if not parts:
+        return np.zeros(0, dtype=int)
+    return np.unique(np.concatenate([a.rows for a in parts]))

@@ -28,11 +28,14 @@ def test_walk_plants_alternate_three_per_foot_on_the_sloping_floor() -> None:
         tips = fk.end_world[:, clip.skeleton.index(name)]
         heights = [tips[clip.index(p.first):clip.index(p.last) + 1, 1].mean() for p in found]
         assert heights[-1] - heights[0] > 0.7  # the stance rises about 1 unit
-        speed = np.linalg.norm(np.diff(tips, axis=0), axis=1) / clip.frame_time_s
         for p in found:
-            inside = speed[clip.index(p.first):clip.index(p.last)]
-            assert np.median(inside) < 0.2 * size  # resting (a swing moves at ~2 S/s)
+            rest = tips[clip.index(p.first):clip.index(p.last) + 1]
+            middle = tips[(clip.index(p.first) + clip.index(p.last)) // 2]
+            assert np.linalg.norm(rest - middle, axis=1).max() < 0.02 * size  # resting
             assert p.last - p.first + 1 >= 12
+        for a, b in zip(found, found[1:], strict=False):  # a step between two stances
+            step = tips[clip.index(b.first)] - tips[clip.index(a.last)]
+            assert np.linalg.norm(step) > 0.5 * size
     # One global minimum (the glitched -0.7 of frame 1) would miss the later, higher stances.
     glitch_floor = fk.end_world[:, clip.skeleton.index("rfoot"), 1].min()
     assert glitch_floor < -0.5

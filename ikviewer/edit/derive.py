@@ -21,6 +21,7 @@ the window of a dragged key); other rows are then returned as the original value
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass
 from typing import NamedTuple
@@ -110,6 +111,7 @@ class Derived(NamedTuple):
         max_step_change_deg: largest |edited step - original step| of a rotation DOF
             between consecutive frames, degrees.
         limit_breaks: rows where a DOF leaves a limit the original kept there.
+        fk: FK of `values`, every row (None when ``report=False``).
     """
 
     values: np.ndarray
@@ -121,6 +123,7 @@ class Derived(NamedTuple):
     notes: tuple[str, ...]
     max_step_change_deg: float
     limit_breaks: np.ndarray
+    fk: FKResult | None = None
 
 
 class _Slot(NamedTuple):
@@ -159,8 +162,12 @@ def _posture(ik, key: Key | None):
     return ik.Posture(weight=key.posture.weight, reference=key.posture.reference)
 
 
-def _key_default_dofs(ik, clip: Clip, key: Key, label: str) -> np.ndarray:
+def _key_default_dofs(ik, clip: Clip, key: Key, label: str, cache: dict) -> np.ndarray:
     """The DOFs `build_problem` moves for this key's goals alone."""
+    signature = ("key", tuple((g.bone, _goal_kind(g)) for g in key.goals), key.posture,
+                 key.fixed, key.root)
+    if signature in cache:
+        return cache[signature]
     goals = [_make_goal(ik, _Slot(g.bone, _goal_kind(g)), g.weight,
                         np.zeros(3), np.eye(3)) for g in key.goals]
     try:
@@ -168,7 +175,8 @@ def _key_default_dofs(ik, clip: Clip, key: Key, label: str) -> np.ndarray:
                                    fixed=key.fixed, root=ik.RootMode(key.root))
     except IKViewerError as exc:
         raise UsageError(f"{label}: {exc}") from None
-    return np.asarray(problem.moving_dofs, dtype=int)
+    cache[signature] = np.asarray(problem.moving_dofs, dtype=int)
+    return cache[signature]
 
 
 class _Row(NamedTuple):
@@ -193,29 +201,39 @@ def _rows_plan(clip: Clip, resolved: Resolved, key_dofs: list[np.ndarray],
         wanted = set(np.asarray(only, dtype=int).tolist())
         acting = {row: items for row, items in acting.items() if row in wanted}
     plan: dict[int, _Row] = {}
+    by_items: dict[tuple, _Row] = {}  # rows acted on by the same items share one _Row
     for row, items in acting.items():
-        dofs: set[int] = set()
-        sources: dict[_Slot, tuple[str, int, int]] = {}
-        posture_key: Key | None = None
-        fixed: set[str] = set()
-        for kind, index in items:
-            if kind == "key":
-                key = edit.keys[index]
-                dofs.update(key_dofs[index].tolist())
-                fixed.update(key.fixed)
-                if posture_key is None and key.posture is not None:
-                    posture_key = key
-                for g, goal in enumerate(key.goals):
-                    sources[_Slot(goal.bone, _goal_kind(goal))] = ("key", index, g)
-            else:
-                dofs.update(leg_dofs[index].tolist())
-                sources[_Slot(edit.plants[index].bone, "position")] = ("plant", index, -1)
-        slots = tuple(sorted(sources))
-        weights = tuple(_source_weight(edit, sources[s]) for s in slots)
-        posture = None if posture_key is None else posture_key.posture
-        signature = (tuple(sorted(dofs)), slots, weights, posture, tuple(sorted(fixed)))
-        plan[row] = _Row(signature, sources)
+        combination = tuple(items)
+        if combination not in by_items:
+            by_items[combination] = _row_for(edit, combination, key_dofs, leg_dofs)
+        plan[row] = by_items[combination]
     return plan
+
+
+def _row_for(edit: Edit, items: tuple, key_dofs: list[np.ndarray],
+             leg_dofs: list[np.ndarray]) -> _Row:
+    """The structure and target sources of rows acted on by `items`."""
+    dofs: set[int] = set()
+    sources: dict[_Slot, tuple[str, int, int]] = {}
+    posture_key: Key | None = None
+    fixed: set[str] = set()
+    for kind, index in items:
+        if kind == "key":
+            key = edit.keys[index]
+            dofs.update(key_dofs[index].tolist())
+            fixed.update(key.fixed)
+            if posture_key is None and key.posture is not None:
+                posture_key = key
+            for g, goal in enumerate(key.goals):
+                sources[_Slot(goal.bone, _goal_kind(goal))] = ("key", index, g)
+        else:
+            dofs.update(leg_dofs[index].tolist())
+            sources[_Slot(edit.plants[index].bone, "position")] = ("plant", index, -1)
+    slots = tuple(sorted(sources))
+    weights = tuple(_source_weight(edit, sources[s]) for s in slots)
+    posture = None if posture_key is None else posture_key.posture
+    signature = (tuple(sorted(dofs)), slots, weights, posture, tuple(sorted(fixed)))
+    return _Row(signature, sources)
 
 
 def _source_weight(edit: Edit, source: tuple[str, int, int]) -> float:
@@ -248,7 +266,8 @@ class _Targets:
 
 
 def _solve_structure(ik, clip: Clip, signature: tuple, rows: np.ndarray, plan: dict,
-                     targets: _Targets, goal_params, sequential: bool) -> np.ndarray:
+                     targets: _Targets, goal_params, sequential: bool,
+                     cache: dict) -> np.ndarray:
     """Solved values (len(rows), n_dofs) of rows sharing one structure."""
     dofs, slots, weights, posture, fixed = signature
     per_slot = []
@@ -261,17 +280,23 @@ def _solve_structure(ik, clip: Clip, signature: tuple, rows: np.ndarray, plan: d
                                                          reference=posture.reference)
     start = clip.original[rows]
 
-    def problem_at(k: int):
-        goals = [_make_goal(ik, slot, w, None if p is None else p[k], None if q is None else q[k])
-                 for slot, w, (p, q) in zip(slots, weights, per_slot, strict=True)]
-        return ik.build_problem(clip.skeleton, goals, posture=ik_posture, fixed=fixed,
-                                root=ik.RootMode.AUTO, use_limits=goal_params.use_limits,
-                                moving_dofs=np.array(dofs, dtype=int))
+    def goals_at(k: int) -> list:
+        return [_make_goal(ik, slot, w, None if p is None else p[k], None if q is None else q[k])
+                for slot, w, (p, q) in zip(slots, weights, per_slot, strict=True)]
 
-    if sequential:
+    # The structure's problem is built once and cached (its targets come per row).
+    key = ("problem", signature, goal_params.use_limits)
+    if key not in cache:
+        cache[key] = ik.build_problem(clip.skeleton, goals_at(0), posture=ik_posture,
+                                      fixed=fixed, root=ik.RootMode.AUTO,
+                                      use_limits=goal_params.use_limits,
+                                      moving_dofs=np.array(dofs, dtype=int))
+    problem = cache[key]
+    if sequential:  # the same problem with one frame's targets, solved frame by frame
         out = np.empty_like(start)
         for k in range(rows.size):
-            out[k] = ik.solve(problem_at(k), start[k], goal_params).values
+            one = dataclasses.replace(problem, goals=tuple(goals_at(k)))
+            out[k] = ik.solve(one, start[k], goal_params).values
         return out
     batch_targets = []
     for slot, (p, q) in zip(slots, per_slot, strict=True):
@@ -281,22 +306,25 @@ def _solve_structure(ik, clip: Clip, signature: tuple, rows: np.ndarray, plan: d
             batch_targets.append((p, q))
         else:
             batch_targets.append(p if p is not None else q)
-    result = ik.solve_batch(problem_at(0), start, goal_params, targets=batch_targets)
+    result = ik.solve_batch(problem, start, goal_params, targets=batch_targets)
     return np.asarray(result.values)
 
 
 def goal_params(params: DeriveParams):
     """The ikviewer.ik GoalParams for `params`."""
     ik = _ik()
-    method = ik.MethodName(params.method) if hasattr(ik, "MethodName") else params.method
+    method = ik.MethodName(params.method)
+    # No restart from mid-range after a stall: in a clip that would be a pop.
     return ik.GoalParams(method=method, epsilon=params.epsilon,
                          angle_epsilon_deg=params.angle_epsilon_deg,
-                         max_iterations=params.max_iterations, use_limits=params.use_limits)
+                         max_iterations=params.max_iterations, use_limits=params.use_limits,
+                         restart_on_stall=False)
 
 
 def derive(clip: Clip, edit: Edit, params: DeriveParams = DeriveParams(),
            rows: np.ndarray | None = None, original_fk: FKResult | None = None,
-           base: np.ndarray | None = None, report: bool = True) -> Derived:
+           base: np.ndarray | None = None, report: bool = True,
+           cache: dict | None = None, base_fk: FKResult | None = None) -> Derived:
     """The edited clip of `edit` (see the module docstring).
 
     Args:
@@ -308,6 +336,10 @@ def derive(clip: Clip, edit: Edit, params: DeriveParams = DeriveParams(),
         base: (F, n_dofs) values of the rows not solved (default: the original); a session
             passes its current clip when it re-solves some rows.
         report: measure the keys and plants (FK of their rows); False returns empty reports.
+        cache: a dict kept between calls on the same clip (the session's): the problems of
+            the structures seen, so re-solving a dragged key builds none.
+        base_fk: FK of `base` (every row) when the caller has it; then only the solved rows'
+            FK is computed for the reports (not modified).
 
     Raises:
         UsageError: the edit does not fit the clip (see `resolve`), or a goal the solver
@@ -317,7 +349,9 @@ def derive(clip: Clip, edit: Edit, params: DeriveParams = DeriveParams(),
     resolved = resolve(edit, clip)
     fk = forward_kinematics_batch(clip.skeleton, clip.original) if original_fk is None \
         else original_fk
-    key_dofs = [_key_default_dofs(ik, clip, key, f"key {i}") for i, key in enumerate(edit.keys)]
+    cache = {} if cache is None else cache
+    key_dofs = [_key_default_dofs(ik, clip, key, f"key {i}", cache)
+                for i, key in enumerate(edit.keys)]
     leg_dofs = [plant_dofs(clip, plant.bone) for plant in edit.plants]
     plan = _rows_plan(clip, resolved, key_dofs, leg_dofs, rows)
     groups: dict[tuple, list[int]] = {}
@@ -332,7 +366,7 @@ def derive(clip: Clip, edit: Edit, params: DeriveParams = DeriveParams(),
             group = np.array(group_rows, dtype=int)
             try:
                 values[group] = _solve_structure(ik, clip, signature, group, plan, targets,
-                                                 settings, params.sequential)
+                                                 settings, params.sequential, cache)
             except IKViewerError as exc:
                 labels = sorted({f"{s[0]} {s[1]}" for r in group_rows[:1]
                                  for s in plan[r].sources.values()})
@@ -342,20 +376,23 @@ def derive(clip: Clip, edit: Edit, params: DeriveParams = DeriveParams(),
     if not report:
         return Derived(values, solved, (), (), seconds, len(groups), resolved.notes, 0.0,
                        np.zeros(0, dtype=int))
-    return _report(clip, resolved, values, solved, fk, params, seconds, len(groups))
+    if base_fk is None:
+        base_fk = fk if base is None else forward_kinematics_batch(clip.skeleton, values)
+    return _report(clip, resolved, values, solved, fk, base_fk, params, seconds, len(groups))
 
 
 def _report(clip: Clip, resolved: Resolved, values: np.ndarray, solved: np.ndarray,
-            fk: FKResult, params: DeriveParams, seconds: float, structures: int) -> Derived:
+            fk: FKResult, base_fk: FKResult, params: DeriveParams, seconds: float,
+            structures: int) -> Derived:
     skeleton = clip.skeleton
-    needed = sorted({a.hold_row for a in resolved.keys}
-                    | {r for a in resolved.plants for r in range(a.span[0], a.span[1] + 1)})
-    after = forward_kinematics_batch(skeleton, values[needed]) if needed else None
-    where = {int(r): k for k, r in enumerate(needed)}
+    after = FKResult(*(np.array(part) for part in base_fk))
+    if solved.size:
+        fresh = forward_kinematics_batch(skeleton, values[solved])
+        for whole, part in zip(after, fresh, strict=True):
+            whole[solved] = part
 
     def tip(row: int, bone: int) -> tuple[np.ndarray, np.ndarray]:
-        k = where[row]
-        return after.end_world[k, bone], after.rotation_bone_to_world[k, bone]
+        return after.end_world[row, bone], after.rotation_bone_to_world[row, bone]
 
     keys = []
     for key, act in zip(resolved.edit.keys, resolved.keys, strict=True):
@@ -381,14 +418,14 @@ def _report(clip: Clip, resolved: Resolved, values: np.ndarray, solved: np.ndarr
     for plant, act in zip(resolved.edit.plants, resolved.plants, strict=True):
         b = skeleton.index(plant.bone)
         point = fk.end_world[act.hold_row, b]
-        span = range(act.span[0], act.span[1] + 1)
-        drift = max(float(np.linalg.norm(tip(r, b)[0] - point)) for r in span)
+        span = slice(act.span[0], act.span[1] + 1)
+        drift = float(np.linalg.norm(after.end_world[span, b] - point, axis=1).max())
         before = float(np.linalg.norm(fk.end_world[act.span[0]:act.span[1] + 1, b] - point,
                                       axis=1).max())
         plants.append(PlantReport(plant.bone, (plant.first, plant.last), drift, before))
     step_change, breaks = smoothness(clip.original, values, skeleton)
     return Derived(values, solved, tuple(keys), tuple(plants), seconds, structures,
-                   resolved.notes, step_change, breaks)
+                   resolved.notes, step_change, breaks, after)
 
 
 def _angle_deg(rotation: np.ndarray) -> float:

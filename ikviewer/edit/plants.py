@@ -11,18 +11,23 @@ For each bone, over the original clip (heights along the up axis, y in ASF/AMC a
    global minimum would not;
 3. contact where ``v(t) < speed`` and ``height(t) - floor(t) < height``; gaps of at most
    `max_gap` frames between contacts are closed when their speed stays below twice the
-   limit (noise at the threshold, not a glitch's jump); runs shorter than ``min_seconds``
-   are dropped;
-4. each run is a `Plant`; its blend is `blend` frames, less where the next plant of the same
-   bone is closer (so the two never act on one frame) or where a glitch is closer: a frame
-   where a DOF the plant moves jumps by more than `jump_deg` (07_05-walk's right ankle
-   between frames 7 and 8). The blend stops short of a glitch, so the edit neither smooths
+   limit (noise at the threshold, not a glitch's jump);
+4. each run is trimmed at its ends until the tip stays within `radius` of its middle
+   frame's tip (the plant's point): a slowly sliding heel-off is left as captured rather
+   than pulled back with a large ankle turn (on 07_05-walk a 0.8-unit pull at toe-off took
+   33 degrees of ankle and popped by 7 degrees a frame in the blend); runs shorter than
+   ``min_seconds`` are dropped;
+5. each run is a `Plant`; its blend is `blend` frames, less where the next plant of the same
+   bone is closer (so the two never act on one frame). A plant is trimmed to keep a whole
+   blend away from a glitch: a frame where a DOF the plant moves jumps by more than
+   `jump_deg` (07_05-walk's right ankle between frames 7 and 8). So the edit neither smooths
    nor sharpens a jump of the capture (the edited steps stay within 5 degrees of the
    original's).
 
 Defaults scale with the skeleton's size S, the height of its rest pose along the up axis
 (CMU 07: 26.8 units, about 1.5 m): ``height = 0.03 S`` (0.8 units), ``speed = 0.3 S`` per
-second (8 units/s: a walking foot's swing moves at 50-60 units/s, a resting one below 5).
+second (8 units/s: a walking foot's swing moves at 50-60 units/s, a resting one below 5),
+``radius = 0.015 S`` (0.4 units, 2.3 cm).
 """
 
 from __future__ import annotations
@@ -47,16 +52,19 @@ class DetectParams:
     Attributes:
         height: largest height above the local floor, file units (default 0.03 S).
         speed: largest tip speed, file units per second (default 0.3 S).
+        radius: largest distance of the original tip from the plant's point (default
+            0.015 S).
         min_seconds: shortest plant.
         max_gap: contact gaps of up to this many frames are closed.
         floor_window_s: half-width of the window the local floor is judged over, seconds.
         floor_percentile: percentile of the slow frames' heights taken as the floor.
         blend: frames eased in and out on each side of a plant.
-        jump_deg: a one-frame change of a moved DOF above this is a glitch (see step 4).
+        jump_deg: a one-frame change of a moved DOF above this is a glitch (see step 5).
     """
 
     height: float | None = None
     speed: float | None = None
+    radius: float | None = None
     min_seconds: float = 0.1
     max_gap: int = 2
     floor_window_s: float = 1.0
@@ -115,7 +123,29 @@ def contact_rows(clip: Clip, bone: str, params: DetectParams = DetectParams(),
         if inside and last - first + 1 <= params.max_gap and near[first : last + 1].all():
             contact[first : last + 1] = True
     min_rows = max(1, int(round(params.min_seconds / dt)))
-    return [(int(a), int(b)) for a, b in _runs(contact) if b - a + 1 >= min_rows]
+    radius = 0.015 * size if params.radius is None else params.radius
+    out = []
+    for a, b in _runs(contact):
+        a, b = _trim_to_radius(tips, int(a), int(b), radius)
+        if b - a + 1 >= min_rows:
+            out.append((a, b))
+    return out
+
+
+def _trim_to_radius(tips: np.ndarray, a: int, b: int, radius: float) -> tuple[int, int]:
+    """Shrink ``a..b`` until every tip is within `radius` of the middle row's (step 4)."""
+    for _ in range(20):
+        point = tips[(a + b) // 2]
+        far = np.linalg.norm(tips[a : b + 1] - point, axis=1) > radius
+        if not far.any():
+            break
+        near = np.nonzero(~far)[0]
+        a, b = a + int(near[0]), a + int(near[-1])
+        while a < b and np.linalg.norm(tips[a] - tips[(a + b) // 2]) > radius:
+            a += 1
+        while b > a and np.linalg.norm(tips[b] - tips[(a + b) // 2]) > radius:
+            b -= 1
+    return a, b
 
 
 def detect_plants(clip: Clip, bones: list[str] | tuple[str, ...],
@@ -142,16 +172,20 @@ def detect_plants(clip: Clip, bones: list[str] | tuple[str, ...],
         # A glitch between rows r and r + 1: the blend must leave row r + 1 untouched
         # (before a plant) or row r (after one).
         jumps = np.nonzero((steps > params.jump_deg).any(axis=1))[0] if moved else []
-        for k, (a, b) in enumerate(runs):
+        kept: list[tuple[int, int]] = []
+        for a, b in runs:  # keep a whole blend between a plant and a glitch: trim the plant
+            for r in jumps:
+                if r + 1 <= a < r + 1 + params.blend:
+                    a = r + 1 + params.blend
+                if b - params.blend <= r < b + params.blend or a <= r < b:
+                    b = min(b, r - params.blend)
+            if b - a + 1 >= max(1, int(round(params.min_seconds / clip.frame_time_s))):
+                kept.append((a, b))
+        for k, (a, b) in enumerate(kept):
             blend = params.blend
             if k > 0:
-                blend = min(blend, (a - runs[k - 1][1] - 1) // 2)
-            if k + 1 < len(runs):
-                blend = min(blend, (runs[k + 1][0] - b - 1) // 2)
-            for r in jumps:
-                if r + 1 <= a:
-                    blend = min(blend, a - (r + 1))
-                if r >= b:
-                    blend = min(blend, r - b)
+                blend = min(blend, (a - kept[k - 1][1] - 1) // 2)
+            if k + 1 < len(kept):
+                blend = min(blend, (kept[k + 1][0] - b - 1) // 2)
             plants.append(Plant(name, int(numbers[a]), int(numbers[b]), max(int(blend), 0)))
     return tuple(plants)

@@ -17,7 +17,8 @@ undoable and the clip is always the one the edit derives::
 Attributes the viewer reads: ``clip`` (``clip.values`` is the edited clip, ``clip.original``
 the captured one), ``edit``, ``history`` (``can_undo``/``can_redo``, entry labels),
 ``dirty``, ``frame`` (the current row, the viewer's to set), ``report`` (the last
-`Derived`: reports of keys and plants, solve time, notes). A command re-solves only the rows
+`Derived`: reports of keys and plants, solve time, notes), ``values_fk`` (FK of the edited
+clip, every row: what the viewer draws). A command re-solves only the rows
 of the keys and plants it changed (old and new windows); rows nothing acts on any more go
 back to the original values.
 """
@@ -34,7 +35,7 @@ from ikviewer.edit.data import Edit
 from ikviewer.edit.derive import Derived, DeriveParams, derive
 from ikviewer.edit.recovery import Recovery
 from ikviewer.edit.resolve import Resolved, resolve
-from ikviewer.kinematics.fk import forward_kinematics_batch
+from ikviewer.kinematics.fk import FKResult, forward_kinematics_batch
 from ikviewer.model.clip import Clip
 
 _NO_EDIT = Edit()
@@ -64,17 +65,18 @@ class EditSession:
         self.frame = 0
         self.dirty = False
         self.original_fk = forward_kinematics_batch(clip.skeleton, clip.original)
+        self._cache: dict = {}  # problems per structure, kept while the session lives
         if recovery is None and clip.source is not None:
             recovery = Recovery(clip.source.inputs, self.out)
         self.recovery = recovery
         self.recovered: Edit | None = None if recovery is None else recovery.load()
         self.edit = Edit()
         self.report: Derived | None = None
+        self.values_fk = FKResult(*(np.array(part) for part in self.original_fk))
         if not edit.is_empty:
             resolve(edit, clip)
             self.edit = edit
-            self.report = derive(clip, edit, params, original_fk=self.original_fk)
-            clip.values[:] = self.report.values
+            self.rederive_all()
 
     @staticmethod
     def open(path: str | Path, motion_path: str | Path | None = None,
@@ -124,7 +126,7 @@ class EditSession:
         if entry is None:
             return False
         self.edit = self.history.undo(self.edit)
-        self.clip.values[entry.payload["rows"]] = entry.payload["before"]
+        self._restore_rows(entry.payload["rows"], entry.payload["before"])
         self._changed()
         return True
 
@@ -134,7 +136,7 @@ class EditSession:
         if entry is None:
             return False
         self.edit = self.history.redo(self.edit)
-        self.clip.values[entry.payload["rows"]] = entry.payload["after"]
+        self._restore_rows(entry.payload["rows"], entry.payload["after"])
         self._changed()
         return True
 
@@ -147,17 +149,30 @@ class EditSession:
 
     def rederive_all(self) -> Derived:
         """Solve every acted-on row again (e.g. after changing `params`); not undoable."""
-        self.report = derive(self.clip, self.edit, self.params, original_fk=self.original_fk)
+        self.report = derive(self.clip, self.edit, self.params, original_fk=self.original_fk,
+                             cache=self._cache)
         self.clip.values[:] = self.report.values
+        self.values_fk = self.report.fk
         return self.report
 
     def _rederive(self, rows: np.ndarray) -> None:
-        reset = np.array(self.clip.original[rows])
         base = self.clip.values.copy()
-        base[rows] = reset
+        base[rows] = self.clip.original[rows]
+        for mine, original in zip(self.values_fk, self.original_fk, strict=True):
+            mine[rows] = original[rows]
         self.report = derive(self.clip, self.edit, self.params, rows=rows,
-                             original_fk=self.original_fk, base=base, report=True)
+                             original_fk=self.original_fk, base=base, cache=self._cache,
+                             base_fk=self.values_fk)
         self.clip.values[rows] = self.report.values[rows]
+        self.values_fk = self.report.fk
+
+    def _restore_rows(self, rows: np.ndarray, values: np.ndarray) -> None:
+        """Put back stored rows (undo/redo) and their FK."""
+        self.clip.values[rows] = values
+        if rows.size:
+            fresh = forward_kinematics_batch(self.clip.skeleton, values)
+            for mine, part in zip(self.values_fk, fresh, strict=True):
+                mine[rows] = part
 
     # ---- files ------------------------------------------------------------------------------
 

@@ -1,0 +1,164 @@
+"""Tests of `ikviewer edit`: exact JSON, exit status, saved clips, notes, bad input."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from conftest import REPO_ROOT, mocap_file
+
+from ikviewer.cli import main
+from ikviewer.kinematics.fk import forward_kinematics_batch
+from ikviewer.model import Clip
+
+TOP_KEYS = ["frames", "changed_frames", "seconds", "keys", "plants", "out"]
+GOAL_KEYS = ["bone", "kind", "position_error", "orientation_error_deg", "reached"]
+
+
+def _walk_files() -> tuple[Path, Path]:
+    return mocap_file("07-walk.asf"), mocap_file("07_05-walk.amc")
+
+
+def _digest(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def _edits(tmp_path: Path, data: dict) -> Path:
+    path = tmp_path / "edits.json"
+    path.write_text(json.dumps(data))
+    return path
+
+
+def _hand_target(frame: int, offset: tuple[float, float, float]) -> list[float]:
+    asf, amc = _walk_files()
+    clip = Clip.open(asf, amc)
+    fk = forward_kinematics_batch(clip.skeleton, clip.original)
+    tip = fk.end_world[clip.index(frame), clip.skeleton.index("rhand")]
+    return [float(v) for v in tip + np.array(offset)]
+
+
+def test_edit_prints_the_exact_json_and_saves_the_whole_clip(tmp_path: Path, capsys) -> None:
+    """Keys and detected plants: exit 0, the issue's JSON, the AMC holds the derived clip."""
+    asf, amc = _walk_files()
+    before = (_digest(asf), _digest(amc))
+    edits = _edits(tmp_path, {"keys": [{"frame": 200, "before": 30, "after": 30, "goals": [
+        {"bone": "rhand", "position": _hand_target(200, (1.0, 2.0, 0.0))},
+        {"bone": "lfoot", "pin": "pose"}]}]})
+    out = tmp_path / "out.amc"
+    code = main(["edit", str(asf), "--motion", str(amc), "--edits", str(edits),
+                 "--detect-plants", "rfoot", "--out", str(out), "--json"])
+    captured = capsys.readouterr()
+    result = json.loads(captured.out)
+    assert code == 0, captured.err
+    assert list(result) == TOP_KEYS
+    assert result["frames"] == 517 and result["out"] == str(out)
+    assert 0 < result["changed_frames"] < 517
+    assert isinstance(result["seconds"], float) and result["seconds"] > 0
+    key = result["keys"][0]
+    assert key["frame"] == 200 and [list(g) for g in key["goals"]] == [GOAL_KEYS, GOAL_KEYS]
+    assert [g["kind"] for g in key["goals"]] == ["position", "pin"]
+    assert all(g["reached"] for g in key["goals"])
+    assert key["goals"][0]["orientation_error_deg"] is None
+    assert key["goals"][1]["orientation_error_deg"] is not None  # a pose pin holds G too
+    assert result["plants"] and all(list(p) == ["bone", "frames", "max_drift"]
+                                    for p in result["plants"])
+    assert all(p["bone"] == "rfoot" and p["max_drift"] <= 1e-3 for p in result["plants"])
+    assert "foot slide" in captured.err
+    saved = Clip.open(asf, out)
+    original = Clip.open(asf, amc)
+    changed = np.any(saved.original != original.original, axis=1)
+    assert changed.sum() == result["changed_frames"]
+    assert (_digest(asf), _digest(amc)) == before
+    assert out.read_text().splitlines()[:3] == amc.read_text().splitlines()[:3]
+
+
+def test_edit_on_bvh_writes_a_bvh_that_reads_back(tmp_path: Path, capsys) -> None:
+    """A BVH clip saves as BVH with the same frame time; the values read back."""
+    source = mocap_file("131_01.bvh")
+    out = tmp_path / "out.bvh"
+    code = main(["edit", str(source), "--detect-plants", "LeftToe", "--out", str(out),
+                 "--json"])
+    result = json.loads(capsys.readouterr().out)
+    assert code == 0 and result["frames"] == 994
+    saved, original = Clip.open(out), Clip.open(source)
+    assert saved.frame_time_s == original.frame_time_s
+    assert np.any(saved.original != original.original)
+
+
+def test_a_window_past_the_clip_end_is_cut_with_a_note(tmp_path: Path, capsys) -> None:
+    """A key near the last frame with a long window: cut, noted on stderr, still exit 0."""
+    asf, amc = _walk_files()
+    edits = _edits(tmp_path, {"keys": [{"frame": 510, "before": 10, "after": 30, "goals": [
+        {"bone": "rhand", "position": _hand_target(510, (0.0, 1.0, 0.0))}]}]})
+    code = main(["edit", str(asf), "--motion", str(amc), "--edits", str(edits),
+                 "--out", str(tmp_path / "o.amc"), "--json"])
+    captured = capsys.readouterr()
+    assert code == 0
+    assert "key 0: window cut at the clip's last frame 517" in captured.err
+
+
+def test_an_unreached_key_exits_1(tmp_path: Path, capsys) -> None:
+    """A target out of reach: exit 1, reached false, the clip still saved."""
+    asf, amc = _walk_files()
+    edits = _edits(tmp_path, {"keys": [{"frame": 100, "before": 3, "after": 3, "goals": [
+        {"bone": "rhand", "position": [400.0, 400.0, 400.0]}]}]})
+    out = tmp_path / "o.amc"
+    code = main(["edit", str(asf), "--motion", str(amc), "--edits", str(edits),
+                 "--out", str(out), "--json"])
+    result = json.loads(capsys.readouterr().out)
+    assert code == 1 and result["keys"][0]["goals"][0]["reached"] is False
+    assert out.is_file()
+
+
+@pytest.mark.parametrize(("data", "extra", "message"), [
+    ({"keys": [{"frame": 9999, "goals": [{"bone": "rhand", "position": [0, 0, 0]}]}]}, [],
+     "key 0.frame: frame 9999 does not exist"),
+    ({"plants": [{"bone": "lfoot", "frames": [50, 120]}, {"bone": "lfoot",
+                                                           "frames": [100, 140]}]}, [],
+     "plant 1: contradicts plant 0"),
+    ({"plants": [{"bone": "lfoot", "frames": [50]}]}, [], "plant 0.frames"),
+    ({"keys": [{"frame": 10, "goals": [{"bone": "hand", "position": [0, 0, 0]}]}]}, [],
+     "key 0.goals[0].bone: no bone named 'hand'"),
+    ({}, ["--detect-plants", "lfoot,"], "--detect-plants"),
+])
+def test_bad_input_exits_2_naming_the_item(tmp_path: Path, capsys, data: dict,
+                                           extra: list[str], message: str) -> None:
+    """Malformed or contradictory edits: exit 2, the message names key/plant and field."""
+    asf, amc = _walk_files()
+    out = tmp_path / "o.amc"
+    code = main(["edit", str(asf), "--motion", str(amc), "--edits", str(_edits(tmp_path, data)),
+                 *extra, "--out", str(out), "--json"])
+    err = capsys.readouterr().err
+    assert code == 2 and message in err
+    assert not out.exists()
+
+
+def test_usage_errors_exit_2(tmp_path: Path, capsys) -> None:
+    """No edits at all, the input as output, the wrong extension: exit 2 before solving."""
+    asf, amc = _walk_files()
+    common = ["edit", str(asf), "--motion", str(amc)]
+    assert main([*common, "--out", str(tmp_path / "o.amc"), "--json"]) == 2
+    assert "--edits" in capsys.readouterr().err
+    assert main([*common, "--detect-plants", "lfoot", "--out", str(amc), "--json"]) == 2
+    assert "refusing to overwrite" in capsys.readouterr().err
+    assert main([*common, "--detect-plants", "lfoot", "--out", str(tmp_path / "o.bvh"),
+                 "--json"]) == 2
+    assert "saved as .amc" in capsys.readouterr().err
+
+
+def test_sequential_runs_from_the_command_line(tmp_path: Path) -> None:
+    """The installed entry point with --sequential: same plants held, exit 0."""
+    asf, amc = _walk_files()
+    out = tmp_path / "o.amc"
+    done = subprocess.run(
+        [sys.executable, "-m", "ikviewer", "edit", str(asf), "--motion", str(amc),
+         "--detect-plants", "lfoot", "--out", str(out), "--sequential", "--json"],
+        capture_output=True, text=True, cwd=REPO_ROOT, timeout=300)
+    assert done.returncode == 0, done.stderr
+    result = json.loads(done.stdout)
+    assert all(p["max_drift"] <= 1e-3 for p in result["plants"])

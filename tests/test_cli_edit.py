@@ -162,3 +162,24 @@ def test_sequential_runs_from_the_command_line(tmp_path: Path) -> None:
     assert done.returncode == 0, done.stderr
     result = json.loads(done.stdout)
     assert all(p["max_drift"] <= 1e-3 for p in result["plants"])
+
+
+def test_bvh_positions_convention_is_read_and_kept(tmp_path: Path, capsys) -> None:
+    """A Blender-style BVH (positions replace OFFSET) edits and saves in its convention."""
+    source = REPO_ROOT / "tests" / "data" / "blender_style.bvh"
+    clip = Clip.open(source, bvh_positions="replace")
+    fk = forward_kinematics_batch(clip.skeleton, clip.original)
+    head = clip.skeleton.index("Head")
+    target = fk.end_world[1, head] + np.array([0.3, -0.2, 0.1])
+    edits = _edits(tmp_path, {"keys": [{"frame": 2, "before": 1, "after": 0, "goals": [
+        {"bone": "Head", "position": [float(v) for v in target]}]}]})
+    out = tmp_path / "out.bvh"
+    code = main(["edit", str(source), "--edits", str(edits), "--bvh-positions", "replace",
+                 "--out", str(out), "--json"])
+    result = json.loads(capsys.readouterr().out)
+    assert code == 0 and result["changed_frames"] == 1
+    saved = Clip.open(out)  # auto decides from the file: the convention it was written in
+    assert saved.skeleton.metadata["bvh_positions"] == clip.skeleton.metadata["bvh_positions"]
+    after = forward_kinematics_batch(saved.skeleton, saved.original)
+    assert np.allclose(after.end_world[0], fk.end_world[0], atol=1e-9)
+    assert np.linalg.norm(after.end_world[1, head] - target) <= 1e-3

@@ -2,6 +2,7 @@
 
 ``ikviewer edit FILE [--motion IN.amc] [--edits EDITS.json] [--detect-plants BONE[,BONE...]]
 --out OUT.amc|OUT.bvh [--solver NAME] [--epsilon E] [--sequential] --json``
+(and ``--bvh-positions add|replace|auto`` as every command that reads BVH).
 
 At least one of ``--edits`` (keys and plants, see `ikviewer.edit.data`) and
 ``--detect-plants`` (foot plants found in the clip, see `ikviewer.edit.plants`; added to the
@@ -25,6 +26,7 @@ import argparse
 import json
 import sys
 
+from ikviewer.commands._options import add_bvh_positions_option
 from ikviewer.edit.data import Edit, read_edit
 from ikviewer.edit.derive import SMOOTHNESS_BOUND_DEG, Derived, DeriveParams, derive
 from ikviewer.edit.plants import detect_plants
@@ -50,6 +52,7 @@ def add_parser(sub: argparse._SubParsersAction, solver_names: tuple[str, ...],
     edit.add_argument("--sequential", action="store_true",
                       help="solve frame by frame instead of in one batch (for benchmarks)")
     edit.add_argument("--json", action="store_true", required=True, help="print JSON (required)")
+    add_bvh_positions_option(edit)
 
 
 def _bones(text: str) -> list[str]:
@@ -94,7 +97,7 @@ def run(args: argparse.Namespace) -> int:
     bones = _bones(args.detect_plants) if args.detect_plants is not None else []
     inputs = [p for p in (args.file, args.motion, args.edits) if p is not None]
     edit = read_edit(args.edits) if args.edits is not None else Edit()
-    clip = Clip.open(args.file, args.motion)
+    clip = Clip.open(args.file, args.motion, bvh_positions=args.bvh_positions)
     suffix = args.out.lower().rsplit(".", 1)[-1] if "." in args.out else ""
     want = "amc" if clip.skeleton.source_format == "asf" else "bvh"
     if suffix != want:

@@ -88,8 +88,12 @@ class Clip:
                     source)
 
     @staticmethod
-    def open(path: str | Path, motion_path: str | Path | None = None) -> Clip:
+    def open(path: str | Path, motion_path: str | Path | None = None,
+             bvh_positions: str = "auto") -> Clip:
         """Open an ASF with its AMC, or a BVH, as a clip.
+
+        `bvh_positions` ("add", "replace", "auto"): how a BVH's position channels combine
+        with OFFSET (see `ikviewer.formats.bvh_positions`); the saved BVH keeps it.
 
         Raises:
             SkeletonFormatError: unreadable or malformed files.
@@ -112,7 +116,7 @@ class Clip:
             return Clip.from_motion(motion, source)
         from ikviewer.formats import load
 
-        loaded = load(path, motion_path)
+        loaded = load(path, motion_path, bvh_positions=bvh_positions)
         if loaded.motion is None or loaded.motion.n_frames == 0:
             raise PoseError(f"{path} has no motion frames to edit")
         return Clip.from_motion(loaded.motion, ClipSource(path))

@@ -125,6 +125,9 @@ def test_an_unreached_key_exits_1(tmp_path: Path, capsys) -> None:
     ({"keys": [{"frame": 10, "goals": [{"bone": "hand", "position": [0, 0, 0]}]}]}, [],
      "key 0.goals[0].bone: no bone named 'hand'"),
     ({}, ["--detect-plants", "lfoot,"], "--detect-plants"),
+    ({"keys": [{"frame": 10, "root": "fixed", "goals": [{"bone": "root",
+                                                          "position": [0, 0, 0]}]}]}, [],
+     "key 0.goals[0]: nothing can move bone 'root'"),
 ])
 def test_bad_input_exits_2_naming_the_item(tmp_path: Path, capsys, data: dict,
                                            extra: list[str], message: str) -> None:

@@ -22,6 +22,7 @@ the window of a dragged key); other rows are then returned as the original value
 from __future__ import annotations
 
 import dataclasses
+import re
 import time
 from dataclasses import dataclass
 from typing import NamedTuple
@@ -173,8 +174,9 @@ def _key_default_dofs(ik, clip: Clip, key: Key, label: str, cache: dict) -> np.n
     try:
         problem = ik.build_problem(clip.skeleton, goals, posture=_posture(ik, key),
                                    fixed=key.fixed, root=ik.RootMode(key.root))
-    except IKViewerError as exc:
-        raise UsageError(f"{label}: {exc}") from None
+    except IKViewerError as exc:  # the solver says "goal 0: ...": name the key's field
+        message = re.sub(r"^goal (\d+):", lambda m: f"{label}.goals[{m.group(1)}]:", str(exc))
+        raise UsageError(message if message != str(exc) else f"{label}: {exc}") from None
     cache[signature] = np.asarray(problem.moving_dofs, dtype=int)
     return cache[signature]
 

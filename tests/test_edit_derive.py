@@ -230,3 +230,27 @@ def test_an_unreachable_key_is_reported_not_reached() -> None:
     derived = derive(clip, Edit(keys=(key,)), DeriveParams(max_iterations=50))
     assert not derived.keys[0].reached
     assert derived.keys[0].goals[0].position_error > 100
+
+
+def test_a_resting_leg_stays_as_captured_while_the_other_is_planted() -> None:
+    """Rows where only the left foot is planted keep the right leg's values bit for bit."""
+    clip = _walk()
+    plants = detect_plants(clip, ["lfoot", "rfoot"])
+    derived = derive(clip, Edit(plants=plants))
+
+    def rows(bone: str) -> set[int]:
+        out: set[int] = set()
+        for p in plants:
+            if p.bone == bone:  # the plant's frames and its blends
+                out.update(range(clip.index(p.first) - p.blend + 1,
+                                 clip.index(p.last) + p.blend))
+        return out
+
+    only_left = sorted(rows("lfoot") - rows("rfoot"))
+    skeleton = clip.skeleton
+    right_leg = [d for name in ("rfemur", "rtibia", "rfoot")
+                 for d in range(*skeleton.dof_slice(skeleton.index(name)).indices(10**6))]
+    assert len(only_left) > 100
+    assert np.array_equal(derived.values[np.ix_(only_left, right_leg)],
+                          clip.original[np.ix_(only_left, right_leg)])
+    assert not np.array_equal(derived.values[only_left], clip.original[only_left])

@@ -5,9 +5,13 @@
    moving sets, as `build_problem` chooses them, and its plants' legs: the planted bone up
    to, not including, the root), the goals (one per bone and kind), the posture (the first
    active key's that has one), the fixed bones and the root mode.
-3. Rows with the same structure are solved in one `solve_batch` call, with per-row targets
-   (`ikviewer.edit.resolve`), warm-started from the original values. Rows where nothing
-   acts are never touched: bit-equal to the original.
+3. Rows where the same keys act are solved in one `solve_batch` call, with per-row targets
+   (`ikviewer.edit.resolve`), warm-started from the original values: its structure is the
+   union of the rows' structures, and a goal weighs 0 in the rows where it does not act (a
+   plant between its stances). A DOF that no active goal depends on gets no update, so a
+   resting leg stays as captured. On the benchmark's walk, six calls of one exact structure
+   each took 2.5x as long as the two merged calls. Rows where nothing acts are never
+   touched: bit-equal to the original.
 4. Reports come from FK of the result, independent of the solver: each key goal's error at
    its key frame, each plant's largest drift from its point over its frames (before and
    after), the largest change of a DOF's frame-to-frame step against the original's
@@ -44,6 +48,7 @@ from ikviewer.kinematics.fk import FKResult, forward_kinematics_batch
 from ikviewer.model.clip import Clip
 
 SMOOTHNESS_BOUND_DEG = 5.0
+MERGE_PLANTS = True  # False: one call per exact structure (kept to measure the difference)
 
 
 @dataclass(frozen=True)
@@ -107,7 +112,7 @@ class Derived(NamedTuple):
         keys: one report per key, in edit order.
         plants: one report per plant.
         seconds: time spent solving (building problems and solver calls).
-        structures: number of distinct problem structures (batch calls).
+        structures: number of solver structures (batch calls; rows with --sequential).
         notes: messages for the user (windows cut at the clip's ends).
         max_step_change_deg: largest |edited step - original step| of a rotation DOF
             between consecutive frames, degrees.
@@ -182,10 +187,12 @@ def _key_default_dofs(ik, clip: Clip, key: Key, label: str, cache: dict) -> np.n
 
 
 class _Row(NamedTuple):
-    """What acts on one row: per slot, the target source."""
+    """What acts on one row: its exact structure, per slot the target source, and the part
+    of the structure its keys decide (rows sharing it are solved in one batch)."""
 
     signature: tuple
     sources: dict  # _Slot -> (item kind "key"/"plant", item index, goal index or -1)
+    batch_key: tuple
 
 
 def _rows_plan(clip: Clip, resolved: Resolved, key_dofs: list[np.ndarray],
@@ -235,7 +242,8 @@ def _row_for(edit: Edit, items: tuple, key_dofs: list[np.ndarray],
     weights = tuple(_source_weight(edit, sources[s]) for s in slots)
     posture = None if posture_key is None else posture_key.posture
     signature = (tuple(sorted(dofs)), slots, weights, posture, tuple(sorted(fixed)))
-    return _Row(signature, sources)
+    active_keys = tuple(index for kind, index in items if kind == "key")
+    return _Row(signature, sources, (active_keys, posture, tuple(sorted(fixed))))
 
 
 def _source_weight(edit: Edit, source: tuple[str, int, int]) -> float:
@@ -248,6 +256,7 @@ class _Targets:
 
     def __init__(self, clip: Clip, resolved: Resolved, fk: FKResult) -> None:
         skeleton = clip.skeleton
+        self.fk = fk
         self.key: dict[tuple[int, int], tuple] = {}
         for i, (key, act) in enumerate(zip(resolved.edit.keys, resolved.keys, strict=True)):
             for g, goal in enumerate(key.goals):
@@ -258,8 +267,13 @@ class _Targets:
                                              strict=True)):
             self.plant[j] = (act, plant_targets(act, fk, skeleton.index(plant.bone)), None)
 
-    def at(self, source: tuple[str, int, int], row: int) -> tuple:
-        """(position (3,) or None, rotation (3, 3) or None) of a source at `row`."""
+    def at(self, source: tuple[str, int, int] | None, row: int, slot: _Slot,
+           bone: int) -> tuple:
+        """(position (3,) or None, rotation (3, 3) or None) of a source at `row`; for no
+        source (the slot inactive there) the original tip and rotation of `bone`."""
+        if source is None:
+            return (None if slot.kind == "orientation" else self.fk.end_world[row, bone],
+                    None if slot.kind == "position" else self.fk.rotation_bone_to_world[row, bone])
         kind, index, goal = source
         act, position, rotation = self.key[(index, goal)] if kind == "key" else self.plant[index]
         k = row - int(act.rows[0])
@@ -267,14 +281,32 @@ class _Targets:
                 None if rotation is None else rotation[k])
 
 
+def _merge(rows: list[int], plan: dict) -> tuple:
+    """The structure of a batch of rows: the union of their DOFs and slots."""
+    dofs: set[int] = set()
+    slot_weight: dict[_Slot, float] = {}
+    for signature in {plan[r].signature for r in rows}:
+        row_dofs, slots, weights, posture, fixed = signature
+        dofs.update(row_dofs)
+        slot_weight.update(zip(slots, weights, strict=True))
+    slots = tuple(sorted(slot_weight))
+    return (tuple(sorted(dofs)), slots, tuple(slot_weight[s] for s in slots), posture, fixed)
+
+
 def _solve_structure(ik, clip: Clip, signature: tuple, rows: np.ndarray, plan: dict,
                      targets: _Targets, goal_params, sequential: bool,
                      cache: dict) -> np.ndarray:
-    """Solved values (len(rows), n_dofs) of rows sharing one structure."""
+    """Solved values (len(rows), n_dofs) of rows sharing one structure (a slot that does
+    not act in a row has weight 0 there)."""
     dofs, slots, weights, posture, fixed = signature
     per_slot = []
-    for slot in slots:
-        pairs = [targets.at(plan[r].sources[slot], r) for r in rows.tolist()]
+    active = np.ones((rows.size, len(slots)))
+    for j, slot in enumerate(slots):
+        bone = clip.skeleton.index(slot.bone)
+        sources = [plan[r].sources.get(slot) for r in rows.tolist()]
+        active[:, j] = [source is not None for source in sources]
+        pairs = [targets.at(source, r, slot, bone)
+                 for source, r in zip(sources, rows.tolist(), strict=True)]
         position = None if pairs[0][0] is None else np.array([p for p, _ in pairs])
         rotation = None if pairs[0][1] is None else np.array([q for _, q in pairs])
         per_slot.append((position, rotation))
@@ -308,7 +340,9 @@ def _solve_structure(ik, clip: Clip, signature: tuple, rows: np.ndarray, plan: d
             batch_targets.append((p, q))
         else:
             batch_targets.append(p if p is not None else q)
-    result = ik.solve_batch(problem, start, goal_params, targets=batch_targets)
+    weights_f = None if active.all() else active
+    result = ik.solve_batch(problem, start, goal_params, targets=batch_targets,
+                            weights=weights_f)
     return np.asarray(result.values)
 
 
@@ -356,16 +390,20 @@ def derive(clip: Clip, edit: Edit, params: DeriveParams = DeriveParams(),
                 for i, key in enumerate(edit.keys)]
     leg_dofs = [plant_dofs(clip, plant.bone) for plant in edit.plants]
     plan = _rows_plan(clip, resolved, key_dofs, leg_dofs, rows)
+    # Batch: rows whose keys agree share one call (plants there weigh 0 where they rest);
+    # sequential: each row's own exact structure.
     groups: dict[tuple, list[int]] = {}
     for row in sorted(plan):
-        groups.setdefault(plan[row].signature, []).append(row)
+        groups.setdefault(plan[row].signature if params.sequential or not MERGE_PLANTS
+                          else plan[row].batch_key, []).append(row)
     targets = _Targets(clip, resolved, fk)
     values = np.array(clip.original if base is None else base, dtype=float)
     settings = goal_params(params)
     started = time.perf_counter()
     with np.errstate(all="ignore"):
-        for signature, group_rows in groups.items():
+        for group_rows in groups.values():
             group = np.array(group_rows, dtype=int)
+            signature = _merge(group_rows, plan)
             try:
                 values[group] = _solve_structure(ik, clip, signature, group, plan, targets,
                                                  settings, params.sequential, cache)

@@ -216,10 +216,13 @@ class _Engine:
 
     def evaluate(self, x_sub: np.ndarray, position_target: np.ndarray,
                  rotation_target: np.ndarray, weights: np.ndarray,
-                 derive: bool = True) -> _Eval:
+                 derive: bool = True, frames: Frames | None = None) -> _Eval:
         """FK at (L, n_sub) values and the goals' residuals there. With an anchor (and
-        `derive`), the root's DOFs in `x_sub` are first re-derived in place."""
-        if self.anchor is not None and derive:
+        `derive`), the root's DOFs in `x_sub` are first re-derived in place. `frames`: FK
+        of `x_sub` already computed (then nothing is re-derived)."""
+        if frames is not None:
+            pass
+        elif self.anchor is not None and derive:
             frames = self._derive_root(x_sub, position_target, rotation_target)
         else:
             frames = self.model.frames(x_sub)
@@ -499,7 +502,7 @@ def _check_values(values: np.ndarray, n_dofs: int) -> np.ndarray:
     return out
 
 
-def _resolve_targets(engine: _Engine, start: _Eval, count: int, targets: Sequence | None,
+def _resolve_targets(engine: _Engine, start: Frames, count: int, targets: Sequence | None,
                      weights: np.ndarray | None) -> _Targets:
     """Per-frame targets: the goals' own, the overrides, the pins' from the start frames."""
     problem = engine.problem
@@ -515,7 +518,7 @@ def _resolve_targets(engine: _Engine, start: _Eval, count: int, targets: Sequenc
         if isinstance(override, tuple):
             override = override[0]
         if isinstance(goal, PinGoal):
-            position[:, slot] = start.frames.tip[:, engine.position_bones[slot]]
+            position[:, slot] = start.tip[:, engine.position_bones[slot]]
         elif override is not None:
             position[:, slot] = _per_frame(override, (3,), count, f"targets[{i}]")
         else:
@@ -526,7 +529,7 @@ def _resolve_targets(engine: _Engine, start: _Eval, count: int, targets: Sequenc
         if isinstance(override, tuple):
             override = override[1]
         if isinstance(goal, PinGoal) and goal.mode is PinMode.POSE:
-            rotation[:, slot] = start.frames.rotation[:, engine.rotation_bones[slot]]
+            rotation[:, slot] = start.rotation[:, engine.rotation_bones[slot]]
         elif override is not None:
             rotation[:, slot] = _per_frame(override, (3, 3), count, f"targets[{i}]")
         else:
@@ -560,10 +563,11 @@ class _Run:
     """A live state over frames and the outcome arrays it fills in."""
 
     def __init__(self, engine: _Engine, x_sub: np.ndarray, targets: _Targets,
-                 reference: np.ndarray) -> None:
+                 reference: np.ndarray, frames: Frames | None = None) -> None:
         self.engine = engine
         count = x_sub.shape[0]
-        ev = engine.evaluate(x_sub.copy(), targets.position, targets.rotation, targets.weights)
+        ev = engine.evaluate(x_sub.copy(), targets.position, targets.rotation, targets.weights,
+                             frames=frames)
         # (with an anchor the evaluation re-derived the root, equal to rounding: keep the
         # values exactly as given until a step is taken)
         ev = ev._replace(x_sub=x_sub.copy())
@@ -578,6 +582,9 @@ class _Run:
         self.total = ev.total.copy()
         self.reached = ev.reached.copy()
         self.iterations = np.zeros(count, dtype=int)
+        self.distance = np.zeros((count, engine.position_goals.size))
+        self.tips = np.zeros((count, engine.position_goals.size, 3))  # the goals' tips
+        self.angle = np.zeros((count, engine.rotation_goals.size))
         self.state = np.empty(count, dtype=object)  # (np.full mangles str enums)
         self.state[:] = IKState.MOVING
         self.errors: list[np.ndarray] = []
@@ -591,11 +598,18 @@ class _Run:
         if not mask.any():
             return
         where = live.frame_index[mask]
-        self.x_sub[where] = live.ev.x_sub[mask]
-        self.total[where] = live.ev.total[mask]
-        self.reached[where] = live.ev.reached[mask]
-        self.iterations[where] = live.iterations[mask]
+        self._store(where, live.ev, live.iterations, mask)
         live.keep(~mask)
+
+    def _store(self, where: np.ndarray, ev: _Eval, iterations: np.ndarray,
+               mask: np.ndarray | slice) -> None:
+        self.x_sub[where] = ev.x_sub[mask]
+        self.total[where] = ev.total[mask]
+        self.reached[where] = ev.reached[mask]
+        self.iterations[where] = iterations[mask]
+        self.distance[where] = np.sqrt(np.add.reduce(ev.position_error[mask] ** 2, axis=-1))
+        self.tips[where] = ev.frames.tip[mask][:, self.engine.position_bones]
+        self.angle[where] = np.sqrt(np.add.reduce(ev.rotation_error[mask] ** 2, axis=-1))
 
     def run(self, n_iterations: int) -> None:
         """Up to `n_iterations` more iterations of every live frame."""
@@ -620,11 +634,7 @@ class _Run:
     def flush(self) -> None:
         """Copy the live frames' current values into the outcome arrays (they stay live)."""
         live = self.live
-        where = live.frame_index
-        self.x_sub[where] = live.ev.x_sub
-        self.total[where] = live.ev.total
-        self.reached[where] = live.ev.reached
-        self.iterations[where] = live.iterations
+        self._store(live.frame_index, live.ev, live.iterations, slice(None))
 
 
 def _reference(engine: _Engine, x_sub: np.ndarray) -> np.ndarray:
@@ -654,18 +664,20 @@ def _restart(engine: _Engine, run: _Run, targets: _Targets, rows: np.ndarray) ->
     run.total[where] = fresh.total[better]
     run.reached[where] = fresh.reached[better]
     run.state[where] = fresh.state[better]
+    run.distance[where] = fresh.distance[better]
+    run.tips[where] = fresh.tips[better]
+    run.angle[where] = fresh.angle[better]
     run.iterations[where] += fresh.iterations[better]
     run.iterations[rows[~better]] += 0
 
 
-def _reports(engine: _Engine, x_sub: np.ndarray, targets: _Targets) -> tuple[np.ndarray, ...]:
+def _reports(engine: _Engine, run: _Run) -> tuple[np.ndarray, ...]:
     """(F, m) position errors and (F, m) angle errors (deg), nan where a goal has none."""
-    ev = engine.evaluate(x_sub.copy(), targets.position, targets.rotation, targets.weights)
-    count, m = x_sub.shape[0], len(engine.problem.goals)
+    count, m = run.x_sub.shape[0], len(engine.problem.goals)
     position = np.full((count, m), np.nan)
     angle = np.full((count, m), np.nan)
-    position[:, engine.position_goals] = np.linalg.norm(ev.position_error, axis=-1)
-    angle[:, engine.rotation_goals] = np.degrees(np.linalg.norm(ev.rotation_error, axis=-1))
+    position[:, engine.position_goals] = run.distance
+    angle[:, engine.rotation_goals] = np.degrees(run.angle)
     return position, angle
 
 
@@ -710,26 +722,19 @@ def solve_batch(problem: Problem, values: np.ndarray, params: GoalParams | None 
     engine = _Engine(problem, params)
     full = _check_values(values, problem.skeleton.n_dofs)
     x_sub = engine.model.sub_values(full)
-    start = engine.evaluate(x_sub, *_placeholder(engine, x_sub.shape[0]), derive=False)
+    start = engine.model.frames(x_sub)
     resolved = _resolve_targets(engine, start, x_sub.shape[0], targets, weights)
-    run = _Run(engine, x_sub, resolved, _reference(engine, x_sub))
+    run = _Run(engine, x_sub, resolved, _reference(engine, x_sub), frames=start)
     run.run(params.max_iterations)
     stalled = np.nonzero(run.state == IKState.UNREACHABLE)[0]
     if params.restart_on_stall and stalled.size:
         _restart(engine, run, resolved, stalled)
-    position, angle = _reports(engine, run.x_sub, resolved)
+    position, angle = _reports(engine, run)
     return BatchResult(
         values=_full_values(engine, full, run.x_sub), reached=run.reached.copy(),
         states=np.array([s.value for s in run.state]), iterations=run.iterations.copy(),
         position_error=position, orientation_error_deg=angle,
         seconds=time.perf_counter() - began)
-
-
-def _placeholder(engine: _Engine, count: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Targets for evaluating the start frames before the real targets are known."""
-    return (np.zeros((count, engine.position_goals.size, 3)),
-            np.broadcast_to(np.eye(3), (count, engine.rotation_goals.size, 3, 3)),
-            np.ones((count, len(engine.problem.goals))))
 
 
 def solve(problem: Problem, values: np.ndarray, params: GoalParams | None = None
@@ -845,9 +850,10 @@ class Stepper:
         if not warm:
             full = _check_values(values, self.problem.skeleton.n_dofs)
             x_sub = engine.model.sub_values(full)
-            start = engine.evaluate(x_sub, *_placeholder(engine, 1), derive=False)
+            start = engine.model.frames(x_sub)
             self._resolved = _resolve_targets(engine, start, 1, self._targets, None)
-            self._run = _Run(engine, x_sub, self._resolved, _reference(engine, x_sub))
+            self._run = _Run(engine, x_sub, self._resolved, _reference(engine, x_sub),
+                             frames=start)
             self._full = full
             self._idle = None
         run = self._run
@@ -870,10 +876,16 @@ class Stepper:
         self._idle = None
         return result
 
+    def tip_world(self, goal_index: int) -> np.ndarray:
+        """(3,) where the last result put goal `goal_index`'s tip (it must have a position)."""
+        assert self._run is not None
+        slot = int(np.nonzero(self._engine.position_goals == goal_index)[0][0])
+        return self._run.tips[0, slot].copy()
+
     def _result(self, errors: np.ndarray, iterations: int, seconds: float) -> SolveResult:
         run, resolved, engine = self._run, self._resolved, self._engine
         assert run is not None and resolved is not None
-        position, angle = _reports(engine, run.x_sub, resolved)
+        position, angle = _reports(engine, run)
         return SolveResult(
             values=_full_values(engine, self._full, run.x_sub)[0], state=run.state[0],
             iterations=iterations, seconds=seconds, errors=errors,
@@ -907,8 +919,8 @@ def goal_system(problem: Problem, values: np.ndarray, start: np.ndarray | None =
     full = _check_values(values, problem.skeleton.n_dofs)
     origin = full if start is None else _check_values(start, problem.skeleton.n_dofs)
     x_start = engine.model.sub_values(origin)
-    first = engine.evaluate(x_start, *_placeholder(engine, x_start.shape[0]), derive=False)
-    targets = _resolve_targets(engine, first, x_start.shape[0], None, None)
+    targets = _resolve_targets(engine, engine.model.frames(x_start), x_start.shape[0], None,
+                               None)
     x_sub = engine.model.sub_values(full)
     ev = engine.evaluate(x_sub, targets.position, targets.rotation, targets.weights)
     live = _Live(np.arange(x_sub.shape[0]), ev, targets.position, targets.rotation,

@@ -153,7 +153,7 @@ class ReducedModel:
         terms = (u[..., 0, :, None] * u[..., 1, None, :]).reshape(count, -1, 1, 9)
         local = np.matmul(terms, self._coefficients)  # (F, n, 1, 3)
         parent = frames.rotation[:, self.dof_parent]  # (F, n, 3, 3)
-        return np.matmul(parent, np.swapaxes(local, -1, -2))[..., 0]
+        return np.einsum("fnij,fnj->fni", parent, local[:, :, 0])
 
 
 def _sub_skeleton(skeleton: Skeleton, bones: np.ndarray) -> Skeleton:

@@ -85,6 +85,8 @@ class IKSolver:
         rest = forward_kinematics(chain.skeleton, np.zeros(self._n_values))
         self._target = rest.end_world[chain.end].copy()
         self._stepper: Stepper | None = None
+        self._last_values: np.ndarray | None = None  # the values the last call returned
+        self._last_inner = self._last_outer = None
         self.params = params if params is not None else SolverParams()
 
     @property
@@ -101,11 +103,15 @@ class IKSolver:
         self._params = params
         problem = chain_problem(self.chain, self._target, params.use_limits)
         self._stepper = Stepper(problem, params.goal_params())
+        self._last_values = None
+        self._last_inner = self._last_outer = None
 
     def reset(self) -> None:
         """Forget the warm state."""
         assert self._stepper is not None
         self._stepper.reset()
+        self._last_values = None
+        self._last_inner = self._last_outer = None
 
     def solve(self, values: np.ndarray, target_world: np.ndarray) -> IKResult:
         """Iterate until converged, stalled, or ``params.max_iterations`` (one restart from
@@ -130,6 +136,12 @@ class IKSolver:
     def _call(self, values: np.ndarray, target_world: np.ndarray, n_iterations: int,
               restart: bool) -> IKResult:
         began = time.perf_counter()
+        stepper = self._stepper
+        assert stepper is not None
+        last = self._last_values
+        if last is not None and (values is last or np.array_equal(values, last)) and (
+                target_world is self._target or np.array_equal(target_world, self._target)):
+            return self._finish(stepper, values, n_iterations, restart, began)  # warm: checked
         values = np.asarray(values, dtype=float)
         if values.shape != (self._n_values,):
             raise PoseError(f"the pose has {values.size} values, the skeleton has "
@@ -141,17 +153,24 @@ class IKSolver:
             raise PoseError(f"the target needs 3 coordinates, got {target.size}")
         if not np.isfinite(target).all():
             raise PoseError(f"the target {target.tolist()} contains NaN or infinite values")
-        stepper = self._stepper
-        assert stepper is not None
         if not np.array_equal(target, self._target):
             self._target = target.copy()
             stepper.retarget(0, target_world=target)
+        return self._finish(stepper, values, n_iterations, restart, began)
+
+    def _finish(self, stepper: Stepper, values: np.ndarray, n_iterations: int, restart: bool,
+                began: float) -> IKResult:
         result = stepper.iterate(values, n_iterations, restart=restart)
-        tip = forward_kinematics(self.chain.skeleton, result.values).end_world[self.chain.end]
-        error = result.goals[0].position_error
-        return IKResult(values=result.values, distances=result.errors, iterations=result.iterations,
-                        distance=float(error), end_world=tip, state=result.state,
-                        seconds=time.perf_counter() - began)
+        if result is self._last_inner and self._last_outer is not None:
+            return self._last_outer  # nothing changed (converged or stalled): same answer
+        self._last_values = result.values
+        outer = IKResult(values=result.values, distances=result.errors,
+                         iterations=result.iterations,
+                         distance=float(result.goals[0].position_error),
+                         end_world=stepper.tip_world(0), state=result.state,
+                         seconds=time.perf_counter() - began)
+        self._last_inner, self._last_outer = result, outer
+        return outer
 
 
 __all__ = ["IKResult", "IKSolver", "chain_problem"]

@@ -395,3 +395,102 @@ def test_a_file_opens_showing_its_own_pose(files: tuple[str, ...], motion: str |
     else:
         saved = read_amc(out, skeleton).frames[0]
     np.testing.assert_allclose(saved, loaded_values, atol=1e-5)
+
+
+# ---- goals (the context menu) --------------------------------------------------------------
+def test_goals_pins_hold_while_a_second_handle_moves() -> None:
+    """Pin both feet (pose), reach with the left hand and move its ball: the hand gets there
+    and, in every frame, both feet stay within epsilon of where they were pinned (checked
+    with a fresh FK); the first goal is still the chain's ball."""
+    state = make_state()
+    skeleton = state.session.document.skeleton
+    assert actions.add_goal(state, "pin pose", "lfoot")
+    assert actions.add_goal(state, "pin pose", "rfoot")
+    assert actions.add_goal(state, "reach", "lhand")
+    goals = state.session.goals
+    assert [g.kind.value for g in goals] == ["reach", "pin pose", "pin pose", "reach"]
+    assert goals[0].bone == "rhand"
+    pins = {g.bone: g.target_world.copy() for g in goals if g.kind.is_pin}
+    hand = len(goals) - 1
+    target = goals[hand].target_world + np.array([-3.0, 2.0, 4.0])  # in reach
+    handles = actions.handles(state)
+    assert [h.kind.value for h in handles] == ["ball", "pin", "pin", "ball"]
+    assert not handles[1].draggable and handles[3].draggable
+    for step in range(1, 11):
+        actions.move_handle(state, hand, goals[hand].target_world + (target - goals[
+            hand].target_world) * step / 10)
+        actions.run_ik_frame(state)
+        fk = forward_kinematics(skeleton, state.session.document.values)
+        for bone, point in pins.items():
+            assert np.linalg.norm(fk.end_world[skeleton.index(bone)] - point) <= 1e-3 * 1.01
+    run_frames(state, 60)
+    fk = forward_kinematics(skeleton, state.session.document.values)
+    assert np.linalg.norm(fk.end_world[skeleton.index("lhand")] - target) <= 1e-3
+    for bone, point in pins.items():
+        assert np.linalg.norm(fk.end_world[skeleton.index(bone)] - point) <= 1e-3
+    reports = actions.goal_reports(state)
+    assert [r.kind for r in reports] == ["position", "pin", "pin", "position"]
+    assert reports[3].reached and reports[3].position_error <= 1e-3
+
+
+def test_fix_orient_unpin_and_delete_goals() -> None:
+    """Fix keeps a bone's DOFs still; an orientation goal turns the bone to its rotation;
+    unpin and delete remove goals; deleting the last target goal returns to the chain."""
+    from ikviewer.kinematics.rotations import axis_rotation
+
+    state = make_state()
+    skeleton = state.session.document.skeleton
+    assert actions.set_fixed(state, "rhumerus", True)
+    assert "rhumerus" in state.session.fixed and state.session.goals_mode
+    actions.move_handle(state, 0, state.session.document.target_world + np.array([0, 2.0, 1]))
+    before = state.session.document.values[skeleton.dof_slice(skeleton.index("rhumerus"))]
+    run_frames(state, 30)
+    after = state.session.document.values[skeleton.dof_slice(skeleton.index("rhumerus"))]
+    np.testing.assert_array_equal(before, after)
+    assert actions.add_goal(state, "orient", "lhand")
+    index = len(state.session.goals) - 1
+    turned = axis_rotation(2, 0.4) @ state.session.goals[index].rotation_world
+    assert actions.set_goal_rotation(state, index, turned)
+    run_frames(state, 80)
+    fk = forward_kinematics(skeleton, state.session.document.values)
+    rotation = fk.rotation_bone_to_world[skeleton.index("lhand")]
+    angle = np.degrees(np.arccos(np.clip((np.trace(rotation.T @ turned) - 1) / 2, -1, 1)))
+    assert angle <= 0.2
+    assert actions.add_goal(state, "pin position", "lfoot")
+    assert any(g.bone == "lfoot" for g in state.session.goals)
+    assert actions.unpin(state, "lfoot")
+    assert not any(g.bone == "lfoot" for g in state.session.goals)
+    assert actions.delete_goal(state, index)
+    assert actions.delete_goal(state, 0)
+    assert not state.session.goals_mode  # nothing left to reach: the simple chain again
+    assert len(actions.handles(state)) == 1
+
+
+def test_goals_file_starts_the_session_with_its_first_problem(tmp_path: Path) -> None:
+    """`view --goals` takes the first problem of a list: its position goal is reached, its
+    pin holds (fresh FK), its posture weight and fixed bones are used."""
+    import json
+
+    from ikviewer.formats.goals_json import read_goals_file
+
+    state = make_state()
+    skeleton = state.session.document.skeleton
+    lhand = state.session.fk.end_world[skeleton.index("lhand")]
+    lfoot = state.session.fk.end_world[skeleton.index("lfoot")].copy()
+    target = (lhand + np.array([-3.0, 2.0, 4.0])).tolist()
+    path = tmp_path / "goals.json"
+    path.write_text(json.dumps([
+        {"goals": [{"bone": "lhand", "position": target}, {"bone": "lfoot", "pin": "pose"}],
+         "posture": {"weight": 0.05}, "fixed": ["head"]},
+        {"goals": [{"bone": "rhand", "position": [0, 0, 0]}]},
+    ]))
+    specs, is_list = read_goals_file(path)
+    assert is_list and actions.apply_goal_spec(state, specs[0])
+    assert [(g.bone, g.kind.value) for g in state.session.goals] == [
+        ("lhand", "reach"), ("lfoot", "pin pose")]
+    assert state.session.posture_weight == 0.05 and state.session.fixed == {"head"}
+    run_frames(state, 80)
+    fk = forward_kinematics(skeleton, state.session.document.values)
+    assert np.linalg.norm(fk.end_world[skeleton.index("lhand")] - target) <= 1e-3
+    assert np.linalg.norm(fk.end_world[skeleton.index("lfoot")] - lfoot) <= 1e-3
+    np.testing.assert_allclose(state.session.document.target_world, target)

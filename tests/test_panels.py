@@ -25,7 +25,8 @@ imgui = pytest.importorskip("imgui_bundle").imgui
 implot = pytest.importorskip("imgui_bundle").implot
 
 RECORDED = ("button", "small_button", "slider_float", "slider_int", "checkbox", "begin_combo",
-            "selectable", "input_text", "input_text_with_hint", "drag_float3")
+            "selectable", "input_text", "input_text_with_hint", "drag_float3",
+            "menu_item_simple")
 
 
 class HeadlessUi:
@@ -606,3 +607,28 @@ def test_save_clip_writes_every_frame_with_the_edits(ui: HeadlessUi, tmp_path: P
     np.testing.assert_allclose(saved.frames[2], edited, atol=1e-5)
     np.testing.assert_allclose(np.delete(saved.frames, 2, axis=0), np.delete(original, 2, axis=0),
                                atol=1e-5)
+
+
+def test_right_click_a_bone_opens_the_goal_menu(ui: HeadlessUi) -> None:
+    """A right-click (no drag) on the left forearm opens its menu; "Pin pose" there adds a
+    pin on that bone (goals mode: the chain's ball first); the Goals section lists both with
+    a delete button, and its "x" deletes."""
+    from ikviewer.viewer import input as viewer_input
+    from ikviewer.viewer.picking import Hit, HitKind
+
+    state = make_state()
+    lradius = state.session.document.skeleton.index("lradius")
+    fk = state.session.fk
+    middle = (fk.start_world[lradius] + fk.end_world[lradius]) / 2.0
+    x, y = state.view.camera.project(middle[None], state.view.viewport_px).screen_px[0]
+    viewer_input.on_cursor_pos(state, float(x), float(y))
+    viewer_input.on_mouse_button(state, viewer_input.MOUSE_RIGHT, True, 0, False)
+    viewer_input.on_mouse_button(state, viewer_input.MOUSE_RIGHT, False, 0, False)
+    assert state.ui.context == Hit(HitKind.BONE, lradius)
+    ui.click(state, "Pin pose")
+    assert [(g.bone, g.kind.value) for g in state.session.goals] == [
+        ("rhand", "reach"), ("lradius", "pin pose")]
+    ui.frame(state, 2)
+    assert "x" in ui.rects and "Posture" in ui.rects
+    ui.click(state, "x")  # the last drawn "x": the pin's
+    assert [g.bone for g in state.session.goals] == []  # a pin alone: back to the chain

@@ -42,6 +42,13 @@ def run(args: argparse.Namespace) -> int:
         target=args.target, bvh_positions=args.bvh_positions,
     )
     params = solver_params_from_args(args)
+    goal_spec = None
+    if getattr(args, "goals", None):
+        from ikviewer.formats.goals_json import read_goals_file
+
+        specs, _ = read_goals_file(args.goals)
+        goal_spec = specs[0]
+        goal_spec.build(document.skeleton)  # a bad bone fails here, before any window
 
     from ikviewer.viewer.trace import TraceWriter
 
@@ -50,7 +57,8 @@ def run(args: argparse.Namespace) -> int:
         from ikviewer.viewer.app import run_viewer
 
         run_viewer(document, params, size_px=tuple(args.size), vsync=not args.no_vsync,
-                   frames=args.frames, trace=trace, play=getattr(args, "play", False))
+                   frames=args.frames, trace=trace, play=getattr(args, "play", False),
+                   goal_spec=goal_spec)
     finally:
         if trace is not None:
             trace.close()

@@ -11,11 +11,18 @@ import numpy as np
 
 from ikviewer.edit.clock import PlaybackClock
 from ikviewer.errors import IKViewerError
-from ikviewer.ik import IKSolver, IKState, SolverName, SolverParams
+from ikviewer.ik import IKSolver, IKState, SolverName, SolverParams, Stepper
 from ikviewer.model import Motion
 from ikviewer.resources import resource_dir
 from ikviewer.viewer.document import Document
-from ikviewer.viewer.handles import Handle
+from ikviewer.viewer.goals import (
+    ViewerGoal,
+    ViewerGoalKind,
+    build_goal_problem,
+    goal_at,
+    goal_params,
+)
+from ikviewer.viewer.handles import Handle, HandleKind
 from ikviewer.viewer.layout import panel_layout
 from ikviewer.viewer.session import EditSession
 from ikviewer.viewer.state import AppState
@@ -24,6 +31,9 @@ from ikviewer.viewer.view import ViewState
 if TYPE_CHECKING:
     from ikviewer.viewer.camera import OrbitCamera
     from ikviewer.viewer.scene import DisplayOptions
+
+
+MAX_CONVERGENCE_POINTS = 5000
 
 
 # ---- building ----------------------------------------------------------------------------
@@ -65,7 +75,10 @@ def _refresh_fk(state: AppState) -> None:
 
 
 def _unsettle(state: AppState, reset_history: bool = True) -> None:
-    """Something changed (target, pose, chain, settings): the IK must look again."""
+    """Something changed (target, pose, chain, settings): the IK must look again. A solve
+    that starts after the last one settled starts a new convergence curve."""
+    if state.session.status.settled:
+        state.session.convergence.clear()
     state.session.status.settled = False
     if state.session.status.state != "paused":
         state.session.status.state = "moving"
@@ -176,8 +189,26 @@ def set_target(state: AppState, target_world: np.ndarray) -> None:
 
 def move_handle(state: AppState, handle: int, centre_world: np.ndarray) -> None:
     """Move handle number `handle` (in `handles(state)`) to `centre_world` (world, file units)."""
-    if handle == 0:
-        set_target(state, centre_world)
+    session = state.session
+    if not session.goals_mode:
+        if handle == 0:
+            set_target(state, centre_world)
+        return
+    point = np.asarray(centre_world, dtype=float).reshape(3)
+    if not 0 <= handle < len(session.goals) or not np.all(np.isfinite(point)):
+        return
+    goal = session.goals[handle]
+    if goal.kind not in (ViewerGoalKind.REACH, ViewerGoalKind.POSE) or np.array_equal(
+            point, goal.target_world):
+        return
+    goals = list(session.goals)
+    goals[handle] = goal.moved(point)
+    session.goals = tuple(goals)
+    if session.stepper is not None:
+        session.stepper.retarget(handle, target_world=point)
+    if handle == _first_reach(session.goals):
+        session.document.target_world = point.copy()
+    _unsettle(state, reset_history=False)
 
 
 def reset_pose(state: AppState) -> None:
@@ -257,6 +288,8 @@ def goal_reports(state: AppState) -> list[GoalReport]:
     """The session's goals: the chain's position goal on the end bone, and for a chain
     through a common ancestor the pin holding the start bone."""
     session = state.session
+    if session.goals_mode:
+        return _goal_mode_reports(state)
     chain = session.document.chain
     bones = session.document.skeleton.bones
     target = tuple(float(v) for v in session.document.target_world)
@@ -269,6 +302,30 @@ def goal_reports(state: AppState) -> list[GoalReport]:
     return reports
 
 
+def _goal_mode_reports(state: AppState) -> list[GoalReport]:
+    session = state.session
+    reports = session.goal_reports
+    fk = session.fk
+    skeleton = session.document.skeleton
+    out = []
+    for i, goal in enumerate(session.goals):
+        core = reports[i] if i < len(reports) else None
+        if goal.target_world is not None:
+            target = tuple(float(v) for v in goal.target_world)
+            error = float(np.linalg.norm(fk.end_world[skeleton.index(goal.bone)]
+                                         - goal.target_world))
+        else:
+            target, error = None, None
+        angle = None
+        if goal.rotation_world is not None:
+            angle = (core.orientation_error_deg if core is not None
+                     and core.orientation_error_deg is not None else 0.0)
+        reached = core.reached if core is not None else bool(
+            error is None or error <= float(session.params.epsilon))
+        out.append(GoalReport(goal.bone, goal.kind.trace_kind, target, error, angle, reached))
+    return out
+
+
 def undo_depth(state: AppState) -> int:
     """How many steps Ctrl+Z can undo."""
     return 0
@@ -279,8 +336,27 @@ def handles(state: AppState) -> list[Handle]:
     from ikviewer.viewer.scene import target_handle
 
     session = state.session
-    return [target_handle(session.document.loaded.skeleton, session.document.target_world,
-                          session.target_state, state.view.display, goal=0)]
+    skeleton = session.document.loaded.skeleton
+    if not session.goals_mode:
+        return [target_handle(skeleton, session.document.target_world, session.target_state,
+                              state.view.display, goal=0)]
+    radius = target_handle(skeleton, np.zeros(3), "moving", state.view.display).radius
+    reports = session.goal_reports
+    out = []
+    for i, goal in enumerate(session.goals):
+        reached = i < len(reports) and reports[i].reached
+        colour = "paused" if session.paused else ("converged" if reached else (
+            "unreachable" if session.status.state == "unreachable" else "moving"))
+        if goal.kind is ViewerGoalKind.ORIENT:
+            tip = session.fk.end_world[skeleton.index(goal.bone)]
+            out.append(Handle(HandleKind.GIZMO, np.array(tip, dtype=float), radius * 0.8, colour,
+                              i, draggable=False))
+        elif goal.kind.is_pin:
+            out.append(Handle(HandleKind.PIN, goal.target_world, radius * 0.7, colour, i,
+                              draggable=False))
+        else:
+            out.append(Handle(HandleKind.BALL, goal.target_world, radius, colour, i))
+    return out
 
 
 def update_scene(state: AppState) -> None:
@@ -317,8 +393,11 @@ def run_ik_frame(state: AppState) -> None:
     if status.settled:
         return
     session = state.session
-    if status.distance <= float(session.params.epsilon):
+    if not session.goals_mode and status.distance <= float(session.params.epsilon):
         status.state, status.settled = "converged", True
+        return
+    if session.goals_mode:
+        _run_goals_frame(state)
         return
     started = time.perf_counter()
     result = session.solver.iterate(
@@ -327,11 +406,174 @@ def run_ik_frame(state: AppState) -> None:
     status.frame_ms = (time.perf_counter() - started) * 1000.0
     state.session.document.values = result.values
     state.session.document.store()
+    if result.iterations and len(session.convergence) < MAX_CONVERGENCE_POINTS:
+        session.convergence.extend(float(d) for d in result.distances)
     status.frame_iterations = int(result.iterations)
     status.iterations_total += int(result.iterations)
     status.state = IKState(result.state).value
     status.settled = result.state is not IKState.MOVING
     _refresh_fk(state)
+
+
+def _run_goals_frame(state: AppState) -> None:
+    session, status = state.session, state.session.status
+    if session.stepper is None:
+        return
+    started = time.perf_counter()
+    result = session.stepper.iterate(session.document.values, session.iterations_per_frame)
+    status.frame_ms = (time.perf_counter() - started) * 1000.0
+    session.document.values = np.array(result.values, dtype=float)
+    session.document.store()
+    session.goal_reports = result.goals
+    status.frame_iterations = int(result.iterations)
+    status.iterations_total += int(result.iterations)
+    status.state = IKState(result.state).value
+    status.settled = result.state is not IKState.MOVING
+    _refresh_fk(state)
+    first = _first_reach(session.goals)
+    if first is not None and result.goals[first].position_error is not None:
+        status.distance = float(result.goals[first].position_error)
+    if result.iterations and len(session.convergence) < MAX_CONVERGENCE_POINTS:
+        session.convergence.extend(float(e) for e in result.errors)
+
+
+def _first_reach(goals: tuple[ViewerGoal, ...]) -> int | None:
+    return next((i for i, g in enumerate(goals) if g.kind is ViewerGoalKind.REACH), None)
+
+
+# ---- goals (the context menu) ------------------------------------------------------------
+def _chain_goals(state: AppState) -> tuple[ViewerGoal, ...]:
+    """The simple mode's chain as goals: reach with the end bone, pin the start bone's pose
+    for a chain through a common ancestor."""
+    document = state.session.document
+    chain = document.chain
+    bones = document.skeleton.bones
+    goals = [ViewerGoal(ViewerGoalKind.REACH, bones[chain.end].name,
+                        document.target_world.copy())]
+    if chain.through_ancestor:
+        goals.append(goal_at(ViewerGoalKind.PIN_POSE, document.skeleton, state.session.fk,
+                             bones[chain.start].name))
+    return tuple(goals)
+
+
+def _set_goals(state: AppState, goals: tuple[ViewerGoal, ...],
+               fixed: frozenset[str] | None = None) -> bool:
+    """Use `goals` (and `fixed`); False with the error shown when the core refuses them."""
+    session = state.session
+    fixed = session.fixed if fixed is None else fixed
+    if not goals:
+        session.goals, session.fixed, session.stepper, session.goal_reports = (), fixed, None, ()
+        _rebuild_solver(state)
+        return True
+    use_limits = bool(session.params.use_limits) and _has_limits(session.document.skeleton)
+    try:
+        problem = build_goal_problem(session.document.skeleton, goals, fixed,
+                                     session.posture_weight, use_limits)
+        stepper = Stepper(problem, goal_params(session.params, use_limits))
+    except IKViewerError as error:
+        state.ui.error_message = str(error)
+        return False
+    session.goals, session.fixed, session.stepper = goals, fixed, stepper
+    session.goal_reports = ()
+    state.ui.error_message = ""
+    first = _first_reach(goals)
+    if first is not None:
+        session.document.target_world = goals[first].target_world.copy()
+    _unsettle(state)
+    return True
+
+
+def _has_limits(skeleton: object) -> bool:
+    return skeleton.cached("viewer.has_limits",  # type: ignore[attr-defined]
+                           lambda: bool(np.isfinite(skeleton.limits()).any()))
+
+
+def add_goal(state: AppState, kind: ViewerGoalKind | str, bone: str) -> bool:
+    """Context menu: reach with / orient / pin `bone` (a pin replaces a goal on that bone)."""
+    kind = ViewerGoalKind(kind)
+    session = state.session
+    goals = session.goals or _chain_goals(state)
+    new = goal_at(kind, session.document.skeleton, session.fk, bone)
+    same_bone = [i for i, g in enumerate(goals) if g.bone == bone]
+    if kind.is_pin or any(goals[i].kind is kind for i in same_bone):
+        goals = tuple(g for g in goals if g.bone != bone or (not kind.is_pin and g.kind != kind))
+    fixed = session.fixed - {bone}
+    return _set_goals(state, (*goals, new), fixed)
+
+
+def apply_goal_spec(state: AppState, spec: object) -> bool:
+    """Use the goals, posture and fixed bones of one `solve --goals` problem (--goals)."""
+    from ikviewer.viewer.goals import goals_from_spec
+
+    session = state.session
+    goals = goals_from_spec(spec, session.document.skeleton, session.fk)
+    posture = getattr(spec, "posture", None)
+    session.posture_weight = float(posture.weight) if posture is not None else 0.0
+    return _set_goals(state, goals, frozenset(getattr(spec, "fixed", ())))
+
+
+def unpin(state: AppState, bone: str) -> bool:
+    """Context menu: drop the pins of `bone`."""
+    goals = tuple(g for g in state.session.goals if not (g.bone == bone and g.kind.is_pin))
+    return _set_goals(state, goals)
+
+
+def delete_goal(state: AppState, index: int) -> bool:
+    """Delete goal `index` (from its handle's menu or the Goals list); none left: the simple
+    chain mode again."""
+    goals = state.session.goals
+    if not 0 <= index < len(goals):
+        return False
+    rest = goals[:index] + goals[index + 1:]
+    if not any(g.kind in (ViewerGoalKind.REACH, ViewerGoalKind.ORIENT) for g in rest):
+        rest = ()  # pins alone have nothing to do
+    end = state.session.document.skeleton.bones[state.session.document.chain.end].name
+    if (len(rest) == 1 and rest[0].kind is ViewerGoalKind.REACH and rest[0].bone == end
+            and not state.session.fixed and not state.session.document.chain.through_ancestor):
+        state.session.document.target_world = rest[0].target_world.copy()
+        rest = ()  # just the chain's ball again: the simple mode
+    return _set_goals(state, rest)
+
+
+def clear_goals(state: AppState) -> bool:
+    """Back to the simple mode (the chain and its ball)."""
+    return _set_goals(state, (), frozenset())
+
+
+def set_fixed(state: AppState, bone: str, fixed: bool) -> bool:
+    """Context menu: fix (its DOFs never move) or unfix `bone`."""
+    session = state.session
+    new = session.fixed | {bone} if fixed else session.fixed - {bone}
+    goals = session.goals or _chain_goals(state)
+    return _set_goals(state, goals, frozenset(new))
+
+
+def set_goal_weight(state: AppState, index: int, weight: float) -> bool:
+    """A goal's weight (> 0; clamped to 0.01..100)."""
+    goals = list(state.session.goals)
+    if not 0 <= index < len(goals):
+        return False
+    goals[index] = dataclasses.replace(goals[index], weight=float(np.clip(weight, 0.01, 100.0)))
+    return _set_goals(state, tuple(goals))
+
+
+def set_posture_weight(state: AppState, weight: float) -> bool:
+    """The posture term's weight in goals mode (0..1; 0 switches it off)."""
+    state.session.posture_weight = float(np.clip(weight, 0.0, 1.0))
+    return _set_goals(state, state.session.goals) if state.session.goals else True
+
+
+def set_goal_rotation(state: AppState, index: int, rotation_world: np.ndarray) -> bool:
+    """Turn an orientation (or pose pin) goal's target rotation (world)."""
+    goals = list(state.session.goals)
+    if not 0 <= index < len(goals) or goals[index].rotation_world is None:
+        return False
+    goals[index] = goals[index].turned(rotation_world)
+    state.session.goals = tuple(goals)
+    if state.session.stepper is not None:
+        state.session.stepper.retarget(index, rotation_world=goals[index].rotation_world)
+    _unsettle(state, reset_history=False)
+    return True
 
 
 def record_history(state: AppState) -> None:

@@ -263,6 +263,7 @@ def run_viewer(
     trace: TraceWriter | None = None,
     iterations_per_frame: int | None = None,
     play: bool = False,
+    goal_spec: Any = None,
 ) -> None:
     """Open the window on `document` and run the loop until it closes.
 
@@ -280,6 +281,8 @@ def run_viewer(
         )
         state.view.viewport_px = window.window_size()
         state.view.ui_scale = window.ui_scale
+        if goal_spec is not None:
+            actions.apply_goal_spec(state, goal_spec)
         if play:
             actions.set_playing(state, True)
         run_loop(window, state, frames=frames, trace=trace)

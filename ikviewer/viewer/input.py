@@ -67,7 +67,13 @@ def on_mouse_button(
     through_handles = bool(mods & MOD_ALT)
     if button not in (MOUSE_LEFT, MOUSE_RIGHT, MOUSE_MIDDLE):
         return
-    hit = hit_at(state, x, y, bones_only=through_handles) if button == MOUSE_LEFT else None
+    hit = hit_at(state, x, y, bones_only=through_handles) if button in (
+        MOUSE_LEFT, MOUSE_RIGHT) else None
+    if button == MOUSE_RIGHT:
+        # A right-click (no drag) opens the context menu of what is under the cursor.
+        state.ui.drag = Drag(mode=DragMode.PENDING, button=button, press_px=(x, y),
+                             last_px=(x, y), context=hit)
+        return
     if hit is not None and hit.kind is HitKind.HANDLE and not shift:
         _begin_handle_drag(state, hit.id, x, y)
         return
@@ -112,6 +118,9 @@ def _release(state: AppState, button: int) -> None:
     if drag is None or drag.button != button:
         return
     state.ui.drag = None
+    if drag.mode is DragMode.PENDING and drag.context is not None:
+        state.ui.context = drag.context
+        return
     if drag.mode is DragMode.PENDING and drag.pressed_bone is not None:
         name = state.session.document.loaded.skeleton.bones[drag.pressed_bone].name
         if drag.make_start:
@@ -132,6 +141,7 @@ def on_cursor_pos(state: AppState, x_px: float, y_px: float) -> None:
         if drag.moved_past_threshold(x_px, y_px):
             drag.mode = DragMode.PAN if drag.pan else DragMode.ORBIT
             drag.pressed_bone = None
+            drag.context = None
             _camera_motion(state, drag, x_px, y_px)
     else:
         _camera_motion(state, drag, x_px, y_px)

@@ -8,11 +8,14 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ikviewer.viewer.goals import DEFAULT_POSTURE_WEIGHT
+
 if TYPE_CHECKING:
     from ikviewer.edit.clock import PlaybackClock
-    from ikviewer.ik import IKSolver, SolverParams
+    from ikviewer.ik import IKSolver, SolverParams, Stepper
     from ikviewer.kinematics.fk import FKResult
     from ikviewer.viewer.document import Document
+    from ikviewer.viewer.goals import ViewerGoal
 
 DEFAULT_ITERATIONS_PER_FRAME = 10
 
@@ -95,6 +98,12 @@ class EditSession:
         clock: the playback clock over the document's clip rows.
         saved_values: the clip's values when it was last saved (None: never saved, the
             reference for "unsaved changes" is the opened clip).
+        goals: the goals placed with the context menu (empty: the simple chain mode).
+        fixed: bones whose DOFs never move (goals mode).
+        posture_weight: the posture term's weight in goals mode (0: none).
+        stepper: the core's warm stepper for the goals problem (goals mode).
+        goal_reports: the last `GoalReport` per goal (goals mode).
+        convergence: the current solve's error after each iteration (the plot by iteration).
     """
 
     document: Document
@@ -107,6 +116,17 @@ class EditSession:
     history: DistanceHistory = field(default_factory=DistanceHistory)
     clock: PlaybackClock | None = None
     saved_values: np.ndarray | None = None
+    goals: tuple[ViewerGoal, ...] = ()
+    fixed: frozenset[str] = frozenset()
+    posture_weight: float = DEFAULT_POSTURE_WEIGHT
+    stepper: Stepper | None = None
+    goal_reports: tuple = ()
+    convergence: list[float] = field(default_factory=list)
+
+    @property
+    def goals_mode(self) -> bool:
+        """True when the goals list drives the IK (else the chain: the simple mode)."""
+        return bool(self.goals)
 
     @property
     def target_state(self) -> str:

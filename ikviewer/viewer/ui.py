@@ -41,6 +41,7 @@ class Drag:
         pressed_bone: the bone under the cursor at the press (a click selects it), or None.
         make_start: the click sets the start bone instead of the end bone (shift/ctrl).
         handle: index of the dragged handle (mode HANDLE), else -1.
+        context: what a right-press was on (its click opens the context menu), if anything.
         plane_point: (3,) a point of the handle's drag plane (the handle at the press), world.
         plane_normal: (3,) the plane's normal (towards the camera), world.
         grab_offset: (3,) handle centre minus the grabbed point, so the handle does not jump.
@@ -56,6 +57,7 @@ class Drag:
     pressed_bone: int | None = None
     make_start: bool = False
     handle: int = -1
+    context: Hit | None = None
     plane_point: np.ndarray | None = None
     plane_normal: np.ndarray | None = None
     grab_offset: np.ndarray | None = None
@@ -130,6 +132,8 @@ class UiState:
             range; shown under that widget until it changes again.
         show_help: the F1 help overlay is open.
         timeline_height_px: the timeline's height as last drawn (0: none).
+        context: the bone or handle whose context menu is to open (right-click), if any.
+        context_menu: what the open context menu is about.
     """
 
     drag: Drag | None = None
@@ -149,6 +153,8 @@ class UiState:
     clamp_note: tuple[str, str] | None = None
     show_help: bool = False
     timeline_height_px: float = 0.0
+    context: Hit | None = None
+    context_menu: Hit | None = None
 
     @property
     def hovered_bone(self) -> int | None:

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from ikviewer.viewer.panels.columns import draw_ik_panel, draw_info_panel
 from ikviewer.viewer.panels.file_browser import draw_file_browser
+from ikviewer.viewer.panels.goals import draw_context_menu
 from ikviewer.viewer.panels.help import draw_help_overlay
 from ikviewer.viewer.panels.overlays import draw_error_overlay, draw_hover_tooltip
 from ikviewer.viewer.panels.solver import SOLVER_LABELS, SOLVER_TIPS, file_has_limits
@@ -38,6 +39,7 @@ def draw_panels(state: AppState) -> None:
     draw_ik_panel(state)
     draw_info_panel(state)
     draw_timeline(state)
+    draw_context_menu(state)
     draw_help_overlay(state)
     draw_error_overlay(state)
     draw_hover_tooltip(state)

@@ -5,6 +5,7 @@ from __future__ import annotations
 from ikviewer.viewer.layout import panel_layout
 from ikviewer.viewer.panels.chain import draw_chain_section
 from ikviewer.viewer.panels.file import draw_file_section
+from ikviewer.viewer.panels.goals import draw_goals_section
 from ikviewer.viewer.panels.help import draw_help_section
 from ikviewer.viewer.panels.solver import draw_solver_section
 from ikviewer.viewer.panels.status import draw_plot_section, draw_status_section
@@ -26,6 +27,9 @@ def draw_ik_panel(state: AppState) -> None:
     if expanded:
         if section("Chain", "The bones the IK moves, from the start bone to the end bone."):
             draw_chain_section(state)
+        if section("Goals", "Several goals at once: reach, orient, pin, fix (right-click a "
+                   "bone)."):
+            draw_goals_section(state)
         if section("Solver", "How the IK computes each step, and when it stops."):
             draw_solver_section(state)
         if section("Target", "Where the ball is; pause, reset."):

@@ -1,0 +1,122 @@
+"""The Goals section (every goal with its bone, kind, error, weight and a delete button; the
+posture weight; fixed bones) and the right-click context menu that adds goals."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from imgui_bundle import imgui
+
+from ikviewer.kinematics.rotations import euler_to_matrix, matrix_to_euler
+from ikviewer.viewer import actions
+from ikviewer.viewer.goals import ViewerGoalKind
+from ikviewer.viewer.panels.widgets import GREY, format_length, tip
+from ikviewer.viewer.picking import HitKind
+from ikviewer.viewer.requests import post
+from ikviewer.viewer.state import AppState
+
+CONTEXT_POPUP = "##context"
+
+
+def draw_goals_section(state: AppState) -> None:
+    """The goals list (goals mode), the posture weight and the fixed bones."""
+    session = state.session
+    skeleton = session.document.skeleton
+    if not session.goals_mode:
+        imgui.text_wrapped("Right-click a bone to reach with it, orient it, pin it or fix it.")
+    reports = actions.goal_reports(state)
+    for i, (goal, report) in enumerate(zip(session.goals, reports, strict=False)):
+        imgui.push_id(i)
+        colour = GREY if report.reached else imgui.ImVec4(1.0, 0.8, 0.3, 1.0)
+        imgui.text(f"{i}  {goal.bone}")
+        imgui.same_line()
+        imgui.text_colored(GREY, goal.kind.value)
+        if report.position_error is not None:
+            imgui.same_line()
+            imgui.text_colored(colour, format_length(report.position_error, skeleton))
+        if report.orientation_error_deg is not None:
+            imgui.same_line()
+            imgui.text_colored(colour, f"{report.orientation_error_deg:.2f} deg")
+        imgui.same_line(imgui.get_window_width() - imgui.get_frame_height()
+                        - imgui.get_style().window_padding.x)
+        if imgui.small_button("x"):
+            post(state, actions.delete_goal, i)
+        tip("Delete this goal (none left that reaches or orients: back to the chain).")
+        imgui.set_next_item_width(imgui.get_content_region_avail().x * 0.5)
+        changed, weight = imgui.slider_float("weight", float(goal.weight), 0.01, 100.0, "%.2f",
+                                             imgui.SliderFlags_.logarithmic
+                                             | imgui.SliderFlags_.always_clamp)
+        tip("How much this goal counts against the others (pins default to 10).")
+        if changed:
+            post(state, actions.set_goal_weight, i, weight)
+        if goal.rotation_world is not None and goal.kind is ViewerGoalKind.ORIENT:
+            _rotation_entry(state, i, goal.rotation_world)
+        imgui.pop_id()
+    changed, posture = imgui.slider_float("Posture", float(session.posture_weight), 0.0, 1.0,
+                                          "%.2f", imgui.SliderFlags_.always_clamp)
+    tip("Pull toward the pose a solve starts from, so long chains stay natural (goals mode; "
+        "0: off).")
+    if changed:
+        post(state, actions.set_posture_weight, posture)
+    if session.fixed:
+        imgui.text_colored(GREY, "fixed: " + ", ".join(sorted(session.fixed)))
+        tip("Bones whose joints never move. Right-click one to unfix it.")
+    if session.goals_mode and imgui.button("Back to the chain", imgui.ImVec2(-1, 0)):
+        post(state, actions.clear_goals)
+    tip("Remove every goal and fixed bone: the start/end chain and its ball again.")
+
+
+def _rotation_entry(state: AppState, index: int, rotation: np.ndarray) -> None:
+    """The orientation target as world X, Y, Z angles (degrees), typed or dragged."""
+    angles = [math.degrees(a) for a in matrix_to_euler(rotation, "XYZ")]
+    imgui.set_next_item_width(-1)
+    changed, angles = imgui.drag_float3("##rotation", angles, 0.5, -180.0, 180.0, "%.1f deg")
+    tip("The target rotation of the bone, world X, Y, Z angles in degrees (Ctrl+click to "
+        "type).")
+    if changed:
+        post(state, actions.set_goal_rotation, index,
+             euler_to_matrix(np.radians(np.asarray(angles, dtype=float)), "XYZ"))
+
+
+def draw_context_menu(state: AppState) -> None:
+    """The right-click menu: goals on a bone, or delete on a handle."""
+    if state.ui.context is not None:
+        state.ui.context_menu = state.ui.context
+        state.ui.context = None
+        imgui.open_popup(CONTEXT_POPUP)
+    if not imgui.begin_popup(CONTEXT_POPUP):
+        return
+    hit = state.ui.context_menu
+    session = state.session
+    if hit is not None and hit.kind is HitKind.BONE:
+        bone = session.document.skeleton.bones[hit.id].name
+        imgui.text_colored(GREY, bone)
+        imgui.separator()
+        for label, kind, help_text in (
+            ("Reach with this bone", ViewerGoalKind.REACH, "Add a ball at the bone's tip."),
+            ("Orient this bone", ViewerGoalKind.ORIENT,
+             "Hold the bone's rotation; set it in the Goals section."),
+            ("Pin position", ViewerGoalKind.PIN_POSITION, "Hold the bone's tip where it is."),
+            ("Pin pose", ViewerGoalKind.PIN_POSE, "Hold the bone's tip and rotation."),
+        ):
+            if imgui.menu_item_simple(label):
+                post(state, actions.add_goal, kind, bone)
+            tip(help_text)
+        pinned = any(g.bone == bone and g.kind.is_pin for g in session.goals)
+        if imgui.menu_item_simple("Unpin", enabled=pinned):
+            post(state, actions.unpin, bone)
+        fixed = bone in session.fixed
+        if imgui.menu_item_simple("Unfix" if fixed else "Fix"):
+            post(state, actions.set_fixed, bone, not fixed)
+        tip("A fixed bone's joints never move.")
+    elif hit is not None and hit.kind is HitKind.HANDLE:
+        goals = session.goals
+        label = f"goal {hit.id}: {goals[hit.id].bone}" if hit.id < len(goals) else "target"
+        imgui.text_colored(GREY, label)
+        imgui.separator()
+        if imgui.menu_item_simple("Delete goal", enabled=hit.id < len(goals)):
+            post(state, actions.delete_goal, hit.id)
+    else:
+        imgui.text_colored(GREY, "right-click a bone to add goals")
+    imgui.end_popup()

@@ -145,3 +145,20 @@ def test_rotation_log_and_exp_invert_each_other() -> None:
     rotations = rotation_exp(vectors)
     assert np.allclose(rotation_exp(rotation_log(rotations)), rotations, atol=1e-9)
     assert np.allclose(rotation_log(rotations)[1:], vectors[1:], atol=1e-9)
+
+
+def test_key_goals_read_as_goals_json_problems() -> None:
+    """A key's goals, posture (with stiffness), fixed and root are GOALS.json's, round trip."""
+    data = json.loads(json.dumps(EXAMPLE))
+    data["keys"][0].update(posture={"weight": 0.2, "reference": "start",
+                                    "stiffness": {"lowerback": 4.0}},
+                           fixed=["head"], root="free")
+    edit = edit_from_json(data)
+    key = edit.keys[0]
+    assert key.posture is not None and key.posture.reference == "start"
+    assert key.posture.stiffness == (("lowerback", 4.0),)
+    assert key.fixed == ("head",) and key.root == "free"
+    assert edit_from_json(edit_to_json(edit)) == edit
+    data["keys"][0]["goals"][0]["weight"] = 0
+    with pytest.raises(UsageError, match=r"key 0\.goals\[0\]\.weight: must be > 0"):
+        edit_from_json(data)

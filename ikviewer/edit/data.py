@@ -12,10 +12,12 @@ EDITS.json (the ``ikviewer edit --edits`` file; both lists optional)::
                "fixed": ["head"], "root": "auto"}],                # optional
      "plants": [{"bone": "lfoot", "frames": [120, 180], "blend": 10}]}
 
-A key's goals are the goal objects of ``solve --goals``: ``position`` [x, y, z] (the bone's
-tip, world, file units), ``orientation`` (row-major 3x3 world rotation G), both at once, or
-``pin`` ("position" | "pose": hold the bone where the original clip has it in each frame),
-each with an optional ``weight`` (> 0, default 1). Frames are the file's frame numbers;
+A key's goals, posture, fixed and root are read by ``ikviewer.formats.goals_json`` exactly
+as a problem of ``solve --goals``: ``position`` [x, y, z] (the bone's tip, world, file
+units), ``orientation`` (row-major 3x3 world rotation G), both at once, or ``pin``
+("position" | "pose": hold the bone where the original clip has it in each frame), each
+with an optional ``weight`` (> 0, default 1); ``posture`` {"weight", "reference": "rest" |
+"start" (the original frame), "stiffness": {bone: s}}. Frames are the file's frame numbers;
 ``before``/``after``/``blend`` count frames. `edit_from_json` checks shapes and numbers;
 `ikviewer.edit.resolve.resolve` then checks the edit against a clip (bones, frames,
 contradictions). Every message names the key or plant index and the field.
@@ -30,10 +32,6 @@ from typing import Any
 
 from ikviewer.errors import UsageError
 
-MAX_COORDINATE = 1e12  # as `solve`: beyond this, file numbers are taken for a mistake
-PIN_MODES = ("position", "pose")
-ROOT_MODES = ("auto", "free", "fixed")
-POSTURE_REFERENCES = ("rest", "start")
 DEFAULT_BLEND = 10
 
 Vec3 = tuple[float, float, float]
@@ -70,10 +68,12 @@ class KeyGoal:
 
 @dataclass(frozen=True)
 class Posture:
-    """A key's posture term: pull towards the ``reference`` ("rest" or "start") pose."""
+    """A key's posture term: pull towards the ``reference`` pose ("rest", or "start": the
+    original clip's frame), with per-bone stiffness as ``((bone, value), ...)``."""
 
     weight: float = 0.1
-    reference: str = "start"
+    reference: str = "rest"
+    stiffness: tuple[tuple[str, float], ...] = ()
 
 
 @dataclass(frozen=True)
@@ -164,31 +164,6 @@ def _integer(value: Any, where: str, minimum: int | None = None) -> int:
     return int(value)
 
 
-def _point(value: Any, where: str) -> Vec3:
-    if not isinstance(value, list) or len(value) != 3:
-        raise UsageError(f"{where}: expected a list [x, y, z] of 3 numbers, got {value!r}")
-    out = tuple(_number(v, where) for v in value)
-    if max(abs(v) for v in out) > MAX_COORDINATE:
-        raise UsageError(f"{where}: coordinates must be at most {MAX_COORDINATE:g}")
-    return out  # type: ignore[return-value]
-
-
-def _rotation(value: Any, where: str) -> Mat3:
-    if not isinstance(value, list) or len(value) != 3 or not all(
-        isinstance(row, list) and len(row) == 3 for row in value
-    ):
-        raise UsageError(f"{where}: expected a 3x3 row-major rotation matrix")
-    rows = tuple(tuple(_number(v, where) for v in row) for row in value)
-    gram = [[sum(rows[i][k] * rows[j][k] for k in range(3)) for j in range(3)] for i in range(3)]
-    if any(abs(gram[i][j] - (i == j)) > 1e-6 for i in range(3) for j in range(3)):
-        raise UsageError(f"{where}: not a rotation (rows not orthonormal within 1e-6)")
-    (a, b, c), (d, e, f), (g, h, i) = rows
-    det = a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g)
-    if det < 0:
-        raise UsageError(f"{where}: not a rotation (determinant {det:.3g}, a reflection)")
-    return rows  # type: ignore[return-value]
-
-
 def _keys_of(obj: Any, where: str, allowed: tuple[str, ...]) -> dict:
     if not isinstance(obj, dict):
         raise UsageError(f"{where}: expected a JSON object, got {type(obj).__name__}")
@@ -199,57 +174,45 @@ def _keys_of(obj: Any, where: str, allowed: tuple[str, ...]) -> dict:
     return obj
 
 
-def _goal_from_json(obj: Any, where: str) -> KeyGoal:
-    obj = _keys_of(obj, where, ("bone", "position", "orientation", "pin", "weight"))
-    bone = obj.get("bone")
-    if not isinstance(bone, str) or not bone:
-        raise UsageError(f"{where}.bone: expected a bone name, got {bone!r}")
-    position = _point(obj["position"], f"{where}.position") if "position" in obj else None
-    orientation = (_rotation(obj["orientation"], f"{where}.orientation")
-                   if "orientation" in obj else None)
-    pin = obj.get("pin")
-    if pin is not None and pin not in PIN_MODES:
-        raise UsageError(f"{where}.pin: expected \"position\" or \"pose\", got {pin!r}")
-    if pin is not None and (position is not None or orientation is not None):
-        raise UsageError(f"{where}: a pin holds the bone where it is; it cannot also have a "
-                         "position or orientation")
-    if pin is None and position is None and orientation is None:
-        raise UsageError(f"{where}: a goal needs a position, an orientation or a pin")
-    weight = _number(obj.get("weight", 1.0), f"{where}.weight")
-    if weight <= 0:
-        raise UsageError(f"{where}.weight: must be positive, got {weight:g}")
-    return KeyGoal(bone, position, orientation, pin, weight)
+def _key_goal(goal: Any) -> KeyGoal:
+    """A `KeyGoal` (plain tuples) from an ``ikviewer.ik`` goal object."""
+    def point(v: Any) -> Vec3:
+        return tuple(float(x) for x in v)  # type: ignore[return-value]
+
+    def matrix(m: Any) -> Mat3:
+        return tuple(point(row) for row in m)  # type: ignore[return-value]
+
+    position = getattr(goal, "target_world", None)
+    rotation = getattr(goal, "rotation_world", None)
+    mode = getattr(goal, "mode", None)
+    return KeyGoal(goal.bone, None if position is None else point(position),
+                   None if rotation is None else matrix(rotation),
+                   None if mode is None else str(getattr(mode, "value", mode)),
+                   float(goal.weight))
 
 
 def _key_from_json(obj: Any, where: str) -> Key:
+    """A key: its frame and window, then its goals read as GOALS.json reads a problem (the
+    same goal objects, fields and messages as ``solve --goals``)."""
+    from ikviewer.formats.goals_json import parse_problem
+
     obj = _keys_of(obj, where, ("frame", "before", "after", "goals", "posture", "fixed", "root"))
     if "frame" not in obj:
         raise UsageError(f"{where}.frame: missing")
     frame = _integer(obj["frame"], f"{where}.frame")
     before = _integer(obj.get("before", 30), f"{where}.before", 0)
     after = _integer(obj.get("after", 30), f"{where}.after", 0)
-    goals_json = obj.get("goals")
-    if not isinstance(goals_json, list) or not goals_json:
-        raise UsageError(f"{where}.goals: expected a non-empty list of goals")
-    goals = tuple(_goal_from_json(g, f"{where}.goals[{j}]") for j, g in enumerate(goals_json))
+    spec = parse_problem({k: v for k, v in obj.items() if k not in ("frame", "before", "after")},
+                         where)
     posture = None
-    if obj.get("posture") is not None:
-        p = _keys_of(obj["posture"], f"{where}.posture", ("weight", "reference"))
-        weight = _number(p.get("weight", 0.1), f"{where}.posture.weight")
-        if weight <= 0:
-            raise UsageError(f"{where}.posture.weight: must be positive, got {weight:g}")
-        reference = p.get("reference", "start")
-        if reference not in POSTURE_REFERENCES:
-            raise UsageError(f"{where}.posture.reference: expected \"rest\" or \"start\", "
-                             f"got {reference!r}")
-        posture = Posture(weight, reference)
-    fixed = obj.get("fixed", [])
-    if not isinstance(fixed, list) or not all(isinstance(b, str) for b in fixed):
-        raise UsageError(f"{where}.fixed: expected a list of bone names")
-    root = obj.get("root", "auto")
-    if root not in ROOT_MODES:
-        raise UsageError(f"{where}.root: expected \"auto\", \"free\" or \"fixed\", got {root!r}")
-    return Key(frame, before, after, goals, posture, tuple(fixed), root)
+    if spec.posture is not None:
+        reference = str(getattr(spec.posture.reference, "value", spec.posture.reference))
+        posture = Posture(float(spec.posture.weight), reference,
+                          tuple(sorted((str(k), float(v))
+                                       for k, v in spec.posture.stiffness.items())))
+    root = str(getattr(spec.root, "value", spec.root))
+    return Key(frame, before, after, tuple(_key_goal(g) for g in spec.goals), posture,
+               tuple(spec.fixed), root)
 
 
 def _plant_from_json(obj: Any, where: str) -> Plant:
@@ -336,6 +299,8 @@ def edit_to_json(edit: Edit) -> dict:
                                 "goals": [_goal_to_json(g) for g in key.goals]}
         if key.posture is not None:
             item["posture"] = {"weight": key.posture.weight, "reference": key.posture.reference}
+            if key.posture.stiffness:
+                item["posture"]["stiffness"] = dict(key.posture.stiffness)
         if key.fixed:
             item["fixed"] = list(key.fixed)
         if key.root != "auto":

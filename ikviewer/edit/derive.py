@@ -165,7 +165,15 @@ def _make_goal(ik, slot: _Slot, weight: float, position=None, rotation=None):
 def _posture(ik, key: Key | None):
     if key is None or key.posture is None:
         return None
-    return ik.Posture(weight=key.posture.weight, reference=key.posture.reference)
+    return _ik_posture(ik, key.posture)
+
+
+def _ik_posture(ik, posture):
+    """The ``ikviewer.ik.Posture`` of a key's `Posture` (None for None)."""
+    if posture is None:
+        return None
+    return ik.Posture(weight=posture.weight, reference=posture.reference,
+                      stiffness=dict(posture.stiffness))
 
 
 def _key_default_dofs(ik, clip: Clip, key: Key, label: str, cache: dict) -> np.ndarray:
@@ -310,8 +318,7 @@ def _solve_structure(ik, clip: Clip, signature: tuple, rows: np.ndarray, plan: d
         position = None if pairs[0][0] is None else np.array([p for p, _ in pairs])
         rotation = None if pairs[0][1] is None else np.array([q for _, q in pairs])
         per_slot.append((position, rotation))
-    ik_posture = None if posture is None else ik.Posture(weight=posture.weight,
-                                                         reference=posture.reference)
+    ik_posture = _ik_posture(ik, posture)
     start = clip.original[rows]
 
     def goals_at(k: int) -> list:

@@ -18,6 +18,7 @@ Needs ``../shared/mocap`` beside the repository. A script, not a test: nothing a
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import sys
 import time
@@ -99,18 +100,24 @@ def main() -> int:
           f"(slide before: max {max(p.max_drift_before for p in batch.plants):.3f} units); "
           f"largest step change {batch.max_step_change_deg:.2f} deg (bound 5)")
     print()
+    print(f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores; "
+          "median (best) of the repeats")
+    print()
     print("| measurement | measured | target |")
     print("|---|---|---|")
-    print(f"| batch, solve / whole derive (median of {args.repeats}) | "
-          f"{median(solves) * 1e3:.1f} / {median(totals) * 1e3:.1f} ms | "
-          f"< {TARGET_BATCH_S * 1e3:.0f} ms |")
-    print(f"| --sequential, solve / whole derive | {sequential.seconds * 1e3:.0f} / "
+    print(f"| batch solve ({args.repeats} runs) | {median(solves) * 1e3:.1f} "
+          f"({min(solves) * 1e3:.1f}) ms | < {TARGET_BATCH_S * 1e3:.0f} ms |")
+    print(f"| batch, whole derive (resolve, targets, FK reports) | "
+          f"{median(totals) * 1e3:.1f} ({min(totals) * 1e3:.1f}) ms | |")
+    print(f"| --sequential solve / whole derive (1 run) | {sequential.seconds * 1e3:.0f} / "
           f"{sequential_total * 1e3:.0f} ms | |")
-    print(f"| batch speed-up (solve) | {sequential.seconds / median(solves):.1f}x | "
+    print(f"| batch speed-up (solve, median) | {sequential.seconds / median(solves):.1f}x | "
           f">= {TARGET_SPEEDUP:.0f}x |")
-    print(f"| drag: re-solve of the key's window ({window_rows} frames), median of 20 | "
-          f"{median(resolves) * 1e3:.1f} ms | < {TARGET_WINDOW_S * 1e3:.0f} ms |")
-    print(f"| drag: whole EditSession.do per move | {median(moves) * 1e3:.1f} ms | |")
+    print(f"| drag: re-solve of the key's window ({window_rows} frames), 20 moves | "
+          f"{median(resolves) * 1e3:.1f} ({min(resolves) * 1e3:.1f}) ms | "
+          f"< {TARGET_WINDOW_S * 1e3:.0f} ms |")
+    print(f"| drag: whole EditSession.do per move | {median(moves) * 1e3:.1f} "
+          f"({min(moves) * 1e3:.1f}) ms | |")
     return 0
 
 

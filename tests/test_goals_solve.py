@@ -1,0 +1,301 @@
+"""Tests for solving goals problems (`ikviewer.ik.solve`, `Stepper`, `build_problem` and the
+goal constructors): feasible multi-goal problems on the built-in skeleton and CMU 02 checked by
+plain FK (goals reached, pins held, fixed and unmoved bones untouched, limits kept) for every
+method; posture on vs off; bad input; small steps; the stepper's iteration budget and cap."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from conftest import mocap_file
+from ik_testing import DEFAULT_ASF
+
+from ikviewer.errors import GoalError
+from ikviewer.formats import load
+from ikviewer.ik import (
+    GoalParams,
+    IKSolver,
+    IKState,
+    OrientationGoal,
+    PinGoal,
+    PinMode,
+    PoseGoal,
+    PositionGoal,
+    Posture,
+    RootMode,
+    SolverParams,
+    Stepper,
+    build_chain,
+    build_problem,
+    solve,
+)
+from ikviewer.kinematics.fk import forward_kinematics
+from ikviewer.model import Skeleton
+
+EPSILON = GoalParams().epsilon
+ANGLE_EPSILON_DEG = GoalParams().angle_epsilon_deg
+
+
+def _skeleton(source: str) -> Skeleton:
+    return load(DEFAULT_ASF if source == "default" else mocap_file(source)).skeleton
+
+
+def _within_limits(rng: np.random.Generator, skeleton: Skeleton, dofs: np.ndarray) -> np.ndarray:
+    """Random values of `dofs` within their limits (and within +-1.2 rad)."""
+    lower, upper = skeleton.limits()[dofs].T
+    return rng.uniform(np.maximum(lower, -1.2), np.minimum(upper, 1.2))
+
+
+def _upper_body_dofs(skeleton: Skeleton, fixed: tuple[str, ...]) -> np.ndarray:
+    """Value indices of the DOFs above the hips (root and `fixed` bones left out)."""
+    out = []
+    for bone in skeleton.bones[1:]:
+        path = {skeleton.bones[a].name for a in skeleton.ancestors(bone.index)}
+        if not path & {"lhipjoint", "rhipjoint"} and bone.name not in fixed:
+            out.extend(range(skeleton.dof_slice(bone.index).start,
+                             skeleton.dof_slice(bone.index).stop))
+    return np.array(out, dtype=int)
+
+
+def _feasible_case(rng: np.random.Generator, skeleton: Skeleton, orientation: bool,
+                   fixed: tuple[str, ...]) -> tuple[np.ndarray, list]:
+    """A start pose within the limits (root turned a little) and goals that a second pose
+    reaches: that pose re-draws the upper body (not the fixed bones) within the limits, so
+    its hands are targets (the left one with its rotation when `orientation`) while both feet
+    stay where they start (left foot pose-pinned, right foot position-pinned)."""
+    start = np.zeros(skeleton.n_dofs)
+    body = np.arange(int(skeleton.dof_start[1]), skeleton.n_dofs)
+    start[body] = _within_limits(rng, skeleton, body)
+    start[3:6] = rng.uniform(-0.3, 0.3, 3)
+    posed = start.copy()
+    upper = _upper_body_dofs(skeleton, fixed)
+    posed[upper] = _within_limits(rng, skeleton, upper)
+    fk = forward_kinematics(skeleton, posed)
+    r, lh = skeleton.index("rhand"), skeleton.index("lhand")
+    left = PoseGoal("lhand", fk.end_world[lh], fk.rotation_bone_to_world[lh]) if orientation \
+        else PositionGoal("lhand", fk.end_world[lh])
+    goals = [PositionGoal("rhand", fk.end_world[r]), left, PinGoal("lfoot", PinMode.POSE),
+             PinGoal("rfoot", PinMode.POSITION)]
+    return start, goals
+
+
+def _angle_deg(a: np.ndarray, b: np.ndarray) -> float:
+    """The angle between two rotations, degrees (from the trace; fine above 1e-3 deg)."""
+    cos = np.clip((np.trace(a @ b.T) - 1.0) / 2.0, -1.0, 1.0)
+    return math.degrees(math.acos(cos))
+
+
+def _check_untouched_and_limits(problem, start: np.ndarray, values: np.ndarray) -> None:
+    """DOFs of fixed bones and outside the moving set are exactly the start's; bones outside
+    `moving_bones` are exactly where they were; every DOF is within its limits."""
+    skeleton = problem.skeleton
+    still = np.ones(skeleton.n_dofs, dtype=bool)
+    still[problem.moving_dofs] = False
+    np.testing.assert_array_equal(values[still], start[still])
+    for name in problem.fixed:
+        dofs = skeleton.dof_slice(skeleton.index(name))
+        np.testing.assert_array_equal(values[dofs], start[dofs])
+    before, after = forward_kinematics(skeleton, start), forward_kinematics(skeleton, values)
+    unmoved = [b.index for b in skeleton.bones if b.name not in problem.moving_bones]
+    np.testing.assert_array_equal(after.start_world[unmoved], before.start_world[unmoved])
+    np.testing.assert_array_equal(after.end_world[unmoved], before.end_world[unmoved])
+    lower, upper = skeleton.limits().T
+    assert np.all(values >= lower) and np.all(values <= upper)
+
+
+def _check_reached(problem, start: np.ndarray, values: np.ndarray) -> None:
+    """Every goal within epsilon / angle epsilon and every pin held, by plain FK."""
+    skeleton = problem.skeleton
+    before, after = forward_kinematics(skeleton, start), forward_kinematics(skeleton, values)
+    for goal in problem.goals:
+        b = skeleton.index(goal.bone)
+        pinned = isinstance(goal, PinGoal)
+        if goal.has_position:
+            target = before.end_world[b] if pinned else goal.target_world
+            assert np.linalg.norm(after.end_world[b] - target) <= EPSILON, goal
+        if goal.has_orientation:
+            target = before.rotation_bone_to_world[b] if pinned else goal.rotation_world
+            assert _angle_deg(after.rotation_bone_to_world[b], target) <= ANGLE_EPSILON_DEG, goal
+
+
+def _success(source: str, method: str, orientation: bool, count: int, seed: int) -> int:
+    """How many of `count` feasible cases `method` reaches, checking every result by FK."""
+    skeleton = _skeleton(source)
+    rng = np.random.default_rng(seed)
+    reached = 0
+    for k in range(count):
+        fixed = ("upperback",) if k % 2 else ()
+        start, goals = _feasible_case(rng, skeleton, orientation, fixed)
+        problem = build_problem(skeleton, goals, fixed=fixed)
+        result = solve(problem, start, GoalParams(method=method))
+        _check_untouched_and_limits(problem, start, result.values)
+        assert result.reached == all(g.reached for g in result.goals)
+        if result.reached:
+            _check_reached(problem, start, result.values)
+            reached += 1
+    return reached
+
+
+# (source, method, with an orientation goal, cases, at least reached): thresholds a little
+# below the rates measured on these very cases (in the comments). CCD reaches none of the cases
+# with the left hand's pose goal (0/4 on default, 0/3 on CMU 02: it stalls with the hand
+# 0.4-2 units off), and transpose none on default (0/4), so both run on the position-only
+# cases; they are slow (about 0.5 s per solve), so they run on fewer cases.
+RATES = [
+    ("default", "dls", True, 8, 7), ("default", "pinv", True, 8, 7),  # 8/8, 8/8
+    ("default", "sdls", True, 8, 7),  # 8/8
+    ("default", "ccd", False, 4, 3),  # 4/4
+    ("default", "transpose", False, 4, 2),  # 3/4
+    ("02.asf", "dls", True, 6, 5), ("02.asf", "pinv", True, 6, 5),  # 6/6, 6/6
+    ("02.asf", "sdls", True, 6, 5),  # 6/6
+    ("02.asf", "ccd", False, 3, 2),  # 3/3
+    ("02.asf", "transpose", False, 3, 1),  # 1/3
+]
+
+
+@pytest.mark.parametrize(("source", "method", "orientation", "count", "least"), RATES)
+def test_feasible_multi_goal_problems(source, method, orientation, count, least):
+    """Both hands to targets of a pose within the limits (one with its rotation), feet pinned
+    where they start, sometimes a fixed spine bone: at least the measured share reached, every
+    reached goal and pin confirmed by plain FK, fixed and unmoved bones exactly untouched,
+    limits kept (reached or not)."""
+    assert _success(source, method, orientation, count, seed=1) >= least
+
+
+def test_hands_only_leave_the_legs_and_root_alone():
+    """Without pins the root stays: the legs are outside the moving set and keep their
+    world positions exactly, while both hands reach their targets."""
+    skeleton = _skeleton("default")
+    rng = np.random.default_rng(7)
+    for _ in range(4):
+        start, goals = _feasible_case(rng, skeleton, True, ())
+        problem = build_problem(skeleton, goals[:2], root=RootMode.AUTO)
+        assert "lfoot" not in problem.moving_bones and "rtoes" not in problem.moving_bones
+        result = solve(problem, start)
+        assert result.reached
+        _check_untouched_and_limits(problem, start, result.values)
+        _check_reached(problem, start, result.values)
+        np.testing.assert_array_equal(result.values[:6], start[:6])
+
+
+def _mean_change(problem, start: np.ndarray, values: np.ndarray, reference: np.ndarray) -> float:
+    dofs = problem.moving_dofs[problem.posture_dofs]
+    return float(np.mean(np.abs(values[dofs] - reference[dofs])))
+
+
+@pytest.mark.parametrize(("reference", "margin"), [("rest", 0.9), ("start", 0.95)])
+def test_posture_keeps_the_pose_closer_to_its_reference(reference, margin):
+    """At equal success (every case reached both ways), the mean absolute change of the
+    pulled DOFs from the posture's reference is clearly lower with the posture on. Measured
+    (default skeleton, these 10 cases, DLS, weight 0.1): towards rest 0.377 rad off vs 0.315
+    on (-17%); towards the start 0.215 off vs 0.194 on (-10%: DLS's minimum-norm steps
+    already stay near the start)."""
+    skeleton = _skeleton("default")
+    rng = np.random.default_rng(1)
+    off, on = [], []
+    for _ in range(10):
+        start, goals = _feasible_case(rng, skeleton, True, ())
+        ref = np.zeros(skeleton.n_dofs) if reference == "rest" else start
+        plain = build_problem(skeleton, goals)
+        pulled = build_problem(skeleton, goals, posture=Posture(0.1, reference))
+        a, b = solve(plain, start), solve(pulled, start)
+        assert a.reached and b.reached
+        _check_reached(pulled, start, b.values)
+        off.append(_mean_change(pulled, start, a.values, ref))
+        on.append(_mean_change(pulled, start, b.values, ref))
+    assert np.mean(on) < margin * np.mean(off), (np.mean(on), np.mean(off))
+
+
+@pytest.mark.parametrize(("make", "words"), [
+    (lambda s: build_problem(s, [PositionGoal("nosuchbone", np.zeros(3))]),
+     ["goal 0", "nosuchbone"]),
+    (lambda s: build_problem(s, [PositionGoal("rhand", np.zeros(3))], fixed=["nosuch"]),
+     ["fixed", "nosuch"]),
+    (lambda s: OrientationGoal("rhand", np.diag([1.0, 1.0, 1.0 + 2e-6])),
+     ["rhand", "orientation", "not a rotation"]),
+    (lambda s: OrientationGoal("rhand", np.diag([1.0, 1.0, -1.0])),
+     ["rhand", "orientation", "determinant"]),
+    (lambda s: PoseGoal("rhand", np.zeros(3), np.diag([1.0, -1.0, 1.0])),
+     ["rhand", "orientation"]),
+    (lambda s: OrientationGoal("rhand", np.ones((2, 3))), ["rhand", "orientation", "3x3"]),
+    (lambda s: build_problem(s, [PositionGoal("lhipjoint", np.zeros(3))]),
+     ["goal 0", "lhipjoint", "nothing can move"]),
+    (lambda s: build_problem(s, [PositionGoal("rhand", np.zeros(3))], root=RootMode.FIXED,
+                             fixed=["rhand", "rwrist", "rradius", "rhumerus", "rclavicle",
+                                    "thorax", "upperback", "lowerback"]),
+     ["goal 0", "rhand", "nothing can move"]),
+    (lambda s: build_problem(s, [PositionGoal("lfoot", np.zeros(3)), PinGoal("lfoot")]),
+     ["goals [0, 1]", "lfoot", "pin"]),
+    (lambda s: build_problem(s, [PositionGoal("rhand", np.zeros(3)),
+                                 PoseGoal("rhand", np.zeros(3), np.eye(3))]),
+     ["goals [0, 1]", "rhand"]),
+    (lambda s: PositionGoal("rhand", [np.nan, 0.0, 0.0]), ["rhand", "position", "finite"]),
+    (lambda s: PositionGoal("rhand", [1e13, 0.0, 0.0]), ["rhand", "position", "beyond"]),
+    (lambda s: PositionGoal("rhand", [1.0, 2.0]), ["rhand", "position", "3 numbers"]),
+    (lambda s: OrientationGoal("rhand", np.full((3, 3), np.nan)), ["rhand", "finite"]),
+    (lambda s: PositionGoal("rhand", np.zeros(3), weight=float("nan")), ["rhand", "weight"]),
+    (lambda s: PositionGoal("rhand", np.zeros(3), weight=0.0), ["rhand", "weight"]),
+    (lambda s: PinGoal("lfoot", mode="sideways"), ["lfoot", "pin", "sideways"]),
+    (lambda s: build_problem(s, [PositionGoal("rhand", np.zeros(3))], root="loose"),
+     ["root", "loose"]),
+    (lambda s: build_problem(s, []), ["at least one goal"]),
+])
+def test_bad_input_raises_goal_error_naming_the_field(make, words):
+    """Unknown bones, non-rotation matrices (not orthonormal within 1e-6, det -1), goals on
+    bones nothing can move, a pin and a target on one bone, NaN/huge numbers, bad weights and
+    modes: a GoalError whose message names the goal and the field."""
+    skeleton = _skeleton("default")
+    with pytest.raises(GoalError) as caught:
+        make(skeleton)
+    for word in words:
+        assert word in str(caught.value), (word, str(caught.value))
+
+
+def test_almost_rotation_within_tolerance_is_accepted():
+    """A rotation off by 1e-8 (within the 1e-6 tolerance) is a valid orientation goal."""
+    rotation = np.diag([1.0, 1.0, 1.0 + 1e-8])
+    assert OrientationGoal("rhand", rotation).rotation_world.shape == (3, 3)
+
+
+@pytest.mark.parametrize("step", [1.0, 0.1, 0.01, 0.001])
+def test_small_steps_are_moving_not_unreachable(step):
+    """The course report's experiment: rclavicle -> rhand to (-6, 17, 6) on the built-in
+    skeleton reaches the target for every step from 1 down to 0.001 with 20000 iterations
+    (plain FK confirms), never called unreachable on the way."""
+    skeleton = _skeleton("default")
+    chain = build_chain(skeleton, "rclavicle", "rhand")
+    target = np.array([-6.0, 17.0, 6.0])
+    result = IKSolver(chain, SolverParams(step=step, max_iterations=20000)).solve(
+        np.zeros(skeleton.n_dofs), target)
+    assert result.reached and result.state is IKState.CONVERGED
+    tip = forward_kinematics(skeleton, result.values).end_world[chain.end]
+    assert np.linalg.norm(tip - target) <= SolverParams().epsilon
+    assert result.iterations < 20000
+
+
+def test_stepper_keeps_its_budget_and_never_jumps():
+    """Stepper calls of 1, 3 or 10 iterations, one hand unreachable: no call does more
+    iterations than asked, and no rotation changes by more than the angle cap per iteration
+    (no restart from mid-range), through to the stall and after it."""
+    skeleton = _skeleton("default")
+    cap_deg = 5.0
+    goals = [PositionGoal("rhand", np.array([60.0, 20.0, 0.0])),
+             PositionGoal("lhand", np.array([8.0, 15.0, 5.0]))]
+    problem = build_problem(skeleton, goals)
+    stepper = Stepper(problem, GoalParams(max_angle_step_deg=cap_deg))
+    values = np.zeros(skeleton.n_dofs)
+    rotation = skeleton.rotation_mask()
+    states = []
+    for call in range(120):
+        n = (1, 3, 10)[call % 3]
+        result = stepper.iterate(values, n)
+        assert result.iterations <= n and len(result.errors) == result.iterations
+        change = np.abs(result.values - values)
+        assert change[rotation].max(initial=0.0) <= n * math.radians(cap_deg) + 1e-12
+        np.testing.assert_array_equal(result.values[~rotation], values[~rotation])
+        values = result.values
+        states.append(result.state)
+    assert states[-1] is IKState.UNREACHABLE and IKState.MOVING in states
+    assert not result.goals[0].reached

@@ -88,8 +88,9 @@ def _angle_deg(a: np.ndarray, b: np.ndarray) -> float:
 
 
 def _check_untouched_and_limits(problem, start: np.ndarray, values: np.ndarray) -> None:
-    """DOFs of fixed bones and outside the moving set are exactly the start's; bones outside
-    `moving_bones` are exactly where they were; every DOF is within its limits."""
+    """DOFs of fixed bones and outside the moving set are exactly the start's; `moving_bones`
+    are the bones owning a moving DOF, and bones with none on their path to the root are
+    exactly where they were; every DOF is within its limits."""
     skeleton = problem.skeleton
     still = np.ones(skeleton.n_dofs, dtype=bool)
     still[problem.moving_dofs] = False
@@ -97,8 +98,13 @@ def _check_untouched_and_limits(problem, start: np.ndarray, values: np.ndarray) 
     for name in problem.fixed:
         dofs = skeleton.dof_slice(skeleton.index(name))
         np.testing.assert_array_equal(values[dofs], start[dofs])
+    owners = {b.name for b in skeleton.bones
+              if set(range(skeleton.dof_slice(b.index).start, skeleton.dof_slice(b.index).stop))
+              & set(problem.moving_dofs.tolist())}
+    assert set(problem.moving_bones) == owners
     before, after = forward_kinematics(skeleton, start), forward_kinematics(skeleton, values)
-    unmoved = [b.index for b in skeleton.bones if b.name not in problem.moving_bones]
+    unmoved = [b.index for b in skeleton.bones
+               if not {skeleton.bones[a].name for a in skeleton.ancestors(b.index)} & owners]
     np.testing.assert_array_equal(after.start_world[unmoved], before.start_world[unmoved])
     np.testing.assert_array_equal(after.end_world[unmoved], before.end_world[unmoved])
     lower, upper = skeleton.limits().T

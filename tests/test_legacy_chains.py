@@ -75,8 +75,8 @@ def test_dls_and_pinv_values_stay_near_the_recorded_ones():
     assert np.count_nonzero(differences <= 1e-9) >= 48
 
 
-@pytest.mark.xfail(strict=True, reason="ikviewer/ik/driver.py Engine.propose keeps the "
-                   "clamped step instead of the re-solved one when the linear model prefers "
+@pytest.mark.xfail(strict=True, reason="ikviewer/ik/driver.py _Engine._resolve_over keeps the "
+                   "plain clamp instead of the re-solve when the linear model prefers "
                    "it; the old solver always re-solved (reported to the lead)")
 def test_dls_and_pinv_values_are_the_recorded_ones():
     """DLS and pinv take the old solver's path: every record's values within 0.03 rad of the

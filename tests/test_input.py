@@ -400,3 +400,38 @@ def test_playback_follows_the_clock(tmp_path) -> None:  # noqa: ANN001
     now[0] = 7.5 / 120.0
     actions.update_playback(state)
     assert state.session.document.frame == 12
+
+
+def test_ctrl_z_undoes_a_drag_as_one_step_and_ctrl_y_redoes_it() -> None:
+    """A ball drag and the solve after it are one step: Ctrl+Z puts the ball and the pose
+    back bit for bit, Ctrl+Shift+Z and Ctrl+Y redo; goal changes undo too."""
+    state = make_state()
+    target0 = state.session.document.target_world.copy()
+    values0 = state.session.document.values.copy()
+    x, y = ball_px(state)
+    press(state, x, y)
+    for dx in (5, 10, 20, 30):
+        input.on_cursor_pos(state, x - dx, y + dx)
+        actions.run_ik_frame(state)
+    release(state)
+    for _ in range(20):
+        actions.run_ik_frame(state)
+    target1 = state.session.document.target_world.copy()
+    values1 = state.session.document.values.copy()
+    assert not np.array_equal(target1, target0) and actions.undo_depth(state) == 1
+    ctrl = input.MOD_CONTROL
+    input.on_key(state, input.KEY_Z, True, False, mods=ctrl)
+    np.testing.assert_array_equal(state.session.document.target_world, target0)
+    np.testing.assert_array_equal(state.session.document.values, values0)
+    assert actions.undo_depth(state) == 0
+    input.on_key(state, input.KEY_Z, True, False, mods=ctrl | input.MOD_SHIFT)
+    np.testing.assert_array_equal(state.session.document.target_world, target1)
+    np.testing.assert_array_equal(state.session.document.values, values1)
+    input.on_key(state, input.KEY_Z, True, False, mods=ctrl)
+    input.on_key(state, input.KEY_Y, True, False, mods=ctrl)
+    np.testing.assert_array_equal(state.session.document.values, values1)
+    assert actions.add_goal(state, "pin pose", "lfoot")
+    assert actions.undo_depth(state) == 2 and state.session.goals_mode
+    input.on_key(state, input.KEY_Z, True, False, mods=ctrl)
+    assert not state.session.goals_mode
+    np.testing.assert_array_equal(state.session.document.values, values1)

@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import dataclasses
+import functools
 import time
+from collections.abc import Callable
 from pathlib import Path
-from typing import TYPE_CHECKING, NamedTuple
+from typing import TYPE_CHECKING, NamedTuple, TypeVar
 
 import numpy as np
 
@@ -23,6 +25,7 @@ from ikviewer.viewer.goals import (
     goal_params,
 )
 from ikviewer.viewer.handles import Handle, HandleKind
+from ikviewer.viewer.history import Snapshot
 from ikviewer.viewer.layout import panel_layout
 from ikviewer.viewer.session import EditSession
 from ikviewer.viewer.state import AppState
@@ -34,6 +37,47 @@ if TYPE_CHECKING:
 
 
 MAX_CONVERGENCE_POINTS = 5000
+F = TypeVar("F", bound=Callable[..., object])
+
+
+# ---- undo / redo -------------------------------------------------------------------------
+def snapshot(state: AppState) -> Snapshot:
+    """The edit as it stands (frame, pose, ball, goals, fixed bones)."""
+    session = state.session
+    document = session.document
+    return Snapshot(document.row, document.values.copy(), document.target_world.copy(),
+                    session.goals, session.fixed)
+
+
+def begin_edit(state: AppState, label: str, merge: bool = False) -> None:
+    """The user starts a change: it and the solve that follows are one undo step. With
+    `merge`, a change with the same label as the open step joins it (a slider's drag)."""
+    history = state.session.undo
+    if merge and history.open and history.last_label == label:
+        return
+    history.seal()
+    history.begin(label, snapshot(state))
+
+
+def _undoable(label: str, merge: bool = False) -> Callable[[F], F]:
+    """Make an action one undo step (opened before it runs, closed by the next change)."""
+
+    def wrap(action: F) -> F:
+        @functools.wraps(action)
+        def run(state: AppState, *args: object, **kwargs: object) -> object:
+            begin_edit(state, label, merge)
+            result = action(state, *args, **kwargs)
+            _track_edit(state)
+            return result
+
+        return run  # type: ignore[return-value]
+
+    return wrap
+
+
+def _track_edit(state: AppState) -> None:
+    """After a change or an IK frame: the open step ends here."""
+    state.session.undo.update(snapshot(state))
 
 
 # ---- building ----------------------------------------------------------------------------
@@ -175,6 +219,12 @@ def toggle_pause(state: AppState) -> None:
 
 
 # ---- pose and target ---------------------------------------------------------------------
+@_undoable("target", merge=True)
+def type_target(state: AppState, target_world: np.ndarray) -> None:
+    """The Target fields: move the ball (typed or dragged values: one undo step)."""
+    set_target(state, target_world)
+
+
 def set_target(state: AppState, target_world: np.ndarray) -> None:
     """Move the target ball (world, file units); non-finite values are ignored."""
     target = np.asarray(target_world, dtype=float).reshape(3)
@@ -193,6 +243,7 @@ def move_handle(state: AppState, handle: int, centre_world: np.ndarray) -> None:
     if not session.goals_mode:
         if handle == 0:
             set_target(state, centre_world)
+            _track_edit(state)
         return
     point = np.asarray(centre_world, dtype=float).reshape(3)
     if not 0 <= handle < len(session.goals) or not np.all(np.isfinite(point)):
@@ -209,8 +260,10 @@ def move_handle(state: AppState, handle: int, centre_world: np.ndarray) -> None:
     if handle == _first_reach(session.goals):
         session.document.target_world = point.copy()
     _unsettle(state, reset_history=False)
+    _track_edit(state)
 
 
+@_undoable("reset pose")
 def reset_pose(state: AppState) -> None:
     """R: back to the loaded frame (or the rest pose), the ball on the end effector.
 
@@ -328,7 +381,45 @@ def _goal_mode_reports(state: AppState) -> list[GoalReport]:
 
 def undo_depth(state: AppState) -> int:
     """How many steps Ctrl+Z can undo."""
-    return 0
+    return state.session.undo.depth
+
+
+def undo(state: AppState) -> bool:
+    """Ctrl+Z: put back the frame, pose, ball and goals from before the last step."""
+    shot = state.session.undo.undo()
+    if shot is None:
+        return False
+    _restore(state, shot)
+    state.ui.info_message = "undone"
+    return True
+
+
+def redo(state: AppState) -> bool:
+    """Ctrl+Shift+Z or Ctrl+Y: apply the last undone step again."""
+    shot = state.session.undo.redo()
+    if shot is None:
+        return False
+    _restore(state, shot)
+    state.ui.info_message = "redone"
+    return True
+
+
+def _restore(state: AppState, shot: Snapshot) -> None:
+    session = state.session
+    document = session.document
+    if shot.row != document.row and document.loaded.motion is not None:
+        session.clock.seek(shot.row)
+        document.go_to_row(shot.row)
+    document.values = shot.values.copy()
+    document.store()
+    document.target_world = shot.target.copy()
+    _set_goals(state, shot.goals, shot.fixed)
+    _refresh_fk(state)
+    if session.stepper is not None:
+        session.stepper.reset()
+    reached = session.status.distance <= float(session.params.epsilon)
+    session.status.state = "converged" if reached else "unreachable"
+    session.status.settled = True
 
 
 def handles(state: AppState) -> list[Handle]:
@@ -408,6 +499,8 @@ def run_ik_frame(state: AppState) -> None:
     state.session.document.store()
     if result.iterations and len(session.convergence) < MAX_CONVERGENCE_POINTS:
         session.convergence.extend(float(d) for d in result.distances)
+    if result.iterations:
+        _track_edit(state)
     status.frame_iterations = int(result.iterations)
     status.iterations_total += int(result.iterations)
     status.state = IKState(result.state).value
@@ -435,6 +528,8 @@ def _run_goals_frame(state: AppState) -> None:
         status.distance = float(result.goals[first].position_error)
     if result.iterations and len(session.convergence) < MAX_CONVERGENCE_POINTS:
         session.convergence.extend(float(e) for e in result.errors)
+    if result.iterations:
+        _track_edit(state)
 
 
 def _first_reach(goals: tuple[ViewerGoal, ...]) -> int | None:
@@ -488,6 +583,7 @@ def _has_limits(skeleton: object) -> bool:
                            lambda: bool(np.isfinite(skeleton.limits()).any()))
 
 
+@_undoable("add goal")
 def add_goal(state: AppState, kind: ViewerGoalKind | str, bone: str) -> bool:
     """Context menu: reach with / orient / pin `bone` (a pin replaces a goal on that bone)."""
     kind = ViewerGoalKind(kind)
@@ -512,12 +608,14 @@ def apply_goal_spec(state: AppState, spec: object) -> bool:
     return _set_goals(state, goals, frozenset(getattr(spec, "fixed", ())))
 
 
+@_undoable("unpin")
 def unpin(state: AppState, bone: str) -> bool:
     """Context menu: drop the pins of `bone`."""
     goals = tuple(g for g in state.session.goals if not (g.bone == bone and g.kind.is_pin))
     return _set_goals(state, goals)
 
 
+@_undoable("delete goal")
 def delete_goal(state: AppState, index: int) -> bool:
     """Delete goal `index` (from its handle's menu or the Goals list); none left: the simple
     chain mode again."""
@@ -535,11 +633,13 @@ def delete_goal(state: AppState, index: int) -> bool:
     return _set_goals(state, rest)
 
 
+@_undoable("clear goals")
 def clear_goals(state: AppState) -> bool:
     """Back to the simple mode (the chain and its ball)."""
     return _set_goals(state, (), frozenset())
 
 
+@_undoable("fix")
 def set_fixed(state: AppState, bone: str, fixed: bool) -> bool:
     """Context menu: fix (its DOFs never move) or unfix `bone`."""
     session = state.session
@@ -548,6 +648,7 @@ def set_fixed(state: AppState, bone: str, fixed: bool) -> bool:
     return _set_goals(state, goals, frozenset(new))
 
 
+@_undoable("goal weight", merge=True)
 def set_goal_weight(state: AppState, index: int, weight: float) -> bool:
     """A goal's weight (> 0; clamped to 0.01..100)."""
     goals = list(state.session.goals)
@@ -557,12 +658,14 @@ def set_goal_weight(state: AppState, index: int, weight: float) -> bool:
     return _set_goals(state, tuple(goals))
 
 
+@_undoable("posture weight", merge=True)
 def set_posture_weight(state: AppState, weight: float) -> bool:
     """The posture term's weight in goals mode (0..1; 0 switches it off)."""
     state.session.posture_weight = float(np.clip(weight, 0.0, 1.0))
     return _set_goals(state, state.session.goals) if state.session.goals else True
 
 
+@_undoable("rotate goal", merge=True)
 def set_goal_rotation(state: AppState, index: int, rotation_world: np.ndarray) -> bool:
     """Turn an orientation (or pose pin) goal's target rotation (world)."""
     goals = list(state.session.goals)
@@ -628,6 +731,8 @@ def check_save_path(path: str | Path, extension: str) -> str:
 
 def _replace_document(state: AppState, document: Document) -> None:
     state.session.document = document
+    state.session.undo.clear()
+    state.session.goals, state.session.fixed, state.session.stepper = (), frozenset(), None
     state.session.saved_values = None
     state.session.clock = _clock(document)
     state.ui.error_message = ""

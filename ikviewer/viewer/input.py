@@ -94,6 +94,7 @@ def on_mouse_button(
 
 
 def _begin_handle_drag(state: AppState, handle: int, x_px: float, y_px: float) -> None:
+    actions.begin_edit(state, "drag")
     target = np.array(actions.handles(state)[handle].centre_world, dtype=float)
     normal = state.view.camera.forward.copy()
     grabbed = drag_plane_point(_ray(state, x_px, y_px), target, normal)
@@ -239,7 +240,7 @@ def on_key(
     help), Ctrl+Q quits."""
     if not pressed:
         return
-    if repeat and key not in (KEY_LEFT, KEY_RIGHT):
+    if repeat and key not in (KEY_LEFT, KEY_RIGHT, KEY_Z, KEY_Y):
         return
     if key == KEY_ESCAPE:
         if state.ui.show_help:
@@ -255,7 +256,12 @@ def on_key(
     if ui_wants_keyboard:
         return
     shift = bool(mods & MOD_SHIFT)
-    if key == KEY_SPACE:
+    if mods & MOD_CONTROL and key in (KEY_Z, KEY_Y):
+        if key == KEY_Y or mods & MOD_SHIFT:
+            actions.redo(state)
+        else:
+            actions.undo(state)
+    elif key == KEY_SPACE:
         actions.toggle_playback(state)
     elif key in (KEY_LEFT, KEY_RIGHT):
         if shift:

@@ -9,6 +9,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ikviewer.viewer.goals import DEFAULT_POSTURE_WEIGHT
+from ikviewer.viewer.history import PoseHistory
 
 if TYPE_CHECKING:
     from ikviewer.edit.clock import PlaybackClock
@@ -104,6 +105,7 @@ class EditSession:
         stepper: the core's warm stepper for the goals problem (goals mode).
         goal_reports: the last `GoalReport` per goal (goals mode).
         convergence: the current solve's error after each iteration (the plot by iteration).
+        undo: the undo/redo history of the edits.
     """
 
     document: Document
@@ -122,6 +124,7 @@ class EditSession:
     stepper: Stepper | None = None
     goal_reports: tuple = ()
     convergence: list[float] = field(default_factory=list)
+    undo: PoseHistory = field(default_factory=PoseHistory)
 
     @property
     def goals_mode(self) -> bool:

@@ -20,7 +20,7 @@ def draw_target_section(state: AppState) -> None:
     changed, target = imgui.drag_float3("Target", target, speed, 0.0, 0.0, "%.3f")
     tip("Target position X, Y, Z (world, file units). Drag to change, Ctrl+click to type.")
     if changed:
-        post(state, actions.set_target, np.array(target))
+        post(state, actions.type_target, np.array(target))
     width = (imgui.get_content_region_avail().x - imgui.get_style().item_spacing.x) / 2.0
     pause_label = "Resume (Space)" if state.session.paused else "Pause (Space)"
     if imgui.button(pause_label, imgui.ImVec2(width, 0)):

@@ -632,3 +632,32 @@ def test_right_click_a_bone_opens_the_goal_menu(ui: HeadlessUi) -> None:
     assert "x" in ui.rects and "Posture" in ui.rects
     ui.click(state, "x")  # the last drawn "x": the pin's
     assert [g.bone for g in state.session.goals] == []  # a pin alone: back to the chain
+
+
+def test_unsaved_changes_are_asked_about_before_quit_and_open(ui: HeadlessUi,
+                                                              tmp_path: Path) -> None:
+    """With an edited frame, Ctrl+Q opens the prompt instead of quitting: Cancel stays,
+    Discard quits; opening another file waits for the answer too, and Save clip saves and
+    then opens it."""
+    from ikviewer.viewer import input as viewer_input
+
+    state = make_state(_five_frame_document(tmp_path))
+    actions.set_target(state, state.session.status.end_world + np.array([1.0, -1.0, 1.0]))
+    for _ in range(10):
+        actions.run_ik_frame(state)
+    assert actions.unsaved(state)
+    viewer_input.on_key(state, viewer_input.KEY_Q, True, False, mods=viewer_input.MOD_CONTROL)
+    assert not state.ui.quit_requested and state.ui.pending is not None
+    ui.click(state, "Cancel")
+    assert not state.ui.quit_requested and state.ui.pending is None
+    viewer_input.on_key(state, viewer_input.KEY_Q, True, False, mods=viewer_input.MOD_CONTROL)
+    ui.click(state, "Discard")
+    assert state.ui.quit_requested
+    # Opening another file: asked first; "Save clip" writes the clip, then opens.
+    state.ui.quit_requested = False
+    out = tmp_path / "kept.amc"
+    state.ui.file_ui.save_path = str(out)
+    actions.guarded(state, actions.open_file, default_skeleton_path())
+    assert state.ui.pending is not None and state.session.document.clip.n_frames == 5
+    ui.click(state, "Save clip")
+    assert out.is_file() and state.session.document.clip.n_frames == 1

@@ -1000,3 +1000,34 @@ def unsaved(state: AppState) -> bool:
     saved = state.session.saved_values
     reference = clip.original if saved is None or saved.shape != clip.values.shape else saved
     return bool(np.any(clip.values != reference))
+
+
+# ---- unsaved changes -----------------------------------------------------------------------
+def guarded(state: AppState, action: Callable[..., object], *args: object) -> None:
+    """Run `action(state, *args)` (open another file, quit) now, or, with unsaved changes,
+    after the user answers the "unsaved changes" prompt."""
+    if unsaved(state):
+        state.ui.pending = (action, args)
+    else:
+        action(state, *args)
+
+
+def request_quit(state: AppState) -> None:
+    """Ctrl+Q or the window's close button: quit, asking first about unsaved changes."""
+    guarded(state, _quit)
+
+
+def _quit(state: AppState) -> None:
+    state.ui.quit_requested = True
+
+
+def answer_pending(state: AppState, answer: str) -> None:
+    """The prompt's answer: "save" (the clip, then go on), "discard" (go on) or "cancel"."""
+    pending = state.ui.pending
+    state.ui.pending = None
+    if pending is None or answer == "cancel":
+        return
+    if answer == "save" and not save_clip(state, state.ui.file_ui.save_path, overwrite=True):
+        return  # the error shows; nothing is lost
+    action, args = pending
+    action(state, *args)

@@ -79,7 +79,7 @@ def install_callbacks(window: Window, state: AppState) -> None:
             input.on_cursor_leave(state)
 
     def on_drop(_win: Any, paths: list[str]) -> None:
-        actions.open_dropped(state, [str(p) for p in paths])
+        actions.guarded(state, actions.open_dropped, [str(p) for p in paths])
 
     handle = window.handle
     glfw.set_cursor_pos_callback(handle, _guarded(state, "the mouse", on_cursor))
@@ -191,7 +191,12 @@ def run_loop(
     first_frame_s: float | None = None
     frame = 0
     try:
-        while not glfw.window_should_close(window.handle) and not state.ui.quit_requested:
+        while not state.ui.quit_requested:
+            if glfw.window_should_close(window.handle):
+                glfw.set_window_should_close(window.handle, False)
+                actions.request_quit(state)  # asks first when something is unsaved
+                if state.ui.quit_requested:
+                    break
             frame_start_s = time.perf_counter()
             if first_frame_s is None:
                 first_frame_s = frame_start_s

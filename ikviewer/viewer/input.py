@@ -248,7 +248,7 @@ def on_key(
         cancel_drag(state)
         return
     if key == KEY_Q and mods & MOD_CONTROL:
-        state.ui.quit_requested = True
+        actions.request_quit(state)
         return
     if key == KEY_F1:
         state.ui.show_help = not state.ui.show_help

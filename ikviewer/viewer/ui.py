@@ -134,6 +134,7 @@ class UiState:
         timeline_height_px: the timeline's height as last drawn (0: none).
         context: the bone or handle whose context menu is to open (right-click), if any.
         context_menu: what the open context menu is about.
+        pending: (action, args) waiting for the "unsaved changes" prompt (open, quit).
     """
 
     drag: Drag | None = None
@@ -155,6 +156,7 @@ class UiState:
     timeline_height_px: float = 0.0
     context: Hit | None = None
     context_menu: Hit | None = None
+    pending: tuple | None = None
 
     @property
     def hovered_bone(self) -> int | None:

@@ -12,7 +12,11 @@ from ikviewer.viewer.panels.columns import draw_ik_panel, draw_info_panel
 from ikviewer.viewer.panels.file_browser import draw_file_browser
 from ikviewer.viewer.panels.goals import draw_context_menu
 from ikviewer.viewer.panels.help import draw_help_overlay
-from ikviewer.viewer.panels.overlays import draw_error_overlay, draw_hover_tooltip
+from ikviewer.viewer.panels.overlays import (
+    draw_error_overlay,
+    draw_hover_tooltip,
+    draw_unsaved_prompt,
+)
 from ikviewer.viewer.panels.solver import SOLVER_LABELS, SOLVER_TIPS, file_has_limits
 from ikviewer.viewer.panels.status import plot_y_limits
 from ikviewer.viewer.panels.timeline import draw_timeline
@@ -40,6 +44,7 @@ def draw_panels(state: AppState) -> None:
     draw_info_panel(state)
     draw_timeline(state)
     draw_context_menu(state)
+    draw_unsaved_prompt(state)
     draw_help_overlay(state)
     draw_error_overlay(state)
     draw_hover_tooltip(state)

@@ -100,9 +100,9 @@ def _draw_browser_body(browser: Browser) -> str | None:
 def _use_chosen_path(state: AppState, purpose: str, path: str) -> None:
     state.ui.file_ui.last_folder = str(Path(path).expanduser().resolve().parent)
     if purpose == "open":
-        post(state, actions.open_file, path)
+        post(state, actions.guarded, actions.open_file, path)
     elif purpose == "motion":
-        post(state, actions.apply_motion, path)
+        post(state, actions.guarded, actions.apply_motion, path)
     elif purpose == "save":
         state.ui.file_ui.save_path = path
         state.ui.file_ui.confirm_overwrite = False

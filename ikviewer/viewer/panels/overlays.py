@@ -4,10 +4,13 @@ from __future__ import annotations
 
 from imgui_bundle import imgui
 
+from ikviewer.viewer import actions
 from ikviewer.viewer.panels.widgets import (
+    GREY,
     RED,
     tip,
 )
+from ikviewer.viewer.requests import post
 from ikviewer.viewer.state import AppState
 
 
@@ -43,3 +46,31 @@ def draw_hover_tooltip(state: AppState) -> None:
         name = state.session.document.loaded.skeleton.bones[state.ui.hovered_bone].name
         imgui.set_tooltip(f"{name}  #{state.ui.hovered_bone}\n"
                           "click: end bone   shift/ctrl-click: start bone")
+
+
+def draw_unsaved_prompt(state: AppState) -> None:
+    """"Unsaved changes": save the clip, discard them, or cancel (before quitting or opening
+    another file)."""
+    title = "Unsaved changes"
+    if state.ui.pending is not None and not imgui.is_popup_open(title):
+        imgui.open_popup(title)
+    opened, _ = imgui.begin_popup_modal(title, None, imgui.WindowFlags_.always_auto_resize)
+    if not opened:
+        return
+    imgui.text("The clip has edits that are not saved.")
+    imgui.text_colored(GREY, f"Save clip writes {state.ui.file_ui.save_path}")
+    if imgui.button("Save clip", imgui.ImVec2(120, 0)):
+        post(state, actions.answer_pending, "save")
+        imgui.close_current_popup()
+    tip("Save the whole clip to the path in the File section, then go on.")
+    imgui.same_line()
+    if imgui.button("Discard", imgui.ImVec2(120, 0)):
+        post(state, actions.answer_pending, "discard")
+        imgui.close_current_popup()
+    tip("Go on without saving: the edits are lost.")
+    imgui.same_line()
+    if imgui.button("Cancel", imgui.ImVec2(120, 0)) or imgui.is_key_pressed(imgui.Key.escape):
+        post(state, actions.answer_pending, "cancel")
+        imgui.close_current_popup()
+    tip("Stay here; nothing happens.")
+    imgui.end_popup()

@@ -26,7 +26,7 @@ implot = pytest.importorskip("imgui_bundle").implot
 
 RECORDED = ("button", "small_button", "slider_float", "slider_int", "checkbox", "begin_combo",
             "selectable", "input_text", "input_text_with_hint", "drag_float3",
-            "menu_item_simple")
+            "menu_item_simple", "collapsing_header")
 
 
 class HeadlessUi:
@@ -661,3 +661,20 @@ def test_unsaved_changes_are_asked_about_before_quit_and_open(ui: HeadlessUi,
     assert state.ui.pending is not None and state.session.document.clip.n_frames == 5
     ui.click(state, "Save clip")
     assert out.is_file() and state.session.document.clip.n_frames == 1
+
+
+def test_curves_and_the_iteration_plot_draw(ui: HeadlessUi, tmp_path: Path) -> None:
+    """With a clip, the Curves section opens and draws the end bone's curves; the plot by
+    iteration shows the current solve (its points are the iterations run)."""
+    state = make_state(_five_frame_document(tmp_path))
+    actions.set_target(state, state.session.status.end_world + np.array([1.0, -1.0, 1.0]))
+    for _ in range(5):
+        actions.run_ik_frame(state)
+    assert len(state.session.convergence) == state.session.status.iterations_total > 0
+    ui.click(state, "by iteration")
+    assert state.ui.plot_by_iteration
+    ui.click(state, "Curves")  # unfold: the curves draw (original, edited, limits, frame)
+    ui.frame(state, 2)
+    from ikviewer.viewer.panels.curves import curve_bone
+
+    assert curve_bone(state) == state.session.document.chain.end

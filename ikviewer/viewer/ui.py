@@ -135,6 +135,7 @@ class UiState:
         context: the bone or handle whose context menu is to open (right-click), if any.
         context_menu: what the open context menu is about.
         pending: (action, args) waiting for the "unsaved changes" prompt (open, quit).
+        plot_by_iteration: the plot shows the current solve by iteration (else by time).
     """
 
     drag: Drag | None = None
@@ -157,6 +158,7 @@ class UiState:
     context: Hit | None = None
     context_menu: Hit | None = None
     pending: tuple | None = None
+    plot_by_iteration: bool = False
 
     @property
     def hovered_bone(self) -> int | None:

@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+from ikviewer.viewer import actions
 from ikviewer.viewer.layout import panel_layout
 from ikviewer.viewer.panels.chain import draw_chain_section
+from ikviewer.viewer.panels.curves import draw_curves_section
 from ikviewer.viewer.panels.file import draw_file_section
 from ikviewer.viewer.panels.goals import draw_goals_section
 from ikviewer.viewer.panels.help import draw_help_section
@@ -62,6 +64,9 @@ def _draw_info_sections(state: AppState) -> None:
 
 
 def _draw_file_and_view(state: AppState) -> None:
+    if actions.has_timeline(state) and section(
+            "Curves", "The end bone's joint angles over the clip.", default_open=False):
+        draw_curves_section(state)
     if section("File", "Open a skeleton or a motion, pick a frame, save the pose."):
         draw_file_section(state)
     if section("View", "Camera and what is drawn."):

@@ -50,7 +50,14 @@ def plot_y_limits(distances: np.ndarray, epsilon: float) -> tuple[float, float]:
 
 
 def draw_plot_section(state: AppState) -> None:
-    """A live plot of the distance to the target (log scale) over the last seconds."""
+    """A live plot of the distance to the target (log scale) over the last seconds, or of
+    the current solve's error by iteration (steps and methods compare there)."""
+    _, state.ui.plot_by_iteration = imgui.checkbox("by iteration", state.ui.plot_by_iteration)
+    tip("Show the current solve's error after each iteration instead of the distance over "
+        "time (a solve is a thin spike on the time axis).")
+    if state.ui.plot_by_iteration:
+        _draw_iteration_plot(state)
+        return
     times, distances = state.session.history.recent(state.view.time_s, HISTORY_SECONDS)
     epsilon = float(state.session.params.epsilon)
     low, high = plot_y_limits(distances, epsilon)
@@ -71,3 +78,26 @@ def draw_plot_section(state: AppState) -> None:
         implot.end_plot()
     tip("Distance from the end effector to the target over the last seconds (file units, "
          "log scale); the horizontal line is epsilon.")
+
+
+def _draw_iteration_plot(state: AppState) -> None:
+    errors = np.asarray(state.session.convergence, dtype=float)
+    epsilon = float(state.session.params.epsilon)
+    low, high = plot_y_limits(errors, epsilon)
+    flags = implot.Flags_.no_inputs | implot.Flags_.no_menus | implot.Flags_.no_mouse_text
+    if implot.begin_plot("##convergence", imgui.ImVec2(-1, 160), flags):
+        implot.setup_axes("iteration", "", implot.AxisFlags_.no_menus, implot.AxisFlags_.no_menus)
+        implot.setup_axis_scale(implot.ImAxis_.y1, implot.Scale_.log10)
+        implot.setup_axis_format(implot.ImAxis_.y1, "%.0e")
+        implot.setup_axis_limits(implot.ImAxis_.x1, 0.0, max(float(errors.size), 5.0),
+                                 implot.Cond_.always)
+        implot.setup_axis_limits(implot.ImAxis_.y1, low, high, implot.Cond_.always)
+        if errors.size:
+            implot.plot_line("error", np.arange(1, errors.size + 1, dtype=float),
+                             np.maximum(errors, low))
+        spec = implot.Spec()
+        spec.flags = implot.InfLinesFlags_.horizontal
+        implot.plot_inf_lines("epsilon", np.array([epsilon]), spec)
+        implot.end_plot()
+    tip("The current solve's error after each iteration (the distance for the chain, the "
+        "weighted total for goals; log scale); it restarts when a new solve starts.")

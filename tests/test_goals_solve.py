@@ -305,3 +305,23 @@ def test_stepper_keeps_its_budget_and_never_jumps():
         states.append(result.state)
     assert states[-1] is IKState.UNREACHABLE and IKState.MOVING in states
     assert not result.goals[0].reached
+
+
+@pytest.mark.parametrize("axis", [0, 1, 2])
+def test_orientation_goal_a_half_turn_away_is_reached(axis):
+    """A hand rotation exactly a half turn (or 3 rad) from the current one, where the
+    rotation vector's direction flips, is reached (limits off), confirmed by plain FK."""
+    skeleton = _skeleton("default")
+    values = np.zeros(skeleton.n_dofs)
+    b = skeleton.index("rhand")
+    now = forward_kinematics(skeleton, values).rotation_bone_to_world[b]
+    for angle in (math.pi, 3.0):
+        turn = np.eye(3)
+        i, j = (axis + 1) % 3, (axis + 2) % 3
+        turn[i, i] = turn[j, j] = math.cos(angle)
+        turn[i, j], turn[j, i] = -math.sin(angle), math.sin(angle)
+        problem = build_problem(skeleton, [OrientationGoal("rhand", turn @ now)],
+                                use_limits=False)
+        result = solve(problem, values)
+        assert result.reached
+        _check_reached(problem, values, result.values)

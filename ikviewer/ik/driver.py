@@ -47,6 +47,7 @@ from ikviewer.ik.results import BatchResult, GoalReport, IKState, SolveResult
 from ikviewer.kinematics.rotations import matrix_to_euler_batch
 
 _SETTLED_RAD = 1e-4  # with a posture, a frame whose goals are reached settles below this step
+_SETTLED_TRUST = 1.0 / 64  # ... or when six refusals in a row have shortened its steps so
 
 
 class _Eval(NamedTuple):
@@ -91,6 +92,27 @@ class _Live:
                      "upper", "reference", "trust", "recent", "best_before",
                      "iterations", "settled"):
             setattr(self, name, getattr(self, name)[mask])
+
+
+class _Probe:
+    """A live state seen at other values (for the posture's goal corrections)."""
+
+    def __init__(self, live: _Live, ev: _Eval) -> None:
+        self.ev = ev
+        self.lower, self.upper = live.lower, live.upper
+        self.reference, self.weights = live.reference, live.weights
+        self.position_target = live.position_target
+        self.rotation_target = live.rotation_target
+
+
+def _merge(take: np.ndarray, new: _Eval, old: _Eval) -> _Eval:
+    """Per frame, `new` where `take` (L,) else `old`."""
+    frames = Frames(*(np.where(take.reshape(-1, *([1] * (a.ndim - 1))), a, b)
+                      for a, b in zip(new.frames, old.frames, strict=True)))
+    return _Eval(np.where(take[:, None], new.x_sub, old.x_sub), frames,
+                 np.where(take[:, None, None], new.position_error, old.position_error),
+                 np.where(take[:, None, None], new.rotation_error, old.rotation_error),
+                 np.where(take, new.total, old.total), np.where(take, new.reached, old.reached))
 
 
 class _Outcome(NamedTuple):
@@ -308,7 +330,7 @@ class _Engine:
             weights = np.matmul(np.linalg.pinv(normal, hermitian=True), moved)
         return vector - np.matmul(np.swapaxes(jacobian, -1, -2), weights)[..., 0]
 
-    def propose(self, live: _Live) -> np.ndarray:
+    def propose(self, live: _Live, posture: bool = True) -> np.ndarray:
         """(L, n) the next values of the moving DOFs (finite; where not, no move)."""
         x = live.ev.x_sub[:, self.moving]
         jacobian, error, axes = self.system(live)
@@ -316,9 +338,22 @@ class _Engine:
         if self.method.clamps_each_dof:
             return self._ccd_proposal(live, x, jacobian, error, axes)
         update = self._solve(jacobian, error)
+        pull = None
+        if self.posture is not None and posture:
+            # The posture pulls while the goals are far (it shapes the path) and once they
+            # are reached (it settles the pose); not in between, where its second-order
+            # effect would slow the goals' final, fast convergence. Once reached, the pull
+            # is the whole way (a Gauss-Newton step of "closest to the reference" in the
+            # goals' null space), shortened by the trust factor (see `advance`).
+            reached = live.ev.reached
+            pulling = (live.ev.total > 10.0 * self.epsilon) | reached
+            if pulling.any():
+                gain = np.where(reached[:, None], self.posture_full, self.posture_gain)
+                pull = gain * (live.reference - x) * pulling[:, None]
         free = None
         if self.use_limits:
-            stay = ((x <= lower) & (update <= 0.0)) | ((x >= upper) & (update >= 0.0))
+            wanted = update if pull is None else update + pull
+            stay = ((x <= lower) & (wanted <= 0.0)) | ((x >= upper) & (wanted >= 0.0))
             if stay.any():
                 free = ~stay
                 rows = _rows(stay)
@@ -326,19 +361,16 @@ class _Engine:
                     update = self._solve(jacobian, error, free)
                 else:
                     update[rows] = self._solve(jacobian[rows], error[rows], free[rows])
-        if self.posture is not None:
-            # The posture pulls while the goals are far (it shapes the path) and once they
-            # are reached (it settles the pose); not in between, where its second-order
-            # effect would slow the goals' final, fast convergence. Once reached, the pull
-            # is the whole way (a Gauss-Newton step of "closest to the reference" in the
-            # goals' null space), taken only while the goals stay reached and shortened by
-            # the trust factor.
-            reached = live.ev.reached
-            pulling = (live.ev.total > 10.0 * self.epsilon) | reached
-            if pulling.any():
-                gain = np.where(reached[:, None], self.posture_full, self.posture_gain)
-                pull = gain * (live.reference - x) * pulling[:, None]
-                update = update + self._null_space(jacobian, pull, free)
+        if pull is not None:
+            shaped = self._null_space(jacobian, pull, free)
+            if self.use_limits:  # DOFs the posture move would push past a limit sit it out
+                ahead = x + update + shaped
+                out = (ahead < lower) | (ahead > upper)
+                if out.any():
+                    free = ~out if free is None else (free & ~out)
+                    update = self._solve(jacobian, error, free)
+                    shaped = self._null_space(jacobian, pull, free)
+            update = update + shaped
         step, scale = self._capped(update)
         moved = x + step
         if self.use_limits:
@@ -415,25 +447,40 @@ class _Engine:
         new = self.evaluate(candidate, live.position_target, live.rotation_target,
                             live.weights)
         accept = new.total <= ev.total * (1.0 + 1e-12)
-        if self.posture is not None:
-            accept |= new.reached & ev.reached
-            step_size = np.max(np.abs(candidate[:, self.moving] - x), axis=1, initial=0.0)
-            live.settled = new.reached & (~accept | (step_size <= _SETTLED_RAD)
-                                          | (live.trust < 0.1))
+        if self.posture is not None and ev.reached.any():
+            # Once reached, each iteration is a posture move in the goals' null space, then
+            # up to two goal-only corrections of its second-order effect (Newton steps); it
+            # is taken when every goal is reached again and the pose is closer to the
+            # reference. A refused one shortens the next (trust); the frame has settled when
+            # a taken one barely moves or six refusals in a row have made it tiny.
+            refining = ev.reached
+            for _ in range(2):
+                rows = refining & ~new.reached
+                if not rows.any():
+                    break
+                corrected = new.x_sub.copy()
+                corrected[:, self.moving] = self.propose(_Probe(live, new), posture=False)
+                again = self.evaluate(corrected, live.position_target, live.rotation_target,
+                                      live.weights)
+                new = _merge(rows & (again.total <= new.total), again, new)
+            moved = new.x_sub[:, self.moving]
+            closer = self._posture_cost(live.reference, moved) < \
+                self._posture_cost(live.reference, x)
+            accept = np.where(refining, new.reached & closer, accept)
+            step_size = np.max(np.abs(moved - x), axis=1, initial=0.0)
+            live.settled = refining & ((accept & (step_size <= _SETTLED_RAD))
+                                       | (~accept & (live.trust < _SETTLED_TRUST)))
         if accept.all():
             live.ev = new
         elif accept.any():
-            frames = Frames(*(np.where(accept.reshape(-1, *([1] * (a.ndim - 1))), a, b)
-                              for a, b in zip(new.frames, ev.frames, strict=True)))
-            live.ev = _Eval(np.where(accept[:, None], new.x_sub, ev.x_sub), frames,
-                            np.where(accept[:, None, None], new.position_error,
-                                     ev.position_error),
-                            np.where(accept[:, None, None], new.rotation_error,
-                                     ev.rotation_error),
-                            np.where(accept, new.total, ev.total),
-                            np.where(accept, new.reached, ev.reached))
+            live.ev = _merge(accept, new, ev)
         live.trust = np.where(accept, np.minimum(1.0, 2.0 * live.trust), 0.5 * live.trust)
         live.iterations += 1
+
+    def _posture_cost(self, reference: np.ndarray, x: np.ndarray) -> np.ndarray:
+        """(L,) the posture's squared, stiffness-weighted distance from the reference."""
+        gap = (reference - x) * self.posture_full
+        return np.add.reduce(gap * gap, axis=1)
 
     def stalled(self, live: _Live) -> np.ndarray:
         """Record the live totals; (L,) bool where progress over the window is too small.

@@ -149,9 +149,12 @@ def test_usage_errors_exit_2(tmp_path: Path, capsys) -> None:
     assert "--edits" in capsys.readouterr().err
     assert main([*common, "--detect-plants", "lfoot", "--out", str(amc), "--json"]) == 2
     assert "refusing to overwrite" in capsys.readouterr().err
-    assert main([*common, "--detect-plants", "lfoot", "--out", str(tmp_path / "o.bvh"),
+    assert main([*common, "--detect-plants", "lfoot", "--out", str(tmp_path / "o.txt"),
                  "--json"]) == 2
-    assert "saved as .amc" in capsys.readouterr().err
+    assert "saved as .amc or .bvh" in capsys.readouterr().err
+    bvh = ["edit", str(mocap_file("131_01.bvh")), "--detect-plants", "LeftToe"]
+    assert main([*bvh, "--out", str(tmp_path / "o.amc"), "--json"]) == 2
+    assert "saved as .bvh" in capsys.readouterr().err
 
 
 def test_sequential_runs_from_the_command_line(tmp_path: Path) -> None:
@@ -186,3 +189,16 @@ def test_bvh_positions_convention_is_read_and_kept(tmp_path: Path, capsys) -> No
     after = forward_kinematics_batch(saved.skeleton, saved.original)
     assert np.allclose(after.end_world[0], fk.end_world[0], atol=1e-9)
     assert np.linalg.norm(after.end_world[1, head] - target) <= 1e-3
+
+
+def test_an_asf_clip_edited_to_bvh_is_exported_and_loads_in_bvhio(tmp_path: Path,
+                                                                  capsys) -> None:
+    """`edit X.asf --motion Y.amc --out Z.bvh` exports as convert does; bvhio reads it."""
+    asf, amc = _walk_files()
+    out = tmp_path / "walk.bvh"
+    code = main(["edit", str(asf), "--motion", str(amc), "--detect-plants", "lfoot",
+                 "--out", str(out), "--json"])
+    assert code == 0 and json.loads(capsys.readouterr().out)["out"] == str(out)
+    bvhio = pytest.importorskip("bvhio")
+    container = bvhio.readAsBvh(str(out))
+    assert container.FrameCount == 517 and container.Root.Name == "root"

@@ -89,8 +89,9 @@ def test_save_refuses_the_opened_files_and_the_wrong_format(tmp_path: Path) -> N
     clip = _walk()
     with pytest.raises(UsageError, match="refusing to overwrite"):
         clip.save(mocap_file("07_05-walk.amc"))
-    with pytest.raises(UsageError, match="saved as .amc"):
-        clip.save(tmp_path / "x.bvh")
+    bvh_clip = Clip.open(mocap_file("131_01.bvh"))
+    with pytest.raises(UsageError, match="saved as .bvh"):
+        bvh_clip.save(tmp_path / "x.amc")
     with pytest.raises(UsageError, match=r"\.amc or \.bvh"):
         clip.save(tmp_path / "x.txt")
     with pytest.raises(UsageError, match="--motion"):
@@ -110,3 +111,20 @@ def test_saved_bvh_loads_in_bvhio(tmp_path: Path) -> None:
     assert root.Name == clip.skeleton.root.name
     position = np.array(root.Keyframes[5].Position)
     assert np.allclose(position, clip.values[5, :3], atol=1e-9)
+
+
+def test_an_edited_asf_clip_exports_as_bvh_with_the_same_positions(tmp_path: Path) -> None:
+    """ASF clip -> .bvh: the converter's export; every joint where the ASF FK has the bone."""
+    from ikviewer.kinematics.fk import forward_kinematics_batch
+
+    clip = _walk()
+    clip.values[100:110, 8] += 0.2
+    out = tmp_path / "edited.bvh"
+    clip.save(out)
+    back = read_bvh(out)
+    assert back.motion.n_frames == clip.n_frames
+    asf = forward_kinematics_batch(clip.skeleton, clip.values)
+    bvh = forward_kinematics_batch(back.skeleton, back.motion.frames)
+    for bone in clip.skeleton.bones:
+        joint = back.skeleton.index(bone.name)
+        assert np.abs(bvh.start_world[:, joint] - asf.start_world[:, bone.index]).max() < 1e-4

@@ -17,7 +17,8 @@ file's plants). Output, one line::
 its point over ``[a, b]`` (file units). Notes go to stderr: windows cut at the clip's ends,
 each plant's drift before the edit, a DOF step beyond the 5-degree bound or a broken limit.
 Exit 0 when every key is reached and every plant holds within epsilon, 1 otherwise, 2 for
-bad input. The input files are never changed.
+bad input. The input files are never changed. An ASF clip written to ``OUT.bvh`` is exported
+as ``ikviewer convert`` does (joints named as the bones, the same world positions).
 """
 
 from __future__ import annotations
@@ -99,10 +100,10 @@ def run(args: argparse.Namespace) -> int:
     edit = read_edit(args.edits) if args.edits is not None else Edit()
     clip = Clip.open(args.file, args.motion, bvh_positions=args.bvh_positions)
     suffix = args.out.lower().rsplit(".", 1)[-1] if "." in args.out else ""
-    want = "amc" if clip.skeleton.source_format == "asf" else "bvh"
-    if suffix != want:
+    wants = ("amc", "bvh") if clip.skeleton.source_format == "asf" else ("bvh",)
+    if suffix not in wants:
         raise UsageError(f"--out: a {clip.skeleton.source_format.upper()} clip is saved as "
-                         f".{want}, got {args.out}")
+                         f"{' or '.join('.' + w for w in wants)}, got {args.out}")
     check_destination(args.out, inputs)
     if bones:
         edit = Edit(edit.keys, edit.plants + detect_plants(clip, bones))

@@ -7,7 +7,8 @@ the boundaries (CLI, JSON, viewer); `Clip.index` converts.
 `Clip.values` is the one mutable array (the edited clip); `Clip.original` is read-only and
 never changes. `Clip.save` writes every frame: AMC (the opened file's header and frame
 numbers) for an ASF skeleton, BVH (same hierarchy, channel layout and frame time) for a BVH
-one, atomically and never over an opened file.
+one (an ASF clip can also be exported as BVH, as ``ikviewer convert`` does), atomically and
+never over an opened file.
 """
 
 from __future__ import annotations
@@ -152,7 +153,10 @@ class Clip:
                       self.frame_time_s)
 
     def save(self, path: str | Path, protect: tuple[str | Path, ...] = ()) -> Path:
-        """Write the whole edited clip atomically: ``.amc`` for ASF, ``.bvh`` for BVH.
+        """Write the whole edited clip atomically: ``.amc`` (ASF) or ``.bvh``.
+
+        An ASF clip written as ``.bvh`` is exported as ``ikviewer convert`` does
+        (`ikviewer.formats.asf_to_bvh`: same world positions, rows numbered from 1).
 
         Args:
             path: the output; never one of the opened files (nor any of `protect`).
@@ -173,12 +177,15 @@ class Clip:
         kind = self.skeleton.source_format
         if suffix not in (".amc", ".bvh"):
             raise UsageError(f"{path}: the output must end in .amc or .bvh")
-        if (suffix == ".amc") != (kind == "asf"):
-            want = ".amc" if kind == "asf" else ".bvh"
-            raise UsageError(f"{path}: a {kind.upper()} skeleton's clip is saved as {want}")
+        if suffix == ".amc" and kind != "asf":
+            raise UsageError(f"{path}: a {kind.upper()} skeleton's clip is saved as .bvh")
         resolved = check_destination(path, guarded)
         try:
-            if suffix == ".amc":
+            if suffix == ".bvh" and kind == "asf":
+                from ikviewer.formats.asf_to_bvh import export_bvh
+
+                export_bvh(path, self.motion(), protect=guarded)
+            elif suffix == ".amc":
                 from ikviewer.formats.amc import write_amc
 
                 header = self.source.amc_header if self.source else None

@@ -186,8 +186,6 @@ def test_targets_and_weights_of_the_wrong_shape_are_goal_errors(change, words):
         assert word in str(caught.value), (word, str(caught.value))
 
 
-@pytest.mark.xfail(strict=True, reason="driver._per_frame checks (F, 3, 3) targets for "
-                   "finiteness only; reported to the lead")
 def test_per_frame_rotations_must_be_rotations():
     """Per-frame orientation targets that are not rotations (2 I, a reflection) are refused
     like a goal's own rotation is."""

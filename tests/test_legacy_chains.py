@@ -75,9 +75,6 @@ def test_dls_and_pinv_values_stay_near_the_recorded_ones():
     assert np.count_nonzero(differences <= 1e-9) >= 48
 
 
-@pytest.mark.xfail(strict=True, reason="ikviewer/ik/driver.py _Engine._resolve_over keeps the "
-                   "plain clamp instead of the re-solve when the linear model prefers "
-                   "it; the old solver always re-solved (reported to the lead)")
 def test_dls_and_pinv_values_are_the_recorded_ones():
     """DLS and pinv take the old solver's path: every record's values within 0.03 rad of the
     recorded ones (0.022 measured when the driver always re-solves after clamping, as the old

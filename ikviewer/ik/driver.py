@@ -34,7 +34,7 @@ import numpy as np
 
 from ikviewer.errors import GoalError, PoseError, UsageError
 from ikviewer.ik.goals import PinGoal, PinMode
-from ikviewer.ik.goals.base import check_point, check_rotation
+from ikviewer.ik.goals.base import HUGE, check_point, check_rotation
 from ikviewer.ik.goals.orientation import orientation_jacobian, orientation_residual
 from ikviewer.ik.goals.position import position_jacobian
 from ikviewer.ik.goals.posture import PostureReference
@@ -395,19 +395,12 @@ class _Engine:
                       lower: np.ndarray, upper: np.ndarray, free: np.ndarray | None
                       ) -> np.ndarray:
         """Clamp the DOFs the step carries past a limit and let the others re-solve once for
-        what they could not do; keep that or the plain clamp, whichever the linear model
-        says reduces the error more (near a singular pose the capped re-solve can point
-        anywhere)."""
-        clamped = np.clip(moved, lower, upper)
-        delta = (clamped - x) * over
+        what they could not do (further overshoots are clamped too, and pinned next time)."""
+        delta = (np.clip(moved, lower, upper) - x) * over
         still = ~over if free is None else (free & ~over)
         goal = error * scale[:, None] - np.matmul(jacobian, delta[..., None])[..., 0]
         again, _ = self._capped(self._solve(jacobian, goal, still))
-        resolved = np.clip(x + delta + again * still, lower, upper)
-        miss_a = error - np.matmul(jacobian, (resolved - x)[..., None])[..., 0]
-        miss_b = error - np.matmul(jacobian, (clamped - x)[..., None])[..., 0]
-        better = np.add.reduce(miss_a * miss_a, axis=1) <= np.add.reduce(miss_b * miss_b, axis=1)
-        return np.where(better[:, None], resolved, clamped)
+        return np.clip(x + delta + again * still, lower, upper)
 
     def _ccd_proposal(self, live: _Live, x: np.ndarray, jacobian: np.ndarray,
                       error: np.ndarray, axes: np.ndarray) -> np.ndarray:
@@ -603,6 +596,14 @@ def _per_frame(value: object, shape: tuple[int, ...], count: int, where: str) ->
                         f"got {array.shape}")
     if not np.isfinite(array).all():
         raise GoalError(f"{where}: values must be finite")
+    if shape == (3, 3):
+        error = np.abs(array @ np.swapaxes(array, -1, -2) - np.eye(3)).max(axis=(1, 2))
+        bad = np.nonzero((error > 1e-6) | (np.linalg.det(array) < 0.0))[0]
+        if bad.size:
+            raise GoalError(f"{where}: frame {int(bad[0])} is not a rotation matrix "
+                            "(orthonormal within 1e-6, determinant +1)")
+    elif np.abs(array).max() > HUGE:
+        raise GoalError(f"{where}: coordinates beyond {HUGE:g} file units")
     return array
 
 

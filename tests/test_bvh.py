@@ -276,9 +276,22 @@ ERRORS = [
     ("only motion keyword", CHAIN_ZXY[: HEADER_END + 7], 16, "missing 'Frames:'"),
     (
         "too few values",
+        CHAIN_ZXY.replace("0 0 0 0 0 0", "0 0 0 0 0"),
+        19,
+        "frame 1 has too few values: expected 6, found 5",
+    ),
+    (
+        "last row cut short",
         CHAIN_ZXY.replace("90 90 0 0 0 90", "90 90 0 0 0"),
         20,
-        "frame 2 has too few values: expected 6, found 5",
+        "the file looks truncated: it ends here (its last row has 5 of 6 values; row 1 is "
+        "complete)",
+    ),
+    (
+        "last value cut",
+        CHAIN_ZXY.replace("90 90 0 0 0 90", "90 90 0 0 0 9e"),
+        20,
+        "looks truncated",
     ),
     (
         "too many values",
@@ -288,7 +301,8 @@ ERRORS = [
     ),
     ("value word", CHAIN_ZXY.replace("90 90 0 0 0 90", "90 90 0 x 0 90"), 20, "frame 2: 'x'"),
     ("value inf", CHAIN_ZXY.replace("90 90 0 0 0 90", "90 inf 0 0 0 90"), 20, "finite"),
-    ("fewer rows", CHAIN_ZXY.replace("Frames: 2", "Frames: 3"), 20, "only 2 data rows"),
+    ("fewer rows", CHAIN_ZXY.replace("Frames: 2", "Frames: 3"), 20,
+     "looks truncated: it ends here (Frames: says 3 but the file has 2 data rows; rows 1..2"),
     ("more rows", CHAIN_ZXY.replace("Frames: 2", "Frames: 1"), 20, "data row 2"),
     ("duplicate name", CHAIN_ZXY.replace("JOINT B", "JOINT A"), 6, "duplicate joint name"),
     (

@@ -317,7 +317,8 @@ def test_mutated_generated_files_raise_only_format_errors(
 def test_dropping_a_value_from_a_frame_is_always_reported(
     real_texts: list[bytes], data: st.DataObject, which: int
 ) -> None:
-    """Removing one value from a data row raises an error naming that frame and its line."""
+    """Removing one value from a data row raises an error naming that frame and its line
+    (from the last row, at the end of the file: that the file looks truncated)."""
     lines = _lines(real_texts[which])
     first_row = len(lines) - 5
     row = data.draw(st.integers(0, 4))
@@ -327,5 +328,9 @@ def test_dropping_a_value_from_a_frame_is_always_reported(
     with pytest.raises(SkeletonFormatError) as info:
         parse_bvh(b"".join(lines), "drop.bvh")
     assert info.value.line == first_row + row + 1
+    if row == 4:
+        assert info.value.message.startswith("the file looks truncated")
+        assert f"its last row has {len(values) - 1} of {len(values)} values" in info.value.message
+        return
     assert f"frame {row + 1} has too few values" in info.value.message
     assert f"expected {len(values)}, found {len(values) - 1}" in info.value.message

@@ -203,3 +203,20 @@ def test_the_collision_file_round_trips_with_the_same_names() -> None:
     again = parse_bvh(text)
     assert again.skeleton.names == bvh.skeleton.names
     np.testing.assert_array_equal(again.motion.frames, bvh.motion.frames)
+
+
+def test_solve_save_bvh_keeps_the_convention(tmp_path: Path) -> None:
+    """solve --save-bvh on a Blender-style file writes its OFFSETs back; auto reads replace."""
+    out = tmp_path / "solved.bvh"
+    done = run_cli("solve", BLENDER_STYLE, "--start", "Spine", "--end", "Head", "--target",
+                   "0.5", "6.8", "0.2", "--save-bvh", out, "--json")
+    assert done.returncode in (0, 1), done.stderr
+    offsets = [line.split()[1:] for line in out.read_text().splitlines() if "OFFSET" in line]
+    assert [[float(v) for v in o] for o in offsets] == [[0, 1, 0], [0, 2, 0], [0, 3, 0],
+                                                          [0, 1, 0]]
+    saved = read_bvh(out)
+    assert saved.skeleton.metadata["bvh_positions"] == "replace"
+    original = read_bvh(BLENDER_STYLE)
+    translations = [0, 1, 2, 6, 7, 8]  # Hips and Spine position channels: unchanged
+    np.testing.assert_array_equal(saved.motion.frames[0, translations],
+                                  original.motion.frames[0, translations])

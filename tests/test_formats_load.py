@@ -174,3 +174,31 @@ def test_a_valid_file_never_pays_for_the_hint(tmp_path: Path) -> None:
     path = tmp_path / "tiny.asf"
     path.write_text(TINY_C)
     assert load(path).skeleton.n_bones == 4
+
+
+def test_bvh_cut_inside_its_motion_keeps_the_complete_rows(tmp_path: Path) -> None:
+    """A BVH cut in the middle of a data row: truncated at its last line, rows before kept."""
+    text = (DATA / "blender_style.bvh").read_text()
+    cut = text[: text.rindex("0.500000")]  # inside row 2, after the root's six values
+    path = tmp_path / "cut.bvh"
+    path.write_text(cut)
+    with pytest.raises(TruncatedFileError) as info:
+        load(path)
+    assert info.value.line == cut.count("\n") + 1
+    assert "looks truncated" in info.value.message and "row 1 is complete" in info.value.message
+    loaded = load(path, keep_complete_frames=True)
+    full = load(DATA / "blender_style.bvh").motion
+    assert loaded.motion.n_frames == 1
+    np.testing.assert_array_equal(loaded.motion.frames, full.frames[:1])
+    assert "1 complete frames" in loaded.warning
+
+
+def test_real_bvh_with_missing_rows_is_truncated(tmp_path: Path) -> None:
+    """131_01.bvh cut after 500 whole rows: Frames: says 994, the 500 rows are kept."""
+    lines = mocap_file("131_01.bvh").read_bytes().splitlines(keepends=True)
+    start = next(i for i, line in enumerate(lines) if line.lower().startswith(b"frame time"))
+    path = tmp_path / "cut.bvh"
+    path.write_bytes(b"".join(lines[: start + 1 + 500]))
+    with pytest.raises(TruncatedFileError, match="says 994 but the file has 500 data rows"):
+        load(path)
+    assert load(path, keep_complete_frames=True).motion.n_frames == 500

@@ -45,7 +45,7 @@ class Loaded(NamedTuple):
         motion: the AMC motion (ASF with ``motion_path``), the BVH motion, or None.
         path: the skeleton file.
         motion_path: the AMC file, or None.
-        warning: a problem the caller should show, or None (a truncated AMC read with
+        warning: a problem the caller should show, or None (a truncated AMC or BVH read with
             ``keep_complete_frames``: which frames were kept).
     """
 
@@ -100,8 +100,8 @@ def load(
         motion_path: an AMC file for an ASF skeleton; not allowed with BVH.
         bvh_positions: "add", "replace" or "auto" (`ikviewer.formats.bvh_positions`); ignored
             for ASF. Load again with another value to switch a BVH file's convention.
-        keep_complete_frames: a truncated AMC gives its complete frames and a `warning`
-            instead of raising `TruncatedFileError`.
+        keep_complete_frames: a truncated AMC or BVH motion gives its complete frames and a
+            `warning` instead of raising `TruncatedFileError`.
 
     Returns:
         `Loaded` with the skeleton and motion.
@@ -131,6 +131,12 @@ def load(
 
         try:
             bvh = read_bvh(path, positions)
+        except TruncatedFileError as error:
+            if not keep_complete_frames or error.partial is None:
+                raise
+            kept = error.partial.motion  # type: ignore[attr-defined]
+            return Loaded(kept.skeleton, kept, path, None,
+                          f"{error}: showing the {kept.n_frames} complete frames")
         except SkeletonFormatError as error:
             raise _with_hint(error, path, "bvh") from None
         return Loaded(bvh.skeleton, bvh.motion, path, None)

@@ -27,7 +27,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ikviewer.errors import PoseError, SkeletonFormatError, UsageError
+from ikviewer.errors import PoseError, SkeletonFormatError, TruncatedFileError, UsageError
 from ikviewer.fileio import atomic_write_text
 from ikviewer.formats._text import check_text, decode, read_bytes
 from ikviewer.formats.bvh_positions import BVHPositions, choose_positions, positions_differ
@@ -331,17 +331,28 @@ class _Parser:
             for number, words in enumerate((line.split() for line in self.lines[index:]), index + 1)
             if words
         ]
-        if len(rows) < n_frames:
-            raise self.error(
-                self.eof_line,
-                f"Frames: says {n_frames} but the file has only {len(rows)} data "
-                f"row{'' if len(rows) == 1 else 's'} (truncated file?)",
+        last_cut = bool(rows) and len(rows) <= n_frames and rows[-1][0] == self.eof_line and (
+            len(rows[-1][1]) < n_dofs or not _is_number(rows[-1][1][-1]))
+        if len(rows) < n_frames or last_cut:
+            complete = rows[:-1] if last_cut else rows
+            reason = (f"Frames: says {n_frames} but the file has {len(rows)} data "
+                      f"row{'' if len(rows) == 1 else 's'}" if len(rows) < n_frames else
+                      f"its last row has {len(rows[-1][1])} of {n_dofs} values")
+            kept = (f"rows 1..{len(complete)} are complete" if len(complete) > 1 else
+                    "row 1 is complete" if complete else "no row is complete")
+            raise _TruncatedMotion(
+                self.eof_line, f"the file looks truncated: it ends here ({reason}; {kept})",
+                self.checked_values(complete, n_dofs), frame_time,
             )
         if len(rows) > n_frames:
             raise self.error(
                 rows[n_frames][0],
                 f"data row {n_frames + 1} found but Frames: says {n_frames}",
             )
+        return self.checked_values(rows, n_dofs), frame_time
+
+    def checked_values(self, rows: list[tuple[int, list[str]]], n_dofs: int) -> np.ndarray:
+        """(len(rows), n_dofs) the rows' numbers; raises at the first short row or bad value."""
         for frame, (number, words) in enumerate(rows, 1):
             if len(words) != n_dofs:
                 what = "too few" if len(words) < n_dofs else "too many"
@@ -356,7 +367,7 @@ class _Parser:
         if flat is None or not np.isfinite(flat).all():
             self.locate_bad_value(rows)
         assert flat is not None  # locate_bad_value always raises
-        return flat.reshape(n_frames, n_dofs), frame_time
+        return flat.reshape(len(rows), n_dofs)
 
     def locate_bad_value(self, rows: list[tuple[int, list[str]]]) -> None:
         """Slow path: find the first value that is not a finite number and raise there."""
@@ -428,6 +439,21 @@ class _Parser:
         return self.build_skeleton(name, replaced, metadata)
 
 
+class _TruncatedMotion(Exception):  # noqa: N818 (internal signal, not an error type)
+    """The data rows end early; `values` (degrees) are the complete rows before the cut."""
+
+    def __init__(self, line: int, message: str, values: np.ndarray, frame_time: float) -> None:
+        super().__init__(message)
+        self.line, self.message, self.values, self.frame_time = line, message, values, frame_time
+
+
+def _is_number(word: str) -> bool:
+    try:
+        return bool(np.isfinite(float(word)))
+    except ValueError:
+        return False
+
+
 def _tail(joints: list[_Joint], joint: _Joint) -> tuple[np.ndarray, float]:
     """Direction (unit or zeros) and length of the drawn bone: mean of the children's offsets."""
     if not joint.children:
@@ -461,7 +487,9 @@ def parse_bvh(
         The skeleton and its motion (frames numbered 1..F, rotations in radians).
 
     Raises:
-        SkeletonFormatError: for every problem, with the 1-based line number.
+        TruncatedFileError: the data rows end early (fewer than ``Frames:``, or a last row cut
+            short); ``partial`` is a `BVHFile` of the complete rows (None when there are none).
+        SkeletonFormatError: for every other problem, with the 1-based line number.
         UsageError: an unknown `positions`.
     """
     convention = BVHPositions.parse(positions)
@@ -475,8 +503,19 @@ def parse_bvh(
     n_dofs = parser.n_dofs()
     if n_dofs == 0:
         raise parser.error(motion_start, "the hierarchy declares no channels")
-    values, frame_time = parser.parse_motion(motion_start, n_dofs)
-    skeleton = parser.build_with_positions(Path(path_text).stem, values, convention)
+    try:
+        values, frame_time = parser.parse_motion(motion_start, n_dofs)
+    except _TruncatedMotion as cut:
+        partial = _motion(parser, path_text, cut.values, cut.frame_time, convention)
+        raise TruncatedFileError(path_text, cut.line, cut.message,
+                                 partial if partial.motion.n_frames else None) from None
+    return _motion(parser, path_text, values, frame_time, convention)
+
+
+def _motion(parser: _Parser, path: str, values: np.ndarray, frame_time: float,
+            convention: BVHPositions) -> BVHFile:
+    """The skeleton (convention chosen from `values`, degrees) and its motion in radians."""
+    skeleton = parser.build_with_positions(Path(path).stem, values, convention)
     rotation = skeleton.rotation_mask()
     values[:, rotation] = np.radians(values[:, rotation])
     motion = Motion(

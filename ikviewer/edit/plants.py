@@ -85,11 +85,17 @@ def local_floor(height: np.ndarray, slow: np.ndarray, half_window: int,
                 percentile: float) -> np.ndarray:
     """(F,) floor height at each frame (see the module docstring, step 2)."""
     count = height.size
-    floor = np.empty(count)
-    for t in range(count):
-        lo, hi = max(0, t - half_window), min(count, t + half_window + 1)
-        resting = height[lo:hi][slow[lo:hi]]
-        floor[t] = np.percentile(resting if resting.size else height[lo:hi], percentile)
+    pad = np.full(half_window, np.nan)
+    resting = np.concatenate([pad, np.where(slow, height, np.nan), pad])
+    every = np.concatenate([pad, height, pad])
+    windows = np.lib.stride_tricks.sliding_window_view(resting, 2 * half_window + 1)[:count]
+    floor = np.full(count, np.nan)
+    some = ~np.isnan(windows).all(axis=1)
+    if some.any():
+        floor[some] = np.nanpercentile(windows[some], percentile, axis=1)
+    if not some.all():
+        fallback = np.lib.stride_tricks.sliding_window_view(every, 2 * half_window + 1)[:count]
+        floor[~some] = np.nanpercentile(fallback[~some], percentile, axis=1)
     return floor
 
 

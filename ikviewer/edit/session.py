@@ -7,6 +7,7 @@ undoable and the clip is always the one the edit derives::
     if session.recovered is not None:        # an unsaved edit of these files was found
         session.restore_recovered()          # (one undoable command)
     session.do(add_key(session.edit, key))
+    session.do(add_plants(session.edit, detect_plants(session.clip, ["lfoot", "rfoot"])))
     for position in drag:                    # a drag: one undo entry, window re-solved
         session.do(replace_key(session.edit, 0, moved(position)), merge="drag key 0")
     session.end_drag()

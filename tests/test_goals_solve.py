@@ -145,18 +145,18 @@ def _success(source: str, method: str, orientation: bool, count: int, seed: int)
 
 
 # (source, method, with an orientation goal, cases, at least reached): thresholds a little
-# below the rates measured on these very cases (in the comments). CCD reaches none of the cases
-# with the left hand's pose goal (0/4 on default, 0/3 on CMU 02: it stalls with the hand
-# 0.4-2 units off), and transpose none on default (0/4), so both run on the position-only
-# cases; they are slow (about 0.5 s per solve), so they run on fewer cases.
+# below the rates measured on these very cases (in the comments). Transpose reaches none of
+# the cases with the left hand's pose goal on default (0/4), so it runs on the position-only
+# cases; CCD (its pose turns serve the position and the orientation together) reaches all of
+# them. Both are slow (about 0.5 s per solve), so they run on fewer cases.
 RATES = [
     ("default", "dls", True, 8, 7), ("default", "pinv", True, 8, 7),  # 8/8, 8/8
     ("default", "sdls", True, 8, 7),  # 8/8
-    ("default", "ccd", False, 4, 3),  # 4/4
+    ("default", "ccd", True, 4, 3),  # 4/4
     ("default", "transpose", False, 4, 2),  # 3/4
     ("02.asf", "dls", True, 6, 5), ("02.asf", "pinv", True, 6, 5),  # 6/6, 6/6
     ("02.asf", "sdls", True, 6, 5),  # 6/6
-    ("02.asf", "ccd", False, 3, 2),  # 3/3
+    ("02.asf", "ccd", True, 3, 2),  # 3/3
     ("02.asf", "transpose", False, 3, 1),  # 1/3
 ]
 

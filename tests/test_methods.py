@@ -191,7 +191,7 @@ def _ccd_geometry(chain, values: np.ndarray, target: np.ndarray, low=None, high=
         rotation_depends=np.zeros((0, n)), weights=np.ones((1, 1)),
         delta_low=np.full((1, n), -np.inf) if low is None else low[None],
         delta_high=np.full((1, n), np.inf) if high is None else high[None],
-        order=[np.arange(n)[::-1]])
+        order=[np.arange(n)[::-1]], partner=np.array([-1]), orientation_scale=1.0)
 
 
 def test_ccd_single_sweep_equals_slow_per_dof_fk_ccd():

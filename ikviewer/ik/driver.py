@@ -177,6 +177,9 @@ class _Engine:
             self.posture_full = np.minimum(1.0, stiffness) * posture_dofs
         self.epsilon = params.epsilon
         self.angle_epsilon = math.radians(params.angle_epsilon_deg)
+        rotation_slot = {int(g): k for k, g in enumerate(self.rotation_goals)}
+        self.partner = np.array([rotation_slot.get(int(g), -1) for g in self.position_goals],
+                                dtype=int)
         self.ccd_order = [self._sweep_order(row) for row in
                           (*self.position_depends, *self.rotation_depends)]
 
@@ -414,11 +417,12 @@ class _Engine:
         weights = weights * np.concatenate([self.row_weight[self.position_goals],
                                             self.row_weight[self.rotation_goals]])
         geometry = Geometry(
-            axes=axes, pivots=ev.frames.start[:, self.dof_bone], order=self.ccd_order,
+            axes=axes, pivots=ev.frames.start[:, self.dof_bone],
             is_rotation=self.is_rotation, tips=ev.frames.tip[:, self.position_bones],
             targets=live.position_target, position_depends=self.position_depends,
             rotation_error=ev.rotation_error, rotation_depends=self.rotation_depends,
-            weights=weights, delta_low=low, delta_high=high)
+            weights=weights, delta_low=low, delta_high=high, order=self.ccd_order,
+            partner=self.partner, orientation_scale=self.problem.orientation_scale)
         delta = self.method.update(StackedSystem(jacobian, error, self.problem.length_scale,
                                                  self.blocks, geometry), self.params)
         moved = x + delta

@@ -32,6 +32,9 @@ class Geometry(NamedTuple):
         delta_low: (F, n) lowest change each DOF may make (limits and cap).
         delta_high: (F, n) highest change.
         order: per goal part (positions first), the DOFs to visit, in order.
+        partner: (mp,) for each position part, the index of the same goal's orientation part
+            among the orientation parts (pose goals, pose pins), or -1.
+        orientation_scale: file units per radian (how an angle weighs against a distance).
 
     The depends arrays are signed: 1 where the DOF moves the goal's bone about the DOF's axis,
     -1 where it moves it about the opposite axis (the body turning about an anchored bone),
@@ -50,6 +53,8 @@ class Geometry(NamedTuple):
     delta_low: np.ndarray
     delta_high: np.ndarray
     order: list
+    partner: np.ndarray
+    orientation_scale: float
 
 
 class StackedSystem(NamedTuple):

@@ -4,8 +4,9 @@ For each goal with a position part (targets and pins), in turn, the DOFs on its 
 visited from the bone outwards-in (distal first); each rotation DOF turns by the angle that
 best aligns, in the plane normal to its world axis, the goal's tip with its target as seen
 from the pivot; a translation DOF moves by the projection of the error on its direction. For
-an orientation part (orientation and pose goals, pose pins), each DOF on the path turns by the
-component of the rotation error along its axis. Every move is applied rigidly to the tips of
+an orientation part (orientation and pose goals, pose pins), each DOF on the path turns by
+the angle about its axis that best aligns the bone's rotation with the goal's (exact: with
+E = R_goal G^T, t = atan2(w . vee(E - E^T), tr E - w^T E w)). Every move is applied rigidly to the tips of
 all goals below that DOF, and each DOF's accumulated change stays within its limits and the
 angle cap. One linearization serves the whole sweep (axes and pivots of DOFs not yet visited
 do not change when visiting a chain from its distal end); the driver's acceptance test catches
@@ -20,6 +21,7 @@ import numpy as np
 
 from ikviewer.ik.goals.position import cross
 from ikviewer.ik.methods.base import MethodInfo, StackedSystem
+from ikviewer.kinematics.rotations import skew_matrix
 
 if TYPE_CHECKING:
     from ikviewer.ik.params import GoalParams
@@ -47,11 +49,16 @@ class CCDMethod:
         frames, n = g.delta_low.shape
         delta = np.zeros((frames, n))
         tips = g.tips.copy()
-        rot_error = g.rotation_error.copy()
+        error = _exp(g.rotation_error)  # (F, mo, 3, 3) E = R_goal G^T, kept exact
         mp = tips.shape[1]
         step = params.step
-        for goal in range(mp + rot_error.shape[1]):
+        paired = {int(o) for o in g.partner if o >= 0}
+        half_scale_sq = 0.5 * g.orientation_scale * g.orientation_scale
+        for goal in range(mp + error.shape[1]):
             is_position = goal < mp
+            if not is_position and goal - mp in paired:
+                continue  # swept together with its position part
+            partner = int(g.partner[goal]) if is_position else -1
             signs = g.position_depends[goal] if is_position else g.rotation_depends[goal - mp]
             active = g.weights[:, goal] > 0.0
             if not active.any():
@@ -62,7 +69,9 @@ class CCDMethod:
                 if not is_position:
                     if not g.is_rotation[j]:
                         continue
-                    amount = step * np.sum(w * rot_error[:, goal - mp], axis=-1)
+                    # the turn about w that best aligns G with the goal: with E = R_goal G^T,
+                    # maximise trace(E R(w, -t)): t = atan2(w . vee(E - E^T), tr E - w^T E w)
+                    amount = step * np.arctan2(*_alignment(error[:, goal - mp], w))
                 elif not g.is_rotation[j]:
                     amount = step * np.sum(w * (g.targets[:, goal] - tips[:, goal]), axis=-1)
                 else:
@@ -73,15 +82,20 @@ class CCDMethod:
                     t_perp = t - np.sum(t * w, axis=-1, keepdims=True) * w
                     cos_part = np.sum(r_perp * t_perp, axis=-1)
                     sin_part = np.sum(w * cross(r_perp, t_perp), axis=-1)
+                    if partner >= 0:  # a pose: the turn that best serves both parts, an
+                        # angle a weighing like the distance a * orientation_scale
+                        sine, cosine = _alignment(error[:, partner], w)
+                        cos_part = cos_part + half_scale_sq * cosine
+                        sin_part = sin_part + half_scale_sq * sine
                     amount = step * np.arctan2(sin_part, cos_part)
                 amount = np.where(active, np.clip(amount, low, high), 0.0)
-                self._move(g, tips, rot_error, j, amount)
+                self._move(g, tips, error, j, amount)
                 delta[:, j] += amount
         return delta
 
     @staticmethod
-    def _move(g, tips: np.ndarray, rot_error: np.ndarray, j: int, amount: np.ndarray) -> None:
-        """Apply DOF j's change (F,) to every goal's tip and orientation error, in place."""
+    def _move(g, tips: np.ndarray, error: np.ndarray, j: int, amount: np.ndarray) -> None:
+        """Apply DOF j's change (F,) to every goal's tip and error rotation, in place."""
         axis = g.axes[:, j]
         for sign in (1.0, -1.0):
             moved = g.position_depends[:, j] == sign
@@ -91,8 +105,30 @@ class CCDMethod:
                 else:
                     tips[:, moved] += (amount[:, None] * axis * sign)[:, None]
             turned = g.rotation_depends[:, j] == sign
-            if turned.any() and g.is_rotation[j]:  # first order: the error shrinks along w
-                rot_error[:, turned] -= (amount[:, None] * axis * sign)[:, None]
+            if turned.any() and g.is_rotation[j]:  # G' = R(s w, t) G, so E' = E R(s w, -t)
+                undo = _exp((-sign * amount)[:, None] * axis)  # (F, 3, 3)
+                error[:, turned] = np.matmul(error[:, turned], undo[:, None])
+
+
+def _alignment(error: np.ndarray, axis: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(sin, cos) coefficients of trace(E R(w, -t)) in t, for E (F, 3, 3) and w (F, 3):
+    the turn t = atan2(sin, cos) about w best aligns the bone with its goal."""
+    skew = np.stack([error[:, 2, 1] - error[:, 1, 2], error[:, 0, 2] - error[:, 2, 0],
+                     error[:, 1, 0] - error[:, 0, 1]], axis=-1)
+    along = np.einsum("fi,fij,fj->f", axis, error, axis)
+    trace = error[:, 0, 0] + error[:, 1, 1] + error[:, 2, 2]
+    return np.sum(axis * skew, axis=-1), trace - along
+
+
+def _exp(vectors: np.ndarray) -> np.ndarray:
+    """(..., 3, 3) rotation matrices of (..., 3) rotation vectors (Rodrigues)."""
+    angle = np.sqrt(np.sum(vectors * vectors, axis=-1))[..., None, None]
+    k = skew_matrix(vectors)
+    small = angle < 1e-8
+    safe = np.where(small, 1.0, angle)
+    a = np.where(small, 1.0, np.sin(safe) / safe)
+    b = np.where(small, 0.5, (1.0 - np.cos(safe)) / (safe * safe))
+    return np.eye(3) + a * k + b * (k @ k)
 
 
 METHOD = MethodInfo(

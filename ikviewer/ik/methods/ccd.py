@@ -6,8 +6,9 @@ best aligns, in the plane normal to its world axis, the goal's tip with its targ
 from the pivot; a translation DOF moves by the projection of the error on its direction. For
 an orientation part (orientation and pose goals, pose pins), each DOF on the path turns by
 the angle about its axis that best aligns the bone's rotation with the goal's (exact: with
-E = R_goal G^T, t = atan2(w . vee(E - E^T), tr E - w^T E w)). Every move is applied rigidly to the tips of
-all goals below that DOF, and each DOF's accumulated change stays within its limits and the
+E = R_goal G^T, t = atan2(w . vee(E - E^T), tr E - w^T E w)); a pose goal's DOFs turn by
+the angle that serves both parts at once. Every move is applied rigidly to the tips of all
+goals below that DOF, and each DOF's accumulated change stays within its limits and the
 angle cap. One linearization serves the whole sweep (axes and pivots of DOFs not yet visited
 do not change when visiting a chain from its distal end); the driver's acceptance test catches
 the cases where several goals share DOFs and the sweep overshoots.

@@ -387,3 +387,46 @@ def test_playback_advances_at_the_clip_rate_and_loops(display: str, tmp_path: Pa
             rates.append((b["clip_frame"] - a["clip_frame"]) / (b["time"] - a["time"]))
     # Each record's time is taken before the frame's playback update: allow one frame's jitter.
     assert rates and 90.0 < float(np.median(rates)) < 150.0, rates
+
+
+def test_dragging_a_second_goal_with_both_feet_pinned_then_undo(display: str, tmp_path: Path,
+                                                                xdotool) -> None:
+    """`--goals` with both hands reaching and both feet pinned: the left hand's ball stays
+    under the cursor (2 px) while dragged, both feet stay within epsilon in every frame, and
+    Ctrl+Z puts the ball back where it was."""
+    from ikviewer.viewer.document import Document
+
+    document = Document.open()
+    fk = document.fk()
+    skeleton = document.skeleton
+    tip = {name: fk.end_world[skeleton.index(name)].tolist() for name in ("rhand", "lhand")}
+    goals = tmp_path / "goals.json"
+    goals.write_text(json.dumps({"goals": [
+        {"bone": "rhand", "position": tip["rhand"]}, {"bone": "lhand", "position": tip["lhand"]},
+        {"bone": "lfoot", "pin": "pose"}, {"bone": "rfoot", "pin": "pose"}]}))
+    run = Viewer(display, tmp_path / "t.jsonl", "--goals", str(goals))
+    try:
+        start = run.wait_frames(10)[-1]
+        assert [g["kind"] for g in start["goals"]] == ["position", "position", "pin", "pin"]
+        x0, y0 = start["goals"][1]["screen"]
+        final = drag(xdotool, (x0, y0), (x0 - 40, y0 - 30))
+        records = run.wait_for(lambda r: not r["dragging"], after=len(run.records()) - 1)
+        held = [r for r in records if r["dragging"]]
+        assert held, "the drag was not recorded"
+        assert held[-1]["goals"][1]["screen"] == pytest.approx(final, abs=2.0)
+        moved = held[-1]["goals"][1]["target"]
+        assert moved != start["goals"][1]["target"]
+        for record in records:  # every frame of the trace
+            for pin in record["goals"][2:]:
+                assert pin["position_error"] <= EPSILON * 1.001, record["frame"]
+        after = run.wait_for(lambda r: r["undo_depth"] >= 1 and not r["dragging"],
+                             after=len(run.records()) - 1)[-1]
+        assert after["undo_depth"] >= 1
+        xdotool("mousemove", SIZE[0] - 420, SIZE[1] - 200)  # off the handles and panels
+        xdotool("key", "ctrl+z")
+        records = run.wait_for(lambda r: r["goals"][1]["target"] == start["goals"][1]["target"],
+                               after=len(run.records()) - 1)
+        assert records[-1]["goals"][1]["target"] == pytest.approx(start["goals"][1]["target"],
+                                                                  abs=1e-9)
+    finally:
+        run.stop()

@@ -678,3 +678,16 @@ def test_curves_and_the_iteration_plot_draw(ui: HeadlessUi, tmp_path: Path) -> N
     from ikviewer.viewer.panels.curves import curve_bone
 
     assert curve_bone(state) == state.session.document.chain.end
+
+
+def test_bvh_position_convention_shows_and_switches(ui: HeadlessUi, tmp_path: Path) -> None:
+    """A BVH shows the position convention it was read with; choosing the other opens the
+    file again that way (the skeleton's metadata says so)."""
+    bvh = tmp_path / "tiny.bvh"
+    bvh.write_text(TINY_BVH)
+    state = make_state(Document.open(bvh))
+    current = state.session.document.skeleton.metadata["bvh_positions"]
+    other = "replace" if current == "add" else "add"
+    assert actions.reopen_bvh(state, other)
+    assert state.session.document.skeleton.metadata["bvh_positions"] == other
+    assert state.session.document.loaded.path == bvh

@@ -747,13 +747,15 @@ def _replace_document(state: AppState, document: Document) -> None:
     frame_scene(state)
 
 
-def open_file(state: AppState, path: str | Path, motion: str | Path | None = None) -> bool:
-    """Open a skeleton (ASF, optionally with an AMC, or BVH) in place of the current one.
+def open_file(state: AppState, path: str | Path, motion: str | Path | None = None,
+              bvh_positions: str = "auto") -> bool:
+    """Open a skeleton (ASF, optionally with an AMC, or BVH) in place of the current one;
+    `bvh_positions` ("add", "replace", "auto") for a BVH's position channels.
 
     On failure the current skeleton stays and the error ("path:line: message") is shown.
     """
     try:
-        document = Document.open(path, motion=motion)
+        document = Document.open(path, motion=motion, bvh_positions=bvh_positions)
     except IKViewerError as error:
         state.ui.error_message = str(error)
         return False
@@ -1031,3 +1033,11 @@ def answer_pending(state: AppState, answer: str) -> None:
         return  # the error shows; nothing is lost
     action, args = pending
     action(state, *args)
+
+
+def reopen_bvh(state: AppState, positions: str) -> bool:
+    """Open the current BVH again with the other position convention ("add" / "replace")."""
+    loaded = state.session.document.loaded
+    if loaded.skeleton.source_format != "bvh":
+        return False
+    return open_file(state, loaded.path, bvh_positions=positions)

@@ -27,6 +27,8 @@ def draw_file_section(state: AppState) -> None:
     imgui.text_disabled(f"Lengths in {length_unit_label(skeleton)}")
     tip("Every distance, target and epsilon is in the file's own length unit; metres are "
          "shown where the file says how long a unit is (ASF :units length).")
+    if skeleton.source_format == "bvh":
+        _draw_bvh_positions(state, str(skeleton.metadata.get("bvh_positions", "add")))
     summary = motion_summary(loaded)
     if summary:
         imgui.text_wrapped(summary)
@@ -117,3 +119,20 @@ def motion_summary(loaded: object) -> str:
     if motion_path is not None:
         return f"Motion: {Path(motion_path).name} ({frames_text(motion.n_frames)})"
     return f"Motion: {frames_text(motion.n_frames)} in the BVH"
+
+
+def _draw_bvh_positions(state: AppState, current: str) -> None:
+    """The BVH position convention used, with a way to open the file with the other."""
+    imgui.text("Positions")
+    imgui.same_line()
+    for mode, help_text in (
+        ("add", "A joint's translation is OFFSET + its position channels (three.js, the "
+                "Biovision papers)."),
+        ("replace", "A joint with position channels is placed by them alone (Blender)."),
+    ):
+        if imgui.radio_button(mode, current == mode) and mode != current:
+            post(state, actions.guarded, actions.reopen_bvh, mode)
+        tip(f"{help_text} Chosen from the file itself when it opens; click to open it again "
+            "this way.")
+        imgui.same_line()
+    imgui.new_line()

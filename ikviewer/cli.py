@@ -97,6 +97,8 @@ def build_parser() -> argparse.ArgumentParser:
     view.add_argument("--frames", type=_positive_int, metavar="N", help="exit after N frames")
     view.add_argument("--trace", metavar="OUT.jsonl", help="write one JSON object per frame")
     view.add_argument("--play", action="store_true", help="start playing the motion")
+    view.add_argument("--edits", metavar="EDITS.json",
+                      help="start with the keys and plants of an `edit --edits` file")
     view.add_argument("--goals", metavar="GOALS.json",
                       help="start with the goals of a `solve --goals` file (its first problem)")
 

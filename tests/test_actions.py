@@ -494,3 +494,58 @@ def test_goals_file_starts_the_session_with_its_first_problem(tmp_path: Path) ->
     assert np.linalg.norm(fk.end_world[skeleton.index("lhand")] - target) <= 1e-3
     assert np.linalg.norm(fk.end_world[skeleton.index("lfoot")] - lfoot) <= 1e-3
     np.testing.assert_allclose(state.session.document.target_world, target)
+
+
+# ---- keys and plants (the clip edit) -------------------------------------------------------
+def test_foot_plants_detected_applied_undone(tmp_path: Path, monkeypatch) -> None:  # noqa: ANN001
+    """On the CMU walk: "Detect foot plants" adds plants for lfoot and rfoot whose drift
+    shrinks; the shown frame takes the derived values; Ctrl+Z restores every row bit for
+    bit, redo applies it again."""
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))  # recovery files go here
+    asf, amc = mocap_file("07-walk.asf"), mocap_file("07_05-walk.amc")
+    state = make_state(Document.open(asf, motion=amc))
+    assert actions.foot_bones(state) == ["lfoot", "rfoot"]
+    before = state.session.document.clip.values.copy()
+    assert actions.detect_foot_plants(state)
+    clip_edit = state.session.clip_edit
+    plants = clip_edit.edit.plants
+    assert plants and {p.bone for p in plants} == {"lfoot", "rfoot"}
+    for report in clip_edit.report.plants:
+        assert report.max_drift <= report.max_drift_before + 1e-9
+    after = state.session.document.clip.values.copy()
+    assert np.any(after != before)
+    row = state.session.document.row
+    np.testing.assert_array_equal(state.session.document.values, after[row])
+    assert actions.undo(state)
+    np.testing.assert_array_equal(state.session.document.clip.values, before)
+    assert not state.session.clip_edit.edit.plants
+    assert actions.redo(state)
+    np.testing.assert_array_equal(state.session.document.clip.values, after)
+
+
+def test_edits_file_is_derived_at_open(tmp_path: Path, monkeypatch) -> None:  # noqa: ANN001
+    """`view --edits`: a key moving the right hand at frame 3 of a five-frame clip is solved
+    when the session starts: frame 3 has the hand at the key's target."""
+    import json
+
+    from ikviewer.edit.data import read_edit
+    from ikviewer.formats.amc import write_amc
+    from ikviewer.model import Motion
+
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    skeleton = Document.open().skeleton
+    frames = np.zeros((5, skeleton.n_dofs))
+    amc = tmp_path / "five.amc"
+    write_amc(amc, Motion(skeleton, frames, np.arange(1, 6), 1.0 / 120.0))
+    state = make_state(Document.open(default_skeleton_path(), motion=amc))
+    hand = state.session.fk.end_world[skeleton.index("rhand")]
+    target = (hand + np.array([1.0, 1.0, 2.0])).tolist()
+    edits = tmp_path / "edits.json"
+    edits.write_text(json.dumps({"keys": [{"frame": 3, "before": 1, "after": 1, "goals": [
+        {"bone": "rhand", "position": target}]}]}))
+    assert actions.open_clip_edit(state, read_edit(str(edits)))
+    actions.set_motion_frame(state, 3)
+    fk = forward_kinematics(skeleton, state.session.document.values)
+    assert np.linalg.norm(fk.end_world[skeleton.index("rhand")] - target) <= 1e-3
+    changed = state.session.document.clip.changed_rows().tolist()
+    assert changed[2] and not changed[0] and not changed[4]

@@ -691,3 +691,22 @@ def test_bvh_position_convention_shows_and_switches(ui: HeadlessUi, tmp_path: Pa
     assert actions.reopen_bvh(state, other)
     assert state.session.document.skeleton.metadata["bvh_positions"] == other
     assert state.session.document.loaded.path == bvh
+
+
+def test_recovery_prompt_restores_an_unsaved_plant(ui: HeadlessUi, tmp_path: Path,
+                                                   monkeypatch: pytest.MonkeyPatch) -> None:
+    """A plant added (and not saved) leaves a recovery file; opening the same files again
+    shows the prompt, and "Restore" brings the plant back (listed in the Plants section)."""
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
+    document = _five_frame_document(tmp_path)
+    state = make_state(document)
+    assert actions.add_plant_here(state, "rhand")
+    assert state.session.clip_edit.recovery.path.is_file()
+    again = make_state(Document.open(document.loaded.path, motion=document.loaded.motion_path))
+    assert again.session.clip_edit.recovered is not None
+    ui.click(again, "Restore")
+    assert [p.bone for p in again.session.clip_edit.edit.plants] == ["rhand"]
+    assert again.session.clip_edit.recovered is None
+    ui.click(again, "Plants")
+    ui.frame(again, 2)
+    assert "Detect foot plants" in ui.rects

@@ -49,6 +49,13 @@ def run(args: argparse.Namespace) -> int:
         specs, _ = read_goals_file(args.goals)
         goal_spec = specs[0]
         goal_spec.build(document.skeleton)  # a bad bone fails here, before any window
+    edit = None
+    if getattr(args, "edits", None):
+        from ikviewer.edit.data import read_edit
+        from ikviewer.edit.resolve import resolve
+
+        edit = read_edit(args.edits)
+        resolve(edit, document.clip)  # an edit that does not fit fails before any window
 
     from ikviewer.viewer.trace import TraceWriter
 
@@ -58,7 +65,7 @@ def run(args: argparse.Namespace) -> int:
 
         run_viewer(document, params, size_px=tuple(args.size), vsync=not args.no_vsync,
                    frames=args.frames, trace=trace, play=getattr(args, "play", False),
-                   goal_spec=goal_spec)
+                   goal_spec=goal_spec, edit=edit)
     finally:
         if trace is not None:
             trace.close()

@@ -98,6 +98,7 @@ def create_state(
     _refresh_fk(state)
     if state.session.status.distance <= float(params.epsilon):
         state.session.status.state, state.session.status.settled = "converged", True
+    open_clip_edit(state)
     frame_scene(state)
     return state
 
@@ -385,22 +386,27 @@ def undo_depth(state: AppState) -> int:
 
 
 def undo(state: AppState) -> bool:
-    """Ctrl+Z: put back the frame, pose, ball and goals from before the last step."""
-    shot = state.session.undo.undo()
-    if shot is None:
+    """Ctrl+Z: put back the frame, pose, ball and goals from before the last step (and the
+    clip rows of a key or plant change)."""
+    step = state.session.undo.undo()
+    if step is None:
         return False
-    _restore(state, shot)
-    state.ui.info_message = "undone"
+    if step.clip_op and state.session.clip_edit is not None:
+        state.session.clip_edit.undo()
+    _restore(state, step.before)
+    state.ui.info_message = f"undone: {step.label}"
     return True
 
 
 def redo(state: AppState) -> bool:
     """Ctrl+Shift+Z or Ctrl+Y: apply the last undone step again."""
-    shot = state.session.undo.redo()
-    if shot is None:
+    step = state.session.undo.redo()
+    if step is None:
         return False
-    _restore(state, shot)
-    state.ui.info_message = "redone"
+    if step.clip_op and state.session.clip_edit is not None:
+        state.session.clip_edit.redo()
+    _restore(state, step.after)
+    state.ui.info_message = f"redone: {step.label}"
     return True
 
 
@@ -731,6 +737,7 @@ def check_save_path(path: str | Path, extension: str) -> str:
 
 def _replace_document(state: AppState, document: Document) -> None:
     state.session.document = document
+    state.session.clip_edit = None
     state.session.undo.clear()
     state.session.goals, state.session.fixed, state.session.stepper = (), frozenset(), None
     state.session.saved_values = None
@@ -744,6 +751,7 @@ def _replace_document(state: AppState, document: Document) -> None:
     state.ui.drag = None
     _rebuild_solver(state)
     _refresh_fk(state)
+    open_clip_edit(state)
     frame_scene(state)
 
 
@@ -1041,3 +1049,147 @@ def reopen_bvh(state: AppState, positions: str) -> bool:
     if loaded.skeleton.source_format != "bvh":
         return False
     return open_file(state, loaded.path, bvh_positions=positions)
+
+
+# ---- keys and plants (the clip edit: `ikviewer.edit.session`) ----------------------------
+def open_clip_edit(state: AppState, edit: object | None = None) -> bool:
+    """Start the clip edit (keys, plants, recovery) of a motion with several frames; with
+    `edit` (an `Edit`, e.g. from --edits) derived at once. False, error shown, if it does not
+    fit the clip."""
+    from ikviewer.edit.data import Edit
+    from ikviewer.edit.session import EditSession as ClipEditSession
+
+    session = state.session
+    document = session.document
+    session.clip_edit = None
+    if not has_timeline(state):
+        return edit is None
+    document.store()
+    try:
+        session.clip_edit = ClipEditSession(document.clip, edit or Edit())
+    except IKViewerError as error:
+        state.ui.error_message = str(error)
+        session.clip_edit = ClipEditSession(document.clip)
+        return False
+    _reload_row(state)
+    return True
+
+
+def _reload_row(state: AppState) -> None:
+    """The current row's values changed in the clip (derived): show them."""
+    document = state.session.document
+    document.values = document.clip.values[document.row].copy()
+    _refresh_fk(state)
+    ball_to_effector(state)
+    _settle_if_reached(state)
+
+
+def _clip_do(state: AppState, command: object, label: str) -> bool:
+    """Apply a key/plant command to the clip edit as one undo step."""
+    session = state.session
+    if session.clip_edit is None:
+        return False
+    session.document.store()
+    session.undo.seal()
+    session.undo.begin(label, snapshot(state), clip_op=True)
+    try:
+        session.clip_edit.do(command)
+    except IKViewerError as error:
+        session.undo.undo()
+        state.ui.error_message = str(error)
+        return False
+    _reload_row(state)
+    _track_edit(state)
+    session.undo.seal()
+    state.ui.error_message = ""
+    return True
+
+
+FOOT_NAMES = ("lfoot", "rfoot", "leftfoot", "rightfoot", "footl", "footr", "ltoes", "rtoes",
+              "lefttoebase", "righttoebase")
+
+
+def foot_bones(state: AppState) -> list[str]:
+    """The feet of the skeleton (CMU lfoot/rfoot, BVH LeftFoot/RightFoot, any prefix)."""
+    from ikviewer.viewer.document import _normalise
+
+    skeleton = state.session.document.skeleton
+    found: dict[str, str] = {}
+    for bone in skeleton.bones:
+        norm = _normalise(bone.name)
+        if norm in FOOT_NAMES:
+            found.setdefault(norm, bone.name)
+    for pair in (("lfoot", "rfoot"), ("leftfoot", "rightfoot"), ("footl", "footr"),
+                 ("ltoes", "rtoes"), ("lefttoebase", "righttoebase")):
+        if all(name in found for name in pair):
+            return [found[name] for name in pair]
+    return list(found.values())[:2]
+
+
+def detect_foot_plants(state: AppState) -> bool:
+    """Plants section: find the feet's plants in the original clip and add them (one step)."""
+    from ikviewer.edit.commands import add_plants
+    from ikviewer.edit.plants import detect_plants
+
+    session = state.session
+    feet = foot_bones(state)
+    if session.clip_edit is None or not feet:
+        state.ui.error_message = "no feet found to plant" if not feet else "no clip to plant"
+        return False
+    plants = detect_plants(session.document.clip, feet)
+    if not plants:
+        state.ui.info_message = "no plants found"
+        return False
+    return _clip_do(state, add_plants(session.clip_edit.edit, plants), "detect plants")
+
+
+def add_plant_here(state: AppState, bone: str, half_frames: int = 10) -> bool:
+    """Plants section: plant `bone` over the current frame +- `half_frames` (clipped)."""
+    from ikviewer.edit.commands import add_plant
+    from ikviewer.edit.data import Plant
+
+    session = state.session
+    if session.clip_edit is None:
+        return False
+    numbers = session.document.clip.frame_numbers
+    row = session.document.row
+    first = int(numbers[max(0, row - half_frames)])
+    last = int(numbers[min(len(numbers) - 1, row + half_frames)])
+    return _clip_do(state, add_plant(session.clip_edit.edit, Plant(bone, first, last)),
+                    f"plant {bone}")
+
+
+def remove_plant(state: AppState, index: int) -> bool:
+    """Plants section: delete plant `index`."""
+    from ikviewer.edit.commands import remove_plant as remove
+
+    clip_edit = state.session.clip_edit
+    if clip_edit is None or not 0 <= index < len(clip_edit.edit.plants):
+        return False
+    return _clip_do(state, remove(clip_edit.edit, index), f"remove plant {index}")
+
+
+def remove_key(state: AppState, index: int) -> bool:
+    """Delete key `index` of the clip edit."""
+    from ikviewer.edit.commands import remove_key as remove
+
+    clip_edit = state.session.clip_edit
+    if clip_edit is None or not 0 <= index < len(clip_edit.edit.keys):
+        return False
+    return _clip_do(state, remove(clip_edit.edit, index), f"remove key {index}")
+
+
+def answer_recovery(state: AppState, restore: bool) -> None:
+    """The recovery prompt: restore the unsaved edit found for these files, or discard it."""
+    clip_edit = state.session.clip_edit
+    if clip_edit is None or clip_edit.recovered is None:
+        return
+    if restore:
+        from ikviewer.edit.session import _replace_all
+
+        _clip_do(state, _replace_all(clip_edit.edit, clip_edit.recovered), "recover")
+        clip_edit.recovered = None
+    else:
+        clip_edit.recovered = None
+        if clip_edit.recovery is not None:
+            clip_edit.recovery.discard()

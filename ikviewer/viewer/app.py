@@ -269,6 +269,7 @@ def run_viewer(
     iterations_per_frame: int | None = None,
     play: bool = False,
     goal_spec: Any = None,
+    edit: Any = None,
 ) -> None:
     """Open the window on `document` and run the loop until it closes.
 
@@ -286,6 +287,8 @@ def run_viewer(
         )
         state.view.viewport_px = window.window_size()
         state.view.ui_scale = window.ui_scale
+        if edit is not None:
+            actions.open_clip_edit(state, edit)
         if goal_spec is not None:
             actions.apply_goal_spec(state, goal_spec)
         if play:

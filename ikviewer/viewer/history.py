@@ -59,11 +59,13 @@ def _same_goals(first: tuple, second: tuple) -> bool:
 
 @dataclass
 class Step:
-    """One undo step."""
+    """One undo step (`clip_op`: also one step of the clip edit's own history: keys,
+    plants; undoing it undoes that too)."""
 
     label: str
     before: Snapshot
     after: Snapshot
+    clip_op: bool = False
 
 
 class PoseHistory:
@@ -95,9 +97,9 @@ class PoseHistory:
         """True while the last step still takes in what follows."""
         return self._open
 
-    def begin(self, label: str, before: Snapshot) -> None:
+    def begin(self, label: str, before: Snapshot, clip_op: bool = False) -> None:
         """Open a new step starting from `before` (the redo stack is dropped)."""
-        self._undo.append(Step(label, before, before))
+        self._undo.append(Step(label, before, before, clip_op))
         del self._undo[: -self.limit]
         self._redo.clear()
         self._open = True
@@ -109,27 +111,28 @@ class PoseHistory:
 
     def seal(self) -> None:
         """Close the open step (a step that changed nothing is dropped)."""
-        if self._open and self._undo and self._undo[-1].before.same_as(self._undo[-1].after):
+        if self._open and self._undo and not self._undo[-1].clip_op and (
+                self._undo[-1].before.same_as(self._undo[-1].after)):
             self._undo.pop()
         self._open = False
 
-    def undo(self) -> Snapshot | None:
-        """The snapshot to restore for undo (None: nothing to undo)."""
+    def undo(self) -> Step | None:
+        """The step to take back (restore its `before`); None: nothing to undo."""
         self.seal()
         if not self._undo:
             return None
         step = self._undo.pop()
         self._redo.append(step)
-        return step.before
+        return step
 
-    def redo(self) -> Snapshot | None:
-        """The snapshot to restore for redo (None: nothing to redo)."""
+    def redo(self) -> Step | None:
+        """The step to apply again (restore its `after`); None: nothing to redo."""
         self.seal()
         if not self._redo:
             return None
         step = self._redo.pop()
         self._undo.append(step)
-        return step.after
+        return step
 
     def clear(self) -> None:
         """Forget everything (another file was opened)."""

@@ -13,6 +13,7 @@ from ikviewer.viewer.history import PoseHistory
 
 if TYPE_CHECKING:
     from ikviewer.edit.clock import PlaybackClock
+    from ikviewer.edit.session import EditSession as ClipEditSession
     from ikviewer.ik import IKSolver, SolverParams, Stepper
     from ikviewer.kinematics.fk import FKResult
     from ikviewer.viewer.document import Document
@@ -106,6 +107,8 @@ class EditSession:
         goal_reports: the last `GoalReport` per goal (goals mode).
         convergence: the current solve's error after each iteration (the plot by iteration).
         undo: the undo/redo history of the edits.
+        clip_edit: the clip's keys and plants (`ikviewer.edit.session.EditSession`: derived
+            rows, their own history, the recovery file), for a motion of several frames.
     """
 
     document: Document
@@ -125,6 +128,7 @@ class EditSession:
     goal_reports: tuple = ()
     convergence: list[float] = field(default_factory=list)
     undo: PoseHistory = field(default_factory=PoseHistory)
+    clip_edit: ClipEditSession | None = None
 
     @property
     def goals_mode(self) -> bool:

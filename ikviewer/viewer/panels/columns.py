@@ -9,6 +9,7 @@ from ikviewer.viewer.panels.curves import draw_curves_section
 from ikviewer.viewer.panels.file import draw_file_section
 from ikviewer.viewer.panels.goals import draw_goals_section
 from ikviewer.viewer.panels.help import draw_help_section
+from ikviewer.viewer.panels.plants import draw_plants_section
 from ikviewer.viewer.panels.solver import draw_solver_section
 from ikviewer.viewer.panels.status import draw_plot_section, draw_status_section
 from ikviewer.viewer.panels.target import draw_target_section
@@ -64,6 +65,10 @@ def _draw_info_sections(state: AppState) -> None:
 
 
 def _draw_file_and_view(state: AppState) -> None:
+    if actions.has_timeline(state) and section(
+            "Plants", "Hold feet (or any bone) on the floor over frame ranges.",
+            default_open=False):
+        draw_plants_section(state)
     if actions.has_timeline(state) and section(
             "Curves", "The end bone's joint angles over the clip.", default_open=False):
         draw_curves_section(state)

@@ -12,6 +12,8 @@ from ikviewer.viewer.requests import post
 from ikviewer.viewer.state import AppState
 
 EDITED_COLOUR = 0xFF2E8CF5  # ABGR: the orange of the chain, for frames whose pose was edited
+PLANT_COLOUR = 0xC0E0C040  # ABGR: cyan bars under the slider over each plant's frames
+KEY_COLOUR = 0xFF40D0FF  # ABGR: yellow diamonds at keys, a line over their fade windows
 
 
 def nearest_frame(numbers: np.ndarray, typed: int) -> int:
@@ -98,15 +100,34 @@ def _draw_frame_slider(state: AppState) -> None:
 
 
 def _draw_marks(state: AppState, low: imgui.ImVec2, high: imgui.ImVec2) -> None:
-    """Ticks over the slider at every edited frame."""
+    """Ticks over the slider at every edited frame; plants as bars under it, keys as
+    diamonds (with their fade windows) on it."""
     clip = state.session.document.clip
-    edited = np.flatnonzero(clip.changed_rows())
-    if not edited.size:
-        return
     draw = imgui.get_window_draw_list()
     grab = imgui.get_style().grab_min_size
     span = max(high.x - low.x - grab, 1.0)
-    xs = low.x + grab / 2.0 + span * edited / max(clip.n_frames - 1, 1)
+    last_row = max(clip.n_frames - 1, 1)
+
+    def x_of(number: int) -> float:
+        row = clip.index(number) if clip.has_frame(number) else int(
+            np.clip(np.searchsorted(clip.frame_numbers, number), 0, clip.n_frames - 1))
+        return float(low.x + grab / 2.0 + span * row / last_row)
+
+    clip_edit = state.session.clip_edit
+    if clip_edit is not None:
+        for plant in clip_edit.edit.plants:
+            draw.add_rect_filled(imgui.ImVec2(x_of(plant.first), high.y - 3.0),
+                                 imgui.ImVec2(x_of(plant.last), high.y), PLANT_COLOUR)
+        for key in clip_edit.edit.keys:
+            x, y = x_of(key.frame), (low.y + high.y) / 2.0
+            draw.add_line(imgui.ImVec2(x_of(key.frame - key.before), y),
+                          imgui.ImVec2(x_of(key.frame + key.after), y), KEY_COLOUR, 1.0)
+            draw.add_quad_filled(imgui.ImVec2(x, y - 5), imgui.ImVec2(x + 5, y),
+                                 imgui.ImVec2(x, y + 5), imgui.ImVec2(x - 5, y), KEY_COLOUR)
+    edited = np.flatnonzero(clip.changed_rows())
+    if not edited.size:
+        return
+    xs = low.x + grab / 2.0 + span * edited / last_row
     for x in xs[:: max(1, edited.size // 400)]:
         draw.add_line(imgui.ImVec2(float(x), low.y), imgui.ImVec2(float(x), low.y + 4.0),
                       EDITED_COLOUR, 2.0)

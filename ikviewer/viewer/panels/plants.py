@@ -1,0 +1,87 @@
+"""The Plants section: detect the feet's plants, plant a bone here, each plant's drift, and
+the keys of the clip edit (from --edits or a recovery); plus the recovery prompt."""
+
+from __future__ import annotations
+
+from imgui_bundle import imgui
+
+from ikviewer.viewer import actions
+from ikviewer.viewer.panels.widgets import GREY, format_length, tip
+from ikviewer.viewer.requests import post
+from ikviewer.viewer.state import AppState
+
+RECOVERY_POPUP = "Recover unsaved edits?"
+
+
+def draw_plants_section(state: AppState) -> None:
+    """Plants (bone, frames, drift before -> after, delete) and keys (frame, goals, delete)."""
+    clip_edit = state.session.clip_edit
+    if clip_edit is None:
+        imgui.text_disabled("plants need a motion of several frames")
+        return
+    skeleton = state.session.document.skeleton
+    width = (imgui.get_content_region_avail().x - imgui.get_style().item_spacing.x) / 2.0
+    if imgui.button("Detect foot plants", imgui.ImVec2(width, 0)):
+        post(state, actions.detect_foot_plants)
+    tip("Find where each foot rests on the floor in the original clip and hold it there "
+        "(one undo step).")
+    imgui.same_line()
+    end = skeleton.bones[state.session.document.chain.end].name
+    if imgui.button(f"Plant {end} here", imgui.ImVec2(width, 0)):
+        post(state, actions.add_plant_here, end)
+    tip(f"Hold {end}'s tip over this frame +- 10 frames (blended in and out).")
+    report = clip_edit.report
+    drifts = {i: r for i, r in enumerate(report.plants)} if report is not None else {}
+    for i, plant in enumerate(clip_edit.edit.plants):
+        imgui.push_id(f"plant{i}")
+        imgui.text(f"{plant.bone} {plant.first}..{plant.last}")
+        if i in drifts:
+            imgui.same_line()
+            imgui.text_colored(GREY, f"drift {format_length(drifts[i].max_drift_before, skeleton)}"
+                                     f" -> {format_length(drifts[i].max_drift, skeleton)}")
+            tip("Largest distance of the tip from its plant point over the plant's frames, "
+                "in the original clip -> in the edited clip.")
+        imgui.same_line(imgui.get_window_width() - imgui.get_frame_height()
+                        - imgui.get_style().window_padding.x)
+        if imgui.small_button("x"):
+            post(state, actions.remove_plant, i)
+        tip("Delete this plant.")
+        imgui.pop_id()
+    for i, key in enumerate(clip_edit.edit.keys):
+        imgui.push_id(f"key{i}")
+        bones = ", ".join(goal.bone for goal in key.goals)
+        imgui.text(f"key {key.frame} (-{key.before}/+{key.after}): {bones}")
+        imgui.same_line(imgui.get_window_width() - imgui.get_frame_height()
+                        - imgui.get_style().window_padding.x)
+        if imgui.small_button("x"):
+            post(state, actions.remove_key, i)
+        tip("Delete this key.")
+        imgui.pop_id()
+    if not clip_edit.edit.plants and not clip_edit.edit.keys:
+        imgui.text_disabled("no plants or keys")
+
+
+def draw_recovery_prompt(state: AppState) -> None:
+    """When an unsaved edit of these same files was found: restore it, or discard it."""
+    clip_edit = state.session.clip_edit
+    if clip_edit is None or clip_edit.recovered is None:
+        return
+    if not imgui.is_popup_open(RECOVERY_POPUP):
+        imgui.open_popup(RECOVERY_POPUP)
+    opened, _ = imgui.begin_popup_modal(RECOVERY_POPUP, None,
+                                        imgui.WindowFlags_.always_auto_resize)
+    if not opened:
+        return
+    edit = clip_edit.recovered
+    imgui.text(f"An unsaved edit of these files was found: {len(edit.keys)} keys, "
+               f"{len(edit.plants)} plants.")
+    if imgui.button("Restore", imgui.ImVec2(120, 0)):
+        post(state, actions.answer_recovery, True)
+        imgui.close_current_popup()
+    tip("Apply the recovered keys and plants (one undo step).")
+    imgui.same_line()
+    if imgui.button("Discard##recovery", imgui.ImVec2(120, 0)):
+        post(state, actions.answer_recovery, False)
+        imgui.close_current_popup()
+    tip("Delete the recovery file and start from the opened clip.")
+    imgui.end_popup()

@@ -96,6 +96,8 @@ def test_orientation_key_slerps_the_offset_rotation_on_02_01() -> None:
         fk.rotation_bone_to_world[rows, bone], -1, -2)
     angle, axis = _angle_axis(offset)
     assert np.degrees(np.abs(angle - 0.4 * w)).max() <= 0.1 + 1e-6
+    expected = fk.end_world[rows, bone] + w[:, None] * (goal_position - fk.end_world[k, bone])
+    assert np.linalg.norm(after.end_world[rows, bone] - expected, axis=1).max() <= EPSILON
     moving = angle > 0.05
     assert np.allclose(np.abs(axis[moving, 0]), 1.0, atol=1e-2)  # about world x, as twisted
     _smooth_and_limits(clip, derived.values)
@@ -201,6 +203,10 @@ def test_bvh_key_is_reached_and_the_rest_is_untouched() -> None:
     assert derived.keys[0].reached
     after = forward_kinematics_batch(skeleton, derived.values)
     assert np.linalg.norm(after.end_world[k, hand] - target) <= EPSILON
+    rows = np.arange(k - 29, k + 30)
+    expected = fk.end_world[rows, hand] + _weight(rows, k, 30, 30)[:, None] * (
+        target - fk.end_world[k, hand])
+    assert np.linalg.norm(after.end_world[rows, hand] - expected, axis=1).max() <= EPSILON
     outside = np.r_[0:k - 29, k + 30:clip.n_frames]
     assert np.array_equal(derived.values[outside], clip.original[outside])
     _smooth_and_limits(clip, derived.values)

@@ -549,3 +549,45 @@ def test_edits_file_is_derived_at_open(tmp_path: Path, monkeypatch) -> None:  # 
     assert np.linalg.norm(fk.end_world[skeleton.index("rhand")] - target) <= 1e-3
     changed = state.session.document.clip.changed_rows().tolist()
     assert changed[2] and not changed[0] and not changed[4]
+
+
+def test_switching_limits_on_moves_the_pose_into_them() -> None:
+    """With limits off a DOF goes past its range (as a drag through the chest would); turning
+    limits on puts every DOF back inside, says so, and the IK then runs from there."""
+    state = make_state(use_limits=False)
+    skeleton = state.session.document.loaded.skeleton
+    limits = skeleton.limits()
+    elbow = int(skeleton.dof_start[skeleton.index("rradius")])
+    values = state.session.document.values.copy()
+    values[elbow] = limits[elbow, 1] + 0.5  # half a radian past the elbow's limit
+    state.session.document.values = values
+    assert actions.set_params(state, use_limits=True)
+    inside = state.session.document.values
+    assert inside[elbow] == limits[elbow, 1]
+    assert np.all(inside >= limits[:, 0]) and np.all(inside <= limits[:, 1])
+    assert "moved into their ranges" in state.ui.info_message
+    assert state.session.status.settled is False
+    assert actions.set_params(state, use_limits=True)  # already on: nothing moves again
+    np.testing.assert_array_equal(state.session.document.values, inside)
+
+
+def test_a_pose_outside_its_limits_opens_with_a_warning(tmp_path: Path) -> None:
+    """An AMC frame past a limit opens as it is (not snapped) with a warning naming the bone,
+    the DOF, the value and the range."""
+    from ikviewer.formats.amc import write_amc
+    from ikviewer.model import Motion
+
+    skeleton = read_asf(default_skeleton_path())
+    limits = skeleton.limits()
+    elbow = int(skeleton.dof_start[skeleton.index("rradius")])
+    frame = np.zeros((1, skeleton.n_dofs))
+    frame[0, 1] = 17.0
+    frame[0, elbow] = limits[elbow, 1] + 0.2
+    amc = tmp_path / "past.amc"
+    write_amc(amc, Motion(skeleton, frame, np.array([1]), 1 / 120))
+    state = make_state()
+    assert actions.open_file(state, default_skeleton_path(), motion=amc)
+    assert state.session.document.values[elbow] == pytest.approx(limits[elbow, 1] + 0.2)
+    message = state.ui.info_message
+    assert "breaks its file's joint limits" in message and "rradius rx" in message
+    assert f"{np.degrees(limits[elbow, 1] + 0.2):.4g} deg" in message

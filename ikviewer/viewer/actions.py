@@ -184,10 +184,42 @@ def set_params(state: AppState, **changes: object) -> bool:
     except (ValueError, TypeError, IKViewerError) as error:
         state.ui.error_message = f"invalid IK setting: {error}"
         return False
+    switched_on = bool(params.use_limits) and not bool(state.session.params.use_limits)
     state.session.params = params
     state.ui.error_message = ""
+    if switched_on:
+        _move_into_limits(state)
     _rebuild_solver(state)
     return True
+
+
+def _move_into_limits(state: AppState) -> None:
+    """Limits switched (back) on: the moving DOFs go into their ranges, then the IK goes on
+    from there (a pose dragged through the chest with limits off must not stay there)."""
+    from ikviewer.ik import clamp_into_limits
+
+    document = state.session.document
+    inside = clamp_into_limits(document.loaded.skeleton, document.values)
+    if not np.array_equal(inside, document.values):
+        moved = int(np.count_nonzero(inside != document.values))
+        document.values = inside
+        _refresh_fk(state)
+        state.ui.info_message = f"joint limits on: {moved} DOF(s) moved into their ranges"
+
+
+def limits_warning(document: Document) -> str:
+    """A plain warning naming each DOF of the opened pose outside its file's limits, or ''."""
+    from ikviewer.ik import limit_violations
+
+    skeleton = document.loaded.skeleton
+    if skeleton.source_format != "asf":
+        return ""
+    found = limit_violations(skeleton, document.values, tolerance_rad=1e-6)
+    if not found:
+        return ""
+    shown = "; ".join(v.message() for v in found[:3])
+    more = f" (and {len(found) - 3} more)" if len(found) > 3 else ""
+    return f"this pose breaks its file's joint limits: {shown}{more}"
 
 
 def set_solver(state: AppState, name: str) -> bool:
@@ -773,6 +805,9 @@ def open_file(state: AppState, path: str | Path, motion: str | Path | None = Non
     _replace_document(state, document)
     also = f" + {Path(motion).name}" if motion else ""
     state.ui.info_message = f"opened {Path(path).name}{also}"
+    warning = limits_warning(document)
+    if warning:
+        state.ui.info_message += f"; {warning}"
     return True
 
 

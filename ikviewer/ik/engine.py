@@ -1,0 +1,496 @@
+"""One iteration of the goals solver for the live frames of a run (see `ikviewer.ik.driver`).
+
+`Engine` holds everything fixed for one problem and one set of parameters (the goals' rows,
+the moving DOFs, the anchor, the posture) and advances a `Live` state by one iteration:
+evaluate, stack the weighted system, propose (method, limits, posture, cap), accept or shorten.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+
+from ikviewer.errors import UsageError
+from ikviewer.ik.goals import PinGoal, PinMode
+from ikviewer.ik.goals.orientation import orientation_jacobian, orientation_residual
+from ikviewer.ik.goals.position import position_jacobian
+from ikviewer.ik.methods import make_method
+from ikviewer.ik.methods.base import Geometry, StackedSystem
+from ikviewer.ik.params import GoalParams
+from ikviewer.ik.problem import Problem
+from ikviewer.ik.reduced import Frames
+from ikviewer.kinematics.rotations import matrix_to_euler_batch
+
+_SETTLED_RAD = 1e-4  # with a posture, a frame whose goals are reached settles below this step
+_SETTLED_TRUST = 1.0 / 64  # ... or when six refusals in a row have shortened its steps so
+
+
+class Eval(NamedTuple):
+    """Values and what they give, for L live frames."""
+
+    x_sub: np.ndarray  # (L, n_sub)
+    frames: Frames
+    position_error: np.ndarray  # (L, mp, 3) target - tip
+    rotation_error: np.ndarray  # (L, mo, 3) log(R_goal G^T)
+    total: np.ndarray  # (L,) weighted total error
+    reached: np.ndarray  # (L,) bool
+
+
+class Live:
+    """The frames still iterating and everything per frame they need (compacted on exit)."""
+
+    def __init__(self, frame_index: np.ndarray, ev: Eval, position_target: np.ndarray,
+                 rotation_target: np.ndarray, weights: np.ndarray, lower: np.ndarray,
+                 upper: np.ndarray, reference: np.ndarray, window: int) -> None:
+        count = frame_index.size
+        self.frame_index = frame_index
+        self.ev = ev
+        self.position_target = position_target
+        self.rotation_target = rotation_target
+        self.weights = weights
+        self.lower, self.upper = lower, upper
+        self.reference = reference
+        self.trust = np.ones(count)
+        self.recent = np.full((count, window), np.inf)
+        self.best_before = np.full(count, np.inf)
+        self.count = 0  # iterations recorded (the same for every live frame)
+        self.iterations = np.zeros(count, dtype=int)
+        self.settled = np.zeros(count, dtype=bool)
+
+    def keep(self, mask: np.ndarray) -> None:
+        """Drop the frames where `mask` is False."""
+        ev = self.ev
+        frames = Frames(ev.frames.rotation[mask], ev.frames.start[mask], ev.frames.tip[mask])
+        self.ev = Eval(ev.x_sub[mask], frames, ev.position_error[mask],
+                        ev.rotation_error[mask], ev.total[mask], ev.reached[mask])
+        for name in ("frame_index", "position_target", "rotation_target", "weights", "lower",
+                     "upper", "reference", "trust", "recent", "best_before",
+                     "iterations", "settled"):
+            setattr(self, name, getattr(self, name)[mask])
+
+
+class Probe:
+    """A live state seen at other values (for the posture's goal corrections)."""
+
+    def __init__(self, live: Live, ev: Eval) -> None:
+        self.ev = ev
+        self.lower, self.upper = live.lower, live.upper
+        self.reference, self.weights = live.reference, live.weights
+        self.position_target = live.position_target
+        self.rotation_target = live.rotation_target
+
+
+def merge(take: np.ndarray, new: Eval, old: Eval) -> Eval:
+    """Per frame, `new` where `take` (L,) else `old`."""
+    frames = Frames(*(np.where(take.reshape(-1, *([1] * (a.ndim - 1))), a, b)
+                      for a, b in zip(new.frames, old.frames, strict=True)))
+    return Eval(np.where(take[:, None], new.x_sub, old.x_sub), frames,
+                 np.where(take[:, None, None], new.position_error, old.position_error),
+                 np.where(take[:, None, None], new.rotation_error, old.rotation_error),
+                 np.where(take, new.total, old.total), np.where(take, new.reached, old.reached))
+
+
+class Engine:
+    """Everything fixed for one problem and one set of params."""
+
+    def __init__(self, problem: Problem, params: GoalParams) -> None:
+        if not isinstance(params, GoalParams):
+            raise UsageError(f"params must be a GoalParams, got {type(params).__name__}")
+        self.problem = problem
+        self.params = params
+        self.method = make_method(params.method)
+        model = problem.model
+        self.model = model
+        goals = problem.goals
+        self.position_goals = np.array([i for i, g in enumerate(goals) if g.has_position],
+                                       dtype=int)
+        self.rotation_goals = np.array([i for i, g in enumerate(goals) if g.has_orientation],
+                                       dtype=int)
+        goal_reduced = np.array([model.reduced_index[int(b)] for b in problem.goal_bones])
+        self.position_bones = goal_reduced[self.position_goals]
+        self.rotation_bones = goal_reduced[self.rotation_goals]
+        self.anchor = _find_anchor(problem)
+        variables = np.arange(model.moving.size)
+        depends = problem.depends.astype(float)
+        row_weight = np.ones(len(goals))
+        if self.anchor is not None:
+            variables = np.nonzero(model.dof_bone != 0)[0]
+            depends = depends - depends[self.anchor]  # see _find_anchor
+            row_weight[self.anchor] = 0.0  # held exactly, no rows
+            self._setup_anchor()
+        depends = depends[:, variables]
+        self.row_weight = row_weight
+        self.position_depends = depends[self.position_goals]
+        self.rotation_depends = depends[self.rotation_goals]
+        mp, mo = self.position_goals.size, self.rotation_goals.size
+        self.blocks = tuple(slice(3 * i, 3 * i + 3) for i in range(mp + mo))
+        self.moving = model.moving[variables]
+        self.is_rotation = model.is_rotation[variables]
+        self.dof_bone = model.dof_bone[variables]
+        self.variables = variables
+        self.lower, self.upper = problem.lower[variables], problem.upper[variables]
+        self.cap = math.radians(params.max_angle_step_deg)
+        self.use_limits = params.use_limits and bool(
+            np.isfinite(self.lower).any() or np.isfinite(self.upper).any())
+        stiffness = problem.stiffness[variables]
+        posture_dofs = problem.posture_dofs[variables]
+        self.column_scale = None if np.all(stiffness == 1.0) else 1.0 / np.sqrt(stiffness)
+        self.posture = problem.posture if problem.posture is not None and \
+            problem.posture.weight > 0.0 and posture_dofs.any() else None
+        if self.posture is not None:
+            self.posture_gain = self.posture.weight * stiffness * posture_dofs
+            self.posture_full = np.minimum(1.0, stiffness) * posture_dofs
+        self.epsilon = params.epsilon
+        self.angle_epsilon = math.radians(params.angle_epsilon_deg)
+        rotation_slot = {int(g): k for k, g in enumerate(self.rotation_goals)}
+        self.partner = np.array([rotation_slot.get(int(g), -1) for g in self.position_goals],
+                                dtype=int)
+        self.ccd_order = [self._sweep_order(row) for row in
+                          (*self.position_depends, *self.rotation_depends)]
+
+    def _sweep_order(self, signs: np.ndarray) -> np.ndarray:
+        """CCD's visiting order for one goal: the DOFs that move it, from the goal inwards
+        (distal bone first, a bone's last product factor first), then those that move the
+        rest of the body about the anchor, from the anchor's far side towards it."""
+        slot = self.problem.model.dof_slot[self.variables]
+        plus = [j for j in np.nonzero(signs > 0)[0]]
+        minus = [j for j in np.nonzero(signs < 0)[0]]
+        plus.sort(key=lambda j: (-self.dof_bone[j], -slot[j]))
+        minus.sort(key=lambda j: (self.dof_bone[j], slot[j]))
+        return np.array(plus + minus, dtype=int)
+
+    def _setup_anchor(self) -> None:
+        sub = self.model.sub
+        root = sub.bones[0]
+        base = int(sub.dof_start[0])
+        order = root.rotation_order
+        self._root_rotation = np.zeros(3, dtype=int)
+        self._root_translation = np.zeros(3, dtype=int)
+        for k, dof in enumerate(root.dofs):
+            if dof.is_rotation:
+                self._root_rotation[order.index("xyz"[dof.axis])] = base + k
+            else:
+                self._root_translation[dof.axis] = base + k
+        self._root_order = order
+        self._root_axis = root.axis_rotation
+        self._root_offset = root.offset
+        anchor_bone = self.problem.model.reduced_index[int(self.problem.goal_bones[self.anchor])]
+        self._anchor_bone = anchor_bone
+        self._anchor_tail = sub.bones[anchor_bone].tail
+        self._anchor_position_slot = int(np.nonzero(self.position_goals == self.anchor)[0][0])
+        self._anchor_rotation_slot = int(np.nonzero(self.rotation_goals == self.anchor)[0][0])
+
+    def _derive_root(self, x_sub: np.ndarray, position_target: np.ndarray,
+                     rotation_target: np.ndarray) -> Frames:
+        """Set the root's DOFs in `x_sub` (in place) so the anchor's frame is its target's;
+        return the frames there."""
+        frames = self.model.frames(x_sub)
+        a = self._anchor_bone
+        held_rotation = rotation_target[:, self._anchor_rotation_slot]
+        held_start = position_target[:, self._anchor_position_slot] - held_rotation @ \
+            self._anchor_tail
+        g_anchor, g_root = frames.rotation[:, a], frames.rotation[:, 0]
+        turn = np.matmul(held_rotation, np.swapaxes(g_anchor, -1, -2))
+        rotation_root = np.matmul(turn, g_root)
+        start_root = held_start + np.matmul(turn, (frames.start[:, 0] - frames.start[:, a])
+                                            [..., None])[..., 0]
+        axis = self._root_axis
+        angles = matrix_to_euler_batch(axis.T @ rotation_root @ axis, self._root_order)
+        previous = x_sub[:, self._root_rotation]
+        angles += 2.0 * np.pi * np.round((previous - angles) / (2.0 * np.pi))
+        x_sub[:, self._root_rotation] = angles
+        x_sub[:, self._root_translation] = start_root - self._root_offset
+        return self.model.frames(x_sub)
+
+    # --- evaluation -----------------------------------------------------------------------
+
+    def evaluate(self, x_sub: np.ndarray, position_target: np.ndarray,
+                 rotation_target: np.ndarray, weights: np.ndarray,
+                 derive: bool = True, frames: Frames | None = None) -> Eval:
+        """FK at (L, n_sub) values and the goals' residuals there. With an anchor (and
+        `derive`), the root's DOFs in `x_sub` are first re-derived in place. `frames`: FK
+        of `x_sub` already computed (then nothing is re-derived)."""
+        if frames is not None:
+            pass
+        elif self.anchor is not None and derive:
+            frames = self._derive_root(x_sub, position_target, rotation_target)
+        else:
+            frames = self.model.frames(x_sub)
+        position_error = position_target - frames.tip[:, self.position_bones]
+        if self.rotation_goals.size:
+            rotation_error = orientation_residual(rotation_target,
+                                                  frames.rotation[:, self.rotation_bones])
+        else:
+            rotation_error = np.zeros((x_sub.shape[0], 0, 3))
+        total, reached = self._score(position_error, rotation_error, weights)
+        return Eval(x_sub, frames, position_error, rotation_error, total, reached)
+
+    def _score(self, position_error: np.ndarray, rotation_error: np.ndarray,
+               weights: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        distance_sq = np.add.reduce(position_error * position_error, axis=-1)
+        w_pos = weights[:, self.position_goals]
+        total_sq = np.add.reduce(w_pos * w_pos * distance_sq, axis=-1)
+        ok = ((distance_sq <= self.epsilon * self.epsilon) | (w_pos <= 0.0)).all(axis=-1)
+        if self.rotation_goals.size:
+            angle_sq = np.add.reduce(rotation_error * rotation_error, axis=-1)
+            w_rot = weights[:, self.rotation_goals] * self.problem.orientation_scale
+            total_sq += np.add.reduce(w_rot * w_rot * angle_sq, axis=-1)
+            ok &= ((angle_sq <= self.angle_epsilon * self.angle_epsilon)
+                   | (w_rot <= 0.0)).all(axis=-1)
+        return np.sqrt(total_sq), ok
+
+    def system(self, live: Live) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(J (L, k, n), e (L, k), axes (L, n, 3)) weighted, at the live values."""
+        ev = live.ev
+        axes = self.model.axes(ev.x_sub, ev.frames)[:, self.variables]
+        pivots = ev.frames.start[:, self.dof_bone]
+        count, n = axes.shape[0], axes.shape[1]
+        parts_j, parts_e = [], []
+        w_pos = live.weights[:, self.position_goals] * self.row_weight[self.position_goals]
+        if self.position_goals.size:
+            tips = ev.frames.tip[:, self.position_bones]
+            jac = position_jacobian(axes, pivots, tips, self.position_depends, self.is_rotation)
+            parts_j.append((jac * w_pos[..., None, None]).reshape(count, -1, n))
+            parts_e.append((ev.position_error * w_pos[..., None]).reshape(count, -1))
+        if self.rotation_goals.size:
+            w_rot = live.weights[:, self.rotation_goals] * (
+                self.problem.orientation_scale * self.row_weight[self.rotation_goals])
+            jac = orientation_jacobian(axes, ev.rotation_error, self.rotation_depends,
+                                       self.is_rotation)
+            parts_j.append((jac * w_rot[..., None, None]).reshape(count, -1, n))
+            parts_e.append((ev.rotation_error * w_rot[..., None]).reshape(count, -1))
+        jacobian = parts_j[0] if len(parts_j) == 1 else np.concatenate(parts_j, axis=1)
+        error = parts_e[0] if len(parts_e) == 1 else np.concatenate(parts_e, axis=1)
+        return jacobian, error, axes
+
+    # --- one iteration ----------------------------------------------------------------------
+
+    def _solve(self, jacobian: np.ndarray, error: np.ndarray,
+               free: np.ndarray | None = None) -> np.ndarray:
+        """The method's update with only `free` (L, n) DOFs moving (None: all)."""
+        if free is not None:
+            jacobian = jacobian * free[:, None, :]
+        if self.column_scale is not None:
+            jacobian = jacobian * self.column_scale
+        delta = self.method.update(StackedSystem(jacobian, error, self.problem.length_scale,
+                                                 self.blocks), self.params)
+        return delta if self.column_scale is None else delta * self.column_scale
+
+    def _capped(self, delta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        turns = np.abs(delta[:, self.is_rotation])
+        largest = turns.max(axis=1) if turns.shape[1] else np.zeros(delta.shape[0])
+        scale = np.where(largest > self.cap, self.cap / np.maximum(largest, 1e-300), 1.0)
+        return delta * scale[:, None], scale
+
+    def _null_space(self, jacobian: np.ndarray, vector: np.ndarray,
+                    free: np.ndarray | None) -> np.ndarray:
+        """(L, n) `vector` minus its part that would change the goal rows (damped)."""
+        if free is not None:
+            jacobian = jacobian * free[:, None, :]
+            vector = vector * free
+        normal = np.matmul(jacobian, np.swapaxes(jacobian, -1, -2))
+        k = normal.shape[-1]
+        normal[:, np.arange(k), np.arange(k)] += (1e-6 * self.problem.length_scale) ** 2 + 1e-300
+        moved = np.matmul(jacobian, vector[..., None])
+        try:
+            weights = np.linalg.solve(normal, moved)
+        except np.linalg.LinAlgError:
+            weights = np.matmul(np.linalg.pinv(normal, hermitian=True), moved)
+        return vector - np.matmul(np.swapaxes(jacobian, -1, -2), weights)[..., 0]
+
+    def propose(self, live: Live, posture: bool = True) -> np.ndarray:
+        """(L, n) the next values of the moving DOFs (finite; where not, no move)."""
+        x = live.ev.x_sub[:, self.moving]
+        jacobian, error, axes = self.system(live)
+        lower, upper = live.lower, live.upper
+        if self.method.clamps_each_dof:
+            return self._ccd_proposal(live, x, jacobian, error, axes)
+        update = self._solve(jacobian, error)
+        pull = None
+        if self.posture is not None and posture:
+            # The posture pulls while the goals are far (it shapes the path) and once they
+            # are reached (it settles the pose); not in between, where its second-order
+            # effect would slow the goals' final, fast convergence. Once reached, the pull
+            # is the whole way (a Gauss-Newton step of "closest to the reference" in the
+            # goals' null space), shortened by the trust factor (see `advance`).
+            reached = live.ev.reached
+            pulling = (live.ev.total > 10.0 * self.epsilon) | reached
+            if pulling.any():
+                gain = np.where(reached[:, None], self.posture_full, self.posture_gain)
+                pull = gain * (live.reference - x) * pulling[:, None]
+        free = None
+        if self.use_limits:
+            wanted = update if pull is None else update + pull
+            stay = ((x <= lower) & (wanted <= 0.0)) | ((x >= upper) & (wanted >= 0.0))
+            if stay.any():
+                free = ~stay
+                rows = _rows(stay)
+                if rows is None:
+                    update = self._solve(jacobian, error, free)
+                else:
+                    update[rows] = self._solve(jacobian[rows], error[rows], free[rows])
+        if pull is not None:
+            shaped = self._null_space(jacobian, pull, free)
+            if self.use_limits:  # DOFs the posture move would push past a limit sit it out
+                ahead = x + update + shaped
+                out = (ahead < lower) | (ahead > upper)
+                if out.any():
+                    free = ~out if free is None else (free & ~out)
+                    update = self._solve(jacobian, error, free)
+                    shaped = self._null_space(jacobian, pull, free)
+            update = update + shaped
+        step, scale = self._capped(update)
+        moved = x + step
+        if self.use_limits:
+            over = (moved < lower) | (moved > upper)
+            if over.any():
+                rows = _rows(over)
+                if rows is None:
+                    moved = self._resolve_over(x, moved, over, scale, jacobian, error, lower,
+                                               upper, free)
+                else:
+                    moved[rows] = self._resolve_over(
+                        x[rows], moved[rows], over[rows], scale[rows], jacobian[rows],
+                        error[rows], lower[rows], upper[rows],
+                        None if free is None else free[rows])
+        if not np.isfinite(np.add.reduce(moved, axis=None)):
+            bad = ~np.isfinite(moved).all(axis=1)
+            moved[bad] = x[bad]
+        return moved
+
+    def _resolve_over(self, x: np.ndarray, moved: np.ndarray, over: np.ndarray,
+                      scale: np.ndarray, jacobian: np.ndarray, error: np.ndarray,
+                      lower: np.ndarray, upper: np.ndarray, free: np.ndarray | None
+                      ) -> np.ndarray:
+        """Clamp the DOFs the step carries past a limit and let the others re-solve once for
+        what they could not do (further overshoots are clamped too, and pinned next time)."""
+        delta = (np.clip(moved, lower, upper) - x) * over
+        still = ~over if free is None else (free & ~over)
+        goal = error * scale[:, None] - np.matmul(jacobian, delta[..., None])[..., 0]
+        again, _ = self._capped(self._solve(jacobian, goal, still))
+        return np.clip(x + delta + again * still, lower, upper)
+
+    def _ccd_proposal(self, live: Live, x: np.ndarray, jacobian: np.ndarray,
+                      error: np.ndarray, axes: np.ndarray) -> np.ndarray:
+        ev = live.ev
+        cap = np.where(self.is_rotation, self.cap, np.inf)
+        low, high = np.maximum(live.lower - x, -cap), np.minimum(live.upper - x, cap)
+        if not self.use_limits:
+            low, high = np.broadcast_to(-cap, x.shape), np.broadcast_to(cap, x.shape)
+        weights = np.concatenate([live.weights[:, self.position_goals],
+                                  live.weights[:, self.rotation_goals]], axis=1)
+        weights = weights * np.concatenate([self.row_weight[self.position_goals],
+                                            self.row_weight[self.rotation_goals]])
+        geometry = Geometry(
+            axes=axes, pivots=ev.frames.start[:, self.dof_bone],
+            is_rotation=self.is_rotation, tips=ev.frames.tip[:, self.position_bones],
+            targets=live.position_target, position_depends=self.position_depends,
+            rotation_error=ev.rotation_error, rotation_depends=self.rotation_depends,
+            weights=weights, delta_low=low, delta_high=high, order=self.ccd_order,
+            partner=self.partner, orientation_scale=self.problem.orientation_scale)
+        delta = self.method.update(StackedSystem(jacobian, error, self.problem.length_scale,
+                                                 self.blocks, geometry), self.params)
+        moved = x + delta
+        if self.use_limits:
+            moved = np.clip(moved, live.lower, live.upper)
+        bad = ~np.isfinite(moved).all(axis=1)
+        if bad.any():
+            moved[bad] = x[bad]
+        return moved
+
+    def advance(self, live: Live) -> None:
+        """One iteration of every live frame, in place (see the module docstring)."""
+        ev = live.ev
+        x = ev.x_sub[:, self.moving]
+        proposal = self.propose(live)
+        trust = live.trust[:, None]
+        candidate = ev.x_sub.copy()
+        candidate[:, self.moving] = x + trust * (proposal - x)
+        new = self.evaluate(candidate, live.position_target, live.rotation_target,
+                            live.weights)
+        accept = new.total <= ev.total * (1.0 + 1e-12)
+        if self.posture is not None and ev.reached.any():
+            # Once reached, each iteration is a posture move in the goals' null space, then
+            # up to two goal-only corrections of its second-order effect (Newton steps); it
+            # is taken when every goal is reached again and the pose is closer to the
+            # reference. A refused one shortens the next (trust); the frame has settled when
+            # a taken one barely moves or six refusals in a row have made it tiny.
+            refining = ev.reached
+            for _ in range(2):
+                rows = refining & ~new.reached
+                if not rows.any():
+                    break
+                corrected = new.x_sub.copy()
+                corrected[:, self.moving] = self.propose(Probe(live, new), posture=False)
+                again = self.evaluate(corrected, live.position_target, live.rotation_target,
+                                      live.weights)
+                new = merge(rows & (again.total <= new.total), again, new)
+            moved = new.x_sub[:, self.moving]
+            closer = self._posture_cost(live.reference, moved) < \
+                self._posture_cost(live.reference, x)
+            accept = np.where(refining, new.reached & closer, accept)
+            step_size = np.max(np.abs(moved - x), axis=1, initial=0.0)
+            live.settled = refining & ((accept & (step_size <= _SETTLED_RAD))
+                                       | (~accept & (live.trust < _SETTLED_TRUST)))
+        if accept.all():
+            live.ev = new
+        elif accept.any():
+            live.ev = merge(accept, new, ev)
+        live.trust = np.where(accept, np.minimum(1.0, 2.0 * live.trust), 0.5 * live.trust)
+        live.iterations += 1
+
+    def _posture_cost(self, reference: np.ndarray, x: np.ndarray) -> np.ndarray:
+        """(L,) the posture's squared, stiffness-weighted distance from the reference."""
+        gap = (reference - x) * self.posture_full
+        return np.add.reduce(gap * gap, axis=1)
+
+    def stalled(self, live: Live) -> np.ndarray:
+        """Record the live totals; (L,) bool where progress over the window is too small.
+
+        Every live frame has done the same number of iterations (frames only leave), so the
+        history is a ring of the last `window` totals per frame and one counter."""
+        window = self.params.stall_window
+        slot = live.count % window
+        if live.count >= window:  # the value leaving the window joins "before"
+            np.minimum(live.best_before, live.recent[:, slot], out=live.best_before)
+        live.recent[:, slot] = live.ev.total
+        live.count += 1
+        if live.count <= window:
+            return np.zeros(live.recent.shape[0], dtype=bool)
+        recent = live.recent.min(axis=1)
+        return live.best_before - recent <= self.params.needed_progress * recent
+
+    def done(self, live: Live) -> np.ndarray:
+        """(L,) bool: every goal reached (and, with a posture, settled)."""
+        if self.posture is None:
+            return live.ev.reached
+        return live.ev.reached & live.settled
+
+
+def _rows(mask: np.ndarray) -> np.ndarray | None:
+    """The rows of an (L, n) mask with any True, or None when that is every row."""
+    rows = mask.any(axis=1)
+    return None if rows.all() else rows
+
+
+def _find_anchor(problem: Problem) -> int | None:
+    """The goal whose bone the root is re-derived to hold exactly, or None.
+
+    The first pose pin, when the root moves with all six DOFs: after every update of the
+    other DOFs the root's position and rotation are set so that the pinned bone's world
+    frame is exactly where it started (the planted foot of a through chain). A DOF on the
+    anchor's path then turns the rest of the body about its joint the opposite way, and one
+    on the path of both the anchor and a goal moves neither: the goal's Jacobian column is
+    ``(d_goal - d_anchor)`` times the usual one (``d``: 1 on the path, 0 off it).
+    """
+    skeleton = problem.skeleton
+    root = skeleton.root
+    root_values = set(range(int(skeleton.dof_start[0]), int(skeleton.dof_start[1])))
+    if len(root.dofs) != 6 or not root_values <= {int(v) for v in problem.moving_dofs}:
+        return None
+    for i, goal in enumerate(problem.goals):
+        if isinstance(goal, PinGoal) and goal.mode is PinMode.POSE and problem.goal_bones[i]:
+            return i
+    return None

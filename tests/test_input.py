@@ -435,3 +435,17 @@ def test_ctrl_z_undoes_a_drag_as_one_step_and_ctrl_y_redoes_it() -> None:
     input.on_key(state, input.KEY_Z, True, False, mods=ctrl)
     assert not state.session.goals_mode
     np.testing.assert_array_equal(state.session.document.values, values1)
+
+
+def test_goals_follow_the_frame_shown(tmp_path) -> None:  # noqa: ANN001
+    """In goals mode another frame shows its own pose: its values, the goals on its bones,
+    and no IK iteration changes it."""
+    state, values = _clip_state(tmp_path)
+    assert actions.add_goal(state, "reach", "lhand")
+    input.on_key(state, input.KEY_RIGHT, True, False)
+    actions.run_ik_frame(state)
+    np.testing.assert_allclose(state.session.document.values, values[1], atol=1e-9)
+    skeleton = state.session.document.skeleton
+    lhand = state.session.fk.end_world[skeleton.index("lhand")]
+    np.testing.assert_allclose(state.session.goals[-1].target_world, lhand, atol=1e-12)
+    assert state.session.status.frame_iterations == 0

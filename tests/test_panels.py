@@ -153,9 +153,9 @@ def test_panels_draw_for_every_solver(ui: HeadlessUi) -> None:
 def test_pause_button_pauses_the_ik(ui: HeadlessUi) -> None:
     """Clicking "Pause" pauses the IK; the button then offers "Resume"."""
     state = make_state()
-    ui.click(state, "Pause (Space)")
+    ui.click(state, "Pause IK (P)")
     assert state.session.paused and state.session.target_state == "paused"
-    ui.click(state, "Resume (Space)")
+    ui.click(state, "Resume IK (P)")
     assert not state.session.paused
 
 
@@ -436,7 +436,7 @@ def test_typing_a_frame_number_shows_that_frame(ui: HeadlessUi, tmp_path: Path, 
     the last frame shows the last one and says it was clamped."""
     state = make_state(_five_frame_document(tmp_path))
     actions.set_motion_frame(state, 2)
-    _ctrl_click_and_type(ui, state, "Frame", typed)
+    _ctrl_click_and_type(ui, state, "##Frame", typed)
     assert state.session.document.frame == expected
     if typed == "99":
         assert state.ui.clamp_note is not None and "clamped to 5" in state.ui.clamp_note[1]

@@ -470,10 +470,10 @@ def handles(state: AppState) -> list[Handle]:
         return [target_handle(skeleton, session.document.target_world, session.target_state,
                               state.view.display, goal=0)]
     radius = target_handle(skeleton, np.zeros(3), "moving", state.view.display).radius
-    reports = session.goal_reports
+    reports = _goal_mode_reports(state)
     out = []
     for i, goal in enumerate(session.goals):
-        reached = i < len(reports) and reports[i].reached
+        reached = reports[i].reached
         colour = "paused" if session.paused else ("converged" if reached else (
             "unreachable" if session.status.state == "unreachable" else "moving"))
         if goal.kind is ViewerGoalKind.ORIENT:
@@ -614,6 +614,18 @@ def _set_goals(state: AppState, goals: tuple[ViewerGoal, ...],
         session.document.target_world = goals[first].target_world.copy()
     _unsettle(state)
     return True
+
+
+def _anchor_goals(state: AppState) -> None:
+    """Another frame is shown: every goal moves onto its bone there (the frame shows its own
+    pose; dragging a handle then edits this frame)."""
+    session = state.session
+    anchored = tuple(
+        dataclasses.replace(goal_at(goal.kind, session.document.skeleton, session.fk,
+                                    goal.bone), weight=goal.weight)
+        for goal in session.goals)
+    _set_goals(state, anchored)
+    session.status.distance = 0.0
 
 
 def _has_limits(skeleton: object) -> bool:
@@ -891,6 +903,8 @@ def show_row(state: AppState, row: int) -> None:
     _unsettle(state)
     _refresh_fk(state)
     ball_to_effector(state)
+    if state.session.goals_mode:
+        _anchor_goals(state)
     _settle_if_reached(state)
     state.view.camera.translate(state.session.fk.start_world[0] - root_before)
 

@@ -32,24 +32,28 @@ def draw_goals_section(state: AppState) -> None:
         imgui.text(f"{i}  {goal.bone}")
         imgui.same_line()
         imgui.text_colored(GREY, goal.kind.value)
-        if report.position_error is not None:
-            imgui.same_line()
-            imgui.text_colored(colour, format_length(report.position_error, skeleton))
-        if report.orientation_error_deg is not None:
-            imgui.same_line()
-            imgui.text_colored(colour, f"{report.orientation_error_deg:.2f} deg")
         imgui.same_line(imgui.get_window_width() - imgui.get_frame_height()
                         - imgui.get_style().window_padding.x)
         if imgui.small_button("x"):
             post(state, actions.delete_goal, i)
         tip("Delete this goal (none left that reaches or orients: back to the chain).")
-        imgui.set_next_item_width(imgui.get_content_region_avail().x * 0.5)
-        changed, weight = imgui.slider_float("weight", float(goal.weight), 0.01, 100.0, "%.2f",
-                                             imgui.SliderFlags_.logarithmic
+        imgui.set_next_item_width(imgui.get_content_region_avail().x * 0.4)
+        changed, weight = imgui.slider_float("##weight", float(goal.weight), 0.01, 100.0,
+                                             "w %.2f", imgui.SliderFlags_.logarithmic
                                              | imgui.SliderFlags_.always_clamp)
-        tip("How much this goal counts against the others (pins default to 10).")
+        tip("The goal's weight: how much it counts against the others (pins default to 10).")
         if changed:
             post(state, actions.set_goal_weight, i, weight)
+        errors = []
+        if report.position_error is not None:
+            errors.append(short_error(report.position_error, skeleton))
+        if report.orientation_error_deg is not None:
+            errors.append(f"{report.orientation_error_deg:.2g} deg")
+        imgui.same_line()
+        imgui.text_colored(colour, "  ".join(errors))
+        tip("The goal's error: the tip's distance from its target (file units: "
+            f"{format_length(report.position_error or 0.0, skeleton)}) and the angle from "
+            "its target rotation.")
         if goal.rotation_world is not None and goal.kind is ViewerGoalKind.ORIENT:
             _rotation_entry(state, i, goal.rotation_world)
         imgui.pop_id()
@@ -120,3 +124,14 @@ def draw_context_menu(state: AppState) -> None:
     else:
         imgui.text_colored(GREY, "right-click a bone to add goals")
     imgui.end_popup()
+
+
+def short_error(value: float, skeleton: object) -> str:
+    """A small distance, short: metres (um, mm, cm) where the file says, else file units."""
+    metres_per_unit = skeleton.units.metres_per_unit  # type: ignore[attr-defined]
+    if not metres_per_unit:
+        return f"{value:.2g} u"
+    metres = value * metres_per_unit
+    if metres < 1e-3:
+        return f"{metres * 1e6:.2g} \u00b5m"
+    return f"{metres * 1e3:.2g} mm" if metres < 0.01 else f"{metres * 100:.3g} cm"

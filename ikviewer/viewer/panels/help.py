@@ -15,11 +15,14 @@ MOUSE_ROWS = (
     ("Zoom", "wheel (toward the cursor)"),
     ("End / start bone", "click / Shift+click a bone"),
     ("  under the ball", "Alt+click / Alt+Shift+click"),
+    ("Reach, orient, pin, fix", "right-click a bone"),
+    ("Delete a goal", "right-click its ball"),
 )
 KEY_ROWS = (
     ("Play / pause motion", "Space"),
     ("Step a frame", "Left / Right (hold to repeat)"),
     ("First / last frame", "Shift+Left / Shift+Right"),
+    ("Undo / redo", "Ctrl+Z / Ctrl+Shift+Z, Ctrl+Y"),
     ("Pause the IK", "P"),
     ("Reset pose, frame view", "R, F"),
     ("Cancel a drag", "Esc"),
@@ -48,6 +51,7 @@ def draw_help_overlay(state: AppState) -> None:
     width, height = state.view.viewport_px
     imgui.set_next_window_pos(imgui.ImVec2(width / 2.0, height / 2.0), imgui.Cond_.always,
                               imgui.ImVec2(0.5, 0.5))
+    imgui.set_next_window_bg_alpha(0.97)
     flags = (imgui.WindowFlags_.always_auto_resize | imgui.WindowFlags_.no_saved_settings
              | imgui.WindowFlags_.no_collapse | imgui.WindowFlags_.no_move)
     opened, state.ui.show_help = imgui.begin("Help (F1)", True, flags)

@@ -6,7 +6,7 @@ from __future__ import annotations
 from imgui_bundle import imgui
 
 from ikviewer.viewer import actions
-from ikviewer.viewer.panels.widgets import GREY, format_length, tip
+from ikviewer.viewer.panels.widgets import GREY, tip
 from ikviewer.viewer.requests import post
 from ikviewer.viewer.state import AppState
 
@@ -35,17 +35,19 @@ def draw_plants_section(state: AppState) -> None:
     for i, plant in enumerate(clip_edit.edit.plants):
         imgui.push_id(f"plant{i}")
         imgui.text(f"{plant.bone} {plant.first}..{plant.last}")
-        if i in drifts:
-            imgui.same_line()
-            imgui.text_colored(GREY, f"drift {format_length(drifts[i].max_drift_before, skeleton)}"
-                                     f" -> {format_length(drifts[i].max_drift, skeleton)}")
-            tip("Largest distance of the tip from its plant point over the plant's frames, "
-                "in the original clip -> in the edited clip.")
         imgui.same_line(imgui.get_window_width() - imgui.get_frame_height()
                         - imgui.get_style().window_padding.x)
         if imgui.small_button("x"):
             post(state, actions.remove_plant, i)
         tip("Delete this plant.")
+        if i in drifts:
+            before = short_length(drifts[i].max_drift_before, skeleton)
+            after = short_length(drifts[i].max_drift, skeleton)
+            imgui.indent()
+            imgui.text_colored(GREY, f"drift {before} -> {after}")
+            imgui.unindent()
+            tip("Largest distance of the tip from its plant point over the plant's frames, "
+                "in the original clip -> in the edited clip.")
         imgui.pop_id()
     for i, key in enumerate(clip_edit.edit.keys):
         imgui.push_id(f"key{i}")
@@ -85,3 +87,12 @@ def draw_recovery_prompt(state: AppState) -> None:
         imgui.close_current_popup()
     tip("Delete the recovery file and start from the opened clip.")
     imgui.end_popup()
+
+
+def short_length(value: float, skeleton: object) -> str:
+    """A length in metres (cm/mm) when the file says how long a unit is, else in units."""
+    metres_per_unit = skeleton.units.metres_per_unit  # type: ignore[attr-defined]
+    if not metres_per_unit:
+        return f"{value:.3g} units"
+    metres = value * metres_per_unit
+    return f"{metres * 100:.3g} cm" if metres >= 0.01 else f"{metres * 1000:.3g} mm"

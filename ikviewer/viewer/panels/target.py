@@ -22,7 +22,7 @@ def draw_target_section(state: AppState) -> None:
     if changed:
         post(state, actions.type_target, np.array(target))
     width = (imgui.get_content_region_avail().x - imgui.get_style().item_spacing.x) / 2.0
-    pause_label = "Resume (Space)" if state.session.paused else "Pause (Space)"
+    pause_label = "Resume IK (P)" if state.session.paused else "Pause IK (P)"
     if imgui.button(pause_label, imgui.ImVec2(width, 0)):
         post(state, actions.toggle_pause)
     tip("Pause or resume the IK iterations.")

@@ -90,7 +90,7 @@ def _draw_frame_slider(state: AppState) -> None:
     current = int(document.frame if document.frame is not None else numbers[0])
     imgui.set_next_item_width(-1)
     changed, typed = clamped_slider_int(
-        state.ui, "Frame", current, int(numbers[0]), int(numbers[-1]), "frame %d",
+        state.ui, "##Frame", current, int(numbers[0]), int(numbers[-1]), "frame %d",
         "The frame shown and edited, numbered as in the file (edits stay with their frame; "
         "marks above the bar are edited frames).")
     low, high = imgui.get_item_rect_min(), imgui.get_item_rect_max()

@@ -114,7 +114,8 @@ def clamp_typed(label: str, value: float, low: float, high: float) -> tuple[floa
     used = min(max(value, low), high)
     if used == value:
         return used, ""
-    return used, f"{label}: {value:g} is outside {low:g} .. {high:g}, clamped to {used:g}"
+    name = label.split("##")[0] or label.split("##")[-1]
+    return used, f"{name}: {value:g} is outside {low:g} .. {high:g}, clamped to {used:g}"
 
 
 def show_clamp_note(ui: UiState, label: str, changed: bool, note: str) -> None:

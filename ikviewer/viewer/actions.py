@@ -285,6 +285,7 @@ def move_handle(state: AppState, handle: int, centre_world: np.ndarray) -> None:
     if goal.kind not in (ViewerGoalKind.REACH, ViewerGoalKind.POSE) or np.array_equal(
             point, goal.target_world):
         return
+    _ensure_stepper(state)
     goals = list(session.goals)
     goals[handle] = goal.moved(point)
     session.goals = tuple(goals)
@@ -548,6 +549,7 @@ def run_ik_frame(state: AppState) -> None:
 
 def _run_goals_frame(state: AppState) -> None:
     session, status = state.session, state.session.status
+    _ensure_stepper(state)
     if session.stepper is None:
         return
     started = time.perf_counter()
@@ -620,12 +622,19 @@ def _anchor_goals(state: AppState) -> None:
     """Another frame is shown: every goal moves onto its bone there (the frame shows its own
     pose; dragging a handle then edits this frame)."""
     session = state.session
-    anchored = tuple(
+    session.goals = tuple(
         dataclasses.replace(goal_at(goal.kind, session.document.skeleton, session.fk,
                                     goal.bone), weight=goal.weight)
         for goal in session.goals)
-    _set_goals(state, anchored)
+    # The solver is rebuilt when something moves again (not on every frame of a playback).
+    session.stepper = None
+    session.goal_reports = ()
     session.status.distance = 0.0
+
+
+def _ensure_stepper(state: AppState) -> None:
+    if state.session.goals_mode and state.session.stepper is None:
+        _set_goals(state, state.session.goals)
 
 
 def _has_limits(skeleton: object) -> bool:
@@ -723,6 +732,7 @@ def set_goal_rotation(state: AppState, index: int, rotation_world: np.ndarray) -
         return False
     goals[index] = goals[index].turned(rotation_world)
     state.session.goals = tuple(goals)
+    _ensure_stepper(state)
     if state.session.stepper is not None:
         state.session.stepper.retarget(index, rotation_world=goals[index].rotation_world)
     _unsettle(state, reset_history=False)

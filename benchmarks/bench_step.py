@@ -18,10 +18,11 @@ about (1 - s) per iteration and a solve needs about ln(d0 / epsilon) / -ln(1 - s
 (distance <= epsilon), independently of the state the solver reports, and the script asserts
 that the two agree. Issue 7's first defect is a solve that stops while its distance still falls
 at the rate its step allows and calls that "unreachable" (step 0.001: 10 iterations, 8.9 file
-units short); the "unreachable but still falling" count shows it, and the "stall check off"
-columns run the same solves with ``stall_progress=0`` (a stall only when the distance stops
-falling at all) when `SolverParams` has that field, so the table shows what enough iterations
-give whichever way the solver judges a slow descent.
+units short); the "unreachable but still falling" count shows it, and every solve that ends
+short of its target is run again with ``stall_progress=0`` (a stall only when the distance
+stops falling at all; the "stall check off" columns, "-" where the first solve reached), when
+`SolverParams` has that field, so the table shows what enough iterations give whichever way
+the solver judges a slow descent.
 """
 
 from __future__ import annotations
@@ -99,7 +100,7 @@ def solve_once(skeleton, chain, params: SolverParams, target: np.ndarray) -> Out
 def main(argv: list[str] | None = None) -> int:
     """Run the experiment and print the markdown tables; returns 0."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--targets", type=int, default=10, help="seeded reachable targets")
+    parser.add_argument("--targets", type=int, default=5, help="seeded reachable targets")
     parser.add_argument("--seed", type=int, default=2024)
     parser.add_argument("--max-iterations", type=int, default=20000)
     parser.add_argument("--solver", default="dls")
@@ -154,7 +155,9 @@ def main(argv: list[str] | None = None) -> int:
                     f"{'yes' if o.reached else 'no'} | {o.iterations} | {o.distance:.2e} | "
                     f"{o.seconds * 1e3:.2f} | "
                     + ("" if math.isnan(estimate) else f"~{estimate:.0f}") + " |")
-            if has_stall_field:
+            if has_stall_field and o.reached:
+                line += " - |"
+            elif has_stall_field:
                 off = run(dataclasses.replace(params, stall_progress=0.0), target)
                 line += (f" {'yes' if off.reached else 'no'} / {off.iterations} / "
                          f"{off.seconds * 1e3:.2f} |")
@@ -167,7 +170,8 @@ def main(argv: list[str] | None = None) -> int:
     head = ("| step | epsilon | reached (FK) | called unreachable (still falling) | "
             "median / max iterations | median / max final distance | median ms |")
     if has_stall_field:
-        head += " stall check off: reached / median / max iterations / median ms |"
+        head += (" stall check off (the unreached solved again): reached / median / max "
+                 "iterations / median ms |")
     print(head)
     print("|" + "---|" * (head.count("|") - 1))
     for step in STEPS:
@@ -184,8 +188,11 @@ def main(argv: list[str] | None = None) -> int:
                     f"{len(unreachable)} ({sum(o.still_falling for o in unreachable)}) | "
                     f"{np.median(its):.0f} / {its.max()} | "
                     f"{np.median(dist):.1e} / {dist.max():.1e} | {np.median(ms):.2f} |")
-            if has_stall_field:
-                offs = [run(dataclasses.replace(params, stall_progress=0.0), t) for t in seeded]
+            if has_stall_field and all(o.reached for o in outs):
+                line += " - |"
+            elif has_stall_field:  # the reached ones as they were, the others solved again
+                offs = [o if o.reached else run(dataclasses.replace(params, stall_progress=0.0),
+                                                t) for o, t in zip(outs, seeded, strict=True)]
                 its_off = np.array([o.iterations for o in offs])
                 ms_off = np.array([o.seconds for o in offs]) * 1e3
                 line += (f" {np.mean([o.reached for o in offs]):.0%} / "

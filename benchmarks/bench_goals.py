@@ -282,6 +282,7 @@ def main(argv: list[str] | None = None) -> int:
             results[(stats.method, stats.posture)] = stats
             lines.append(stats.row())
     mink_rows: list[Stats] = []
+    pairs = [(results[(MethodName.DLS.value, "on")], results[(MethodName.DLS.value, "off")])]
     if have_mink:
         for solver in solvers:
             stats = run_mink(skeleton, cases, solver, 1e-2, moving, equivalent, args.repeats)
@@ -289,12 +290,21 @@ def main(argv: list[str] | None = None) -> int:
             lines.append(stats.row())
         stats = run_mink(skeleton, cases, solvers[0], 1e-6, moving, equivalent, 1)
         lines.append(stats.row())
+        pairs.append((mink_rows[0], stats))
     print("\n".join(lines))
     print()
     print(f"build_problem: median {np.median(build_ms):.2f} ms per problem (not in the solve "
           "times). Δ from rest: over the problems each row solved, mean over the "
           f"{moving.size} moving rotation DOFs of |value - rest|. µs / it = median of solve "
           "time / iterations.")
+    for on, off in pairs:
+        both = on.reached & off.reached
+        if both.any():
+            print(f"Posture, on the {int(both.sum())} problems that both rows solved: "
+                  f"{on.method} Δ from rest {np.mean(on.change_deg[both]):.2f} degrees with "
+                  f"posture {on.posture} vs {np.mean(off.change_deg[both]):.2f} with "
+                  f"{off.posture} ({np.mean(on.change_deg[both] < off.change_deg[both]):.0%} "
+                  "of them lower).")
     for stats in results.values():
         disagree = int(np.sum(stats.says_reached != stats.reached))
         if disagree:

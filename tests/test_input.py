@@ -449,3 +449,21 @@ def test_goals_follow_the_frame_shown(tmp_path) -> None:  # noqa: ANN001
     lhand = state.session.fk.end_world[skeleton.index("lhand")]
     np.testing.assert_allclose(state.session.goals[-1].target_world, lhand, atol=1e-12)
     assert state.session.status.frame_iterations == 0
+
+
+def test_a_dragged_ball_stops_at_the_panel_edge() -> None:
+    """Dragging the ball over the left panel (or below the window) leaves it at the free
+    region's edge, where it can still be grabbed; a drag inside stays under the cursor."""
+    state = make_state()
+    left, right = actions.free_region_px(state)
+    x, y = ball_px(state)
+    press(state, x, y)
+    input.on_cursor_pos(state, 60.0, y)  # over the left panel
+    bx, by = ball_px(state)
+    assert bx == pytest.approx(left + input.HANDLE_MARGIN_PX, abs=0.5)
+    assert by == pytest.approx(y, abs=0.5)
+    input.on_cursor_pos(state, x + 10.0, 5000.0)  # far below the window
+    assert ball_px(state)[1] <= state.view.viewport_px[1] - input.HANDLE_MARGIN_PX + 0.5
+    input.on_cursor_pos(state, x + 10.0, y + 5.0)
+    assert ball_px(state) == pytest.approx([x + 10.0, y + 5.0], abs=1e-6)
+    release(state)

@@ -710,3 +710,28 @@ def test_recovery_prompt_restores_an_unsaved_plant(ui: HeadlessUi, tmp_path: Pat
     ui.click(again, "Plants")
     ui.frame(again, 2)
     assert "Detect foot plants" in ui.rects
+
+
+def test_rotation_gizmo_matrices_and_drawing(ui: HeadlessUi) -> None:
+    """The gizmo's matrices are OpenGL column-major (translation in values 12..14) and come
+    back exactly; a rotation read back is orthonormal; with an orientation goal the gizmo
+    draws (headless) on that goal."""
+    from ikviewer.kinematics.rotations import axis_rotation
+    from ikviewer.viewer.panels import gizmo
+
+    rotation = axis_rotation(1, 0.7) @ axis_rotation(0, -0.3)
+    matrix = gizmo.goal_matrix(rotation, np.array([1.0, 2.0, 3.0]))
+    values = gizmo.to_gl(matrix)
+    assert values[12:15] == [1.0, 2.0, 3.0]
+    np.testing.assert_array_equal(gizmo.from_gl(np.array(values)), matrix)
+    noisy = matrix.copy()
+    noisy[:3, :3] *= 1.001
+    back = gizmo.rotation_of(noisy)
+    np.testing.assert_allclose(back.T @ back, np.eye(3), atol=1e-12)
+    np.testing.assert_allclose(back, rotation, atol=1e-9)
+    state = make_state()
+    assert gizmo.gizmo_goal(state) is None
+    assert actions.add_goal(state, "orient", "lhand")
+    assert gizmo.gizmo_goal(state) == len(state.session.goals) - 1
+    ui.frame(state, 3)
+    assert not state.ui.requests  # drawn, not turned

@@ -59,7 +59,8 @@ def install_callbacks(window: Window, state: AppState) -> None:
         if state.ui.cursor_px is None:
             x, y = glfw.get_cursor_pos(window.handle)
             input.on_cursor_pos(state, float(x), float(y))
-        input.on_mouse_button(state, button, pressed, mods, io.want_capture_mouse)
+        input.on_mouse_button(state, button, pressed, mods,
+                             io.want_capture_mouse or state.ui.gizmo_active)
 
     def on_scroll(_win: Any, dx: float, dy: float) -> None:
         io.add_mouse_wheel_event(float(dx), float(dy))

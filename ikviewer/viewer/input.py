@@ -162,9 +162,23 @@ def _move_handle_under_cursor(state: AppState) -> None:
     drag = state.ui.drag
     if drag is None or state.ui.cursor_px is None or drag.plane_point is None:
         return
-    point = drag_plane_point(_ray(state, *state.ui.cursor_px), drag.plane_point, drag.plane_normal)
+    x, y = free_point_px(state, *state.ui.cursor_px)
+    point = drag_plane_point(_ray(state, x, y), drag.plane_point, drag.plane_normal)
     if point is not None:
         actions.move_handle(state, drag.handle, point + drag.grab_offset)
+
+
+HANDLE_MARGIN_PX = 12.0  # a dragged handle stays this far inside the part panels leave free
+
+
+def free_point_px(state: AppState, x_px: float, y_px: float) -> tuple[float, float]:
+    """The cursor kept out of the side columns and the timeline: a handle dragged toward a
+    panel stops at its edge, where it can still be grabbed."""
+    left, right = actions.free_region_px(state)
+    bottom = float(state.view.viewport_px[1]) - state.ui.timeline_height_px
+    x = min(max(x_px, left + HANDLE_MARGIN_PX), right - HANDLE_MARGIN_PX)
+    y = min(max(y_px, HANDLE_MARGIN_PX), bottom - HANDLE_MARGIN_PX)
+    return x, y
 
 
 def on_scroll(state: AppState, wheel_steps: float, ui_wants_mouse: bool) -> None:

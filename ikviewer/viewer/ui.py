@@ -136,6 +136,9 @@ class UiState:
         context_menu: what the open context menu is about.
         pending: (action, args) waiting for the "unsaved changes" prompt (open, quit).
         plot_by_iteration: the plot shows the current solve by iteration (else by time).
+        gizmo_active: the rotation gizmo is under the cursor or in use (the scene ignores the
+            mouse then).
+        gizmo_dragging: the rotation gizmo is being turned.
     """
 
     drag: Drag | None = None
@@ -159,6 +162,8 @@ class UiState:
     context_menu: Hit | None = None
     pending: tuple | None = None
     plot_by_iteration: bool = False
+    gizmo_active: bool = False
+    gizmo_dragging: bool = False
 
     @property
     def hovered_bone(self) -> int | None:

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from ikviewer.viewer.panels.columns import draw_ik_panel, draw_info_panel
 from ikviewer.viewer.panels.file_browser import draw_file_browser
+from ikviewer.viewer.panels.gizmo import draw_gizmo
 from ikviewer.viewer.panels.goals import draw_context_menu
 from ikviewer.viewer.panels.help import draw_help_overlay
 from ikviewer.viewer.panels.overlays import (
@@ -41,6 +42,7 @@ __all__ = [
 
 def draw_panels(state: AppState) -> None:
     """Every panel, overlay and popup of one frame (the loop then applies their requests)."""
+    draw_gizmo(state)
     draw_ik_panel(state)
     draw_info_panel(state)
     draw_timeline(state)

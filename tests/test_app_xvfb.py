@@ -381,10 +381,16 @@ def test_playback_advances_at_the_clip_rate_and_loops(display: str, tmp_path: Pa
     pairs = list(zip(playing, playing[1:], strict=False))
     wraps = sum(1 for a, b in pairs if b["clip_frame"] < a["clip_frame"])
     assert wraps >= 2
-    rates = []
-    for a, b in pairs:
-        if b["clip_frame"] > a["clip_frame"] and b["time"] - a["time"] > 0.05:
-            rates.append((b["clip_frame"] - a["clip_frame"]) / (b["time"] - a["time"]))
+    rates, run = [], [playing[0]]
+    for a, b in pairs:  # the rate over each stretch between two wraps longer than 0.3 s
+        if b["clip_frame"] < a["clip_frame"]:
+            run = [b]
+            continue
+        run.append(b)
+        if run[-1]["time"] - run[0]["time"] > 0.3:
+            rates.append((run[-1]["clip_frame"] - run[0]["clip_frame"])
+                         / (run[-1]["time"] - run[0]["time"]))
+            run = [b]
     # Each record's time is taken before the frame's playback update: allow one frame's jitter.
     assert rates and 90.0 < float(np.median(rates)) < 150.0, rates
 

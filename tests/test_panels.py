@@ -735,3 +735,33 @@ def test_rotation_gizmo_matrices_and_drawing(ui: HeadlessUi) -> None:
     assert gizmo.gizmo_goal(state) == len(state.session.goals) - 1
     ui.frame(state, 3)
     assert not state.ui.requests  # drawn, not turned
+
+
+def test_angles_table_marks_fixed_pinned_and_limits(ui: HeadlessUi) -> None:
+    """The Angles rows are the chain's DOFs in degrees (from the pose values); a fixed bone,
+    a pinned bone and a DOF at its limit are marked; a bone's stiffness reaches the posture
+    term of the goals problem."""
+    from ikviewer.viewer.panels.angles import angle_rows
+
+    state = make_state()
+    skeleton = state.session.document.skeleton
+    rows = angle_rows(state)
+    chain = [skeleton.bones[b].name for b in state.session.document.chain.bone_indices
+             if skeleton.bones[b].dofs]
+    assert list(dict.fromkeys(r[0] for r in rows)) == chain
+    rhumerus = skeleton.index("rhumerus")
+    values = state.session.document.values.copy()
+    column = skeleton.dof_slice(rhumerus).start
+    values[column] = skeleton.limits()[column, 1]  # at its upper limit
+    actions.set_pose_values(state, values)
+    row = next(r for r in angle_rows(state) if r[0] == "rhumerus")
+    assert row[2] == pytest.approx(np.degrees(values[column])) and row[5] == "at limit"
+    assert actions.set_fixed(state, "rradius", True)
+    assert actions.add_goal(state, "pin position", "rwrist")
+    marks = {r[0]: r[5] for r in angle_rows(state)}
+    assert marks.get("rradius") == "fixed" and marks.get("rwrist") == "pinned"
+    assert actions.set_stiffness(state, "rhumerus", 4.0)
+    assert dict(state.session.stepper.problem.posture.stiffness)["rhumerus"] == 4.0
+    ui.click(state, "Angles")
+    ui.frame(state, 2)
+    assert "rhumerus" in ui.rects  # its stiffness slider is drawn

@@ -603,7 +603,7 @@ def _set_goals(state: AppState, goals: tuple[ViewerGoal, ...],
     use_limits = bool(session.params.use_limits) and _has_limits(session.document.skeleton)
     try:
         problem = build_goal_problem(session.document.skeleton, goals, fixed,
-                                     session.posture_weight, use_limits)
+                                     session.posture_weight, use_limits, session.stiffness)
         stepper = Stepper(problem, goal_params(session.params, use_limits))
     except IKViewerError as error:
         state.ui.error_message = str(error)
@@ -724,6 +724,13 @@ def set_posture_weight(state: AppState, weight: float) -> bool:
     return _set_goals(state, state.session.goals) if state.session.goals else True
 
 
+@_undoable("stiffness", merge=True)
+def set_stiffness(state: AppState, bone: str, stiffness: float) -> bool:
+    """A bone's posture stiffness (0.1..10; goals mode)."""
+    state.session.stiffness[bone] = float(np.clip(stiffness, 0.1, 10.0))
+    return _set_goals(state, state.session.goals) if state.session.goals else True
+
+
 @_undoable("rotate goal", merge=True)
 def set_goal_rotation(state: AppState, index: int, rotation_world: np.ndarray) -> bool:
     """Turn an orientation (or pose pin) goal's target rotation (world)."""
@@ -794,6 +801,7 @@ def _replace_document(state: AppState, document: Document) -> None:
     state.session.clip_edit = None
     state.session.undo.clear()
     state.session.goals, state.session.fixed, state.session.stepper = (), frozenset(), None
+    state.session.stiffness = {}
     state.session.saved_values = None
     state.session.clock = _clock(document)
     state.ui.error_message = ""

@@ -104,14 +104,16 @@ def goal_at(kind: ViewerGoalKind, skeleton: Skeleton, fk: FKResult, bone: str,
 
 
 def build_goal_problem(skeleton: Skeleton, goals: Sequence[ViewerGoal], fixed: Iterable[str],
-                       posture_weight: float, use_limits: bool) -> Problem:
+                       posture_weight: float, use_limits: bool,
+                       stiffness: dict[str, float] | None = None) -> Problem:
     """The core problem of the viewer's goals (root free when something is pinned).
 
     Raises:
         GoalError: as `build_problem` (unknown bone, a bone nothing can move, ...).
     """
     pinned = any(goal.kind.is_pin for goal in goals)
-    posture = Posture(posture_weight, "start") if posture_weight > 0 else None
+    posture = (Posture(posture_weight, "start", dict(stiffness or {}))
+               if posture_weight > 0 else None)
     return build_problem(skeleton, [goal.core_goal() for goal in goals], posture=posture,
                          fixed=tuple(sorted(fixed)),
                          root=RootMode.FREE if pinned else RootMode.AUTO,

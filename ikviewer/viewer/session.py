@@ -103,6 +103,7 @@ class EditSession:
         goals: the goals placed with the context menu (empty: the simple chain mode).
         fixed: bones whose DOFs never move (goals mode).
         posture_weight: the posture term's weight in goals mode (0: none).
+        stiffness: per-bone posture stiffness (goals mode; absent: 1).
         stepper: the core's warm stepper for the goals problem (goals mode).
         goal_reports: the last `GoalReport` per goal (goals mode).
         convergence: the current solve's error after each iteration (the plot by iteration).
@@ -124,6 +125,7 @@ class EditSession:
     goals: tuple[ViewerGoal, ...] = ()
     fixed: frozenset[str] = frozenset()
     posture_weight: float = DEFAULT_POSTURE_WEIGHT
+    stiffness: dict[str, float] = field(default_factory=dict)
     stepper: Stepper | None = None
     goal_reports: tuple = ()
     convergence: list[float] = field(default_factory=list)

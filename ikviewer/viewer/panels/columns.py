@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from ikviewer.viewer import actions
 from ikviewer.viewer.layout import panel_layout
+from ikviewer.viewer.panels.angles import draw_angles_section
 from ikviewer.viewer.panels.chain import draw_chain_section
 from ikviewer.viewer.panels.curves import draw_curves_section
 from ikviewer.viewer.panels.file import draw_file_section
@@ -37,6 +38,9 @@ def draw_ik_panel(state: AppState) -> None:
             draw_solver_section(state)
         if section("Target", "Where the ball is; pause, reset."):
             draw_target_section(state)
+        if section("Angles", "The joint angles the IK moves, with limits and stiffness.",
+                   default_open=False):
+            draw_angles_section(state)
         if section("Mouse and keys", "How to drive the viewer.", default_open=False):
             draw_help_section(state)
         if single:

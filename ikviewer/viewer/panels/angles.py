@@ -1,0 +1,99 @@
+"""The Angles section: the joint angles the IK moves (the chain, or the goals' moving set) as a
+table with their limits, fixed and pinned bones and DOFs at a limit marked, and each bone's
+posture stiffness (goals mode)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from imgui_bundle import imgui
+
+from ikviewer.viewer import actions
+from ikviewer.viewer.panels.widgets import GREY, tip
+from ikviewer.viewer.requests import post
+from ikviewer.viewer.state import AppState
+
+AMBER = imgui.ImVec4(1.0, 0.78, 0.35, 1.0)
+LIMIT_TOLERANCE_DEG = 1e-3
+
+
+def moving_bones(state: AppState) -> list[int]:
+    """Bone indices whose angles the IK moves now, and the fixed ones (tree order)."""
+    session = state.session
+    skeleton = session.document.skeleton
+    if session.goals_mode and session.stepper is not None:
+        moving = {skeleton.index(name) for name in session.stepper.problem.moving_bones}
+        moving |= {skeleton.index(name) for name in session.fixed if skeleton.has_bone(name)}
+        return sorted(b for b in moving if skeleton.bones[b].dofs)
+    return [int(b) for b in session.document.chain.bone_indices if skeleton.bones[b].dofs]
+
+
+def angle_rows(state: AppState) -> list[tuple[str, str, float, float, float, str]]:
+    """(bone, dof, value, low, high, mark) per moving DOF; angles in degrees, lengths in file
+    units; mark: "fixed", "pinned", "at limit" or ""."""
+    session = state.session
+    skeleton = session.document.skeleton
+    limits = skeleton.limits()
+    values = session.document.values
+    pinned = {g.bone for g in session.goals if g.kind.is_pin}
+    rows = []
+    for index in moving_bones(state):
+        bone = skeleton.bones[index]
+        columns = range(*skeleton.dof_slice(index).indices(skeleton.n_dofs))
+        for dof, column in zip(bone.dofs, columns, strict=True):
+            name = str(getattr(dof, "value", dof))
+            scale = 180.0 / math.pi if name.startswith("r") else 1.0
+            value = float(values[column]) * scale
+            low, high = (float(v) * scale for v in limits[column])
+            mark = ("fixed" if bone.name in session.fixed else "pinned" if bone.name in pinned
+                    else "at limit" if min(abs(value - low), abs(value - high))
+                    <= LIMIT_TOLERANCE_DEG else "")
+            rows.append((bone.name, name, value, low, high, mark))
+    return rows
+
+
+def draw_angles_section(state: AppState) -> None:
+    """The table, and per-bone stiffness sliders in goals mode."""
+    rows = angle_rows(state)
+    flags = imgui.TableFlags_.row_bg | imgui.TableFlags_.borders_inner_v | (
+        imgui.TableFlags_.sizing_stretch_prop)
+    if rows and imgui.begin_table("##angles", 5, flags):
+        for title in ("bone", "dof", "value", "limits", ""):
+            imgui.table_setup_column(title)
+        imgui.table_headers_row()
+        last_bone = ""
+        for bone, dof, value, low, high, mark in rows:
+            imgui.table_next_row()
+            imgui.table_next_column()
+            imgui.text(bone if bone != last_bone else "")
+            last_bone = bone
+            imgui.table_next_column()
+            imgui.text(dof)
+            imgui.table_next_column()
+            imgui.text(f"{value:.1f}")
+            imgui.table_next_column()
+            bounds = "-" if not (np.isfinite(low) or np.isfinite(high)) else (
+                f"{low:.0f}..{high:.0f}")
+            imgui.text_colored(GREY, bounds)
+            imgui.table_next_column()
+            if mark:
+                imgui.text_colored(AMBER if mark == "at limit" else GREY, mark)
+        imgui.end_table()
+    tip("The angles the IK moves (degrees; lengths in file units) with the file's limits; "
+        "fixed and pinned bones and DOFs at a limit are marked.")
+    session = state.session
+    if not session.goals_mode:
+        return
+    imgui.text_colored(GREY, "posture stiffness (higher: the bone moves less)")
+    for name in dict.fromkeys(row[0] for row in rows):
+        imgui.push_id(name)
+        imgui.set_next_item_width(imgui.get_content_region_avail().x * 0.5)
+        value = float(session.stiffness.get(name, 1.0))
+        changed, value = imgui.slider_float(f"{name}", value, 0.1, 10.0, "%.2f",
+                                            imgui.SliderFlags_.logarithmic
+                                            | imgui.SliderFlags_.always_clamp)
+        tip("How strongly the posture term holds this bone (only with posture on).")
+        if changed:
+            post(state, actions.set_stiffness, name, value)
+        imgui.pop_id()

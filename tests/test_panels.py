@@ -762,6 +762,11 @@ def test_angles_table_marks_fixed_pinned_and_limits(ui: HeadlessUi) -> None:
     assert marks.get("rradius") == "fixed" and marks.get("rwrist") == "pinned"
     assert actions.set_stiffness(state, "rhumerus", 4.0)
     assert dict(state.session.stepper.problem.posture.stiffness)["rhumerus"] == 4.0
-    ui.click(state, "Angles")
-    ui.frame(state, 2)
+    from ikviewer.viewer.panels.angles import draw_angles_section
+
+    imgui.new_frame()  # the section alone in a window (the column may scroll it away)
+    imgui.begin("angles")
+    draw_angles_section(state)
+    imgui.end()
+    imgui.render()
     assert "rhumerus" in ui.rects  # its stiffness slider is drawn

@@ -12,8 +12,30 @@ if TYPE_CHECKING:
     from ikviewer.ik.params import GoalParams
 
 
+def _solve_3x3(normal: np.ndarray, rhs: np.ndarray) -> np.ndarray | None:
+    """Solve one symmetric 3x3 system by cofactors in plain floats (several times cheaper
+    than np.linalg.solve at this size); None when singular to working precision."""
+    (a, b, c), (_, d, e), (_, _, f) = normal.tolist()
+    r0, r1, r2 = rhs.tolist()
+    c00, c01, c02 = d * f - e * e, c * e - b * f, b * e - c * d
+    c11, c12, c22 = a * f - c * c, b * c - a * e, a * d - b * b
+    det = a * c00 + b * c01 + c * c02
+    scale = max(abs(a), abs(d), abs(f))
+    if not det > 1e-14 * scale * scale * scale:  # (products overflow to inf; ** raises)
+        return None
+    return np.array([(c00 * r0 + c01 * r1 + c02 * r2) / det,
+                     (c01 * r0 + c11 * r1 + c12 * r2) / det,
+                     (c02 * r0 + c12 * r1 + c22 * r2) / det])
+
+
 def damped_solve(jacobian: np.ndarray, error: np.ndarray, damping: float) -> np.ndarray:
     """(F, n) ``J^T (J J^T + damping^2 I)^-1 e``; the minimum-norm answer if singular."""
+    if jacobian.shape[0] == 1 and jacobian.shape[1] == 3:  # one frame, one position goal
+        j = jacobian[0]
+        normal = np.dot(j, j.T)
+        weights = _solve_3x3(normal + (damping * damping) * np.eye(3), error[0])
+        if weights is not None:
+            return np.dot(weights, j)[None]
     normal = np.matmul(jacobian, np.swapaxes(jacobian, -1, -2))
     k = normal.shape[-1]
     diagonal = np.arange(k)

@@ -26,7 +26,7 @@ implot = pytest.importorskip("imgui_bundle").implot
 
 RECORDED = ("button", "small_button", "slider_float", "slider_int", "checkbox", "begin_combo",
             "selectable", "input_text", "input_text_with_hint", "drag_float3",
-            "menu_item_simple", "collapsing_header")
+            "menu_item_simple", "collapsing_header", "invisible_button")
 
 
 class HeadlessUi:
@@ -770,3 +770,26 @@ def test_angles_table_marks_fixed_pinned_and_limits(ui: HeadlessUi) -> None:
     imgui.end()
     imgui.render()
     assert "rhumerus" in ui.rects  # its stiffness slider is drawn
+
+
+def test_clicking_a_key_on_the_timeline_goes_there(ui: HeadlessUi, tmp_path: Path,
+                                                   monkeypatch: pytest.MonkeyPatch) -> None:
+    """The strip under the timeline's slider: a click at a plant's first frame (frames 1..5
+    clip, plant over 2..4) shows frame 2; a click far from any mark does nothing."""
+    from ikviewer.edit.commands import add_plant
+    from ikviewer.edit.data import Plant
+
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
+    state = make_state(_five_frame_document(tmp_path))
+    clip_edit = state.session.clip_edit
+    assert actions._clip_do(state, add_plant(clip_edit.edit, Plant("rhand", 2, 4, 1)), "plant")
+    actions.set_motion_frame(state, 5)
+    ui.frame(state, 3)
+    x0, _, x1, _ = ui.rects["##keys"]
+    grab = imgui.get_style().grab_min_size
+    fraction = (grab / 2.0 + (x1 - x0 - grab) * 1 / 4) / (x1 - x0)  # row 1 = frame 2
+    ui.click(state, "##keys", fraction_x=fraction)
+    assert state.session.document.frame == 2
+    actions.set_motion_frame(state, 5)
+    ui.click(state, "##keys", fraction_x=0.5 + 1 / 8)  # between frames 3 and 4: no mark
+    assert state.session.document.frame == 5

@@ -13,6 +13,7 @@ from ikviewer.viewer.state import AppState
 
 EDITED_COLOUR = 0xFF2E8CF5  # ABGR: the orange of the chain, for frames whose pose was edited
 PLANT_COLOUR = 0xC0E0C040  # ABGR: cyan bars under the slider over each plant's frames
+KEY_PICK_PX = 8.0  # a click this close to a key on the strip goes to its frame
 KEY_COLOUR = 0xFF40D0FF  # ABGR: yellow diamonds at keys, a line over their fade windows
 
 
@@ -97,6 +98,35 @@ def _draw_frame_slider(state: AppState) -> None:
     if changed:
         post(state, actions.set_motion_frame, nearest_frame(numbers, typed))
     _draw_marks(state, low, high)
+    _draw_key_strip(state, low, high)
+
+
+def marked_frames(state: AppState) -> list[int]:
+    """The frame numbers a click on the strip under the slider can go to: keys and the
+    first and last frames of plants."""
+    clip_edit = state.session.clip_edit
+    if clip_edit is None:
+        return []
+    frames = [key.frame for key in clip_edit.edit.keys]
+    for plant in clip_edit.edit.plants:
+        frames += [plant.first, plant.last]
+    return sorted(set(frames))
+
+
+def _draw_key_strip(state: AppState, low: imgui.ImVec2, high: imgui.ImVec2) -> None:
+    """A thin strip under the slider: a click near a key (or a plant's end) goes there."""
+    marked = marked_frames(state)
+    imgui.invisible_button("##keys", imgui.ImVec2(max(high.x - low.x, 1.0), 6.0))
+    if not marked or not imgui.is_item_clicked():
+        return
+    clip = state.session.document.clip
+    grab = imgui.get_style().grab_min_size
+    span = max(high.x - low.x - grab, 1.0)
+    rows = np.array([clip.index(f) if clip.has_frame(f) else 0 for f in marked])
+    xs = low.x + grab / 2.0 + span * rows / max(clip.n_frames - 1, 1)
+    nearest = int(np.argmin(np.abs(xs - imgui.get_mouse_pos().x)))
+    if abs(xs[nearest] - imgui.get_mouse_pos().x) <= KEY_PICK_PX:
+        post(state, actions.set_motion_frame, marked[nearest])
 
 
 def _draw_marks(state: AppState, low: imgui.ImVec2, high: imgui.ImVec2) -> None:

@@ -793,3 +793,27 @@ def test_clicking_a_key_on_the_timeline_goes_there(ui: HeadlessUi, tmp_path: Pat
     actions.set_motion_frame(state, 5)
     ui.click(state, "##keys", fraction_x=0.5 + 1 / 8)  # between frames 3 and 4: no mark
     assert state.session.document.frame == 5
+
+
+def test_the_viewer_loop_writes_a_pending_recovery_change_when_due(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """A change made less than the interval after the last recovery write waits; the
+    per-frame `tick_recovery` writes it once the interval has passed (a crash then loses at
+    most that interval)."""
+    from ikviewer.edit.recovery import Recovery
+
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
+    state = make_state(_five_frame_document(tmp_path))
+    edit = state.session.clip_edit
+    now = [0.0]
+    edit.recovery = Recovery(edit.recovery.inputs, tmp_path / "o.amc", interval_s=2.0,
+                             now=lambda: now[0])
+    assert actions.add_plant_here(state, "rhand")  # the first change is written at once
+    assert actions.add_plant_here(state, "lhand")  # the second waits for the interval
+    assert edit.recovery.pending
+    actions.tick_recovery(state)
+    assert edit.recovery.pending  # not due yet
+    now[0] = 2.5
+    actions.tick_recovery(state)
+    assert not edit.recovery.pending
+    assert [p.bone for p in edit.recovery.load().plants] == ["rhand", "lhand"]

@@ -145,7 +145,7 @@ class EditSession:
         """Replace the edit by the recovered one (one undoable command)."""
         if self.recovered is None:
             return
-        self.do(_replace_all(self.edit, self.recovered))
+        self.do(replace_all(self.edit, self.recovered))
         self.recovered = None
 
     def rederive_all(self) -> Derived:
@@ -233,7 +233,7 @@ def _changed_rows(command: Command, old: Resolved, new: Resolved) -> np.ndarray:
     return np.unique(np.concatenate(parts))
 
 
-def _replace_all(current: Edit, target: Edit) -> Group:
+def replace_all(current: Edit, target: Edit) -> Group:
     """One command that turns `current` into `target`."""
     removes = [SetKey(i, k, None) for i, k in reversed(list(enumerate(current.keys)))]
     removes += [SetPlant(i, p, None) for i, p in reversed(list(enumerate(current.plants)))]

@@ -1119,6 +1119,13 @@ def reopen_bvh(state: AppState, positions: str) -> bool:
 
 
 # ---- keys and plants (the clip edit: `ikviewer.edit.session`) ----------------------------
+def tick_recovery(state: AppState) -> None:
+    """Once per frame: let the clip edit write a pending change to its recovery file when it
+    is due (at most every few seconds), so a crash loses at most that much."""
+    if state.session.clip_edit is not None:
+        state.session.clip_edit.tick()
+
+
 def open_clip_edit(state: AppState, edit: object | None = None) -> bool:
     """Start the clip edit (keys, plants, recovery) of a motion with several frames; with
     `edit` (an `Edit`, e.g. from --edits) derived at once. False, error shown, if it does not
@@ -1252,9 +1259,9 @@ def answer_recovery(state: AppState, restore: bool) -> None:
     if clip_edit is None or clip_edit.recovered is None:
         return
     if restore:
-        from ikviewer.edit.session import _replace_all
+        from ikviewer.edit.session import replace_all
 
-        _clip_do(state, _replace_all(clip_edit.edit, clip_edit.recovered), "recover")
+        _clip_do(state, replace_all(clip_edit.edit, clip_edit.recovered), "recover")
         clip_edit.recovered = None
     else:
         clip_edit.recovered = None

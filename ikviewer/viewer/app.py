@@ -248,6 +248,7 @@ def run_loop(
             glfw.swap_buffers(window.handle)
 
             state.view.fps = fps.tick(time.perf_counter())
+            actions.tick_recovery(state)
             if trace is not None:
                 trace.write(_trace_record(state, frame, state.view.time_s))
             frame += 1

@@ -591,3 +591,143 @@ def test_a_pose_outside_its_limits_opens_with_a_warning(tmp_path: Path) -> None:
     message = state.ui.info_message
     assert "breaks its file's joint limits" in message and "rradius rx" in message
     assert f"{np.degrees(limits[elbow, 1] + 0.2):.4g} deg" in message
+
+
+# ---- a drag at a clip frame makes a key ---------------------------------------------------
+def _long_clip_state(tmp_path: Path, monkeypatch, n_frames: int = 90) -> AppState:  # noqa: ANN001
+    """The built-in skeleton on an `n_frames` AMC (frames 1..n, the arms swinging)."""
+    from ikviewer.formats.amc import write_amc
+    from ikviewer.model import Motion
+
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))  # recovery files go here
+    skeleton = Document.open().skeleton
+    frames = np.zeros((n_frames, skeleton.n_dofs))
+    swing = 20.0 * np.sin(np.arange(n_frames) / 9.0)
+    frames[:, skeleton.dof_slice(skeleton.index("rhumerus"))] = swing[:, None]
+    frames[:, skeleton.dof_slice(skeleton.index("lhumerus"))] = -swing[:, None]
+    amc = tmp_path / "long.amc"
+    write_amc(amc, Motion(skeleton, frames, np.arange(1, n_frames + 1), 1.0 / 120.0))
+    return make_state(Document.open(default_skeleton_path(), motion=amc))
+
+
+def _drag_handle(state: AppState, handle: int, by_px: tuple[float, float],
+                 ik_frames: int = 5) -> None:
+    """Press on handle `handle`, move the cursor by `by_px` in steps with IK frames between
+    (as the loop runs them), release."""
+    from ikviewer.viewer import input as viewer_input
+
+    centre = actions.handles(state)[handle].centre_world
+    x, y = state.view.camera.project(centre[None], state.view.viewport_px).screen_px[0]
+    viewer_input.on_cursor_pos(state, x, y)
+    viewer_input.on_mouse_button(state, viewer_input.MOUSE_LEFT, True, 0, False)
+    assert state.ui.dragging_handle
+    for step in range(1, 5):
+        viewer_input.on_cursor_pos(state, x + by_px[0] * step / 4, y + by_px[1] * step / 4)
+        run_frames(state, ik_frames)
+    viewer_input.on_mouse_button(state, viewer_input.MOUSE_LEFT, False, 0, False)
+
+
+def _tip(state: AppState, row: int, bone: str) -> np.ndarray:
+    skeleton = state.session.document.skeleton
+    values = state.session.document.clip.values[row]
+    return forward_kinematics(skeleton, values).end_world[skeleton.index(bone)]
+
+
+def test_a_ball_drag_at_a_frame_makes_a_key_undo_removes_it(tmp_path: Path,
+                                                            monkeypatch) -> None:  # noqa: ANN001
+    """Simple mode, frame 45 of 90: dragging the ball and letting go adds key 0 at frame 45
+    (window 30/30) holding the ball's target; the edited clip reaches it there (plain FK),
+    frames outside the window are bit-equal to the original, the recovery file holds the
+    key; one undo removes it and restores the clip bit for bit, redo brings it back."""
+    from ikviewer.edit.recovery import Recovery
+
+    state = _long_clip_state(tmp_path, monkeypatch)
+    assert actions.set_motion_frame(state, 45)
+    document, clip_edit = state.session.document, state.session.clip_edit
+    row = document.row
+    before = document.clip.values.copy()
+    depth = actions.undo_depth(state)
+    _drag_handle(state, 0, (40.0, -30.0))
+    keys = clip_edit.edit.keys
+    assert len(keys) == 1
+    key = keys[0]
+    assert (key.frame, key.before, key.after) == (45, 30, 30)
+    assert [(g.bone, g.kind) for g in key.goals] == [("rhand", "position")]
+    target = np.array(key.goals[0].position)
+    assert np.linalg.norm(target - _tip(state, row, "rhand")) <= 1e-3
+    original_tip = forward_kinematics(document.skeleton, before[row]).end_world[
+        document.skeleton.index("rhand")]
+    assert np.linalg.norm(target - original_tip) > 1.0  # the drag moved it
+    np.testing.assert_array_equal(document.values, document.clip.values[row])
+    outside = np.r_[0:row - 30 + 1, row + 30:document.clip.n_frames]
+    np.testing.assert_array_equal(document.clip.values[outside], before[outside])
+    assert np.any(document.clip.values[row - 29:row + 30] != before[row - 29:row + 30])
+    assert state.session.status.settled and state.session.status.state == "converged"
+    assert actions.undo_depth(state) == depth + 1
+    recovered = Recovery(document.clip.source.inputs).load()
+    assert recovered is not None and recovered.keys == keys
+    assert actions.undo(state)
+    assert clip_edit.edit.keys == ()
+    np.testing.assert_array_equal(document.clip.values, before)
+    np.testing.assert_array_equal(document.values, before[row])
+    assert actions.redo(state)
+    assert clip_edit.edit.keys == keys
+    assert np.linalg.norm(target - _tip(state, row, "rhand")) <= 1e-3
+
+
+def test_a_second_drag_at_the_frame_updates_its_key(tmp_path: Path,
+                                                    monkeypatch) -> None:  # noqa: ANN001
+    """A second drag at frame 45 changes key 0 (no second key, its window kept); undo goes
+    back to the first key's clip bit for bit. A drag at frame 3 makes a key whose window is
+    cut at the clip's start (before = 2) and ends before key 0's window (rows 15..73 have
+    w > 0): after = 15 - 2 = 13; a drag at frame 50, inside key 0's window, is not keyed
+    (the reason shown)."""
+    state = _long_clip_state(tmp_path, monkeypatch)
+    assert actions.set_motion_frame(state, 45)
+    document, clip_edit = state.session.document, state.session.clip_edit
+    row = document.row
+    _drag_handle(state, 0, (40.0, -30.0))
+    first_key, first_clip = clip_edit.edit.keys[0], document.clip.values.copy()
+    _drag_handle(state, 0, (-20.0, -25.0))
+    assert len(clip_edit.edit.keys) == 1
+    second = clip_edit.edit.keys[0]
+    assert second.frame == 45 and second != first_key
+    assert np.linalg.norm(np.array(second.goals[0].position)
+                          - np.array(first_key.goals[0].position)) > 0.5
+    assert np.linalg.norm(np.array(second.goals[0].position) - _tip(state, row, "rhand")) <= 1e-3
+    assert actions.undo(state)
+    assert clip_edit.edit.keys == (first_key,)
+    np.testing.assert_array_equal(document.clip.values, first_clip)
+    assert actions.set_motion_frame(state, 3)
+    _drag_handle(state, 0, (30.0, 20.0))
+    assert [(k.frame, k.before, k.after) for k in clip_edit.edit.keys] == [(45, 30, 30),
+                                                                          (3, 2, 13)]
+    assert actions.set_motion_frame(state, 50)
+    _drag_handle(state, 0, (30.0, 20.0))
+    assert len(clip_edit.edit.keys) == 2
+    assert "not keyed" in state.ui.error_message and "key 0" in state.ui.error_message
+
+
+def test_a_goal_drag_at_a_frame_keys_every_goal(tmp_path: Path,
+                                                monkeypatch) -> None:  # noqa: ANN001
+    """Goals mode with the left foot pinned: dragging the left hand's ball at frame 40 makes
+    a key with the three goals (the pin as a key pin); at frame 40 the edited clip has the
+    left hand at its target and the left foot where the original has it (plain FK)."""
+    state = _long_clip_state(tmp_path, monkeypatch)
+    assert actions.set_motion_frame(state, 40)
+    assert actions.add_goal(state, "pin pose", "lfoot")
+    assert actions.add_goal(state, "reach", "lhand")
+    document, clip_edit = state.session.document, state.session.clip_edit
+    row = document.row
+    _drag_handle(state, 2, (-30.0, -30.0))
+    (key,) = clip_edit.edit.keys
+    assert [(g.bone, g.kind, g.pin) for g in key.goals] == [
+        ("rhand", "position", None), ("lfoot", "pin", "pose"), ("lhand", "position", None)]
+    assert key.posture is not None and key.posture.reference == "start"
+    hand = np.array(key.goals[2].position)
+    assert np.linalg.norm(hand - state.session.goals[2].target_world) == 0.0
+    assert np.linalg.norm(hand - _tip(state, row, "lhand")) <= 1e-3
+    skeleton = document.skeleton
+    foot = forward_kinematics(skeleton, document.clip.original[row]).end_world[
+        skeleton.index("lfoot")]
+    assert np.linalg.norm(foot - _tip(state, row, "lfoot")) <= 1e-3

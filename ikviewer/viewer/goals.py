@@ -15,6 +15,7 @@ from enum import Enum
 
 import numpy as np
 
+from ikviewer.edit.data import KeyGoal
 from ikviewer.ik import (
     GoalParams,
     OrientationGoal,
@@ -146,4 +147,28 @@ def goals_from_spec(spec: object, skeleton: Skeleton, fk: FKResult) -> tuple[Vie
         else:
             out.append(ViewerGoal(ViewerGoalKind.REACH, goal.bone, np.array(goal.target_world),
                                   None, goal.weight))
+    return tuple(out)
+
+
+def key_goals(goals: Sequence[ViewerGoal]) -> tuple[KeyGoal, ...]:
+    """The goals of a clip key (`ikviewer.edit.data.KeyGoal`, as EDITS.json keys give them):
+    a ball's target, a rotation's target, both for a pose goal; a pin becomes a key pin
+    ("position" | "pose": the bone held where the original clip has it in each frame)."""
+
+    def point(v: np.ndarray) -> tuple[float, float, float]:
+        return tuple(float(x) for x in np.asarray(v).reshape(3))  # type: ignore[return-value]
+
+    def matrix(m: np.ndarray) -> tuple:
+        return tuple(point(row) for row in np.asarray(m).reshape(3, 3))
+
+    out = []
+    for goal in goals:
+        if goal.kind.is_pin:
+            pin = "pose" if goal.kind is ViewerGoalKind.PIN_POSE else "position"
+            out.append(KeyGoal(goal.bone, pin=pin, weight=float(goal.weight)))
+            continue
+        position = None if goal.kind is ViewerGoalKind.ORIENT else point(goal.target_world)
+        orientation = (matrix(goal.rotation_world) if goal.kind in (
+            ViewerGoalKind.ORIENT, ViewerGoalKind.POSE) else None)
+        out.append(KeyGoal(goal.bone, position, orientation, None, float(goal.weight)))
     return tuple(out)

@@ -116,6 +116,14 @@ class PoseHistory:
             self._undo.pop()
         self._open = False
 
+    def take_open(self) -> Step | None:
+        """Remove the open step and return it (None when no step is open): a drag that
+        becomes a clip key is recorded again as that key's step."""
+        if not (self._open and self._undo):
+            return None
+        self._open = False
+        return self._undo.pop()
+
     def undo(self) -> Step | None:
         """The step to take back (restore its `before`); None: nothing to undo."""
         self.seal()

@@ -119,6 +119,9 @@ def _release(state: AppState, button: int) -> None:
     if drag is None or drag.button != button:
         return
     state.ui.drag = None
+    if drag.mode is DragMode.HANDLE:
+        actions.key_this_frame(state)  # on a clip: the drag becomes a key at this frame
+        return
     if drag.mode is DragMode.PENDING and drag.context is not None:
         state.ui.context = drag.context
         return

@@ -1340,12 +1340,11 @@ def key_this_frame(state: AppState) -> bool:
         state.ui.error_message = f"not keyed: {error}"
         return False
     # The row goes back to its values from before the drag, so the key's undo restores them.
-    dragged_goals = session.goals
     document.values = drag_step.before.values.copy()
     document.store()
     done = _clip_do(state, command, label, before=drag_step.before)
     if done:
-        _rest_on_key(state, dragged_goals)
+        _rest_on_key(state)
     return done
 
 
@@ -1377,7 +1376,7 @@ def _clear_of_others(key: object, row: int, edit: object, clip: object) -> objec
     return dataclasses.replace(key, before=before, after=after)  # type: ignore[type-var]
 
 
-def _rest_on_key(state: AppState, goals: tuple[ViewerGoal, ...]) -> None:
+def _rest_on_key(state: AppState) -> None:
     """After a key: the frame shows the derived values, the goals keep their targets, and the
     viewer's IK settles with the state the clip core's solve reached."""
     session = state.session
@@ -1386,12 +1385,11 @@ def _rest_on_key(state: AppState, goals: tuple[ViewerGoal, ...]) -> None:
     reports = [] if clip_edit is None or clip_edit.report is None else [
         r for r in clip_edit.report.keys if r.frame == frame]
     reached = all(g.reached for r in reports for g in r.goals)
-    session.goals, session.goal_reports = goals, ()
+    session.goal_reports = ()
     if session.stepper is not None:
         session.stepper.reset()
     session.status.state = "converged" if reached else "unreachable"
     session.status.settled = True
-    _track_edit(state)
 
 
 def answer_recovery(state: AppState, restore: bool) -> None:

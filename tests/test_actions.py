@@ -706,6 +706,14 @@ def test_a_second_drag_at_the_frame_updates_its_key(tmp_path: Path,
     _drag_handle(state, 0, (30.0, 20.0))
     assert len(clip_edit.edit.keys) == 2
     assert "not keyed" in state.ui.error_message and "key 0" in state.ui.error_message
+    keys, clip_before = clip_edit.edit.keys, document.clip.values.copy()
+    assert not actions.set_key_window(state, 1, 2, 20)  # would reach into key 0's window
+    assert "contradicts" in state.ui.error_message
+    assert state.session.undo.redo_depth == 0  # the refused change left nothing to redo
+    assert clip_edit.edit.keys == keys
+    np.testing.assert_array_equal(document.clip.values, clip_before)
+    assert actions.set_key_window(state, 1, 5, 4)  # cut to the 2 rows before frame 3
+    assert (clip_edit.edit.keys[1].before, clip_edit.edit.keys[1].after) == (2, 4)
 
 
 def test_a_goal_drag_at_a_frame_keys_every_goal(tmp_path: Path,

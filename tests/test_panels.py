@@ -74,6 +74,22 @@ class HeadlessUi:
         self.io.add_mouse_button_event(0, False)
         self.frame(state, 2)
 
+    def drag(self, state: AppState, label: str, from_x: float, to_x: float) -> None:
+        """Press on the widget called `label` at fraction `from_x` of its width, move to
+        `to_x` in a few steps, release."""
+        self.frame(state, 3)
+        x0, y0, x1, y1 = self.rects[label]
+        y = (y0 + y1) / 2.0
+        self.io.add_mouse_pos_event(x0 + (x1 - x0) * from_x, y)
+        self.frame(state)
+        self.io.add_mouse_button_event(0, True)
+        self.frame(state)
+        for step in range(1, 4):
+            self.io.add_mouse_pos_event(x0 + (x1 - x0) * (from_x + (to_x - from_x) * step / 3), y)
+            self.frame(state)
+        self.io.add_mouse_button_event(0, False)
+        self.frame(state, 2)
+
     def type_text(self, state: AppState, text: str, enter: bool = False) -> None:
         for char in text:
             self.io.add_input_character(ord(char))
@@ -817,3 +833,49 @@ def test_the_viewer_loop_writes_a_pending_recovery_change_when_due(
     actions.tick_recovery(state)
     assert not edit.recovery.pending
     assert [p.bone for p in edit.recovery.load().plants] == ["rhand", "lhand"]
+
+
+def test_dragging_a_key_window_end_on_the_timeline_moves_it(
+        ui: HeadlessUi, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """A key at frame 41 of 81 (window 30/30): dragging its "after" end on the strip from
+    row 70 to row 50 makes the window 30/10 in one undo step; the rows past the new window
+    are the original ones again, bit for bit, the rows up to the key unchanged; undo gives
+    30/30 back and the clip bit for bit."""
+    from ikviewer.edit.commands import add_key
+    from ikviewer.edit.data import Key, KeyGoal
+    from ikviewer.formats.amc import write_amc
+    from ikviewer.model import Motion
+
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
+    skeleton = Document.open().skeleton
+    frames = np.zeros((81, skeleton.n_dofs))
+    frames[:, skeleton.dof_slice(skeleton.index("rhumerus"))] = (
+        np.sin(np.arange(81) / 9.0)[:, None] * 20.0)
+    amc = tmp_path / "long.amc"
+    write_amc(amc, Motion(skeleton, frames, np.arange(1, 82), 1.0 / 120.0))
+    state = make_state(Document.open(default_skeleton_path(), motion=amc))
+    clip_edit, clip = state.session.clip_edit, state.session.document.clip
+    hand = state.session.fk.end_world[skeleton.index("rhand")]  # frame 1
+    key = Key(41, 30, 30, (KeyGoal("rhand", tuple(float(v) for v in hand + [2.0, 3.0, 1.0])),))
+    assert actions._clip_do(state, add_key(clip_edit.edit, key), "key")
+    keyed = clip.values.copy()
+    assert np.any(keyed[51:70] != clip.original[51:70])
+    depth = actions.undo_depth(state)
+    ui.frame(state, 3)
+    x0, _, x1, _ = ui.rects["##keys"]
+    grab = imgui.get_style().grab_min_size
+
+    def at(row: int) -> float:
+        return (grab / 2.0 + (x1 - x0 - grab) * row / 80) / (x1 - x0)
+
+    ui.drag(state, "##keys", at(70), at(50))
+    assert state.ui.key_window_drag is None
+    (moved,) = clip_edit.edit.keys
+    assert (moved.before, moved.after) == (30, 10), state.ui.error_message
+    assert actions.undo_depth(state) == depth + 1
+    np.testing.assert_array_equal(clip.values[50:], clip.original[50:])
+    np.testing.assert_array_equal(clip.values[:41], keyed[:41])  # up to the key (row 40)
+    assert np.any(clip.values[41:50] != keyed[41:50])  # the shorter fade-out
+    assert actions.undo(state)
+    assert clip_edit.edit.keys == (key,)
+    np.testing.assert_array_equal(clip.values, keyed)

@@ -1171,7 +1171,7 @@ def _clip_do(state: AppState, command: object, label: str,
     try:
         session.clip_edit.do(command)
     except IKViewerError as error:
-        session.undo.undo()
+        session.undo.take_open()  # the refused change leaves no step (nor a redo)
         state.ui.error_message = str(error)
         return False
     _reload_row(state)
@@ -1346,6 +1346,26 @@ def key_this_frame(state: AppState) -> bool:
     if done:
         _rest_on_key(state)
     return done
+
+
+def set_key_window(state: AppState, index: int, before: int, after: int) -> bool:
+    """Timeline: key `index` fades in over `before` and out over `after` rows (cut at the
+    clip's ends), one undo step; False (the reason shown) when it would overlap another key
+    or plant acting on the same bones."""
+    from ikviewer.edit.commands import replace_key
+
+    clip_edit = state.session.clip_edit
+    if clip_edit is None or not 0 <= index < len(clip_edit.edit.keys):
+        return False
+    key = clip_edit.edit.keys[index]
+    clip = state.session.document.clip
+    row = clip.index(key.frame)
+    before = int(np.clip(before, 0, row))
+    after = int(np.clip(after, 0, clip.n_frames - 1 - row))
+    if (before, after) == (key.before, key.after):
+        return False
+    new = dataclasses.replace(key, before=before, after=after)
+    return _clip_do(state, replace_key(clip_edit.edit, index, new), f"window of key {index}")
 
 
 def _clear_of_others(key: object, row: int, edit: object, clip: object) -> object:

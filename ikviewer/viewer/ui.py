@@ -139,6 +139,8 @@ class UiState:
         gizmo_active: the rotation gizmo is under the cursor or in use (the scene ignores the
             mouse then).
         gizmo_dragging: the rotation gizmo is being turned.
+        key_window_drag: (key index, "before" | "after", rows from the key) while an end of
+            a key's fade window is dragged on the timeline's strip (set on release).
     """
 
     drag: Drag | None = None
@@ -164,6 +166,7 @@ class UiState:
     plot_by_iteration: bool = False
     gizmo_active: bool = False
     gizmo_dragging: bool = False
+    key_window_drag: tuple[int, str, int] | None = None
 
     @property
     def hovered_bone(self) -> int | None:

@@ -114,19 +114,64 @@ def marked_frames(state: AppState) -> list[int]:
 
 
 def _draw_key_strip(state: AppState, low: imgui.ImVec2, high: imgui.ImVec2) -> None:
-    """A thin strip under the slider: a click near a key (or a plant's end) goes there."""
-    marked = marked_frames(state)
+    """A thin strip under the slider: a click near a key (or a plant's end) goes there; a
+    drag from an end of a key's fade window moves that end (one change, on release)."""
     imgui.invisible_button("##keys", imgui.ImVec2(max(high.x - low.x, 1.0), 6.0))
-    if not marked or not imgui.is_item_clicked():
-        return
     clip = state.session.document.clip
     grab = imgui.get_style().grab_min_size
     span = max(high.x - low.x - grab, 1.0)
+    last_row = max(clip.n_frames - 1, 1)
+    mouse_x = imgui.get_mouse_pos().x
+    mouse_row = int(np.clip(round((mouse_x - low.x - grab / 2.0) / span * last_row), 0,
+                            clip.n_frames - 1))
+    dragging = state.ui.key_window_drag
+    clip_edit = state.session.clip_edit
+    if dragging is not None and (clip_edit is None or dragging[0] >= len(clip_edit.edit.keys)):
+        state.ui.key_window_drag = dragging = None  # the key went (undo) while dragging
+    if dragging is not None:
+        index, side, _ = dragging
+        key_row = clip.index(clip_edit.edit.keys[index].frame)
+        rows = max(0, key_row - mouse_row if side == "before" else mouse_row - key_row)
+        state.ui.key_window_drag = (index, side, rows)
+        if not imgui.is_item_active():
+            state.ui.key_window_drag = None
+            key = clip_edit.edit.keys[index]
+            before, after = (rows, key.after) if side == "before" else (key.before, rows)
+            post(state, actions.set_key_window, index, before, after)
+        return
+    if not imgui.is_item_clicked():
+        return
+    end = _window_end_at(state, mouse_x, low.x + grab / 2.0, span / last_row)
+    if end is not None:
+        state.ui.key_window_drag = end
+        return
+    marked = marked_frames(state)
+    if not marked:
+        return
     rows = np.array([clip.index(f) if clip.has_frame(f) else 0 for f in marked])
-    xs = low.x + grab / 2.0 + span * rows / max(clip.n_frames - 1, 1)
-    nearest = int(np.argmin(np.abs(xs - imgui.get_mouse_pos().x)))
-    if abs(xs[nearest] - imgui.get_mouse_pos().x) <= KEY_PICK_PX:
+    xs = low.x + grab / 2.0 + span * rows / last_row
+    nearest = int(np.argmin(np.abs(xs - mouse_x)))
+    if abs(xs[nearest] - mouse_x) <= KEY_PICK_PX:
         post(state, actions.set_motion_frame, marked[nearest])
+
+
+def _window_end_at(state: AppState, mouse_x: float, x0: float, px_per_row: float
+                   ) -> tuple[int, str, int] | None:
+    """The key window end (key index, side, rows) within `KEY_PICK_PX` of `mouse_x`, if any
+    (a window of 0 rows has no end to drag: it is the key itself)."""
+    clip_edit = state.session.clip_edit
+    if clip_edit is None:
+        return None
+    clip = state.session.document.clip
+    best, best_px = None, KEY_PICK_PX
+    for i, key in enumerate(clip_edit.edit.keys):
+        row = clip.index(key.frame) if clip.has_frame(key.frame) else 0
+        for side, rows in (("before", key.before), ("after", key.after)):
+            end_row = row - rows if side == "before" else row + rows
+            distance = abs(x0 + px_per_row * end_row - mouse_x)
+            if rows > 0 and distance <= best_px:
+                best, best_px = (i, side, rows), distance
+    return best
 
 
 def _draw_marks(state: AppState, low: imgui.ImVec2, high: imgui.ImVec2) -> None:
@@ -148,10 +193,20 @@ def _draw_marks(state: AppState, low: imgui.ImVec2, high: imgui.ImVec2) -> None:
         for plant in clip_edit.edit.plants:
             draw.add_rect_filled(imgui.ImVec2(x_of(plant.first), high.y - 3.0),
                                  imgui.ImVec2(x_of(plant.last), high.y), PLANT_COLOUR)
-        for key in clip_edit.edit.keys:
+        dragging = state.ui.key_window_drag
+        for i, key in enumerate(clip_edit.edit.keys):
+            before, after = key.before, key.after
+            if dragging is not None and dragging[0] == i:  # the end being dragged, live
+                before, after = ((dragging[2], after) if dragging[1] == "before"
+                                 else (before, dragging[2]))
             x, y = x_of(key.frame), (low.y + high.y) / 2.0
-            draw.add_line(imgui.ImVec2(x_of(key.frame - key.before), y),
-                          imgui.ImVec2(x_of(key.frame + key.after), y), KEY_COLOUR, 1.0)
+            row = clip.index(key.frame) if clip.has_frame(key.frame) else 0
+            x_first = low.x + grab / 2.0 + span * max(row - before, 0) / last_row
+            x_last = low.x + grab / 2.0 + span * min(row + after, clip.n_frames - 1) / last_row
+            draw.add_line(imgui.ImVec2(x_first, y), imgui.ImVec2(x_last, y), KEY_COLOUR, 1.0)
+            for x_end in (x_first, x_last):  # the ends a drag on the strip moves
+                draw.add_line(imgui.ImVec2(x_end, y - 3.0), imgui.ImVec2(x_end, y + 3.0),
+                              KEY_COLOUR, 1.0)
             draw.add_quad_filled(imgui.ImVec2(x, y - 5), imgui.ImVec2(x + 5, y),
                                  imgui.ImVec2(x, y + 5), imgui.ImVec2(x - 5, y), KEY_COLOUR)
     edited = np.flatnonzero(clip.changed_rows())

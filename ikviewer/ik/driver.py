@@ -186,15 +186,20 @@ class _Run:
                 break
             engine.advance(live)
             stalled = engine.stalled(live)
-            log = np.full(count, np.nan)
-            log[live.frame_index] = live.ev.total
-            self.errors.append(log)
+            if live.frame_index.size == count:
+                self.errors.append(live.ev.total.copy())
+            else:
+                log = np.full(count, np.nan)
+                log[live.frame_index] = live.ev.total
+                self.errors.append(log)
             done = engine.done(live)
             stalled &= ~live.ev.reached
-            self.state[live.frame_index[done]] = IKState.CONVERGED
-            self.state[live.frame_index[stalled]] = IKState.UNREACHABLE
-            self._retire(done | stalled)
-            live = self.live
+            finished = done | stalled
+            if finished.any():
+                self.state[live.frame_index[done]] = IKState.CONVERGED
+                self.state[live.frame_index[stalled]] = IKState.UNREACHABLE
+                self._retire(finished)
+                live = self.live
         self.flush()
 
     def flush(self) -> None:

@@ -123,11 +123,13 @@ class Engine:
         depends = depends[:, variables]
         self.row_weight = row_weight
         self.position_depends = depends[self.position_goals]
+        self.position_depends_all = bool(np.all(self.position_depends == 1.0))
         self.rotation_depends = depends[self.rotation_goals]
         mp, mo = self.position_goals.size, self.rotation_goals.size
         self.blocks = tuple(slice(3 * i, 3 * i + 3) for i in range(mp + mo))
         self.moving = model.moving[variables]
         self.is_rotation = model.is_rotation[variables]
+        self.all_rotations = bool(self.is_rotation.all())
         self.dof_bone = model.dof_bone[variables]
         self.variables = variables
         self.lower, self.upper = problem.lower[variables], problem.upper[variables]
@@ -251,7 +253,8 @@ class Engine:
         w_pos = live.weights[:, self.position_goals] * self.row_weight[self.position_goals]
         if self.position_goals.size:
             tips = ev.frames.tip[:, self.position_bones]
-            jac = position_jacobian(axes, pivots, tips, self.position_depends, self.is_rotation)
+            jac = position_jacobian(axes, pivots, tips, self.position_depends, self.is_rotation,
+                                    self.all_rotations, self.position_depends_all)
             parts_j.append((jac * w_pos[..., None, None]).reshape(count, -1, n))
             parts_e.append((ev.position_error * w_pos[..., None]).reshape(count, -1))
         if self.rotation_goals.size:
@@ -279,8 +282,13 @@ class Engine:
         return delta if self.column_scale is None else delta * self.column_scale
 
     def _capped(self, delta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        turns = np.abs(delta[:, self.is_rotation])
-        largest = turns.max(axis=1) if turns.shape[1] else np.zeros(delta.shape[0])
+        if self.all_rotations:
+            largest = np.abs(delta).max(axis=1, initial=0.0)
+        else:
+            turns = np.abs(delta[:, self.is_rotation])
+            largest = turns.max(axis=1) if turns.shape[1] else np.zeros(delta.shape[0])
+        if largest.max(initial=0.0) <= self.cap:
+            return delta, np.ones(delta.shape[0])
         scale = np.where(largest > self.cap, self.cap / np.maximum(largest, 1e-300), 1.0)
         return delta * scale[:, None], scale
 

@@ -42,7 +42,8 @@ def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 def position_jacobian(axes: np.ndarray, pivots: np.ndarray, tips: np.ndarray,
-                      depends: np.ndarray, is_rotation: np.ndarray) -> np.ndarray:
+                      depends: np.ndarray, is_rotation: np.ndarray,
+                      all_rotations: bool = False, depends_all: bool = False) -> np.ndarray:
     """d tip / d q for several tips at once.
 
     Args:
@@ -52,11 +53,16 @@ def position_jacobian(axes: np.ndarray, pivots: np.ndarray, tips: np.ndarray,
         depends: (m, n) 1 where DOF j lies on goal i's path to the root, else 0 (-1: it
             moves the rest of the body about the goal; see `ikviewer.ik.driver`).
         is_rotation: (n,) bool.
+        all_rotations: every DOF is a rotation (a shortcut the caller knows).
+        depends_all: every DOF moves every goal (a shortcut the caller knows).
 
     Returns:
         (F, m, 3, n) Jacobian blocks.
     """
     lever = tips[:, :, None, :] - pivots[:, None, :, :]  # (F, m, n, 3)
     moment = cross(axes[:, None], lever)
-    moment = np.where(is_rotation[:, None], moment, axes[:, None])
-    return np.swapaxes(moment * depends[None, :, :, None], -1, -2)
+    if not all_rotations:
+        moment = np.where(is_rotation[:, None], moment, axes[:, None])
+    if not depends_all:
+        moment = moment * depends[None, :, :, None]
+    return np.swapaxes(moment, -1, -2)

@@ -24,6 +24,7 @@ from ikviewer.ik.reduced import Frames
 from ikviewer.kinematics.rotations import matrix_to_euler_batch
 
 _SETTLED_RAD = 1e-4  # with a posture, a frame whose goals are reached settles below this step
+_SETTLED_GAIN = 0.98  # ... or when a step brings it less than 2% closer to the reference,
 _SETTLED_TRUST = 1.0 / 64  # ... or when six refusals in a row have shortened its steps so
 
 
@@ -436,11 +437,12 @@ class Engine:
                                       live.weights)
                 new = merge(rows & (again.total <= new.total), again, new)
             moved = new.x_sub[:, self.moving]
-            closer = self._posture_cost(live.reference, moved) < \
-                self._posture_cost(live.reference, x)
-            accept = np.where(refining, new.reached & closer, accept)
+            cost_before = self._posture_cost(live.reference, x)
+            cost_after = self._posture_cost(live.reference, moved)
+            accept = np.where(refining, new.reached & (cost_after < cost_before), accept)
             step_size = np.max(np.abs(moved - x), axis=1, initial=0.0)
-            live.settled = refining & ((accept & (step_size <= _SETTLED_RAD))
+            barely = (step_size <= _SETTLED_RAD) | (cost_after > _SETTLED_GAIN * cost_before)
+            live.settled = refining & ((accept & barely)
                                        | (~accept & (live.trust < _SETTLED_TRUST)))
         if accept.all():
             live.ev = new

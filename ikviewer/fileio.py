@@ -1,7 +1,9 @@
-"""Safe output: atomic file writes (temporary file, fsync, rename) and checked stdout lines."""
+"""Safe file I/O: atomic writes (temporary file, fsync, rename), checked stdout lines, and strict
+JSON input files (no NaN or Infinity, messages with the file and line)."""
 
 from __future__ import annotations
 
+import json
 import os
 import secrets
 import stat
@@ -96,3 +98,33 @@ def print_line(text: str) -> None:
     except OSError as error:
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         raise UsageError(f"cannot write the output: {error.strerror or error}") from None
+
+
+def read_json_file(path: str | Path, what: str,
+                   error: type[UsageError] = UsageError) -> object:
+    """The content of a JSON input file, strictly: NaN, Infinity and -Infinity are refused.
+
+    Args:
+        path: the file.
+        what: what the file is, for the message ("goals file", "targets file").
+        error: the error raised for a non-finite constant (a subclass of `UsageError`).
+
+    Raises:
+        UsageError: unreadable file (``cannot read <what> <path>: reason``), invalid JSON
+            (``path:line: not valid JSON: ...``), nesting too deep.
+    """
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
+        raise UsageError(f"cannot read {what} {path}: {reason}") from None
+
+    def reject_constant(name: str) -> None:
+        raise error(f"{path}: {name} is not a finite number")
+
+    try:
+        return json.loads(text, parse_constant=reject_constant)
+    except json.JSONDecodeError as exc:
+        raise UsageError(f"{path}:{exc.lineno}: not valid JSON: {exc.msg}") from None
+    except RecursionError:
+        raise UsageError(f"{path}: JSON nested too deeply") from None

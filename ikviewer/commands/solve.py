@@ -31,7 +31,6 @@ import argparse
 import dataclasses
 import json
 import math
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -40,7 +39,7 @@ from ikviewer.commands._options import load_from_args
 from ikviewer.commands._summary import solve_summary
 from ikviewer.commands.fk import MAX_COORDINATE, checked_fk
 from ikviewer.errors import PoseError, UsageError
-from ikviewer.fileio import check_destination, print_line
+from ikviewer.fileio import check_destination, print_line, read_json_file
 from ikviewer.formats import Loaded, pose_for_frame
 from ikviewer.ik import IKResult, IKSolver, IKState, SolverName, SolverParams, build_chain
 from ikviewer.model import Motion, Pose, Skeleton
@@ -70,21 +69,7 @@ def read_targets(path: str) -> list[np.ndarray]:
     Raises:
         UsageError: unreadable file, bad JSON, wrong shapes, NaN or infinite values.
     """
-    try:
-        text = Path(path).read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
-        raise UsageError(f"cannot read targets file {path}: {reason}") from None
-
-    def reject_constant(name: str) -> None:
-        raise UsageError(f"{path}: {name} is not a finite number")
-
-    try:
-        data = json.loads(text, parse_constant=reject_constant)
-    except json.JSONDecodeError as exc:
-        raise UsageError(f"{path}:{exc.lineno}: not valid JSON: {exc.msg}") from None
-    except RecursionError:
-        raise UsageError(f"{path}: JSON nested too deeply") from None
+    data = read_json_file(path, "targets file")
     if not isinstance(data, list):
         raise UsageError(f"{path}: expected a JSON list of [x, y, z], got {type(data).__name__}")
     if not data:

@@ -25,12 +25,12 @@ contradictions). Every message names the key or plant index and the field.
 
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import dataclass, replace
 from typing import Any
 
 from ikviewer.errors import UsageError
+from ikviewer.fileio import read_json_file
 
 DEFAULT_BLEND = 10
 
@@ -256,22 +256,7 @@ def read_edit(path: str) -> Edit:
     Raises:
         UsageError: unreadable file, invalid JSON or content (see `edit_from_json`).
     """
-    try:
-        with open(path, encoding="utf-8") as handle:
-            text = handle.read()
-    except (OSError, UnicodeDecodeError) as exc:
-        reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
-        raise UsageError(f"cannot read edits file {path}: {reason}") from None
-
-    def reject_constant(name: str) -> None:
-        raise UsageError(f"{path}: {name} is not a finite number")
-
-    try:
-        data = json.loads(text, parse_constant=reject_constant)
-    except json.JSONDecodeError as exc:
-        raise UsageError(f"{path}:{exc.lineno}: not valid JSON: {exc.msg}") from None
-    except RecursionError:
-        raise UsageError(f"{path}: JSON nested too deeply") from None
+    data = read_json_file(path, "edits file")
     try:
         return edit_from_json(data)
     except UsageError as exc:

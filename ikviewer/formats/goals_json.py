@@ -15,13 +15,13 @@ or a list of such objects. ``orientation`` is a row-major world rotation (the bo
 
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from ikviewer.errors import GoalError, UsageError
+from ikviewer.errors import GoalError
+from ikviewer.fileio import read_json_file
 from ikviewer.ik.goals import (
     Goal,
     OrientationGoal,
@@ -181,22 +181,7 @@ def read_goals_file(path: str | Path) -> tuple[list[ProblemSpec], bool]:
         UsageError: unreadable file or bad JSON.
         GoalError: any field that makes no sense (the message names problem and field).
     """
-    path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
-        raise UsageError(f"cannot read goals file {path}: {reason}") from None
-
-    def reject_constant(name: str) -> None:
-        raise GoalError(f"{path}: {name} is not a finite number")
-
-    try:
-        data = json.loads(text, parse_constant=reject_constant)
-    except json.JSONDecodeError as exc:
-        raise UsageError(f"{path}:{exc.lineno}: not valid JSON: {exc.msg}") from None
-    except RecursionError:
-        raise UsageError(f"{path}: JSON nested too deeply") from None
+    data = read_json_file(path, "goals file", GoalError)
     if isinstance(data, list):
         if not data:
             raise GoalError(f"{path}: the list of problems is empty")

@@ -110,17 +110,18 @@ class SolverParams:
     """The chain API's parameters: `GoalParams` with ``solver`` for ``method`` and the
     default angle epsilon. See `GoalParams` for every field."""
 
-    solver: MethodName = MethodName.DLS  # type: ignore[attr-defined]
-    step: float = 1.0
-    epsilon: float = 1e-3
-    max_iterations: int = 500
-    max_angle_step_deg: float = 45.0
-    use_limits: bool = True
-    damping: float = 0.03
-    pinv_tolerance: float = 1e-3
-    stall_window: int = 5
-    stall_progress: float = 0.03
-    restart_on_stall: bool = True
+    # (the defaults are GoalParams' own, so the two cannot drift apart)
+    solver: MethodName = GoalParams.method
+    step: float = GoalParams.step
+    epsilon: float = GoalParams.epsilon
+    max_iterations: int = GoalParams.max_iterations
+    max_angle_step_deg: float = GoalParams.max_angle_step_deg
+    use_limits: bool = GoalParams.use_limits
+    damping: float = GoalParams.damping
+    pinv_tolerance: float = GoalParams.pinv_tolerance
+    stall_window: int = GoalParams.stall_window
+    stall_progress: float = GoalParams.stall_progress
+    restart_on_stall: bool = GoalParams.restart_on_stall
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "solver", _method(self.solver))

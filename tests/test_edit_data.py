@@ -9,15 +9,10 @@ import numpy as np
 import pytest
 
 from ikviewer.edit.data import Edit, Key, KeyGoal, Plant, edit_from_json, edit_to_json, read_edit
-from ikviewer.edit.resolve import (
-    plant_dofs,
-    resolve,
-    rotation_exp,
-    rotation_log,
-    smoothstep,
-)
+from ikviewer.edit.resolve import plant_dofs, resolve, smoothstep
 from ikviewer.errors import UsageError
 from ikviewer.formats import load
+from ikviewer.kinematics.rotations import rotation_exp, rotation_log
 from ikviewer.model import Clip
 from ikviewer.resources import default_skeleton_path
 

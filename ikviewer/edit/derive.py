@@ -41,10 +41,10 @@ from ikviewer.edit.resolve import (
     plant_dofs,
     plant_targets,
     resolve,
-    rotation_log,
 )
 from ikviewer.errors import IKViewerError, UsageError
 from ikviewer.kinematics.fk import FKResult, forward_kinematics_batch
+from ikviewer.kinematics.rotations import rotation_log
 from ikviewer.model.clip import Clip
 
 SMOOTHNESS_BOUND_DEG = 5.0

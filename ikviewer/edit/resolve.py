@@ -32,6 +32,7 @@ import numpy as np
 from ikviewer.edit.data import Edit, Key, KeyGoal, Plant
 from ikviewer.errors import UsageError
 from ikviewer.kinematics.fk import FKResult
+from ikviewer.kinematics.rotations import rotation_exp, rotation_log
 from ikviewer.model.clip import Clip
 
 
@@ -187,40 +188,6 @@ def resolve(edit: Edit, clip: Clip) -> Resolved:
 
 
 # ---- targets ------------------------------------------------------------------------------
-
-
-def rotation_log(rotation: np.ndarray) -> np.ndarray:
-    """(..., 3) rotation vectors (unit axis * angle, radians) of (..., 3, 3) rotations."""
-    r = np.asarray(rotation, dtype=float)
-    flat = r.reshape(-1, 3, 3)
-    axis = np.stack([flat[:, 2, 1] - flat[:, 1, 2], flat[:, 0, 2] - flat[:, 2, 0],
-                     flat[:, 1, 0] - flat[:, 0, 1]], axis=-1)  # 2 sin(angle) * unit axis
-    sin2 = np.linalg.norm(axis, axis=-1)
-    cos = np.clip((np.trace(flat, axis1=-2, axis2=-1) - 1.0) / 2.0, -1.0, 1.0)
-    angle = np.arctan2(sin2 / 2.0, cos)
-    scale = np.full(angle.shape, 0.5)  # angle / (2 sin angle) -> 1/2 as the angle -> 0
-    big = sin2 > 1e-12
-    scale[big] = angle[big] / sin2[big]
-    out = axis * scale[:, None]
-    for n in np.nonzero(angle > np.pi - 1e-6)[0]:  # sin ~ 0 near 180 degrees: use R + I
-        m = flat[n] + np.eye(3)
-        column = m[:, int(np.argmax(np.linalg.norm(m, axis=0)))]
-        out[n] = column / np.linalg.norm(column) * angle[n]
-    return out.reshape(r.shape[:-2] + (3,))
-
-
-def rotation_exp(vector: np.ndarray) -> np.ndarray:
-    """(..., 3, 3) rotations of (..., 3) rotation vectors (Rodrigues)."""
-    v = np.asarray(vector, dtype=float)
-    angle = np.linalg.norm(v, axis=-1)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        unit = np.where(angle[..., None] > 1e-15, v / angle[..., None], 0.0)
-    x, y, z = unit[..., 0], unit[..., 1], unit[..., 2]
-    zero = np.zeros_like(x)
-    k = np.stack([np.stack([zero, -z, y], -1), np.stack([z, zero, -x], -1),
-                  np.stack([-y, x, zero], -1)], -2)
-    s, c = np.sin(angle)[..., None, None], np.cos(angle)[..., None, None]
-    return np.eye(3) + s * k + (1.0 - c) * (k @ k)
 
 
 def key_targets(goal: KeyGoal, act: Activity, fk: FKResult, bone: int) -> tuple:

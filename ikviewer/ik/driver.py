@@ -239,7 +239,6 @@ def _restart(engine: Engine, run: _Run, targets: _Targets, rows: np.ndarray) -> 
     run.tips[where] = fresh.tips[better]
     run.angle[where] = fresh.angle[better]
     run.iterations[where] += fresh.iterations[better]
-    run.iterations[rows[~better]] += 0
 
 
 def _reports(engine: Engine, run: _Run) -> tuple[np.ndarray, ...]:

@@ -136,6 +136,19 @@ def skew_matrix(vector: np.ndarray) -> np.ndarray:
     return out
 
 
+def rotation_exp(vector: np.ndarray) -> np.ndarray:
+    """(..., 3, 3) rotation matrices of (..., 3) rotation vectors (Rodrigues), the inverse of
+    `rotation_log` (series near angle 0)."""
+    v = np.asarray(vector, dtype=float)
+    angle = np.sqrt(np.sum(v * v, axis=-1))[..., None, None]
+    k = skew_matrix(v)
+    small = angle < 1e-8
+    safe = np.where(small, 1.0, angle)
+    a = np.where(small, 1.0, np.sin(safe) / safe)
+    b = np.where(small, 0.5, (1.0 - np.cos(safe)) / (safe * safe))
+    return np.eye(3) + a * k + b * (k @ k)
+
+
 def right_jacobian_inverse(vector: np.ndarray) -> np.ndarray:
     """(..., 3, 3) the inverse right Jacobian of SO(3) at rotation vectors (..., 3).
 

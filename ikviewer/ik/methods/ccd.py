@@ -22,7 +22,7 @@ import numpy as np
 
 from ikviewer.ik.goals.position import cross
 from ikviewer.ik.methods.base import MethodInfo, StackedSystem
-from ikviewer.kinematics.rotations import skew_matrix
+from ikviewer.kinematics.rotations import rotation_exp
 
 if TYPE_CHECKING:
     from ikviewer.ik.params import GoalParams
@@ -50,7 +50,7 @@ class CCDMethod:
         frames, n = g.delta_low.shape
         delta = np.zeros((frames, n))
         tips = g.tips.copy()
-        error = _exp(g.rotation_error)  # (F, mo, 3, 3) E = R_goal G^T, kept exact
+        error = rotation_exp(g.rotation_error)  # (F, mo, 3, 3) E = R_goal G^T, kept exact
         mp = tips.shape[1]
         step = params.step
         paired = {int(o) for o in g.partner if o >= 0}
@@ -107,7 +107,7 @@ class CCDMethod:
                     tips[:, moved] += (amount[:, None] * axis * sign)[:, None]
             turned = g.rotation_depends[:, j] == sign
             if turned.any() and g.is_rotation[j]:  # G' = R(s w, t) G, so E' = E R(s w, -t)
-                undo = _exp((-sign * amount)[:, None] * axis)  # (F, 3, 3)
+                undo = rotation_exp((-sign * amount)[:, None] * axis)  # (F, 3, 3)
                 error[:, turned] = np.matmul(error[:, turned], undo[:, None])
 
 
@@ -119,17 +119,6 @@ def _alignment(error: np.ndarray, axis: np.ndarray) -> tuple[np.ndarray, np.ndar
     along = np.einsum("fi,fij,fj->f", axis, error, axis)
     trace = error[:, 0, 0] + error[:, 1, 1] + error[:, 2, 2]
     return np.sum(axis * skew, axis=-1), trace - along
-
-
-def _exp(vectors: np.ndarray) -> np.ndarray:
-    """(..., 3, 3) rotation matrices of (..., 3) rotation vectors (Rodrigues)."""
-    angle = np.sqrt(np.sum(vectors * vectors, axis=-1))[..., None, None]
-    k = skew_matrix(vectors)
-    small = angle < 1e-8
-    safe = np.where(small, 1.0, angle)
-    a = np.where(small, 1.0, np.sin(safe) / safe)
-    b = np.where(small, 0.5, (1.0 - np.cos(safe)) / (safe * safe))
-    return np.eye(3) + a * k + b * (k @ k)
 
 
 METHOD = MethodInfo(

@@ -991,6 +991,33 @@ def update_playback(state: AppState) -> None:
         show_row(state, clock.frame_index)
 
 
+def _save_destination(state: AppState, path: str | Path, overwrite: bool,
+                      clip: bool) -> tuple[Path, tuple[Path, ...]] | None:
+    """The checks `save_pose` and `save_clip` share: the name's extension, never an opened
+    file, and an existing file only when confirmed (else the panel is asked to confirm).
+
+    Returns:
+        (target path, opened files to protect), or None (error or confirmation shown).
+    """
+    loaded = state.session.document.loaded
+    extension = ".bvh" if loaded.skeleton.source_format == "bvh" else ".amc"
+    problem = check_save_path(path, extension)
+    if problem:
+        state.ui.error_message = problem
+        return None
+    target = Path(path).expanduser()
+    protect = tuple(p for p in (loaded.path, loaded.motion_path) if p is not None)
+    if any(Path(p).resolve() == target.resolve() for p in protect):
+        state.ui.error_message = f"{target}: refusing to overwrite the opened file"
+        return None
+    if target.exists() and not overwrite:
+        state.ui.file_ui.confirm_overwrite = True
+        state.ui.file_ui.confirm_clip = clip
+        return None
+    state.ui.file_ui.confirm_overwrite = False
+    return target, protect
+
+
 def save_pose(state: AppState, path: str | Path, overwrite: bool = False) -> bool:
     """Save the edited pose: AMC for ASF skeletons, BVH for BVH skeletons (one frame).
 
@@ -999,21 +1026,10 @@ def save_pose(state: AppState, path: str | Path, overwrite: bool = False) -> boo
     """
     document = state.session.document
     loaded = document.loaded
-    extension = ".bvh" if loaded.skeleton.source_format == "bvh" else ".amc"
-    problem = check_save_path(path, extension)
-    if problem:
-        state.ui.error_message = problem
+    checked = _save_destination(state, path, overwrite, clip=False)
+    if checked is None:
         return False
-    target = Path(path).expanduser()
-    protect = tuple(p for p in (loaded.path, loaded.motion_path) if p is not None)
-    if any(Path(p).resolve() == target.resolve() for p in protect):
-        state.ui.error_message = f"{target}: refusing to overwrite the opened file"
-        return False
-    if target.exists() and not overwrite:
-        state.ui.file_ui.confirm_overwrite = True
-        state.ui.file_ui.confirm_clip = False
-        return False
-    state.ui.file_ui.confirm_overwrite = False
+    target, protect = checked
     skeleton = loaded.skeleton
     frame_number = document.frame if document.frame is not None else 1
     frame_time = loaded.motion.frame_time_s if loaded.motion is not None else 1.0 / 120.0
@@ -1043,22 +1059,10 @@ def save_clip(state: AppState, path: str | Path, overwrite: bool = False) -> boo
     """Save the whole edited clip (every frame; AMC with the opened header and frame numbers,
     or BVH), with the same checks and confirmation as `save_pose`. Clears "unsaved"."""
     document = state.session.document
-    loaded = document.loaded
-    extension = ".bvh" if loaded.skeleton.source_format == "bvh" else ".amc"
-    problem = check_save_path(path, extension)
-    if problem:
-        state.ui.error_message = problem
+    checked = _save_destination(state, path, overwrite, clip=True)
+    if checked is None:
         return False
-    target = Path(path).expanduser()
-    protect = tuple(p for p in (loaded.path, loaded.motion_path) if p is not None)
-    if any(Path(p).resolve() == target.resolve() for p in protect):
-        state.ui.error_message = f"{target}: refusing to overwrite the opened file"
-        return False
-    if target.exists() and not overwrite:
-        state.ui.file_ui.confirm_overwrite = True
-        state.ui.file_ui.confirm_clip = True
-        return False
-    state.ui.file_ui.confirm_overwrite = False
+    target, protect = checked
     document.store()
     try:
         document.clip.save(target, protect=protect)

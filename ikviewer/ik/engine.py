@@ -59,6 +59,17 @@ class Live:
         self.count = 0  # iterations recorded (the same for every live frame)
         self.iterations = np.zeros(count, dtype=int)
         self.settled = np.zeros(count, dtype=bool)
+        self.full_trust = True  # every trust factor is 1 (the usual case: a shortcut)
+        self.cache: dict = {}  # what the engine derives from the per-frame data once
+
+    @property
+    def trust(self) -> np.ndarray:
+        return self._trust
+
+    @trust.setter
+    def trust(self, value: np.ndarray) -> None:
+        self._trust = value
+        self.full_trust = bool(np.all(value == 1.0))
 
     def keep(self, mask: np.ndarray) -> None:
         """Drop the frames where `mask` is False."""
@@ -70,6 +81,7 @@ class Live:
                      "upper", "reference", "trust", "recent", "best_before",
                      "iterations", "settled"):
             setattr(self, name, getattr(self, name)[mask])
+        self.cache = {}
 
 
 class Probe:
@@ -81,6 +93,7 @@ class Probe:
         self.reference, self.weights = live.reference, live.weights
         self.position_target = live.position_target
         self.rotation_target = live.rotation_target
+        self.cache = live.cache
 
 
 def merge(take: np.ndarray, new: Eval, old: Eval) -> Eval:
@@ -205,7 +218,15 @@ class Engine:
         angles += 2.0 * np.pi * np.round((previous - angles) / (2.0 * np.pi))
         x_sub[:, self._root_rotation] = angles
         x_sub[:, self._root_translation] = start_root - self._root_offset
-        return self.model.frames(x_sub)
+        # Every bone descends from the root, so the new frames are the old ones moved by one
+        # rigid motion: p -> held_start + turn (p - start_anchor), G -> turn G (what FK of
+        # the new values gives, to rounding; the tests compare).
+        nb = frames.start.shape[1]
+        points = np.concatenate((frames.start, frames.tip), axis=1) - frames.start[:, a, None]
+        moved = np.matmul(points, np.swapaxes(turn, -1, -2)) + held_start[:, None]
+        rotation = np.matmul(turn[:, None], frames.rotation)
+        rotation[:, nb] = np.eye(3)  # the world row
+        return Frames(rotation, moved[:, :nb], moved[:, nb:])
 
     # --- evaluation -----------------------------------------------------------------------
 
@@ -251,16 +272,18 @@ class Engine:
         pivots = ev.frames.start[:, self.dof_bone]
         count, n = axes.shape[0], axes.shape[1]
         parts_j, parts_e = [], []
-        w_pos = live.weights[:, self.position_goals] * self.row_weight[self.position_goals]
+        w_pos, w_rot = live.cache.get("row weights") or self._row_weights(live)
         if self.position_goals.size:
             tips = ev.frames.tip[:, self.position_bones]
             jac = position_jacobian(axes, pivots, tips, self.position_depends, self.is_rotation,
                                     self.all_rotations, self.position_depends_all)
-            parts_j.append((jac * w_pos[..., None, None]).reshape(count, -1, n))
-            parts_e.append((ev.position_error * w_pos[..., None]).reshape(count, -1))
+            if w_pos is None:  # every weight 1
+                parts_j.append(jac.reshape(count, -1, n))
+                parts_e.append(ev.position_error.reshape(count, -1))
+            else:
+                parts_j.append((jac * w_pos[..., None, None]).reshape(count, -1, n))
+                parts_e.append((ev.position_error * w_pos[..., None]).reshape(count, -1))
         if self.rotation_goals.size:
-            w_rot = live.weights[:, self.rotation_goals] * (
-                self.problem.orientation_scale * self.row_weight[self.rotation_goals])
             jac = orientation_jacobian(axes, ev.rotation_error, self.rotation_depends,
                                        self.is_rotation)
             parts_j.append((jac * w_rot[..., None, None]).reshape(count, -1, n))
@@ -268,6 +291,16 @@ class Engine:
         jacobian = parts_j[0] if len(parts_j) == 1 else np.concatenate(parts_j, axis=1)
         error = parts_e[0] if len(parts_e) == 1 else np.concatenate(parts_e, axis=1)
         return jacobian, error, axes
+
+    def _row_weights(self, live: Live) -> tuple[np.ndarray | None, np.ndarray]:
+        """(L, mp) position and (L, mo) orientation row weights (cached on `live`); the
+        first is None when every one is 1."""
+        w_pos = live.weights[:, self.position_goals] * self.row_weight[self.position_goals]
+        w_rot = live.weights[:, self.rotation_goals] * (
+            self.problem.orientation_scale * self.row_weight[self.rotation_goals])
+        weights = (None if np.all(w_pos == 1.0) else w_pos, w_rot)
+        live.cache["row weights"] = weights
+        return weights
 
     # --- one iteration ----------------------------------------------------------------------
 
@@ -282,14 +315,16 @@ class Engine:
                                                  self.blocks), self.params)
         return delta if self.column_scale is None else delta * self.column_scale
 
-    def _capped(self, delta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def _capped(self, delta: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
+        """`delta` with rows scaled so no turn exceeds the cap, and the (L,) factors (None:
+        none was scaled)."""
         if self.all_rotations:
             largest = np.abs(delta).max(axis=1, initial=0.0)
         else:
             turns = np.abs(delta[:, self.is_rotation])
             largest = turns.max(axis=1) if turns.shape[1] else np.zeros(delta.shape[0])
         if largest.max(initial=0.0) <= self.cap:
-            return delta, np.ones(delta.shape[0])
+            return delta, None
         scale = np.where(largest > self.cap, self.cap / np.maximum(largest, 1e-300), 1.0)
         return delta * scale[:, None], scale
 
@@ -361,7 +396,8 @@ class Engine:
                                                upper, free)
                 else:
                     moved[rows] = self._resolve_over(
-                        x[rows], moved[rows], over[rows], scale[rows], jacobian[rows],
+                        x[rows], moved[rows], over[rows], None if scale is None else
+                        scale[rows], jacobian[rows],
                         error[rows], lower[rows], upper[rows],
                         None if free is None else free[rows])
         if not np.isfinite(np.add.reduce(moved, axis=None)):
@@ -370,14 +406,14 @@ class Engine:
         return moved
 
     def _resolve_over(self, x: np.ndarray, moved: np.ndarray, over: np.ndarray,
-                      scale: np.ndarray, jacobian: np.ndarray, error: np.ndarray,
+                      scale: np.ndarray | None, jacobian: np.ndarray, error: np.ndarray,
                       lower: np.ndarray, upper: np.ndarray, free: np.ndarray | None
                       ) -> np.ndarray:
         """Clamp the DOFs the step carries past a limit and let the others re-solve once for
         what they could not do (further overshoots are clamped too, and pinned next time)."""
         delta = (np.clip(moved, lower, upper) - x) * over
         still = ~over if free is None else (free & ~over)
-        goal = error * scale[:, None] - np.matmul(jacobian, delta[..., None])[..., 0]
+        goal = (error if scale is None else error * scale[:, None]) - np.matmul(jacobian, delta[..., None])[..., 0]
         again, _ = self._capped(self._solve(jacobian, goal, still))
         return np.clip(x + delta + again * still, lower, upper)
 
@@ -414,9 +450,11 @@ class Engine:
         ev = live.ev
         x = ev.x_sub[:, self.moving]
         proposal = self.propose(live)
-        trust = live.trust[:, None]
         candidate = ev.x_sub.copy()
-        candidate[:, self.moving] = x + trust * (proposal - x)
+        if live.full_trust:
+            candidate[:, self.moving] = proposal
+        else:
+            candidate[:, self.moving] = x + live.trust[:, None] * (proposal - x)
         new = self.evaluate(candidate, live.position_target, live.rotation_target,
                             live.weights)
         accept = new.total <= ev.total * (1.0 + 1e-12)
@@ -448,7 +486,8 @@ class Engine:
             live.ev = new
         elif accept.any():
             live.ev = merge(accept, new, ev)
-        live.trust = np.where(accept, np.minimum(1.0, 2.0 * live.trust), 0.5 * live.trust)
+        if not (live.full_trust and accept.all()):
+            live.trust = np.where(accept, np.minimum(1.0, 2.0 * live.trust), 0.5 * live.trust)
         live.iterations += 1
 
     def _posture_cost(self, reference: np.ndarray, x: np.ndarray) -> np.ndarray:

@@ -7,11 +7,12 @@ every moving DOF for F frames at once.
 
 Axis of a moving DOF (see `ikviewer.kinematics.jacobian` for the derivation): for rotation
 slot k of a bone with rotation order (a, b, c) and axis frame C, the world axis is
-``G_parent C R_a(t_a) ... e_k`` (the factors before slot k). That is a bilinear function of
-``u0 = (1, cos t_a, sin t_a)`` and ``u1 = (1, cos t_b, sin t_b)`` (an elementary rotation is
-``P0 + cos P1 + sin P2``), so its 9 coefficient vectors are tabulated per DOF and one small
-matrix product per iteration gives every axis in the parent frame. A translation DOF moves
-along ``G_parent e_axis``.
+``G_parent C R_a(t_a) ... e_k`` (the factors before slot k). Slot 0 gives ``G_parent C e_a``;
+slot 2, since ``G_bone = G_parent C R_a R_b R_c C^T`` and ``R_c e_c = e_c``, gives
+``G_bone C e_c``; slot 1 gives ``G_parent C R_a(t_a) e_b``, linear in ``(1, cos t_a, sin
+t_a)`` (an elementary rotation is ``P0 + cos P1 + sin P2``). So each axis is a world rotation
+FK already has times a tabulated vector, turned by at most one angle: two small matrix
+products per iteration give them all. A translation DOF moves along ``G_parent e_axis``.
 """
 
 from __future__ import annotations
@@ -103,11 +104,12 @@ class ReducedModel:
     def _tabulate_axes(self) -> None:
         sub = self.sub
         n = self.moving.size
-        zero = sub.n_dofs  # the padded zero value
         self.is_rotation = np.zeros(n, dtype=bool)
         self.dof_slot = np.full(n, -1, dtype=int)  # rotations: slot in rotation_order
-        self._angle_index = np.full((n, 2), zero, dtype=int)
-        coefficients = np.zeros((n, 9, 3))
+        self._axis_frame = self.dof_parent.copy()  # whose world rotation carries the axis
+        self._axis_angle = np.zeros(n, dtype=int)  # the value the axis turns with (slot 1)
+        coefficients = np.zeros((n, 3, 3))  # axis in that frame = (1, cos, sin) @ it
+        self._turning = np.zeros(n, dtype=bool)
         for j, v in enumerate(self.moving):
             bone = sub.bones[self.dof_bone[j]]
             dof = bone.dofs[int(v - sub.dof_start[bone.index])]
@@ -118,20 +120,27 @@ class ReducedModel:
             order = [AXIS_INDEX[c] for c in bone.rotation_order]
             slot = order.index(dof.axis)
             self.dof_slot[j] = slot
-            base = int(sub.dof_start[bone.index])
-            for k, other in enumerate(bone.dofs):
-                if other.is_rotation and order.index(other.axis) < min(slot, 2):
-                    self._angle_index[j, order.index(other.axis)] = base + k
-            own = np.eye(3)[dof.axis]
-            first = _elementary_parts(order[0])
-            second = _elementary_parts(order[1])
-            for a in range(3 if slot >= 1 else 1):
-                for b in range(3 if slot >= 2 else 1):
-                    vec = second[b] @ own if slot >= 2 else own
-                    vec = first[a] @ vec if slot >= 1 else vec
-                    coefficients[j, 3 * a + b] = bone.axis_rotation @ vec
-        self._coefficients = coefficients  # (n, 9, 3): terms (F, n, 1, 9) @ it
+            own = bone.axis_rotation @ np.eye(3)[dof.axis]
+            if slot == 2:  # G_parent C R_a R_b e_c = G_bone C R_c^T e_c = G_bone C e_c
+                self._axis_frame[j] = self.dof_bone[j]
+                coefficients[j, 0] = own
+                continue
+            first = [k for k, other in enumerate(bone.dofs)
+                     if other.is_rotation and other.axis == order[0]]
+            if slot == 0 or not first:  # G_parent C e_a; or slot 0 is absent (angle 0)
+                coefficients[j, 0] = own
+                continue
+            # slot 1: G_parent C R_a(t_a) e_b, with R_a = P0 + cos t_a P1 + sin t_a P2
+            self._axis_angle[j] = int(sub.dof_start[bone.index]) + first[0]
+            self._turning[j] = True
+            parts = _elementary_parts(order[0])
+            for k in range(3):
+                coefficients[j, k] = bone.axis_rotation @ parts[k] @ np.eye(3)[dof.axis]
+        self._coefficients = coefficients
+        self._any_turning = bool(self._turning.any())
+        self._local_axis = coefficients[:, 0]  # (n, 3) the axes when no slot turns
         self._bias = np.array([np.pi / 2, np.pi / 2, 0.0])  # sin(t + bias) = (1, cos, sin)
+        self._unit = np.array([0.0, 1.0, 1.0])
 
     def sub_values(self, values: np.ndarray) -> np.ndarray:
         """(F, n_sub) reduced values from (F, n_dofs) full values."""
@@ -146,14 +155,13 @@ class ReducedModel:
 
     def axes(self, sub_values: np.ndarray, frames: Frames) -> np.ndarray:
         """(F, n, 3) world axis of each moving DOF (unit; translations: their direction)."""
-        count = sub_values.shape[0]
-        padded = np.concatenate((sub_values, np.zeros((count, 1))), axis=1)
-        angles = padded[:, self._angle_index]  # (F, n, 2)
-        u = np.sin(angles[..., None] * np.array([0.0, 1.0, 1.0]) + self._bias)  # (F, n, 2, 3)
-        terms = (u[..., 0, :, None] * u[..., 1, None, :]).reshape(count, -1, 1, 9)
-        local = np.matmul(terms, self._coefficients)  # (F, n, 1, 3)
-        parent = frames.rotation[:, self.dof_parent]  # (F, n, 3, 3)
-        return np.einsum("fnij,fnj->fni", parent, local[:, :, 0])
+        carrier = frames.rotation[:, self._axis_frame]  # (F, n, 3, 3)
+        if not self._any_turning:
+            return np.matmul(carrier, self._local_axis[..., None])[..., 0]
+        angles = sub_values[:, self._axis_angle]  # (F, n)
+        u = np.sin(angles[..., None] * self._unit + self._bias)  # (F, n, 3): 1, cos, sin
+        local = np.matmul(u[..., None, :], self._coefficients)  # (F, n, 1, 3)
+        return np.matmul(carrier, np.swapaxes(local, -1, -2))[..., 0]
 
 
 def _sub_skeleton(skeleton: Skeleton, bones: np.ndarray) -> Skeleton:

@@ -14,10 +14,12 @@ evaluation is a short, fixed sequence of whole-array numpy calls:
    the frame of some ancestor; each step composes it with that ancestor's own transform
    and jumps twice as far up. ceil(log2(depth + 1)) steps (4 for a CMU skeleton) of one
    batched 4x4 product each reach the world frame (the number of numpy calls does not
-   grow with the number of bones).
+   grow with the number of bones). From `_LEVEL_WALK_FRAMES` frames on, where arithmetic
+   rather than the number of calls is the cost, the world transforms are instead walked
+   down the tree level by level, one product per bone (a quarter of the products).
 
-The products are associated differently from a bone-by-bone walk, so results agree with
-the textbook recursion to rounding (~1e-15 relative), not bit for bit.
+Pointer jumping associates the products differently from a bone-by-bone walk, so results
+agree with the textbook recursion to rounding (~1e-15 relative), not bit for bit.
 """
 
 from __future__ import annotations
@@ -32,6 +34,7 @@ from ikviewer.model.skeleton import Skeleton
 
 _N_TERMS = 27  # products u0[p] * u1[q] * u2[r], p, q, r in (1, cos, sin)
 _BLOCK_FRAMES = 128  # batch FK works on this many frames at a time (measured: 64-128 best)
+_LEVEL_WALK_FRAMES = 16 # from this many frames on, world transforms are walked level by level
 
 
 class FKResult(NamedTuple):
@@ -101,10 +104,16 @@ class FKPlan:
         self.tail = np.array([b.tail for b in skeleton.bones]).reshape(n, 3)
         self.axis = np.array([b.axis_rotation for b in skeleton.bones]).reshape(n, 3, 3)
         self.local_basis = self._local_basis(slot_axes)
-        self._sin_value_index = np.repeat(self.rot_value_index[:, :, None], 3, axis=2)
-        self._sin_value_index[:, :, 0] = zero_slot
+        present = self.rot_value_index < zero_slot
+        self._sin_value_index = np.repeat(np.where(present, self.rot_value_index, 0)[:, :, None],
+                                          3, axis=2)
+        self._sin_mask = np.repeat(present[:, :, None], 3, axis=2) * np.array([0.0, 1.0, 1.0])
         self._sin_bias = np.zeros((n + 1, 3, 3))
         self._sin_bias[:, :, :2] = np.pi / 2
+        # (bone, its axes with a translation DOF, their value indices) per translated bone
+        self._translations = [(b, np.nonzero(row < zero_slot)[0], row[row < zero_slot])
+                              for b, row in enumerate(self.trans_value_index[:n])
+                              if (row < zero_slot).any()]
         self._tail_homogeneous = np.concatenate([self.tail, np.ones((n, 1))], axis=1)[..., None]
 
         depth = np.zeros(n, dtype=int)
@@ -138,16 +147,26 @@ class FKPlan:
 
     def _local_with_sentinel(self, frames: np.ndarray) -> np.ndarray:
         """(F, n + 1, 4, 4) local transforms; row n is the identity (the world sentinel)."""
+        return self._local_bone_major(frames).transpose(1, 0, 2, 3)
+
+    def _local_bone_major(self, frames: np.ndarray) -> np.ndarray:
+        """(n + 1, F, 4, 4) local transforms, bone-major; row n is the world sentinel."""
         count = frames.shape[0]
-        padded = np.concatenate((frames, np.zeros((count, 1))), axis=1)
-        # u[f, b, slot] = (1, cos t, sin t) = sin(pi/2, t + pi/2, t): one gather, one sin.
-        u = np.sin(padded[:, self._sin_value_index] + self._sin_bias)  # (F, n + 1, 3, 3)
+        if self.n_dofs == 0:
+            frames = np.zeros((count, 1))  # something to gather (the masks make it 0)
+        # u[f, b, slot] = (1, cos t, sin t) = sin(pi/2, t + pi/2, t): one gather, one sin
+        # (an absent slot gathers any value and its mask makes t = 0).
+        u = np.sin(frames[:, self._sin_value_index] * self._sin_mask + self._sin_bias)
         pair = u[..., 0, :, None] * u[..., 1, None, :]
         terms = (pair[..., None] * u[..., 2, None, None, :]).reshape(count, -1, _N_TERMS)
         # Bone-major product: one (F, 27) @ (27, 16) matrix product per bone (fast in BLAS).
-        local = np.matmul(terms.transpose(1, 0, 2), self.local_basis).transpose(1, 0, 2)
-        local = local.reshape(count, self.n_bones + 1, 4, 4)
-        local[..., :3, 3] += padded[:, self.trans_value_index]
+        local = np.matmul(terms.transpose(1, 0, 2), self.local_basis)
+        local = local.reshape(self.n_bones + 1, count, 4, 4)
+        for bone, axes, values in self._translations:
+            if axes.size == 3:
+                local[bone, :, :3, 3] += frames[:, values]
+            else:
+                local[bone, :, axes, 3] += frames[:, values].T
         return local
 
     def local_transforms(self, frames: np.ndarray) -> np.ndarray:
@@ -160,10 +179,26 @@ class FKPlan:
         return self._world_with_sentinel(frames)[:, : self.n_bones]
 
     def _world_with_sentinel(self, frames: np.ndarray) -> np.ndarray:
+        """(F, n + 1, 4, 4) bone-to-world transforms; row n is the identity.
+
+        A few frames: pointer jumping (few numpy calls). Many frames: one product per bone,
+        level by level down the tree (a quarter of the arithmetic for a CMU skeleton)."""
+        if frames.shape[0] >= _LEVEL_WALK_FRAMES:
+            return self._world_by_levels(frames)
         world = self._local_with_sentinel(frames)
         for ancestor in self.jump_ancestors:
             world = np.matmul(world[:, ancestor], world)
         return world
+
+    def _world_by_levels(self, frames: np.ndarray) -> np.ndarray:
+        world = self._local_bone_major(frames)  # becomes the world transforms in place
+        for bones, parents in self.levels:  # a bone's parent is done before it
+            if bones.size == 1:
+                b, p = int(bones[0]), int(parents[0])
+                np.matmul(world[p], world[b], out=world[b])
+            else:
+                world[bones] = np.matmul(world[parents], world[bones])
+        return world.transpose(1, 0, 2, 3)
 
     def _check(self, frames: np.ndarray) -> np.ndarray:
         frames = np.asarray(frames, dtype=float)

@@ -413,7 +413,8 @@ class Engine:
         what they could not do (further overshoots are clamped too, and pinned next time)."""
         delta = (np.clip(moved, lower, upper) - x) * over
         still = ~over if free is None else (free & ~over)
-        goal = (error if scale is None else error * scale[:, None]) - np.matmul(jacobian, delta[..., None])[..., 0]
+        wanted = error if scale is None else error * scale[:, None]
+        goal = wanted - np.matmul(jacobian, delta[..., None])[..., 0]
         again, _ = self._capped(self._solve(jacobian, goal, still))
         return np.clip(x + delta + again * still, lower, upper)
 

@@ -17,6 +17,7 @@ from ikviewer.ik import (
     PinMode,
     PoseGoal,
     PositionGoal,
+    Posture,
     build_problem,
     solve,
     solve_batch,
@@ -117,6 +118,39 @@ def test_batch_equals_per_frame_solves(method):
             if weights[f, 0] > 0:
                 tip = fk.end_world[problem.skeleton.index("rhand")]
                 assert np.linalg.norm(tip - targets[0][f]) <= params.epsilon
+
+
+@pytest.mark.parametrize("posture", [False, True])
+def test_a_frames_result_does_not_depend_on_its_batch(posture):
+    """The same frame solved among 40 frames, among 12, or alone gives the same values bit
+    for bit (the clip editor re-derives changed windows and relies on it): nothing in an
+    iteration may depend on the batch's size (no size-dependent code paths or layouts)."""
+    problem, values, targets, weights = _frames()
+    if posture:
+        problem = build_problem(problem.skeleton, problem.goals, posture=Posture(0.1))
+    tile = np.arange(40) % FRAMES
+    many = solve_batch(problem, values[tile], targets=[None if t is None else (
+        (t[0][tile], t[1][tile]) if isinstance(t, tuple) else t[tile]) for t in targets],
+        weights=weights[tile])
+    for count in (12, 1):
+        few = solve_batch(problem, values[tile[:count]], targets=[None if t is None else (
+            (t[0][tile[:count]], t[1][tile[:count]]) if isinstance(t, tuple)
+            else t[tile[:count]]) for t in targets], weights=weights[tile[:count]])
+        np.testing.assert_array_equal(few.values, many.values[:count])
+        np.testing.assert_array_equal(few.iterations, many.iterations[:count])
+    # one goal on a swinging arm, 60 frames: the first 40, then the first 10, alone
+    skeleton = problem.skeleton
+    starts = np.zeros((60, skeleton.n_dofs))
+    starts[:, skeleton.dof_slice(skeleton.index("rhumerus"))] = 0.3 * np.sin(
+        np.arange(60) / 9.0)[:, None]
+    tips = np.array([forward_kinematics(skeleton, v).end_world[skeleton.index("rhand")]
+                     for v in starts]) + [2.0, 3.0, 1.0]
+    arm = build_problem(skeleton, [PositionGoal("rhand", tips[0])],
+                        posture=Posture(0.1) if posture else None)
+    runs = [solve_batch(arm, starts[:count], targets=[tips[:count]]).values
+            for count in (60, 40, 10)]
+    np.testing.assert_array_equal(runs[1], runs[0][:40])
+    np.testing.assert_array_equal(runs[2], runs[0][:10])
 
 
 def test_frames_reached_at_the_start_come_back_bit_equal():

@@ -17,7 +17,7 @@ from ikviewer.ik.goals import PinGoal, PinMode
 from ikviewer.ik.goals.orientation import orientation_jacobian, orientation_residual
 from ikviewer.ik.goals.position import position_jacobian
 from ikviewer.ik.methods import make_method
-from ikviewer.ik.methods.base import Geometry, StackedSystem
+from ikviewer.ik.methods.base import Geometry, StackedSystem, solve_each
 from ikviewer.ik.params import GoalParams
 from ikviewer.ik.problem import Problem
 from ikviewer.ik.reduced import Frames
@@ -26,6 +26,7 @@ from ikviewer.kinematics.rotations import matrix_to_euler_batch
 _SETTLED_RAD = 1e-4  # with a posture, a frame whose goals are reached settles below this step
 _SETTLED_GAIN = 0.98  # ... or when a step brings it less than 2% closer to the reference,
 _SETTLED_TRUST = 1.0 / 64  # ... or when six refusals in a row have shortened its steps so
+_SPOILED_TRUST = 0.25  # on the way, the posture's pull stops after three refusals in a row
 
 
 class Eval(NamedTuple):
@@ -59,6 +60,7 @@ class Live:
         self.count = 0  # iterations recorded (the same for every live frame)
         self.iterations = np.zeros(count, dtype=int)
         self.settled = np.zeros(count, dtype=bool)
+        self.approach_pull = np.ones(count, dtype=bool)  # posture pull on the way (advance)
         self.full_trust = True  # every trust factor is 1 (the usual case: a shortcut)
         self.cache: dict = {}  # what the engine derives from the per-frame data once
 
@@ -79,7 +81,7 @@ class Live:
                         ev.rotation_error[mask], ev.total[mask], ev.reached[mask])
         for name in ("frame_index", "position_target", "rotation_target", "weights", "lower",
                      "upper", "reference", "trust", "recent", "best_before",
-                     "iterations", "settled"):
+                     "iterations", "settled", "approach_pull"):
             setattr(self, name, getattr(self, name)[mask])
         self.cache = {}
 
@@ -93,6 +95,7 @@ class Probe:
         self.reference, self.weights = live.reference, live.weights
         self.position_target = live.position_target
         self.rotation_target = live.rotation_target
+        self.approach_pull = live.approach_pull
         self.cache = live.cache
 
 
@@ -337,12 +340,9 @@ class Engine:
         normal = np.matmul(jacobian, np.swapaxes(jacobian, -1, -2))
         k = normal.shape[-1]
         normal[:, np.arange(k), np.arange(k)] += (1e-6 * self.problem.length_scale) ** 2 + 1e-300
-        moved = np.matmul(jacobian, vector[..., None])
-        try:
-            weights = np.linalg.solve(normal, moved)
-        except np.linalg.LinAlgError:
-            weights = np.matmul(np.linalg.pinv(normal, hermitian=True), moved)
-        return vector - np.matmul(np.swapaxes(jacobian, -1, -2), weights)[..., 0]
+        moved = np.matmul(jacobian, vector[..., None])[..., 0]
+        weights = solve_each(normal, moved)
+        return vector - np.matmul(weights[:, None, :], jacobian)[:, 0]
 
     def propose(self, live: Live, posture: bool = True) -> np.ndarray:
         """(L, n) the next values of the moving DOFs (finite; where not, no move)."""
@@ -360,7 +360,7 @@ class Engine:
             # is the whole way (a Gauss-Newton step of "closest to the reference" in the
             # goals' null space), shortened by the trust factor (see `advance`).
             reached = live.ev.reached
-            pulling = (live.ev.total > 10.0 * self.epsilon) | reached
+            pulling = ((live.ev.total > 10.0 * self.epsilon) & live.approach_pull) | reached
             if pulling.any():
                 gain = np.where(reached[:, None], self.posture_full, self.posture_gain)
                 pull = gain * (live.reference - x) * pulling[:, None]
@@ -487,6 +487,16 @@ class Engine:
             live.ev = new
         elif accept.any():
             live.ev = merge(accept, new, ev)
+        if self.posture is not None and not accept.all():
+            # On the way to the goals, when the posture's pull has spoiled three steps in a
+            # row, it stays off until the goals are reached, and the step is tried again at
+            # full length without it (the pull only shapes the path; it must not stall it).
+            spoiled = ~accept & ~ev.reached & live.approach_pull & (
+                ev.total > 10.0 * self.epsilon) & (live.trust <= _SPOILED_TRUST)
+            if spoiled.any():
+                live.approach_pull = live.approach_pull & ~spoiled
+                live.trust = np.where(spoiled, 0.5, live.trust)  # doubled back to 1 below
+                accept = accept | spoiled  # (only for the trust update below)
         if not (live.full_trust and accept.all()):
             live.trust = np.where(accept, np.minimum(1.0, 2.0 * live.trust), 0.5 * live.trust)
         live.iterations += 1
@@ -510,7 +520,15 @@ class Engine:
         if live.count <= window:
             return np.zeros(live.recent.shape[0], dtype=bool)
         recent = live.recent.min(axis=1)
-        return live.best_before - recent <= self.params.needed_progress * recent
+        stalled = live.best_before - recent <= self.params.needed_progress * recent
+        if self.posture is not None and stalled.any():
+            # stalled on the way with the posture pulling: the goals go on without the pull
+            rescue = stalled & live.approach_pull & ~live.ev.reached
+            if rescue.any():
+                live.approach_pull = live.approach_pull & ~rescue
+                live.trust = np.where(rescue, 1.0, live.trust)
+                stalled &= ~rescue
+        return stalled
 
     def done(self, live: Live) -> np.ndarray:
         """(L,) bool: every goal reached (and, with a posture, settled)."""

@@ -149,7 +149,7 @@ class ReducedModel:
     def frames(self, sub_values: np.ndarray) -> Frames:
         """World frames of the reduced bones at (F, n_sub) values."""
         plan = self.plan
-        world = plan._world_with_sentinel(sub_values)
+        world = plan.world_by_levels(sub_values)
         tip = np.matmul(world[:, : self.n_bones], plan._tail_homogeneous)[..., :3, 0]
         return Frames(world[..., :3, :3], world[:, : self.n_bones, :3, 3], tip)
 

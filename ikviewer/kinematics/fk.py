@@ -14,9 +14,9 @@ evaluation is a short, fixed sequence of whole-array numpy calls:
    the frame of some ancestor; each step composes it with that ancestor's own transform
    and jumps twice as far up. ceil(log2(depth + 1)) steps (4 for a CMU skeleton) of one
    batched 4x4 product each reach the world frame (the number of numpy calls does not
-   grow with the number of bones). From `_LEVEL_WALK_FRAMES` frames on, where arithmetic
-   rather than the number of calls is the cost, the world transforms are instead walked
-   down the tree level by level, one product per bone (a quarter of the products).
+   grow with the number of bones). `FKPlan.world_by_levels` instead walks down the tree
+   level by level, one product per bone (a quarter of the products: cheaper for many
+   frames, where arithmetic rather than the number of calls is the cost).
 
 Pointer jumping associates the products differently from a bone-by-bone walk, so results
 agree with the textbook recursion to rounding (~1e-15 relative), not bit for bit.
@@ -34,7 +34,6 @@ from ikviewer.model.skeleton import Skeleton
 
 _N_TERMS = 27  # products u0[p] * u1[q] * u2[r], p, q, r in (1, cos, sin)
 _BLOCK_FRAMES = 128  # batch FK works on this many frames at a time (measured: 64-128 best)
-_LEVEL_WALK_FRAMES = 16 # from this many frames on, world transforms are walked level by level
 
 
 class FKResult(NamedTuple):
@@ -179,18 +178,18 @@ class FKPlan:
         return self._world_with_sentinel(frames)[:, : self.n_bones]
 
     def _world_with_sentinel(self, frames: np.ndarray) -> np.ndarray:
-        """(F, n + 1, 4, 4) bone-to-world transforms; row n is the identity.
-
-        A few frames: pointer jumping (few numpy calls). Many frames: one product per bone,
-        level by level down the tree (a quarter of the arithmetic for a CMU skeleton)."""
-        if frames.shape[0] >= _LEVEL_WALK_FRAMES:
-            return self._world_by_levels(frames)
+        """(F, n + 1, 4, 4) bone-to-world transforms by pointer jumping; row n is the
+        identity."""
         world = self._local_with_sentinel(frames)
         for ancestor in self.jump_ancestors:
             world = np.matmul(world[:, ancestor], world)
         return world
 
-    def _world_by_levels(self, frames: np.ndarray) -> np.ndarray:
+    def world_by_levels(self, frames: np.ndarray) -> np.ndarray:
+        """(F, n + 1, 4, 4) the same transforms walked down the tree level by level, one
+        product per bone: more numpy calls than pointer jumping, a quarter of the arithmetic
+        for a CMU skeleton (the IK's choice: it is the same for one frame and for many, so a
+        frame's result does not depend on the batch it is solved in)."""
         world = self._local_bone_major(frames)  # becomes the world transforms in place
         for bones, parents in self.levels:  # a bone's parent is done before it
             if bones.size == 1:

@@ -34,14 +34,8 @@ class PositionGoal:
         object.__setattr__(self, "weight", check_weight(self.weight, f"goal on {self.bone}"))
 
 
-_NEXT, _AFTER = np.array([1, 2, 0]), np.array([2, 0, 1])
-_FEW = 600  # up to this many numbers, the cross product by permutations (fewer calls)
-
-
 def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Cross products over the last axis, broadcasting (cheaper than np.cross when small)."""
-    if a.size <= _FEW and b.size <= _FEW:
-        return a[..., _NEXT] * b[..., _AFTER] - a[..., _AFTER] * b[..., _NEXT]
     a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
     b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
     return np.stack((a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0), axis=-1)

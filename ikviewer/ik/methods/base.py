@@ -111,3 +111,18 @@ def scale_to_cap(delta: np.ndarray, limit: float) -> np.ndarray:
     """(F, n) rows of `delta` scaled down so that no entry exceeds `limit` in size."""
     largest = np.max(np.abs(delta), axis=-1, keepdims=True, initial=0.0)
     return delta * np.minimum(1.0, limit / np.maximum(largest, 1e-300))
+
+
+def solve_each(normal: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+    """(F, k) solutions of (F, k, k) systems; frame by frame with the pseudo-inverse where
+    singular (so a frame's answer never depends on the others in the batch)."""
+    try:
+        return np.linalg.solve(normal, rhs[..., None])[..., 0]
+    except np.linalg.LinAlgError:  # no damping at a singular pose
+        out = np.empty(rhs.shape)
+        for i in range(rhs.shape[0]):
+            try:
+                out[i] = np.linalg.solve(normal[i], rhs[i])
+            except np.linalg.LinAlgError:
+                out[i] = np.linalg.pinv(normal[i], hermitian=True) @ rhs[i]
+        return out

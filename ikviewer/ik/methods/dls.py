@@ -6,59 +6,95 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ikviewer.ik.methods.base import MethodInfo, StackedSystem
+from ikviewer.ik.methods.base import MethodInfo, StackedSystem, solve_each
 
 if TYPE_CHECKING:
     from ikviewer.ik.params import GoalParams
 
 
-def _solve_3x3(normal: np.ndarray, rhs: np.ndarray) -> np.ndarray | None:
-    """Solve one symmetric 3x3 system by cofactors in plain floats (several times cheaper
-    than np.linalg.solve at this size); None when singular to working precision."""
-    (a, b, c), (_, d, e), (_, _, f) = normal.tolist()
-    r0, r1, r2 = rhs.tolist()
+def _cofactors(a, b, c, d, e, f):
+    """The cofactors and determinant of the symmetric [[a, b, c], [b, d, e], [c, e, f]]; the
+    same operations in the same order for Python floats (one frame) and numpy arrays (many),
+    so both give the same bits (as do the solves below)."""
     c00, c01, c02 = d * f - e * e, c * e - b * f, b * e - c * d
     c11, c12, c22 = a * f - c * c, b * c - a * e, a * d - b * b
-    det = a * c00 + b * c01 + c * c02
-    scale = max(abs(a), abs(d), abs(f))
-    if not det > 1e-14 * scale * scale * scale:  # (products overflow to inf; ** raises)
-        return None
-    return np.array([(c00 * r0 + c01 * r1 + c02 * r2) / det,
-                     (c01 * r0 + c11 * r1 + c12 * r2) / det,
-                     (c02 * r0 + c12 * r1 + c22 * r2) / det])
+    return (c00, c01, c02, c11, c12, c22), a * c00 + b * c01 + c * c02
 
 
-def damped_solve(jacobian: np.ndarray, error: np.ndarray, damping: float) -> np.ndarray:
-    """(F, n) ``J^T (J J^T + damping^2 I)^-1 e``; the minimum-norm answer if singular."""
-    if jacobian.shape[0] == 1 and jacobian.shape[1] == 3:  # one frame, one position goal
-        j = jacobian[0]
-        normal = np.dot(j, j.T)
-        weights = _solve_3x3(normal + (damping * damping) * np.eye(3), error[0])
-        if weights is not None:
-            return np.dot(weights, j)[None]
+def _solve_3x3(normal: np.ndarray, rhs: np.ndarray, damping_sq) -> tuple[np.ndarray,
+                                                                          np.ndarray]:
+    """(F, 3) solutions of (F, 3, 3) symmetric systems plus damping_sq on the diagonal, by
+    cofactors (several times cheaper than np.linalg.solve at this size), and (F,) where
+    they are regular to working precision (elsewhere the solution is not to be used)."""
+    if normal.shape[0] == 1:  # plain floats
+        (a, b, c), (_, d, e), (_, _, f) = normal[0].tolist()
+        dd = float(np.asarray(damping_sq).reshape(-1)[0])
+        a, d, f = a + dd, d + dd, f + dd
+        (c00, c01, c02, c11, c12, c22), det = _cofactors(a, b, c, d, e, f)
+        scale = max(abs(a), abs(d), abs(f))
+        if not det > 1e-14 * scale * scale * scale:  # (products overflow to inf; ** raises)
+            return np.zeros((1, 3)), np.zeros(1, dtype=bool)
+        r0, r1, r2 = rhs[0].tolist()
+        return np.array([[(c00 * r0 + c01 * r1 + c02 * r2) / det,
+                          (c01 * r0 + c11 * r1 + c12 * r2) / det,
+                          (c02 * r0 + c12 * r1 + c22 * r2) / det]]), np.ones(1, dtype=bool)
+    a, b, c = normal[:, 0, 0] + damping_sq, normal[:, 0, 1], normal[:, 0, 2]
+    d, e, f = normal[:, 1, 1] + damping_sq, normal[:, 1, 2], normal[:, 2, 2] + damping_sq
+    (c00, c01, c02, c11, c12, c22), det = _cofactors(a, b, c, d, e, f)
+    scale = np.maximum(np.maximum(np.abs(a), np.abs(d)), np.abs(f))
+    r0, r1, r2 = rhs[:, 0], rhs[:, 1], rhs[:, 2]
+    with np.errstate(all="ignore"):
+        regular = det > 1e-14 * scale * scale * scale
+        weights = np.stack(((c00 * r0 + c01 * r1 + c02 * r2) / det,
+                            (c01 * r0 + c11 * r1 + c12 * r2) / det,
+                            (c02 * r0 + c12 * r1 + c22 * r2) / det), axis=-1)
+    return weights, regular
+
+
+def damped_solve(jacobian: np.ndarray, error: np.ndarray, damping: float | np.ndarray
+                 ) -> np.ndarray:
+    """(F, n) ``J^T (J J^T + damping^2 I)^-1 e``, `damping` one value or (F,); the
+    minimum-norm answer if singular. Every frame's answer is the same whatever the batch."""
     normal = np.matmul(jacobian, np.swapaxes(jacobian, -1, -2))
+    damping_sq = damping * damping
     k = normal.shape[-1]
-    diagonal = np.arange(k)
-    normal[:, diagonal, diagonal] += damping * damping
-    try:
-        weights = np.linalg.solve(normal, error[..., None])
-    except np.linalg.LinAlgError:  # no damping at a singular pose
-        weights = np.matmul(np.linalg.pinv(normal, hermitian=True), error[..., None])
-    return np.matmul(np.swapaxes(jacobian, -1, -2), weights)[..., 0]
+    if k == 3:  # one position goal: by cofactors
+        weights, regular = _solve_3x3(normal, error, damping_sq)
+        if not regular.all():
+            rows = ~regular
+            again = normal[rows]
+            again[:, np.arange(3), np.arange(3)] += damping_sq if np.ndim(damping_sq) == 0 \
+                else damping_sq[rows][:, None]
+            weights[rows] = solve_each(again, error[rows])
+    else:
+        diagonal = np.arange(k)
+        normal[:, diagonal, diagonal] += (damping_sq if np.ndim(damping_sq) == 0
+                                          else damping_sq[:, None])
+        weights = solve_each(normal, error)
+    return np.matmul(weights[:, None, :], jacobian)[:, 0]
 
 
 class DLSMethod:
     """Damped least squares with lambda = ``params.damping * reach`` (length units).
 
     The damping keeps the step bounded near singular poses (a straight arm) where the
-    pseudo-inverse blows up, at the price of slower convergence along weak directions.
+    pseudo-inverse blows up, at the price of slower convergence along weak directions. With
+    ``params.adaptive_damping`` lambda is at most the size of the (weighted) error, so it
+    fades as the goals come near and the last iterations converge like Gauss-Newton's
+    (Levenberg-Marquardt's rule of damping in proportion to the residual).
     """
 
     clamps_each_dof = False
 
     def update(self, system: StackedSystem, params: GoalParams) -> np.ndarray:
         """(F, n) the damped least-squares step."""
-        delta = damped_solve(system.jacobian, system.error, params.damping * system.length_scale)
+        damping = params.damping * system.length_scale
+        if params.adaptive_damping:  # lambda = min(damping x reach, |e|) per frame
+            size = np.sqrt(np.add.reduce(system.error * system.error, axis=1))
+            damping = np.minimum(damping, size)
+            if damping.shape[0] == 1:
+                damping = float(damping[0])
+        delta = damped_solve(system.jacobian, system.error, damping)
         return delta if params.step == 1.0 else params.step * delta
 
 

@@ -366,16 +366,26 @@ def test_single_bone_and_dofless_skeletons() -> None:
 
 
 def test_batch_equals_frame_by_frame() -> None:
-    """forward_kinematics_batch row f equals forward_kinematics of frame f."""
+    """forward_kinematics_batch row f equals forward_kinematics of frame f, bit for bit
+    (nothing in FK depends on how many frames are evaluated together); so does the level
+    walk the IK uses, for one frame and for many."""
     rng = np.random.default_rng(21)
     skeleton = random_skeleton(rng, 25)
     frames = rng.uniform(-3.0, 3.0, size=(40, skeleton.n_dofs))
     batch = forward_kinematics_batch(skeleton, frames)
     assert batch.rotation_bone_to_world.shape == (40, 25, 3, 3)
     assert batch.start_world.shape == batch.end_world.shape == (40, 25, 3)
+    plan = fk_plan(skeleton)
+    walked = plan.world_by_levels(frames)
     for f in (0, 17, 39):
         single = forward_kinematics(skeleton, frames[f])
-        assert_fk_equal(FKResult(*(a[f] for a in batch)), single, atol=1e-12)
+        for a, b in zip(batch, single, strict=True):
+            np.testing.assert_array_equal(a[f], b)
+        np.testing.assert_array_equal(plan.world_by_levels(frames[f:f + 1])[0], walked[f])
+        np.testing.assert_allclose(walked[f, :25, :3, :3], single.rotation_bone_to_world,
+                                   rtol=0, atol=1e-12)
+        np.testing.assert_allclose(walked[f, :25, :3, 3], single.start_world, rtol=0,
+                                   atol=1e-12)
 
 
 def test_long_batches_are_evaluated_in_blocks_without_seams() -> None:

@@ -158,8 +158,9 @@ class FKPlan:
         u = np.sin(frames[:, self._sin_value_index] * self._sin_mask + self._sin_bias)
         pair = u[..., 0, :, None] * u[..., 1, None, :]
         terms = (pair[..., None] * u[..., 2, None, None, :]).reshape(count, -1, _N_TERMS)
-        # Bone-major product: one (F, 27) @ (27, 16) matrix product per bone (fast in BLAS).
-        local = np.matmul(terms.transpose(1, 0, 2), self.local_basis)
+        # One (27,) @ (27, 16) product per frame and bone: one big (F, 27) @ (27, 16) BLAS
+        # product per bone is 4x faster for 500 frames, but its rounding depends on F.
+        local = np.matmul(terms.transpose(1, 0, 2)[:, :, None, :], self.local_basis[:, None])
         local = local.reshape(self.n_bones + 1, count, 4, 4)
         for bone, axes, values in self._translations:
             if axes.size == 3:

@@ -153,6 +153,30 @@ def test_a_frames_result_does_not_depend_on_its_batch(posture):
     np.testing.assert_array_equal(runs[2], runs[0][:10])
 
 
+def test_far_targets_give_the_same_bits_alone_and_in_a_batch():
+    """Far targets for the root-to-hand chain (refused steps, shortened trust, limits): each of 30
+    frames solved alone equals its row of the batch, bit for bit."""
+    skeleton = _skeleton()
+    rng = np.random.default_rng(13)  # (a seed where some frames' steps are refused)
+    dofs = np.concatenate([np.arange(skeleton.dof_start[b], skeleton.dof_start[b + 1])
+                           for b in (skeleton.index(n) for n in (
+                               "root", "lowerback", "upperback", "thorax", "rclavicle", "rhumerus",
+                               "rradius", "rwrist", "rhand"))])
+    lower, upper = np.clip(skeleton.limits()[dofs], -np.pi, np.pi).T
+    starts = np.zeros((30, skeleton.n_dofs))
+    starts[:, dofs] = 0.5 * rng.uniform(lower, upper, (30, dofs.size))
+    posed = starts.copy()
+    posed[:, dofs] = rng.uniform(lower, upper, (30, dofs.size))
+    tips = np.array([forward_kinematics(skeleton, p).end_world[skeleton.index("rhand")]
+                     for p in posed])
+    problem = build_problem(skeleton, [PositionGoal("rhand", tips[0])], moving_dofs=dofs)
+    batch = solve_batch(problem, starts, targets=[tips])
+    assert batch.reached.mean() >= 0.9
+    for f in range(30):
+        alone = solve_batch(problem, starts[f:f + 1], targets=[tips[f:f + 1]])
+        np.testing.assert_array_equal(alone.values[0], batch.values[f])
+
+
 def test_frames_reached_at_the_start_come_back_bit_equal():
     """A frame whose goals are reached by its start values is returned exactly as given,
     with 0 iterations, while the other frames of the same call move."""

@@ -454,8 +454,10 @@ class Engine:
         candidate = ev.x_sub.copy()
         if live.full_trust:
             candidate[:, self.moving] = proposal
-        else:
-            candidate[:, self.moving] = x + live.trust[:, None] * (proposal - x)
+        else:  # (frames at full trust exactly as above: a frame's bits never depend on others)
+            trust = live.trust[:, None]
+            candidate[:, self.moving] = np.where(trust == 1.0, proposal,
+                                                 x + trust * (proposal - x))
         new = self.evaluate(candidate, live.position_target, live.rotation_target,
                             live.weights)
         accept = new.total <= ev.total * (1.0 + 1e-12)

@@ -113,8 +113,10 @@ def _expected_error(problem, values: np.ndarray, start: np.ndarray) -> np.ndarra
                    and g.mode is PinMode.POSE), None) if _anchored(problem) else None
     position_rows, rotation_rows = [], []
     for i, goal in enumerate(problem.goals):
+        if i == anchor:
+            continue
         b = skeleton.index(goal.bone)
-        weight = 0.0 if i == anchor else goal.weight
+        weight = goal.weight
         pinned = isinstance(goal, PinGoal)
         if goal.has_position:
             target = then.end_world[b] if pinned else goal.target_world
@@ -123,7 +125,7 @@ def _expected_error(problem, values: np.ndarray, start: np.ndarray) -> np.ndarra
             target = then.rotation_bone_to_world[b] if pinned else goal.rotation_world
             log = Rotation.from_matrix(target @ now.rotation_bone_to_world[b].T).as_rotvec()
             rotation_rows.append(weight * problem.orientation_scale * log)
-    return np.concatenate(position_rows + rotation_rows)
+    return np.concatenate(position_rows + rotation_rows + [np.zeros(0)])
 
 
 def check_goal_system(problem, values: np.ndarray, start: np.ndarray) -> None:

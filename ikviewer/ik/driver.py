@@ -195,7 +195,7 @@ class _Run:
             done = engine.done(live)
             stalled &= ~live.ev.reached
             finished = done | stalled
-            if finished.any():
+            if np.logical_or.reduce(finished):
                 self.state[live.frame_index[done]] = IKState.CONVERGED
                 self.state[live.frame_index[stalled]] = IKState.UNREACHABLE
                 self._retire(finished)

@@ -143,7 +143,16 @@ class Engine:
         self.position_depends_all = bool(np.all(self.position_depends == 1.0))
         self.rotation_depends = depends[self.rotation_goals]
         mp, mo = self.position_goals.size, self.rotation_goals.size
-        self.blocks = tuple(slice(3 * i, 3 * i + 3) for i in range(mp + mo))
+        # The goal parts with rows in the system: all but the anchor's (held exactly)
+        keep_p = np.nonzero(self.position_goals != (-1 if self.anchor is None else self.anchor))[0]
+        keep_o = np.nonzero(self.rotation_goals != (-1 if self.anchor is None else self.anchor))[0]
+        self._row_p = None if keep_p.size == mp else keep_p
+        self._row_o = None if keep_o.size == mo else keep_o
+        self._row_p_bones = self.position_bones[keep_p]
+        self._row_p_depends = self.position_depends[keep_p]
+        self._row_p_depends_all = bool(np.all(self._row_p_depends == 1.0))
+        self._row_o_depends = self.rotation_depends[keep_o]
+        self.blocks = tuple(slice(3 * i, 3 * i + 3) for i in range(keep_p.size + keep_o.size))
         self.moving = model.moving[variables]
         self.is_rotation = model.is_rotation[variables]
         self.all_rotations = bool(self.is_rotation.all())
@@ -166,6 +175,8 @@ class Engine:
         rotation_slot = {int(g): k for k, g in enumerate(self.rotation_goals)}
         self.partner = np.array([rotation_slot.get(int(g), -1) for g in self.position_goals],
                                 dtype=int)
+        self._score_cache: tuple | None = None
+        self._no_rotations = np.zeros((1, 0, 3))
         self.ccd_order = [self._sweep_order(row) for row in
                           (*self.position_depends, *self.rotation_depends)]
 
@@ -211,7 +222,7 @@ class Engine:
         held_start = position_target[:, self._anchor_position_slot] - held_rotation @ \
             self._anchor_tail
         g_anchor, g_root = frames.rotation[:, a], frames.rotation[:, 0]
-        turn = np.matmul(held_rotation, np.swapaxes(g_anchor, -1, -2))
+        turn = np.matmul(held_rotation, g_anchor.swapaxes(-1, -2))
         rotation_root = np.matmul(turn, g_root)
         start_root = held_start + np.matmul(turn, (frames.start[:, 0] - frames.start[:, a])
                                             [..., None])[..., 0]
@@ -226,7 +237,7 @@ class Engine:
         # the new values gives, to rounding; the tests compare).
         nb = frames.start.shape[1]
         points = np.concatenate((frames.start, frames.tip), axis=1) - frames.start[:, a, None]
-        moved = np.matmul(points, np.swapaxes(turn, -1, -2)) + held_start[:, None]
+        moved = np.matmul(points, turn.swapaxes(-1, -2)) + held_start[:, None]
         rotation = np.matmul(turn[:, None], frames.rotation)
         rotation[:, nb] = np.eye(3)  # the world row
         return Frames(rotation, moved[:, :nb], moved[:, nb:])
@@ -250,47 +261,71 @@ class Engine:
             rotation_error = orientation_residual(rotation_target,
                                                   frames.rotation[:, self.rotation_bones])
         else:
-            rotation_error = np.zeros((x_sub.shape[0], 0, 3))
+            rotation_error = self._no_rotations if x_sub.shape[0] == 1 else \
+                np.zeros((x_sub.shape[0], 0, 3))
         total, reached = self._score(position_error, rotation_error, weights)
         return Eval(x_sub, frames, position_error, rotation_error, total, reached)
 
+    def _score_weights(self, weights: np.ndarray) -> tuple:
+        """What `_score` needs from the (L, m) weights: squared weights (None when all are
+        1) and inactive masks (None when none is), per part; kept for the last weights."""
+        cached = self._score_cache
+        if cached is not None and cached[0] is weights:
+            return cached[1]
+        w_pos = weights[:, self.position_goals]
+        w_rot = weights[:, self.rotation_goals] * self.problem.orientation_scale
+        prepared = (None if np.all(w_pos == 1.0) else w_pos * w_pos,
+                    (w_pos <= 0.0) if (w_pos <= 0.0).any() else None,
+                    w_rot * w_rot, (w_rot <= 0.0) if (w_rot <= 0.0).any() else None)
+        self._score_cache = (weights, prepared)  # (the array is never changed in place)
+        return prepared
+
     def _score(self, position_error: np.ndarray, rotation_error: np.ndarray,
                weights: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        pos_sq, pos_off, rot_sq, rot_off = self._score_weights(weights)
         distance_sq = np.add.reduce(position_error * position_error, axis=-1)
-        w_pos = weights[:, self.position_goals]
-        total_sq = np.add.reduce(w_pos * w_pos * distance_sq, axis=-1)
-        ok = ((distance_sq <= self.epsilon * self.epsilon) | (w_pos <= 0.0)).all(axis=-1)
+        total_sq = np.add.reduce(distance_sq if pos_sq is None else pos_sq * distance_sq,
+                                 axis=-1)
+        near = distance_sq <= self.epsilon * self.epsilon
+        ok = np.logical_and.reduce(near if pos_off is None else near | pos_off, axis=-1)
         if self.rotation_goals.size:
             angle_sq = np.add.reduce(rotation_error * rotation_error, axis=-1)
-            w_rot = weights[:, self.rotation_goals] * self.problem.orientation_scale
-            total_sq += np.add.reduce(w_rot * w_rot * angle_sq, axis=-1)
-            ok &= ((angle_sq <= self.angle_epsilon * self.angle_epsilon)
-                   | (w_rot <= 0.0)).all(axis=-1)
+            total_sq += np.add.reduce(rot_sq * angle_sq, axis=-1)
+            near = angle_sq <= self.angle_epsilon * self.angle_epsilon
+            ok &= (near if rot_off is None else near | rot_off).all(axis=-1)
         return np.sqrt(total_sq), ok
 
     def system(self, live: Live) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(J (L, k, n), e (L, k), axes (L, n, 3)) weighted, at the live values."""
         ev = live.ev
-        axes = self.model.axes(ev.x_sub, ev.frames)[:, self.variables]
+        axes = self.model.axes(ev.x_sub, ev.frames)
+        if self.anchor is not None:
+            axes = axes[:, self.variables]
         pivots = ev.frames.start[:, self.dof_bone]
         count, n = axes.shape[0], axes.shape[1]
         parts_j, parts_e = [], []
         w_pos, w_rot = live.cache.get("row weights") or self._row_weights(live)
-        if self.position_goals.size:
-            tips = ev.frames.tip[:, self.position_bones]
-            jac = position_jacobian(axes, pivots, tips, self.position_depends, self.is_rotation,
-                                    self.all_rotations, self.position_depends_all)
+        if self._row_p_bones.size:
+            tips = ev.frames.tip[:, self._row_p_bones]
+            position_error = ev.position_error if self._row_p is None else \
+                ev.position_error[:, self._row_p]
+            jac = position_jacobian(axes, pivots, tips, self._row_p_depends, self.is_rotation,
+                                    self.all_rotations, self._row_p_depends_all)
             if w_pos is None:  # every weight 1
                 parts_j.append(jac.reshape(count, -1, n))
-                parts_e.append(ev.position_error.reshape(count, -1))
+                parts_e.append(position_error.reshape(count, -1))
             else:
                 parts_j.append((jac * w_pos[..., None, None]).reshape(count, -1, n))
-                parts_e.append((ev.position_error * w_pos[..., None]).reshape(count, -1))
-        if self.rotation_goals.size:
-            jac = orientation_jacobian(axes, ev.rotation_error, self.rotation_depends,
+                parts_e.append((position_error * w_pos[..., None]).reshape(count, -1))
+        if self._row_o_depends.shape[0]:
+            rotation_error = ev.rotation_error if self._row_o is None else \
+                ev.rotation_error[:, self._row_o]
+            jac = orientation_jacobian(axes, rotation_error, self._row_o_depends,
                                        self.is_rotation)
             parts_j.append((jac * w_rot[..., None, None]).reshape(count, -1, n))
-            parts_e.append((ev.rotation_error * w_rot[..., None]).reshape(count, -1))
+            parts_e.append((rotation_error * w_rot[..., None]).reshape(count, -1))
+        if not parts_j:  # (only the anchor: nothing to solve for)
+            return np.zeros((count, 0, n)), np.zeros((count, 0)), axes
         jacobian = parts_j[0] if len(parts_j) == 1 else np.concatenate(parts_j, axis=1)
         error = parts_e[0] if len(parts_e) == 1 else np.concatenate(parts_e, axis=1)
         return jacobian, error, axes
@@ -298,9 +333,12 @@ class Engine:
     def _row_weights(self, live: Live) -> tuple[np.ndarray | None, np.ndarray]:
         """(L, mp) position and (L, mo) orientation row weights (cached on `live`); the
         first is None when every one is 1."""
-        w_pos = live.weights[:, self.position_goals] * self.row_weight[self.position_goals]
-        w_rot = live.weights[:, self.rotation_goals] * (
-            self.problem.orientation_scale * self.row_weight[self.rotation_goals])
+        rows_p = self.position_goals if self._row_p is None else \
+            self.position_goals[self._row_p]
+        rows_o = self.rotation_goals if self._row_o is None else \
+            self.rotation_goals[self._row_o]
+        w_pos = live.weights[:, rows_p] * self.row_weight[rows_p]
+        w_rot = live.weights[:, rows_o] * (self.problem.orientation_scale * self.row_weight[rows_o])
         weights = (None if np.all(w_pos == 1.0) else w_pos, w_rot)
         live.cache["row weights"] = weights
         return weights
@@ -322,11 +360,11 @@ class Engine:
         """`delta` with rows scaled so no turn exceeds the cap, and the (L,) factors (None:
         none was scaled)."""
         if self.all_rotations:
-            largest = np.abs(delta).max(axis=1, initial=0.0)
+            largest = np.maximum.reduce(np.abs(delta), axis=1, initial=0.0)
         else:
             turns = np.abs(delta[:, self.is_rotation])
             largest = turns.max(axis=1) if turns.shape[1] else np.zeros(delta.shape[0])
-        if largest.max(initial=0.0) <= self.cap:
+        if np.maximum.reduce(largest, initial=0.0) <= self.cap:
             return delta, None
         scale = np.where(largest > self.cap, self.cap / np.maximum(largest, 1e-300), 1.0)
         return delta * scale[:, None], scale
@@ -337,16 +375,19 @@ class Engine:
         if free is not None:
             jacobian = jacobian * free[:, None, :]
             vector = vector * free
-        normal = np.matmul(jacobian, np.swapaxes(jacobian, -1, -2))
+        normal = np.matmul(jacobian, jacobian.swapaxes(-1, -2))
         k = normal.shape[-1]
         normal[:, np.arange(k), np.arange(k)] += (1e-6 * self.problem.length_scale) ** 2 + 1e-300
         moved = np.matmul(jacobian, vector[..., None])[..., 0]
         weights = solve_each(normal, moved)
         return vector - np.matmul(weights[:, None, :], jacobian)[:, 0]
 
-    def propose(self, live: Live, posture: bool = True) -> np.ndarray:
-        """(L, n) the next values of the moving DOFs (finite; where not, no move)."""
-        x = live.ev.x_sub[:, self.moving]
+    def propose(self, live: Live, posture: bool = True, x: np.ndarray | None = None
+                ) -> np.ndarray:
+        """(L, n) the next values of the moving DOFs (finite; where not, no move); `x`: the
+        live values of the moving DOFs, if the caller has them."""
+        if x is None:
+            x = live.ev.x_sub[:, self.moving]
         jacobian, error, axes = self.system(live)
         lower, upper = live.lower, live.upper
         if self.method.clamps_each_dof:
@@ -368,7 +409,7 @@ class Engine:
         if self.use_limits:
             wanted = update if pull is None else update + pull
             stay = ((x <= lower) & (wanted <= 0.0)) | ((x >= upper) & (wanted >= 0.0))
-            if stay.any():
+            if np.logical_or.reduce(stay, axis=None):
                 free = ~stay
                 rows = _rows(stay)
                 if rows is None:
@@ -380,7 +421,7 @@ class Engine:
             if self.use_limits:  # DOFs the posture move would push past a limit sit it out
                 ahead = x + update + shaped
                 out = (ahead < lower) | (ahead > upper)
-                if out.any():
+                if np.logical_or.reduce(out, axis=None):
                     free = ~out if free is None else (free & ~out)
                     update = self._solve(jacobian, error, free)
                     shaped = self._null_space(jacobian, pull, free)
@@ -389,7 +430,7 @@ class Engine:
         moved = x + step
         if self.use_limits:
             over = (moved < lower) | (moved > upper)
-            if over.any():
+            if np.logical_or.reduce(over, axis=None):
                 rows = _rows(over)
                 if rows is None:
                     moved = self._resolve_over(x, moved, over, scale, jacobian, error, lower,
@@ -450,7 +491,7 @@ class Engine:
         """One iteration of every live frame, in place (see the module docstring)."""
         ev = live.ev
         x = ev.x_sub[:, self.moving]
-        proposal = self.propose(live)
+        proposal = self.propose(live, x=x)
         candidate = ev.x_sub.copy()
         if live.full_trust:
             candidate[:, self.moving] = proposal
@@ -485,9 +526,9 @@ class Engine:
             barely = (step_size <= _SETTLED_RAD) | (cost_after > _SETTLED_GAIN * cost_before)
             live.settled = refining & ((accept & barely)
                                        | (~accept & (live.trust < _SETTLED_TRUST)))
-        if accept.all():
+        if np.logical_and.reduce(accept):
             live.ev = new
-        elif accept.any():
+        elif np.logical_or.reduce(accept):
             live.ev = merge(accept, new, ev)
         if self.posture is not None and not accept.all():
             # On the way to the goals, when the posture's pull has spoiled three steps in a
@@ -499,7 +540,7 @@ class Engine:
                 live.approach_pull = live.approach_pull & ~spoiled
                 live.trust = np.where(spoiled, 0.5, live.trust)  # doubled back to 1 below
                 accept = accept | spoiled  # (only for the trust update below)
-        if not (live.full_trust and accept.all()):
+        if not (live.full_trust and np.logical_and.reduce(accept)):
             live.trust = np.where(accept, np.minimum(1.0, 2.0 * live.trust), 0.5 * live.trust)
         live.iterations += 1
 
@@ -541,8 +582,8 @@ class Engine:
 
 def _rows(mask: np.ndarray) -> np.ndarray | None:
     """The rows of an (L, n) mask with any True, or None when that is every row."""
-    rows = mask.any(axis=1)
-    return None if rows.all() else rows
+    rows = np.logical_or.reduce(mask, axis=1)
+    return None if np.logical_and.reduce(rows) else rows
 
 
 def _find_anchor(problem: Problem) -> int | None:

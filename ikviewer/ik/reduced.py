@@ -161,7 +161,7 @@ class ReducedModel:
         angles = sub_values[:, self._axis_angle]  # (F, n)
         u = np.sin(angles[..., None] * self._unit + self._bias)  # (F, n, 3): 1, cos, sin
         local = np.matmul(u[..., None, :], self._coefficients)  # (F, n, 1, 3)
-        return np.matmul(carrier, np.swapaxes(local, -1, -2))[..., 0]
+        return np.matmul(carrier, local.swapaxes(-1, -2))[..., 0]
 
 
 def _sub_skeleton(skeleton: Skeleton, bones: np.ndarray) -> Skeleton:

@@ -13,6 +13,14 @@ import numpy as np
 AXIS_INDEX = {"x": 0, "y": 1, "z": 2}
 
 
+def stack_last(x: np.ndarray, y: np.ndarray, z: np.ndarray) -> np.ndarray:
+    """(..., 3) from three (...) arrays of one shape: ``np.stack(..., axis=-1)`` without its
+    Python-level overhead (it matters in the IK's per-iteration kernels)."""
+    out = np.empty(x.shape + (3,))
+    out[..., 0], out[..., 1], out[..., 2] = x, y, z
+    return out
+
+
 def axis_rotation(axis: int, angle_rad: float | np.ndarray) -> np.ndarray:
     """Rotation matrix about a coordinate axis.
 
@@ -102,8 +110,8 @@ def rotation_log(rotation: np.ndarray) -> np.ndarray:
         (..., 3) rotation vectors with angles in [0, pi].
     """
     r = np.asarray(rotation, dtype=float)
-    skew = 0.5 * np.stack([r[..., 2, 1] - r[..., 1, 2], r[..., 0, 2] - r[..., 2, 0],
-                           r[..., 1, 0] - r[..., 0, 1]], axis=-1)
+    skew = 0.5 * stack_last(r[..., 2, 1] - r[..., 1, 2], r[..., 0, 2] - r[..., 2, 0],
+                            r[..., 1, 0] - r[..., 0, 1])
     sin_angle = np.sqrt(np.sum(skew * skew, axis=-1))
     cos_angle = 0.5 * (r[..., 0, 0] + r[..., 1, 1] + r[..., 2, 2] - 1.0)
     angle = np.arctan2(sin_angle, cos_angle)
@@ -187,4 +195,4 @@ def matrix_to_euler_batch(rotation: np.ndarray, order: str) -> np.ndarray:
     residual = r @ np.swapaxes(axis_rotation(b, t1) @ axis_rotation(c, t2), -1, -2)
     i, j = (a + 1) % 3, (a + 2) % 3
     t0 = np.arctan2(residual[..., j, i], residual[..., i, i])
-    return np.stack([t0, t1, t2], axis=-1)
+    return stack_last(t0, t1, t2)

@@ -43,7 +43,7 @@ class OrientationGoal:
 
 def orientation_residual(rotation_goal: np.ndarray, rotation_now: np.ndarray) -> np.ndarray:
     """(..., 3) ``log(R_goal R_now^T)`` for (..., 3, 3) arrays."""
-    return rotation_log(np.matmul(rotation_goal, np.swapaxes(rotation_now, -1, -2)))
+    return rotation_log(np.matmul(rotation_goal, rotation_now.swapaxes(-1, -2)))
 
 
 def orientation_jacobian(axes: np.ndarray, residual: np.ndarray, depends: np.ndarray,
@@ -61,5 +61,5 @@ def orientation_jacobian(axes: np.ndarray, residual: np.ndarray, depends: np.nda
         (F, m, 3, n): ``depends * J_r^-1(e) w_j`` for rotation DOFs, 0 for translations.
     """
     mask = depends * is_rotation[None, :]  # (m, n)
-    columns = np.swapaxes(axes, -1, -2)[:, None] * mask[None, :, None, :]  # (F, m, 3, n)
+    columns = axes.swapaxes(-1, -2)[:, None] * mask[None, :, None, :]  # (F, m, 3, n)
     return np.matmul(right_jacobian_inverse(residual), columns)

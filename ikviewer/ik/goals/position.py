@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ikviewer.ik.goals.base import GoalKind, check_bone, check_point, check_weight
+from ikviewer.kinematics.rotations import stack_last
 
 
 @dataclass(frozen=True, eq=False)
@@ -38,7 +39,7 @@ def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Cross products over the last axis, broadcasting (cheaper than np.cross when small)."""
     a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
     b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
-    return np.stack((a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0), axis=-1)
+    return stack_last(a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0)
 
 
 def position_jacobian(axes: np.ndarray, pivots: np.ndarray, tips: np.ndarray,
@@ -65,4 +66,4 @@ def position_jacobian(axes: np.ndarray, pivots: np.ndarray, tips: np.ndarray,
         moment = np.where(is_rotation[:, None], moment, axes[:, None])
     if not depends_all:
         moment = moment * depends[None, :, :, None]
-    return np.swapaxes(moment, -1, -2)
+    return moment.swapaxes(-1, -2)

@@ -12,6 +12,10 @@ if TYPE_CHECKING:
     from ikviewer.ik.params import GoalParams
 
 
+_REGULAR = np.ones(1, dtype=bool)
+_REGULAR.flags.writeable = False
+
+
 def _cofactors(a, b, c, d, e, f):
     """The cofactors and determinant of the symmetric [[a, b, c], [b, d, e], [c, e, f]]; the
     same operations in the same order for Python floats (one frame) and numpy arrays (many),
@@ -37,7 +41,7 @@ def _solve_3x3(normal: np.ndarray, rhs: np.ndarray, damping_sq) -> tuple[np.ndar
         r0, r1, r2 = rhs[0].tolist()
         return np.array([[(c00 * r0 + c01 * r1 + c02 * r2) / det,
                           (c01 * r0 + c11 * r1 + c12 * r2) / det,
-                          (c02 * r0 + c12 * r1 + c22 * r2) / det]]), np.ones(1, dtype=bool)
+                          (c02 * r0 + c12 * r1 + c22 * r2) / det]]), _REGULAR
     a, b, c = normal[:, 0, 0] + damping_sq, normal[:, 0, 1], normal[:, 0, 2]
     d, e, f = normal[:, 1, 1] + damping_sq, normal[:, 1, 2], normal[:, 2, 2] + damping_sq
     (c00, c01, c02, c11, c12, c22), det = _cofactors(a, b, c, d, e, f)
@@ -55,12 +59,12 @@ def damped_solve(jacobian: np.ndarray, error: np.ndarray, damping: float | np.nd
                  ) -> np.ndarray:
     """(F, n) ``J^T (J J^T + damping^2 I)^-1 e``, `damping` one value or (F,); the
     minimum-norm answer if singular. Every frame's answer is the same whatever the batch."""
-    normal = np.matmul(jacobian, np.swapaxes(jacobian, -1, -2))
+    normal = np.matmul(jacobian, jacobian.swapaxes(-1, -2))
     damping_sq = damping * damping
     k = normal.shape[-1]
     if k == 3:  # one position goal: by cofactors
         weights, regular = _solve_3x3(normal, error, damping_sq)
-        if not regular.all():
+        if not np.logical_and.reduce(regular):
             rows = ~regular
             again = normal[rows]
             again[:, np.arange(3), np.arange(3)] += damping_sq if np.ndim(damping_sq) == 0 \

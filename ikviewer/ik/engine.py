@@ -177,8 +177,15 @@ class Engine:
                                 dtype=int)
         self._score_cache: tuple | None = None
         self._no_rotations = np.zeros((1, 0, 3))
-        self.ccd_order = [self._sweep_order(row) for row in
-                          (*self.position_depends, *self.rotation_depends)]
+        self._ccd_order: list | None = None  # (built when CCD first asks)
+
+    @property
+    def ccd_order(self) -> list:
+        """Per goal part (positions first), CCD's visiting order of the DOFs."""
+        if self._ccd_order is None:
+            self._ccd_order = [self._sweep_order(row) for row in
+                               (*self.position_depends, *self.rotation_depends)]
+        return self._ccd_order
 
     def _sweep_order(self, signs: np.ndarray) -> np.ndarray:
         """CCD's visiting order for one goal: the DOFs that move it, from the goal inwards

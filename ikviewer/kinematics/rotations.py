@@ -13,6 +13,10 @@ import numpy as np
 AXIS_INDEX = {"x": 0, "y": 1, "z": 2}
 
 
+_EYE3 = np.eye(3)
+_EYE3.flags.writeable = False
+
+
 def stack_last(x: np.ndarray, y: np.ndarray, z: np.ndarray) -> np.ndarray:
     """(..., 3) from three (...) arrays of one shape: ``np.stack(..., axis=-1)`` without its
     Python-level overhead (it matters in the IK's per-iteration kernels)."""
@@ -112,7 +116,7 @@ def rotation_log(rotation: np.ndarray) -> np.ndarray:
     r = np.asarray(rotation, dtype=float)
     skew = 0.5 * stack_last(r[..., 2, 1] - r[..., 1, 2], r[..., 0, 2] - r[..., 2, 0],
                             r[..., 1, 0] - r[..., 0, 1])
-    sin_angle = np.sqrt(np.sum(skew * skew, axis=-1))
+    sin_angle = np.sqrt(np.add.reduce(skew * skew, axis=-1))
     cos_angle = 0.5 * (r[..., 0, 0] + r[..., 1, 1] + r[..., 2, 2] - 1.0)
     angle = np.arctan2(sin_angle, cos_angle)
     # angle / sin(angle), with its series near 0
@@ -121,7 +125,7 @@ def rotation_log(rotation: np.ndarray) -> np.ndarray:
                       angle / np.where(small, 1.0, sin_angle))
     out = skew * factor[..., None]
     near_pi = (cos_angle < 0.0) & (sin_angle < 1e-4)
-    if np.any(near_pi):
+    if np.logical_or.reduce(near_pi, axis=None):
         # R = I cos + (1 - cos) a a^T + sin [a]x: take a from the largest diagonal of the
         # symmetric part, its sign from the (small) skew part.
         rp = r[near_pi]
@@ -165,7 +169,7 @@ def right_jacobian_inverse(vector: np.ndarray) -> np.ndarray:
     the coefficient tends to 1/12 as t -> 0).
     """
     v = np.asarray(vector, dtype=float)
-    angle_sq = np.sum(v * v, axis=-1)
+    angle_sq = np.add.reduce(v * v, axis=-1)
     angle = np.sqrt(angle_sq)
     small = angle < 1e-4
     safe = np.where(small, 1.0, angle)
@@ -173,7 +177,7 @@ def right_jacobian_inverse(vector: np.ndarray) -> np.ndarray:
         small, 1.0 / 12.0 + angle_sq / 720.0,
         1.0 / (safe * safe) - (1.0 + np.cos(safe)) / (2.0 * safe * np.sin(safe)))
     k = skew_matrix(v)
-    return np.eye(3) + 0.5 * k + coefficient[..., None, None] * (k @ k)
+    return _EYE3 + 0.5 * k + coefficient[..., None, None] * (k @ k)
 
 
 def matrix_to_euler_batch(rotation: np.ndarray, order: str) -> np.ndarray:

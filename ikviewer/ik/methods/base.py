@@ -113,9 +113,25 @@ def scale_to_cap(delta: np.ndarray, limit: float) -> np.ndarray:
     return delta * np.minimum(1.0, limit / np.maximum(largest, 1e-300))
 
 
+try:  # numpy's own batched LAPACK solve, without np.linalg.solve's Python-level checks
+    from numpy.linalg import _umath_linalg
+
+    _GUFUNC_SOLVE = _umath_linalg.solve
+except (ImportError, AttributeError):  # pragma: no cover (another numpy)
+    _GUFUNC_SOLVE = None
+
+
 def solve_each(normal: np.ndarray, rhs: np.ndarray) -> np.ndarray:
     """(F, k) solutions of (F, k, k) systems; frame by frame with the pseudo-inverse where
     singular (so a frame's answer never depends on the others in the batch)."""
+    if _GUFUNC_SOLVE is not None:
+        with np.errstate(all="ignore"):  # a singular frame gives NaN, handled below
+            out = _GUFUNC_SOLVE(normal, rhs[..., None], signature="dd->d")[..., 0]
+        if np.isfinite(np.add.reduce(out, axis=None)):
+            return out
+        for i in np.nonzero(~np.isfinite(out).all(axis=-1))[0]:
+            out[i] = np.linalg.pinv(normal[i], hermitian=True) @ rhs[i]
+        return out
     try:
         return np.linalg.solve(normal, rhs[..., None])[..., 0]
     except np.linalg.LinAlgError:  # no damping at a singular pose

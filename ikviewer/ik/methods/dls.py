@@ -61,19 +61,19 @@ def damped_solve(jacobian: np.ndarray, error: np.ndarray, damping: float | np.nd
     minimum-norm answer if singular. Every frame's answer is the same whatever the batch."""
     normal = np.matmul(jacobian, jacobian.swapaxes(-1, -2))
     damping_sq = damping * damping
+    per_frame = isinstance(damping_sq, np.ndarray) and damping_sq.ndim == 1
     k = normal.shape[-1]
     if k == 3:  # one position goal: by cofactors
         weights, regular = _solve_3x3(normal, error, damping_sq)
         if not np.logical_and.reduce(regular):
             rows = ~regular
             again = normal[rows]
-            again[:, np.arange(3), np.arange(3)] += damping_sq if np.ndim(damping_sq) == 0 \
-                else damping_sq[rows][:, None]
+            again[:, np.arange(3), np.arange(3)] += damping_sq[rows][:, None] if per_frame \
+                else damping_sq
             weights[rows] = solve_each(again, error[rows])
     else:
         diagonal = np.arange(k)
-        normal[:, diagonal, diagonal] += (damping_sq if np.ndim(damping_sq) == 0
-                                          else damping_sq[:, None])
+        normal[:, diagonal, diagonal] += damping_sq[:, None] if per_frame else damping_sq
         weights = solve_each(normal, error)
     return np.matmul(weights[:, None, :], jacobian)[:, 0]
 

@@ -154,6 +154,7 @@ class _Run:
         self.state = np.empty(count, dtype=object)  # (np.full mangles str enums)
         self.state[:] = IKState.MOVING
         self.errors: list[np.ndarray] = []
+        self.final_frames: Frames | None = None  # one frame: its frames when it retired
         engine.stalled(self.live)  # the start counts as the first entry of the history
         first = ev.reached
         self.state[first] = IKState.CONVERGED
@@ -165,6 +166,8 @@ class _Run:
             return
         where = live.frame_index[mask]
         self._store(where, live.ev, live.iterations, mask)
+        if self.x_sub.shape[0] == 1:
+            self.final_frames = live.ev.frames
         live.keep(~mask)
 
     def _store(self, where: np.ndarray, ev: Eval, iterations: np.ndarray,
@@ -388,11 +391,36 @@ class Stepper:
         finished = run.live.frame_index.size == 0
         if not moved_far and finished:
             return  # a stall (or convergence) stands until the target moves beyond epsilon
+        engine = self._engine
+        if not finished and run.x_sub.shape[0] == 1:  # the live frame re-scored in place
+            live = run.live
+            live.position_target, live.rotation_target = resolved.position, resolved.rotation
+            ev = engine.evaluate(live.ev.x_sub, resolved.position, resolved.rotation,
+                                 live.weights, frames=live.ev.frames)
+            live.ev = ev
+            if moved_far:  # as a fresh run from here would start (see _Run)
+                x = ev.x_sub[:, engine.moving]
+                if engine.use_limits:
+                    live.lower = np.minimum(engine.lower, x)
+                    live.upper = np.maximum(engine.upper, x)
+                live.trust = np.ones(1)
+                live.recent[:] = np.inf
+                live.best_before[:] = np.inf
+                live.count = 0
+                live.settled[:] = False
+                live.approach_pull[:] = True
+                engine.stalled(live)
+            if ev.reached[0]:
+                run.state[0] = IKState.CONVERGED
+                run._retire(ev.reached)
+            return
         x_sub = run.x_sub.copy()
+        frames = run.final_frames  # (the values did not change: neither did their frames)
         if not finished:
             x_sub[run.live.frame_index] = run.live.ev.x_sub
-        fresh = _Run(self._engine, x_sub, resolved, run.live.reference if not finished
-                     else _reference(self._engine, x_sub))
+            frames = run.live.ev.frames
+        fresh = _Run(engine, x_sub, resolved, run.live.reference if not finished
+                     else _reference(engine, x_sub), frames=frames)
         if not moved_far and fresh.live.frame_index.size:
             fresh.live.trust = run.live.trust  # the same run, residuals re-evaluated
             fresh.live.recent = run.live.recent

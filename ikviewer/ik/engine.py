@@ -62,7 +62,6 @@ class Live:
         self.settled = np.zeros(count, dtype=bool)
         self.approach_pull = np.ones(count, dtype=bool)  # posture pull on the way (advance)
         self.full_trust = True  # every trust factor is 1 (the usual case: a shortcut)
-        self.cache: dict = {}  # what the engine derives from the per-frame data once
 
     @property
     def trust(self) -> np.ndarray:
@@ -75,6 +74,8 @@ class Live:
 
     def keep(self, mask: np.ndarray) -> None:
         """Drop the frames where `mask` is False."""
+        if not np.logical_or.reduce(mask):
+            mask = slice(0, 0)  # none left (the usual end of a one-frame run): views
         ev = self.ev
         frames = Frames(ev.frames.rotation[mask], ev.frames.start[mask], ev.frames.tip[mask])
         self.ev = Eval(ev.x_sub[mask], frames, ev.position_error[mask],
@@ -83,7 +84,6 @@ class Live:
                      "upper", "reference", "trust", "recent", "best_before",
                      "iterations", "settled", "approach_pull"):
             setattr(self, name, getattr(self, name)[mask])
-        self.cache = {}
 
 
 class Probe:
@@ -96,7 +96,6 @@ class Probe:
         self.position_target = live.position_target
         self.rotation_target = live.rotation_target
         self.approach_pull = live.approach_pull
-        self.cache = live.cache
 
 
 def merge(take: np.ndarray, new: Eval, old: Eval) -> Eval:
@@ -176,6 +175,7 @@ class Engine:
         self.partner = np.array([rotation_slot.get(int(g), -1) for g in self.position_goals],
                                 dtype=int)
         self._score_cache: tuple | None = None
+        self._row_cache: tuple | None = None
         self._no_rotations = np.zeros((1, 0, 3))
         self._ccd_order: list | None = None  # (built when CCD first asks)
 
@@ -311,7 +311,7 @@ class Engine:
         pivots = ev.frames.start[:, self.dof_bone]
         count, n = axes.shape[0], axes.shape[1]
         parts_j, parts_e = [], []
-        w_pos, w_rot = live.cache.get("row weights") or self._row_weights(live)
+        w_pos, w_rot = self._row_weights(live.weights)
         if self._row_p_bones.size:
             tips = ev.frames.tip[:, self._row_p_bones]
             position_error = ev.position_error if self._row_p is None else \
@@ -337,18 +337,22 @@ class Engine:
         error = parts_e[0] if len(parts_e) == 1 else np.concatenate(parts_e, axis=1)
         return jacobian, error, axes
 
-    def _row_weights(self, live: Live) -> tuple[np.ndarray | None, np.ndarray]:
-        """(L, mp) position and (L, mo) orientation row weights (cached on `live`); the
-        first is None when every one is 1."""
+    def _row_weights(self, weights: np.ndarray) -> tuple[np.ndarray | None, np.ndarray]:
+        """(L, mp) position and (L, mo) orientation row weights for the (L, m) goal weights
+        (kept for the last weights array: it is never changed in place); the first is None
+        when every one is 1."""
+        cached = self._row_cache
+        if cached is not None and cached[0] is weights:
+            return cached[1]
         rows_p = self.position_goals if self._row_p is None else \
             self.position_goals[self._row_p]
         rows_o = self.rotation_goals if self._row_o is None else \
             self.rotation_goals[self._row_o]
-        w_pos = live.weights[:, rows_p] * self.row_weight[rows_p]
-        w_rot = live.weights[:, rows_o] * (self.problem.orientation_scale * self.row_weight[rows_o])
-        weights = (None if np.all(w_pos == 1.0) else w_pos, w_rot)
-        live.cache["row weights"] = weights
-        return weights
+        w_pos = weights[:, rows_p] * self.row_weight[rows_p]
+        w_rot = weights[:, rows_o] * (self.problem.orientation_scale * self.row_weight[rows_o])
+        prepared = (None if np.all(w_pos == 1.0) else w_pos, w_rot)
+        self._row_cache = (weights, prepared)
+        return prepared
 
     # --- one iteration ----------------------------------------------------------------------
 

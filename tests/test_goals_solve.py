@@ -5,6 +5,7 @@ method; posture on vs off; bad input; small steps; the stepper's iteration budge
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -186,6 +187,33 @@ def test_hands_only_leave_the_legs_and_root_alone():
         np.testing.assert_array_equal(result.values[:6], start[:6])
 
 
+def test_adaptive_damping_fades_with_the_error():
+    """DLS with `adaptive_damping` (the goals solver's default; the chain API keeps it off)
+    uses lambda = min(damping x reach, |e|): far from the goals its step is the fixed-lambda
+    one, near them it is nearly the Gauss-Newton (pseudo-inverse) step, where the fixed
+    lambda would shorten it along weak directions."""
+    from ikviewer.ik.methods.base import StackedSystem
+    from ikviewer.ik.methods.dls import DLSMethod
+
+    assert GoalParams().adaptive_damping and not SolverParams().goal_params().adaptive_damping
+    rng = np.random.default_rng(2)
+    jacobian = rng.normal(size=(1, 6, 9)) * np.array([1, 1, 1, 1, 0.05, 0.05])[:, None]
+    reach = 20.0
+    adaptive, fixed = GoalParams(), dataclasses.replace(GoalParams(), adaptive_damping=False)
+    for size, near in ((100.0, False), (1e-3, True)):
+        error = rng.normal(size=(1, 6))
+        error *= size / np.linalg.norm(error)
+        system = StackedSystem(jacobian, error, reach, ())
+        step_a = DLSMethod().update(system, adaptive)[0]
+        step_f = DLSMethod().update(system, fixed)[0]
+        gauss_newton = np.linalg.pinv(jacobian[0]) @ error[0]
+        if near:
+            assert np.linalg.norm(step_a - gauss_newton) < 0.01 * np.linalg.norm(gauss_newton)
+            assert np.linalg.norm(step_f - gauss_newton) > 0.3 * np.linalg.norm(gauss_newton)
+        else:
+            np.testing.assert_array_equal(step_a, step_f)
+
+
 def _mean_change(problem, start: np.ndarray, values: np.ndarray, reference: np.ndarray) -> float:
     dofs = problem.moving_dofs[problem.posture_dofs]
     return float(np.mean(np.abs(values[dofs] - reference[dofs])))
@@ -325,3 +353,28 @@ def test_orientation_goal_a_half_turn_away_is_reached(axis):
         result = solve(problem, values)
         assert result.reached
         _check_reached(problem, values, result.values)
+
+
+def test_a_stall_with_the_posture_pulling_goes_on_without_the_pull():
+    """On the way to the goals the posture's pull can hold a frame back (its null-space
+    move spoils the goals' steps); a frame that stalls while it pulls is not given up: the
+    pull stops (until the goals are reached) and the frame goes on at full trust; stalled
+    again without the pull, it is stalled."""
+    from ikviewer.ik.driver import _reference, _resolve_targets, _Run
+    from ikviewer.ik.engine import Engine
+
+    skeleton = _skeleton("default")
+    start, goals = _feasible_case(np.random.default_rng(3), skeleton, True, ())
+    problem = build_problem(skeleton, goals, posture=Posture(0.1))
+    engine = Engine(problem, GoalParams())
+    x_sub = engine.model.sub_values(start[None])
+    targets = _resolve_targets(engine, engine.model.frames(x_sub), 1, None, None)
+    run = _Run(engine, x_sub, targets, _reference(engine, x_sub))
+    live = run.live
+    assert not live.ev.reached[0] and live.approach_pull[0]
+    live.trust = np.array([0.125])
+    verdicts = []
+    while live.approach_pull[0] and len(verdicts) < 20:  # no progress at all
+        verdicts.append(bool(engine.stalled(live)[0]))
+    assert not live.approach_pull[0] and not any(verdicts) and live.trust[0] == 1.0
+    assert engine.stalled(live)[0]  # the same history, now without the pull: stalled

@@ -140,9 +140,12 @@ def main() -> None:
                 done = next((r for r in after if r["distance"] <= EPSILON), None)
                 if done is None:
                     failures += 1
-                    continue
-                converge_s.append(done["time"] - records[release]["time"])
-                converge_frames.append(done["frame"] - release)
+                    last = after[-1] if after else records[-1]
+                    print(f"drag ({dx}, {dy}) px: not within epsilon 1 s after release, "
+                          f"{last['state']} at distance {last['distance']:.3g}")
+                else:
+                    converge_s.append(done["time"] - records[release]["time"])
+                    converge_frames.append(done["frame"] - release)
                 # Back to where it started, so every drag starts from a similar pose.
                 xvfb.drag(xdotool, (x0 + dx, y0 + dy), (x0, y0), 10,
                           **{**DRAG_TIMING, "before_s": 0.1})

@@ -10,7 +10,13 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from ikviewer.kinematics.rotations import axis_rotation, euler_to_matrix, matrix_to_euler
+from ikviewer.kinematics.rotations import (
+    EulerAngles,
+    axis_rotation,
+    euler_to_matrix,
+    matrix_to_euler,
+    matrix_to_euler_batch,
+)
 
 ORDERS = ["".join(p) for p in itertools.permutations("xyz")]  # all 6 three-axis orders
 
@@ -144,3 +150,20 @@ def test_matrix_to_euler_batch_equals_the_single_version_and_rebuilds(order: str
     single = np.array([matrix_to_euler(r, order) for r in rotations])
     np.testing.assert_allclose(stacked, single, atol=1e-14)
     np.testing.assert_allclose(euler_to_matrix(stacked, order), rotations, atol=1e-14)
+
+
+@pytest.mark.parametrize("order", ["xyz", "xzy", "yxz", "yzx", "zxy", "zyx"])
+def test_euler_angles_of_one_order_match_the_batch_decomposition(order):
+    """`EulerAngles(order)` (the IK's per-iteration root decomposition) gives the angles of
+    `matrix_to_euler_batch` to rounding, on random rotations and at gimbal lock (middle angle
+    +-90 degrees), and they rebuild the rotation."""
+    rng = np.random.default_rng(4)
+    angles = rng.uniform(-3.0, 3.0, (60, 3))
+    angles[:20, 1] = np.pi / 2
+    angles[20:40, 1] = -np.pi / 2 + 1e-12
+    rotations = np.array([euler_to_matrix(a, order) for a in angles])
+    ours = EulerAngles(order)(rotations)
+    np.testing.assert_allclose(ours[40:], matrix_to_euler_batch(rotations[40:], order),
+                               rtol=0, atol=1e-12)
+    rebuilt = np.array([euler_to_matrix(a, order) for a in ours])
+    np.testing.assert_allclose(rebuilt, rotations, rtol=0, atol=1e-12)

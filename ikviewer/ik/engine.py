@@ -21,8 +21,9 @@ from ikviewer.ik.methods.base import Geometry, StackedSystem, solve_each
 from ikviewer.ik.params import GoalParams
 from ikviewer.ik.problem import Problem
 from ikviewer.ik.reduced import Frames
-from ikviewer.kinematics.rotations import matrix_to_euler_batch
+from ikviewer.kinematics.rotations import EulerAngles
 
+_EYE3 = np.eye(3)
 _SETTLED_RAD = 1e-4  # with a posture, a frame whose goals are reached settles below this step
 _SETTLED_GAIN = 0.98  # ... or when a step brings it less than 2% closer to the reference,
 _SETTLED_TRUST = 1.0 / 64  # ... or when six refusals in a row have shortened its steps so
@@ -210,7 +211,7 @@ class Engine:
                 self._root_rotation[order.index("xyz"[dof.axis])] = base + k
             else:
                 self._root_translation[dof.axis] = base + k
-        self._root_order = order
+        self._root_angles = EulerAngles(order)
         self._root_axis = root.axis_rotation
         self._root_offset = root.offset
         anchor_bone = self.problem.model.reduced_index[int(self.problem.goal_bones[self.anchor])]
@@ -234,7 +235,7 @@ class Engine:
         start_root = held_start + np.matmul(turn, (frames.start[:, 0] - frames.start[:, a])
                                             [..., None])[..., 0]
         axis = self._root_axis
-        angles = matrix_to_euler_batch(axis.T @ rotation_root @ axis, self._root_order)
+        angles = self._root_angles(axis.T @ rotation_root @ axis)
         previous = x_sub[:, self._root_rotation]
         angles += 2.0 * np.pi * np.round((previous - angles) / (2.0 * np.pi))
         x_sub[:, self._root_rotation] = angles
@@ -246,7 +247,7 @@ class Engine:
         points = np.concatenate((frames.start, frames.tip), axis=1) - frames.start[:, a, None]
         moved = np.matmul(points, turn.swapaxes(-1, -2)) + held_start[:, None]
         rotation = np.matmul(turn[:, None], frames.rotation)
-        rotation[:, nb] = np.eye(3)  # the world row
+        rotation[:, nb] = _EYE3  # the world row
         return Frames(rotation, moved[:, :nb], moved[:, nb:])
 
     # --- evaluation -----------------------------------------------------------------------

@@ -200,3 +200,47 @@ def matrix_to_euler_batch(rotation: np.ndarray, order: str) -> np.ndarray:
     i, j = (a + 1) % 3, (a + 2) % 3
     t0 = np.arctan2(residual[..., j, i], residual[..., i, i])
     return stack_last(t0, t1, t2)
+
+
+class EulerAngles:
+    """`matrix_to_euler_batch` for one fixed order, in about a third of the numpy calls (the
+    IK re-derives the root's angles every iteration): the same formula, with the residual's
+    two needed entries from a tabulated bilinear form instead of two rotation matrices."""
+
+    def __init__(self, order: str) -> None:
+        order = order.lower()
+        if len(order) != 3 or len(set(order)) != 3:
+            raise ValueError(f"EulerAngles needs three distinct axes, got {order!r}")
+        a, b, c = (AXIS_INDEX[letter] for letter in order)
+        self._a, self._b, self._c = a, b, c
+        self._sign = 1.0 if (b - a) % 3 == 1 else -1.0
+        self._i, self._j = (a + 1) % 3, (a + 2) % 3
+        # row i of R_b(t1) R_c(t2) = (u_b outer u_c) @ table, u = (1, cos t, sin t)
+        parts = []
+        for axis in (b, c):
+            p = np.zeros((3, 3, 3))
+            i, j = (axis + 1) % 3, (axis + 2) % 3
+            p[0, axis, axis] = 1.0
+            p[1, i, i] = p[1, j, j] = 1.0
+            p[2, i, j], p[2, j, i] = -1.0, 1.0
+            parts.append(p)
+        self._table = np.array([(parts[0][q] @ parts[1][r])[self._i]
+                                for q in range(3) for r in range(3)])  # (9, 3)
+        self._bias = np.array([np.pi / 2, np.pi / 2, 0.0])
+        self._unit = np.array([0.0, 1.0, 1.0])
+
+    def __call__(self, rotation: np.ndarray) -> np.ndarray:
+        """(F, 3) angles of (F, 3, 3) rotations, ``angles[:, k]`` about ``order[k]``."""
+        a, b, c, i, j, sign = self._a, self._b, self._c, self._i, self._j, self._sign
+        row_a, row_b, row_c = rotation[:, a, a], rotation[:, a, b], rotation[:, a, c]
+        across = np.sqrt(row_a * row_a + row_b * row_b)
+        t1 = np.arctan2(sign * row_c, across)
+        t2 = np.where(across > 1e-15, np.arctan2(-sign * row_b, row_a), 0.0)
+        pair = np.empty((t1.shape[0], 2, 1))
+        pair[:, 0, 0], pair[:, 1, 0] = t1, t2
+        u = np.sin(pair * self._unit + self._bias)  # (F, 2, 3): (1, cos, sin) of t1 and t2
+        terms = (u[:, 0, :, None] * u[:, 1, None, :]).reshape(-1, 9)
+        row = np.matmul(terms, self._table)  # (F, 3): row i of R_b(t1) R_c(t2)
+        ji = np.add.reduce(rotation[:, j] * row, axis=-1)
+        ii = np.add.reduce(rotation[:, i] * row, axis=-1)
+        return stack_last(np.arctan2(ji, ii), t1, t2)

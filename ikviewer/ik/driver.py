@@ -343,6 +343,9 @@ class Stepper:
         self._resolved: _Targets | None = None
         self._last: np.ndarray | None = None
         self._idle: SolveResult | None = None  # the answer of a call that can do nothing
+        engine = self._engine
+        self._position_slot = {int(g): k for k, g in enumerate(engine.position_goals)}
+        self._rotation_slot = {int(g): k for k, g in enumerate(engine.rotation_goals)}
 
     def reset(self) -> None:
         """Forget the warm state."""
@@ -359,6 +362,11 @@ class Stepper:
         where = f"goal {goal_index}"
         point = None if target_world is None else check_point(target_world, where)
         rotation = None if rotation_world is None else check_rotation(rotation_world, where)
+        self._move_target(goal, goal_index, point, rotation)
+
+    def _move_target(self, goal, goal_index: int, point: np.ndarray | None,
+                     rotation: np.ndarray | None) -> None:
+        """`retarget` once its arguments are checked (the chain API checks them itself)."""
         old = self._targets[goal_index]
         old_point = old[0] if isinstance(old, tuple) else (old if goal.has_position else None)
         old_rotation = old[1] if isinstance(old, tuple) else (
@@ -371,15 +379,14 @@ class Stepper:
         run, resolved = self._run, self._resolved
         if run is None or resolved is None:
             return
-        engine = self._engine
         moved_far = False
         if point is not None:
-            slot = int(np.nonzero(engine.position_goals == goal_index)[0][0])
-            moved_far |= float(np.linalg.norm(resolved.position[0, slot] - point)) > \
+            slot = self._position_slot[goal_index]
+            moved_far |= math.dist(resolved.position[0, slot].tolist(), point.tolist()) > \
                 self.params.epsilon
             resolved.position[0, slot] = point
         if rotation is not None:
-            slot = int(np.nonzero(engine.rotation_goals == goal_index)[0][0])
+            slot = self._rotation_slot[goal_index]
             resolved.rotation[0, slot] = rotation
             moved_far = True
         self._restart_history(moved_far)
@@ -477,8 +484,7 @@ class Stepper:
     def tip_world(self, goal_index: int) -> np.ndarray:
         """(3,) where the last result put goal `goal_index`'s tip (it must have a position)."""
         assert self._run is not None
-        slot = int(np.nonzero(self._engine.position_goals == goal_index)[0][0])
-        return self._run.tips[0, slot].copy()
+        return self._run.tips[0, self._position_slot[goal_index]].copy()
 
     def _result(self, errors: np.ndarray, iterations: int, seconds: float) -> SolveResult:
         run, resolved, engine = self._run, self._resolved, self._engine

@@ -70,6 +70,14 @@ def chain_problem(chain: Chain, target_world: np.ndarray, use_limits: bool = Tru
                          moving_dofs=moving, length_scale=chain.reach)
 
 
+def _same_point(a: object, b: np.ndarray) -> bool:
+    """`a` (any (3,) array-like) equals the (3,) point `b` exactly (np.array_equal's answer,
+    cheaper: the viewer asks every frame)."""
+    if isinstance(a, np.ndarray):
+        return a.shape == b.shape and a.tolist() == b.tolist()
+    return np.array_equal(a, b)
+
+
 class IKSolver:
     """Drives a chain towards targets, a few iterations at a time or to the end.
 
@@ -140,7 +148,7 @@ class IKSolver:
         assert stepper is not None
         last = self._last_values
         if last is not None and (values is last or np.array_equal(values, last)) and (
-                target_world is self._target or np.array_equal(target_world, self._target)):
+                target_world is self._target or _same_point(target_world, self._target)):
             return self._finish(stepper, values, n_iterations, restart, began)  # warm: checked
         values = np.asarray(values, dtype=float)
         if values.shape != (self._n_values,):
@@ -153,7 +161,7 @@ class IKSolver:
             raise PoseError(f"the target needs 3 coordinates, got {target.size}")
         if not np.isfinite(target).all():
             raise PoseError(f"the target {target.tolist()} contains NaN or infinite values")
-        if not np.array_equal(target, self._target):
+        if not _same_point(target, self._target):
             self._target = target.copy()
             stepper.retarget(0, target_world=target)
         return self._finish(stepper, values, n_iterations, restart, began)

@@ -254,8 +254,8 @@ def _reports(engine: Engine, run: _Run) -> tuple[np.ndarray, ...]:
     return position, angle
 
 
-def _goal_reports(engine: Engine, position: np.ndarray, angle: np.ndarray,
-                  weights: np.ndarray) -> tuple[GoalReport, ...]:
+def _goal_reports(engine: Engine, position: Sequence[float], angle: Sequence[float],
+                  weights: Sequence[float]) -> tuple[GoalReport, ...]:
     out = []
     epsilon, angle_epsilon = engine.params.epsilon, engine.params.angle_epsilon_deg
     for i, goal in enumerate(engine.problem.goals):
@@ -344,8 +344,10 @@ class Stepper:
         self._last: np.ndarray | None = None
         self._idle: SolveResult | None = None  # the answer of a call that can do nothing
         engine = self._engine
-        self._position_slot = {int(g): k for k, g in enumerate(engine.position_goals)}
-        self._rotation_slot = {int(g): k for k, g in enumerate(engine.rotation_goals)}
+        self._position_goals = engine.position_goals.tolist()
+        self._rotation_goals = engine.rotation_goals.tolist()
+        self._position_slot = {g: k for k, g in enumerate(self._position_goals)}
+        self._rotation_slot = {g: k for k, g in enumerate(self._rotation_goals)}
 
     def reset(self) -> None:
         """Forget the warm state."""
@@ -489,11 +491,16 @@ class Stepper:
     def _result(self, errors: np.ndarray, iterations: int, seconds: float) -> SolveResult:
         run, resolved, engine = self._run, self._resolved, self._engine
         assert run is not None and resolved is not None
-        position, angle = _reports(engine, run)
+        m = len(engine.problem.goals)
+        position, angle = [math.nan] * m, [math.nan] * m  # (plain floats: one frame)
+        for g, d in zip(self._position_goals, run.distance[0].tolist(), strict=True):
+            position[g] = d
+        for g, a in zip(self._rotation_goals, run.angle[0].tolist(), strict=True):
+            angle[g] = math.degrees(a)
         return SolveResult(
             values=_full_values(engine, self._full, run.x_sub)[0], state=run.state[0],
             iterations=iterations, seconds=seconds, errors=errors,
-            goals=_goal_reports(engine, position[0], angle[0], resolved.weights[0]))
+            goals=_goal_reports(engine, position, angle, resolved.weights[0].tolist()))
 
 
 class GoalSystem(NamedTuple):

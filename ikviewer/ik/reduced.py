@@ -23,7 +23,7 @@ from typing import NamedTuple
 import numpy as np
 
 from ikviewer.kinematics.fk import FKPlan
-from ikviewer.kinematics.rotations import AXIS_INDEX
+from ikviewer.kinematics.rotations import AXIS_INDEX, elementary_parts
 from ikviewer.model.skeleton import Skeleton
 
 
@@ -39,16 +39,6 @@ class Frames(NamedTuple):
     rotation: np.ndarray
     start: np.ndarray
     tip: np.ndarray
-
-
-def _elementary_parts(axis: int) -> np.ndarray:
-    """(3, 3, 3): P0, P1, P2 with R_axis(t) = P0 + cos t P1 + sin t P2."""
-    parts = np.zeros((3, 3, 3))
-    i, j = (axis + 1) % 3, (axis + 2) % 3
-    parts[0, axis, axis] = 1.0
-    parts[1, i, i] = parts[1, j, j] = 1.0
-    parts[2, i, j], parts[2, j, i] = -1.0, 1.0
-    return parts
 
 
 class ReducedModel:
@@ -133,7 +123,7 @@ class ReducedModel:
             # slot 1: G_parent C R_a(t_a) e_b, with R_a = P0 + cos t_a P1 + sin t_a P2
             self._axis_angle[j] = int(sub.dof_start[bone.index]) + first[0]
             self._turning[j] = True
-            parts = _elementary_parts(order[0])
+            parts = elementary_parts(order[0])
             for k in range(3):
                 coefficients[j, k] = bone.axis_rotation @ parts[k] @ np.eye(3)[dof.axis]
         self._coefficients = coefficients

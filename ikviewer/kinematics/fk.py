@@ -29,7 +29,7 @@ from typing import NamedTuple
 import numpy as np
 
 from ikviewer.errors import PoseError
-from ikviewer.kinematics.rotations import AXIS_INDEX
+from ikviewer.kinematics.rotations import AXIS_INDEX, elementary_parts
 from ikviewer.model.skeleton import Skeleton
 
 _N_TERMS = 27  # products u0[p] * u1[q] * u2[r], p, q, r in (1, cos, sin)
@@ -52,15 +52,7 @@ class FKResult(NamedTuple):
 
 def _rotation_parts(axes: np.ndarray) -> np.ndarray:
     """(n, 3, 3, 3): [b, 0|1|2] = fixed, cos_part, sin_part of R(axes[b], t)."""
-    n = axes.shape[0]
-    parts = np.zeros((n, 3, 3, 3))
-    for b, a in enumerate(axes):
-        i, j = (a + 1) % 3, (a + 2) % 3
-        parts[b, 0, a, a] = 1.0
-        parts[b, 1, i, i] = parts[b, 1, j, j] = 1.0
-        parts[b, 2, i, j] = -1.0
-        parts[b, 2, j, i] = 1.0
-    return parts
+    return np.array([elementary_parts(int(a)) for a in axes]).reshape(-1, 3, 3, 3)
 
 
 class FKPlan:

@@ -17,6 +17,16 @@ _EYE3 = np.eye(3)
 _EYE3.flags.writeable = False
 
 
+def elementary_parts(axis: int) -> np.ndarray:
+    """(3, 3, 3): P0, P1, P2 with ``axis_rotation(axis, t) = P0 + cos t P1 + sin t P2``."""
+    parts = np.zeros((3, 3, 3))
+    i, j = (axis + 1) % 3, (axis + 2) % 3
+    parts[0, axis, axis] = 1.0
+    parts[1, i, i] = parts[1, j, j] = 1.0
+    parts[2, i, j], parts[2, j, i] = -1.0, 1.0
+    return parts
+
+
 def stack_last(x: np.ndarray, y: np.ndarray, z: np.ndarray) -> np.ndarray:
     """(..., 3) from three (...) arrays of one shape: ``np.stack(..., axis=-1)`` without its
     Python-level overhead (it matters in the IK's per-iteration kernels)."""
@@ -216,14 +226,7 @@ class EulerAngles:
         self._sign = 1.0 if (b - a) % 3 == 1 else -1.0
         self._i, self._j = (a + 1) % 3, (a + 2) % 3
         # row i of R_b(t1) R_c(t2) = (u_b outer u_c) @ table, u = (1, cos t, sin t)
-        parts = []
-        for axis in (b, c):
-            p = np.zeros((3, 3, 3))
-            i, j = (axis + 1) % 3, (axis + 2) % 3
-            p[0, axis, axis] = 1.0
-            p[1, i, i] = p[1, j, j] = 1.0
-            p[2, i, j], p[2, j, i] = -1.0, 1.0
-            parts.append(p)
+        parts = (elementary_parts(b), elementary_parts(c))
         self._table = np.array([(parts[0][q] @ parts[1][r])[self._i]
                                 for q in range(3) for r in range(3)])  # (9, 3)
         self._bias = np.array([np.pi / 2, np.pi / 2, 0.0])

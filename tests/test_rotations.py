@@ -139,7 +139,6 @@ def test_euler_matrices_are_proper_rotations(order: str) -> None:
 @pytest.mark.parametrize("order", ["xyz", "xzy", "yxz", "yzx", "zxy", "zyx"])
 def test_matrix_to_euler_batch_equals_the_single_version_and_rebuilds(order: str) -> None:
     """The stacked decomposition gives matrix_to_euler's angles, also at gimbal lock."""
-    from ikviewer.kinematics.rotations import matrix_to_euler_batch
 
     rng = np.random.default_rng(11)
     angles = rng.uniform(-np.pi, np.pi, (60, 3))
@@ -153,17 +152,18 @@ def test_matrix_to_euler_batch_equals_the_single_version_and_rebuilds(order: str
 
 
 @pytest.mark.parametrize("order", ["xyz", "xzy", "yxz", "yzx", "zxy", "zyx"])
-def test_euler_angles_of_one_order_match_the_batch_decomposition(order):
-    """`EulerAngles(order)` (the IK's per-iteration root decomposition) gives the angles of
-    `matrix_to_euler_batch` to rounding, on random rotations and at gimbal lock (middle angle
-    +-90 degrees), and they rebuild the rotation."""
+def test_euler_angles_of_one_order_match_the_scalar_decomposition(order):
+    """`EulerAngles(order)` (the IK's per-iteration root decomposition, and what
+    `matrix_to_euler_batch` runs) gives the angles of the scalar `matrix_to_euler` to
+    rounding, on random rotations and at gimbal lock (middle angle +-90 degrees), and they
+    rebuild the rotation."""
     rng = np.random.default_rng(4)
     angles = rng.uniform(-3.0, 3.0, (60, 3))
     angles[:20, 1] = np.pi / 2
     angles[20:40, 1] = -np.pi / 2 + 1e-12
     rotations = np.array([euler_to_matrix(a, order) for a in angles])
     ours = EulerAngles(order)(rotations)
-    np.testing.assert_allclose(ours[40:], matrix_to_euler_batch(rotations[40:], order),
-                               rtol=0, atol=1e-12)
+    scalar = np.array([matrix_to_euler(r, order) for r in rotations[40:]])
+    np.testing.assert_allclose(ours[40:], scalar, rtol=0, atol=1e-12)
     rebuilt = np.array([euler_to_matrix(a, order) for a in ours])
     np.testing.assert_allclose(rebuilt, rotations, rtol=0, atol=1e-12)

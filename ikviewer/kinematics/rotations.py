@@ -191,7 +191,8 @@ def right_jacobian_inverse(vector: np.ndarray) -> np.ndarray:
 
 
 def matrix_to_euler_batch(rotation: np.ndarray, order: str) -> np.ndarray:
-    """`matrix_to_euler` for (..., 3, 3) rotations at once (same formula, same accuracy).
+    """`matrix_to_euler` for (..., 3, 3) rotations at once (same formula, same accuracy; see
+    `EulerAngles`, which does the work).
 
     Returns:
         (..., 3) angles in radians, ``angles[..., k]`` about ``order[k]``.
@@ -199,23 +200,14 @@ def matrix_to_euler_batch(rotation: np.ndarray, order: str) -> np.ndarray:
     order = order.lower()
     if len(order) != 3 or len(set(order)) != 3:
         raise ValueError(f"matrix_to_euler_batch needs three distinct axes, got {order!r}")
-    a, b, c = (AXIS_INDEX[letter] for letter in order)
-    sign = 1.0 if (b - a) % 3 == 1 else -1.0
     r = np.asarray(rotation, dtype=float)
-    row_a, row_b, row_c = r[..., a, a], r[..., a, b], r[..., a, c]
-    across = np.hypot(row_a, row_b)
-    t1 = np.arctan2(sign * row_c, across)
-    t2 = np.where(across > 1e-15, np.arctan2(-sign * row_b, row_a), 0.0)
-    residual = r @ np.swapaxes(axis_rotation(b, t1) @ axis_rotation(c, t2), -1, -2)
-    i, j = (a + 1) % 3, (a + 2) % 3
-    t0 = np.arctan2(residual[..., j, i], residual[..., i, i])
-    return stack_last(t0, t1, t2)
+    return EulerAngles(order)(r.reshape(-1, 3, 3)).reshape(r.shape[:-2] + (3,))
 
 
 class EulerAngles:
-    """`matrix_to_euler_batch` for one fixed order, in about a third of the numpy calls (the
-    IK re-derives the root's angles every iteration): the same formula, with the residual's
-    two needed entries from a tabulated bilinear form instead of two rotation matrices."""
+    """`matrix_to_euler`'s formula for (F, 3, 3) rotations of one fixed order, its tables
+    built once (the IK re-derives the root's angles every iteration): the residual's two
+    needed entries come from a tabulated bilinear form instead of two rotation matrices."""
 
     def __init__(self, order: str) -> None:
         order = order.lower()
@@ -236,7 +228,7 @@ class EulerAngles:
         """(F, 3) angles of (F, 3, 3) rotations, ``angles[:, k]`` about ``order[k]``."""
         a, b, c, i, j, sign = self._a, self._b, self._c, self._i, self._j, self._sign
         row_a, row_b, row_c = rotation[:, a, a], rotation[:, a, b], rotation[:, a, c]
-        across = np.sqrt(row_a * row_a + row_b * row_b)
+        across = np.hypot(row_a, row_b)
         t1 = np.arctan2(sign * row_c, across)
         t2 = np.where(across > 1e-15, np.arctan2(-sign * row_b, row_a), 0.0)
         pair = np.empty((t1.shape[0], 2, 1))

@@ -41,6 +41,17 @@ class Eval(NamedTuple):
     reached: np.ndarray  # (L,) bool
 
 
+class _Weights(NamedTuple):
+    """What the engine derives from the (L, m) goal weights (see `Engine._weights`)."""
+
+    score_position_sq: np.ndarray | None  # (L, mp) squared weights, None when all are 1
+    score_position_off: np.ndarray | None  # (L, mp) inactive parts, None when none is
+    score_rotation_sq: np.ndarray  # (L, mo) squared, times orientation_scale squared
+    score_rotation_off: np.ndarray | None
+    row_position: np.ndarray | None  # (L, mp') weights of the position rows, None: all 1
+    row_rotation: np.ndarray  # (L, mo') weights of the orientation rows (the anchor's out)
+
+
 class Live:
     """The frames still iterating and everything per frame they need (compacted on exit)."""
 
@@ -175,8 +186,7 @@ class Engine:
         rotation_slot = {int(g): k for k, g in enumerate(self.rotation_goals)}
         self.partner = np.array([rotation_slot.get(int(g), -1) for g in self.position_goals],
                                 dtype=int)
-        self._score_cache: tuple | None = None
-        self._row_cache: tuple | None = None
+        self._weights_cache: tuple | None = None
         self._no_rotations = np.zeros((1, 0, 3))
         self._ccd_order: list | None = None  # (built when CCD first asks)
 
@@ -274,23 +284,33 @@ class Engine:
         total, reached = self._score(position_error, rotation_error, weights)
         return Eval(x_sub, frames, position_error, rotation_error, total, reached)
 
-    def _score_weights(self, weights: np.ndarray) -> tuple:
-        """What `_score` needs from the (L, m) weights: squared weights (None when all are
-        1) and inactive masks (None when none is), per part; kept for the last weights."""
-        cached = self._score_cache
+    def _weights(self, weights: np.ndarray) -> _Weights:
+        """What `_score` and `system` need from the (L, m) goal weights, kept for the last
+        weights array (it is never changed in place)."""
+        cached = self._weights_cache
         if cached is not None and cached[0] is weights:
             return cached[1]
         w_pos = weights[:, self.position_goals]
         w_rot = weights[:, self.rotation_goals] * self.problem.orientation_scale
-        prepared = (None if np.all(w_pos == 1.0) else w_pos * w_pos,
-                    (w_pos <= 0.0) if (w_pos <= 0.0).any() else None,
-                    w_rot * w_rot, (w_rot <= 0.0) if (w_rot <= 0.0).any() else None)
-        self._score_cache = (weights, prepared)  # (the array is never changed in place)
+        rows_p = self.position_goals if self._row_p is None else \
+            self.position_goals[self._row_p]
+        rows_o = self.rotation_goals if self._row_o is None else \
+            self.rotation_goals[self._row_o]
+        row_pos = weights[:, rows_p] * self.row_weight[rows_p]
+        prepared = _Weights(
+            None if np.all(w_pos == 1.0) else w_pos * w_pos,
+            (w_pos <= 0.0) if (w_pos <= 0.0).any() else None,
+            w_rot * w_rot, (w_rot <= 0.0) if (w_rot <= 0.0).any() else None,
+            None if np.all(row_pos == 1.0) else row_pos,
+            weights[:, rows_o] * (self.problem.orientation_scale * self.row_weight[rows_o]))
+        self._weights_cache = (weights, prepared)
         return prepared
 
     def _score(self, position_error: np.ndarray, rotation_error: np.ndarray,
                weights: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        pos_sq, pos_off, rot_sq, rot_off = self._score_weights(weights)
+        w = self._weights(weights)
+        pos_sq, pos_off = w.score_position_sq, w.score_position_off
+        rot_sq, rot_off = w.score_rotation_sq, w.score_rotation_off
         distance_sq = np.add.reduce(position_error * position_error, axis=-1)
         total_sq = np.add.reduce(distance_sq if pos_sq is None else pos_sq * distance_sq,
                                  axis=-1)
@@ -312,7 +332,8 @@ class Engine:
         pivots = ev.frames.start[:, self.dof_bone]
         count, n = axes.shape[0], axes.shape[1]
         parts_j, parts_e = [], []
-        w_pos, w_rot = self._row_weights(live.weights)
+        prepared = self._weights(live.weights)
+        w_pos, w_rot = prepared.row_position, prepared.row_rotation
         if self._row_p_bones.size:
             tips = ev.frames.tip[:, self._row_p_bones]
             position_error = ev.position_error if self._row_p is None else \
@@ -337,23 +358,6 @@ class Engine:
         jacobian = parts_j[0] if len(parts_j) == 1 else np.concatenate(parts_j, axis=1)
         error = parts_e[0] if len(parts_e) == 1 else np.concatenate(parts_e, axis=1)
         return jacobian, error, axes
-
-    def _row_weights(self, weights: np.ndarray) -> tuple[np.ndarray | None, np.ndarray]:
-        """(L, mp) position and (L, mo) orientation row weights for the (L, m) goal weights
-        (kept for the last weights array: it is never changed in place); the first is None
-        when every one is 1."""
-        cached = self._row_cache
-        if cached is not None and cached[0] is weights:
-            return cached[1]
-        rows_p = self.position_goals if self._row_p is None else \
-            self.position_goals[self._row_p]
-        rows_o = self.rotation_goals if self._row_o is None else \
-            self.rotation_goals[self._row_o]
-        w_pos = weights[:, rows_p] * self.row_weight[rows_p]
-        w_rot = weights[:, rows_o] * (self.problem.orientation_scale * self.row_weight[rows_o])
-        prepared = (None if np.all(w_pos == 1.0) else w_pos, w_rot)
-        self._row_cache = (weights, prepared)
-        return prepared
 
     # --- one iteration ----------------------------------------------------------------------
 

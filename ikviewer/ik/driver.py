@@ -137,10 +137,7 @@ class _Run:
         # (with an anchor the evaluation re-derived the root, equal to rounding: keep the
         # values exactly as given until a step is taken)
         ev = ev._replace(x_sub=x_sub.copy())
-        x = x_sub[:, engine.moving]
-        lower = np.minimum(engine.lower, x) if engine.use_limits else \
-            np.full_like(x, -np.inf)
-        upper = np.maximum(engine.upper, x) if engine.use_limits else np.full_like(x, np.inf)
+        lower, upper = engine.bounds(x_sub[:, engine.moving])
         self.live = Live(np.arange(count), ev, targets.position, targets.rotation,
                           targets.weights, lower, upper, reference,
                           engine.params.stall_window)
@@ -408,16 +405,8 @@ class Stepper:
                                  live.weights, frames=live.ev.frames)
             live.ev = ev
             if moved_far:  # as a fresh run from here would start (see _Run)
-                x = ev.x_sub[:, engine.moving]
-                if engine.use_limits:
-                    live.lower = np.minimum(engine.lower, x)
-                    live.upper = np.maximum(engine.upper, x)
-                live.trust = np.ones(1)
-                live.recent[:] = np.inf
-                live.best_before[:] = np.inf
-                live.count = 0
-                live.settled[:] = False
-                live.approach_pull[:] = True
+                live.lower, live.upper = engine.bounds(ev.x_sub[:, engine.moving])
+                live.restart_history()
                 engine.stalled(live)
             if ev.reached[0]:
                 run.state[0] = IKState.CONVERGED

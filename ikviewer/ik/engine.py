@@ -58,7 +58,6 @@ class Live:
     def __init__(self, frame_index: np.ndarray, ev: Eval, position_target: np.ndarray,
                  rotation_target: np.ndarray, weights: np.ndarray, lower: np.ndarray,
                  upper: np.ndarray, reference: np.ndarray, window: int) -> None:
-        count = frame_index.size
         self.frame_index = frame_index
         self.ev = ev
         self.position_target = position_target
@@ -66,14 +65,20 @@ class Live:
         self.weights = weights
         self.lower, self.upper = lower, upper
         self.reference = reference
-        self.trust = np.ones(count)
-        self.recent = np.full((count, window), np.inf)
+        self.window = window
+        self.iterations = np.zeros(frame_index.size, dtype=int)
+        self.restart_history()
+
+    def restart_history(self) -> None:
+        """Start the progress history afresh from the current values (trust, stall ring,
+        settling, the posture's pull on the way)."""
+        count = self.frame_index.size
+        self.trust = np.ones(count)  # (sets full_trust: every factor is 1, a shortcut)
+        self.recent = np.full((count, self.window), np.inf)
         self.best_before = np.full(count, np.inf)
         self.count = 0  # iterations recorded (the same for every live frame)
-        self.iterations = np.zeros(count, dtype=int)
         self.settled = np.zeros(count, dtype=bool)
         self.approach_pull = np.ones(count, dtype=bool)  # posture pull on the way (advance)
-        self.full_trust = True  # every trust factor is 1 (the usual case: a shortcut)
 
     @property
     def trust(self) -> np.ndarray:
@@ -197,6 +202,14 @@ class Engine:
             self._ccd_order = [self._sweep_order(row) for row in
                                (*self.position_depends, *self.rotation_depends)]
         return self._ccd_order
+
+    def bounds(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(L, n) lower and upper bounds of the moving DOFs for a run starting at `x`: the
+        limits, widened to where a pose already outside them starts (it may come back in,
+        never go further out); unbounded without limits."""
+        if not self.use_limits:
+            return np.full_like(x, -np.inf), np.full_like(x, np.inf)
+        return np.minimum(self.lower, x), np.maximum(self.upper, x)
 
     def _sweep_order(self, signs: np.ndarray) -> np.ndarray:
         """CCD's visiting order for one goal: the DOFs that move it, from the goal inwards

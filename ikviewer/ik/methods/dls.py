@@ -7,6 +7,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ikviewer.ik.methods.base import MethodInfo, StackedSystem, solve_each
+from ikviewer.kinematics.rotations import stack_last
 
 if TYPE_CHECKING:
     from ikviewer.ik.params import GoalParams
@@ -25,6 +26,13 @@ def _cofactors(a, b, c, d, e, f):
     return (c00, c01, c02, c11, c12, c22), a * c00 + b * c01 + c * c02
 
 
+def _combine(cofactors, det, r0, r1, r2):
+    """The solution for the right-hand side (r0, r1, r2), from `_cofactors`' answer."""
+    c00, c01, c02, c11, c12, c22 = cofactors
+    return ((c00 * r0 + c01 * r1 + c02 * r2) / det, (c01 * r0 + c11 * r1 + c12 * r2) / det,
+            (c02 * r0 + c12 * r1 + c22 * r2) / det)
+
+
 def _solve_3x3(normal: np.ndarray, rhs: np.ndarray, damping_sq) -> tuple[np.ndarray,
                                                                           np.ndarray]:
     """(F, 3) solutions of (F, 3, 3) symmetric systems plus damping_sq on the diagonal, by
@@ -34,24 +42,18 @@ def _solve_3x3(normal: np.ndarray, rhs: np.ndarray, damping_sq) -> tuple[np.ndar
         (a, b, c), (_, d, e), (_, _, f) = normal[0].tolist()
         dd = float(np.asarray(damping_sq).reshape(-1)[0])
         a, d, f = a + dd, d + dd, f + dd
-        (c00, c01, c02, c11, c12, c22), det = _cofactors(a, b, c, d, e, f)
+        cofactors, det = _cofactors(a, b, c, d, e, f)
         scale = max(abs(a), abs(d), abs(f))
         if not det > 1e-14 * scale * scale * scale:  # (products overflow to inf; ** raises)
             return np.zeros((1, 3)), np.zeros(1, dtype=bool)
-        r0, r1, r2 = rhs[0].tolist()
-        return np.array([[(c00 * r0 + c01 * r1 + c02 * r2) / det,
-                          (c01 * r0 + c11 * r1 + c12 * r2) / det,
-                          (c02 * r0 + c12 * r1 + c22 * r2) / det]]), _REGULAR
+        return np.array([_combine(cofactors, det, *rhs[0].tolist())]), _REGULAR
     a, b, c = normal[:, 0, 0] + damping_sq, normal[:, 0, 1], normal[:, 0, 2]
     d, e, f = normal[:, 1, 1] + damping_sq, normal[:, 1, 2], normal[:, 2, 2] + damping_sq
-    (c00, c01, c02, c11, c12, c22), det = _cofactors(a, b, c, d, e, f)
+    cofactors, det = _cofactors(a, b, c, d, e, f)
     scale = np.maximum(np.maximum(np.abs(a), np.abs(d)), np.abs(f))
-    r0, r1, r2 = rhs[:, 0], rhs[:, 1], rhs[:, 2]
     with np.errstate(all="ignore"):
         regular = det > 1e-14 * scale * scale * scale
-        weights = np.stack(((c00 * r0 + c01 * r1 + c02 * r2) / det,
-                            (c01 * r0 + c11 * r1 + c12 * r2) / det,
-                            (c02 * r0 + c12 * r1 + c22 * r2) / det), axis=-1)
+        weights = stack_last(*_combine(cofactors, det, rhs[:, 0], rhs[:, 1], rhs[:, 2]))
     return weights, regular
 
 

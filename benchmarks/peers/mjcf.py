@@ -26,6 +26,7 @@ random poses. The XML builder needs numpy only; loading needs ``mujoco`` (the ``
 
 from __future__ import annotations
 
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -85,12 +86,13 @@ def matrix_to_quat(rotation: np.ndarray) -> np.ndarray:
     return q if q[0] >= 0 else -q
 
 
-def _joints_xml(bone: Bone, use_limits: bool, indent: str) -> list[str]:
+def _joints_xml(bone: Bone, use_limits: bool, indent: str,
+                free: Callable[[int], bool] = lambda k: True) -> list[str]:
     lines = []
     by_dof = {d.value: k for k, d in enumerate(bone.dofs)}
     order = [f"t{a}" for a in "xyz"] + [f"r{a}" for a in bone.rotation_order]
     for dof in order:
-        if dof not in by_dof:
+        if dof not in by_dof or not free(by_dof[dof]):
             continue
         k = by_dof[dof]
         axis = _AXES["xyz".index(dof[1])]
@@ -106,8 +108,18 @@ def _joints_xml(bone: Bone, use_limits: bool, indent: str) -> list[str]:
     return lines
 
 
-def skeleton_to_mjcf(skeleton: Skeleton, use_limits: bool = True) -> str:
-    """The MJCF text of the equivalent model (see the module docstring)."""
+def skeleton_to_mjcf(skeleton: Skeleton, use_limits: bool = True,
+                     free_dofs: Iterable[int] | None = None,
+                     bones: Iterable[int] | None = None) -> str:
+    """The MJCF text of the equivalent model (see the module docstring).
+
+    `free_dofs` (flat ikviewer value indices; default all) are the DOFs that get a joint: the
+    others are left out, which holds them at 0 (the rest pose: a zero translation or rotation
+    is the identity). `bones` (bone indices, closed under parents; default all) are the bones
+    written out, so a chain's model can drop the branches that do not carry it.
+    """
+    free = None if free_dofs is None else {int(i) for i in free_dofs}
+    kept = None if bones is None else {int(i) for i in bones}
     lines = [f'<mujoco model="{skeleton.name}">',
              '  <compiler angle="radian" autolimits="true"/>',
              "  <worldbody>"]
@@ -120,13 +132,18 @@ def skeleton_to_mjcf(skeleton: Skeleton, use_limits: bool = True) -> str:
         lines.append(f'{pad}<body name="{bone.name}" pos="{_vec(pos)}" quat="{_vec(quat)}">')
         inner = pad + "  "
         lines.append(f'{inner}<inertial pos="0 0 0" mass="1" diaginertia="1 1 1"/>')
-        lines.extend(_joints_xml(bone, use_limits, inner))
+        base = int(skeleton.dof_start[i])
+        lines.extend(_joints_xml(bone, use_limits, inner,
+                                 (lambda k: True) if free is None else
+                                 (lambda k: base + k in free)))
         c_t = bone.axis_rotation.T
         lines.append(f'{inner}<site name="{start_site(bone.name)}" pos="0 0 0" '
                      f'quat="{_vec(matrix_to_quat(c_t))}"/>')
         lines.append(f'{inner}<site name="{tip_site(bone.name)}" pos="{_vec(c_t @ bone.tail)}" '
                      f'quat="{_vec(matrix_to_quat(c_t))}"/>')
         for child in bone.children:
+            if kept is not None and child not in kept:
+                continue
             body(child, bone.axis_rotation, depth + 1)
         lines.append(f"{pad}</body>")
 

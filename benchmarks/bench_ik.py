@@ -6,6 +6,7 @@ Run from the repository root (the peers are the optional ``bench`` extra, Blende
     python benchmarks/bench_ik.py                      # the README table
     python benchmarks/bench_ik.py --targets 50 --ikpy-targets 20   # a quick look
     python benchmarks/bench_ik.py --peers pinocchio,blender       # some peers only
+    python benchmarks/bench_ik.py --peers mink --targets 50       # mink alone, quickly
 
 For each chain (thorax -> rhand, lowerback -> rhand and root -> rhand: 6, 8 and 9 bones, 12, 18
 and 21 DOFs, of the built-in skeleton and of CMU subject 02 when ``../shared/mocap/02.asf``
@@ -44,6 +45,14 @@ The other peers, every solution checked with ikviewer's FK (distance <= epsilon)
   against ours (single precision: ~1e-5) and its joint rotations are read back into our values.
   Blender reports no iteration count ("n/a"); it solves cold from the rest pose or warm from
   the warm-start pose like everyone else.
+* **mink**: mink's differential IK loop (`peers/mink_chain.py`): one ``FrameTask`` on the end
+  bone's tip site, position cost 1, orientation cost 0, a ``ConfigurationLimit`` (our limits
+  where both bounds are finite, as for Pinocchio), per iteration ``solve_ik`` (``dt = 1``, our
+  damping as its Levenberg-Marquardt damping: ``(0.03 x reach)^2``) and ``integrate_inplace``,
+  on `peers/mjcf.py`'s MuJoCo model with only the chain's DOFs as joints (the rest held at
+  rest) and only the bones from the root to the end, its tip checked to reproduce our FK to
+  1e-9; the QP solver is ``--mink-solver`` (default: daqp if installed, else quadprog), same
+  targets, starts, epsilon and iteration cap, timed like ours (best of ``--repeats``).
 """
 
 from __future__ import annotations
@@ -75,7 +84,7 @@ MOCAP_DIR = REPO_ROOT.parent / "shared" / "mocap"
 # at most 21 DOFs that these skeletons offer: no 8-bone chain has more than 18)
 CHAINS = (("thorax", "rhand"), ("lowerback", "rhand"), ("root", "rhand"))
 BVH_CHAIN = ("131_01.bvh", "RightCollar", "rhand")  # 5 joints x 3 rotations = 15 DOFs
-PEERS = ("ikpy", "pinocchio", "blender")
+PEERS = ("ikpy", "pinocchio", "blender", "mink")
 TARGET_US_PER_ITERATION = 50.0
 TARGET_MS_PER_SOLVE = 2.0
 TARGET_SPEEDUP = 10.0
@@ -289,6 +298,43 @@ def run_pinocchio(case: Case, params: SolverParams, warm: bool, repeats: int) ->
                  np.array(iterations), np.array(seconds))
 
 
+_MINK: dict[tuple[int, bool], object] = {}
+
+
+def mink_chain(case: Case, use_limits: bool):  # -> peers.mink_chain.MinkChain
+    """The MuJoCo model of a case's chain for mink (built once)."""
+    from peers.mink_chain import MinkChain
+
+    key = (id(case), use_limits)
+    if key not in _MINK:
+        _MINK[key] = MinkChain.build(case.chain, case.rest, use_limits=use_limits)
+    return _MINK[key]
+
+
+def run_mink(case: Case, params: SolverParams, warm: bool, repeats: int, solver: str) -> Stats:
+    """mink's loop on every target (timed as the best of `repeats`)."""
+    from peers.mink_chain import MinkChainSolver
+
+    mc = mink_chain(case, params.use_limits)
+    mink_solver = MinkChainSolver(mc, solver, params.damping)
+    targets = case.warm_targets if warm else case.cold_targets
+    iterations, seconds, reached = [], [], []
+    for k, target in enumerate(targets):
+        q0 = mc.to_q(case.warm_starts[k] if warm else case.rest)
+        best = float("inf")
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            result = mink_solver.solve(q0, target, epsilon=params.epsilon,
+                                       max_iterations=params.max_iterations)
+            best = min(best, time.perf_counter() - t0)
+        seconds.append(best)
+        iterations.append(result.iterations)
+        distance = distance_to(case.skeleton, case.chain.end, mc.to_values(result.q), target)
+        reached.append(distance <= params.epsilon)
+    return Stats(f"mink ({solver})", "warm" if warm else "cold", np.array(reached),
+                 np.array(iterations), np.array(seconds))
+
+
 def run_blender(case: Case, params: SolverParams, repeats: int, seed: int) -> tuple[
         list[Stats], float, float]:
     """Blender's legacy IK on the case's targets, cold and warm, in one Blender run.
@@ -342,6 +388,13 @@ def check_pinocchio(case: Case, seed: int) -> float:
     return worst
 
 
+def check_mink(case: Case, seed: int) -> float:
+    """Max |MuJoCo FK - ours| of the tip over random chain poses; asserts <= 1e-9."""
+    worst = mink_chain(case, True).check_fk(50, seed)
+    assert worst <= 1e-9, f"{case.label}: the MuJoCo chain differs from ours by {worst}"
+    return worst
+
+
 def fit_cost(iterations: np.ndarray, seconds: np.ndarray) -> tuple[float, float]:
     """(overhead µs, marginal µs per iteration) of ``seconds = a + b * iterations``."""
     design = np.column_stack([np.ones(iterations.size), iterations.astype(float)])
@@ -382,6 +435,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--no-ikpy", action="store_true", help="skip ikpy")
     parser.add_argument("--peers", default=",".join(PEERS),
                         help=f"comma-separated peers to run, of {', '.join(PEERS)}")
+    parser.add_argument("--mink-solver", default=None,
+                        help="mink's QP solver (default: daqp if installed, else quadprog)")
     args = parser.parse_args(argv)
 
     began = time.perf_counter()
@@ -406,6 +461,23 @@ def main(argv: list[str] | None = None) -> int:
         except ImportError:
             print("pinocchio is not installed (pip install '.[bench]'): its rows skipped")
             have_pinocchio = False
+    have_mink = "mink" in wanted
+    mink_solver = args.mink_solver
+    if have_mink:
+        try:
+            import qpsolvers
+            from peers.mink_goals import mink_version
+        except ImportError as exc:
+            print(f"mink is not installed ({exc}; pip install '.[bench]'): its rows skipped")
+            have_mink = False
+        else:
+            if mink_solver is None:
+                mink_solver = next((s for s in ("daqp", "quadprog")
+                                    if s in qpsolvers.available_solvers), None)
+            if mink_solver not in qpsolvers.available_solvers:
+                print(f"mink: QP solver {mink_solver} not installed (have "
+                      f"{', '.join(qpsolvers.available_solvers)}): its rows skipped")
+                have_mink = False
     have_blender = "blender" in wanted
     if have_blender:
         from peers.blender_ik import blender_executable
@@ -436,6 +508,8 @@ def main(argv: list[str] | None = None) -> int:
     print(f"python {platform.python_version()}, numpy {np.__version__}, "
           + (f"ikpy {ikpy.__version__}, " if have_ikpy else "")
           + (f"pinocchio {pinocchio.__version__}, " if have_pinocchio else "")
+          + (f"{mink_version()}, qpsolvers {qpsolvers.__version__} ({mink_solver}), "
+             if have_mink else "")
           + f"{os.cpu_count()} CPUs, {platform.machine()}, load average at start "
           + " ".join(f"{v:.2f}" for v in os.getloadavg()))
     print(f"SolverParams defaults: {params}")
@@ -451,6 +525,11 @@ def main(argv: list[str] | None = None) -> int:
         for case in cases:
             worst = check_pinocchio(case, args.seed)
             print(f"equivalence {case.label}: max |Pinocchio FK - ikviewer FK| = {worst:.1e} "
+                  "over 50 random poses (asserted <= 1e-9)")
+    if have_mink:
+        for case in cases:
+            worst = check_mink(case, args.seed)
+            print(f"equivalence {case.label}: max |MuJoCo FK - ikviewer FK| = {worst:.1e} "
                   "over 50 random poses (asserted <= 1e-9)")
     blender_rows: dict[str, list[Stats]] = {}
     if have_blender:
@@ -481,6 +560,10 @@ def main(argv: list[str] | None = None) -> int:
             if have_pinocchio:
                 stats = run_pinocchio(case, params, warm, args.repeats)
                 results[(case.label, "pinocchio", stats.start)] = stats
+                lines.append(row(case, stats))
+            if have_mink:
+                stats = run_mink(case, params, warm, args.repeats, mink_solver)
+                results[(case.label, "mink", stats.start)] = stats
                 lines.append(row(case, stats))
             if case.label in blender_rows:
                 stats = blender_rows[case.label][int(warm)]

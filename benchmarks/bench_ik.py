@@ -75,7 +75,14 @@ if str(REPO_ROOT) not in sys.path:  # run as a script from a checkout, no instal
 from ikviewer.formats.asf import read_asf  # noqa: E402
 from ikviewer.formats.bvh import read_bvh  # noqa: E402
 from ikviewer.ik import Chain as IKChain  # noqa: E402
-from ikviewer.ik import IKSolver, IKState, SolverName, SolverParams, build_chain  # noqa: E402
+from ikviewer.ik import (  # noqa: E402
+    IKSolver,
+    IKState,
+    SolverName,
+    SolverParams,
+    build_chain,
+    compiled,  # noqa: E402
+)
 from ikviewer.kinematics.fk import forward_kinematics  # noqa: E402
 from ikviewer.model import Skeleton  # noqa: E402
 
@@ -84,6 +91,7 @@ MOCAP_DIR = REPO_ROOT.parent / "shared" / "mocap"
 # at most 21 DOFs that these skeletons offer: no 8-bone chain has more than 18)
 CHAINS = (("thorax", "rhand"), ("lowerback", "rhand"), ("root", "rhand"))
 BVH_CHAIN = ("131_01.bvh", "RightCollar", "rhand")  # 5 joints x 3 rotations = 15 DOFs
+COMPILED = "dls compiled"  # the row of the default solver with the numba kernels on
 PEERS = ("ikpy", "pinocchio", "blender", "mink")
 TARGET_US_PER_ITERATION = 50.0
 TARGET_MS_PER_SOLVE = 2.0
@@ -437,7 +445,12 @@ def main(argv: list[str] | None = None) -> int:
                         help=f"comma-separated peers to run, of {', '.join(PEERS)}")
     parser.add_argument("--mink-solver", default=None,
                         help="mink's QP solver (default: daqp if installed, else quadprog)")
+    parser.add_argument("--no-compiled", action="store_true",
+                        help="skip the row of the default solver with ikviewer.ik.compiled on")
     args = parser.parse_args(argv)
+    have_compiled = not args.no_compiled and compiled.load()
+    if not args.no_compiled:
+        print(f"compiled kernels: {compiled.status()}")
 
     began = time.perf_counter()
     params = SolverParams()
@@ -553,6 +566,15 @@ def main(argv: list[str] | None = None) -> int:
                 stats = run_ours(case, name, params, warm, args.repeats)
                 results[(case.label, name.value, stats.start)] = stats
                 lines.append(row(case, stats))
+            if have_compiled:  # the default solver again, with the numba kernels on
+                compiled.enable(True)
+                try:
+                    stats = run_ours(case, params.solver, params, warm, args.repeats)
+                finally:
+                    compiled.enable(False)
+                stats = dataclasses.replace(stats, method=COMPILED)
+                results[(case.label, COMPILED, stats.start)] = stats
+                lines.append(row(case, stats))
             if have_ikpy:
                 stats = run_ikpy(case, params, args.ikpy_targets, warm)
                 results[(case.label, "ikpy", stats.start)] = stats
@@ -623,12 +645,16 @@ def main(argv: list[str] | None = None) -> int:
             if not peers:
                 continue
             fastest = min(peers, key=Stats.ms_per_solve)
-            mine = results[(case.label, default, start)]
-            ok = mine.ms_per_solve() <= fastest.ms_per_solve() and mine.success == 1.0
-            verdict.append(f"{start}: fastest peer {fastest.method} {fastest.ms_per_solve():.3f} "
-                           f"ms ({fastest.success:.1%} reached), {default} "
-                           f"{mine.ms_per_solve():.3f} ms ({mine.success:.1%}) "
-                           f"({'ok' if ok else 'MISSED'}: at or below it, all reached)")
+            for label in (default, COMPILED):
+                mine = results.get((case.label, label, start))
+                if mine is None:
+                    continue
+                ok = mine.ms_per_solve() <= fastest.ms_per_solve() and mine.success == 1.0
+                verdict.append(
+                    f"{start}: fastest peer {fastest.method} {fastest.ms_per_solve():.3f} ms "
+                    f"({fastest.success:.1%} reached), {label} {mine.ms_per_solve():.3f} ms "
+                    f"({mine.success:.1%}) ({'ok' if ok else 'MISSED'}: at or below it, all "
+                    "reached)")
         print(f"- {case.label}: " + "; ".join(verdict))
     print()
     print(f"command: {command}   ({time.perf_counter() - began:.0f} s, load average at end "

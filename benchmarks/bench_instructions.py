@@ -6,6 +6,7 @@ Run from the repository root (needs Debian's ``valgrind``; each figure takes 10-
     python benchmarks/bench_instructions.py                  # every workload
     python benchmarks/bench_instructions.py warm cold        # some of them
     python benchmarks/bench_instructions.py --repo ../other  # another checkout, to compare
+    python benchmarks/bench_instructions.py --compiled       # with ikviewer.ik.compiled on
 
 Each workload runs twice under ``valgrind --tool=callgrind``, with 0 and with N units, and the
 difference over N is printed: the instructions one unit costs, start-up excluded. OpenBLAS is
@@ -38,6 +39,9 @@ import sys
 import numpy as np
 sys.path.insert(0, "benchmarks")
 mode, n = sys.argv[1], int(sys.argv[2])
+if sys.argv[4] == "compiled":
+    from ikviewer.ik import compiled
+    assert compiled.enable(), compiled.status()
 from ikviewer.formats.asf import read_asf
 from ikviewer.ik import (GoalParams, IKSolver, PositionGoal, Posture, SolverParams,
                          build_chain, build_problem, solve, solve_batch)
@@ -85,14 +89,15 @@ elif mode == "batch":
 '''
 
 
-def instructions(repo: Path, script: Path, mode: str, units: int) -> int:
+def instructions(repo: Path, script: Path, mode: str, units: int, engine: str) -> int:
     """Instructions of one run of the workload (valgrind's callgrind, whole process)."""
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "callgrind.out"
         env = {**os.environ, "OPENBLAS_NUM_THREADS": "1", "PYTHONHASHSEED": "0",
                "PYTHONPATH": str(repo)}
         subprocess.run(["valgrind", "--tool=callgrind", f"--callgrind-out-file={out}", "-q",
-                        sys.executable, str(script), mode, str(units), str(MOCAP / "02.asf")],
+                        sys.executable, str(script), mode, str(units), str(MOCAP / "02.asf"),
+                        engine],
                        cwd=repo, env=env, check=True, stdout=subprocess.DEVNULL,
                        stderr=subprocess.DEVNULL)
         for line in out.read_text().splitlines():
@@ -106,6 +111,8 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("workloads", nargs="*", default=list(UNITS), choices=list(UNITS))
     parser.add_argument("--repo", type=Path, default=Path(__file__).resolve().parents[1])
+    parser.add_argument("--compiled", action="store_true",
+                        help="switch the compiled kernels on (ikviewer.ik.compiled.enable)")
     args = parser.parse_args(argv)
     repo = args.repo.resolve()
     with tempfile.TemporaryDirectory() as tmp:
@@ -116,10 +123,11 @@ def main(argv: list[str] | None = None) -> int:
                 print(f"{mode}: skipped (no {MOCAP / '02.asf'})")
                 continue
             units = UNITS[mode]
-            per_unit = (instructions(repo, script, mode, units)
-                        - instructions(repo, script, mode, 0)) / units
-            print(f"{mode}: {per_unit / 1e6:.3f} million instructions per unit ({repo})",
-                  flush=True)
+            engine = "compiled" if args.compiled else "numpy"
+            per_unit = (instructions(repo, script, mode, units, engine)
+                        - instructions(repo, script, mode, 0, engine)) / units
+            print(f"{mode} ({engine}): {per_unit / 1e6:.3f} million instructions per unit "
+                  f"({repo})", flush=True)
     return 0
 
 

@@ -2,9 +2,14 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import pytest
+
+# The suite tests the numpy engine, and viewers started by the tests do not compile the
+# numba kernels in the background; tests/test_compiled.py switches them on for itself.
+os.environ.setdefault("IKVIEWER_COMPILED", "0")
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 MOCAP_DIR = REPO_ROOT.parent / "shared" / "mocap"

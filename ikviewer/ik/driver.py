@@ -181,6 +181,10 @@ class _Run:
         """Up to `n_iterations` more iterations of every live frame."""
         engine, live = self.engine, self.live
         count = self.x_sub.shape[0]
+        kernel = engine.compiled()
+        if kernel is not None and live.frame_index.size and n_iterations > 0:
+            self._run_compiled(kernel, n_iterations)
+            return
         for _ in range(n_iterations):
             if live.frame_index.size == 0:
                 break
@@ -202,10 +206,33 @@ class _Run:
                 live = self.live
         self.flush()
 
+    def _run_compiled(self, kernel, n_iterations: int) -> None:
+        """`run` with the compiled kernel (`ikviewer.ik.compiled`): the same iterations."""
+        live = self.live
+        count = self.x_sub.shape[0]
+        new, status, log = kernel.run(live, n_iterations)
+        live.ev = new
+        stopped = status != 0
+        steps = int(n_iterations if not stopped.all() else
+                    np.max(np.sum(np.isfinite(log), axis=1), initial=0))
+        for i in range(steps):
+            if live.frame_index.size == count:
+                self.errors.append(log[:, i].copy())
+            else:
+                entry = np.full(count, np.nan)
+                entry[live.frame_index] = log[:, i]
+                self.errors.append(entry)
+        if stopped.any():
+            self.state[live.frame_index[status == 1]] = IKState.CONVERGED
+            self.state[live.frame_index[status == 2]] = IKState.UNREACHABLE
+            self._retire(stopped)
+        self.flush()
+
     def flush(self) -> None:
         """Copy the live frames' current values into the outcome arrays (they stay live)."""
         live = self.live
-        self._store(live.frame_index, live.ev, live.iterations, slice(None))
+        if live.frame_index.size:
+            self._store(live.frame_index, live.ev, live.iterations, slice(None))
 
 
 def _reference(engine: Engine, x_sub: np.ndarray) -> np.ndarray:
@@ -292,7 +319,7 @@ def solve_batch(problem: Problem, values: np.ndarray, params: GoalParams | None 
     engine = Engine(problem, params)
     full = _check_values(values, problem.skeleton.n_dofs)
     x_sub = engine.model.sub_values(full)
-    start = engine.model.frames(x_sub)
+    start = engine.frames(x_sub)
     resolved = _resolve_targets(engine, start, x_sub.shape[0], targets, weights)
     run = _Run(engine, x_sub, resolved, _reference(engine, x_sub), frames=start)
     run.run(params.max_iterations)
@@ -340,6 +367,7 @@ class Stepper:
         self._resolved: _Targets | None = None
         self._last: np.ndarray | None = None
         self._idle: SolveResult | None = None  # the answer of a call that can do nothing
+        self._stale = False  # the finished run's targets moved: a fresh run is due
         engine = self._engine
         self._position_goals = engine.position_goals.tolist()
         self._rotation_goals = engine.rotation_goals.tolist()
@@ -351,6 +379,7 @@ class Stepper:
         self._run = None
         self._last = None
         self._idle = None
+        self._stale = False
 
     def retarget(self, goal_index: int, target_world: np.ndarray | None = None,
                  rotation_world: np.ndarray | None = None) -> None:
@@ -412,19 +441,16 @@ class Stepper:
                 run.state[0] = IKState.CONVERGED
                 run._retire(ev.reached)
             return
-        x_sub = run.x_sub.copy()
-        frames = run.final_frames  # (the values did not change: neither did their frames)
-        if not finished:
-            x_sub[run.live.frame_index] = run.live.ev.x_sub
-            frames = run.live.ev.frames
-        fresh = _Run(engine, x_sub, resolved, run.live.reference if not finished
-                     else _reference(engine, x_sub), frames=frames)
-        if not moved_far and fresh.live.frame_index.size:
-            fresh.live.trust = run.live.trust  # the same run, residuals re-evaluated
-            fresh.live.recent = run.live.recent
-            fresh.live.best_before = run.live.best_before
-            fresh.live.count = run.live.count
-        self._run = fresh
+        # finished, moved beyond epsilon: a fresh run from the values it left, built when
+        # the next call continues from them (an IKSolver's cold solve never does)
+        self._stale = True
+
+    def _fresh_run(self) -> _Run:
+        """A run starting afresh from the finished run's values and the current targets."""
+        run, resolved = self._run, self._resolved
+        assert run is not None and resolved is not None
+        return _Run(self._engine, run.x_sub.copy(), resolved,
+                    _reference(self._engine, run.x_sub), frames=run.final_frames)
 
     def iterate(self, values: np.ndarray, n_iterations: int, *,
                 restart: bool = False) -> SolveResult:
@@ -443,10 +469,13 @@ class Stepper:
         warm = last is not None and self._run is not None and (
             values is last or np.array_equal(values, last))
         engine = self._engine
+        if warm and self._stale:
+            self._run = self._fresh_run()
+        self._stale = False
         if not warm:
             full = _check_values(values, self.problem.skeleton.n_dofs)
             x_sub = engine.model.sub_values(full)
-            start = engine.model.frames(x_sub)
+            start = engine.frames(x_sub)
             self._resolved = _resolve_targets(engine, start, 1, self._targets, None)
             self._run = _Run(engine, x_sub, self._resolved, _reference(engine, x_sub),
                              frames=start)

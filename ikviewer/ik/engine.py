@@ -13,6 +13,8 @@ from typing import NamedTuple
 import numpy as np
 
 from ikviewer.errors import UsageError
+from ikviewer.ik import compiled as compiled_path
+from ikviewer.ik.evaluation import Eval
 from ikviewer.ik.goals import PinGoal, PinMode
 from ikviewer.ik.goals.orientation import orientation_jacobian, orientation_residual
 from ikviewer.ik.goals.position import position_jacobian
@@ -28,17 +30,6 @@ _SETTLED_RAD = 1e-4  # with a posture, a frame whose goals are reached settles b
 _SETTLED_GAIN = 0.98  # ... or when a step brings it less than 2% closer to the reference,
 _SETTLED_TRUST = 1.0 / 64  # ... or when six refusals in a row have shortened its steps so
 _SPOILED_TRUST = 0.25  # on the way, the posture's pull stops after three refusals in a row
-
-
-class Eval(NamedTuple):
-    """Values and what they give, for L live frames."""
-
-    x_sub: np.ndarray  # (L, n_sub)
-    frames: Frames
-    position_error: np.ndarray  # (L, mp, 3) target - tip
-    rotation_error: np.ndarray  # (L, mo, 3) log(R_goal G^T)
-    total: np.ndarray  # (L,) weighted total error
-    reached: np.ndarray  # (L,) bool
 
 
 class _Weights(NamedTuple):
@@ -194,6 +185,18 @@ class Engine:
         self._weights_cache: tuple | None = None
         self._no_rotations = np.zeros((1, 0, 3))
         self._ccd_order: list | None = None  # (built when CCD first asks)
+        self._compiled = None  # (bound when the compiled path is first on, see `compiled`)
+
+    def frames(self, x_sub: np.ndarray) -> Frames:
+        """The reduced model's frames at (L, n_sub) values (compiled when bound)."""
+        compiled = self.compiled()
+        return compiled.frames(x_sub) if compiled is not None else self.model.frames(x_sub)
+
+    def compiled(self):
+        """The compiled form of this engine (`ikviewer.ik.compiled`), or None: numpy."""
+        if self._compiled is None and compiled_path.is_enabled():
+            self._compiled = compiled_path.bind(self) or False
+        return self._compiled or None
 
     @property
     def ccd_order(self) -> list:
@@ -281,6 +284,8 @@ class Engine:
         """FK at (L, n_sub) values and the goals' residuals there. With an anchor (and
         `derive`), the root's DOFs in `x_sub` are first re-derived in place. `frames`: FK
         of `x_sub` already computed (then nothing is re-derived)."""
+        if self._compiled:  # (never with an anchor)
+            return self._compiled.evaluate(x_sub, position_target, rotation_target, weights)
         if frames is not None:
             pass
         elif self.anchor is not None and derive:
@@ -481,12 +486,15 @@ class Engine:
                       ) -> np.ndarray:
         """Clamp the DOFs the step carries past a limit and let the others re-solve once for
         what they could not do (further overshoots are clamped too, and pinned next time)."""
-        delta = (np.clip(moved, lower, upper) - x) * over
+        clamped = np.clip(moved, lower, upper)
+        delta = (clamped - x) * over
         still = ~over if free is None else (free & ~over)
         wanted = error if scale is None else error * scale[:, None]
         goal = wanted - np.matmul(jacobian, delta[..., None])[..., 0]
         again, _ = self._capped(self._solve(jacobian, goal, still))
-        return np.clip(x + delta + again * still, lower, upper)
+        # (the clamped DOFs exactly at their limit, where the next iteration's test for a
+        # DOF sitting on a limit finds them: x + (limit - x) can round to just inside)
+        return np.where(over, clamped, np.clip(x + delta + again * still, lower, upper))
 
     def _ccd_proposal(self, live: Live, x: np.ndarray, jacobian: np.ndarray,
                       error: np.ndarray, axes: np.ndarray) -> np.ndarray:

@@ -11,6 +11,7 @@ from typing import Any
 import numpy as np
 
 from ikviewer.errors import IKViewerError
+from ikviewer.ik import compiled
 from ikviewer.viewer import actions, input
 from ikviewer.viewer.requests import apply_requests
 from ikviewer.viewer.state import AppState
@@ -253,6 +254,8 @@ def run_loop(
                 trace.write(_trace_record(state, frame, state.view.time_s))
             frame += 1
             state.view.frame = frame
+            if frame == 1:  # the first frame is up: load the compiled IK (numpy till then)
+                compiled.enable_in_background()
             if frames is not None and frame >= frames:
                 break
     finally:

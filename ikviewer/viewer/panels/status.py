@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 from imgui_bundle import imgui, implot
 
+from ikviewer.ik import compiled
 from ikviewer.viewer.panels.widgets import (
     colour,
     format_length,
@@ -33,6 +34,11 @@ def draw_status_section(state: AppState) -> None:
          "rests until the target, the chain or a setting changes."),
         ("Frame rate", f"{state.view.fps:.0f} fps",
          "Frames drawn per second over the last second."),
+        ("Engine", "compiled" if compiled.is_enabled() else "numpy",
+         f"{compiled.status()}. Compiled (numba) iterations run dls problems without a "
+         "posture or an anchored pin, 30-40x faster; everything else runs on numpy. They "
+         "load in the background after the first frame (the first time after an install "
+         "they compile, which takes several seconds)."),
     )
     for label, value, row_tip in rows:
         imgui.text(label)

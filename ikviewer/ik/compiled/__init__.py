@@ -1,0 +1,258 @@
+"""Compiled iterations for the goals solver (numba), used when they are loaded and enabled.
+
+The numpy engine (`ikviewer.ik.engine`) does each iteration as ~200 small array operations,
+100-500 µs of fixed cost whatever the problem's size. `kernels.run_frames` does the same
+iterations (same formulas, same acceptance, trust, limits, cap and stall rule) as compiled
+scalar loops, 30-40x faster, for the problems `supports` accepts: the dls method without an
+anchored pose pin and without a posture (chains, several position/orientation goals, pins on
+bones other than a through chain's start, the clip editor's batches of such problems). Every
+other problem runs on numpy. Results agree with numpy's to rounding (tests compare).
+
+Loading costs: importing numba and the kernels takes about 0.3-0.5 s from numba's cache; the
+first load after an install compiles them (several seconds) and fills that cache. So nothing
+here is imported with ``ikviewer.ik``: `enable()` loads and switches the compiled path on
+for the process (the benchmarks do), `enable_in_background()` does it in a thread (the viewer,
+after its first frame; until then, and if numba is missing, the numpy engine runs). Set
+``IKVIEWER_COMPILED=0`` to keep the numpy engine everywhere.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import threading
+import time
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from ikviewer.ik.evaluation import Eval
+from ikviewer.ik.reduced import Frames
+
+if TYPE_CHECKING:
+    from ikviewer.ik.engine import Engine, Live
+
+_lock = threading.Lock()
+_kernels = None  # the loaded kernels module
+_enabled = False
+_failure: str | None = None  # why loading failed
+_load_seconds: float | None = None
+
+
+def load() -> bool:
+    """Import numba and the kernels and run them once (compiling them if numba's cache has
+    none); True when they are ready. Thread-safe; cheap once loaded."""
+    global _kernels, _failure, _load_seconds
+    with _lock:
+        if _kernels is not None:
+            return True
+        if _switched_off() or _failure is not None:
+            return False
+        began = time.perf_counter()
+        try:
+            from ikviewer.ik.compiled import kernels  # noqa: PLC0415 (numba: slow import)
+
+            _warm_up(kernels)
+        except ImportError as exc:
+            _failure = f"numba is not available ({exc})"
+            return False
+        except Exception as exc:  # noqa: BLE001 (a broken numba/llvmlite install: run numpy)
+            _failure = f"the compiled kernels failed to load ({type(exc).__name__}: {exc})"
+            return False
+        _kernels = kernels
+        _load_seconds = time.perf_counter() - began
+        return True
+
+
+def _switched_off() -> bool:
+    return os.environ.get("IKVIEWER_COMPILED", "1").strip().lower() in ("0", "false", "no",
+                                                                         "off")
+
+
+def enable(on: bool = True) -> bool:
+    """Switch the compiled path on (loading it first) or off for this process; returns
+    whether it is on."""
+    global _enabled
+    if not on:
+        _enabled = False
+        return False
+    _enabled = load()
+    return _enabled
+
+
+def enable_in_background() -> threading.Thread:
+    """`enable()` in a daemon thread (the viewer's first frames run on numpy meanwhile)."""
+    thread = threading.Thread(target=enable, name="ikviewer-compile", daemon=True)
+    thread.start()
+    return thread
+
+
+def is_enabled() -> bool:
+    """True when engines built or run from now on use the compiled path where supported."""
+    return _enabled
+
+
+def status() -> str:
+    """One line for the viewer and logs: which engine runs and why."""
+    if _enabled:
+        return f"compiled (numba; loaded in {_load_seconds:.2f} s)"
+    if _failure is not None:
+        return f"numpy ({_failure})"
+    if _switched_off():
+        return "numpy (switched off by IKVIEWER_COMPILED=0)"
+    if _kernels is not None:
+        return "numpy (compiled kernels loaded, not enabled)"
+    return "numpy"
+
+
+def supports(engine: Engine) -> str | None:
+    """None when `engine`'s problem and params can run compiled, else why not."""
+    if engine.params.method.value != "dls":
+        return f"method {engine.params.method.value}"
+    if engine.anchor is not None:
+        return "an anchored pose pin (the root re-derived each iteration)"
+    if engine.posture is not None:
+        return "a posture"
+    return None
+
+
+class CompiledEngine:
+    """An engine's tables as the kernel reads them, and the call that runs live frames."""
+
+    def __init__(self, engine: Engine) -> None:
+        model, plan = engine.model, engine.model.plan
+        nb = model.n_bones
+        translations = plan._translations
+        as_int = np.ascontiguousarray
+
+        def ints(values) -> np.ndarray:
+            return as_int(np.asarray(values, dtype=np.int64).reshape(-1))
+
+        self.fk_tables = (
+            as_int(plan._sin_value_index, dtype=np.int64), as_int(plan._sin_mask, dtype=float),
+            as_int(plan._sin_bias, dtype=float), as_int(plan.local_basis, dtype=float),
+            ints([b for b, axes, _ in translations for _ in axes]),
+            ints([a for _, axes, _ in translations for a in axes]),
+            ints([v for _, _, values in translations for v in values]),
+            ints([b.parent for b in model.sub.bones]),
+            as_int(plan._tail_homogeneous[:nb, :3, 0], dtype=float))
+        self.axis_tables = (
+            ints(model._axis_frame), ints(model._axis_angle),
+            as_int(model._turning, dtype=np.bool_), as_int(model._coefficients, dtype=float),
+            ints(model.dof_bone), as_int(model.is_rotation, dtype=np.bool_))
+        self.moving = ints(engine.moving)
+        self.pos_goals = ints(engine.position_goals)
+        self.pos_bones = ints(engine.position_bones)
+        self.pos_depends = as_int(engine.position_depends, dtype=float).reshape(
+            engine.position_goals.size, engine.moving.size)
+        self.rot_goals = ints(engine.rotation_goals)
+        self.rot_bones = ints(engine.rotation_bones)
+        self.rot_depends = as_int(engine.rotation_depends, dtype=float).reshape(
+            engine.rotation_goals.size, engine.moving.size)
+        self.column_scale = np.ones(engine.moving.size) if engine.column_scale is None \
+            else as_int(engine.column_scale, dtype=float)
+        params, problem = engine.params, engine.problem
+        self.scalars = (
+            float(problem.orientation_scale), float(params.epsilon),
+            math.radians(params.angle_epsilon_deg), float(params.damping * problem.length_scale),
+            bool(params.adaptive_damping), float(params.step), float(engine.cap),
+            bool(engine.use_limits), float(params.needed_progress))
+        self.n_bones = nb
+
+    def _outputs(self, count: int) -> tuple[np.ndarray, ...]:
+        nb = self.n_bones
+        return (np.empty((count, nb + 1, 3, 3)), np.empty((count, nb, 3)),
+                np.empty((count, nb, 3)))
+
+    def frames(self, x_sub: np.ndarray) -> Frames:
+        """`ReducedModel.frames` at (L, n_sub) values."""
+        out = self._outputs(x_sub.shape[0])
+        _kernels.fk_frames(_c(x_sub), self.fk_tables, *out)
+        return Frames(*out)
+
+    def evaluate(self, x_sub: np.ndarray, position_target: np.ndarray,
+                 rotation_target: np.ndarray, weights: np.ndarray) -> Eval:
+        """`Engine.evaluate` (no anchor) at (L, n_sub) values."""
+        count = x_sub.shape[0]
+        out = self._outputs(count)
+        position_error = np.empty((count, self.pos_bones.size, 3))
+        rotation_error = np.empty((count, self.rot_bones.size, 3))
+        total = np.empty(count)
+        reached = np.empty(count, dtype=np.bool_)
+        _kernels.evaluate_frames(
+            _c(x_sub), _c(position_target), _c(rotation_target), _c(weights), *out,
+            position_error, rotation_error, total, reached, self.fk_tables, self.pos_goals,
+            self.pos_bones, self.rot_goals, self.rot_bones, *self.scalars[:3], False)
+        return Eval(x_sub, Frames(*out), position_error, rotation_error, total, reached)
+
+    def run(self, live: Live, n_iterations: int) -> tuple[Eval, np.ndarray, np.ndarray]:
+        """Up to `n_iterations` iterations of every live frame; updates `live`'s progress
+        history in place and returns (the new Eval, (L,) status 0 live / 1 reached / 2
+        stalled, (L, n_iterations) totals after each iteration, nan once stopped)."""
+        ev = live.ev
+        count = ev.x_sub.shape[0]
+        x_sub = np.array(ev.x_sub, dtype=float)  # (a copy: the old Eval stays as it was)
+        trust = live.trust.copy()
+        total = ev.total.copy()
+        reached = ev.reached.copy()
+        out = self._outputs(count)
+        position_error = np.empty((count, self.pos_bones.size, 3))
+        rotation_error = np.empty((count, self.rot_bones.size, 3))
+        status = np.zeros(count, dtype=np.int8)
+        log = np.full((count, n_iterations), np.nan)
+        recent, best_before = live.recent.copy(), live.best_before.copy()
+        iterations = live.iterations.astype(np.int64)
+        _kernels.run_frames(
+            x_sub, _c(live.position_target), _c(live.rotation_target), _c(live.weights),
+            _c(live.lower), _c(live.upper), trust, recent, best_before, int(live.count),
+            iterations, total, reached, *out, position_error, rotation_error, status, log,
+            self.fk_tables, self.axis_tables, self.moving, self.pos_goals, self.pos_bones,
+            self.pos_depends, self.rot_goals, self.rot_bones, self.rot_depends,
+            self.column_scale, *self.scalars, int(n_iterations))
+        live.recent, live.best_before, live.iterations = recent, best_before, iterations
+        live.trust = trust
+        live.count += n_iterations  # (what every frame still live has done)
+        return Eval(x_sub, Frames(*out), position_error, rotation_error, total, reached), \
+            status, log
+
+
+def _c(array: np.ndarray) -> np.ndarray:
+    """`array` as the kernels take it: C-contiguous float64 (no copy when it already is)."""
+    if array.dtype == np.float64 and array.flags.c_contiguous:
+        return array
+    return np.ascontiguousarray(array, dtype=np.float64)
+
+
+def bind(engine: Engine) -> CompiledEngine | None:
+    """The compiled form of `engine` when the compiled path is on and supports it."""
+    if not _enabled or supports(engine) is not None:
+        return None
+    return CompiledEngine(engine)
+
+
+def _warm_up(kernels) -> None:
+    """One call on a two-bone chain, so the kernels are compiled (or loaded) before use."""
+    from ikviewer.formats.asf import read_asf  # noqa: PLC0415
+    from ikviewer.ik.engine import Engine, Live  # noqa: PLC0415
+    from ikviewer.ik.goals import OrientationGoal, PositionGoal  # noqa: PLC0415
+    from ikviewer.ik.params import GoalParams  # noqa: PLC0415
+    from ikviewer.ik.problem import build_problem  # noqa: PLC0415
+    from ikviewer.resources import default_skeleton_path  # noqa: PLC0415
+
+    skeleton = read_asf(default_skeleton_path())
+    problem = build_problem(skeleton, [PositionGoal("rhand", np.array([-5.0, 15.0, 5.0])),
+                                       OrientationGoal("lhand", np.eye(3))])
+    engine = Engine(problem, GoalParams())
+    compiled = CompiledEngine(engine)
+    x_sub = np.zeros((1, engine.model.value_index.size))
+    frames = engine.model.frames(x_sub)
+    targets = (np.array([[[-5.0, 15.0, 5.0]]]), np.eye(3)[None, None])
+    ev = engine.evaluate(x_sub, targets[0], targets[1], np.ones((1, 2)), frames=frames)
+    lower, upper = engine.bounds(x_sub[:, engine.moving])
+    live = Live(np.arange(1), ev, targets[0], targets[1], np.ones((1, 2)), lower, upper,
+                np.zeros((1, engine.moving.size)), 5)
+    globals()["_kernels"] = kernels
+    try:
+        compiled.run(live, 3)
+    finally:
+        globals()["_kernels"] = None

@@ -1,0 +1,582 @@
+"""The goals solver's iterations compiled with numba (imported only by `ikviewer.ik.compiled`).
+
+`run_frames` does what `Engine.advance`, `Engine.stalled` and `Engine.done` do for each live
+frame, in a loop of up to `n_iterations` per frame, for the problems `compiled.supports`
+accepts (dls, no anchored pin, no posture): the same formulas in the same order, written out
+per frame as scalar loops instead of ~200 small numpy operations per iteration. Frames are
+independent (a frame's result never depends on its batch). Every argument is a C-contiguous
+float64/int64/bool array or a Python scalar, so one compiled signature serves every problem
+(`numba`'s cache keeps it across processes).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+_CACHE = True
+
+
+@njit(cache=_CACHE)
+def _fk(x, sin_index, sin_mask, sin_bias, basis, trans_bone, trans_axes, trans_values,
+        parents, tail, world, tips):
+    """World transforms (nb + 1, 4, 4; row nb the identity) and tips (nb, 3) at values x."""
+    nb = basis.shape[0] - 1
+    u = np.empty((3, 3))
+    local = np.empty(16)
+    n_values = x.shape[0]
+    for b in range(nb):
+        for s in range(3):
+            for c in range(3):
+                i = sin_index[b, s, c]
+                v = x[i] if i < n_values else 0.0
+                u[s, c] = math.sin(v * sin_mask[b, s, c] + sin_bias[b, s, c])
+        for k in range(16):
+            local[k] = 0.0
+        for p in range(3):
+            for q in range(3):
+                pq = u[0, p] * u[1, q]
+                for r in range(3):
+                    t = pq * u[2, r]
+                    row = 9 * p + 3 * q + r
+                    for k in range(16):
+                        local[k] += t * basis[b, row, k]
+        for k in range(trans_bone.shape[0]):
+            if trans_bone[k] == b:
+                local[4 * trans_axes[k] + 3] += x[trans_values[k]]
+        parent = parents[b]
+        if parent < 0:
+            for k in range(16):
+                world[b, k // 4, k % 4] = local[k]
+        else:
+            for i in range(4):
+                for j in range(4):
+                    acc = 0.0
+                    for k in range(4):
+                        acc += world[parent, i, k] * local[4 * k + j]
+                    world[b, i, j] = acc
+        for i in range(3):
+            tips[b, i] = (world[b, i, 0] * tail[b, 0] + world[b, i, 1] * tail[b, 1]
+                          + world[b, i, 2] * tail[b, 2] + world[b, i, 3])
+    for i in range(4):
+        for j in range(4):
+            world[nb, i, j] = 1.0 if i == j else 0.0
+
+
+@njit(cache=_CACHE)
+def _log(r, out):
+    """out (3,) = rotation_log(r) for one (3, 3) rotation (see kinematics.rotations)."""
+    s0 = 0.5 * (r[2, 1] - r[1, 2])
+    s1 = 0.5 * (r[0, 2] - r[2, 0])
+    s2 = 0.5 * (r[1, 0] - r[0, 1])
+    sin_angle = math.sqrt(s0 * s0 + s1 * s1 + s2 * s2)
+    cos_angle = 0.5 * (r[0, 0] + r[1, 1] + r[2, 2] - 1.0)
+    angle = math.atan2(sin_angle, cos_angle)
+    factor = 1.0 + angle * angle / 6.0 if sin_angle < 1e-8 else angle / sin_angle
+    out[0], out[1], out[2] = s0 * factor, s1 * factor, s2 * factor
+    if cos_angle < 0.0 and sin_angle < 1e-4:
+        sym = np.empty((3, 3))
+        for i in range(3):
+            for j in range(3):
+                sym[i, j] = 0.5 * (r[i, j] + r[j, i]) - (cos_angle if i == j else 0.0)
+        col = 0
+        for i in range(1, 3):
+            if sym[i, i] > sym[col, col]:
+                col = i
+        a0, a1, a2 = sym[0, col], sym[1, col], sym[2, col]
+        norm = math.sqrt(a0 * a0 + a1 * a1 + a2 * a2)
+        a0, a1, a2 = a0 / norm, a1 / norm, a2 / norm
+        sign = -1.0 if a0 * s0 + a1 * s1 + a2 * s2 < 0.0 else 1.0
+        out[0], out[1], out[2] = a0 * sign * angle, a1 * sign * angle, a2 * sign * angle
+
+
+@njit(cache=_CACHE)
+def _right_jacobian_inverse(v, out):
+    """out (3, 3) = J_r^-1(v) (see kinematics.rotations.right_jacobian_inverse)."""
+    angle_sq = v[0] * v[0] + v[1] * v[1] + v[2] * v[2]
+    angle = math.sqrt(angle_sq)
+    if angle < 1e-4:
+        coefficient = 1.0 / 12.0 + angle_sq / 720.0
+    else:
+        coefficient = 1.0 / (angle * angle) - (1.0 + math.cos(angle)) / (
+            2.0 * angle * math.sin(angle))
+    k = np.zeros((3, 3))
+    k[0, 1], k[0, 2], k[1, 2] = -v[2], v[1], -v[0]
+    k[1, 0], k[2, 0], k[2, 1] = v[2], -v[1], v[0]
+    for i in range(3):
+        for j in range(3):
+            kk = k[i, 0] * k[0, j] + k[i, 1] * k[1, j] + k[i, 2] * k[2, j]
+            out[i, j] = (1.0 if i == j else 0.0) + 0.5 * k[i, j] + coefficient * kk
+
+
+@njit(cache=_CACHE)
+def _evaluate(x_sub, position_target, rotation_target, w_pos, w_rot, epsilon, angle_epsilon,
+              pos_bones, rot_bones, tables, world, tips, position_error, rotation_error):
+    """FK at x_sub and the goals' residuals there; returns (total, reached)."""
+    (sin_index, sin_mask, sin_bias, basis, trans_bone, trans_axes, trans_values, parents,
+     tail) = tables
+    _fk(x_sub, sin_index, sin_mask, sin_bias, basis, trans_bone, trans_axes, trans_values,
+        parents, tail, world, tips)
+    total_sq = 0.0
+    reached = True
+    for p in range(pos_bones.shape[0]):
+        b = pos_bones[p]
+        d_sq = 0.0
+        for i in range(3):
+            e = position_target[p, i] - tips[b, i]
+            position_error[p, i] = e
+            d_sq += e * e
+        total_sq += w_pos[p] * w_pos[p] * d_sq
+        if not (d_sq <= epsilon * epsilon or w_pos[p] <= 0.0):
+            reached = False
+    if rot_bones.shape[0]:
+        rot_sq = 0.0
+        m = np.empty((3, 3))
+        for o in range(rot_bones.shape[0]):
+            b = rot_bones[o]
+            for i in range(3):  # R_goal G^T
+                for j in range(3):
+                    m[i, j] = (rotation_target[o, i, 0] * world[b, j, 0]
+                               + rotation_target[o, i, 1] * world[b, j, 1]
+                               + rotation_target[o, i, 2] * world[b, j, 2])
+            _log(m, rotation_error[o])
+            a_sq = (rotation_error[o, 0] ** 2 + rotation_error[o, 1] ** 2
+                    + rotation_error[o, 2] ** 2)
+            rot_sq += w_rot[o] * w_rot[o] * a_sq
+            if not (a_sq <= angle_epsilon * angle_epsilon or w_rot[o] <= 0.0):
+                reached = False
+        total_sq += rot_sq
+    return math.sqrt(total_sq), reached
+
+
+@njit(cache=_CACHE)
+def _system(x_sub, world, tips, position_error, rotation_error, w_pos, w_rot, axis_tables,
+            pos_bones, pos_depends, rot_bones, rot_depends, jacobian, error):
+    """The weighted stacked system (positions, then orientations) at the evaluated values."""
+    axis_frame, axis_angle, turning, coefficients, dof_bone, is_rotation = axis_tables
+    n = axis_frame.shape[0]
+    axes = np.empty((n, 3))
+    local = np.empty(3)
+    for j in range(n):
+        if turning[j]:
+            a = x_sub[axis_angle[j]]
+            u1, u2 = math.sin(a + 0.5 * math.pi), math.sin(a)
+            for k in range(3):
+                local[k] = coefficients[j, 0, k] + u1 * coefficients[j, 1, k] \
+                    + u2 * coefficients[j, 2, k]
+        else:
+            for k in range(3):
+                local[k] = coefficients[j, 0, k]
+        f = axis_frame[j]
+        for i in range(3):
+            axes[j, i] = world[f, i, 0] * local[0] + world[f, i, 1] * local[1] \
+                + world[f, i, 2] * local[2]
+    mp = pos_bones.shape[0]
+    for p in range(mp):
+        b = pos_bones[p]
+        w = w_pos[p]
+        for j in range(n):
+            d = pos_depends[p, j]
+            if is_rotation[j]:
+                pivot = dof_bone[j]
+                l0 = tips[b, 0] - world[pivot, 0, 3]
+                l1 = tips[b, 1] - world[pivot, 1, 3]
+                l2 = tips[b, 2] - world[pivot, 2, 3]
+                m0 = axes[j, 1] * l2 - axes[j, 2] * l1
+                m1 = axes[j, 2] * l0 - axes[j, 0] * l2
+                m2 = axes[j, 0] * l1 - axes[j, 1] * l0
+            else:
+                m0, m1, m2 = axes[j, 0], axes[j, 1], axes[j, 2]
+            jacobian[3 * p, j] = m0 * d * w
+            jacobian[3 * p + 1, j] = m1 * d * w
+            jacobian[3 * p + 2, j] = m2 * d * w
+        for i in range(3):
+            error[3 * p + i] = position_error[p, i] * w
+    jr = np.empty((3, 3))
+    for o in range(rot_bones.shape[0]):
+        _right_jacobian_inverse(rotation_error[o], jr)
+        w = w_rot[o]
+        row = 3 * (mp + o)
+        for j in range(n):
+            d = rot_depends[o, j] if is_rotation[j] else 0.0
+            for i in range(3):
+                jacobian[row + i, j] = (jr[i, 0] * (axes[j, 0] * d) + jr[i, 1] * (axes[j, 1] * d)
+                                        + jr[i, 2] * (axes[j, 2] * d)) * w
+        for i in range(3):
+            error[row + i] = rotation_error[o, i] * w
+
+
+@njit(cache=_CACHE)
+def _pinv_solve(normal, rhs, out):
+    """out = pinv(normal) rhs for a symmetric matrix (cyclic Jacobi eigen-decomposition;
+    eigenvalues below 1e-15 times the largest count as zero, as numpy's pinv)."""
+    k = normal.shape[0]
+    a = normal.copy()
+    v = np.eye(k)
+    for _ in range(100):
+        off = 0.0
+        for i in range(k):
+            for j in range(i + 1, k):
+                off += a[i, j] * a[i, j]
+        if off <= 1e-300:
+            break
+        for p in range(k):
+            for q in range(p + 1, k):
+                if a[p, q] == 0.0:
+                    continue
+                theta = (a[q, q] - a[p, p]) / (2.0 * a[p, q])
+                t = (1.0 if theta >= 0.0 else -1.0) / (abs(theta) + math.sqrt(theta * theta + 1.0))
+                c = 1.0 / math.sqrt(t * t + 1.0)
+                s = t * c
+                for r in range(k):
+                    arp, arq = a[r, p], a[r, q]
+                    a[r, p], a[r, q] = c * arp - s * arq, s * arp + c * arq
+                for r in range(k):
+                    apr, aqr = a[p, r], a[q, r]
+                    a[p, r], a[q, r] = c * apr - s * aqr, s * apr + c * aqr
+                for r in range(k):
+                    vrp, vrq = v[r, p], v[r, q]
+                    v[r, p], v[r, q] = c * vrp - s * vrq, s * vrp + c * vrq
+    largest = 0.0
+    for i in range(k):
+        largest = max(largest, abs(a[i, i]))
+    for i in range(k):
+        out[i] = 0.0
+    for e in range(k):
+        lam = a[e, e]
+        if abs(lam) <= 1e-15 * largest or lam == 0.0:
+            continue
+        proj = 0.0
+        for i in range(k):
+            proj += v[i, e] * rhs[i]
+        proj /= lam
+        for i in range(k):
+            out[i] += v[i, e] * proj
+
+
+@njit(cache=_CACHE)
+def _lu_solve(normal, rhs, out):
+    """out = normal^-1 rhs by LU with partial pivoting (as LAPACK's gesv); False if singular."""
+    k = normal.shape[0]
+    a = normal.copy()
+    b = rhs.copy()
+    for c in range(k):
+        pivot = c
+        for r in range(c + 1, k):
+            if abs(a[r, c]) > abs(a[pivot, c]):
+                pivot = r
+        if a[pivot, c] == 0.0:
+            return False
+        if pivot != c:
+            for j in range(k):
+                a[c, j], a[pivot, j] = a[pivot, j], a[c, j]
+            b[c], b[pivot] = b[pivot], b[c]
+        for r in range(c + 1, k):
+            f = a[r, c] / a[c, c]
+            if f != 0.0:
+                for j in range(c + 1, k):
+                    a[r, j] -= f * a[c, j]
+                b[r] -= f * b[c]
+    for r in range(k - 1, -1, -1):
+        acc = b[r]
+        for j in range(r + 1, k):
+            acc -= a[r, j] * out[j]
+        out[r] = acc / a[r, r]
+    for r in range(k):  # noqa: SIM110 (a loop numba compiles)
+        if not math.isfinite(out[r]):
+            return False
+    return True
+
+
+@njit(cache=_CACHE)
+def _dls(jacobian, error, free, column_scale, damping, adaptive, step, delta):
+    """delta (n,) = the damped least-squares update with only `free` DOFs moving (see
+    methods.dls and Engine._solve)."""
+    k, n = jacobian.shape
+    jf = np.empty((k, n))
+    for i in range(k):
+        for j in range(n):
+            jf[i, j] = jacobian[i, j] * free[j] * column_scale[j]
+    lam = damping
+    if adaptive:
+        size_sq = 0.0
+        for i in range(k):
+            size_sq += error[i] * error[i]
+        lam = min(lam, math.sqrt(size_sq))
+    lam_sq = lam * lam
+    normal = np.empty((k, k))
+    for i in range(k):
+        for c in range(i, k):
+            acc = 0.0
+            for j in range(n):
+                acc += jf[i, j] * jf[c, j]
+            normal[i, c] = acc
+            normal[c, i] = acc
+    weights = np.zeros(k)
+    solved = False
+    if k == 3:  # by cofactors (methods.dls._cofactors)
+        a, b, c = normal[0, 0] + lam_sq, normal[0, 1], normal[0, 2]
+        d, e, f = normal[1, 1] + lam_sq, normal[1, 2], normal[2, 2] + lam_sq
+        c00, c01, c02 = d * f - e * e, c * e - b * f, b * e - c * d
+        c11, c12, c22 = a * f - c * c, b * c - a * e, a * d - b * b
+        det = a * c00 + b * c01 + c * c02
+        scale = max(abs(a), abs(d), abs(f))
+        if det > 1e-14 * scale * scale * scale:
+            r0, r1, r2 = error[0], error[1], error[2]
+            weights[0] = (c00 * r0 + c01 * r1 + c02 * r2) / det
+            weights[1] = (c01 * r0 + c11 * r1 + c12 * r2) / det
+            weights[2] = (c02 * r0 + c12 * r1 + c22 * r2) / det
+            solved = True
+    if not solved and k > 0:
+        for i in range(k):
+            normal[i, i] += lam_sq
+        if not _lu_solve(normal, error, weights):
+            _pinv_solve(normal, error, weights)
+    for j in range(n):
+        acc = 0.0
+        for i in range(k):
+            acc += weights[i] * jf[i, j]
+        if step != 1.0:
+            acc = step * acc
+        delta[j] = acc * column_scale[j]
+
+
+@njit(cache=_CACHE)
+def _cap(delta, is_rotation, cap):
+    """Scale delta in place so no rotation exceeds the cap; returns the factor (1: none)."""
+    largest = 0.0
+    for j in range(delta.shape[0]):
+        if is_rotation[j]:
+            largest = max(largest, abs(delta[j]))
+    if largest <= cap:
+        return 1.0
+    scale = cap / max(largest, 1e-300)
+    for j in range(delta.shape[0]):
+        delta[j] = delta[j] * scale
+    return scale
+
+
+@njit(cache=_CACHE)
+def _propose(x, jacobian, error, lower, upper, use_limits, is_rotation, column_scale, damping,
+             adaptive, step, cap, moved):
+    """moved (n,) = Engine.propose without a posture (limits, cap, overshoot re-solve)."""
+    k, n = jacobian.shape
+    free = np.ones(n)
+    update = np.empty(n)
+    _dls(jacobian, error, free, column_scale, damping, adaptive, step, update)
+    if use_limits:
+        any_stay = False
+        for j in range(n):
+            if (x[j] <= lower[j] and update[j] <= 0.0) or (x[j] >= upper[j] and update[j] >= 0.0):
+                free[j] = 0.0
+                any_stay = True
+        if any_stay:
+            _dls(jacobian, error, free, column_scale, damping, adaptive, step, update)
+    scale = _cap(update, is_rotation, cap)
+    any_over = False
+    for j in range(n):
+        moved[j] = x[j] + update[j]
+        if use_limits and (moved[j] < lower[j] or moved[j] > upper[j]):
+            any_over = True
+    if any_over:  # Engine._resolve_over
+        delta = np.empty(n)
+        still = np.empty(n)
+        for j in range(n):
+            over = moved[j] < lower[j] or moved[j] > upper[j]
+            clipped = min(max(moved[j], lower[j]), upper[j])
+            delta[j] = (clipped - x[j]) if over else 0.0
+            still[j] = free[j] if not over else 0.0
+        goal = np.empty(k)
+        for i in range(k):
+            acc = 0.0
+            for j in range(n):
+                acc += jacobian[i, j] * delta[j]
+            goal[i] = (error[i] if scale == 1.0 else error[i] * scale) - acc
+        again = np.empty(n)
+        _dls(jacobian, goal, still, column_scale, damping, adaptive, step, again)
+        _cap(again, is_rotation, cap)
+        for j in range(n):
+            value = x[j] + delta[j] + again[j] * still[j]
+            if moved[j] < lower[j]:  # (clamped exactly, as Engine._resolve_over)
+                moved[j] = lower[j]
+            elif moved[j] > upper[j]:
+                moved[j] = upper[j]
+            else:
+                moved[j] = min(max(value, lower[j]), upper[j])
+    for j in range(n):
+        if not math.isfinite(moved[j]):
+            for i in range(n):
+                moved[i] = x[i]
+            break
+
+
+@njit(cache=_CACHE)
+def run_frames(x_sub, position_target, rotation_target, weights, lower, upper, trust, recent,
+               best_before, count, iterations, total, reached,
+               rotation_out, start_out, tip_out, position_error, rotation_error, status, log,
+               fk_tables, axis_tables, moving, pos_goals, pos_bones, pos_depends, rot_goals,
+               rot_bones, rot_depends, column_scale, orientation_scale, epsilon, angle_epsilon,
+               damping, adaptive, step, cap, use_limits, needed_progress, n_iterations):
+    """Up to `n_iterations` iterations of each frame (arrays (L, ...), updated in place).
+
+    status[f] on return: 0 still live, 1 every goal reached, 2 stalled. log[f, i]: the total
+    after iteration i (nan once the frame stopped). rotation_out/start_out/tip_out and the
+    errors: the frame's state at its current values."""
+    frames = x_sub.shape[0]
+    nb = tip_out.shape[1]
+    n = moving.shape[0]
+    mp, mo = pos_bones.shape[0], rot_bones.shape[0]
+    k = 3 * (mp + mo)
+    is_rotation = axis_tables[5]
+    window = recent.shape[1]
+    world = np.empty((nb + 1, 4, 4))
+    tips = np.empty((nb, 3))
+    new_world = np.empty((nb + 1, 4, 4))
+    new_tips = np.empty((nb, 3))
+    new_position_error = np.empty((mp, 3))
+    new_rotation_error = np.empty((mo, 3))
+    jacobian = np.empty((k, n))
+    error = np.empty(k)
+    x = np.empty(n)
+    moved = np.empty(n)
+    w_pos = np.empty(mp)
+    w_rot = np.empty(mo)
+    for f in range(frames):
+        for p in range(mp):
+            w_pos[p] = weights[f, pos_goals[p]]
+        for o in range(mo):
+            w_rot[o] = weights[f, rot_goals[o]] * orientation_scale
+        here = x_sub[f]
+        total_f, reached_f = _evaluate(here, position_target[f], rotation_target[f], w_pos,
+                                       w_rot, epsilon, angle_epsilon, pos_bones, rot_bones,
+                                       fk_tables, world, tips, position_error[f],
+                                       rotation_error[f])
+        total_f, reached_f = total[f], reached[f]  # (the run's own score of these values)
+        trust_f = trust[f]
+        c = count
+        state = 0
+        for i in range(n_iterations):
+            for j in range(n):
+                x[j] = here[moving[j]]
+            _system(here, world, tips, position_error[f], rotation_error[f], w_pos, w_rot,
+                    axis_tables, pos_bones, pos_depends, rot_bones, rot_depends, jacobian,
+                    error)
+            _propose(x, jacobian, error, lower[f], upper[f], use_limits, is_rotation,
+                     column_scale, damping, adaptive, step, cap, moved)
+            candidate = here.copy()
+            for j in range(n):
+                if trust_f == 1.0:
+                    candidate[moving[j]] = moved[j]
+                else:
+                    candidate[moving[j]] = x[j] + trust_f * (moved[j] - x[j])
+            new_total, new_reached = _evaluate(
+                candidate, position_target[f], rotation_target[f], w_pos, w_rot, epsilon,
+                angle_epsilon, pos_bones, rot_bones, fk_tables, new_world, new_tips,
+                new_position_error, new_rotation_error)
+            accept = new_total <= total_f * (1.0 + 1e-12)
+            if accept:
+                here[:] = candidate
+                world, new_world = new_world, world
+                tips, new_tips = new_tips, tips
+                position_error[f, :, :] = new_position_error
+                rotation_error[f, :, :] = new_rotation_error
+                total_f, reached_f = new_total, new_reached
+                trust_f = min(1.0, 2.0 * trust_f)
+            else:
+                trust_f = 0.5 * trust_f
+            iterations[f] += 1
+            # Engine.stalled: a ring of the last `window` totals
+            slot = c % window
+            if c >= window:
+                best_before[f] = min(best_before[f], recent[f, slot])
+            recent[f, slot] = total_f
+            c += 1
+            stalled = False
+            if c > window:
+                lowest = recent[f, 0]
+                for s in range(1, window):
+                    lowest = min(lowest, recent[f, s])
+                stalled = best_before[f] - lowest <= needed_progress * lowest
+            log[f, i] = total_f
+            if reached_f:
+                state = 1
+                break
+            if stalled:
+                state = 2
+                break
+        status[f] = state
+        total[f] = total_f
+        reached[f] = reached_f
+        trust[f] = trust_f
+        _frames_out(world, tips, f, rotation_out, start_out, tip_out)
+
+
+@njit(cache=_CACHE)
+def _frames_out(world, tips, f, rotation_out, start_out, tip_out):
+    nb = tips.shape[0]
+    for b in range(nb + 1):
+        for r in range(3):
+            for q in range(3):
+                rotation_out[f, b, r, q] = world[b, r, q]
+    for b in range(nb):
+        for r in range(3):
+            start_out[f, b, r] = world[b, r, 3]
+            tip_out[f, b, r] = tips[b, r]
+
+
+@njit(cache=_CACHE)
+def evaluate_frames(x_sub, position_target, rotation_target, weights, rotation_out, start_out,
+                    tip_out, position_error, rotation_error, total, reached, fk_tables,
+                    pos_goals, pos_bones, rot_goals, rot_bones, orientation_scale, epsilon,
+                    angle_epsilon, pins_from_start):
+    """FK of each frame and the goals' residuals, totals and reached flags (Engine.evaluate
+    without an anchor). With `pins_from_start`, position_target[f, p] / rotation_target[f, o]
+    are first set to the frame's own tip / rotation where pos_goals / rot_goals are negative
+    (-1 - goal index: a pin holds where these values put it)."""
+    frames = x_sub.shape[0]
+    nb = tip_out.shape[1]
+    mp, mo = pos_bones.shape[0], rot_bones.shape[0]
+    world = np.empty((nb + 1, 4, 4))
+    tips = np.empty((nb, 3))
+    w_pos = np.empty(mp)
+    w_rot = np.empty(mo)
+    for f in range(frames):
+        if pins_from_start:
+            sin_index, sin_mask, sin_bias, basis, tb, ta, tv, parents, tail = fk_tables
+            _fk(x_sub[f], sin_index, sin_mask, sin_bias, basis, tb, ta, tv, parents, tail,
+                world, tips)
+            for p in range(mp):
+                if pos_goals[p] < 0:
+                    for i in range(3):
+                        position_target[f, p, i] = tips[pos_bones[p], i]
+            for o in range(mo):
+                if rot_goals[o] < 0:
+                    for i in range(3):
+                        for j in range(3):
+                            rotation_target[f, o, i, j] = world[rot_bones[o], i, j]
+        for p in range(mp):
+            g = pos_goals[p]
+            w_pos[p] = weights[f, g if g >= 0 else -1 - g]
+        for o in range(mo):
+            g = rot_goals[o]
+            w_rot[o] = weights[f, g if g >= 0 else -1 - g] * orientation_scale
+        total[f], reached[f] = _evaluate(
+            x_sub[f], position_target[f], rotation_target[f], w_pos, w_rot, epsilon,
+            angle_epsilon, pos_bones, rot_bones, fk_tables, world, tips, position_error[f],
+            rotation_error[f])
+        _frames_out(world, tips, f, rotation_out, start_out, tip_out)
+
+
+@njit(cache=_CACHE)
+def fk_frames(x_sub, fk_tables, rotation_out, start_out, tip_out):
+    """The reduced model's frames (ReducedModel.frames) of each frame's values."""
+    nb = tip_out.shape[1]
+    world = np.empty((nb + 1, 4, 4))
+    tips = np.empty((nb, 3))
+    sin_index, sin_mask, sin_bias, basis, tb, ta, tv, parents, tail = fk_tables
+    for f in range(x_sub.shape[0]):
+        _fk(x_sub[f], sin_index, sin_mask, sin_bias, basis, tb, ta, tv, parents, tail, world,
+            tips)
+        _frames_out(world, tips, f, rotation_out, start_out, tip_out)

@@ -1,0 +1,306 @@
+"""Tests for `ikviewer.ik.compiled`: the numba kernels against the numpy engine and against
+independent FK.
+
+* the kernels' pieces (FK, rotation log near 0 and pi, the DLS solve with its singular
+  fallback) equal the numpy functions on random, built-in and CMU skeletons;
+* without limits a solve follows the numpy engine's path (same iterations and states, values
+  to 1e-9); with limits, where rounding can flip which DOF a step clamps first, the states
+  agree and every reached goal is within epsilon by `forward_kinematics`, limits kept;
+* several position and orientation goals, batches (a frame alone and in a batch give the same
+  bits; per-frame targets) and warm `Stepper` calls (ten 1-iteration calls are one 10-iteration
+  call, bit for bit) run compiled; what is not supported (posture, anchored pin, other
+  methods) stays on numpy exactly;
+* ``IKVIEWER_COMPILED=0`` keeps numpy, with a status line saying so.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from ik_testing import DEFAULT_ASF, random_skeleton, random_values
+
+from ikviewer.formats import load
+from ikviewer.ik import (
+    GoalParams,
+    OrientationGoal,
+    PinGoal,
+    PinMode,
+    PositionGoal,
+    Posture,
+    SolverParams,
+    Stepper,
+    build_chain,
+    build_problem,
+    chain_problem,
+    compiled,
+    solve,
+    solve_batch,
+)
+from ikviewer.ik.engine import Engine
+from ikviewer.ik.methods.dls import damped_solve
+from ikviewer.kinematics.fk import forward_kinematics
+from ikviewer.kinematics.rotations import rotation_exp, rotation_log
+
+pytest.importorskip("numba")
+kernels = pytest.importorskip("ikviewer.ik.compiled.kernels")
+
+
+@pytest.fixture(scope="module", autouse=True)
+def loaded():
+    before = os.environ.get("IKVIEWER_COMPILED")
+    os.environ["IKVIEWER_COMPILED"] = "1"  # (conftest switches it off for the rest)
+    assert compiled.load(), compiled.status()
+    yield
+    compiled.enable(False)
+    if before is None:
+        del os.environ["IKVIEWER_COMPILED"]
+    else:
+        os.environ["IKVIEWER_COMPILED"] = before
+
+
+def _both(fn):
+    """fn() with the numpy engine, then with the compiled one (engines built inside fn)."""
+    compiled.enable(False)
+    plain = fn()
+    compiled.enable(True)
+    try:
+        fast = fn()
+    finally:
+        compiled.enable(False)
+    return plain, fast
+
+
+def _default():
+    return load(DEFAULT_ASF).skeleton
+
+
+def _targets(skeleton, chain, rng, count, noise=0.0):
+    limits = np.clip(skeleton.limits(), -np.pi, np.pi)
+    out = []
+    for _ in range(count):
+        pose = np.zeros(skeleton.n_dofs)
+        d = chain.dof_indices
+        pose[d] = rng.uniform(limits[d, 0], limits[d, 1])
+        out.append(forward_kinematics(skeleton, pose).end_world[chain.end]
+                   + rng.normal(0.0, noise, 3))
+    return out
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_kernel_fk_equals_numpy_fk_on_random_skeletons(seed):
+    rng = np.random.default_rng(seed)
+    skeleton = random_skeleton(rng, n_bones=10, translations=True)
+    leaves = [b.name for b in skeleton.bones if not b.children]
+    problem = build_problem(skeleton, [PositionGoal(leaves[0], np.zeros(3))], root="free")
+    engine = Engine(problem, GoalParams())
+    fast = compiled.CompiledEngine(engine)
+    x_sub = engine.model.sub_values(np.stack([random_values(rng, skeleton) for _ in range(5)]))
+    ours, theirs = fast.frames(x_sub), engine.model.frames(x_sub)
+    for a, b in zip(ours, theirs, strict=True):
+        assert np.abs(a - b).max() < 1e-12
+
+
+def test_kernel_evaluate_equals_numpy_on_cmu(mocap):
+    skeleton = load(mocap.file("02.asf")).skeleton
+    rng = np.random.default_rng(3)
+    goals = [PositionGoal("rhand", np.array([5.0, 15.0, 3.0])),
+             OrientationGoal("lhand", rotation_exp(rng.normal(size=3))),
+             PositionGoal("lfoot", np.array([1.0, 0.0, 0.0]), weight=0.5)]
+    problem = build_problem(skeleton, goals, root="free")
+    engine = Engine(problem, GoalParams())
+    fast = compiled.CompiledEngine(engine)
+    x_sub = engine.model.sub_values(np.stack([random_values(rng, skeleton) for _ in range(4)]))
+    position = np.stack([np.stack([g.target_world for g in goals if g.has_position])] * 4)
+    rotation = np.stack([goals[1].rotation_world[None]] * 4)
+    weights = np.tile([1.0, 2.0, 0.5], (4, 1))
+    a = fast.evaluate(x_sub, position, rotation, weights)
+    b = engine.evaluate(x_sub, position, rotation, weights)
+    assert np.abs(a.position_error - b.position_error).max() < 1e-11
+    assert np.abs(a.rotation_error - b.rotation_error).max() < 1e-11
+    assert np.abs(a.total - b.total).max() < 1e-11
+    assert np.array_equal(a.reached, b.reached)
+
+
+@pytest.mark.parametrize("angle", [0.0, 1e-9, 0.3, 2.0, math.pi - 1e-3, math.pi - 1e-7, math.pi])
+def test_kernel_log_equals_rotation_log(angle):
+    rng = np.random.default_rng(int(angle * 1000))
+    for _ in range(5):
+        axis = rng.normal(size=3)
+        axis /= np.linalg.norm(axis)
+        rotation = rotation_exp(axis * angle)
+        out = np.empty(3)
+        kernels._log(np.ascontiguousarray(rotation), out)
+        assert np.abs(out - rotation_log(rotation)).max() < 1e-9
+        assert abs(np.linalg.norm(out) - angle) < 1e-6
+
+
+@pytest.mark.parametrize("k", [3, 6])
+@pytest.mark.parametrize("damping", [0.0, 0.2])
+def test_kernel_dls_equals_damped_solve_also_when_singular(k, damping):
+    rng = np.random.default_rng(k)
+    n = 7
+    jacobian = rng.normal(size=(k, n))
+    jacobian[1] = jacobian[0]  # rank deficient: without damping the pinv fallback answers
+    error = rng.normal(size=k)
+    error[1] = error[0]
+    delta = np.empty(n)
+    kernels._dls(jacobian, error, np.ones(n), np.ones(n), damping, False, 1.0, delta)
+    expected = damped_solve(jacobian[None], error[None], damping)[0]
+    assert np.abs(delta - expected).max() < 1e-8 * max(1.0, np.abs(expected).max())
+    assert np.isfinite(delta).all()
+
+
+def _chain_runs(chain_names, use_limits, count=40, seed=7):
+    skeleton = _default()
+    rng = np.random.default_rng(seed)
+    chain = build_chain(skeleton, *chain_names)
+    targets = _targets(skeleton, chain, rng, count, noise=0.3)
+    params = SolverParams(use_limits=use_limits).goal_params()
+    rest = np.zeros(skeleton.n_dofs)
+
+    def run():
+        return [solve(chain_problem(chain, t, use_limits=use_limits), rest, params)
+                for t in targets]
+
+    return skeleton, chain, targets, *_both(run)
+
+
+@pytest.mark.parametrize("names", [("thorax", "rhand"), ("root", "lhand"), ("rclavicle", "rhand")])
+def test_without_limits_the_compiled_path_follows_numpy(names):
+    _, _, _, plain, fast = _chain_runs(names, use_limits=False)
+    for a, b in zip(plain, fast, strict=True):
+        assert a.state == b.state
+        assert a.iterations == b.iterations
+        assert np.abs(a.values - b.values).max() < 1e-9
+
+
+@pytest.mark.parametrize("names", [("thorax", "rhand"), ("lowerback", "lhand")])
+def test_with_limits_states_agree_and_results_check_out_by_fk(names):
+    skeleton, chain, targets, plain, fast = _chain_runs(names, use_limits=True)
+    limits = skeleton.limits()
+    other = np.setdiff1d(np.arange(skeleton.n_dofs), chain.dof_indices)
+    same_path = 0
+    for a, b, target in zip(plain, fast, targets, strict=True):
+        assert a.state == b.state
+        tip = forward_kinematics(skeleton, b.values).end_world[chain.end]
+        distance = float(np.linalg.norm(tip - target))
+        if b.reached:
+            assert distance <= 1e-3
+        assert np.all(b.values >= limits[:, 0] - 1e-12) and np.all(b.values <= limits[:, 1] + 1e-12)
+        assert np.all(b.values[other] == 0.0)
+        same_path += np.abs(a.values - b.values).max() < 1e-9
+    assert same_path >= 0.95 * len(targets)  # (a rounding flip of a clamp is rare: 300 of 300)
+
+
+def _two_hands(skeleton):
+    rng = np.random.default_rng(11)
+    rotation = rotation_exp(np.array([0.2, -0.4, 0.3]))
+    return [PositionGoal("rhand", np.array([-6.0, 16.0, 5.0])),
+            PositionGoal("lhand", np.array([6.0, 17.0, 4.0]), weight=2.0),
+            OrientationGoal("lhand", rotation)], rng
+
+
+def test_several_goals_run_compiled_and_reach():
+    skeleton = _default()
+    goals, _ = _two_hands(skeleton)
+    problem = build_problem(skeleton, goals)
+    rest = np.zeros(skeleton.n_dofs)
+    compiled.enable(True)
+    try:
+        assert Engine(problem, GoalParams()).compiled() is not None
+    finally:
+        compiled.enable(False)
+    plain, fast = _both(lambda: solve(problem, rest, GoalParams()))
+    assert plain.reached and fast.reached
+    fk = forward_kinematics(skeleton, fast.values)
+    index = {b.name: b.index for b in skeleton.bones}
+    assert np.linalg.norm(fk.end_world[index["rhand"]] - goals[0].target_world) <= 1e-3
+    assert np.linalg.norm(fk.end_world[index["lhand"]] - goals[1].target_world) <= 1e-3
+    turn = rotation_log(goals[2].rotation_world @ fk.rotation_bone_to_world[index["lhand"]].T)
+    assert math.degrees(np.linalg.norm(turn)) <= 0.1
+    assert abs(plain.iterations - fast.iterations) <= 2
+
+
+def test_batch_frames_alone_equal_frames_in_the_batch_and_numpy_agrees():
+    skeleton = _default()
+    chain = build_chain(skeleton, "thorax", "rhand")
+    rng = np.random.default_rng(5)
+    targets = np.array(_targets(skeleton, chain, rng, 24, noise=0.5))
+    starts = np.zeros((24, skeleton.n_dofs))
+    starts[:, chain.dof_indices] = rng.uniform(-0.2, 0.2, (24, chain.dof_indices.size))
+    problem = build_problem(skeleton, [PositionGoal("rhand", targets[0])],
+                            moving_dofs=chain.dof_indices)
+    params = GoalParams(use_limits=False)
+
+    def run():
+        return solve_batch(problem, starts, params, targets=[targets])
+
+    plain, fast = _both(run)
+    assert np.array_equal(plain.reached, fast.reached)
+    assert np.array_equal(plain.iterations, fast.iterations)
+    assert np.abs(plain.values - fast.values).max() < 1e-9
+    compiled.enable(True)
+    try:
+        for f in (0, 7, 23):
+            alone = solve_batch(problem, starts[f:f + 1], params, targets=[targets[f:f + 1]])
+            assert np.array_equal(alone.values[0], fast.values[f])
+    finally:
+        compiled.enable(False)
+
+
+def test_warm_stepper_calls_continue_exactly():
+    skeleton = _default()
+    chain = build_chain(skeleton, "thorax", "rhand")
+    target = np.array([-9.0, 14.0, 8.0])
+    problem = chain_problem(chain, target)
+    rest = np.zeros(skeleton.n_dofs)
+    compiled.enable(True)
+    try:
+        whole = Stepper(problem).iterate(rest, 10)
+        stepper = Stepper(problem)
+        values, errors = rest, []
+        for _ in range(10):
+            step = stepper.iterate(values, 1)
+            values = step.values
+            errors.extend(step.errors)
+        assert np.array_equal(values, whole.values)
+        assert np.array_equal(np.array(errors), whole.errors[:len(errors)])
+        assert step.state == whole.state
+    finally:
+        compiled.enable(False)
+
+
+def test_unsupported_problems_stay_on_numpy_bit_for_bit():
+    skeleton = _default()
+    rest = np.zeros(skeleton.n_dofs)
+    target = np.array([-6.0, 16.0, 5.0])
+    cases = [
+        (build_problem(skeleton, [PositionGoal("rhand", target)], posture=Posture(0.1)),
+         GoalParams()),
+        (build_problem(skeleton, [PositionGoal("rhand", target), PinGoal("lfoot", PinMode.POSE)]),
+         GoalParams()),
+        (build_problem(skeleton, [PositionGoal("rhand", target)]), GoalParams(method="ccd")),
+    ]
+    compiled.enable(True)
+    try:
+        for problem, params in cases:
+            assert Engine(problem, params).compiled() is None
+            assert compiled.supports(Engine(problem, params)) is not None
+    finally:
+        compiled.enable(False)
+    for problem, params in cases:
+        plain, fast = _both(lambda p=problem, q=params: solve(p, rest, q))
+        assert np.array_equal(plain.values, fast.values)
+
+
+def test_switched_off_by_the_environment():
+    code = ("from ikviewer.ik import compiled; print(compiled.enable(), compiled.status())")
+    env = {**os.environ, "IKVIEWER_COMPILED": "0"}
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
+                         check=True).stdout
+    assert out.startswith("False numpy (switched off by IKVIEWER_COMPILED=0)")

@@ -47,6 +47,7 @@ from ikviewer.ik import (  # noqa: E402
     SolverParams,
     build_chain,
     build_problem,
+    compiled,  # noqa: E402
     solve,
     solve_batch,
 )
@@ -155,7 +156,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--edit-deg", type=float, default=15.0)
     parser.add_argument("--repeats", type=int, default=3,
                         help="time the batch call this many times and keep the fastest")
+    parser.add_argument("--compiled", action="store_true",
+                        help="every way with the numba kernels on (ikviewer.ik.compiled)")
     args = parser.parse_args(argv)
+    if args.compiled and not compiled.enable():
+        parser.error(f"--compiled: {compiled.status()}")
     began = time.perf_counter()
     command = "python benchmarks/bench_batch.py" + "".join(f" {a}" for a in (argv or sys.argv[1:]))
 
@@ -166,7 +171,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"python {platform.python_version()}, numpy {np.__version__}, {os.cpu_count()} CPUs, "
           "load average at start " + " ".join(f"{v:.2f}" for v in os.getloadavg()))
     print(f"{skeleton.name} {START} -> {END} ({len(chain.bone_indices)} bones, {chain.n_dofs} "
-          f"DOFs); start values: {source}; {params}")
+          f"DOFs); start values: {source}; {params}; engine: {compiled.status()}")
     print()
     header = ("| targets | how | frames | reached (FK) | median / max iterations | total ms | "
               "ms / frame | speed-up of the batch |")

@@ -33,6 +33,7 @@ from typing import NamedTuple
 import numpy as np
 
 from ikviewer.errors import GoalError, PoseError, UsageError
+from ikviewer.ik import compiled as compiled_path
 from ikviewer.ik.engine import Engine, Eval, Live
 from ikviewer.ik.goals import PinGoal, PinMode
 from ikviewer.ik.goals.base import HUGE, check_point, check_rotation
@@ -373,6 +374,14 @@ class Stepper:
         self._rotation_goals = engine.rotation_goals.tolist()
         self._position_slot = {g: k for k, g in enumerate(self._position_goals)}
         self._rotation_slot = {g: k for k, g in enumerate(self._rotation_goals)}
+
+    def engine_label(self) -> str:
+        """Which engine iterates: "compiled", or "numpy" (with why, when the compiled path
+        is on but does not support this problem)."""
+        if not compiled_path.is_enabled():
+            return "numpy"
+        why = compiled_path.supports(self._engine)
+        return "compiled" if why is None else f"numpy ({why})"
 
     def reset(self) -> None:
         """Forget the warm state."""

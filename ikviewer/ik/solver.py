@@ -121,6 +121,11 @@ class IKSolver:
         self._last_values = None
         self._last_inner = self._last_outer = None
 
+    def engine_label(self) -> str:
+        """Which engine iterates (see `Stepper.engine_label`)."""
+        assert self._stepper is not None
+        return self._stepper.engine_label()
+
     def solve(self, values: np.ndarray, target_world: np.ndarray) -> IKResult:
         """Iterate until converged, stalled, or ``params.max_iterations`` (one restart from
         mid-range after a stall, kept if better).

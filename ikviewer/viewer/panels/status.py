@@ -19,6 +19,7 @@ def draw_status_section(state: AppState) -> None:
     status = state.session.status
     skeleton = state.session.document.loaded.skeleton
     shown = state.session.target_state
+    engine = _engine_label(state)
     imgui.text("State")
     imgui.same_line(90)
     imgui.text_colored(colour(state.view.display.target_colours[shown]), shown)
@@ -29,22 +30,29 @@ def draw_status_section(state: AppState) -> None:
          "Distance from the end effector to the target."),
         ("Iterations", f"{status.iterations_total}  ({status.frame_iterations} this frame)",
          "IK iterations since the target, chain or settings last changed."),
-        ("IK time", f"{status.frame_ms:.2f} ms/frame" + ("  (settled)" if status.settled else ""),
+        ("IK time", f"{status.frame_ms:.2f} ms/frame" + ("  (settled)" if status.settled else "")
+         + ("  compiled" if engine == "compiled" else ""),
          "Time spent in the IK this frame; a settled solver (converged or unreachable) "
-         "rests until the target, the chain or a setting changes."),
+         "rests until the target, the chain or a setting changes.\n"
+         f"Engine: {engine}; {compiled.status()}. Compiled (numba) iterations run dls "
+         "problems without a posture or an anchored pin, 30-40x faster; the others run on "
+         "numpy. They load in the background after the first frame (the first time after "
+         "an install they compile, which takes several seconds)."),
         ("Frame rate", f"{state.view.fps:.0f} fps",
          "Frames drawn per second over the last second."),
-        ("Engine", "compiled" if compiled.is_enabled() else "numpy",
-         f"{compiled.status()}. Compiled (numba) iterations run dls problems without a "
-         "posture or an anchored pin, 30-40x faster; everything else runs on numpy. They "
-         "load in the background after the first frame (the first time after an install "
-         "they compile, which takes several seconds)."),
     )
     for label, value, row_tip in rows:
         imgui.text(label)
         imgui.same_line(90)
         imgui.text(value)
         tip(row_tip)
+
+
+def _engine_label(state: AppState) -> str:
+    """Which engine runs the current problem ("compiled", or "numpy" and why)."""
+    session = state.session
+    solver = session.stepper if session.stepper is not None else session.solver
+    return solver.engine_label() if solver is not None else "numpy"
 
 
 def plot_y_limits(distances: np.ndarray, epsilon: float) -> tuple[float, float]:

@@ -31,7 +31,7 @@ import mujoco
 import numpy as np
 
 from ikviewer.ik import Chain
-from ikviewer.kinematics.fk import forward_kinematics
+from peers import chain_tip_gap
 from peers.mjcf import joint_name, skeleton_to_mjcf, tip_site
 
 
@@ -105,14 +105,7 @@ class MinkChain:
 
     def check_fk(self, n_poses: int = 20, seed: int = 0) -> float:
         """Max |MuJoCo tip - ikviewer tip| over random chain poses (angles in +-pi)."""
-        rng = np.random.default_rng(seed)
-        data = mujoco.MjData(self.model)
-        worst = 0.0
-        for _ in range(n_poses):
-            q = rng.uniform(-np.pi, np.pi, self.model.nq)
-            ours = forward_kinematics(self.chain.skeleton, self.to_values(q)).end_world
-            worst = max(worst, float(np.abs(self.tip(q, data) - ours[self.chain.end]).max()))
-        return worst
+        return chain_tip_gap(self, mujoco.MjData(self.model), n_poses, seed)
 
 
 @dataclass(frozen=True)

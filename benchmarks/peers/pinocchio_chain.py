@@ -27,6 +27,7 @@ import pinocchio as pin
 
 from ikviewer.ik import Chain
 from ikviewer.kinematics.fk import forward_kinematics
+from peers import chain_tip_gap
 
 _JOINTS = (pin.JointModelRX, pin.JointModelRY, pin.JointModelRZ)
 
@@ -131,14 +132,7 @@ class PinocchioChain:
 
     def check_fk(self, n_poses: int = 20, seed: int = 0) -> float:
         """Max |Pinocchio tip - ikviewer tip| over random chain poses (angles in +-pi)."""
-        rng = np.random.default_rng(seed)
-        data = self.model.createData()
-        worst = 0.0
-        for _ in range(n_poses):
-            q = rng.uniform(-np.pi, np.pi, self.model.nq)
-            ours = forward_kinematics(self.chain.skeleton, self.to_values(q)).end_world
-            worst = max(worst, float(np.abs(self.tip(q, data) - ours[self.chain.end]).max()))
-        return worst
+        return chain_tip_gap(self, self.model.createData(), n_poses, seed)
 
 
 @dataclass(frozen=True)

@@ -52,14 +52,15 @@ def load() -> bool:
         try:
             from ikviewer.ik.compiled import kernels  # noqa: PLC0415 (numba: slow import)
 
-            _warm_up(kernels)
+            _kernels = kernels  # (no engine runs compiled before `enable` returns)
+            _warm_up()
         except ImportError as exc:
-            _failure = f"numba is not available ({exc})"
+            _kernels, _failure = None, f"numba is not available ({exc})"
             return False
         except Exception as exc:  # noqa: BLE001 (a broken numba/llvmlite install: run numpy)
+            _kernels = None
             _failure = f"the compiled kernels failed to load ({type(exc).__name__}: {exc})"
             return False
-        _kernels = kernels
         _load_seconds = time.perf_counter() - began
         return True
 
@@ -182,7 +183,7 @@ class CompiledEngine:
         _kernels.evaluate_frames(
             _c(x_sub), _c(position_target), _c(rotation_target), _c(weights), *out,
             position_error, rotation_error, total, reached, self.fk_tables, self.pos_goals,
-            self.pos_bones, self.rot_goals, self.rot_bones, *self.scalars[:3], False)
+            self.pos_bones, self.rot_goals, self.rot_bones, *self.scalars[:3])
         return Eval(x_sub, Frames(*out), position_error, rotation_error, total, reached)
 
     def run(self, live: Live, n_iterations: int) -> tuple[Eval, np.ndarray, np.ndarray]:
@@ -230,7 +231,7 @@ def bind(engine: Engine) -> CompiledEngine | None:
     return CompiledEngine(engine)
 
 
-def _warm_up(kernels) -> None:
+def _warm_up() -> None:
     """One call on a two-bone chain, so the kernels are compiled (or loaded) before use."""
     from ikviewer.formats.asf import read_asf  # noqa: PLC0415
     from ikviewer.ik.engine import Engine, Live  # noqa: PLC0415
@@ -251,8 +252,4 @@ def _warm_up(kernels) -> None:
     lower, upper = engine.bounds(x_sub[:, engine.moving])
     live = Live(np.arange(1), ev, targets[0], targets[1], np.ones((1, 2)), lower, upper,
                 np.zeros((1, engine.moving.size)), 5)
-    globals()["_kernels"] = kernels
-    try:
-        compiled.run(live, 3)
-    finally:
-        globals()["_kernels"] = None
+    compiled.run(live, 3)

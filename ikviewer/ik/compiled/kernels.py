@@ -449,10 +449,9 @@ def run_frames(x_sub, position_target, rotation_target, weights, lower, upper, t
         for o in range(mo):
             w_rot[o] = weights[f, rot_goals[o]] * orientation_scale
         here = x_sub[f]
-        total_f, reached_f = _evaluate(here, position_target[f], rotation_target[f], w_pos,
-                                       w_rot, epsilon, angle_epsilon, pos_bones, rot_bones,
-                                       fk_tables, world, tips, position_error[f],
-                                       rotation_error[f])
+        _evaluate(here, position_target[f], rotation_target[f], w_pos, w_rot, epsilon,
+                  angle_epsilon, pos_bones, rot_bones, fk_tables, world, tips,
+                  position_error[f], rotation_error[f])  # (frames and residuals to go on)
         total_f, reached_f = total[f], reached[f]  # (the run's own score of these values)
         trust_f = trust[f]
         c = count
@@ -530,11 +529,9 @@ def _frames_out(world, tips, f, rotation_out, start_out, tip_out):
 def evaluate_frames(x_sub, position_target, rotation_target, weights, rotation_out, start_out,
                     tip_out, position_error, rotation_error, total, reached, fk_tables,
                     pos_goals, pos_bones, rot_goals, rot_bones, orientation_scale, epsilon,
-                    angle_epsilon, pins_from_start):
+                    angle_epsilon):
     """FK of each frame and the goals' residuals, totals and reached flags (Engine.evaluate
-    without an anchor). With `pins_from_start`, position_target[f, p] / rotation_target[f, o]
-    are first set to the frame's own tip / rotation where pos_goals / rot_goals are negative
-    (-1 - goal index: a pin holds where these values put it)."""
+    without an anchor)."""
     frames = x_sub.shape[0]
     nb = tip_out.shape[1]
     mp, mo = pos_bones.shape[0], rot_bones.shape[0]
@@ -543,25 +540,10 @@ def evaluate_frames(x_sub, position_target, rotation_target, weights, rotation_o
     w_pos = np.empty(mp)
     w_rot = np.empty(mo)
     for f in range(frames):
-        if pins_from_start:
-            sin_index, sin_mask, sin_bias, basis, tb, ta, tv, parents, tail = fk_tables
-            _fk(x_sub[f], sin_index, sin_mask, sin_bias, basis, tb, ta, tv, parents, tail,
-                world, tips)
-            for p in range(mp):
-                if pos_goals[p] < 0:
-                    for i in range(3):
-                        position_target[f, p, i] = tips[pos_bones[p], i]
-            for o in range(mo):
-                if rot_goals[o] < 0:
-                    for i in range(3):
-                        for j in range(3):
-                            rotation_target[f, o, i, j] = world[rot_bones[o], i, j]
         for p in range(mp):
-            g = pos_goals[p]
-            w_pos[p] = weights[f, g if g >= 0 else -1 - g]
+            w_pos[p] = weights[f, pos_goals[p]]
         for o in range(mo):
-            g = rot_goals[o]
-            w_rot[o] = weights[f, g if g >= 0 else -1 - g] * orientation_scale
+            w_rot[o] = weights[f, rot_goals[o]] * orientation_scale
         total[f], reached[f] = _evaluate(
             x_sub[f], position_target[f], rotation_target[f], w_pos, w_rot, epsilon,
             angle_epsilon, pos_bones, rot_bones, fk_tables, world, tips, position_error[f],

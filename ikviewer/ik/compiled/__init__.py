@@ -28,6 +28,8 @@ import numpy as np
 
 from ikviewer.ik.evaluation import Eval
 from ikviewer.ik.reduced import Frames
+from ikviewer.kinematics.fk import FKPlan
+from ikviewer.kinematics.rotations import AXIS_INDEX
 
 if TYPE_CHECKING:
     from ikviewer.ik.engine import Engine, Live
@@ -117,26 +119,48 @@ def supports(engine: Engine) -> str | None:
     return None
 
 
+def fk_tables(plan: FKPlan) -> tuple[np.ndarray, ...]:
+    """The tables `kernels._fk` reads for `plan`'s skeleton (nb bones), C-contiguous:
+
+    rot_value (nb, 3) int64: the value index of rotation slot k (the k-th factor of the bone's
+        rotation order), -1 when absent; rot_axis (nb, 3) int64: that slot's axis (0, 1, 2);
+    axis_frame (nb, 3, 3): C; plain (nb,) int64: 1 where C is exactly the identity;
+    offset (nb, 3): in the parent's frame; trans_value (nb, 3) int64: the value index of the
+        x, y, z translation DOF, -1 when absent; parents (nb,) int64 (-1: the world);
+    tail_axis (nb, 3): C^T tail, the tail in the frame the elementary rotations turn.
+    """
+    skeleton = plan.skeleton
+    nb = skeleton.n_bones
+    absent = plan.n_dofs  # (FKPlan's index of "no DOF")
+    rot_value = np.where(plan.rot_value_index[:nb] < absent, plan.rot_value_index[:nb], -1)
+    trans_value = np.where(plan.trans_value_index[:nb] < absent, plan.trans_value_index[:nb],
+                           -1)
+    rot_axis = np.array([[AXIS_INDEX[c] for c in b.rotation_order] for b in skeleton.bones],
+                        dtype=np.int64).reshape(nb, 3)
+    axis_frame = plan.axis.reshape(nb, 3, 3)
+    plain = np.array([np.array_equal(c, np.eye(3)) for c in axis_frame], dtype=np.int64)
+    tail_axis = np.einsum("bki,bk->bi", axis_frame, plan.tail.reshape(nb, 3))
+
+    def c(array: np.ndarray, dtype: type) -> np.ndarray:
+        return np.ascontiguousarray(array, dtype=dtype)
+
+    return (c(rot_value, np.int64), c(rot_axis, np.int64), c(axis_frame, float),
+            c(plain, np.int64), c(plan.offset.reshape(nb, 3), float), c(trans_value, np.int64),
+            c([b.parent for b in skeleton.bones], np.int64).reshape(nb), c(tail_axis, float))
+
+
 class CompiledEngine:
     """An engine's tables as the kernel reads them, and the call that runs live frames."""
 
     def __init__(self, engine: Engine) -> None:
         model, plan = engine.model, engine.model.plan
         nb = model.n_bones
-        translations = plan._translations
         as_int = np.ascontiguousarray
 
         def ints(values) -> np.ndarray:
             return as_int(np.asarray(values, dtype=np.int64).reshape(-1))
 
-        self.fk_tables = (
-            as_int(plan._sin_value_index, dtype=np.int64), as_int(plan._sin_mask, dtype=float),
-            as_int(plan._sin_bias, dtype=float), as_int(plan.local_basis, dtype=float),
-            ints([b for b, axes, _ in translations for _ in axes]),
-            ints([a for _, axes, _ in translations for a in axes]),
-            ints([v for _, _, values in translations for v in values]),
-            ints([b.parent for b in model.sub.bones]),
-            as_int(plan._tail_homogeneous[:nb, :3, 0], dtype=float))
+        self.fk_tables = fk_tables(plan)
         self.axis_tables = (
             ints(model._axis_frame), ints(model._axis_angle),
             as_int(model._turning, dtype=np.bool_), as_int(model._coefficients, dtype=float),

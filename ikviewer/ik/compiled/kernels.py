@@ -20,49 +20,72 @@ _CACHE = True
 
 
 @njit(cache=_CACHE)
-def _fk(x, sin_index, sin_mask, sin_bias, basis, trans_bone, trans_axes, trans_values,
-        parents, tail, world, tips):
-    """World transforms (nb + 1, 4, 4; row nb the identity) and tips (nb, 3) at values x."""
-    nb = basis.shape[0] - 1
-    u = np.empty((3, 3))
-    local = np.empty(16)
-    n_values = x.shape[0]
-    for b in range(nb):
-        for s in range(3):
-            for c in range(3):
-                i = sin_index[b, s, c]
-                v = x[i] if i < n_values else 0.0
-                u[s, c] = math.sin(v * sin_mask[b, s, c] + sin_bias[b, s, c])
-        for k in range(16):
-            local[k] = 0.0
-        for p in range(3):
-            for q in range(3):
-                pq = u[0, p] * u[1, q]
-                for r in range(3):
-                    t = pq * u[2, r]
-                    row = 9 * p + 3 * q + r
-                    for k in range(16):
-                        local[k] += t * basis[b, row, k]
-        for k in range(trans_bone.shape[0]):
-            if trans_bone[k] == b:
-                local[4 * trans_axes[k] + 3] += x[trans_values[k]]
-        parent = parents[b]
-        if parent < 0:
-            for k in range(16):
-                world[b, k // 4, k % 4] = local[k]
-        else:
-            for i in range(4):
-                for j in range(4):
-                    acc = 0.0
-                    for k in range(4):
-                        acc += world[parent, i, k] * local[4 * k + j]
-                    world[b, i, j] = acc
-        for i in range(3):
-            tips[b, i] = (world[b, i, 0] * tail[b, 0] + world[b, i, 1] * tail[b, 1]
-                          + world[b, i, 2] * tail[b, 2] + world[b, i, 3])
+def _fk(x, tables, world, tips):
+    """World transforms (nb + 1, 4, 4; row nb the identity) and tips (nb, 3) at values x.
+
+    Bone b's rotation is G_b = G_p C R_0(t_0) R_1(t_1) R_2(t_2) C^T (slot k the k-th factor of
+    its rotation order, absent slots skipped) and its start s_b = s_p + G_p (offset + t): the
+    elementary rotations turn two columns of G_p C in place (12 products each) instead of
+    summing a (27, 16) trilinear basis (432); C is skipped where it is the identity (BVH).
+    `tables` as `CompiledEngine.fk_tables` builds them (`fk_tables`)."""
+    rot_value, rot_axis, axis_frame, plain, offset, trans_value, parents, tail_axis = tables
+    nb = parents.shape[0]
     for i in range(4):
         for j in range(4):
             world[nb, i, j] = 1.0 if i == j else 0.0
+    for b in range(nb):
+        p = parents[b]
+        if p < 0:
+            p = nb  # the world sentinel
+        # the start: s_p + G_p (offset + t)
+        o0, o1, o2 = offset[b, 0], offset[b, 1], offset[b, 2]
+        if trans_value[b, 0] >= 0:
+            o0 += x[trans_value[b, 0]]
+        if trans_value[b, 1] >= 0:
+            o1 += x[trans_value[b, 1]]
+        if trans_value[b, 2] >= 0:
+            o2 += x[trans_value[b, 2]]
+        for i in range(3):
+            world[b, i, 3] = world[p, i, 3] + (world[p, i, 0] * o0 + world[p, i, 1] * o1
+                                               + world[p, i, 2] * o2)
+        # W = G_p C, then W R_0 R_1 R_2 in place
+        if plain[b]:
+            for i in range(3):
+                for j in range(3):
+                    world[b, i, j] = world[p, i, j]
+        else:
+            for i in range(3):
+                g0, g1, g2 = world[p, i, 0], world[p, i, 1], world[p, i, 2]
+                for j in range(3):
+                    world[b, i, j] = (g0 * axis_frame[b, 0, j] + g1 * axis_frame[b, 1, j]
+                                      + g2 * axis_frame[b, 2, j])
+        for k in range(3):
+            v = rot_value[b, k]
+            if v < 0:
+                continue
+            t = x[v]
+            c, s = math.cos(t), math.sin(t)
+            a = rot_axis[b, k]
+            ci, cj = (a + 1) % 3, (a + 2) % 3
+            for i in range(3):  # columns (ci, cj) times [[c, -s], [s, c]]
+                wi, wj = world[b, i, ci], world[b, i, cj]
+                world[b, i, ci] = wi * c + wj * s
+                world[b, i, cj] = wj * c - wi * s
+        # the tip: s_b + W (C^T tail); then G_b = W C^T
+        l0, l1, l2 = tail_axis[b, 0], tail_axis[b, 1], tail_axis[b, 2]
+        for i in range(3):
+            tips[b, i] = world[b, i, 3] + (world[b, i, 0] * l0 + world[b, i, 1] * l1
+                                           + world[b, i, 2] * l2)
+        if not plain[b]:
+            for i in range(3):
+                w0, w1, w2 = world[b, i, 0], world[b, i, 1], world[b, i, 2]
+                for j in range(3):
+                    world[b, i, j] = (w0 * axis_frame[b, j, 0] + w1 * axis_frame[b, j, 1]
+                                      + w2 * axis_frame[b, j, 2])
+        world[b, 3, 0] = 0.0
+        world[b, 3, 1] = 0.0
+        world[b, 3, 2] = 0.0
+        world[b, 3, 3] = 1.0
 
 
 @njit(cache=_CACHE)
@@ -115,10 +138,7 @@ def _right_jacobian_inverse(v, out):
 def _evaluate(x_sub, position_target, rotation_target, w_pos, w_rot, epsilon, angle_epsilon,
               pos_bones, rot_bones, tables, world, tips, position_error, rotation_error):
     """FK at x_sub and the goals' residuals there; returns (total, reached)."""
-    (sin_index, sin_mask, sin_bias, basis, trans_bone, trans_axes, trans_values, parents,
-     tail) = tables
-    _fk(x_sub, sin_index, sin_mask, sin_bias, basis, trans_bone, trans_axes, trans_values,
-        parents, tail, world, tips)
+    _fk(x_sub, tables, world, tips)
     total_sq = 0.0
     reached = True
     for p in range(pos_bones.shape[0]):
@@ -557,8 +577,6 @@ def fk_frames(x_sub, fk_tables, rotation_out, start_out, tip_out):
     nb = tip_out.shape[1]
     world = np.empty((nb + 1, 4, 4))
     tips = np.empty((nb, 3))
-    sin_index, sin_mask, sin_bias, basis, tb, ta, tv, parents, tail = fk_tables
     for f in range(x_sub.shape[0]):
-        _fk(x_sub[f], sin_index, sin_mask, sin_bias, basis, tb, ta, tv, parents, tail, world,
-            tips)
+        _fk(x_sub[f], fk_tables, world, tips)
         _frames_out(world, tips, f, rotation_out, start_out, tip_out)

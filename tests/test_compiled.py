@@ -19,6 +19,7 @@ import math
 import os
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -44,10 +45,16 @@ from ikviewer.ik import (
 from ikviewer.ik.engine import Engine
 from ikviewer.ik.methods.dls import damped_solve
 from ikviewer.kinematics.fk import forward_kinematics
-from ikviewer.kinematics.rotations import rotation_exp, rotation_log
+from ikviewer.kinematics.rotations import (
+    AXIS_INDEX,
+    axis_rotation,
+    rotation_exp,
+    rotation_log,
+)
 
 pytest.importorskip("numba")
 kernels = pytest.importorskip("ikviewer.ik.compiled.kernels")
+DATA_DIR = Path(__file__).parent / "data"
 
 
 @pytest.fixture(scope="module", autouse=True)
@@ -103,6 +110,78 @@ def test_kernel_fk_equals_numpy_fk_on_random_skeletons(seed):
     ours, theirs = fast.frames(x_sub), engine.model.frames(x_sub)
     for a, b in zip(ours, theirs, strict=True):
         assert np.abs(a - b).max() < 1e-12
+
+
+def _textbook_fk(skeleton, values):
+    """(rotations, starts, tips) of every bone by the plain recursion G = G_p C R_order C^T,
+    s = s_p + G_p (offset + t), tip = s + G tail (independent of FKPlan's tables)."""
+    n = skeleton.n_bones
+    rotation, start, tip = np.empty((n, 3, 3)), np.empty((n, 3)), np.empty((n, 3))
+    for bone in skeleton.bones:
+        i, base = bone.index, int(skeleton.dof_start[bone.index])
+        angle, shift = np.zeros(3), np.zeros(3)
+        for k, dof in enumerate(bone.dofs):
+            (angle if dof.is_rotation else shift)[dof.axis] = values[base + k]
+        own = np.eye(3)
+        for letter in bone.rotation_order.lower():
+            own = own @ axis_rotation(AXIS_INDEX[letter], angle[AXIS_INDEX[letter]])
+        g, s = (np.eye(3), np.zeros(3)) if bone.parent < 0 else (rotation[bone.parent],
+                                                                  start[bone.parent])
+        rotation[i] = g @ bone.axis_rotation @ own @ bone.axis_rotation.T
+        start[i] = s + g @ (bone.offset + shift)
+        tip[i] = start[i] + rotation[i] @ bone.tail
+    return rotation, start, tip
+
+
+def _whole_skeleton_frames(skeleton, values):
+    """(compiled frames, numpy ReducedModel frames, the textbook FK's) of every bone."""
+    leaves = [b.name for b in skeleton.bones if not b.children]
+    problem = build_problem(skeleton, [PositionGoal(name, np.zeros(3)) for name in leaves],
+                            root="free")
+    engine = Engine(problem, GoalParams())
+    assert engine.model.n_bones == skeleton.n_bones
+    fast = compiled.CompiledEngine(engine)
+    x_sub = engine.model.sub_values(values)
+    plain = [_textbook_fk(skeleton, v) for v in values]
+    rotation = np.stack([np.concatenate([r, np.eye(3)[None]]) for r, _, _ in plain])
+    textbook = (rotation, np.stack([s for _, s, _ in plain]), np.stack([t for _, _, t in plain]))
+    return fast, fast.frames(x_sub), engine.model.frames(x_sub), textbook
+
+
+def _assert_close(ours, *references):
+    for reference in references:
+        for a, b in zip(ours, reference, strict=True):
+            assert np.abs(a - b).max() <= 1e-12 * (1.0 + np.abs(b).max())
+
+
+def test_kernel_fk_of_every_bone_equals_numpy_and_the_textbook_recursion():
+    """Random trees (ASF- and BVH-like offsets): bones with 0-3 rotation DOFs in every order,
+    translation DOFs below the root, axis frames: compiled FK = numpy = plain recursion."""
+    seen_counts, translated = set(), 0
+    for seed in range(6):
+        rng = np.random.default_rng(100 + seed)
+        skeleton = random_skeleton(rng, n_bones=14, translations=True, asf_like=seed % 2 == 0)
+        values = np.stack([random_values(rng, skeleton) for _ in range(3)])
+        _, ours, numpy_frames, textbook = _whole_skeleton_frames(skeleton, values)
+        _assert_close(ours, numpy_frames, textbook)
+        for bone in skeleton.bones:
+            seen_counts.add(sum(d.is_rotation for d in bone.dofs))
+            translated += bone.index > 0 and any(not d.is_rotation for d in bone.dofs)
+    assert seen_counts == {0, 1, 2, 3} and translated > 0  # (the cases the kernel branches on)
+
+
+@pytest.mark.parametrize("name", ["blender_style.bvh", "root_offset.bvh", "131_01.bvh",
+                                  "test_mocapbank.bvh", "02.asf"])
+def test_kernel_fk_of_every_bone_equals_numpy_on_real_skeletons(name, mocap):
+    """BVH skeletons (identity axis frames: the kernel skips C) and CMU 02, every bone."""
+    path = DATA_DIR / name if (DATA_DIR / name).is_file() else mocap.file(name)
+    skeleton = load(path).skeleton
+    rng = np.random.default_rng(5)
+    values = np.stack([random_values(rng, skeleton) for _ in range(3)])
+    fast, ours, numpy_frames, textbook = _whole_skeleton_frames(skeleton, values)
+    _assert_close(ours, numpy_frames, textbook)
+    plain = fast.fk_tables[3]
+    assert plain.all() if name.endswith(".bvh") else not plain.all()
 
 
 def test_kernel_evaluate_equals_numpy_on_cmu(mocap):

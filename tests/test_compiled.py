@@ -8,8 +8,10 @@ independent FK.
   agree and every reached goal is within epsilon by `forward_kinematics`, limits kept;
 * several position and orientation goals, batches (a frame alone and in a batch give the same
   bits; per-frame targets) and warm `Stepper` calls (ten 1-iteration calls are one 10-iteration
-  call, bit for bit) run compiled; what is not supported (posture, anchored pin, other
-  methods) stays on numpy exactly;
+  call, bit for bit) run compiled; other methods than dls stay on numpy exactly;
+* the anchor (a pose pin whose root is re-derived each iteration) and the posture: the
+  re-derived root equals numpy's and holds the anchor by FK; full-body problems and through
+  chains follow numpy's path and check out by FK; batch frames stay independent;
 * ``IKVIEWER_COMPILED=0`` keeps numpy, with a status line saying so.
 """
 
@@ -31,6 +33,7 @@ from ikviewer.ik import (
     OrientationGoal,
     PinGoal,
     PinMode,
+    PoseGoal,
     PositionGoal,
     Posture,
     SolverParams,
@@ -354,17 +357,12 @@ def test_warm_stepper_calls_continue_exactly():
         compiled.enable(False)
 
 
-def test_unsupported_problems_stay_on_numpy_bit_for_bit():
+def test_other_methods_stay_on_numpy_bit_for_bit():
     skeleton = _default()
     rest = np.zeros(skeleton.n_dofs)
     target = np.array([-6.0, 16.0, 5.0])
-    cases = [
-        (build_problem(skeleton, [PositionGoal("rhand", target)], posture=Posture(0.1)),
-         GoalParams()),
-        (build_problem(skeleton, [PositionGoal("rhand", target), PinGoal("lfoot", PinMode.POSE)]),
-         GoalParams()),
-        (build_problem(skeleton, [PositionGoal("rhand", target)]), GoalParams(method="ccd")),
-    ]
+    cases = [(build_problem(skeleton, [PositionGoal("rhand", target)]), GoalParams(method=m))
+             for m in ("ccd", "pinv", "sdls", "transpose")]
     compiled.enable(True)
     try:
         for problem, params in cases:
@@ -375,6 +373,180 @@ def test_unsupported_problems_stay_on_numpy_bit_for_bit():
     for problem, params in cases:
         plain, fast = _both(lambda p=problem, q=params: solve(p, rest, q))
         assert np.array_equal(plain.values, fast.values)
+
+
+_FEET = ("lfoot", "rfoot")
+_ARMS_AND_SPINE = ("lowerback", "upperback", "thorax", "lclavicle", "lhumerus", "lradius",
+                   "lwrist", "lhand", "rclavicle", "rhumerus", "rradius", "rwrist", "rhand")
+
+
+def _body_cases(skeleton, count, seed):
+    """Feasible full-body problems (as bench_goals): the right hand's tip at a point, the left
+    hand's tip and rotation, both feet pinned (pose), from rest; the targets are the FK of a
+    random spine-and-arm pose within the limits."""
+    rng = np.random.default_rng(seed)
+    indices = np.concatenate([np.arange(*skeleton.dof_slice(skeleton.index(b)).indices(
+        skeleton.n_dofs)) for b in _ARMS_AND_SPINE])
+    limits = np.clip(skeleton.limits()[indices], -np.pi, np.pi)
+    right, left = skeleton.index("rhand"), skeleton.index("lhand")
+    cases = []
+    for _ in range(count):
+        pose = np.zeros(skeleton.n_dofs)
+        pose[indices] = rng.uniform(limits[:, 0], limits[:, 1])
+        fk = forward_kinematics(skeleton, pose)
+        cases.append([PositionGoal("rhand", fk.end_world[right].copy()),
+                      PoseGoal("lhand", fk.end_world[left].copy(),
+                               fk.rotation_bone_to_world[left].copy()),
+                      *(PinGoal(foot, PinMode.POSE) for foot in _FEET)])
+    return cases
+
+
+def _check_body(skeleton, goals, values, moving):
+    """Every goal reached and both feet held by `forward_kinematics`, limits kept, and the
+    DOFs outside the moving set untouched."""
+    fk = forward_kinematics(skeleton, values)
+    rest = forward_kinematics(skeleton, np.zeros(skeleton.n_dofs))
+
+    def angle(a, b):
+        return math.degrees(np.linalg.norm(rotation_log(a @ b.T)))
+
+    right, left = skeleton.index("rhand"), skeleton.index("lhand")
+    assert np.linalg.norm(fk.end_world[right] - goals[0].target_world) <= 1e-3
+    assert np.linalg.norm(fk.end_world[left] - goals[1].target_world) <= 1e-3
+    assert angle(fk.rotation_bone_to_world[left], goals[1].rotation_world) <= 0.1
+    for foot in _FEET:
+        i = skeleton.index(foot)
+        assert np.linalg.norm(fk.end_world[i] - rest.end_world[i]) <= 1e-3
+        assert angle(fk.rotation_bone_to_world[i], rest.rotation_bone_to_world[i]) <= 0.1
+    limits = skeleton.limits()
+    assert np.all(values >= limits[:, 0] - 1e-12) and np.all(values <= limits[:, 1] + 1e-12)
+    assert np.all(np.delete(values, moving) == 0.0)
+
+
+@pytest.mark.parametrize("posture", [None, Posture(0.1)])
+def test_anchored_pins_and_posture_run_compiled_and_follow_numpy(posture):
+    skeleton = _default()
+    rest = np.zeros(skeleton.n_dofs)
+    problems = [build_problem(skeleton, goals, posture=posture)
+                for goals in _body_cases(skeleton, 12, 3)]
+    compiled.enable(True)
+    try:
+        engine = Engine(problems[0], GoalParams())
+        assert engine.anchor is not None and engine.compiled() is not None
+    finally:
+        compiled.enable(False)
+    plain, fast = _both(lambda: [solve(p, rest, GoalParams()) for p in problems])
+    same_path = 0
+    for problem, a, b in zip(problems, plain, fast, strict=True):
+        assert b.reached
+        _check_body(skeleton, problem.goals, b.values, problem.moving_dofs)
+        same = a.state == b.state and a.iterations == b.iterations
+        same_path += same and np.abs(a.values - b.values).max() < 1e-6
+    assert same_path >= 0.9 * len(problems)  # (20 of 20 on CMU 02 when measured)
+
+
+def test_a_through_chain_runs_compiled_and_follows_numpy():
+    skeleton = _default()
+    chain = build_chain(skeleton, "lfoot", "rhand")
+    rng = np.random.default_rng(2)
+    targets = _targets(skeleton, chain, rng, 12, noise=0.3)
+    rest = np.zeros(skeleton.n_dofs)
+    params = SolverParams(use_limits=False).goal_params()
+    problems = [chain_problem(chain, t, use_limits=False) for t in targets]
+    compiled.enable(True)
+    try:
+        assert Engine(problems[0], params).compiled() is not None
+    finally:
+        compiled.enable(False)
+    plain, fast = _both(lambda: [solve(p, rest, params) for p in problems])
+    foot = skeleton.index("lfoot")
+    start = forward_kinematics(skeleton, rest)
+    for a, b, target in zip(plain, fast, targets, strict=True):
+        assert a.state == b.state and a.iterations == b.iterations
+        assert np.abs(a.values - b.values).max() < 1e-9
+        fk = forward_kinematics(skeleton, b.values)
+        assert np.abs(fk.rotation_bone_to_world[foot] - start.rotation_bone_to_world[foot]
+                      ).max() < 1e-9  # the planted start bone, held exactly
+        assert np.linalg.norm(fk.end_world[foot] - start.end_world[foot]) < 1e-9
+        if b.reached:
+            assert np.linalg.norm(fk.end_world[chain.end] - target) <= 1e-3
+
+
+def test_kernel_root_re_derivation_equals_numpy_and_holds_the_anchor():
+    skeleton = _default()
+    goals = _body_cases(skeleton, 1, 4)[0]
+    problem = build_problem(skeleton, goals)
+    engine = Engine(problem, GoalParams())
+    fast = compiled.CompiledEngine(engine)
+    rng = np.random.default_rng(8)
+    count = 6
+    x_sub = engine.model.sub_values(np.stack([random_values(rng, skeleton, 0.5)
+                                              for _ in range(count)]))
+    start = engine.model.frames(np.zeros((1, x_sub.shape[1])))
+    position = np.repeat(start.tip[:, engine.position_bones], count, axis=0)
+    rotation = np.repeat(start.rotation[:, engine.rotation_bones], count, axis=0)
+    weights = np.ones((count, len(goals)))
+    a_values, b_values = x_sub.copy(), x_sub.copy()
+    a = engine.evaluate(a_values, position, rotation, weights)  # (numpy: not bound)
+    b = fast.evaluate(b_values, position, rotation, weights, derive=True)
+    assert np.abs(a_values - b_values).max() < 1e-12
+    assert not np.allclose(b_values, x_sub)  # (the root did move)
+    for got, want in zip(b.frames, a.frames, strict=True):
+        assert np.abs(got - want).max() < 1e-10
+    assert np.abs(a.total - b.total).max() < 1e-10
+    full = np.zeros((count, skeleton.n_dofs))
+    full[:, engine.model.value_index] = b_values
+    anchor = skeleton.index(goals[engine.anchor].bone)
+    for f in range(count):  # by FK of the full values: the anchor's frame where it started
+        fk = forward_kinematics(skeleton, full[f])
+        assert np.abs(fk.rotation_bone_to_world[anchor]
+                      - start.rotation[0, engine._anchor_bone]).max() < 1e-10
+        assert np.linalg.norm(fk.end_world[anchor] - start.tip[0, engine._anchor_bone]) < 1e-10
+
+
+def test_posture_batches_frames_alone_equal_frames_in_the_batch():
+    skeleton = _default()
+    cases = _body_cases(skeleton, 6, 9)
+    problem = build_problem(skeleton, cases[0], posture=Posture(0.1))
+    starts = np.zeros((6, skeleton.n_dofs))
+    targets = [np.stack([c[0].target_world for c in cases]),
+               (np.stack([c[1].target_world for c in cases]),
+                np.stack([c[1].rotation_world for c in cases])), None, None]
+    plain, fast = _both(lambda: solve_batch(problem, starts, GoalParams(), targets=targets))
+    assert fast.reached.all() and plain.reached.all()
+    assert np.array_equal(plain.iterations, fast.iterations)
+    assert np.abs(plain.values - fast.values).max() < 1e-6
+    compiled.enable(True)
+    try:
+        for f in (0, 3, 5):
+            alone = solve_batch(problem, starts[f:f + 1], GoalParams(),
+                                targets=[targets[0][f:f + 1],
+                                         (targets[1][0][f:f + 1], targets[1][1][f:f + 1]),
+                                         None, None])
+            assert np.array_equal(alone.values[0], fast.values[f])
+    finally:
+        compiled.enable(False)
+
+
+def test_warm_stepper_calls_with_an_anchor_and_posture_continue():
+    skeleton = _default()
+    problem = build_problem(skeleton, _body_cases(skeleton, 1, 6)[0], posture=Posture(0.1))
+    rest = np.zeros(skeleton.n_dofs)
+    compiled.enable(True)
+    try:
+        whole = Stepper(problem).iterate(rest, 12)
+        stepper = Stepper(problem)
+        values, errors = rest, []
+        for _ in range(12):
+            step = stepper.iterate(values, 1)
+            values = step.values
+            errors.extend(step.errors)
+    finally:
+        compiled.enable(False)
+    # (each call starts from frames of the re-derived root, equal to rounding: not bits)
+    assert np.abs(values - whole.values).max() < 1e-9
+    assert np.allclose(errors, whole.errors[:len(errors)], rtol=1e-9, atol=1e-12)
+    assert step.state == whole.state
 
 
 def test_switched_off_by_the_environment():

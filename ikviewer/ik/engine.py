@@ -284,8 +284,9 @@ class Engine:
         """FK at (L, n_sub) values and the goals' residuals there. With an anchor (and
         `derive`), the root's DOFs in `x_sub` are first re-derived in place. `frames`: FK
         of `x_sub` already computed (then nothing is re-derived)."""
-        if self._compiled:  # (never with an anchor)
-            return self._compiled.evaluate(x_sub, position_target, rotation_target, weights)
+        if self._compiled:
+            return self._compiled.evaluate(x_sub, position_target, rotation_target, weights,
+                                           derive and frames is None and self.anchor is not None)
         if frames is not None:
             pass
         elif self.anchor is not None and derive:
@@ -454,7 +455,7 @@ class Engine:
             shaped = self._null_space(jacobian, pull, free)
             if self.use_limits:  # DOFs the posture move would push past a limit sit it out
                 ahead = x + update + shaped
-                out = (ahead < lower) | (ahead > upper)
+                out = ((ahead < lower) | (ahead > upper)) & pulling[:, None]  # (per frame)
                 if np.logical_or.reduce(out, axis=None):
                     free = ~out if free is None else (free & ~out)
                     update = self._solve(jacobian, error, free)

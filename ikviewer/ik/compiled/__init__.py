@@ -3,10 +3,10 @@
 The numpy engine (`ikviewer.ik.engine`) does each iteration as ~200 small array operations,
 100-500 µs of fixed cost whatever the problem's size. `kernels.run_frames` does the same
 iterations (same formulas, same acceptance, trust, limits, cap and stall rule) as compiled
-scalar loops, 30-40x faster, for the problems `supports` accepts: the dls method without an
-anchored pose pin and without a posture (chains, several position/orientation goals, pins on
-bones other than a through chain's start, the clip editor's batches of such problems). Every
-other problem runs on numpy. Results agree with numpy's to rounding (tests compare).
+scalar loops, 30-40x faster, for the problems `supports` accepts: every problem solved with
+the dls method (chains, several position/orientation goals, pins, the anchor whose root is
+re-derived each iteration, the posture and its settling, the clip editor's batches). The
+other methods run on numpy. Results agree with numpy's to rounding (tests compare).
 
 Loading costs: importing numba and the kernels takes about 0.3-0.5 s from numba's cache; the
 first load after an install compiles them (several seconds) and fills that cache. So nothing
@@ -112,10 +112,6 @@ def supports(engine: Engine) -> str | None:
     """None when `engine`'s problem and params can run compiled, else why not."""
     if engine.params.method.value != "dls":
         return f"method {engine.params.method.value}"
-    if engine.anchor is not None:
-        return "an anchored pose pin (the root re-derived each iteration)"
-    if engine.posture is not None:
-        return "a posture"
     return None
 
 
@@ -161,27 +157,41 @@ class CompiledEngine:
             return as_int(np.asarray(values, dtype=np.int64).reshape(-1))
 
         self.fk_tables = fk_tables(plan)
+        variables = engine.variables  # (all moving DOFs; with an anchor, all but the root's)
         self.axis_tables = (
-            ints(model._axis_frame), ints(model._axis_angle),
-            as_int(model._turning, dtype=np.bool_), as_int(model._coefficients, dtype=float),
-            ints(model.dof_bone), as_int(model.is_rotation, dtype=np.bool_))
+            ints(model._axis_frame[variables]), ints(model._axis_angle[variables]),
+            as_int(model._turning[variables], dtype=np.bool_),
+            as_int(model._coefficients[variables], dtype=float), ints(engine.dof_bone),
+            as_int(engine.is_rotation, dtype=np.bool_))
+        self.anchor_ints, self.anchor_floats = _anchor_tables(engine)
+        n = engine.moving.size
         self.moving = ints(engine.moving)
         self.pos_goals = ints(engine.position_goals)
         self.pos_bones = ints(engine.position_bones)
         self.pos_depends = as_int(engine.position_depends, dtype=float).reshape(
-            engine.position_goals.size, engine.moving.size)
+            engine.position_goals.size, n)
+        self.row_p = ints(np.arange(engine.position_goals.size) if engine._row_p is None
+                          else engine._row_p)
         self.rot_goals = ints(engine.rotation_goals)
         self.rot_bones = ints(engine.rotation_bones)
         self.rot_depends = as_int(engine.rotation_depends, dtype=float).reshape(
-            engine.rotation_goals.size, engine.moving.size)
-        self.column_scale = np.ones(engine.moving.size) if engine.column_scale is None \
+            engine.rotation_goals.size, n)
+        self.row_o = ints(np.arange(engine.rotation_goals.size) if engine._row_o is None
+                          else engine._row_o)
+        self.column_scale = np.ones(n) if engine.column_scale is None \
             else as_int(engine.column_scale, dtype=float)
+        self.has_posture = engine.posture is not None
+        self.posture_gain = as_int(engine.posture_gain, dtype=float) if self.has_posture \
+            else np.zeros(n)
+        self.posture_full = as_int(engine.posture_full, dtype=float) if self.has_posture \
+            else np.zeros(n)
         params, problem = engine.params, engine.problem
         self.scalars = (
             float(problem.orientation_scale), float(params.epsilon),
             math.radians(params.angle_epsilon_deg), float(params.damping * problem.length_scale),
             bool(params.adaptive_damping), float(params.step), float(engine.cap),
-            bool(engine.use_limits), float(params.needed_progress))
+            bool(engine.use_limits), float(params.needed_progress),
+            (1e-6 * problem.length_scale) ** 2 + 1e-300)
         self.n_bones = nb
 
     def _outputs(self, count: int) -> tuple[np.ndarray, ...]:
@@ -196,18 +206,24 @@ class CompiledEngine:
         return Frames(*out)
 
     def evaluate(self, x_sub: np.ndarray, position_target: np.ndarray,
-                 rotation_target: np.ndarray, weights: np.ndarray) -> Eval:
-        """`Engine.evaluate` (no anchor) at (L, n_sub) values."""
+                 rotation_target: np.ndarray, weights: np.ndarray, derive: bool = False
+                 ) -> Eval:
+        """`Engine.evaluate` at (L, n_sub) values (with an anchor and `derive`, the root's
+        values re-derived in place)."""
         count = x_sub.shape[0]
         out = self._outputs(count)
         position_error = np.empty((count, self.pos_bones.size, 3))
         rotation_error = np.empty((count, self.rot_bones.size, 3))
         total = np.empty(count)
         reached = np.empty(count, dtype=np.bool_)
+        values = _c(x_sub)
         _kernels.evaluate_frames(
-            _c(x_sub), _c(position_target), _c(rotation_target), _c(weights), *out,
-            position_error, rotation_error, total, reached, self.fk_tables, self.pos_goals,
-            self.pos_bones, self.rot_goals, self.rot_bones, *self.scalars[:3])
+            values, _c(position_target), _c(rotation_target), _c(weights), *out,
+            position_error, rotation_error, total, reached, self.fk_tables, self.anchor_ints,
+            self.anchor_floats, bool(derive), self.pos_goals, self.pos_bones, self.rot_goals,
+            self.rot_bones, *self.scalars[:3])
+        if derive and values is not x_sub:
+            x_sub[...] = values
         return Eval(x_sub, Frames(*out), position_error, rotation_error, total, reached)
 
     def run(self, live: Live, n_iterations: int) -> tuple[Eval, np.ndarray, np.ndarray]:
@@ -227,18 +243,40 @@ class CompiledEngine:
         log = np.full((count, n_iterations), np.nan)
         recent, best_before = live.recent.copy(), live.best_before.copy()
         iterations = live.iterations.astype(np.int64)
+        settled, approach_pull = live.settled.copy(), live.approach_pull.copy()
         _kernels.run_frames(
             x_sub, _c(live.position_target), _c(live.rotation_target), _c(live.weights),
-            _c(live.lower), _c(live.upper), trust, recent, best_before, int(live.count),
-            iterations, total, reached, *out, position_error, rotation_error, status, log,
-            self.fk_tables, self.axis_tables, self.moving, self.pos_goals, self.pos_bones,
-            self.pos_depends, self.rot_goals, self.rot_bones, self.rot_depends,
-            self.column_scale, *self.scalars, int(n_iterations))
+            _c(live.lower), _c(live.upper), _c(live.reference), trust, recent, best_before,
+            int(live.count), iterations, total, reached, settled, approach_pull, *out,
+            position_error, rotation_error, status, log, self.fk_tables, self.axis_tables,
+            self.anchor_ints, self.anchor_floats, self.moving, self.pos_goals, self.pos_bones,
+            self.pos_depends, self.row_p, self.rot_goals, self.rot_bones, self.rot_depends,
+            self.row_o, self.column_scale, self.posture_gain, self.posture_full,
+            self.has_posture, *self.scalars, int(n_iterations))
+        live.settled, live.approach_pull = settled, approach_pull
         live.recent, live.best_before, live.iterations = recent, best_before, iterations
         live.trust = trust
         live.count += n_iterations  # (what every frame still live has done)
         return Eval(x_sub, Frames(*out), position_error, rotation_error, total, reached), \
             status, log
+
+
+def _anchor_tables(engine: Engine) -> tuple[np.ndarray, np.ndarray]:
+    """The anchor as the kernels read it: ints (anchor bone, its position and rotation slots,
+    the root's three rotation and three translation values, its rotation order's axes) and
+    floats (5, 3): the root's axis frame C (rows 0-2), offset, the anchor's tail. Without an
+    anchor the bone is -1 (nothing is re-derived)."""
+    ints = np.full(12, -1, dtype=np.int64)
+    floats = np.zeros((5, 3))
+    if engine.anchor is not None:
+        order = engine.model.sub.bones[0].rotation_order.lower()
+        ints[:] = (engine._anchor_bone, engine._anchor_position_slot,
+                   engine._anchor_rotation_slot, *engine._root_rotation,
+                   *engine._root_translation, *("xyz".index(axis) for axis in order))
+        floats[:3] = engine._root_axis
+        floats[3] = engine._root_offset
+        floats[4] = engine._anchor_tail
+    return ints, floats
 
 
 def _c(array: np.ndarray) -> np.ndarray:

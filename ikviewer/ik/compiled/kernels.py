@@ -2,7 +2,8 @@
 
 `run_frames` does what `Engine.advance`, `Engine.stalled` and `Engine.done` do for each live
 frame, in a loop of up to `n_iterations` per frame, for the problems `compiled.supports`
-accepts (dls, no anchored pin, no posture): the same formulas in the same order, written out
+accepts (the dls method: chains, several goals, pins, the anchor's re-derived root, the
+posture and its settling, batches of these): the same formulas in the same order, written out
 per frame as scalar loops instead of ~200 small numpy operations per iteration. Frames are
 independent (a frame's result never depends on its batch). Every argument is a C-contiguous
 float64/int64/bool array or a Python scalar, so one compiled signature serves every problem
@@ -17,6 +18,10 @@ import numpy as np
 from numba import njit
 
 _CACHE = True
+_SETTLED_RAD = 1e-4  # (Engine's settling and spoiling constants, see ikviewer.ik.engine)
+_SETTLED_GAIN = 0.98
+_SETTLED_TRUST = 1.0 / 64
+_SPOILED_TRUST = 0.25
 
 
 @njit(cache=_CACHE)
@@ -136,9 +141,15 @@ def _right_jacobian_inverse(v, out):
 
 @njit(cache=_CACHE)
 def _evaluate(x_sub, position_target, rotation_target, w_pos, w_rot, epsilon, angle_epsilon,
-              pos_bones, rot_bones, tables, world, tips, position_error, rotation_error):
-    """FK at x_sub and the goals' residuals there; returns (total, reached)."""
+              pos_bones, rot_bones, tables, anchor_ints, anchor_floats, derive, world, tips,
+              position_error, rotation_error):
+    """FK at x_sub and the goals' residuals there; returns (total, reached). With an anchor
+    (anchor_ints[0] >= 0) and `derive`, the root's values in x_sub are first re-derived in
+    place so the anchor's frame is its target's (Engine._derive_root)."""
     _fk(x_sub, tables, world, tips)
+    if derive and anchor_ints[0] >= 0:
+        _derive_root(x_sub, position_target, rotation_target, anchor_ints, anchor_floats,
+                     world, tips)
     total_sq = 0.0
     reached = True
     for p in range(pos_bones.shape[0]):
@@ -172,9 +183,115 @@ def _evaluate(x_sub, position_target, rotation_target, w_pos, w_rot, epsilon, an
 
 
 @njit(cache=_CACHE)
+def _elementary(axis, angle, out):
+    """out (3, 3) = rotations.axis_rotation(axis, angle)."""
+    c, s = math.cos(angle), math.sin(angle)
+    i, j = (axis + 1) % 3, (axis + 2) % 3
+    for r in range(3):
+        for q in range(3):
+            out[r, q] = 0.0
+    out[axis, axis] = 1.0
+    out[i, i] = c
+    out[j, j] = c
+    out[i, j] = -s
+    out[j, i] = s
+
+
+@njit(cache=_CACHE)
+def _euler(r, a, b, c, angles):
+    """angles (3,) of the rotation r = R_a(t0) R_b(t1) R_c(t2) (rotations.EulerAngles)."""
+    sign = 1.0 if (b - a) % 3 == 1 else -1.0
+    i, j = (a + 1) % 3, (a + 2) % 3
+    row_a, row_b, row_c = r[a, a], r[a, b], r[a, c]
+    across = math.hypot(row_a, row_b)
+    t1 = math.atan2(sign * row_c, across)
+    t2 = math.atan2(-sign * row_b, row_a) if across > 1e-15 else 0.0
+    rb = np.empty((3, 3))
+    rc = np.empty((3, 3))
+    _elementary(b, t1, rb)
+    _elementary(c, t2, rc)
+    ji = 0.0
+    ii = 0.0
+    for q in range(3):  # row i of R_b(t1) R_c(t2), against rows j and i of r
+        m = rb[i, 0] * rc[0, q] + rb[i, 1] * rc[1, q] + rb[i, 2] * rc[2, q]
+        ji += r[j, q] * m
+        ii += r[i, q] * m
+    angles[0], angles[1], angles[2] = math.atan2(ji, ii), t1, t2
+
+
+@njit(cache=_CACHE)
+def _derive_root(x_sub, position_target, rotation_target, anchor_ints, anchor_floats, world,
+                 tips):
+    """Engine._derive_root for one frame: set the root's values in x_sub so the anchor's
+    frame is its target's, and move world/tips (FK at the old values) by the same rigid
+    motion."""
+    a, pos_slot, rot_slot = anchor_ints[0], anchor_ints[1], anchor_ints[2]
+    nb = tips.shape[0]
+    held = rotation_target[rot_slot]
+    tail = anchor_floats[4]
+    held_start = np.empty(3)
+    for i in range(3):
+        held_start[i] = position_target[pos_slot, i] - (
+            held[i, 0] * tail[0] + held[i, 1] * tail[1] + held[i, 2] * tail[2])
+    turn = np.empty((3, 3))  # held G_anchor^T
+    for i in range(3):
+        for j in range(3):
+            turn[i, j] = held[i, 0] * world[a, j, 0] + held[i, 1] * world[a, j, 1] \
+                + held[i, 2] * world[a, j, 2]
+    anchor_start = np.empty(3)
+    for i in range(3):
+        anchor_start[i] = world[a, i, 3]
+    # the root's new rotation turn G_root, seen in its axis frame: C^T turn G_root C
+    rotation_root = np.empty((3, 3))
+    for i in range(3):
+        for j in range(3):
+            rotation_root[i, j] = turn[i, 0] * world[0, 0, j] + turn[i, 1] * world[0, 1, j] \
+                + turn[i, 2] * world[0, 2, j]
+    axis = anchor_floats[0:3]
+    half = np.empty((3, 3))
+    local = np.empty((3, 3))
+    for i in range(3):
+        for j in range(3):
+            half[i, j] = rotation_root[i, 0] * axis[0, j] + rotation_root[i, 1] * axis[1, j] \
+                + rotation_root[i, 2] * axis[2, j]
+    for i in range(3):
+        for j in range(3):
+            local[i, j] = axis[0, i] * half[0, j] + axis[1, i] * half[1, j] \
+                + axis[2, i] * half[2, j]
+    angles = np.empty(3)
+    _euler(local, anchor_ints[9], anchor_ints[10], anchor_ints[11], angles)
+    two_pi = 2.0 * math.pi
+    for k in range(3):
+        index = anchor_ints[3 + k]
+        angle = angles[k]
+        angle += two_pi * np.round((x_sub[index] - angle) / two_pi)
+        x_sub[index] = angle
+    point = np.empty(3)
+    for b in range(nb):  # p -> held_start + turn (p - start_anchor), G -> turn G
+        for i in range(3):
+            point[i] = world[b, i, 3] - anchor_start[i]
+        for i in range(3):
+            world[b, i, 3] = held_start[i] + turn[i, 0] * point[0] + turn[i, 1] * point[1] \
+                + turn[i, 2] * point[2]
+        for i in range(3):
+            point[i] = tips[b, i] - anchor_start[i]
+        for i in range(3):
+            tips[b, i] = held_start[i] + turn[i, 0] * point[0] + turn[i, 1] * point[1] \
+                + turn[i, 2] * point[2]
+        for q in range(3):
+            g0, g1, g2 = world[b, 0, q], world[b, 1, q], world[b, 2, q]
+            for i in range(3):
+                world[b, i, q] = turn[i, 0] * g0 + turn[i, 1] * g1 + turn[i, 2] * g2
+    offset = anchor_floats[3]
+    for k in range(3):
+        x_sub[anchor_ints[6 + k]] = world[0, k, 3] - offset[k]
+
+
+@njit(cache=_CACHE)
 def _system(x_sub, world, tips, position_error, rotation_error, w_pos, w_rot, axis_tables,
-            pos_bones, pos_depends, rot_bones, rot_depends, jacobian, error):
-    """The weighted stacked system (positions, then orientations) at the evaluated values."""
+            pos_bones, pos_depends, row_p, rot_bones, rot_depends, row_o, jacobian, error):
+    """The weighted stacked system (positions, then orientations) at the evaluated values;
+    rows for the goal parts row_p / row_o (all but an anchor's, held exactly)."""
     axis_frame, axis_angle, turning, coefficients, dof_bone, is_rotation = axis_tables
     n = axis_frame.shape[0]
     axes = np.empty((n, 3))
@@ -193,8 +310,9 @@ def _system(x_sub, world, tips, position_error, rotation_error, w_pos, w_rot, ax
         for i in range(3):
             axes[j, i] = world[f, i, 0] * local[0] + world[f, i, 1] * local[1] \
                 + world[f, i, 2] * local[2]
-    mp = pos_bones.shape[0]
-    for p in range(mp):
+    mp = row_p.shape[0]
+    for r in range(mp):
+        p = row_p[r]
         b = pos_bones[p]
         w = w_pos[p]
         for j in range(n):
@@ -209,16 +327,17 @@ def _system(x_sub, world, tips, position_error, rotation_error, w_pos, w_rot, ax
                 m2 = axes[j, 0] * l1 - axes[j, 1] * l0
             else:
                 m0, m1, m2 = axes[j, 0], axes[j, 1], axes[j, 2]
-            jacobian[3 * p, j] = m0 * d * w
-            jacobian[3 * p + 1, j] = m1 * d * w
-            jacobian[3 * p + 2, j] = m2 * d * w
+            jacobian[3 * r, j] = m0 * d * w
+            jacobian[3 * r + 1, j] = m1 * d * w
+            jacobian[3 * r + 2, j] = m2 * d * w
         for i in range(3):
-            error[3 * p + i] = position_error[p, i] * w
+            error[3 * r + i] = position_error[p, i] * w
     jr = np.empty((3, 3))
-    for o in range(rot_bones.shape[0]):
+    for r in range(row_o.shape[0]):
+        o = row_o[r]
         _right_jacobian_inverse(rotation_error[o], jr)
         w = w_rot[o]
-        row = 3 * (mp + o)
+        row = 3 * (mp + r)
         for j in range(n):
             d = rot_depends[o, j] if is_rotation[j] else 0.0
             for i in range(3):
@@ -379,9 +498,47 @@ def _cap(delta, is_rotation, cap):
 
 
 @njit(cache=_CACHE)
+def _null_space(jacobian, vector, free, damping_sq, out):
+    """out (n,) = `vector` minus its part that would change the goal rows, with only `free`
+    DOFs moving (Engine._null_space; damping_sq on the normal matrix's diagonal)."""
+    k, n = jacobian.shape
+    jf = np.empty((k, n))
+    vf = np.empty(n)
+    for j in range(n):
+        vf[j] = vector[j] * free[j]
+    for i in range(k):
+        for j in range(n):
+            jf[i, j] = jacobian[i, j] * free[j]
+    normal = np.empty((k, k))
+    moved = np.empty(k)
+    for i in range(k):
+        acc = 0.0
+        for j in range(n):
+            acc += jf[i, j] * vf[j]
+        moved[i] = acc
+        for c in range(i, k):
+            acc = 0.0
+            for j in range(n):
+                acc += jf[i, j] * jf[c, j]
+            normal[i, c] = acc
+            normal[c, i] = acc
+        normal[i, i] += damping_sq
+    weights = np.zeros(k)
+    if k > 0 and not _lu_solve(normal, moved, weights):
+        _pinv_solve(normal, moved, weights)
+    for j in range(n):
+        acc = 0.0
+        for i in range(k):
+            acc += weights[i] * jf[i, j]
+        out[j] = vf[j] - acc
+
+
+@njit(cache=_CACHE)
 def _propose(x, jacobian, error, lower, upper, use_limits, is_rotation, column_scale, damping,
-             adaptive, step, cap, moved):
-    """moved (n,) = Engine.propose without a posture (limits, cap, overshoot re-solve)."""
+             adaptive, step, cap, pull, pulling, null_damping_sq, moved):
+    """moved (n,) = Engine.propose for dls: the update, DOFs on a limit they push against
+    pinned, the posture's `pull` (when `pulling`) in the goals' null space with the DOFs it
+    would push past a limit sitting out, the cap, and the overshoot re-solve."""
     k, n = jacobian.shape
     free = np.ones(n)
     update = np.empty(n)
@@ -389,11 +546,27 @@ def _propose(x, jacobian, error, lower, upper, use_limits, is_rotation, column_s
     if use_limits:
         any_stay = False
         for j in range(n):
-            if (x[j] <= lower[j] and update[j] <= 0.0) or (x[j] >= upper[j] and update[j] >= 0.0):
+            wanted = update[j] + pull[j] if pulling else update[j]
+            if (x[j] <= lower[j] and wanted <= 0.0) or (x[j] >= upper[j] and wanted >= 0.0):
                 free[j] = 0.0
                 any_stay = True
         if any_stay:
             _dls(jacobian, error, free, column_scale, damping, adaptive, step, update)
+    if pulling:
+        shaped = np.empty(n)
+        _null_space(jacobian, pull, free, null_damping_sq, shaped)
+        if use_limits:
+            any_out = False
+            for j in range(n):
+                ahead = x[j] + update[j] + shaped[j]
+                if ahead < lower[j] or ahead > upper[j]:
+                    free[j] = 0.0
+                    any_out = True
+            if any_out:
+                _dls(jacobian, error, free, column_scale, damping, adaptive, step, update)
+                _null_space(jacobian, pull, free, null_damping_sq, shaped)
+        for j in range(n):
+            update[j] = update[j] + shaped[j]
     scale = _cap(update, is_rotation, cap)
     any_over = False
     for j in range(n):
@@ -433,34 +606,56 @@ def _propose(x, jacobian, error, lower, upper, use_limits, is_rotation, column_s
 
 
 @njit(cache=_CACHE)
-def run_frames(x_sub, position_target, rotation_target, weights, lower, upper, trust, recent,
-               best_before, count, iterations, total, reached,
-               rotation_out, start_out, tip_out, position_error, rotation_error, status, log,
-               fk_tables, axis_tables, moving, pos_goals, pos_bones, pos_depends, rot_goals,
-               rot_bones, rot_depends, column_scale, orientation_scale, epsilon, angle_epsilon,
-               damping, adaptive, step, cap, use_limits, needed_progress, n_iterations):
-    """Up to `n_iterations` iterations of each frame (arrays (L, ...), updated in place).
+def _posture_cost(reference, x, full):
+    """Engine._posture_cost for one frame."""
+    cost = 0.0
+    for j in range(x.shape[0]):
+        gap = (reference[j] - x[j]) * full[j]
+        cost += gap * gap
+    return cost
 
-    status[f] on return: 0 still live, 1 every goal reached, 2 stalled. log[f, i]: the total
-    after iteration i (nan once the frame stopped). rotation_out/start_out/tip_out and the
-    errors: the frame's state at its current values."""
+
+@njit(cache=_CACHE)
+def run_frames(x_sub, position_target, rotation_target, weights, lower, upper, reference,
+               trust, recent, best_before, count, iterations, total, reached, settled,
+               approach_pull, rotation_out, start_out, tip_out, position_error,
+               rotation_error, status, log, fk_tables, axis_tables, anchor_ints,
+               anchor_floats, moving, pos_goals, pos_bones, pos_depends, row_p, rot_goals,
+               rot_bones, rot_depends, row_o, column_scale, posture_gain, posture_full,
+               has_posture, orientation_scale, epsilon, angle_epsilon, damping, adaptive, step,
+               cap, use_limits, needed_progress, null_damping_sq, n_iterations):
+    """Up to `n_iterations` iterations of each frame (arrays (L, ...), updated in place):
+    Engine.advance, Engine.stalled and Engine.done, frame by frame.
+
+    status[f] on return: 0 still live, 1 done, 2 stalled. log[f, i]: the total after
+    iteration i (nan once the frame stopped). rotation_out/start_out/tip_out and the errors:
+    the frame's state at its current values."""
     frames = x_sub.shape[0]
     nb = tip_out.shape[1]
     n = moving.shape[0]
     mp, mo = pos_bones.shape[0], rot_bones.shape[0]
-    k = 3 * (mp + mo)
+    k = 3 * (row_p.shape[0] + row_o.shape[0])
     is_rotation = axis_tables[5]
     window = recent.shape[1]
+    far = 10.0 * epsilon
     world = np.empty((nb + 1, 4, 4))
     tips = np.empty((nb, 3))
     new_world = np.empty((nb + 1, 4, 4))
     new_tips = np.empty((nb, 3))
-    new_position_error = np.empty((mp, 3))
-    new_rotation_error = np.empty((mo, 3))
+    alt_world = np.empty((nb + 1, 4, 4))
+    alt_tips = np.empty((nb, 3))
+    cur_pe = np.empty((mp, 3))
+    cur_re = np.empty((mo, 3))
+    new_pe = np.empty((mp, 3))
+    new_re = np.empty((mo, 3))
+    alt_pe = np.empty((mp, 3))
+    alt_re = np.empty((mo, 3))
     jacobian = np.empty((k, n))
     error = np.empty(k)
     x = np.empty(n)
+    xc = np.empty(n)
     moved = np.empty(n)
+    pull = np.zeros(n)
     w_pos = np.empty(mp)
     w_rot = np.empty(mo)
     for f in range(frames):
@@ -469,21 +664,31 @@ def run_frames(x_sub, position_target, rotation_target, weights, lower, upper, t
         for o in range(mo):
             w_rot[o] = weights[f, rot_goals[o]] * orientation_scale
         here = x_sub[f]
-        _evaluate(here, position_target[f], rotation_target[f], w_pos, w_rot, epsilon,
-                  angle_epsilon, pos_bones, rot_bones, fk_tables, world, tips,
-                  position_error[f], rotation_error[f])  # (frames and residuals to go on)
+        targets_p, targets_o = position_target[f], rotation_target[f]
+        low, high, ref = lower[f], upper[f], reference[f]
+        # the frames and residuals to go on; with an anchor, those of the re-derived root
+        # (as the run's start evaluation), the values kept as they are until a step is taken
+        _evaluate(here.copy(), targets_p, targets_o, w_pos, w_rot, epsilon, angle_epsilon,
+                  pos_bones, rot_bones, fk_tables, anchor_ints, anchor_floats, True, world, tips,
+                  cur_pe, cur_re)
         total_f, reached_f = total[f], reached[f]  # (the run's own score of these values)
         trust_f = trust[f]
+        settled_f, pull_f = settled[f], approach_pull[f]
         c = count
         state = 0
         for i in range(n_iterations):
+            # --- Engine.advance
             for j in range(n):
                 x[j] = here[moving[j]]
-            _system(here, world, tips, position_error[f], rotation_error[f], w_pos, w_rot,
-                    axis_tables, pos_bones, pos_depends, rot_bones, rot_depends, jacobian,
-                    error)
-            _propose(x, jacobian, error, lower[f], upper[f], use_limits, is_rotation,
-                     column_scale, damping, adaptive, step, cap, moved)
+            _system(here, world, tips, cur_pe, cur_re, w_pos, w_rot, axis_tables, pos_bones,
+                    pos_depends, row_p, rot_bones, rot_depends, row_o, jacobian, error)
+            pulling = has_posture and ((total_f > far and pull_f) or reached_f)
+            if pulling:
+                for j in range(n):
+                    gain = posture_full[j] if reached_f else posture_gain[j]
+                    pull[j] = gain * (ref[j] - x[j])
+            _propose(x, jacobian, error, low, high, use_limits, is_rotation, column_scale,
+                     damping, adaptive, step, cap, pull, pulling, null_damping_sq, moved)
             candidate = here.copy()
             for j in range(n):
                 if trust_f == 1.0:
@@ -491,22 +696,66 @@ def run_frames(x_sub, position_target, rotation_target, weights, lower, upper, t
                 else:
                     candidate[moving[j]] = x[j] + trust_f * (moved[j] - x[j])
             new_total, new_reached = _evaluate(
-                candidate, position_target[f], rotation_target[f], w_pos, w_rot, epsilon,
-                angle_epsilon, pos_bones, rot_bones, fk_tables, new_world, new_tips,
-                new_position_error, new_rotation_error)
+                candidate, targets_p, targets_o, w_pos, w_rot, epsilon, angle_epsilon,
+                pos_bones, rot_bones, fk_tables, anchor_ints, anchor_floats, True, new_world,
+                new_tips, new_pe, new_re)
             accept = new_total <= total_f * (1.0 + 1e-12)
+            if has_posture and reached_f:
+                # a posture move in the goals' null space, up to two goal-only corrections,
+                # taken when the goals are reached again closer to the reference
+                for _ in range(2):
+                    if new_reached:
+                        break
+                    for j in range(n):
+                        xc[j] = candidate[moving[j]]
+                    _system(candidate, new_world, new_tips, new_pe, new_re, w_pos, w_rot,
+                            axis_tables, pos_bones, pos_depends, row_p, rot_bones,
+                            rot_depends, row_o, jacobian, error)
+                    _propose(xc, jacobian, error, low, high, use_limits, is_rotation,
+                             column_scale, damping, adaptive, step, cap, pull, False,
+                             null_damping_sq, moved)
+                    corrected = candidate.copy()
+                    for j in range(n):
+                        corrected[moving[j]] = moved[j]
+                    again_total, again_reached = _evaluate(
+                        corrected, targets_p, targets_o, w_pos, w_rot, epsilon, angle_epsilon,
+                        pos_bones, rot_bones, fk_tables, anchor_ints, anchor_floats, True,
+                        alt_world, alt_tips, alt_pe, alt_re)
+                    if again_total <= new_total:
+                        candidate = corrected
+                        new_world, alt_world = alt_world, new_world
+                        new_tips, alt_tips = alt_tips, new_tips
+                        new_pe, alt_pe = alt_pe, new_pe
+                        new_re, alt_re = alt_re, new_re
+                        new_total, new_reached = again_total, again_reached
+                for j in range(n):
+                    xc[j] = candidate[moving[j]]
+                cost_before = _posture_cost(ref, x, posture_full)
+                cost_after = _posture_cost(ref, xc, posture_full)
+                accept = new_reached and cost_after < cost_before
+                step_size = 0.0
+                for j in range(n):
+                    step_size = max(step_size, abs(xc[j] - x[j]))
+                barely = step_size <= _SETTLED_RAD or cost_after > _SETTLED_GAIN * cost_before
+                settled_f = (accept and barely) or (not accept and trust_f < _SETTLED_TRUST)
+            total_before, reached_before = total_f, reached_f
             if accept:
                 here[:] = candidate
                 world, new_world = new_world, world
                 tips, new_tips = new_tips, tips
-                position_error[f, :, :] = new_position_error
-                rotation_error[f, :, :] = new_rotation_error
+                cur_pe, new_pe = new_pe, cur_pe
+                cur_re, new_re = new_re, cur_re
                 total_f, reached_f = new_total, new_reached
-                trust_f = min(1.0, 2.0 * trust_f)
-            else:
-                trust_f = 0.5 * trust_f
+            elif has_posture and not reached_before and pull_f and total_before > far \
+                    and trust_f <= _SPOILED_TRUST:
+                # the pull spoiled three steps in a row on the way: off until reached, and
+                # the next step at full length
+                pull_f = False
+                trust_f = 0.5
+                accept = True
+            trust_f = min(1.0, 2.0 * trust_f) if accept else 0.5 * trust_f
             iterations[f] += 1
-            # Engine.stalled: a ring of the last `window` totals
+            # --- Engine.stalled: a ring of the last `window` totals
             slot = c % window
             if c >= window:
                 best_before[f] = min(best_before[f], recent[f, slot])
@@ -518,17 +767,26 @@ def run_frames(x_sub, position_target, rotation_target, weights, lower, upper, t
                 for s in range(1, window):
                     lowest = min(lowest, recent[f, s])
                 stalled = best_before[f] - lowest <= needed_progress * lowest
+            if stalled and has_posture and pull_f and not reached_f:
+                pull_f = False  # stalled on the way with the pull: the goals go on without it
+                trust_f = 1.0
+                stalled = False
             log[f, i] = total_f
-            if reached_f:
+            # --- Engine.done
+            if reached_f and (settled_f or not has_posture):
                 state = 1
                 break
-            if stalled:
+            if stalled and not reached_f:
                 state = 2
                 break
         status[f] = state
         total[f] = total_f
         reached[f] = reached_f
         trust[f] = trust_f
+        settled[f] = settled_f
+        approach_pull[f] = pull_f
+        position_error[f, :, :] = cur_pe
+        rotation_error[f, :, :] = cur_re
         _frames_out(world, tips, f, rotation_out, start_out, tip_out)
 
 
@@ -548,10 +806,10 @@ def _frames_out(world, tips, f, rotation_out, start_out, tip_out):
 @njit(cache=_CACHE)
 def evaluate_frames(x_sub, position_target, rotation_target, weights, rotation_out, start_out,
                     tip_out, position_error, rotation_error, total, reached, fk_tables,
-                    pos_goals, pos_bones, rot_goals, rot_bones, orientation_scale, epsilon,
-                    angle_epsilon):
-    """FK of each frame and the goals' residuals, totals and reached flags (Engine.evaluate
-    without an anchor)."""
+                    anchor_ints, anchor_floats, derive, pos_goals, pos_bones, rot_goals,
+                    rot_bones, orientation_scale, epsilon, angle_epsilon):
+    """FK of each frame and the goals' residuals, totals and reached flags (Engine.evaluate;
+    with an anchor and `derive`, the root's values in x_sub re-derived in place)."""
     frames = x_sub.shape[0]
     nb = tip_out.shape[1]
     mp, mo = pos_bones.shape[0], rot_bones.shape[0]
@@ -566,8 +824,8 @@ def evaluate_frames(x_sub, position_target, rotation_target, weights, rotation_o
             w_rot[o] = weights[f, rot_goals[o]] * orientation_scale
         total[f], reached[f] = _evaluate(
             x_sub[f], position_target[f], rotation_target[f], w_pos, w_rot, epsilon,
-            angle_epsilon, pos_bones, rot_bones, fk_tables, world, tips, position_error[f],
-            rotation_error[f])
+            angle_epsilon, pos_bones, rot_bones, fk_tables, anchor_ints, anchor_floats, derive,
+            world, tips, position_error[f], rotation_error[f])
         _frames_out(world, tips, f, rotation_out, start_out, tip_out)
 
 

@@ -59,6 +59,7 @@ from ikviewer.ik import (  # noqa: E402
     PositionGoal,
     Posture,
     build_problem,
+    compiled,
     solve,
 )
 from ikviewer.kinematics.fk import forward_kinematics  # noqa: E402
@@ -70,6 +71,7 @@ RANDOM_BONES = ("lowerback", "upperback", "thorax", "lclavicle", "lhumerus", "lr
 POSITION_HAND, POSE_HAND, FEET = "rhand", "lhand", ("lfoot", "rfoot")
 POSTURE_WEIGHT = 0.1
 TARGET_SPEEDUP = 1.5
+COMPILED = "dls compiled"  # the rows of the default solver with the numba kernels on
 
 
 @dataclass(frozen=True)
@@ -161,9 +163,9 @@ def change_from(values: np.ndarray, reference: np.ndarray, dofs: np.ndarray) -> 
 
 
 def run_ours(skeleton: Skeleton, cases: list[GoalCase], method: MethodName, posture: bool,
-             repeats: int) -> tuple[Stats, float, np.ndarray]:
+             repeats: int, label: str | None = None) -> tuple[Stats, float, np.ndarray]:
     """ikviewer's goals core on every case; also the median build_problem ms and the moving
-    rotation DOFs."""
+    rotation DOFs. `label`: the row's name (default: the method's)."""
     params = GoalParams(method=method)
     reached, iterations, seconds, change, says = [], [], [], [], []
     build_seconds = []
@@ -187,7 +189,7 @@ def run_ours(skeleton: Skeleton, cases: list[GoalCase], method: MethodName, post
                              params.angle_epsilon_deg))
         says.append(bool(result.reached))
         change.append(change_from(result.values, case.start, moving))
-    stats = Stats(method.value, "on" if posture else "off", np.array(reached),
+    stats = Stats(label or method.value, "on" if posture else "off", np.array(reached),
                   np.array(iterations), np.array(seconds), np.array(change), np.array(says))
     return stats, float(np.median(build_seconds) * 1e3), moving
 
@@ -228,6 +230,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--repeats", type=int, default=2,
                         help="time each solve this many times and keep the fastest")
     parser.add_argument("--no-mink", action="store_true")
+    parser.add_argument("--no-compiled", action="store_true",
+                        help="skip the dls rows with ikviewer.ik.compiled (numba) on")
     args = parser.parse_args(argv)
     began = time.perf_counter()
     command = "python benchmarks/bench_goals.py" + "".join(f" {a}" for a in (argv or sys.argv[1:]))
@@ -258,6 +262,9 @@ def main(argv: list[str] | None = None) -> int:
           + " ".join(f"{v:.2f}" for v in os.getloadavg()))
     print(f"{path.name}: {skeleton.n_dofs} DOFs; {args.problems} problems (seed {args.seed}); "
           f"{GoalParams()}")
+    have_compiled = not args.no_compiled and compiled.load()
+    if not args.no_compiled:
+        print(f"compiled kernels: {compiled.status()}")
     equivalent = None
     if have_mink:
         equivalent = Equivalent.build(skeleton)
@@ -281,8 +288,20 @@ def main(argv: list[str] | None = None) -> int:
             build_ms.append(ms)
             results[(stats.method, stats.posture)] = stats
             lines.append(stats.row())
+    ours_label = MethodName.DLS.value
+    if have_compiled:  # dls again, with the numba kernels on
+        ours_label = COMPILED
+        compiled.enable(True)
+        try:
+            for posture in (True, False):
+                stats, ms, moving = run_ours(skeleton, cases, MethodName.DLS, posture,
+                                             args.repeats, COMPILED)
+                results[(stats.method, stats.posture)] = stats
+                lines.append(stats.row())
+        finally:
+            compiled.enable(False)
     mink_rows: list[Stats] = []
-    pairs = [(results[(MethodName.DLS.value, "on")], results[(MethodName.DLS.value, "off")])]
+    pairs = [(results[(ours_label, "on")], results[(ours_label, "off")])]
     if have_mink:
         for solver in solvers:
             stats = run_mink(skeleton, cases, solver, 1e-2, moving, equivalent, args.repeats)
@@ -310,12 +329,13 @@ def main(argv: list[str] | None = None) -> int:
         if disagree:
             print(f"note: {stats.method} (posture {stats.posture}) said reached/not reached "
                   f"differently from the FK check on {disagree} problems")
-    ours = results[(MethodName.DLS.value, "on")]
+    ours = results[(ours_label, "on")]
     if mink_rows:
         best = min(mink_rows, key=lambda s: float(np.median(s.seconds)))
         speedup = float(np.median(best.seconds) / np.median(ours.seconds))
         ok = speedup >= TARGET_SPEEDUP and np.mean(ours.reached) >= np.mean(best.reached)
-        print(f"Target: dls {np.median(ours.seconds) * 1e3:.2f} ms, {np.mean(ours.reached):.1%} "
+        print(f"Target: {ours.method} {np.median(ours.seconds) * 1e3:.2f} ms, "
+              f"{np.mean(ours.reached):.1%} "
               f"vs {best.method} {np.median(best.seconds) * 1e3:.2f} ms, "
               f"{np.mean(best.reached):.1%}: {speedup:.1f}x faster "
               f"({'ok' if ok else 'MISSED'}: >= {TARGET_SPEEDUP}x at a success rate no lower)")

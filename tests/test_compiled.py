@@ -555,3 +555,32 @@ def test_switched_off_by_the_environment():
     out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
                          check=True).stdout
     assert out.startswith("False numpy (switched off by IKVIEWER_COMPILED=0)")
+
+
+def test_a_dragged_goal_with_pins_and_posture_follows_numpy_frame_by_frame():
+    """The viewer's goals mode: a few iterations per frame while a hand's target moves."""
+    skeleton = _default()
+    goals = _body_cases(skeleton, 1, 12)[0]
+    problem = build_problem(skeleton, goals, posture=Posture(0.1))
+    start = np.asarray(goals[0].target_world)
+    path = [start + np.array([0.4, -0.3, 0.2]) * k for k in range(8)]
+
+    def drag():
+        stepper, values, seen = Stepper(problem), np.zeros(skeleton.n_dofs), []
+        for point in path:
+            stepper.retarget(0, target_world=point)
+            step = stepper.iterate(values, 4)
+            values = step.values
+            seen.append((step.state, step.iterations, values))
+        for _ in range(20):  # then let it settle
+            step = stepper.iterate(values, 4)
+            values = step.values
+        seen.append((step.state, step.iterations, values))
+        return seen
+
+    plain, fast = _both(drag)
+    for (state_a, its_a, a), (state_b, its_b, b) in zip(plain, fast, strict=True):
+        assert state_a == state_b and its_a == its_b
+        assert np.abs(a - b).max() < 1e-8
+    _check_body(skeleton, [PositionGoal("rhand", path[-1]), *goals[1:]], fast[-1][2],
+                problem.moving_dofs)

@@ -10,6 +10,11 @@ import pytest
 # The suite tests the numpy engine, and viewers started by the tests do not compile the
 # numba kernels in the background; tests/test_compiled.py switches them on for itself.
 os.environ.setdefault("IKVIEWER_COMPILED", "0")
+if os.environ.get("IKVIEWER_TEST_COMPILED") == "1":  # the whole suite on the compiled engine
+    os.environ["IKVIEWER_COMPILED"] = "1"
+    from ikviewer.ik import compiled as _compiled
+
+    assert _compiled.enable(), _compiled.status()
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 MOCAP_DIR = REPO_ROOT.parent / "shared" / "mocap"

@@ -63,10 +63,11 @@ DATA_DIR = Path(__file__).parent / "data"
 @pytest.fixture(scope="module", autouse=True)
 def loaded():
     before = os.environ.get("IKVIEWER_COMPILED")
+    was_on = compiled.is_enabled()
     os.environ["IKVIEWER_COMPILED"] = "1"  # (conftest switches it off for the rest)
     assert compiled.load(), compiled.status()
     yield
-    compiled.enable(False)
+    compiled.enable(was_on)
     if before is None:
         del os.environ["IKVIEWER_COMPILED"]
     else:

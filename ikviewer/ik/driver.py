@@ -214,15 +214,14 @@ class _Run:
         new, status, log = kernel.run(live, n_iterations)
         live.ev = new
         stopped = status != 0
-        steps = int(n_iterations if not stopped.all() else
-                    np.max(np.sum(np.isfinite(log), axis=1), initial=0))
-        for i in range(steps):
-            if live.frame_index.size == count:
-                self.errors.append(log[:, i].copy())
-            else:
-                entry = np.full(count, np.nan)
-                entry[live.frame_index] = log[:, i]
-                self.errors.append(entry)
+        steps = n_iterations if not stopped.all() else \
+            int(np.isfinite(log).sum(axis=1).max(initial=0))
+        if live.frame_index.size == count:
+            self.errors.extend(log[:, :steps].T)  # (rows of a fresh array: no copies needed)
+        else:
+            entries = np.full((steps, count), np.nan)
+            entries[:, live.frame_index] = log[:, :steps].T
+            self.errors.extend(entries)
         if stopped.any():
             self.state[live.frame_index[status == 1]] = IKState.CONVERGED
             self.state[live.frame_index[status == 2]] = IKState.UNREACHABLE

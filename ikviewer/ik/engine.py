@@ -81,9 +81,12 @@ class Live:
         self.full_trust = bool(np.all(value == 1.0))
 
     def keep(self, mask: np.ndarray) -> None:
-        """Drop the frames where `mask` is False."""
+        """Drop the frames where `mask` is False. When none is left (the usual end of a
+        one-frame run) only `frame_index` empties: the run is over, and nothing reads the
+        other fields of a live state without frames."""
         if not np.logical_or.reduce(mask):
-            mask = slice(0, 0)  # none left (the usual end of a one-frame run): views
+            self.frame_index = self.frame_index[:0]
+            return
         ev = self.ev
         frames = Frames(ev.frames.rotation[mask], ev.frames.start[mask], ev.frames.tip[mask])
         self.ev = Eval(ev.x_sub[mask], frames, ev.position_error[mask],

@@ -233,17 +233,18 @@ class CompiledEngine:
         ev = live.ev
         count = ev.x_sub.shape[0]
         x_sub = np.array(ev.x_sub, dtype=float)  # (a copy: the old Eval stays as it was)
-        trust = live.trust.copy()
-        total = ev.total.copy()
-        reached = ev.reached.copy()
+        # the live state's own arrays, updated in place (the old Eval's total and reached
+        # too: it is replaced by the new one)
+        trust, total, reached = _own(live.trust, float), _own(ev.total, float), \
+            _own(ev.reached, np.bool_)
+        recent, best_before = _own(live.recent, float), _own(live.best_before, float)
+        iterations = _own(live.iterations, np.int64)
+        settled, approach_pull = _own(live.settled, np.bool_), _own(live.approach_pull, np.bool_)
         out = self._outputs(count)
         position_error = np.empty((count, self.pos_bones.size, 3))
         rotation_error = np.empty((count, self.rot_bones.size, 3))
         status = np.zeros(count, dtype=np.int8)
         log = np.full((count, n_iterations), np.nan)
-        recent, best_before = live.recent.copy(), live.best_before.copy()
-        iterations = live.iterations.astype(np.int64)
-        settled, approach_pull = live.settled.copy(), live.approach_pull.copy()
         _kernels.run_frames(
             x_sub, _c(live.position_target), _c(live.rotation_target), _c(live.weights),
             _c(live.lower), _c(live.upper), _c(live.reference), trust, recent, best_before,
@@ -277,6 +278,13 @@ def _anchor_tables(engine: Engine) -> tuple[np.ndarray, np.ndarray]:
         floats[3] = engine._root_offset
         floats[4] = engine._anchor_tail
     return ints, floats
+
+
+def _own(array: np.ndarray, dtype) -> np.ndarray:
+    """`array` itself when the kernels can update it in place, else a copy they can."""
+    if array.dtype == dtype and array.flags.c_contiguous and array.flags.writeable:
+        return array
+    return np.array(array, dtype=dtype, order="C")
 
 
 def _c(array: np.ndarray) -> np.ndarray:

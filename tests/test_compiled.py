@@ -51,6 +51,7 @@ from ikviewer.kinematics.fk import forward_kinematics
 from ikviewer.kinematics.rotations import (
     AXIS_INDEX,
     axis_rotation,
+    right_jacobian_inverse,
     rotation_exp,
     rotation_log,
 )
@@ -222,6 +223,16 @@ def test_kernel_log_equals_rotation_log(angle):
         assert abs(np.linalg.norm(out) - angle) < 1e-6
 
 
+@pytest.mark.parametrize("angle", [0.0, 1e-6, 1e-3, 0.5, 2.0, math.pi - 1e-3])
+def test_kernel_right_jacobian_inverse_equals_numpy(angle):
+    rng = np.random.default_rng(int(angle * 1000))
+    axis = rng.normal(size=3)
+    v = axis / np.linalg.norm(axis) * angle
+    out = np.empty((3, 3))
+    kernels._right_jacobian_inverse(v, out)
+    assert np.abs(out - right_jacobian_inverse(v)).max() < 1e-12
+
+
 @pytest.mark.parametrize("k", [3, 6])
 @pytest.mark.parametrize("damping", [0.0, 0.2])
 def test_kernel_dls_equals_damped_solve_also_when_singular(k, damping):
@@ -232,7 +243,8 @@ def test_kernel_dls_equals_damped_solve_also_when_singular(k, damping):
     error = rng.normal(size=k)
     error[1] = error[0]
     delta = np.empty(n)
-    kernels._dls(jacobian, error, np.ones(n), np.ones(n), damping, False, 1.0, delta)
+    kernels._dls(jacobian, error, np.ones(n), np.ones(n), damping, False, 1.0, delta,
+                 kernels.workspace(k, n))
     expected = damped_solve(jacobian[None], error[None], damping)[0]
     assert np.abs(delta - expected).max() < 1e-8 * max(1.0, np.abs(expected).max())
     assert np.isfinite(delta).all()

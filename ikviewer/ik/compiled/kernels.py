@@ -130,26 +130,31 @@ def _right_jacobian_inverse(v, out):
     else:
         coefficient = 1.0 / (angle * angle) - (1.0 + math.cos(angle)) / (
             2.0 * angle * math.sin(angle))
-    k = np.zeros((3, 3))
-    k[0, 1], k[0, 2], k[1, 2] = -v[2], v[1], -v[0]
-    k[1, 0], k[2, 0], k[2, 1] = v[2], -v[1], v[0]
-    for i in range(3):
-        for j in range(3):
-            kk = k[i, 0] * k[0, j] + k[i, 1] * k[1, j] + k[i, 2] * k[2, j]
-            out[i, j] = (1.0 if i == j else 0.0) + 0.5 * k[i, j] + coefficient * kk
+    # K = [v]x, K^2 = v v^T - |v|^2 I
+    x, y, z = v[0], v[1], v[2]
+    out[0, 0] = 1.0 + coefficient * (x * x - angle_sq)
+    out[1, 1] = 1.0 + coefficient * (y * y - angle_sq)
+    out[2, 2] = 1.0 + coefficient * (z * z - angle_sq)
+    out[0, 1] = -0.5 * z + coefficient * x * y
+    out[1, 0] = 0.5 * z + coefficient * x * y
+    out[0, 2] = 0.5 * y + coefficient * x * z
+    out[2, 0] = -0.5 * y + coefficient * x * z
+    out[1, 2] = -0.5 * x + coefficient * y * z
+    out[2, 1] = 0.5 * x + coefficient * y * z
 
 
 @njit(cache=_CACHE)
 def _evaluate(x_sub, position_target, rotation_target, w_pos, w_rot, epsilon, angle_epsilon,
               pos_bones, rot_bones, tables, anchor_ints, anchor_floats, derive, world, tips,
-              position_error, rotation_error):
+              position_error, rotation_error, scratch):
     """FK at x_sub and the goals' residuals there; returns (total, reached). With an anchor
     (anchor_ints[0] >= 0) and `derive`, the root's values in x_sub are first re-derived in
-    place so the anchor's frame is its target's (Engine._derive_root)."""
+    place so the anchor's frame is its target's (Engine._derive_root). scratch: (8, 3, 3)
+    work space."""
     _fk(x_sub, tables, world, tips)
     if derive and anchor_ints[0] >= 0:
         _derive_root(x_sub, position_target, rotation_target, anchor_ints, anchor_floats,
-                     world, tips)
+                     world, tips, scratch)
     total_sq = 0.0
     reached = True
     for p in range(pos_bones.shape[0]):
@@ -164,7 +169,7 @@ def _evaluate(x_sub, position_target, rotation_target, w_pos, w_rot, epsilon, an
             reached = False
     if rot_bones.shape[0]:
         rot_sq = 0.0
-        m = np.empty((3, 3))
+        m = scratch[7]
         for o in range(rot_bones.shape[0]):
             b = rot_bones[o]
             for i in range(3):  # R_goal G^T
@@ -198,16 +203,15 @@ def _elementary(axis, angle, out):
 
 
 @njit(cache=_CACHE)
-def _euler(r, a, b, c, angles):
-    """angles (3,) of the rotation r = R_a(t0) R_b(t1) R_c(t2) (rotations.EulerAngles)."""
+def _euler(r, a, b, c, angles, rb, rc):
+    """angles (3,) of the rotation r = R_a(t0) R_b(t1) R_c(t2) (rotations.EulerAngles);
+    rb, rc: (3, 3) work space."""
     sign = 1.0 if (b - a) % 3 == 1 else -1.0
     i, j = (a + 1) % 3, (a + 2) % 3
     row_a, row_b, row_c = r[a, a], r[a, b], r[a, c]
     across = math.hypot(row_a, row_b)
     t1 = math.atan2(sign * row_c, across)
     t2 = math.atan2(-sign * row_b, row_a) if across > 1e-15 else 0.0
-    rb = np.empty((3, 3))
-    rc = np.empty((3, 3))
     _elementary(b, t1, rb)
     _elementary(c, t2, rc)
     ji = 0.0
@@ -221,7 +225,7 @@ def _euler(r, a, b, c, angles):
 
 @njit(cache=_CACHE)
 def _derive_root(x_sub, position_target, rotation_target, anchor_ints, anchor_floats, world,
-                 tips):
+                 tips, scratch):
     """Engine._derive_root for one frame: set the root's values in x_sub so the anchor's
     frame is its target's, and move world/tips (FK at the old values) by the same rigid
     motion."""
@@ -229,27 +233,24 @@ def _derive_root(x_sub, position_target, rotation_target, anchor_ints, anchor_fl
     nb = tips.shape[0]
     held = rotation_target[rot_slot]
     tail = anchor_floats[4]
-    held_start = np.empty(3)
+    held_start, anchor_start, angles = scratch[0, 0], scratch[0, 1], scratch[0, 2]
+    turn, rotation_root, half, local = scratch[1], scratch[2], scratch[3], scratch[4]
     for i in range(3):
         held_start[i] = position_target[pos_slot, i] - (
             held[i, 0] * tail[0] + held[i, 1] * tail[1] + held[i, 2] * tail[2])
-    turn = np.empty((3, 3))  # held G_anchor^T
+    # turn = held G_anchor^T
     for i in range(3):
         for j in range(3):
             turn[i, j] = held[i, 0] * world[a, j, 0] + held[i, 1] * world[a, j, 1] \
                 + held[i, 2] * world[a, j, 2]
-    anchor_start = np.empty(3)
     for i in range(3):
         anchor_start[i] = world[a, i, 3]
     # the root's new rotation turn G_root, seen in its axis frame: C^T turn G_root C
-    rotation_root = np.empty((3, 3))
     for i in range(3):
         for j in range(3):
             rotation_root[i, j] = turn[i, 0] * world[0, 0, j] + turn[i, 1] * world[0, 1, j] \
                 + turn[i, 2] * world[0, 2, j]
     axis = anchor_floats[0:3]
-    half = np.empty((3, 3))
-    local = np.empty((3, 3))
     for i in range(3):
         for j in range(3):
             half[i, j] = rotation_root[i, 0] * axis[0, j] + rotation_root[i, 1] * axis[1, j] \
@@ -258,26 +259,23 @@ def _derive_root(x_sub, position_target, rotation_target, anchor_ints, anchor_fl
         for j in range(3):
             local[i, j] = axis[0, i] * half[0, j] + axis[1, i] * half[1, j] \
                 + axis[2, i] * half[2, j]
-    angles = np.empty(3)
-    _euler(local, anchor_ints[9], anchor_ints[10], anchor_ints[11], angles)
+    _euler(local, anchor_ints[9], anchor_ints[10], anchor_ints[11], angles, scratch[5],
+           scratch[6])
     two_pi = 2.0 * math.pi
     for k in range(3):
         index = anchor_ints[3 + k]
         angle = angles[k]
         angle += two_pi * np.round((x_sub[index] - angle) / two_pi)
         x_sub[index] = angle
-    point = np.empty(3)
     for b in range(nb):  # p -> held_start + turn (p - start_anchor), G -> turn G
+        p0, p1, p2 = (world[b, 0, 3] - anchor_start[0], world[b, 1, 3] - anchor_start[1],
+                      world[b, 2, 3] - anchor_start[2])
         for i in range(3):
-            point[i] = world[b, i, 3] - anchor_start[i]
+            world[b, i, 3] = held_start[i] + turn[i, 0] * p0 + turn[i, 1] * p1 + turn[i, 2] * p2
+        p0, p1, p2 = (tips[b, 0] - anchor_start[0], tips[b, 1] - anchor_start[1],
+                      tips[b, 2] - anchor_start[2])
         for i in range(3):
-            world[b, i, 3] = held_start[i] + turn[i, 0] * point[0] + turn[i, 1] * point[1] \
-                + turn[i, 2] * point[2]
-        for i in range(3):
-            point[i] = tips[b, i] - anchor_start[i]
-        for i in range(3):
-            tips[b, i] = held_start[i] + turn[i, 0] * point[0] + turn[i, 1] * point[1] \
-                + turn[i, 2] * point[2]
+            tips[b, i] = held_start[i] + turn[i, 0] * p0 + turn[i, 1] * p1 + turn[i, 2] * p2
         for q in range(3):
             g0, g1, g2 = world[b, 0, q], world[b, 1, q], world[b, 2, q]
             for i in range(3):
@@ -289,27 +287,25 @@ def _derive_root(x_sub, position_target, rotation_target, anchor_ints, anchor_fl
 
 @njit(cache=_CACHE)
 def _system(x_sub, world, tips, position_error, rotation_error, w_pos, w_rot, axis_tables,
-            pos_bones, pos_depends, row_p, rot_bones, rot_depends, row_o, jacobian, error):
+            pos_bones, pos_depends, row_p, rot_bones, rot_depends, row_o, jacobian, error, axes,
+            jr):
     """The weighted stacked system (positions, then orientations) at the evaluated values;
-    rows for the goal parts row_p / row_o (all but an anchor's, held exactly)."""
+    rows for the goal parts row_p / row_o (all but an anchor's, held exactly). axes (n, 3),
+    jr (3, 3): work space."""
     axis_frame, axis_angle, turning, coefficients, dof_bone, is_rotation = axis_tables
     n = axis_frame.shape[0]
-    axes = np.empty((n, 3))
-    local = np.empty(3)
     for j in range(n):
         if turning[j]:
             a = x_sub[axis_angle[j]]
             u1, u2 = math.sin(a + 0.5 * math.pi), math.sin(a)
-            for k in range(3):
-                local[k] = coefficients[j, 0, k] + u1 * coefficients[j, 1, k] \
-                    + u2 * coefficients[j, 2, k]
+            l0 = coefficients[j, 0, 0] + u1 * coefficients[j, 1, 0] + u2 * coefficients[j, 2, 0]
+            l1 = coefficients[j, 0, 1] + u1 * coefficients[j, 1, 1] + u2 * coefficients[j, 2, 1]
+            l2 = coefficients[j, 0, 2] + u1 * coefficients[j, 1, 2] + u2 * coefficients[j, 2, 2]
         else:
-            for k in range(3):
-                local[k] = coefficients[j, 0, k]
+            l0, l1, l2 = coefficients[j, 0, 0], coefficients[j, 0, 1], coefficients[j, 0, 2]
         f = axis_frame[j]
         for i in range(3):
-            axes[j, i] = world[f, i, 0] * local[0] + world[f, i, 1] * local[1] \
-                + world[f, i, 2] * local[2]
+            axes[j, i] = world[f, i, 0] * l0 + world[f, i, 1] * l1 + world[f, i, 2] * l2
     mp = row_p.shape[0]
     for r in range(mp):
         p = row_p[r]
@@ -332,7 +328,6 @@ def _system(x_sub, world, tips, position_error, rotation_error, w_pos, w_rot, ax
             jacobian[3 * r + 2, j] = m2 * d * w
         for i in range(3):
             error[3 * r + i] = position_error[p, i] * w
-    jr = np.empty((3, 3))
     for r in range(row_o.shape[0]):
         o = row_o[r]
         _right_jacobian_inverse(rotation_error[o], jr)
@@ -396,11 +391,14 @@ def _pinv_solve(normal, rhs, out):
 
 
 @njit(cache=_CACHE)
-def _lu_solve(normal, rhs, out):
-    """out = normal^-1 rhs by LU with partial pivoting (as LAPACK's gesv); False if singular."""
+def _lu_solve(normal, rhs, out, a, b):
+    """out = normal^-1 rhs by LU with partial pivoting (as LAPACK's gesv); False if singular.
+    a (k, k), b (k,): work space."""
     k = normal.shape[0]
-    a = normal.copy()
-    b = rhs.copy()
+    for i in range(k):
+        b[i] = rhs[i]
+        for j in range(k):
+            a[i, j] = normal[i, j]
     for c in range(k):
         pivot = c
         for r in range(c + 1, k):
@@ -430,11 +428,11 @@ def _lu_solve(normal, rhs, out):
 
 
 @njit(cache=_CACHE)
-def _dls(jacobian, error, free, column_scale, damping, adaptive, step, delta):
+def _dls(jacobian, error, free, column_scale, damping, adaptive, step, delta, ws):
     """delta (n,) = the damped least-squares update with only `free` DOFs moving (see
-    methods.dls and Engine._solve)."""
+    methods.dls and Engine._solve); ws: `workspace(k, n)`."""
     k, n = jacobian.shape
-    jf = np.empty((k, n))
+    jf, normal, weights, lu_a, lu_b = ws[0], ws[1], ws[2], ws[3], ws[4]
     for i in range(k):
         for j in range(n):
             jf[i, j] = jacobian[i, j] * free[j] * column_scale[j]
@@ -445,7 +443,6 @@ def _dls(jacobian, error, free, column_scale, damping, adaptive, step, delta):
             size_sq += error[i] * error[i]
         lam = min(lam, math.sqrt(size_sq))
     lam_sq = lam * lam
-    normal = np.empty((k, k))
     for i in range(k):
         for c in range(i, k):
             acc = 0.0
@@ -453,7 +450,8 @@ def _dls(jacobian, error, free, column_scale, damping, adaptive, step, delta):
                 acc += jf[i, j] * jf[c, j]
             normal[i, c] = acc
             normal[c, i] = acc
-    weights = np.zeros(k)
+    for i in range(k):
+        weights[i] = 0.0
     solved = False
     if k == 3:  # by cofactors (methods.dls._cofactors)
         a, b, c = normal[0, 0] + lam_sq, normal[0, 1], normal[0, 2]
@@ -471,7 +469,7 @@ def _dls(jacobian, error, free, column_scale, damping, adaptive, step, delta):
     if not solved and k > 0:
         for i in range(k):
             normal[i, i] += lam_sq
-        if not _lu_solve(normal, error, weights):
+        if not _lu_solve(normal, error, weights, lu_a, lu_b):
             _pinv_solve(normal, error, weights)
     for j in range(n):
         acc = 0.0
@@ -498,19 +496,17 @@ def _cap(delta, is_rotation, cap):
 
 
 @njit(cache=_CACHE)
-def _null_space(jacobian, vector, free, damping_sq, out):
+def _null_space(jacobian, vector, free, damping_sq, out, ws):
     """out (n,) = `vector` minus its part that would change the goal rows, with only `free`
-    DOFs moving (Engine._null_space; damping_sq on the normal matrix's diagonal)."""
+    DOFs moving (Engine._null_space; damping_sq on the normal matrix's diagonal); ws:
+    `workspace(k, n)`."""
     k, n = jacobian.shape
-    jf = np.empty((k, n))
-    vf = np.empty(n)
+    jf, normal, weights, lu_a, lu_b, vf, moved = ws[0], ws[1], ws[2], ws[3], ws[4], ws[5], ws[6]
     for j in range(n):
         vf[j] = vector[j] * free[j]
     for i in range(k):
         for j in range(n):
             jf[i, j] = jacobian[i, j] * free[j]
-    normal = np.empty((k, k))
-    moved = np.empty(k)
     for i in range(k):
         acc = 0.0
         for j in range(n):
@@ -523,8 +519,9 @@ def _null_space(jacobian, vector, free, damping_sq, out):
             normal[i, c] = acc
             normal[c, i] = acc
         normal[i, i] += damping_sq
-    weights = np.zeros(k)
-    if k > 0 and not _lu_solve(normal, moved, weights):
+    for i in range(k):
+        weights[i] = 0.0
+    if k > 0 and not _lu_solve(normal, moved, weights, lu_a, lu_b):
         _pinv_solve(normal, moved, weights)
     for j in range(n):
         acc = 0.0
@@ -535,14 +532,17 @@ def _null_space(jacobian, vector, free, damping_sq, out):
 
 @njit(cache=_CACHE)
 def _propose(x, jacobian, error, lower, upper, use_limits, is_rotation, column_scale, damping,
-             adaptive, step, cap, pull, pulling, null_damping_sq, moved):
+             adaptive, step, cap, pull, pulling, null_damping_sq, moved, ws):
     """moved (n,) = Engine.propose for dls: the update, DOFs on a limit they push against
     pinned, the posture's `pull` (when `pulling`) in the goals' null space with the DOFs it
-    would push past a limit sitting out, the cap, and the overshoot re-solve."""
+    would push past a limit sitting out, the cap, and the overshoot re-solve. ws:
+    `workspace(k, n)`."""
     k, n = jacobian.shape
-    free = np.ones(n)
-    update = np.empty(n)
-    _dls(jacobian, error, free, column_scale, damping, adaptive, step, update)
+    free, update, shaped, delta, still, goal, again = ws[7], ws[8], ws[9], ws[10], ws[11], \
+        ws[12], ws[13]
+    for j in range(n):
+        free[j] = 1.0
+    _dls(jacobian, error, free, column_scale, damping, adaptive, step, update, ws)
     if use_limits:
         any_stay = False
         for j in range(n):
@@ -551,10 +551,9 @@ def _propose(x, jacobian, error, lower, upper, use_limits, is_rotation, column_s
                 free[j] = 0.0
                 any_stay = True
         if any_stay:
-            _dls(jacobian, error, free, column_scale, damping, adaptive, step, update)
+            _dls(jacobian, error, free, column_scale, damping, adaptive, step, update, ws)
     if pulling:
-        shaped = np.empty(n)
-        _null_space(jacobian, pull, free, null_damping_sq, shaped)
+        _null_space(jacobian, pull, free, null_damping_sq, shaped, ws)
         if use_limits:
             any_out = False
             for j in range(n):
@@ -563,8 +562,8 @@ def _propose(x, jacobian, error, lower, upper, use_limits, is_rotation, column_s
                     free[j] = 0.0
                     any_out = True
             if any_out:
-                _dls(jacobian, error, free, column_scale, damping, adaptive, step, update)
-                _null_space(jacobian, pull, free, null_damping_sq, shaped)
+                _dls(jacobian, error, free, column_scale, damping, adaptive, step, update, ws)
+                _null_space(jacobian, pull, free, null_damping_sq, shaped, ws)
         for j in range(n):
             update[j] = update[j] + shaped[j]
     scale = _cap(update, is_rotation, cap)
@@ -574,21 +573,17 @@ def _propose(x, jacobian, error, lower, upper, use_limits, is_rotation, column_s
         if use_limits and (moved[j] < lower[j] or moved[j] > upper[j]):
             any_over = True
     if any_over:  # Engine._resolve_over
-        delta = np.empty(n)
-        still = np.empty(n)
         for j in range(n):
             over = moved[j] < lower[j] or moved[j] > upper[j]
             clipped = min(max(moved[j], lower[j]), upper[j])
             delta[j] = (clipped - x[j]) if over else 0.0
             still[j] = free[j] if not over else 0.0
-        goal = np.empty(k)
         for i in range(k):
             acc = 0.0
             for j in range(n):
                 acc += jacobian[i, j] * delta[j]
             goal[i] = (error[i] if scale == 1.0 else error[i] * scale) - acc
-        again = np.empty(n)
-        _dls(jacobian, goal, still, column_scale, damping, adaptive, step, again)
+        _dls(jacobian, goal, still, column_scale, damping, adaptive, step, again, ws)
         _cap(again, is_rotation, cap)
         for j in range(n):
             value = x[j] + delta[j] + again[j] * still[j]
@@ -603,6 +598,14 @@ def _propose(x, jacobian, error, lower, upper, use_limits, is_rotation, column_s
             for i in range(n):
                 moved[i] = x[i]
             break
+
+
+@njit(cache=_CACHE)
+def workspace(k, n):
+    """The work space of `_dls`, `_null_space` and `_propose` for a (k, n) system."""
+    return (np.empty((k, n)), np.empty((k, k)), np.empty(k), np.empty((k, k)), np.empty(k),
+            np.empty(n), np.empty(k), np.empty(n), np.empty(n), np.empty(n), np.empty(n),
+            np.empty(n), np.empty(k), np.empty(n))
 
 
 @njit(cache=_CACHE)
@@ -658,6 +661,14 @@ def run_frames(x_sub, position_target, rotation_target, weights, lower, upper, r
     pull = np.zeros(n)
     w_pos = np.empty(mp)
     w_rot = np.empty(mo)
+    ws = workspace(k, n)
+    axes = np.empty((n, 3))
+    jr = np.empty((3, 3))
+    scratch = np.empty((8, 3, 3))
+    n_sub = x_sub.shape[1]
+    entry = np.empty(n_sub)
+    candidate = np.empty(n_sub)
+    corrected = np.empty(n_sub)
     for f in range(frames):
         for p in range(mp):
             w_pos[p] = weights[f, pos_goals[p]]
@@ -668,9 +679,10 @@ def run_frames(x_sub, position_target, rotation_target, weights, lower, upper, r
         low, high, ref = lower[f], upper[f], reference[f]
         # the frames and residuals to go on; with an anchor, those of the re-derived root
         # (as the run's start evaluation), the values kept as they are until a step is taken
-        _evaluate(here.copy(), targets_p, targets_o, w_pos, w_rot, epsilon, angle_epsilon,
-                  pos_bones, rot_bones, fk_tables, anchor_ints, anchor_floats, True, world, tips,
-                  cur_pe, cur_re)
+        entry[:] = here
+        _evaluate(entry, targets_p, targets_o, w_pos, w_rot, epsilon, angle_epsilon, pos_bones,
+                  rot_bones, fk_tables, anchor_ints, anchor_floats, True, world, tips, cur_pe,
+                  cur_re, scratch)
         total_f, reached_f = total[f], reached[f]  # (the run's own score of these values)
         trust_f = trust[f]
         settled_f, pull_f = settled[f], approach_pull[f]
@@ -681,15 +693,15 @@ def run_frames(x_sub, position_target, rotation_target, weights, lower, upper, r
             for j in range(n):
                 x[j] = here[moving[j]]
             _system(here, world, tips, cur_pe, cur_re, w_pos, w_rot, axis_tables, pos_bones,
-                    pos_depends, row_p, rot_bones, rot_depends, row_o, jacobian, error)
+                    pos_depends, row_p, rot_bones, rot_depends, row_o, jacobian, error, axes, jr)
             pulling = has_posture and ((total_f > far and pull_f) or reached_f)
             if pulling:
                 for j in range(n):
                     gain = posture_full[j] if reached_f else posture_gain[j]
                     pull[j] = gain * (ref[j] - x[j])
             _propose(x, jacobian, error, low, high, use_limits, is_rotation, column_scale,
-                     damping, adaptive, step, cap, pull, pulling, null_damping_sq, moved)
-            candidate = here.copy()
+                     damping, adaptive, step, cap, pull, pulling, null_damping_sq, moved, ws)
+            candidate[:] = here
             for j in range(n):
                 if trust_f == 1.0:
                     candidate[moving[j]] = moved[j]
@@ -698,7 +710,7 @@ def run_frames(x_sub, position_target, rotation_target, weights, lower, upper, r
             new_total, new_reached = _evaluate(
                 candidate, targets_p, targets_o, w_pos, w_rot, epsilon, angle_epsilon,
                 pos_bones, rot_bones, fk_tables, anchor_ints, anchor_floats, True, new_world,
-                new_tips, new_pe, new_re)
+                new_tips, new_pe, new_re, scratch)
             accept = new_total <= total_f * (1.0 + 1e-12)
             if has_posture and reached_f:
                 # a posture move in the goals' null space, up to two goal-only corrections,
@@ -710,19 +722,19 @@ def run_frames(x_sub, position_target, rotation_target, weights, lower, upper, r
                         xc[j] = candidate[moving[j]]
                     _system(candidate, new_world, new_tips, new_pe, new_re, w_pos, w_rot,
                             axis_tables, pos_bones, pos_depends, row_p, rot_bones,
-                            rot_depends, row_o, jacobian, error)
+                            rot_depends, row_o, jacobian, error, axes, jr)
                     _propose(xc, jacobian, error, low, high, use_limits, is_rotation,
                              column_scale, damping, adaptive, step, cap, pull, False,
-                             null_damping_sq, moved)
-                    corrected = candidate.copy()
+                             null_damping_sq, moved, ws)
+                    corrected[:] = candidate
                     for j in range(n):
                         corrected[moving[j]] = moved[j]
                     again_total, again_reached = _evaluate(
                         corrected, targets_p, targets_o, w_pos, w_rot, epsilon, angle_epsilon,
                         pos_bones, rot_bones, fk_tables, anchor_ints, anchor_floats, True,
-                        alt_world, alt_tips, alt_pe, alt_re)
+                        alt_world, alt_tips, alt_pe, alt_re, scratch)
                     if again_total <= new_total:
-                        candidate = corrected
+                        candidate, corrected = corrected, candidate
                         new_world, alt_world = alt_world, new_world
                         new_tips, alt_tips = alt_tips, new_tips
                         new_pe, alt_pe = alt_pe, new_pe
@@ -817,6 +829,7 @@ def evaluate_frames(x_sub, position_target, rotation_target, weights, rotation_o
     tips = np.empty((nb, 3))
     w_pos = np.empty(mp)
     w_rot = np.empty(mo)
+    scratch = np.empty((8, 3, 3))
     for f in range(frames):
         for p in range(mp):
             w_pos[p] = weights[f, pos_goals[p]]
@@ -825,7 +838,7 @@ def evaluate_frames(x_sub, position_target, rotation_target, weights, rotation_o
         total[f], reached[f] = _evaluate(
             x_sub[f], position_target[f], rotation_target[f], w_pos, w_rot, epsilon,
             angle_epsilon, pos_bones, rot_bones, fk_tables, anchor_ints, anchor_floats, derive,
-            world, tips, position_error[f], rotation_error[f])
+            world, tips, position_error[f], rotation_error[f], scratch)
         _frames_out(world, tips, f, rotation_out, start_out, tip_out)
 
 

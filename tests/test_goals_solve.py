@@ -378,3 +378,26 @@ def test_a_stall_with_the_posture_pulling_goes_on_without_the_pull():
         verdicts.append(bool(engine.stalled(live)[0]))
     assert not live.approach_pull[0] and not any(verdicts) and live.trust[0] == 1.0
     assert engine.stalled(live)[0]  # the same history, now without the pull: stalled
+
+
+@pytest.mark.parametrize("pinned", [False, True])
+def test_a_cold_call_solves_for_the_targets_moved_while_the_stepper_had_no_run(pinned):
+    """Stepper keeps its resolved targets between cold calls (no pins: they do not depend on
+    the start); a goal moved after `reset`, and one moved before the first call, are what the
+    next call solves for, by FK."""
+    skeleton = _skeleton("default")
+    index = skeleton.index("rhand")
+    goals = [PositionGoal("rhand", np.array([-6.0, 16.0, 5.0]))]
+    if pinned:
+        goals.append(PinGoal("lfoot", PinMode.POSE))
+    stepper = Stepper(build_problem(skeleton, goals))
+    rest = np.zeros(skeleton.n_dofs)
+    first_target = np.array([-7.0, 15.0, 6.0])
+    stepper.retarget(0, target_world=first_target)  # (before any run)
+    for target in (first_target, np.array([-5.0, 17.0, 4.0]), np.array([-8.0, 14.0, 7.0])):
+        stepper.reset()
+        stepper.retarget(0, target_world=target)
+        result = stepper.iterate(rest, 500, restart=True)
+        assert result.state is IKState.CONVERGED
+        tip = forward_kinematics(skeleton, result.values).end_world[index]
+        assert np.linalg.norm(tip - target) <= 1e-3

@@ -162,8 +162,10 @@ class _Run:
         live = self.live
         if not mask.any():
             return
-        where = live.frame_index[mask]
-        self._store(where, live.ev, live.iterations, mask)
+        if mask.all():  # (every live frame: plain slices, no fancy indexing)
+            self._store(live.frame_index, live.ev, live.iterations, slice(None))
+        else:
+            self._store(live.frame_index[mask], live.ev, live.iterations, mask)
         if self.x_sub.shape[0] == 1:
             self.final_frames = live.ev.frames
         live.keep(~mask)
@@ -363,6 +365,7 @@ class Stepper:
         self.params = params if params is not None else GoalParams()
         self._engine = Engine(problem, self.params)
         self._targets: list = [None] * len(problem.goals)
+        self._pins = any(isinstance(goal, PinGoal) for goal in problem.goals)
         self._run: _Run | None = None
         self._resolved: _Targets | None = None
         self._last: np.ndarray | None = None
@@ -413,10 +416,10 @@ class Stepper:
             point if goal.has_position else rotation)
         self._targets[goal_index] = new
         run, resolved = self._run, self._resolved
-        if run is None or resolved is None:
+        if resolved is None:
             return
-        moved_far = False
-        if point is not None:
+        moved_far = False  # (the resolved targets follow even without a run: a cold call
+        if point is not None:  # without pins starts from them)
             slot = self._position_slot[goal_index]
             moved_far |= math.dist(resolved.position[0, slot].tolist(), point.tolist()) > \
                 self.params.epsilon
@@ -425,7 +428,8 @@ class Stepper:
             slot = self._rotation_slot[goal_index]
             resolved.rotation[0, slot] = rotation
             moved_far = True
-        self._restart_history(moved_far)
+        if run is not None:
+            self._restart_history(moved_far)
 
     def _restart_history(self, moved_far: bool) -> None:
         run, resolved = self._run, self._resolved
@@ -483,8 +487,10 @@ class Stepper:
         if not warm:
             full = _check_values(values, self.problem.skeleton.n_dofs)
             x_sub = engine.model.sub_values(full)
-            start = engine.frames(x_sub)
-            self._resolved = _resolve_targets(engine, start, 1, self._targets, None)
+            start = None
+            if self._pins or self._resolved is None:  # (pins hold where the start puts them)
+                start = engine.frames(x_sub)
+                self._resolved = _resolve_targets(engine, start, 1, self._targets, None)
             self._run = _Run(engine, x_sub, self._resolved, _reference(engine, x_sub),
                              frames=start)
             self._full = full

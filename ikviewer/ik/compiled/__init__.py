@@ -192,6 +192,11 @@ class CompiledEngine:
             bool(params.adaptive_damping), float(params.step), float(engine.cap),
             bool(engine.use_limits), float(params.needed_progress),
             (1e-6 * problem.length_scale) ** 2 + 1e-300)
+        self._run_tables = (  # run_frames' arguments fixed for the problem, in its order
+            self.fk_tables, self.axis_tables, self.anchor_ints, self.anchor_floats, self.moving,
+            self.pos_goals, self.pos_bones, self.pos_depends, self.row_p, self.rot_goals,
+            self.rot_bones, self.rot_depends, self.row_o, self.column_scale, self.posture_gain,
+            self.posture_full, self.has_posture, *self.scalars)
         self.n_bones = nb
 
     def _outputs(self, count: int) -> tuple[np.ndarray, ...]:
@@ -249,11 +254,7 @@ class CompiledEngine:
             x_sub, _c(live.position_target), _c(live.rotation_target), _c(live.weights),
             _c(live.lower), _c(live.upper), _c(live.reference), trust, recent, best_before,
             int(live.count), iterations, total, reached, settled, approach_pull, *out,
-            position_error, rotation_error, status, log, self.fk_tables, self.axis_tables,
-            self.anchor_ints, self.anchor_floats, self.moving, self.pos_goals, self.pos_bones,
-            self.pos_depends, self.row_p, self.rot_goals, self.rot_bones, self.rot_depends,
-            self.row_o, self.column_scale, self.posture_gain, self.posture_full,
-            self.has_posture, *self.scalars, int(n_iterations))
+            position_error, rotation_error, status, log, *self._run_tables, int(n_iterations))
         live.settled, live.approach_pull = settled, approach_pull
         live.recent, live.best_before, live.iterations = recent, best_before, iterations
         live.trust = trust

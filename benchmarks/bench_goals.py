@@ -22,8 +22,10 @@ methods through ``build_problem`` + ``solve`` (timed: ``solve`` alone, best of `
 ``build_problem`` is timed apart); mink runs its standard loop (`peers/mink_goals.py`: one
 FrameTask per goal on the MJCF model of `peers/mjcf.py`, whose FK is asserted equal to ours,
 a PostureTask, a ConfigurationLimit, ``solve_ik`` + ``integrate_inplace``) with each QP solver
-installed. "Δ from rest" is the mean |change| of the moving rotation DOFs from the posture's
-reference, degrees: the posture on vs off rows show what the posture term buys. mink's posture
+installed. The "dls compiled" rows run dls again with the numba kernels on
+(`ikviewer.ik.compiled`; ``--no-compiled`` skips them), and the target line compares them
+(posture on) with the fastest mink row. "Δ from rest" is the mean |change| of the moving
+rotation DOFs from the posture's reference, degrees: the posture on vs off rows show what the posture term buys. mink's posture
 is a cost in the same least-squares problem as the goals, so it trades goal accuracy for
 posture: at cost 1e-2 (its row) that trade is far below the tolerances, and from about 0.1 on
 no problem gets every goal within 1e-3 (0 of 20 at 0.1, 0.3 and 1 when tried); its "off" row

@@ -26,10 +26,10 @@ installed. The "dls compiled" rows run dls again with the numba kernels on
 (`ikviewer.ik.compiled`; ``--no-compiled`` skips them), and the target line compares them
 (posture on) with the fastest mink row. "Δ from rest" is the mean |change| of the moving
 rotation DOFs from the posture's reference, degrees: the posture on vs off rows show what the
-posture term buys. mink's posture is a cost in the same least-squares problem as the goals, so it trades goal accuracy for
-posture: at cost 1e-2 (its row) that trade is far below the tolerances, and from about 0.1 on
-no problem gets every goal within 1e-3 (0 of 20 at 0.1, 0.3 and 1 when tried); its "off" row
-is cost 1e-6.
+posture term buys. mink's posture is a cost in the same least-squares problem as the goals,
+so it trades goal accuracy for posture: at cost 1e-2 (its row) that trade is far below the
+tolerances, and from about 0.1 on no problem gets every goal within 1e-3 (0 of 20 at 0.1, 0.3
+and 1 when tried); its "off" row is cost 1e-6.
 """
 
 from __future__ import annotations

@@ -360,16 +360,22 @@ def test_a_stall_with_the_posture_pulling_goes_on_without_the_pull():
     move spoils the goals' steps); a frame that stalls while it pulls is not given up: the
     pull stops (until the goals are reached) and the frame goes on at full trust; stalled
     again without the pull, it is stalled."""
+    from ikviewer.ik import compiled
     from ikviewer.ik.driver import _reference, _resolve_targets, _Run
     from ikviewer.ik.engine import Engine
 
     skeleton = _skeleton("default")
     start, goals = _feasible_case(np.random.default_rng(3), skeleton, True, ())
     problem = build_problem(skeleton, goals, posture=Posture(0.1))
-    engine = Engine(problem, GoalParams())
-    x_sub = engine.model.sub_values(start[None])
-    targets = _resolve_targets(engine, engine.model.frames(x_sub), 1, None, None)
-    run = _Run(engine, x_sub, targets, _reference(engine, x_sub))
+    was_on = compiled.is_enabled()  # (the numpy engine's own history, step by step)
+    compiled.enable(False)
+    try:
+        engine = Engine(problem, GoalParams())
+        x_sub = engine.model.sub_values(start[None])
+        targets = _resolve_targets(engine, engine.model.frames(x_sub), 1, None, None)
+        run = _Run(engine, x_sub, targets, _reference(engine, x_sub))
+    finally:
+        compiled.enable(was_on)
     live = run.live
     assert not live.ev.reached[0] and live.approach_pull[0]
     live.trust = np.array([0.125])

@@ -133,11 +133,17 @@ class _Run:
                  reference: np.ndarray, frames: Frames | None = None) -> None:
         self.engine = engine
         count = x_sub.shape[0]
-        ev = engine.evaluate(x_sub.copy(), targets.position, targets.rotation, targets.weights,
-                             frames=frames)
-        # (with an anchor the evaluation re-derived the root, equal to rounding: keep the
-        # values exactly as given until a step is taken)
-        ev = ev._replace(x_sub=x_sub.copy())
+        # compiled: the kernel scores the start itself in the run's first call (see `run`)
+        self._fresh = engine.compiled() is not None
+        if self._fresh:
+            ev = Eval(x_sub.copy(), None, None, None, np.full(count, np.nan),
+                      np.zeros(count, dtype=bool))
+        else:
+            ev = engine.evaluate(x_sub.copy(), targets.position, targets.rotation,
+                                 targets.weights, frames=frames)
+            # (with an anchor the evaluation re-derived the root, equal to rounding: keep
+            # the values exactly as given until a step is taken)
+            ev = ev._replace(x_sub=x_sub.copy())
         lower, upper = engine.bounds(x_sub[:, engine.moving])
         self.live = Live(np.arange(count), ev, targets.position, targets.rotation,
                           targets.weights, lower, upper, reference,
@@ -153,10 +159,11 @@ class _Run:
         self.state[:] = IKState.MOVING
         self.errors: list[np.ndarray] = []
         self.final_frames: Frames | None = None  # one frame: its frames when it retired
-        engine.stalled(self.live)  # the start counts as the first entry of the history
-        first = ev.reached
-        self.state[first] = IKState.CONVERGED
-        self._retire(first)
+        if not self._fresh:
+            engine.stalled(self.live)  # the start counts as the first entry of the history
+            first = ev.reached
+            self.state[first] = IKState.CONVERGED
+            self._retire(first)
 
     def _retire(self, mask: np.ndarray) -> None:
         live = self.live
@@ -185,7 +192,7 @@ class _Run:
         engine, live = self.engine, self.live
         count = self.x_sub.shape[0]
         kernel = engine.compiled()
-        if kernel is not None and live.frame_index.size and n_iterations > 0:
+        if kernel is not None and live.frame_index.size and (n_iterations > 0 or self._fresh):
             self._run_compiled(kernel, n_iterations)
             return
         for _ in range(n_iterations):
@@ -213,7 +220,8 @@ class _Run:
         """`run` with the compiled kernel (`ikviewer.ik.compiled`): the same iterations."""
         live = self.live
         count = self.x_sub.shape[0]
-        new, status, log = kernel.run(live, n_iterations)
+        new, status, log = kernel.run(live, n_iterations, self._fresh)
+        self._fresh = False
         live.ev = new
         stopped = status != 0
         steps = n_iterations if not stopped.all() else \
@@ -497,6 +505,8 @@ class Stepper:
             self._idle = None
         run = self._run
         assert run is not None and self._resolved is not None
+        if n_iterations == 0 and run._fresh:
+            run.run(0)  # (a compiled run scores its start in its first call)
         if n_iterations == 0 or run.live.frame_index.size == 0:
             if self._idle is None:
                 self._idle = self._result(np.zeros(0), 0, 0.0)

@@ -231,10 +231,13 @@ class CompiledEngine:
             x_sub[...] = values
         return Eval(x_sub, Frames(*out), position_error, rotation_error, total, reached)
 
-    def run(self, live: Live, n_iterations: int) -> tuple[Eval, np.ndarray, np.ndarray]:
+    def run(self, live: Live, n_iterations: int, fresh: bool = False
+            ) -> tuple[Eval, np.ndarray, np.ndarray]:
         """Up to `n_iterations` iterations of every live frame; updates `live`'s progress
         history in place and returns (the new Eval, (L,) status 0 live / 1 reached / 2
-        stalled, (L, n_iterations) totals after each iteration, nan once stopped)."""
+        stalled, (L, n_iterations) totals after each iteration, nan once stopped). `fresh`:
+        the run's first call; the kernel scores the start (live.ev's total and reached are
+        placeholders then) and a frame reached there stops with status 1."""
         ev = live.ev
         count = ev.x_sub.shape[0]
         x_sub = np.array(ev.x_sub, dtype=float)  # (a copy: the old Eval stays as it was)
@@ -254,11 +257,12 @@ class CompiledEngine:
             x_sub, _c(live.position_target), _c(live.rotation_target), _c(live.weights),
             _c(live.lower), _c(live.upper), _c(live.reference), trust, recent, best_before,
             int(live.count), iterations, total, reached, settled, approach_pull, *out,
-            position_error, rotation_error, status, log, *self._run_tables, int(n_iterations))
+            position_error, rotation_error, status, log, *self._run_tables, int(n_iterations),
+            bool(fresh))
         live.settled, live.approach_pull = settled, approach_pull
         live.recent, live.best_before, live.iterations = recent, best_before, iterations
         live.trust = trust
-        live.count += n_iterations  # (what every frame still live has done)
+        live.count += n_iterations + (1 if fresh else 0)  # (what every live frame has done)
         return Eval(x_sub, Frames(*out), position_error, rotation_error, total, reached), \
             status, log
 

@@ -626,13 +626,15 @@ def run_frames(x_sub, position_target, rotation_target, weights, lower, upper, r
                anchor_floats, moving, pos_goals, pos_bones, pos_depends, row_p, rot_goals,
                rot_bones, rot_depends, row_o, column_scale, posture_gain, posture_full,
                has_posture, orientation_scale, epsilon, angle_epsilon, damping, adaptive, step,
-               cap, use_limits, needed_progress, null_damping_sq, n_iterations):
+               cap, use_limits, needed_progress, null_damping_sq, n_iterations, fresh):
     """Up to `n_iterations` iterations of each frame (arrays (L, ...), updated in place):
     Engine.advance, Engine.stalled and Engine.done, frame by frame.
 
     status[f] on return: 0 still live, 1 done, 2 stalled. log[f, i]: the total after
     iteration i (nan once the frame stopped). rotation_out/start_out/tip_out and the errors:
-    the frame's state at its current values."""
+    the frame's state at its current values. `fresh`: the run's first call, which scores the
+    start (total, reached), records it as the first entry of the stall history (`count` then
+    counts it) and stops a frame reached there before any iteration."""
     frames = x_sub.shape[0]
     nb = tip_out.shape[1]
     n = moving.shape[0]
@@ -680,15 +682,22 @@ def run_frames(x_sub, position_target, rotation_target, weights, lower, upper, r
         # the frames and residuals to go on; with an anchor, those of the re-derived root
         # (as the run's start evaluation), the values kept as they are until a step is taken
         entry[:] = here
-        _evaluate(entry, targets_p, targets_o, w_pos, w_rot, epsilon, angle_epsilon, pos_bones,
-                  rot_bones, fk_tables, anchor_ints, anchor_floats, True, world, tips, cur_pe,
-                  cur_re, scratch)
+        entry_total, entry_reached = _evaluate(
+            entry, targets_p, targets_o, w_pos, w_rot, epsilon, angle_epsilon, pos_bones,
+            rot_bones, fk_tables, anchor_ints, anchor_floats, True, world, tips, cur_pe, cur_re,
+            scratch)
         total_f, reached_f = total[f], reached[f]  # (the run's own score of these values)
         trust_f = trust[f]
         settled_f, pull_f = settled[f], approach_pull[f]
         c = count
         state = 0
-        for i in range(n_iterations):
+        if fresh:  # (what the numpy run's set-up does: Engine.evaluate, Engine.stalled)
+            total_f, reached_f = entry_total, entry_reached
+            recent[f, 0] = total_f
+            c = 1
+            if reached_f:
+                state = 1
+        for i in range(n_iterations if state == 0 else 0):
             # --- Engine.advance
             for j in range(n):
                 x[j] = here[moving[j]]

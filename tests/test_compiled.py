@@ -117,6 +117,34 @@ def test_kernel_fk_equals_numpy_fk_on_random_skeletons(seed):
         assert np.abs(a - b).max() < 1e-12
 
 
+@pytest.mark.parametrize("seed", range(6))
+def test_kernel_dof_axes_equal_the_reduced_models_and_finite_differences(seed):
+    """The kernels' Jacobian axes come out of FK (a column of the partial product); they
+    equal `ReducedModel.axes` (its own tabulated formula) and, for a rotation, the axis of
+    the finite-difference change of the bone's world rotation."""
+    rng = np.random.default_rng(seed)
+    skeleton = random_skeleton(rng, n_bones=9, translations=True)
+    leaves = [b.name for b in skeleton.bones if not b.children]
+    problem = build_problem(skeleton, [PositionGoal(leaf, np.zeros(3)) for leaf in leaves[:2]],
+                            root="free")
+    engine = Engine(problem, GoalParams())
+    fast = compiled.CompiledEngine(engine)
+    x_sub = engine.model.sub_values(np.stack([random_values(rng, skeleton) for _ in range(3)]))
+    frames, axes = fast.frames_and_axes(x_sub)
+    moving = engine.model.moving
+    want = engine.model.axes(x_sub, engine.model.frames(x_sub))
+    assert np.abs(axes[:, moving] - want).max() < 1e-12
+    h = 1e-6
+    for j in np.nonzero(engine.model.is_rotation)[0][:8]:
+        bone = engine.model.dof_bone[j]
+        plus, minus = x_sub[:1].copy(), x_sub[:1].copy()
+        plus[0, moving[j]] += h
+        minus[0, moving[j]] -= h
+        turn = (engine.model.frames(plus).rotation[0, bone]
+                @ engine.model.frames(minus).rotation[0, bone].T)
+        assert np.abs(rotation_log(turn) / (2 * h) - axes[0, moving[j]]).max() < 1e-6
+
+
 def _textbook_fk(skeleton, values):
     """(rotations, starts, tips) of every bone by the plain recursion G = G_p C R_order C^T,
     s = s_p + G_p (offset + t), tip = s + G tail (independent of FKPlan's tables)."""

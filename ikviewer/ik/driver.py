@@ -61,9 +61,10 @@ def _check_values(values: np.ndarray, n_dofs: int) -> np.ndarray:
     return out
 
 
-def _resolve_targets(engine: Engine, start: Frames, count: int, targets: Sequence | None,
-                     weights: np.ndarray | None) -> _Targets:
-    """Per-frame targets: the goals' own, the overrides, the pins' from the start frames."""
+def _resolve_targets(engine: Engine, start: Frames | None, count: int,
+                     targets: Sequence | None, weights: np.ndarray | None) -> _Targets:
+    """Per-frame targets: the goals' own, the overrides, the pins' from the start frames
+    (`start` may be None when there are no pins)."""
     problem = engine.problem
     goals = problem.goals
     if targets is not None and len(targets) != len(goals):
@@ -329,7 +330,7 @@ def solve_batch(problem: Problem, values: np.ndarray, params: GoalParams | None 
     engine = Engine(problem, params)
     full = _check_values(values, problem.skeleton.n_dofs)
     x_sub = engine.model.sub_values(full)
-    start = engine.frames(x_sub)
+    start = engine.frames(x_sub) if engine.has_pins else None  # (pins hold the start)
     resolved = _resolve_targets(engine, start, x_sub.shape[0], targets, weights)
     run = _Run(engine, x_sub, resolved, _reference(engine, x_sub), frames=start)
     run.run(params.max_iterations)
@@ -373,7 +374,6 @@ class Stepper:
         self.params = params if params is not None else GoalParams()
         self._engine = Engine(problem, self.params)
         self._targets: list = [None] * len(problem.goals)
-        self._pins = any(isinstance(goal, PinGoal) for goal in problem.goals)
         self._run: _Run | None = None
         self._resolved: _Targets | None = None
         self._last: np.ndarray | None = None
@@ -496,7 +496,7 @@ class Stepper:
             full = _check_values(values, self.problem.skeleton.n_dofs)
             x_sub = engine.model.sub_values(full)
             start = None
-            if self._pins or self._resolved is None:  # (pins hold where the start puts them)
+            if engine.has_pins or self._resolved is None:  # (pins hold where the start puts them)
                 start = engine.frames(x_sub)
                 self._resolved = _resolve_targets(engine, start, 1, self._targets, None)
             self._run = _Run(engine, x_sub, self._resolved, _reference(engine, x_sub),

@@ -139,6 +139,7 @@ class Engine:
         self.position_bones = goal_reduced[self.position_goals]
         self.rotation_bones = goal_reduced[self.rotation_goals]
         self.anchor = _find_anchor(problem)
+        self.has_pins = any(isinstance(goal, PinGoal) for goal in goals)
         variables = np.arange(model.moving.size)
         depends = problem.depends.astype(float)
         row_weight = np.ones(len(goals))

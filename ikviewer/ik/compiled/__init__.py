@@ -157,12 +157,8 @@ class CompiledEngine:
             return as_int(np.asarray(values, dtype=np.int64).reshape(-1))
 
         self.fk_tables = fk_tables(plan)
-        variables = engine.variables  # (all moving DOFs; with an anchor, all but the root's)
-        self.axis_tables = (
-            ints(model._axis_frame[variables]), ints(model._axis_angle[variables]),
-            as_int(model._turning[variables], dtype=np.bool_),
-            as_int(model._coefficients[variables], dtype=float), ints(engine.dof_bone),
-            as_int(engine.is_rotation, dtype=np.bool_))
+        # per moving DOF (with an anchor, all but the root's): its bone, and whether it turns
+        self.axis_tables = (ints(engine.dof_bone), as_int(engine.is_rotation, dtype=np.bool_))
         self.anchor_ints, self.anchor_floats = _anchor_tables(engine)
         n = engine.moving.size
         self.moving = ints(engine.moving)
@@ -206,9 +202,15 @@ class CompiledEngine:
 
     def frames(self, x_sub: np.ndarray) -> Frames:
         """`ReducedModel.frames` at (L, n_sub) values."""
+        return self.frames_and_axes(x_sub)[0]
+
+    def frames_and_axes(self, x_sub: np.ndarray) -> tuple[Frames, np.ndarray]:
+        """`frames` and (L, n_sub, 3) the world axis of every value's DOF (what the kernels'
+        Jacobians use; `ReducedModel.axes` gives the moving DOFs' by its own formula)."""
         out = self._outputs(x_sub.shape[0])
-        _kernels.fk_frames(_c(x_sub), self.fk_tables, *out)
-        return Frames(*out)
+        axes = np.empty((*x_sub.shape, 3))
+        _kernels.fk_frames(_c(x_sub), self.fk_tables, *out, axes)
+        return Frames(*out), axes
 
     def evaluate(self, x_sub: np.ndarray, position_target: np.ndarray,
                  rotation_target: np.ndarray, weights: np.ndarray, derive: bool = False

@@ -25,8 +25,11 @@ _SPOILED_TRUST = 0.25
 
 
 @njit(cache=_CACHE)
-def _fk(x, tables, world, tips):
-    """World transforms (nb + 1, 4, 4; row nb the identity) and tips (nb, 3) at values x.
+def _fk(x, tables, world, tips, dof_axes):
+    """World transforms (nb + 1, 4, 4; row nb the identity) and tips (nb, 3) at values x,
+    and dof_axes (n_values, 3): the world axis of each value's DOF (a rotation's: the column
+    of G_p C R_0 .. R_(k-1) it turns about; a translation's: G_p's column), the Jacobian's
+    axes (`ReducedModel.axes` by another road: the tests compare).
 
     Bone b's rotation is G_b = G_p C R_0(t_0) R_1(t_1) R_2(t_2) C^T (slot k the k-th factor of
     its rotation order, absent slots skipped) and its start s_b = s_p + G_p (offset + t): the
@@ -44,6 +47,11 @@ def _fk(x, tables, world, tips):
             p = nb  # the world sentinel
         # the start: s_p + G_p (offset + t)
         o0, o1, o2 = offset[b, 0], offset[b, 1], offset[b, 2]
+        for q in range(3):
+            v = trans_value[b, q]
+            if v >= 0:
+                for i in range(3):
+                    dof_axes[v, i] = world[p, i, q]
         if trans_value[b, 0] >= 0:
             o0 += x[trans_value[b, 0]]
         if trans_value[b, 1] >= 0:
@@ -72,6 +80,8 @@ def _fk(x, tables, world, tips):
             c, s = math.cos(t), math.sin(t)
             a = rot_axis[b, k]
             ci, cj = (a + 1) % 3, (a + 2) % 3
+            for i in range(3):  # (column a: the axis, which the turn leaves as it is)
+                dof_axes[v, i] = world[b, i, a]
             for i in range(3):  # columns (ci, cj) times [[c, -s], [s, c]]
                 wi, wj = world[b, i, ci], world[b, i, cj]
                 world[b, i, ci] = wi * c + wj * s
@@ -146,15 +156,15 @@ def _right_jacobian_inverse(v, out):
 @njit(cache=_CACHE)
 def _evaluate(x_sub, position_target, rotation_target, w_pos, w_rot, epsilon, angle_epsilon,
               pos_bones, rot_bones, tables, anchor_ints, anchor_floats, derive, world, tips,
-              position_error, rotation_error, scratch):
+              dof_axes, position_error, rotation_error, scratch):
     """FK at x_sub and the goals' residuals there; returns (total, reached). With an anchor
     (anchor_ints[0] >= 0) and `derive`, the root's values in x_sub are first re-derived in
     place so the anchor's frame is its target's (Engine._derive_root). scratch: (8, 3, 3)
     work space."""
-    _fk(x_sub, tables, world, tips)
+    _fk(x_sub, tables, world, tips, dof_axes)
     if derive and anchor_ints[0] >= 0:
         _derive_root(x_sub, position_target, rotation_target, anchor_ints, anchor_floats,
-                     world, tips, scratch)
+                     world, tips, dof_axes, scratch)
     total_sq = 0.0
     reached = True
     for p in range(pos_bones.shape[0]):
@@ -225,10 +235,10 @@ def _euler(r, a, b, c, angles, rb, rc):
 
 @njit(cache=_CACHE)
 def _derive_root(x_sub, position_target, rotation_target, anchor_ints, anchor_floats, world,
-                 tips, scratch):
+                 tips, dof_axes, scratch):
     """Engine._derive_root for one frame: set the root's values in x_sub so the anchor's
-    frame is its target's, and move world/tips (FK at the old values) by the same rigid
-    motion."""
+    frame is its target's, and move world/tips/dof_axes (FK at the old values) by the same
+    rigid motion."""
     a, pos_slot, rot_slot = anchor_ints[0], anchor_ints[1], anchor_ints[2]
     nb = tips.shape[0]
     held = rotation_target[rot_slot]
@@ -280,32 +290,27 @@ def _derive_root(x_sub, position_target, rotation_target, anchor_ints, anchor_fl
             g0, g1, g2 = world[b, 0, q], world[b, 1, q], world[b, 2, q]
             for i in range(3):
                 world[b, i, q] = turn[i, 0] * g0 + turn[i, 1] * g1 + turn[i, 2] * g2
+    for v in range(dof_axes.shape[0]):  # (the root's own values' axes are not used)
+        g0, g1, g2 = dof_axes[v, 0], dof_axes[v, 1], dof_axes[v, 2]
+        for i in range(3):
+            dof_axes[v, i] = turn[i, 0] * g0 + turn[i, 1] * g1 + turn[i, 2] * g2
     offset = anchor_floats[3]
     for k in range(3):
         x_sub[anchor_ints[6 + k]] = world[0, k, 3] - offset[k]
 
 
 @njit(cache=_CACHE)
-def _system(x_sub, world, tips, position_error, rotation_error, w_pos, w_rot, axis_tables,
-            pos_bones, pos_depends, row_p, rot_bones, rot_depends, row_o, jacobian, error, axes,
-            jr):
-    """The weighted stacked system (positions, then orientations) at the evaluated values;
-    rows for the goal parts row_p / row_o (all but an anchor's, held exactly). axes (n, 3),
-    jr (3, 3): work space."""
-    axis_frame, axis_angle, turning, coefficients, dof_bone, is_rotation = axis_tables
-    n = axis_frame.shape[0]
+def _system(moving, world, tips, dof_axes, position_error, rotation_error, w_pos, w_rot,
+            axis_tables, pos_bones, pos_depends, row_p, rot_bones, rot_depends, row_o, jacobian,
+            error, axes, jr):
+    """The weighted stacked system (positions, then orientations) at the evaluated values
+    (their FK's world, tips and DOF axes); rows for the goal parts row_p / row_o (all but an
+    anchor's, held exactly). axes (n, 3), jr (3, 3): work space."""
+    dof_bone, is_rotation = axis_tables[0], axis_tables[1]
+    n = moving.shape[0]
     for j in range(n):
-        if turning[j]:
-            a = x_sub[axis_angle[j]]
-            u1, u2 = math.sin(a + 0.5 * math.pi), math.sin(a)
-            l0 = coefficients[j, 0, 0] + u1 * coefficients[j, 1, 0] + u2 * coefficients[j, 2, 0]
-            l1 = coefficients[j, 0, 1] + u1 * coefficients[j, 1, 1] + u2 * coefficients[j, 2, 1]
-            l2 = coefficients[j, 0, 2] + u1 * coefficients[j, 1, 2] + u2 * coefficients[j, 2, 2]
-        else:
-            l0, l1, l2 = coefficients[j, 0, 0], coefficients[j, 0, 1], coefficients[j, 0, 2]
-        f = axis_frame[j]
-        for i in range(3):
-            axes[j, i] = world[f, i, 0] * l0 + world[f, i, 1] * l1 + world[f, i, 2] * l2
+        v = moving[j]
+        axes[j, 0], axes[j, 1], axes[j, 2] = dof_axes[v, 0], dof_axes[v, 1], dof_axes[v, 2]
     mp = row_p.shape[0]
     for r in range(mp):
         p = row_p[r]
@@ -443,13 +448,28 @@ def _dls(jacobian, error, free, column_scale, damping, adaptive, step, delta, ws
             size_sq += error[i] * error[i]
         lam = min(lam, math.sqrt(size_sq))
     lam_sq = lam * lam
-    for i in range(k):
-        for c in range(i, k):
-            acc = 0.0
-            for j in range(n):
-                acc += jf[i, j] * jf[c, j]
-            normal[i, c] = acc
-            normal[c, i] = acc
+    if k == 3:  # (one position goal: six independent sums, each over j in the same order)
+        s00 = s01 = s02 = s11 = s12 = s22 = 0.0
+        for j in range(n):
+            a0, a1, a2 = jf[0, j], jf[1, j], jf[2, j]
+            s00 += a0 * a0
+            s01 += a0 * a1
+            s02 += a0 * a2
+            s11 += a1 * a1
+            s12 += a1 * a2
+            s22 += a2 * a2
+        normal[0, 0], normal[1, 1], normal[2, 2] = s00, s11, s22
+        normal[0, 1] = normal[1, 0] = s01
+        normal[0, 2] = normal[2, 0] = s02
+        normal[1, 2] = normal[2, 1] = s12
+    else:
+        for i in range(k):
+            for c in range(i, k):
+                acc = 0.0
+                for j in range(n):
+                    acc += jf[i, j] * jf[c, j]
+                normal[i, c] = acc
+                normal[c, i] = acc
     for i in range(k):
         weights[i] = 0.0
     solved = False
@@ -640,7 +660,7 @@ def run_frames(x_sub, position_target, rotation_target, weights, lower, upper, r
     n = moving.shape[0]
     mp, mo = pos_bones.shape[0], rot_bones.shape[0]
     k = 3 * (row_p.shape[0] + row_o.shape[0])
-    is_rotation = axis_tables[5]
+    is_rotation = axis_tables[1]
     window = recent.shape[1]
     far = 10.0 * epsilon
     world = np.empty((nb + 1, 4, 4))
@@ -668,6 +688,9 @@ def run_frames(x_sub, position_target, rotation_target, weights, lower, upper, r
     jr = np.empty((3, 3))
     scratch = np.empty((8, 3, 3))
     n_sub = x_sub.shape[1]
+    dof_axes = np.empty((n_sub, 3))
+    new_dof_axes = np.empty((n_sub, 3))
+    alt_dof_axes = np.empty((n_sub, 3))
     entry = np.empty(n_sub)
     candidate = np.empty(n_sub)
     corrected = np.empty(n_sub)
@@ -684,8 +707,8 @@ def run_frames(x_sub, position_target, rotation_target, weights, lower, upper, r
         entry[:] = here
         entry_total, entry_reached = _evaluate(
             entry, targets_p, targets_o, w_pos, w_rot, epsilon, angle_epsilon, pos_bones,
-            rot_bones, fk_tables, anchor_ints, anchor_floats, True, world, tips, cur_pe, cur_re,
-            scratch)
+            rot_bones, fk_tables, anchor_ints, anchor_floats, True, world, tips, dof_axes,
+            cur_pe, cur_re, scratch)
         total_f, reached_f = total[f], reached[f]  # (the run's own score of these values)
         trust_f = trust[f]
         settled_f, pull_f = settled[f], approach_pull[f]
@@ -701,8 +724,9 @@ def run_frames(x_sub, position_target, rotation_target, weights, lower, upper, r
             # --- Engine.advance
             for j in range(n):
                 x[j] = here[moving[j]]
-            _system(here, world, tips, cur_pe, cur_re, w_pos, w_rot, axis_tables, pos_bones,
-                    pos_depends, row_p, rot_bones, rot_depends, row_o, jacobian, error, axes, jr)
+            _system(moving, world, tips, dof_axes, cur_pe, cur_re, w_pos, w_rot, axis_tables,
+                    pos_bones, pos_depends, row_p, rot_bones, rot_depends, row_o, jacobian,
+                    error, axes, jr)
             pulling = has_posture and ((total_f > far and pull_f) or reached_f)
             if pulling:
                 for j in range(n):
@@ -719,7 +743,7 @@ def run_frames(x_sub, position_target, rotation_target, weights, lower, upper, r
             new_total, new_reached = _evaluate(
                 candidate, targets_p, targets_o, w_pos, w_rot, epsilon, angle_epsilon,
                 pos_bones, rot_bones, fk_tables, anchor_ints, anchor_floats, True, new_world,
-                new_tips, new_pe, new_re, scratch)
+                new_tips, new_dof_axes, new_pe, new_re, scratch)
             accept = new_total <= total_f * (1.0 + 1e-12)
             if has_posture and reached_f:
                 # a posture move in the goals' null space, up to two goal-only corrections,
@@ -729,8 +753,8 @@ def run_frames(x_sub, position_target, rotation_target, weights, lower, upper, r
                         break
                     for j in range(n):
                         xc[j] = candidate[moving[j]]
-                    _system(candidate, new_world, new_tips, new_pe, new_re, w_pos, w_rot,
-                            axis_tables, pos_bones, pos_depends, row_p, rot_bones,
+                    _system(moving, new_world, new_tips, new_dof_axes, new_pe, new_re, w_pos,
+                            w_rot, axis_tables, pos_bones, pos_depends, row_p, rot_bones,
                             rot_depends, row_o, jacobian, error, axes, jr)
                     _propose(xc, jacobian, error, low, high, use_limits, is_rotation,
                              column_scale, damping, adaptive, step, cap, pull, False,
@@ -741,11 +765,12 @@ def run_frames(x_sub, position_target, rotation_target, weights, lower, upper, r
                     again_total, again_reached = _evaluate(
                         corrected, targets_p, targets_o, w_pos, w_rot, epsilon, angle_epsilon,
                         pos_bones, rot_bones, fk_tables, anchor_ints, anchor_floats, True,
-                        alt_world, alt_tips, alt_pe, alt_re, scratch)
+                        alt_world, alt_tips, alt_dof_axes, alt_pe, alt_re, scratch)
                     if again_total <= new_total:
                         candidate, corrected = corrected, candidate
                         new_world, alt_world = alt_world, new_world
                         new_tips, alt_tips = alt_tips, new_tips
+                        new_dof_axes, alt_dof_axes = alt_dof_axes, new_dof_axes
                         new_pe, alt_pe = alt_pe, new_pe
                         new_re, alt_re = alt_re, new_re
                         new_total, new_reached = again_total, again_reached
@@ -764,6 +789,7 @@ def run_frames(x_sub, position_target, rotation_target, weights, lower, upper, r
                 here[:] = candidate
                 world, new_world = new_world, world
                 tips, new_tips = new_tips, tips
+                dof_axes, new_dof_axes = new_dof_axes, dof_axes
                 cur_pe, new_pe = new_pe, cur_pe
                 cur_re, new_re = new_re, cur_re
                 total_f, reached_f = new_total, new_reached
@@ -839,6 +865,7 @@ def evaluate_frames(x_sub, position_target, rotation_target, weights, rotation_o
     w_pos = np.empty(mp)
     w_rot = np.empty(mo)
     scratch = np.empty((8, 3, 3))
+    dof_axes = np.empty((x_sub.shape[1], 3))
     for f in range(frames):
         for p in range(mp):
             w_pos[p] = weights[f, pos_goals[p]]
@@ -847,16 +874,17 @@ def evaluate_frames(x_sub, position_target, rotation_target, weights, rotation_o
         total[f], reached[f] = _evaluate(
             x_sub[f], position_target[f], rotation_target[f], w_pos, w_rot, epsilon,
             angle_epsilon, pos_bones, rot_bones, fk_tables, anchor_ints, anchor_floats, derive,
-            world, tips, position_error[f], rotation_error[f], scratch)
+            world, tips, dof_axes, position_error[f], rotation_error[f], scratch)
         _frames_out(world, tips, f, rotation_out, start_out, tip_out)
 
 
 @njit(cache=_CACHE)
-def fk_frames(x_sub, fk_tables, rotation_out, start_out, tip_out):
-    """The reduced model's frames (ReducedModel.frames) of each frame's values."""
+def fk_frames(x_sub, fk_tables, rotation_out, start_out, tip_out, axes_out):
+    """The reduced model's frames (ReducedModel.frames) of each frame's values, and axes_out
+    (L, n_values, 3) the world axis of every value's DOF."""
     nb = tip_out.shape[1]
     world = np.empty((nb + 1, 4, 4))
     tips = np.empty((nb, 3))
     for f in range(x_sub.shape[0]):
-        _fk(x_sub[f], fk_tables, world, tips)
+        _fk(x_sub[f], fk_tables, world, tips, axes_out[f])
         _frames_out(world, tips, f, rotation_out, start_out, tip_out)

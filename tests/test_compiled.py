@@ -625,3 +625,14 @@ def test_a_dragged_goal_with_pins_and_posture_follows_numpy_frame_by_frame():
         assert np.abs(a - b).max() < 1e-8
     _check_body(skeleton, [PositionGoal("rhand", path[-1]), *goals[1:]], fast[-1][2],
                 problem.moving_dofs)
+
+
+def test_enable_in_background_loads_the_kernels_a_child_process_cached():
+    """The viewer's road: a child Python compiles the kernels into numba's cache (or finds
+    them there), then this process loads them; the thread ends with the compiled path on."""
+    code = ("from ikviewer.ik import compiled; thread = compiled.enable_in_background(); "
+            "thread.join(600); print(compiled.is_enabled(), compiled.status())")
+    env = {**os.environ, "IKVIEWER_COMPILED": "1"}
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
+                         check=True, timeout=900).stdout
+    assert out.startswith("True compiled (numba; loaded in"), out

@@ -18,8 +18,11 @@ after its first frame; until then, and if numba is missing, the numpy engine run
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
+import subprocess
+import sys
 import threading
 import time
 from typing import TYPE_CHECKING
@@ -84,10 +87,36 @@ def enable(on: bool = True) -> bool:
 
 
 def enable_in_background() -> threading.Thread:
-    """`enable()` in a daemon thread (the viewer's first frames run on numpy meanwhile)."""
-    thread = threading.Thread(target=enable, name="ikviewer-compile", daemon=True)
+    """`enable()` in a daemon thread (the viewer's first frames run on numpy meanwhile).
+
+    The kernels are first compiled, or found in numba's on-disk cache, by a child process
+    (`_fill_cache`): a compile is 15-25 s of work that mostly holds the GIL, and in a thread
+    it cut the viewer's frame rate from 55 to 16-33 fps for that long (measured on the
+    2-core machine); in a child it runs beside the viewer, and the thread then only loads
+    the cached kernels."""
+    def work() -> None:
+        if _kernels is None and not _switched_off():
+            _fill_cache()
+        enable()
+
+    thread = threading.Thread(target=work, name="ikviewer-compile", daemon=True)
     thread.start()
     return thread
+
+
+def _fill_cache() -> None:
+    """Load the kernels in a child Python, compiling them into numba's cache if it has none
+    (failures are left to the in-process load, which reports them)."""
+    code = "from ikviewer.ik import compiled; compiled.load()"
+    import ikviewer  # noqa: PLC0415 (where this process found the package: the child too)
+
+    package_parent = os.path.dirname(os.path.dirname(os.path.abspath(ikviewer.__file__)))
+    path = os.environ.get("PYTHONPATH")
+    env = {**os.environ, "PYTHONPATH": package_parent + (os.pathsep + path if path else "")}
+    with contextlib.suppress(OSError, subprocess.SubprocessError):
+        subprocess.run([sys.executable, "-c", code], check=False, timeout=600, env=env,
+                       stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+                       stderr=subprocess.DEVNULL)
 
 
 def is_enabled() -> bool:
@@ -330,3 +359,5 @@ def _warm_up() -> None:
     live = Live(np.arange(1), ev, targets[0], targets[1], np.ones((1, 2)), lower, upper,
                 np.zeros((1, engine.moving.size)), 5)
     compiled.run(live, 3)
+    compiled.frames(x_sub)  # (every kernel, so none compiles later, in the middle of a frame)
+    compiled.evaluate(x_sub.copy(), targets[0], targets[1], np.ones((1, 2)), derive=True)

@@ -34,10 +34,10 @@ def draw_status_section(state: AppState) -> None:
          + ("  compiled" if engine == "compiled" else ""),
          "Time spent in the IK this frame; a settled solver (converged or unreachable) "
          "rests until the target, the chain or a setting changes.\n"
-         f"Engine: {engine}; {compiled.status()}.\nCompiled (numba) iterations run dls "
-         "problems without a posture or an anchored pin;\nthe others run on numpy. They "
+         f"Engine: {engine}; {compiled.status()}.\nCompiled (numba) iterations run every "
+         "problem solved with damped least squares;\nthe other methods run on numpy. They "
          "load in the background after the first frame\n(the first time after an install "
-         "they compile, which takes several seconds)."),
+         "they compile, in a separate process, for 15-25 s)."),
         ("Frame rate", f"{state.view.fps:.0f} fps",
          "Frames drawn per second over the last second."),
     )

@@ -171,14 +171,20 @@ class _Run:
         if not mask.any():
             return
         if mask.all():  # (every live frame: plain slices, no fancy indexing)
-            self._store(live.frame_index, live.ev, live.iterations, slice(None))
+            self._store(self._live_rows(), live.ev, live.iterations, slice(None))
         else:
             self._store(live.frame_index[mask], live.ev, live.iterations, mask)
         if self.x_sub.shape[0] == 1:
             self.final_frames = live.ev.frames
         live.keep(~mask)
 
-    def _store(self, where: np.ndarray, ev: Eval, iterations: np.ndarray,
+    def _live_rows(self) -> np.ndarray | slice:
+        """The outcome rows of the live frames (a slice while every frame is live)."""
+        live = self.live
+        return slice(None) if live.frame_index.size == self.x_sub.shape[0] else \
+            live.frame_index
+
+    def _store(self, where: np.ndarray | slice, ev: Eval, iterations: np.ndarray,
                mask: np.ndarray | slice) -> None:
         self.x_sub[where] = ev.x_sub[mask]
         self.total[where] = ev.total[mask]
@@ -224,6 +230,18 @@ class _Run:
         new, status, log = kernel.run(live, n_iterations, self._fresh)
         self._fresh = False
         live.ev = new
+        if count == 1:  # (the viewer's and the chain API's every call: plain scalars)
+            verdict = int(status[0])
+            steps = n_iterations if verdict == 0 else int(np.count_nonzero(log == log))
+            self.errors.extend(log[:, :steps].T)  # (log == log: not nan)
+            if verdict:
+                self.state[0] = IKState.CONVERGED if verdict == 1 else IKState.UNREACHABLE
+                self._store(slice(None), new, live.iterations, slice(None))
+                self.final_frames = new.frames
+                live.keep(np.zeros(1, dtype=bool))
+            else:
+                self._store(slice(None), new, live.iterations, slice(None))
+            return
         stopped = status != 0
         steps = n_iterations if not stopped.all() else \
             int(np.isfinite(log).sum(axis=1).max(initial=0))
@@ -243,7 +261,7 @@ class _Run:
         """Copy the live frames' current values into the outcome arrays (they stay live)."""
         live = self.live
         if live.frame_index.size:
-            self._store(live.frame_index, live.ev, live.iterations, slice(None))
+            self._store(self._live_rows(), live.ev, live.iterations, slice(None))
 
 
 def _reference(engine: Engine, x_sub: np.ndarray) -> np.ndarray:

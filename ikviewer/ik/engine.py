@@ -80,6 +80,12 @@ class Live:
         self._trust = value
         self.full_trust = bool(np.all(value == 1.0))
 
+    def set_trust_unchecked(self, value: np.ndarray) -> None:
+        """`trust = value` without looking for the all-ones shortcut (`full_trust` False: the
+        general branch, which gives the same bits; for the compiled path's every call)."""
+        self._trust = value
+        self.full_trust = False
+
     def keep(self, mask: np.ndarray) -> None:
         """Drop the frames where `mask` is False. When none is left (the usual end of a
         one-frame run) only `frame_index` empties: the run is over, and nothing reads the

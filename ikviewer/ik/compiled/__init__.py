@@ -292,7 +292,7 @@ class CompiledEngine:
             bool(fresh))
         live.settled, live.approach_pull = settled, approach_pull
         live.recent, live.best_before, live.iterations = recent, best_before, iterations
-        live.trust = trust
+        live.set_trust_unchecked(trust)
         live.count += n_iterations + (1 if fresh else 0)  # (what every live frame has done)
         return Eval(x_sub, Frames(*out), position_error, rotation_error, total, reached), \
             status, log

@@ -382,20 +382,28 @@ def test_warm_stepper_calls_continue_exactly():
     target = np.array([-9.0, 14.0, 8.0])
     problem = chain_problem(chain, target)
     rest = np.zeros(skeleton.n_dofs)
+    whole, values, errors, step = _one_call_and_single_steps(problem, rest, 10)
+    assert np.array_equal(values, whole.values)
+    assert np.array_equal(np.array(errors), whole.errors[:len(errors)])
+    assert step.state == whole.state
+
+
+def _one_call_and_single_steps(problem, rest, count):
+    """Compiled: one `count`-iteration Stepper call, and `count` 1-iteration calls each from
+    the last one's values: (the one call's result, the last values, all the errors, the last
+    step's result)."""
     compiled.enable(True)
     try:
-        whole = Stepper(problem).iterate(rest, 10)
+        whole = Stepper(problem).iterate(rest, count)
         stepper = Stepper(problem)
         values, errors = rest, []
-        for _ in range(10):
+        for _ in range(count):
             step = stepper.iterate(values, 1)
             values = step.values
             errors.extend(step.errors)
-        assert np.array_equal(values, whole.values)
-        assert np.array_equal(np.array(errors), whole.errors[:len(errors)])
-        assert step.state == whole.state
     finally:
         compiled.enable(False)
+    return whole, values, errors, step
 
 
 def test_other_methods_stay_on_numpy_bit_for_bit():
@@ -573,17 +581,7 @@ def test_warm_stepper_calls_with_an_anchor_and_posture_continue():
     skeleton = _default()
     problem = build_problem(skeleton, _body_cases(skeleton, 1, 6)[0], posture=Posture(0.1))
     rest = np.zeros(skeleton.n_dofs)
-    compiled.enable(True)
-    try:
-        whole = Stepper(problem).iterate(rest, 12)
-        stepper = Stepper(problem)
-        values, errors = rest, []
-        for _ in range(12):
-            step = stepper.iterate(values, 1)
-            values = step.values
-            errors.extend(step.errors)
-    finally:
-        compiled.enable(False)
+    whole, values, errors, step = _one_call_and_single_steps(problem, rest, 12)
     # (each call starts from frames of the re-derived root, equal to rounding: not bits)
     assert np.abs(values - whole.values).max() < 1e-9
     assert np.allclose(errors, whole.errors[:len(errors)], rtol=1e-9, atol=1e-12)

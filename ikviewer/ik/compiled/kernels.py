@@ -433,6 +433,34 @@ def _lu_solve(normal, rhs, out, a, b):
 
 
 @njit(cache=_CACHE)
+def _gram(jf, normal):
+    """normal (k, k) = jf jf^T, each entry summed over j in order."""
+    k, n = jf.shape
+    if k == 3:  # (one position goal: six independent sums instead of one chain at a time)
+        s00 = s01 = s02 = s11 = s12 = s22 = 0.0
+        for j in range(n):
+            a0, a1, a2 = jf[0, j], jf[1, j], jf[2, j]
+            s00 += a0 * a0
+            s01 += a0 * a1
+            s02 += a0 * a2
+            s11 += a1 * a1
+            s12 += a1 * a2
+            s22 += a2 * a2
+        normal[0, 0], normal[1, 1], normal[2, 2] = s00, s11, s22
+        normal[0, 1] = normal[1, 0] = s01
+        normal[0, 2] = normal[2, 0] = s02
+        normal[1, 2] = normal[2, 1] = s12
+        return
+    for i in range(k):
+        for c in range(i, k):
+            acc = 0.0
+            for j in range(n):
+                acc += jf[i, j] * jf[c, j]
+            normal[i, c] = acc
+            normal[c, i] = acc
+
+
+@njit(cache=_CACHE)
 def _dls(jacobian, error, free, column_scale, damping, adaptive, step, delta, ws):
     """delta (n,) = the damped least-squares update with only `free` DOFs moving (see
     methods.dls and Engine._solve); ws: `workspace(k, n)`."""
@@ -448,28 +476,7 @@ def _dls(jacobian, error, free, column_scale, damping, adaptive, step, delta, ws
             size_sq += error[i] * error[i]
         lam = min(lam, math.sqrt(size_sq))
     lam_sq = lam * lam
-    if k == 3:  # (one position goal: six independent sums, each over j in the same order)
-        s00 = s01 = s02 = s11 = s12 = s22 = 0.0
-        for j in range(n):
-            a0, a1, a2 = jf[0, j], jf[1, j], jf[2, j]
-            s00 += a0 * a0
-            s01 += a0 * a1
-            s02 += a0 * a2
-            s11 += a1 * a1
-            s12 += a1 * a2
-            s22 += a2 * a2
-        normal[0, 0], normal[1, 1], normal[2, 2] = s00, s11, s22
-        normal[0, 1] = normal[1, 0] = s01
-        normal[0, 2] = normal[2, 0] = s02
-        normal[1, 2] = normal[2, 1] = s12
-    else:
-        for i in range(k):
-            for c in range(i, k):
-                acc = 0.0
-                for j in range(n):
-                    acc += jf[i, j] * jf[c, j]
-                normal[i, c] = acc
-                normal[c, i] = acc
+    _gram(jf, normal)
     for i in range(k):
         weights[i] = 0.0
     solved = False
@@ -527,17 +534,12 @@ def _null_space(jacobian, vector, free, damping_sq, out, ws):
     for i in range(k):
         for j in range(n):
             jf[i, j] = jacobian[i, j] * free[j]
+    _gram(jf, normal)
     for i in range(k):
         acc = 0.0
         for j in range(n):
             acc += jf[i, j] * vf[j]
         moved[i] = acc
-        for c in range(i, k):
-            acc = 0.0
-            for j in range(n):
-                acc += jf[i, j] * jf[c, j]
-            normal[i, c] = acc
-            normal[c, i] = acc
         normal[i, i] += damping_sq
     for i in range(k):
         weights[i] = 0.0

@@ -31,12 +31,12 @@ import mujoco
 import numpy as np
 
 from ikviewer.ik import Chain
-from peers import chain_tip_gap
+from peers import ChainValues, chain_tip_gap
 from peers.mjcf import joint_name, skeleton_to_mjcf, tip_site
 
 
 @dataclass(frozen=True, eq=False)
-class MinkChain:
+class MinkChain(ChainValues):
     """A chain as a MuJoCo model for mink.
 
     Attributes:
@@ -85,16 +85,6 @@ class MinkChain:
         site = tip_site(skeleton.bones[chain.end].name)
         return MinkChain(chain, model, site, int(model.site(site).id), dof_index,
                          base_values.copy())
-
-    def to_q(self, values: np.ndarray) -> np.ndarray:
-        """(nq,) configuration of ikviewer `values`."""
-        return np.asarray(values, dtype=float)[self.dof_index].copy()
-
-    def to_values(self, q: np.ndarray) -> np.ndarray:
-        """(n_dofs,) ikviewer values: the base values with the chain's DOFs from `q`."""
-        values = self.base_values.copy()
-        values[self.dof_index] = q
-        return values
 
     def tip(self, q: np.ndarray, data: mujoco.MjData | None = None) -> np.ndarray:
         """(3,) the tip site's position by MuJoCo's kinematics."""

@@ -27,7 +27,7 @@ import pinocchio as pin
 
 from ikviewer.ik import Chain
 from ikviewer.kinematics.fk import forward_kinematics
-from peers import chain_tip_gap
+from peers import ChainValues, chain_tip_gap
 
 _JOINTS = (pin.JointModelRX, pin.JointModelRY, pin.JointModelRZ)
 
@@ -40,7 +40,7 @@ def _se3(rotation: np.ndarray, translation: np.ndarray) -> np.ndarray:
 
 
 @dataclass(frozen=True, eq=False)
-class PinocchioChain:
+class PinocchioChain(ChainValues):
     """A chain as a Pinocchio model.
 
     Attributes:
@@ -113,16 +113,6 @@ class PinocchioChain:
         model.upperPositionLimit = np.array(upper)
         return PinocchioChain(chain, model, frame_id, np.array(dof_index, dtype=int),
                               base_values.copy())
-
-    def to_q(self, values: np.ndarray) -> np.ndarray:
-        """(nq,) configuration of ikviewer `values`."""
-        return np.asarray(values, dtype=float)[self.dof_index].copy()
-
-    def to_values(self, q: np.ndarray) -> np.ndarray:
-        """(n_dofs,) ikviewer values: the base values with the chain's DOFs from `q`."""
-        values = self.base_values.copy()
-        values[self.dof_index] = q
-        return values
 
     def tip(self, q: np.ndarray, data: pin.Data | None = None) -> np.ndarray:
         """(3,) the tip frame's position."""

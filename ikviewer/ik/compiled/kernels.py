@@ -155,12 +155,12 @@ def _right_jacobian_inverse(v, out):
 
 @njit(cache=_CACHE)
 def _evaluate(x_sub, position_target, rotation_target, w_pos, w_rot, epsilon, angle_epsilon,
-              pos_bones, rot_bones, tables, anchor_ints, anchor_floats, derive, world, tips,
-              dof_axes, position_error, rotation_error, scratch):
-    """FK at x_sub and the goals' residuals there; returns (total, reached). With an anchor
-    (anchor_ints[0] >= 0) and `derive`, the root's values in x_sub are first re-derived in
-    place so the anchor's frame is its target's (Engine._derive_root). scratch: (8, 3, 3)
-    work space."""
+              pos_bones, rot_bones, tables, anchor_ints, anchor_floats, derive, state, scratch):
+    """FK at x_sub and the goals' residuals there, into `state` (`_state`); returns (total,
+    reached). With an anchor (anchor_ints[0] >= 0) and `derive`, the root's values in x_sub
+    are first re-derived in place so the anchor's frame is its target's
+    (Engine._derive_root). scratch: (8, 3, 3) work space."""
+    world, tips, dof_axes, position_error, rotation_error = state
     _fk(x_sub, tables, world, tips, dof_axes)
     if derive and anchor_ints[0] >= 0:
         _derive_root(x_sub, position_target, rotation_target, anchor_ints, anchor_floats,
@@ -300,12 +300,12 @@ def _derive_root(x_sub, position_target, rotation_target, anchor_ints, anchor_fl
 
 
 @njit(cache=_CACHE)
-def _system(moving, world, tips, dof_axes, position_error, rotation_error, w_pos, w_rot,
-            axis_tables, pos_bones, pos_depends, row_p, rot_bones, rot_depends, row_o, jacobian,
-            error, axes, jr):
+def _system(moving, state, w_pos, w_rot, axis_tables, pos_bones, pos_depends, row_p,
+            rot_bones, rot_depends, row_o, jacobian, error, axes, jr):
     """The weighted stacked system (positions, then orientations) at the evaluated values
-    (their FK's world, tips and DOF axes); rows for the goal parts row_p / row_o (all but an
-    anchor's, held exactly). axes (n, 3), jr (3, 3): work space."""
+    (their `state`: FK's world, tips and DOF axes, the residuals); rows for the goal parts
+    row_p / row_o (all but an anchor's, held exactly). axes (n, 3), jr (3, 3): work space."""
+    world, tips, dof_axes, position_error, rotation_error = state
     dof_bone, is_rotation = axis_tables[0], axis_tables[1]
     n = moving.shape[0]
     for j in range(n):
@@ -623,6 +623,14 @@ def _propose(x, jacobian, error, lower, upper, use_limits, is_rotation, column_s
 
 
 @njit(cache=_CACHE)
+def _state(nb, n_sub, mp, mo):
+    """An evaluation's buffers: world (nb + 1, 4, 4), tips (nb, 3), DOF axes (n_sub, 3),
+    position and rotation residuals (mp, 3), (mo, 3)."""
+    return (np.empty((nb + 1, 4, 4)), np.empty((nb, 3)), np.empty((n_sub, 3)),
+            np.empty((mp, 3)), np.empty((mo, 3)))
+
+
+@njit(cache=_CACHE)
 def workspace(k, n):
     """The work space of `_dls`, `_null_space` and `_propose` for a (k, n) system."""
     return (np.empty((k, n)), np.empty((k, k)), np.empty(k), np.empty((k, k)), np.empty(k),
@@ -665,18 +673,6 @@ def run_frames(x_sub, position_target, rotation_target, weights, lower, upper, r
     is_rotation = axis_tables[1]
     window = recent.shape[1]
     far = 10.0 * epsilon
-    world = np.empty((nb + 1, 4, 4))
-    tips = np.empty((nb, 3))
-    new_world = np.empty((nb + 1, 4, 4))
-    new_tips = np.empty((nb, 3))
-    alt_world = np.empty((nb + 1, 4, 4))
-    alt_tips = np.empty((nb, 3))
-    cur_pe = np.empty((mp, 3))
-    cur_re = np.empty((mo, 3))
-    new_pe = np.empty((mp, 3))
-    new_re = np.empty((mo, 3))
-    alt_pe = np.empty((mp, 3))
-    alt_re = np.empty((mo, 3))
     jacobian = np.empty((k, n))
     error = np.empty(k)
     x = np.empty(n)
@@ -690,9 +686,9 @@ def run_frames(x_sub, position_target, rotation_target, weights, lower, upper, r
     jr = np.empty((3, 3))
     scratch = np.empty((8, 3, 3))
     n_sub = x_sub.shape[1]
-    dof_axes = np.empty((n_sub, 3))
-    new_dof_axes = np.empty((n_sub, 3))
-    alt_dof_axes = np.empty((n_sub, 3))
+    # the accepted values' evaluation, the candidate's, and a correction's (swapped, not copied)
+    cur, new, alt = _state(nb, n_sub, mp, mo), _state(nb, n_sub, mp, mo), \
+        _state(nb, n_sub, mp, mo)
     entry = np.empty(n_sub)
     candidate = np.empty(n_sub)
     corrected = np.empty(n_sub)
@@ -709,8 +705,7 @@ def run_frames(x_sub, position_target, rotation_target, weights, lower, upper, r
         entry[:] = here
         entry_total, entry_reached = _evaluate(
             entry, targets_p, targets_o, w_pos, w_rot, epsilon, angle_epsilon, pos_bones,
-            rot_bones, fk_tables, anchor_ints, anchor_floats, True, world, tips, dof_axes,
-            cur_pe, cur_re, scratch)
+            rot_bones, fk_tables, anchor_ints, anchor_floats, True, cur, scratch)
         total_f, reached_f = total[f], reached[f]  # (the run's own score of these values)
         trust_f = trust[f]
         settled_f, pull_f = settled[f], approach_pull[f]
@@ -726,9 +721,8 @@ def run_frames(x_sub, position_target, rotation_target, weights, lower, upper, r
             # --- Engine.advance
             for j in range(n):
                 x[j] = here[moving[j]]
-            _system(moving, world, tips, dof_axes, cur_pe, cur_re, w_pos, w_rot, axis_tables,
-                    pos_bones, pos_depends, row_p, rot_bones, rot_depends, row_o, jacobian,
-                    error, axes, jr)
+            _system(moving, cur, w_pos, w_rot, axis_tables, pos_bones, pos_depends, row_p,
+                    rot_bones, rot_depends, row_o, jacobian, error, axes, jr)
             pulling = has_posture and ((total_f > far and pull_f) or reached_f)
             if pulling:
                 for j in range(n):
@@ -744,8 +738,7 @@ def run_frames(x_sub, position_target, rotation_target, weights, lower, upper, r
                     candidate[moving[j]] = x[j] + trust_f * (moved[j] - x[j])
             new_total, new_reached = _evaluate(
                 candidate, targets_p, targets_o, w_pos, w_rot, epsilon, angle_epsilon,
-                pos_bones, rot_bones, fk_tables, anchor_ints, anchor_floats, True, new_world,
-                new_tips, new_dof_axes, new_pe, new_re, scratch)
+                pos_bones, rot_bones, fk_tables, anchor_ints, anchor_floats, True, new, scratch)
             accept = new_total <= total_f * (1.0 + 1e-12)
             if has_posture and reached_f:
                 # a posture move in the goals' null space, up to two goal-only corrections,
@@ -755,9 +748,8 @@ def run_frames(x_sub, position_target, rotation_target, weights, lower, upper, r
                         break
                     for j in range(n):
                         xc[j] = candidate[moving[j]]
-                    _system(moving, new_world, new_tips, new_dof_axes, new_pe, new_re, w_pos,
-                            w_rot, axis_tables, pos_bones, pos_depends, row_p, rot_bones,
-                            rot_depends, row_o, jacobian, error, axes, jr)
+                    _system(moving, new, w_pos, w_rot, axis_tables, pos_bones, pos_depends,
+                            row_p, rot_bones, rot_depends, row_o, jacobian, error, axes, jr)
                     _propose(xc, jacobian, error, low, high, use_limits, is_rotation,
                              column_scale, damping, adaptive, step, cap, pull, False,
                              null_damping_sq, moved, ws)
@@ -766,15 +758,11 @@ def run_frames(x_sub, position_target, rotation_target, weights, lower, upper, r
                         corrected[moving[j]] = moved[j]
                     again_total, again_reached = _evaluate(
                         corrected, targets_p, targets_o, w_pos, w_rot, epsilon, angle_epsilon,
-                        pos_bones, rot_bones, fk_tables, anchor_ints, anchor_floats, True,
-                        alt_world, alt_tips, alt_dof_axes, alt_pe, alt_re, scratch)
+                        pos_bones, rot_bones, fk_tables, anchor_ints, anchor_floats, True, alt,
+                        scratch)
                     if again_total <= new_total:
                         candidate, corrected = corrected, candidate
-                        new_world, alt_world = alt_world, new_world
-                        new_tips, alt_tips = alt_tips, new_tips
-                        new_dof_axes, alt_dof_axes = alt_dof_axes, new_dof_axes
-                        new_pe, alt_pe = alt_pe, new_pe
-                        new_re, alt_re = alt_re, new_re
+                        new, alt = alt, new
                         new_total, new_reached = again_total, again_reached
                 for j in range(n):
                     xc[j] = candidate[moving[j]]
@@ -789,11 +777,7 @@ def run_frames(x_sub, position_target, rotation_target, weights, lower, upper, r
             total_before, reached_before = total_f, reached_f
             if accept:
                 here[:] = candidate
-                world, new_world = new_world, world
-                tips, new_tips = new_tips, tips
-                dof_axes, new_dof_axes = new_dof_axes, dof_axes
-                cur_pe, new_pe = new_pe, cur_pe
-                cur_re, new_re = new_re, cur_re
+                cur, new = new, cur
                 total_f, reached_f = new_total, new_reached
             elif has_posture and not reached_before and pull_f and total_before > far \
                     and trust_f <= _SPOILED_TRUST:
@@ -834,9 +818,9 @@ def run_frames(x_sub, position_target, rotation_target, weights, lower, upper, r
         trust[f] = trust_f
         settled[f] = settled_f
         approach_pull[f] = pull_f
-        position_error[f, :, :] = cur_pe
-        rotation_error[f, :, :] = cur_re
-        _frames_out(world, tips, f, rotation_out, start_out, tip_out)
+        position_error[f, :, :] = cur[3]
+        rotation_error[f, :, :] = cur[4]
+        _frames_out(cur[0], cur[1], f, rotation_out, start_out, tip_out)
 
 
 @njit(cache=_CACHE)
@@ -876,7 +860,7 @@ def evaluate_frames(x_sub, position_target, rotation_target, weights, rotation_o
         total[f], reached[f] = _evaluate(
             x_sub[f], position_target[f], rotation_target[f], w_pos, w_rot, epsilon,
             angle_epsilon, pos_bones, rot_bones, fk_tables, anchor_ints, anchor_floats, derive,
-            world, tips, dof_axes, position_error[f], rotation_error[f], scratch)
+            (world, tips, dof_axes, position_error[f], rotation_error[f]), scratch)
         _frames_out(world, tips, f, rotation_out, start_out, tip_out)
 
 

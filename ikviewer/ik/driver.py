@@ -166,6 +166,22 @@ class _Run:
             self.state[first] = IKState.CONVERGED
             self._retire(first)
 
+    @property
+    def fresh(self) -> bool:
+        """The start is not scored yet (a compiled run scores it in its first call)."""
+        return self._fresh
+
+    @property
+    def finished(self) -> bool:
+        """No frame is live any more."""
+        return self.live.frame_index.size == 0
+
+    def advance(self, n_iterations: int) -> np.ndarray:
+        """`run`, then frame 0's weighted total after each iteration done."""
+        before = len(self.errors)
+        self.run(n_iterations)
+        return np.array([e[0] for e in self.errors[before:]])
+
     def _retire(self, mask: np.ndarray) -> None:
         live = self.live
         if not mask.any():
@@ -262,6 +278,80 @@ class _Run:
         live = self.live
         if live.frame_index.size:
             self._store(self._live_rows(), live.ev, live.iterations, slice(None))
+
+
+class _FrameRun:
+    """One frame on the compiled kernel, its live state kept in the kernel's arrays between
+    calls (`compiled.CompiledFrame`): `Stepper`'s run when the compiled path is on. The same
+    iterations, outcome and retargeting as a one-frame `_Run`, with a few µs of Python per
+    call instead of tens. A `Stepper` reuses one for all its runs (`start`)."""
+
+    def __init__(self, engine: Engine, kernel, targets: _Targets) -> None:
+        self.engine = engine
+        self.targets = targets
+        self.frame = kernel.frame(targets.position, targets.rotation, targets.weights,
+                                  engine.params.stall_window)
+        frame = self.frame
+        self.x_sub, self.total, self.reached = frame.x_sub, frame.total, frame.reached
+        self.iterations = frame.iterations
+        self.state = np.empty(1, dtype=object)
+        self.distance = np.zeros((1, engine.position_goals.size))
+        self.tips = np.zeros((1, engine.position_goals.size, 3))
+        self.angle = np.zeros((1, engine.rotation_goals.size))
+        self._position_bones = engine.position_bones
+        self.finished = False
+
+    def start(self, x_sub: np.ndarray, reference: np.ndarray) -> _FrameRun:
+        """Start afresh at (1, n_sub) values with a (1, n) posture reference."""
+        engine = self.engine
+        lower, upper = engine.bounds(x_sub[:, engine.moving])
+        self.frame.start(x_sub[0], lower[0], upper[0], reference[0])
+        self.state[0] = IKState.MOVING
+        self.finished = False
+        return self
+
+    @property
+    def fresh(self) -> bool:
+        return self.frame.fresh
+
+    def advance(self, n_iterations: int) -> np.ndarray:
+        """Up to `n_iterations` iterations; the weighted total after each."""
+        status, errors = self.frame.run(n_iterations)
+        if status:
+            self.state[0] = IKState.CONVERGED if status == 1 else IKState.UNREACHABLE
+            self.finished = True
+        self._outcome()
+        return errors
+
+    def run(self, n_iterations: int) -> None:
+        self.advance(n_iterations)
+
+    def _outcome(self) -> None:
+        frame = self.frame
+        self.distance[0] = [math.sqrt(a * a + b * b + c * c)
+                            for a, b, c in frame.position_error[0].tolist()]
+        self.angle[0] = [math.sqrt(a * a + b * b + c * c)
+                         for a, b, c in frame.rotation_error[0].tolist()]
+        self.tips[0] = frame.tip[0, self._position_bones]
+
+    def rescore(self, moved_far: bool) -> None:
+        """The targets moved (written into `targets` in place) while the frame is live:
+        as `Stepper._restart_history` does for a `_Run`."""
+        engine, frame, targets = self.engine, self.frame, self.targets
+        if moved_far:  # as a fresh run from here starts: bounds, history, the start scored
+            lower, upper = engine.bounds(frame.x_sub[:, engine.moving])
+            frame.lower[...], frame.upper[...] = lower, upper
+            frame.restart_history()
+            return
+        ev = engine.evaluate(frame.x_sub.copy(), targets.position, targets.rotation,
+                             targets.weights, derive=False)
+        frame.total[0], frame.reached[0] = ev.total[0], ev.reached[0]
+        frame.position_error[...] = ev.position_error
+        frame.rotation_error[...] = ev.rotation_error
+        self._outcome()
+        if ev.reached[0]:
+            self.state[0] = IKState.CONVERGED
+            self.finished = True
 
 
 def _reference(engine: Engine, x_sub: np.ndarray) -> np.ndarray:
@@ -392,7 +482,8 @@ class Stepper:
         self.params = params if params is not None else GoalParams()
         self._engine = Engine(problem, self.params)
         self._targets: list = [None] * len(problem.goals)
-        self._run: _Run | None = None
+        self._run: _Run | _FrameRun | None = None
+        self._frame_run: _FrameRun | None = None  # (reused by every compiled run)
         self._resolved: _Targets | None = None
         self._last: np.ndarray | None = None
         self._idle: SolveResult | None = None  # the answer of a call that can do nothing
@@ -461,10 +552,13 @@ class Stepper:
         run, resolved = self._run, self._resolved
         assert run is not None and resolved is not None
         self._idle = None
-        finished = run.live.frame_index.size == 0
+        finished = run.finished
         if not moved_far and finished:
             return  # a stall (or convergence) stands until the target moves beyond epsilon
         engine = self._engine
+        if not finished and isinstance(run, _FrameRun):
+            run.rescore(moved_far)
+            return
         if not finished and run.x_sub.shape[0] == 1:  # the live frame re-scored in place
             live = run.live
             live.position_target, live.rotation_target = resolved.position, resolved.rotation
@@ -483,12 +577,27 @@ class Stepper:
         # the next call continues from them (an IKSolver's cold solve never does)
         self._stale = True
 
-    def _fresh_run(self) -> _Run:
+    def _fresh_run(self) -> _Run | _FrameRun:
         """A run starting afresh from the finished run's values and the current targets."""
-        run, resolved = self._run, self._resolved
-        assert run is not None and resolved is not None
-        return _Run(self._engine, run.x_sub.copy(), resolved,
-                    _reference(self._engine, run.x_sub), frames=run.final_frames)
+        run = self._run
+        assert run is not None
+        x_sub = run.x_sub.copy()
+        return self._new_run(x_sub, _reference(self._engine, x_sub),
+                             getattr(run, "final_frames", None))
+
+    def _new_run(self, x_sub: np.ndarray, reference: np.ndarray, frames: Frames | None
+                 ) -> _Run | _FrameRun:
+        """A run from (1, n_sub) values towards the resolved targets: on the compiled path
+        the Stepper's one `_FrameRun`, started afresh (its arrays are reused), else a `_Run`."""
+        resolved, engine = self._resolved, self._engine
+        assert resolved is not None
+        kernel = engine.compiled()
+        if kernel is None:
+            return _Run(engine, x_sub, resolved, reference, frames=frames)
+        frame_run = self._frame_run
+        if frame_run is None or frame_run.targets is not resolved:
+            frame_run = self._frame_run = _FrameRun(engine, kernel, resolved)
+        return frame_run.start(x_sub, reference)
 
     def iterate(self, values: np.ndarray, n_iterations: int, *,
                 restart: bool = False) -> SolveResult:
@@ -516,26 +625,28 @@ class Stepper:
             start = None
             if engine.has_pins or self._resolved is None:  # (pins hold where the start puts them)
                 start = engine.frames(x_sub)
-                self._resolved = _resolve_targets(engine, start, 1, self._targets, None)
-            self._run = _Run(engine, x_sub, self._resolved, _reference(engine, x_sub),
-                             frames=start)
+                resolved = _resolve_targets(engine, start, 1, self._targets, None)
+                if self._resolved is None:
+                    self._resolved = resolved
+                else:  # (in place: a compiled run reads them there)
+                    for mine, new in zip(self._resolved, resolved, strict=True):
+                        mine[...] = new
+            self._run = self._new_run(x_sub, _reference(engine, x_sub), start)
             self._full = full
             self._idle = None
         run = self._run
         assert run is not None and self._resolved is not None
-        if n_iterations == 0 and run._fresh:
+        if n_iterations == 0 and run.fresh:
             run.run(0)  # (a compiled run scores its start in its first call)
-        if n_iterations == 0 or run.live.frame_index.size == 0:
+        if n_iterations == 0 or run.finished:
             if self._idle is None:
                 self._idle = self._result(np.zeros(0), 0, 0.0)
                 self._last = self._idle.values.copy()
             return self._idle  # nothing can change: the same answer, no work
-        before = len(run.errors)
-        start_iterations = int(run.live.iterations[0])
-        run.run(n_iterations)
+        start_iterations = int(run.iterations[0])
+        errors = run.advance(n_iterations)
         if restart and run.state[0] is IKState.UNREACHABLE and self.params.restart_on_stall:
             _restart(engine, run, self._resolved, np.array([0]))
-        errors = np.array([e[0] for e in run.errors[before:]])
         result = self._result(errors, int(run.iterations[0]) - start_iterations,
                               time.perf_counter() - began)
         self._last = result.values.copy()

@@ -223,6 +223,7 @@ class CompiledEngine:
             self.rot_bones, self.rot_depends, self.row_o, self.column_scale, self.posture_gain,
             self.posture_full, self.has_posture, *self.scalars)
         self.n_bones = nb
+        self.n_values = model.value_index.size
 
     def _outputs(self, count: int) -> tuple[np.ndarray, ...]:
         nb = self.n_bones
@@ -296,6 +297,92 @@ class CompiledEngine:
         live.count += n_iterations + (1 if fresh else 0)  # (what every live frame has done)
         return Eval(x_sub, Frames(*out), position_error, rotation_error, total, reached), \
             status, log
+
+
+    def frame(self, position_target: np.ndarray, rotation_target: np.ndarray,
+              weights: np.ndarray, window: int) -> CompiledFrame:
+        """A one-frame live state for these targets and (1, m) weights (read in place, so a
+        retarget that writes into them is seen by the next call)."""
+        return CompiledFrame(self, position_target, rotation_target, weights, window)
+
+
+class CompiledFrame:
+    """One frame's live state, kept in the kernel's own arrays between calls (the viewer's
+    per-frame IK and the chain API): a call passes the same argument list again, and nothing
+    is allocated or copied but the iterations' totals.
+
+    The arrays a caller reads: `x_sub` (1, n_sub) the current values, `total` and `reached`
+    (1,), `iterations` (1,) done since `start`, `tip` (1, nb, 3), `rotation` (1, nb + 1, 3, 3)
+    and `start_world` (1, nb, 3) the frames there, `position_error` (1, mp, 3) and
+    `rotation_error` (1, mo, 3)."""
+
+    def __init__(self, compiled: CompiledEngine, position_target: np.ndarray,
+                 rotation_target: np.ndarray, weights: np.ndarray, window: int) -> None:
+        n = compiled.moving.size
+        n_sub = compiled.n_values
+        self.compiled = compiled
+        self.x_sub = np.zeros((1, n_sub))
+        self.lower, self.upper = np.empty((1, n)), np.empty((1, n))
+        self.reference = np.zeros((1, n))
+        self.trust, self.recent = np.ones(1), np.full((1, window), np.inf)
+        self.best_before = np.full(1, np.inf)
+        self.iterations = np.zeros(1, dtype=np.int64)
+        self.total, self.reached = np.full(1, np.nan), np.zeros(1, dtype=np.bool_)
+        self.settled, self.approach_pull = np.zeros(1, dtype=np.bool_), np.ones(1, np.bool_)
+        self.rotation, self.start_world, self.tip = compiled._outputs(1)
+        self.position_error = np.zeros((1, compiled.pos_bones.size, 3))
+        self.rotation_error = np.zeros((1, compiled.rot_bones.size, 3))
+        self.status = np.zeros(1, dtype=np.int8)
+        self._log = np.full((1, 1), np.nan)
+        self.count = 0
+        self.fresh = True
+        self._args = [
+            self.x_sub, _c(position_target), _c(rotation_target), _c(weights), self.lower,
+            self.upper, self.reference, self.trust, self.recent, self.best_before, 0,
+            self.iterations, self.total, self.reached, self.settled, self.approach_pull,
+            self.rotation, self.start_world, self.tip, self.position_error,
+            self.rotation_error, self.status, self._log, *compiled._run_tables, 0, True]
+        if self._args[1] is not position_target or self._args[2] is not rotation_target or \
+                self._args[3] is not weights:
+            raise ValueError("CompiledFrame reads its targets in place: pass C-contiguous "
+                             "float64 arrays")
+
+    def start(self, x_sub: np.ndarray, lower: np.ndarray, upper: np.ndarray,
+              reference: np.ndarray | None) -> None:
+        """Start afresh at (n_sub,) values with (n,) bounds and posture reference (None:
+        zeros): the next `run` scores the start first."""
+        self.x_sub[0] = x_sub
+        self.lower[0], self.upper[0] = lower, upper
+        if reference is None:
+            self.reference.fill(0.0)
+        else:
+            self.reference[0] = reference
+        self.iterations[0] = 0
+        self.restart_history()
+
+    def restart_history(self) -> None:
+        """Forget the progress history (trust, stall ring, settling, the posture's pull on
+        the way): the next `run` scores the current values afresh (`Live.restart_history`
+        followed by the start's `Engine.stalled`)."""
+        self.trust[0] = 1.0
+        self.recent.fill(np.inf)
+        self.best_before[0] = np.inf
+        self.settled[0], self.approach_pull[0] = False, True
+        self.count = 0
+        self.fresh = True
+
+    def run(self, n_iterations: int) -> tuple[int, np.ndarray]:
+        """Up to `n_iterations` iterations (a fresh state scores its start first); returns
+        (status: 0 live, 1 reached, 2 stalled; the weighted total after each iteration)."""
+        before = int(self.iterations[0])
+        args = self._args
+        if self._log.shape[1] < n_iterations:
+            self._log = args[22] = np.empty((1, n_iterations))
+        args[10], args[-2], args[-1] = self.count, n_iterations, self.fresh
+        _kernels.run_frames(*args)
+        self.count += n_iterations + (1 if self.fresh else 0)
+        self.fresh = False
+        return int(self.status[0]), self._log[0, :int(self.iterations[0]) - before].copy()
 
 
 def _anchor_tables(engine: Engine) -> tuple[np.ndarray, np.ndarray]:

@@ -56,9 +56,18 @@ def _check_values(values: np.ndarray, n_dofs: int) -> np.ndarray:
         out = out[None]
     if out.ndim != 2 or out.shape[1] != n_dofs:
         raise PoseError(f"expected values of shape (frames, {n_dofs}), got {np.shape(values)}")
-    if not np.isfinite(out).all():
+    if not math.isfinite(np.add.reduce(out, axis=None)) and not np.isfinite(out).all():
         raise PoseError("the start values contain NaN or infinite values")
     return out
+
+
+def _same_values(values: object, last: np.ndarray) -> bool:
+    """`values` equals `last` (np.array_equal's answer; for the usual float array, first by
+    its bytes, which is cheaper: the viewer asks every frame)."""
+    if type(values) is np.ndarray and values.dtype == last.dtype and \
+            values.shape == last.shape and values.tobytes() == last.tobytes():
+        return True
+    return bool(np.array_equal(values, last))
 
 
 def _resolve_targets(engine: Engine, start: Frames | None, count: int,
@@ -295,9 +304,10 @@ class _FrameRun:
         self.x_sub, self.total, self.reached = frame.x_sub, frame.total, frame.reached
         self.iterations = frame.iterations
         self.state = np.empty(1, dtype=object)
-        self.distance = np.zeros((1, engine.position_goals.size))
-        self.tips = np.zeros((1, engine.position_goals.size, 3))
-        self.angle = np.zeros((1, engine.rotation_goals.size))
+        self._distance = np.zeros((1, engine.position_goals.size))
+        self._tips = np.zeros((1, engine.position_goals.size, 3))
+        self._angle = np.zeros((1, engine.rotation_goals.size))
+        self._outcome_due = False  # the outcome arrays lag the kernel's (see `_outcome`)
         self._position_bones = engine.position_bones
         self.finished = False
 
@@ -320,19 +330,39 @@ class _FrameRun:
         if status:
             self.state[0] = IKState.CONVERGED if status == 1 else IKState.UNREACHABLE
             self.finished = True
-        self._outcome()
+        self._outcome_due = True
         return errors
 
     def run(self, n_iterations: int) -> None:
         self.advance(n_iterations)
 
-    def _outcome(self) -> None:
-        frame = self.frame
-        self.distance[0] = [math.sqrt(a * a + b * b + c * c)
-                            for a, b, c in frame.position_error[0].tolist()]
-        self.angle[0] = [math.sqrt(a * a + b * b + c * c)
-                         for a, b, c in frame.rotation_error[0].tolist()]
-        self.tips[0] = frame.tip[0, self._position_bones]
+    @property
+    def distance(self) -> np.ndarray:
+        """(1, mp) the position goals' distances (as `_Run.distance`)."""
+        return self._outcome()[0]
+
+    @property
+    def angle(self) -> np.ndarray:
+        """(1, mo) the rotation goals' angles, radians."""
+        return self._outcome()[1]
+
+    @property
+    def tips(self) -> np.ndarray:
+        """(1, mp, 3) the position goals' tips."""
+        return self._outcome()[2]
+
+    def _outcome(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The outcome arrays, brought up to date with the kernel's state when a call
+        changed it (written to only here and by `_restart`, which keeps them up to date)."""
+        if self._outcome_due:
+            frame = self.frame
+            self._distance[0] = [math.sqrt(a * a + b * b + c * c)
+                                 for a, b, c in frame.position_error[0].tolist()]
+            self._angle[0] = [math.sqrt(a * a + b * b + c * c)
+                              for a, b, c in frame.rotation_error[0].tolist()]
+            self._tips[0] = frame.tip[0, self._position_bones]
+            self._outcome_due = False
+        return self._distance, self._angle, self._tips
 
     def rescore(self, moved_far: bool) -> None:
         """The targets moved (written into `targets` in place) while the frame is live:
@@ -348,7 +378,7 @@ class _FrameRun:
         frame.total[0], frame.reached[0] = ev.total[0], ev.reached[0]
         frame.position_error[...] = ev.position_error
         frame.rotation_error[...] = ev.rotation_error
-        self._outcome()
+        self._outcome_due = True
         if ev.reached[0]:
             self.state[0] = IKState.CONVERGED
             self.finished = True
@@ -395,19 +425,6 @@ def _reports(engine: Engine, run: _Run) -> tuple[np.ndarray, ...]:
     position[:, engine.position_goals] = run.distance
     angle[:, engine.rotation_goals] = np.degrees(run.angle)
     return position, angle
-
-
-def _goal_reports(engine: Engine, position: Sequence[float], angle: Sequence[float],
-                  weights: Sequence[float]) -> tuple[GoalReport, ...]:
-    out = []
-    epsilon, angle_epsilon = engine.params.epsilon, engine.params.angle_epsilon_deg
-    for i, goal in enumerate(engine.problem.goals):
-        p = None if math.isnan(position[i]) else float(position[i])
-        a = None if math.isnan(angle[i]) else float(angle[i])
-        ok = weights[i] <= 0.0 or ((p is None or p <= epsilon) and
-                                   (a is None or a <= angle_epsilon))
-        out.append(GoalReport(goal.bone, goal.kind, p, a, bool(ok)))
-    return tuple(out)
 
 
 def _full_values(engine: Engine, values: np.ndarray, x_sub: np.ndarray) -> np.ndarray:
@@ -493,6 +510,10 @@ class Stepper:
         self._rotation_goals = engine.rotation_goals.tolist()
         self._position_slot = {g: k for k, g in enumerate(self._position_goals)}
         self._rotation_slot = {g: k for k, g in enumerate(self._rotation_goals)}
+        # per goal: bone, kind, and its slots among the position and the rotation parts
+        self._report_plan = [(goal.bone, goal.kind, self._position_slot.get(i, -1),
+                              self._rotation_slot.get(i, -1))
+                             for i, goal in enumerate(problem.goals)]
 
     def engine_label(self) -> str:
         """Which engine iterates: "compiled", or "numpy" (with why, when the compiled path
@@ -613,8 +634,7 @@ class Stepper:
                 or n_iterations < 0:
             raise UsageError(f"n_iterations must be an integer >= 0, got {n_iterations!r}")
         last = self._last
-        warm = last is not None and self._run is not None and (
-            values is last or np.array_equal(values, last))
+        warm = last is not None and self._run is not None and _same_values(values, last)
         engine = self._engine
         if warm and self._stale:
             self._run = self._fresh_run()
@@ -650,7 +670,7 @@ class Stepper:
         result = self._result(errors, int(run.iterations[0]) - start_iterations,
                               time.perf_counter() - began)
         self._last = result.values.copy()
-        self._full = self._last[None].copy()
+        self._full = self._last[None]  # (neither is ever written to)
         self._idle = None
         return result
 
@@ -662,16 +682,20 @@ class Stepper:
     def _result(self, errors: np.ndarray, iterations: int, seconds: float) -> SolveResult:
         run, resolved, engine = self._run, self._resolved, self._engine
         assert run is not None and resolved is not None
-        m = len(engine.problem.goals)
-        position, angle = [math.nan] * m, [math.nan] * m  # (plain floats: one frame)
-        for g, d in zip(self._position_goals, run.distance[0].tolist(), strict=True):
-            position[g] = d
-        for g, a in zip(self._rotation_goals, run.angle[0].tolist(), strict=True):
-            angle[g] = math.degrees(a)
-        return SolveResult(
-            values=_full_values(engine, self._full, run.x_sub)[0], state=run.state[0],
-            iterations=iterations, seconds=seconds, errors=errors,
-            goals=_goal_reports(engine, position, angle, resolved.weights[0].tolist()))
+        distance, angle = run.distance[0].tolist(), run.angle[0].tolist()  # (plain floats)
+        weights = resolved.weights[0].tolist()
+        epsilon, angle_epsilon = self.params.epsilon, self.params.angle_epsilon_deg
+        reports = []
+        for i, (bone, kind, p_slot, o_slot) in enumerate(self._report_plan):
+            p = None if p_slot < 0 else distance[p_slot]
+            a = None if o_slot < 0 else math.degrees(angle[o_slot])
+            ok = weights[i] <= 0.0 or ((p is None or p <= epsilon) and
+                                       (a is None or a <= angle_epsilon))
+            reports.append(GoalReport(bone, kind, p, a, ok))
+        values = self._full[0].copy()
+        values[engine.model.value_index] = run.x_sub[0]
+        return SolveResult(values=values, state=run.state[0], iterations=iterations,
+                           seconds=seconds, errors=errors, goals=tuple(reports))
 
 
 class GoalSystem(NamedTuple):

@@ -37,6 +37,12 @@ def check_weight(weight: object, where: str) -> float:
 
 def check_point(point: object, where: str) -> np.ndarray:
     """A read-only (3,) float array of finite, not huge coordinates, else `GoalError`."""
+    if type(point) is np.ndarray and point.shape == (3,) and point.dtype == np.float64:
+        a, b, c = point.tolist()  # (the usual case, in scalars: NaN fails every comparison)
+        if abs(a) <= HUGE and abs(b) <= HUGE and abs(c) <= HUGE:
+            out = point.copy()
+            out.setflags(write=False)
+            return out
     try:
         out = np.array(point, dtype=float)
     except (TypeError, ValueError):

@@ -30,6 +30,7 @@ from ik_testing import DEFAULT_ASF, random_skeleton, random_values
 from ikviewer.formats import load
 from ikviewer.ik import (
     GoalParams,
+    IKState,
     OrientationGoal,
     PinGoal,
     PinMode,
@@ -634,3 +635,87 @@ def test_enable_in_background_loads_the_kernels_a_child_process_cached():
     out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
                          check=True, timeout=900).stdout
     assert out.startswith("True compiled (numba; loaded in"), out
+
+
+def _drive(problem, skeleton, script):
+    """Run `script`'s Stepper calls on one Stepper; the (state, iterations, values, errors)
+    of every iterate call. Steps: ("iterate", n) from the last values, ("cold", values, n),
+    ("move", point) a retarget of goal 0, ("reset",)."""
+    stepper = Stepper(problem, GoalParams(max_iterations=200))
+    values, seen = np.zeros(skeleton.n_dofs), []
+    for step in script:
+        if step[0] == "move":
+            stepper.retarget(0, target_world=step[1])
+            continue
+        if step[0] == "reset":
+            stepper.reset()
+            continue
+        if step[0] == "cold":
+            values = step[1].copy()
+        result = stepper.iterate(values, step[-1])
+        values = result.values
+        seen.append((result.state, result.iterations, values, result.errors,
+                     [g.position_error for g in result.goals], stepper.tip_world(0)))
+    return seen
+
+
+def _same_calls(plain, fast):
+    assert len(plain) == len(fast)
+    for k, (a, b) in enumerate(zip(plain, fast, strict=True)):
+        assert a[0] == b[0] and a[1] == b[1], f"call {k}: {a[:2]} vs {b[:2]}"
+        assert np.abs(a[2] - b[2]).max() < 1e-9, f"call {k}"
+        assert a[3].shape == b[3].shape and np.allclose(a[3], b[3], rtol=1e-9, atol=1e-12)
+        assert np.allclose(a[4], b[4], rtol=1e-9, atol=1e-12), f"call {k}"
+        assert np.abs(a[5] - b[5]).max() < 1e-9, f"call {k}"
+
+
+def test_a_stepper_keeps_its_frame_between_calls_as_numpy_keeps_its_run():
+    """The compiled Stepper keeps one frame's state in the kernel's arrays across calls and
+    runs (reused, not rebuilt): every kind of call the viewer and the chain API make gives
+    numpy's answer, call by call: warm steps, a retarget within epsilon (re-scored, history
+    kept) and beyond it (history restarted), iterate(0), a retarget after convergence (a
+    fresh run on the same arrays), a cold call from another pose, reset, a stall."""
+    skeleton = _default()
+    chain = build_chain(skeleton, "thorax", "rhand")
+    target = np.array([-9.0, 14.0, 8.0])
+    # (no limits: with them, starts 1e-14 apart can take different steps towards the
+    # unreachable target once a DOF's update on its limit is ~0, numpy or compiled alike)
+    problem = chain_problem(chain, target, use_limits=False)
+    other = np.zeros(skeleton.n_dofs)
+    other[chain.dof_indices] = np.random.default_rng(5).uniform(-0.3, 0.3, chain.n_dofs)
+    script = [("iterate", 2), ("iterate", 1), ("move", target + 2e-4), ("iterate", 2),
+              ("move", target + [0.5, -0.4, 0.3]), ("iterate", 0), ("iterate", 3),
+              ("iterate", 40), ("iterate", 4), ("move", target + [1.0, 0.0, -0.5]),
+              ("iterate", 40), ("cold", other, 3), ("iterate", 40), ("reset",),
+              ("iterate", 5), ("move", np.array([-40.0, 40.0, 30.0])), ("iterate", 200),
+              ("iterate", 5), ("move", target), ("iterate", 200), ("cold", other, 0),
+              ("iterate", 200)]
+    plain, fast = _both(lambda: _drive(problem, skeleton, script))
+    _same_calls(plain, fast)
+    states = [call[0] for call in fast]
+    assert IKState.UNREACHABLE in states and IKState.CONVERGED in states  # (both were met)
+    assert fast[-1][0] is IKState.CONVERGED
+    fk = forward_kinematics(skeleton, fast[-1][2])
+    assert np.linalg.norm(fk.end_world[chain.end] - target) <= 1e-3
+
+
+def test_cold_calls_with_pins_hold_each_start_on_the_reused_frame():
+    """With pins, each cold call re-resolves the pins' targets from its own start (written
+    into the arrays the compiled frame reads): a through chain from two poses in turn."""
+    skeleton = _default()
+    chain = build_chain(skeleton, "lfoot", "rhand")
+    target = np.array([-6.0, 12.0, 9.0])
+    problem = chain_problem(chain, target, use_limits=False)
+    poses = []
+    for seed in (1, 2, 3):
+        pose = np.zeros(skeleton.n_dofs)
+        pose[chain.dof_indices] = np.random.default_rng(seed).uniform(-0.2, 0.2, chain.n_dofs)
+        poses.append(pose)
+    script = [step for pose in poses for step in (("cold", pose, 4), ("iterate", 60))]
+    plain, fast = _both(lambda: _drive(problem, skeleton, script))
+    _same_calls(plain, fast)
+    foot = skeleton.index("lfoot")
+    for k, pose in enumerate(poses):  # each run holds the foot where its own start put it
+        start, end = forward_kinematics(skeleton, pose), forward_kinematics(skeleton,
+                                                                           fast[2 * k + 1][2])
+        assert np.linalg.norm(end.end_world[foot] - start.end_world[foot]) < 1e-9

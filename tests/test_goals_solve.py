@@ -30,6 +30,7 @@ from ikviewer.ik import (
     Stepper,
     build_chain,
     build_problem,
+    chain_problem,
     solve,
 )
 from ikviewer.kinematics.fk import forward_kinematics
@@ -407,3 +408,21 @@ def test_a_cold_call_solves_for_the_targets_moved_while_the_stepper_had_no_run(p
         assert result.state is IKState.CONVERGED
         tip = forward_kinematics(skeleton, result.values).end_world[index]
         assert np.linalg.norm(tip - target) <= 1e-3
+
+
+def test_iterate_zero_after_a_retarget_reports_the_errors_at_the_new_target():
+    """A converged Stepper whose target then moves far: iterate(..., 0) does no iteration
+    but reports the goal's distance from where it now is (the new run's start), by FK."""
+    skeleton = load(DEFAULT_ASF).skeleton
+    chain = build_chain(skeleton, "thorax", "rhand")
+    target = np.array([-9.0, 14.0, 8.0])
+    stepper = Stepper(chain_problem(chain, target))
+    done = stepper.iterate(np.zeros(skeleton.n_dofs), 100)
+    assert done.state is IKState.CONVERGED
+    moved = target + np.array([0.5, -0.4, 0.3])
+    stepper.retarget(0, target_world=moved)
+    idle = stepper.iterate(done.values, 0)
+    assert idle.iterations == 0 and np.array_equal(idle.values, done.values)
+    tip = forward_kinematics(skeleton, done.values).end_world[chain.end]
+    assert idle.goals[0].position_error == pytest.approx(np.linalg.norm(tip - moved), 1e-12)
+    assert not idle.goals[0].reached and idle.state is IKState.MOVING

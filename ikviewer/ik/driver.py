@@ -174,6 +174,7 @@ class _Run:
             first = ev.reached
             self.state[first] = IKState.CONVERGED
             self._retire(first)
+            self.flush()  # (the outcome of a run not iterated yet: its start's)
 
     @property
     def fresh(self) -> bool:

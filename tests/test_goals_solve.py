@@ -426,3 +426,26 @@ def test_iterate_zero_after_a_retarget_reports_the_errors_at_the_new_target():
     tip = forward_kinematics(skeleton, done.values).end_world[chain.end]
     assert idle.goals[0].position_error == pytest.approx(np.linalg.norm(tip - moved), 1e-12)
     assert not idle.goals[0].reached and idle.state is IKState.MOVING
+
+
+def test_problems_of_one_structure_share_a_read_only_model_and_solve_as_alone():
+    """build_problem builds the reduced model once per (goal bones, moving DOFs) of a
+    skeleton; sharing it changes no result: a problem solved after another of the same
+    structure equals it solved on a freshly loaded skeleton."""
+    skeleton = load(DEFAULT_ASF).skeleton
+    first = build_problem(skeleton, [PositionGoal("rhand", [-9.0, 14.0, 8.0]),
+                                     PinGoal("lfoot", PinMode.POSE)])
+    second = build_problem(skeleton, [PositionGoal("rhand", [-6.0, 12.0, 9.0]),
+                                      PinGoal("lfoot", PinMode.POSE)])
+    other = build_problem(skeleton, [PositionGoal("lhand", [6.0, 12.0, 9.0])])
+    assert second.model is first.model and other.model is not first.model
+    with pytest.raises(ValueError):
+        first.model.value_index[0] = 1  # (read-only: no problem can change another's)
+    solve(first, np.zeros(skeleton.n_dofs))
+    shared = solve(second, np.zeros(skeleton.n_dofs))
+    fresh_skeleton = load(DEFAULT_ASF).skeleton
+    alone = solve(build_problem(fresh_skeleton, [PositionGoal("rhand", [-6.0, 12.0, 9.0]),
+                                                PinGoal("lfoot", PinMode.POSE)]),
+                  np.zeros(skeleton.n_dofs))
+    assert np.array_equal(shared.values, alone.values)
+    assert shared.iterations == alone.iterations and shared.reached

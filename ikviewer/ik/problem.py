@@ -24,7 +24,7 @@ import numpy as np
 
 from ikviewer.errors import ChainError, GoalError
 from ikviewer.ik.goals import Goal, OrientationGoal, PinGoal, PoseGoal, PositionGoal, Posture
-from ikviewer.ik.reduced import ReducedModel
+from ikviewer.ik.reduced import ReducedModel, reduced_model
 from ikviewer.kinematics.fk import forward_kinematics
 from ikviewer.model.skeleton import Skeleton
 
@@ -129,6 +129,12 @@ def _reach(skeleton: Skeleton, bone: int, moving: set[int], rest_start: np.ndarr
     return float(np.linalg.norm(np.diff(points, axis=0), axis=1).sum())
 
 
+def _read_only(fk):
+    for array in fk:
+        array.setflags(write=False)
+    return fk
+
+
 def build_problem(skeleton: Skeleton, goals: Iterable[Goal], *, posture: Posture | None = None,
                   fixed: Iterable[str] = (), root: RootMode | str = RootMode.AUTO,
                   use_limits: bool = True, moving_dofs: np.ndarray | None = None,
@@ -187,7 +193,7 @@ def build_problem(skeleton: Skeleton, goals: Iterable[Goal], *, posture: Posture
         on_paths = {int(skeleton.dof_start[a]) + k for b in bones for a in skeleton.ancestors(b)
                     for k in range(len(skeleton.bones[a].dofs))}
         moving = np.array([v for v in moving if int(v) in on_paths], dtype=int)
-    model = ReducedModel(skeleton, bones, moving)
+    model = reduced_model(skeleton, bones, moving)
     goal_reduced = np.array([model.reduced_index[b] for b in bones], dtype=int)
     depends = model.ancestor[goal_reduced][:, model.dof_bone]
     for i, goal in enumerate(goals):
@@ -206,7 +212,8 @@ def build_problem(skeleton: Skeleton, goals: Iterable[Goal], *, posture: Posture
     owners = {int(b) for b in owner}
     changing = tuple(bone.name for bone in skeleton.bones if bone.index in owners)
     if length_scale is None:
-        rest = forward_kinematics(skeleton, np.zeros(skeleton.n_dofs))
+        rest = skeleton.cached("ik.rest_fk", lambda: _read_only(forward_kinematics(
+            skeleton, np.zeros(skeleton.n_dofs))))
         moving_set = {int(v) for v in moving}
         length_scale = max((_reach(skeleton, b, moving_set, rest.start_world, rest.end_world)
                             for b in bones), default=0.0)

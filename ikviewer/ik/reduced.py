@@ -18,11 +18,12 @@ products per iteration give them all. A translation DOF moves along ``G_parent e
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Sequence
 from typing import NamedTuple
 
 import numpy as np
 
-from ikviewer.kinematics.fk import FKPlan
+from ikviewer.kinematics.fk import FKPlan, fk_plan
 from ikviewer.kinematics.rotations import AXIS_INDEX, elementary_parts
 from ikviewer.model.skeleton import Skeleton
 
@@ -69,7 +70,7 @@ class ReducedModel:
         self.reduced_index = {int(b): i for i, b in enumerate(bones)}
         self.sub = skeleton.cached(f"reduced:{bones.tobytes().hex()}",
                                    lambda: _sub_skeleton(skeleton, bones))
-        self.plan = FKPlan(self.sub)
+        self.plan: FKPlan = fk_plan(self.sub)
         self.value_index = np.concatenate(
             [np.arange(skeleton.dof_start[b], skeleton.dof_start[b + 1]) for b in bones]
             + [np.zeros(0, dtype=int)]).astype(int)
@@ -152,6 +153,25 @@ class ReducedModel:
         u = np.sin(angles[..., None] * self._unit + self._bias)  # (F, n, 3): 1, cos, sin
         local = np.matmul(u[..., None, :], self._coefficients)  # (F, n, 1, 3)
         return np.matmul(carrier, local.swapaxes(-1, -2))[..., 0]
+
+
+def reduced_model(skeleton: Skeleton, bone_indices: Sequence[int], moving_dofs: np.ndarray
+                  ) -> ReducedModel:
+    """The `ReducedModel` of these goal bones and moving DOFs, built once per skeleton (its
+    arrays are read-only: problems with the same structure share it, as the command line's
+    list of problems and the viewer's goal edits do)."""
+    moving = np.asarray(moving_dofs, dtype=int)
+    key = (f"reduced_model:{np.unique(np.asarray(bone_indices, dtype=int)).tobytes().hex()}:"
+           f"{moving.tobytes().hex()}")
+
+    def build() -> ReducedModel:
+        model = ReducedModel(skeleton, list(bone_indices), moving)
+        for value in vars(model).values():
+            if isinstance(value, np.ndarray):
+                value.setflags(write=False)
+        return model
+
+    return skeleton.cached(key, build)
 
 
 def _sub_skeleton(skeleton: Skeleton, bones: np.ndarray) -> Skeleton:

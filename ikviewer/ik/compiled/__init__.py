@@ -298,7 +298,6 @@ class CompiledEngine:
         return Eval(x_sub, Frames(*out), position_error, rotation_error, total, reached), \
             status, log
 
-
     def frame(self, position_target: np.ndarray, rotation_target: np.ndarray,
               weights: np.ndarray, window: int) -> CompiledFrame:
         """A one-frame live state for these targets and (1, m) weights (read in place, so a
@@ -308,8 +307,9 @@ class CompiledEngine:
 
 class CompiledFrame:
     """One frame's live state, kept in the kernel's own arrays between calls (the viewer's
-    per-frame IK and the chain API): a call passes the same argument list again, and nothing
-    is allocated or copied but the iterations' totals.
+    per-frame IK and the chain API): a call passes the same argument list again, and on the
+    Python side nothing is allocated but the copy of the iterations' totals it returns (the
+    kernel allocates its scratch, about 40 small arrays: 2.5 µs of the call's ~7 in numba).
 
     The arrays a caller reads: `x_sub` (1, n_sub) the current values, `total` and `reached`
     (1,), `iterations` (1,) done since `start`, `tip` (1, nb, 3), `rotation` (1, nb + 1, 3, 3)

@@ -64,7 +64,7 @@ def _check_values(values: np.ndarray, n_dofs: int) -> np.ndarray:
 def _same_values(values: object, last: np.ndarray) -> bool:
     """`values` equals `last` (np.array_equal's answer; for the usual float array, first by
     its bytes, which is cheaper: the viewer asks every frame)."""
-    if type(values) is np.ndarray and values.dtype == last.dtype and \
+    if type(values) is np.ndarray and values.dtype is last.dtype and \
             values.shape == last.shape and values.tobytes() == last.tobytes():
         return True
     return bool(np.array_equal(values, last))
@@ -309,6 +309,7 @@ class _FrameRun:
         self._tips = np.zeros((1, engine.position_goals.size, 3))
         self._angle = np.zeros((1, engine.rotation_goals.size))
         self._outcome_due = False  # the outcome arrays lag the kernel's (see `_outcome`)
+        self._tips_due = False
         self._position_bones = engine.position_bones
         self.finished = False
 
@@ -331,7 +332,7 @@ class _FrameRun:
         if status:
             self.state[0] = IKState.CONVERGED if status == 1 else IKState.UNREACHABLE
             self.finished = True
-        self._outcome_due = True
+        self._outcome_due = self._tips_due = True
         return errors
 
     def run(self, n_iterations: int) -> None:
@@ -350,20 +351,22 @@ class _FrameRun:
     @property
     def tips(self) -> np.ndarray:
         """(1, mp, 3) the position goals' tips."""
-        return self._outcome()[2]
+        if self._tips_due:
+            self._tips[0] = self.frame.tip[0, self._position_bones]
+            self._tips_due = False
+        return self._tips
 
-    def _outcome(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The outcome arrays, brought up to date with the kernel's state when a call
-        changed it (written to only here and by `_restart`, which keeps them up to date)."""
+    def _outcome(self) -> tuple[np.ndarray, np.ndarray]:
+        """The distance and angle arrays, brought up to date with the kernel's state when a
+        call changed it (written to only here and by `_restart`, which reads them first)."""
         if self._outcome_due:
             frame = self.frame
             self._distance[0] = [math.sqrt(a * a + b * b + c * c)
                                  for a, b, c in frame.position_error[0].tolist()]
             self._angle[0] = [math.sqrt(a * a + b * b + c * c)
                               for a, b, c in frame.rotation_error[0].tolist()]
-            self._tips[0] = frame.tip[0, self._position_bones]
             self._outcome_due = False
-        return self._distance, self._angle, self._tips
+        return self._distance, self._angle
 
     def rescore(self, moved_far: bool) -> None:
         """The targets moved (written into `targets` in place) while the frame is live:
@@ -379,7 +382,7 @@ class _FrameRun:
         frame.total[0], frame.reached[0] = ev.total[0], ev.reached[0]
         frame.position_error[...] = ev.position_error
         frame.rotation_error[...] = ev.rotation_error
-        self._outcome_due = True
+        self._outcome_due = self._tips_due = True
         if ev.reached[0]:
             self.state[0] = IKState.CONVERGED
             self.finished = True

@@ -9,7 +9,10 @@ drives the real mouse with xdotool and reads the figures from the trace:
 * frame rate: median of the trace's ``fps`` while idle and while a drag keeps the IK busy;
 * IK time: ``ik_ms`` of the frames in which the IK ran (median, 95th percentile, max);
 * convergence: trace time from the last dragging frame (the mouse-up) to the first frame
-  within epsilon, after drags of the ball to reachable spots.
+  within epsilon, after drags of the ball towards the body and around the hand. A drag that
+  does not reach is left out of the timing when its ball lies beyond the chain at full
+  stretch (farther from the start bone's origin than the chain is long: no pose reaches it);
+  otherwise it counts as a failure.
 
 This is a script, not a test: nothing asserts on time. Issue-4 targets are printed alongside.
 """
@@ -40,7 +43,7 @@ TARGET_STARTUP_S = 2.0
 TARGET_CONVERGE_S = 0.5
 # Pauses of a benchmark drag: a short settle before the press, quick moves, release at once.
 DRAG_TIMING = {"before_s": 0.2, "pressed_s": 0.0, "step_s": 0.02, "hold_s": 0.0}
-# Reachable drags (pixels from the ball's start), toward the body and around the hand.
+# Drags (pixels from the ball's start), toward the body and around the hand.
 DRAGS = [(45, 60), (60, 20), (30, 90), (80, 50), (20, 40), (70, 100), (50, -20), (90, 70)]
 
 
@@ -67,6 +70,25 @@ def wait_until(predicate, timeout_s: float, poll_s: float = 0.002):  # noqa: ANN
             return value
         time.sleep(poll_s)
     return None
+
+
+def out_of_reach_by(target: list[float]) -> float:
+    """How far `target` lies beyond the viewer's default chain (built-in skeleton and its
+    motion's first frame, rclavicle -> rhand) at full stretch: its distance from the chain's
+    fixed pivot (the start bone's origin, which the chain's DOFs do not move) minus the
+    chain's length; > 0 proves no pose reaches it."""
+    sys.path.insert(0, str(REPO))
+    from ikviewer.formats.amc import read_amc  # noqa: PLC0415
+    from ikviewer.formats.asf import read_asf  # noqa: PLC0415
+    from ikviewer.ik import build_chain  # noqa: PLC0415
+    from ikviewer.kinematics.fk import forward_kinematics  # noqa: PLC0415
+    from ikviewer.resources import default_motion_path, default_skeleton_path  # noqa: PLC0415
+
+    skeleton = read_asf(default_skeleton_path())
+    pose = read_amc(default_motion_path(), skeleton).frames[0]
+    chain = build_chain(skeleton, "rclavicle", "rhand")
+    pivot = forward_kinematics(skeleton, pose).start_world[chain.start]
+    return math.dist(target, pivot.tolist()) - chain.reach
 
 
 def percentile(values: list[float], q: float) -> float:
@@ -128,7 +150,7 @@ def main() -> None:
 
             converge_s: list[float] = []
             converge_frames: list[int] = []
-            failures = 0
+            failures = out_of_reach = 0
             for dx, dy in DRAGS[: args.drags]:
                 records = read_trace(trace)
                 x0, y0 = records[-1]["target_screen"]
@@ -139,10 +161,19 @@ def main() -> None:
                 after = [r for r in records if r["frame"] > release]
                 done = next((r for r in after if r["distance"] <= EPSILON), None)
                 if done is None:
-                    failures += 1
                     last = after[-1] if after else records[-1]
-                    print(f"drag ({dx}, {dy}) px: not within epsilon 1 s after release, "
-                          f"{last['state']} at distance {last['distance']:.3g}")
+                    beyond = out_of_reach_by(last["target"])
+                    if beyond > 0.0:
+                        out_of_reach += 1
+                        print(f"drag ({dx}, {dy}) px: out of reach ({beyond:.3g} beyond the "
+                              f"chain at full stretch; the viewer stops {last['state']} at "
+                              f"distance {last['distance']:.3g}): not timed")
+                    else:
+                        failures += 1
+                        print(f"drag ({dx}, {dy}) px: not within epsilon 1 s after release, "
+                              f"{last['state']} at distance {last['distance']:.3g} (ball at "
+                              f"{', '.join(f'{v:.3f}' for v in last['target'])}, "
+                              f"{-beyond:.3g} inside the chain's full stretch)")
                 else:
                     converge_s.append(done["time"] - records[release]["time"])
                     converge_frames.append(done["frame"] - release)
@@ -194,6 +225,8 @@ def main() -> None:
               f"median, {max(converge_s):.3f} max over {len(converge_s)} drags, "
               f"{statistics.median(converge_frames):.0f} frames median "
               f"(target < {TARGET_CONVERGE_S} s)")
+    if out_of_reach:
+        print(f"drags out of reach (checked offline, not timed): {out_of_reach}")
     if failures:
         print(f"drags that did not reach epsilon within 1 s: {failures}")
 

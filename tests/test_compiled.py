@@ -719,3 +719,26 @@ def test_cold_calls_with_pins_hold_each_start_on_the_reused_frame():
         start, end = forward_kinematics(skeleton, pose), forward_kinematics(skeleton,
                                                                            fast[2 * k + 1][2])
         assert np.linalg.norm(end.end_world[foot] - start.end_world[foot]) < 1e-9
+
+
+def test_the_limits_release_runs_compiled_and_follows_numpy():
+    """The stall on the limits that the release lets go on (see test_goals_solve): the
+    compiled frame takes numpy's path through it, call by call, warm (10 per call) and in
+    a batch with random targets (frames that do and do not need it; without restarts)."""
+    skeleton = _default()
+    chain = build_chain(skeleton, "rfemur", "rtoes")
+    target = np.array([-4.003162936307443, -11.590902992054332, -8.385627387806561])
+    problem = chain_problem(chain, target)
+    script = [("iterate", 10)] * 4
+    plain, fast = _both(lambda: _drive(problem, skeleton, script))
+    _same_calls(plain, fast)
+    assert fast[-1][0] is IKState.CONVERGED
+    rng = np.random.default_rng(3)
+    others = _targets(skeleton, chain, rng, 5)
+    targets = np.stack([target, *others])
+    starts = np.zeros((6, skeleton.n_dofs))
+    a, b = _both(lambda: solve_batch(problem, starts, GoalParams(restart_on_stall=False),
+                                     targets=[targets]))
+    assert a.reached[0] and b.reached[0]  # (the released one)
+    assert np.array_equal(a.states, b.states) and np.array_equal(a.iterations, b.iterations)
+    assert np.abs(a.values - b.values).max() < 1e-9

@@ -449,3 +449,30 @@ def test_problems_of_one_structure_share_a_read_only_model_and_solve_as_alone():
                   np.zeros(skeleton.n_dofs))
     assert np.array_equal(shared.values, alone.values)
     assert shared.iterations == alone.iterations and shared.reached
+
+
+def test_a_stall_on_the_limits_short_of_a_reachable_target_goes_on_released():
+    """rfemur -> rtoes of the built-in skeleton towards a target its legs reach: pinning
+    each DOF on a limit by the sign of the update alone stalls 6.5 units away (the path
+    with `release_limits=False`); released by their multipliers, the limits let the frame
+    go on, and a Stepper (which never restarts) reaches the target within the limits, by
+    FK."""
+    skeleton = load(DEFAULT_ASF).skeleton
+    chain = build_chain(skeleton, "rfemur", "rtoes")
+    target = np.array([-4.003162936307443, -11.590902992054332, -8.385627387806561])
+    problem = chain_problem(chain, target)
+    rest = np.zeros(skeleton.n_dofs)
+    old = Stepper(problem, GoalParams(adaptive_damping=False, release_limits=False)
+                  ).iterate(rest, 200)
+    assert old.state is IKState.UNREACHABLE and old.goals[0].position_error > 6.0
+    new = Stepper(problem, GoalParams(adaptive_damping=False)).iterate(rest, 200)
+    assert new.state is IKState.CONVERGED and new.iterations < 50
+    tip = forward_kinematics(skeleton, new.values).end_world[chain.end]
+    assert np.linalg.norm(tip - target) <= EPSILON
+    limits = skeleton.limits()
+    d = chain.dof_indices
+    assert np.all(new.values[d] >= limits[d, 0] - 1e-12)
+    assert np.all(new.values[d] <= limits[d, 1] + 1e-12)
+    others = np.ones(skeleton.n_dofs, dtype=bool)
+    others[d] = False
+    assert not new.values[others].any()

@@ -13,7 +13,7 @@ import pytest
 from ik_testing import DEFAULT_ASF
 
 from ikviewer.formats import load
-from ikviewer.ik import IKSolver, SolverParams, build_chain
+from ikviewer.ik import IKSolver, IKState, SolverParams, build_chain
 from ikviewer.kinematics.fk import forward_kinematics
 
 RECORDS = json.loads((Path(__file__).resolve().parent / "data" /
@@ -22,13 +22,14 @@ SOLVERS = sorted({r["solver"] for r in RECORDS})
 
 
 @cache
-def _solved() -> tuple:
-    """(record, values now, effector now by plain FK) for every record, solved again."""
+def _solved(**changes: object) -> tuple:
+    """(record, values now, effector now by plain FK) for every record, solved again (with
+    these changes to the default SolverParams)."""
     skeleton = load(DEFAULT_ASF).skeleton
     out = []
     for record in RECORDS:
         chain = build_chain(skeleton, record["start"], record["end"])
-        result = IKSolver(chain, SolverParams(solver=record["solver"])).solve(
+        result = IKSolver(chain, SolverParams(solver=record["solver"], **changes)).solve(
             np.zeros(skeleton.n_dofs), np.array(record["target"]))
         tip = forward_kinematics(skeleton, result.values).end_world[chain.end]
         out.append((record, result, tip))
@@ -59,24 +60,47 @@ def test_every_recorded_target_is_reached_again(solver):
     assert checked >= 15
 
 
-def _value_differences(solvers: tuple[str, ...]) -> np.ndarray:
+def _value_differences(solvers: tuple[str, ...], **changes: object) -> np.ndarray:
     return np.array([np.abs(result.values - np.array(record["values"])).max()
-                     for record, result, _ in _solved() if record["solver"] in solvers])
+                     for record, result, _ in _solved(**changes)
+                     if record["solver"] in solvers])
 
 
 def test_dls_and_pinv_values_stay_near_the_recorded_ones():
     """DLS and pinv end on the recorded values: at most 1.3 rad apart anywhere (measured
-    1.262 rad, rfemur -> rtoes with pinv), and at least 48 of the 80 records equal to 1e-9
-    (measured 50: every through chain, and the ancestor-chain solves that never clamp at a
-    limit)."""
+    0.92 rad, the one record below), and at least 48 of the 80 records equal to 1e-9
+    (measured 79)."""
     differences = _value_differences(("dls", "pinv"))
     assert differences.size == 80
     assert differences.max() <= 1.3
     assert np.count_nonzero(differences <= 1e-9) >= 48
 
 
-def test_dls_and_pinv_values_are_the_recorded_ones():
-    """DLS and pinv take the old solver's path: every record's values within 0.03 rad of the
-    recorded ones (0.022 measured when the driver always re-solves after clamping, as the old
-    solver did)."""
-    assert _value_differences(("dls", "pinv")).max() <= 0.03
+def test_dls_and_pinv_values_are_the_recorded_ones_without_the_limits_release():
+    """Without the limits' release (`release_limits=False`) DLS and pinv take the old
+    solver's path: every record's values within 0.03 rad of the recorded ones (measured
+    2.5e-14; 0.022 when the driver always re-solved after clamping, as the old solver did)."""
+    assert _value_differences(("dls", "pinv"), release_limits=False).max() <= 0.03
+
+
+def test_records_the_release_changes_are_those_the_old_path_stalled_on():
+    """With the release (the default) a record ends elsewhere only where the old path
+    stalls short of its target, which the old solver then reached by its restart from
+    mid-range (the one such record: dls rfemur -> rtoes, stalled 6.5 units away); without
+    any restart the release reaches it."""
+    skeleton = load(DEFAULT_ASF).skeleton
+    changed = 0
+    for record, result, _ in _solved():
+        if record["solver"] not in ("dls", "pinv") or \
+                np.abs(result.values - np.array(record["values"])).max() <= 0.03:
+            continue
+        changed += 1
+        chain = build_chain(skeleton, record["start"], record["end"])
+        start, target = np.zeros(skeleton.n_dofs), np.array(record["target"])
+        old_path = IKSolver(chain, SolverParams(solver=record["solver"], release_limits=False,
+                                                restart_on_stall=False)).solve(start, target)
+        assert old_path.state is IKState.UNREACHABLE, record
+        released = IKSolver(chain, SolverParams(solver=record["solver"],
+                                                restart_on_stall=False)).solve(start, target)
+        assert released.reached, record
+    assert changed >= 1  # (else this test checks nothing: see the stay-near test)

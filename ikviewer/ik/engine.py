@@ -70,6 +70,7 @@ class Live:
         self.count = 0  # iterations recorded (the same for every live frame)
         self.settled = np.zeros(count, dtype=bool)
         self.approach_pull = np.ones(count, dtype=bool)  # posture pull on the way (advance)
+        self.release = np.zeros(count, dtype=bool)  # limits released by the multiplier
 
     @property
     def trust(self) -> np.ndarray:
@@ -99,7 +100,7 @@ class Live:
                         ev.rotation_error[mask], ev.total[mask], ev.reached[mask])
         for name in ("frame_index", "position_target", "rotation_target", "weights", "lower",
                      "upper", "reference", "trust", "recent", "best_before",
-                     "iterations", "settled", "approach_pull"):
+                     "iterations", "settled", "approach_pull", "release"):
             setattr(self, name, getattr(self, name)[mask])
 
 
@@ -113,6 +114,7 @@ class Probe:
         self.position_target = live.position_target
         self.rotation_target = live.rotation_target
         self.approach_pull = live.approach_pull
+        self.release = live.release
 
 
 def merge(take: np.ndarray, new: Eval, old: Eval) -> Eval:
@@ -401,6 +403,38 @@ class Engine:
                                                  self.blocks), self.params)
         return delta if self.column_scale is None else delta * self.column_scale
 
+    def _release(self, x: np.ndarray, jacobian: np.ndarray, error: np.ndarray,
+                 lower: np.ndarray, upper: np.ndarray, pull: np.ndarray | None,
+                 stay: np.ndarray, free: np.ndarray, release: np.ndarray,
+                 update: np.ndarray) -> np.ndarray:
+        """In frames whose limits are released (see `stalled`), a DOF pinned on a limit comes
+        back when moving it inwards would still lower what the others leave of the error:
+        its multiplier J^T (e - J update), plus the pull, points inwards. The update's sign
+        alone, coupled through the other DOFs, can point out where moving in helps, and
+        pinning every such DOF stalls the pose short of reachable targets. Returns the free
+        DOFs; `update` is re-solved in place where some came back."""
+        left = error - np.matmul(jacobian, update[..., None])[..., 0]
+        descent = np.matmul(left[:, None, :], jacobian)[:, 0]
+        if pull is not None:
+            descent = descent + pull
+        back = stay & release[:, None] & (lower < upper) & (
+            ((x <= lower) & (descent > 0.0)) | ((x >= upper) & (descent < 0.0)))
+        if not np.logical_or.reduce(back, axis=None):
+            return free
+        free = free | back
+        self._solve_rows(jacobian, error, free, back, update)
+        return free
+
+    def _solve_rows(self, jacobian: np.ndarray, error: np.ndarray, free: np.ndarray,
+                    changed: np.ndarray, update: np.ndarray) -> None:
+        """`update` re-solved in place with only `free` DOFs, in the rows where `changed`
+        has any True."""
+        rows = _rows(changed)
+        if rows is None:
+            update[...] = self._solve(jacobian, error, free)
+        else:
+            update[rows] = self._solve(jacobian[rows], error[rows], free[rows])
+
     def _capped(self, delta: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
         """`delta` with rows scaled so no turn exceeds the cap, and the (L,) factors (None:
         none was scaled)."""
@@ -456,11 +490,10 @@ class Engine:
             stay = ((x <= lower) & (wanted <= 0.0)) | ((x >= upper) & (wanted >= 0.0))
             if np.logical_or.reduce(stay, axis=None):
                 free = ~stay
-                rows = _rows(stay)
-                if rows is None:
-                    update = self._solve(jacobian, error, free)
-                else:
-                    update[rows] = self._solve(jacobian[rows], error[rows], free[rows])
+                self._solve_rows(jacobian, error, free, stay, update)
+                if np.logical_or.reduce(live.release, axis=None):
+                    free = self._release(x, jacobian, error, lower, upper, pull, stay, free,
+                                         live.release, update)
         if pull is not None:
             shaped = self._null_space(jacobian, pull, free)
             if self.use_limits:  # DOFs the posture move would push past a limit sit it out
@@ -617,6 +650,16 @@ class Engine:
             rescue = stalled & live.approach_pull & ~live.ev.reached
             if rescue.any():
                 live.approach_pull = live.approach_pull & ~rescue
+                live.trust = np.where(rescue, 1.0, live.trust)
+                stalled &= ~rescue
+        if self.use_limits and self.params.release_limits and stalled.any():
+            # stalled with DOFs on their limits: once, those limits are released by their
+            # multipliers (`_release`) and the goals go on, before the frame is stalled
+            x = live.ev.x_sub[:, self.moving]
+            on_limit = np.logical_or.reduce((x <= live.lower) | (x >= live.upper), axis=1)
+            rescue = stalled & on_limit & ~live.release & ~live.ev.reached
+            if rescue.any():
+                live.release = live.release | rescue
                 live.trust = np.where(rescue, 1.0, live.trust)
                 stalled &= ~rescue
         return stalled

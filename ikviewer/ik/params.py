@@ -19,7 +19,7 @@ from ikviewer.ik.methods import METHODS, MethodName
 _POSITIVE = ("step", "epsilon", "max_angle_step_deg", "angle_epsilon_deg")
 _NON_NEGATIVE = ("damping", "pinv_tolerance", "stall_progress")
 _INTEGERS = (("max_iterations", 1), ("stall_window", 2))
-_FLAGS = ("use_limits", "restart_on_stall", "adaptive_damping")
+_FLAGS = ("use_limits", "restart_on_stall", "adaptive_damping", "release_limits")
 
 
 def _method(value: object) -> Enum:
@@ -79,6 +79,10 @@ class GoalParams:
             error improved by less than this fraction of what the step allows: a full step
             (1) needs 3% over 5 iterations, step 0.001 needs 3% of the 0.5% it can do.
         restart_on_stall: `solve` tries once from mid-range after a stall (never `Stepper`).
+        release_limits: a frame that stalls with DOFs on their limits goes on once with
+            those limits released by their multipliers before it is stalled (`Engine.stalled`,
+            `Engine._release`): pinning a DOF by the sign of the update alone can stop the
+            pose short of a reachable target. Off: the path of the solver before it.
     """
 
     method: MethodName = MethodName.DLS  # type: ignore[attr-defined]
@@ -94,6 +98,7 @@ class GoalParams:
     stall_progress: float = 0.03
     restart_on_stall: bool = True
     adaptive_damping: bool = True
+    release_limits: bool = True
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "method", _method(self.method))
@@ -127,6 +132,7 @@ class SolverParams:
     stall_progress: float = GoalParams.stall_progress
     restart_on_stall: bool = GoalParams.restart_on_stall
     adaptive_damping: bool = False  # the chain results stay those of the fixed lambda
+    release_limits: bool = GoalParams.release_limits
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "solver", _method(self.solver))

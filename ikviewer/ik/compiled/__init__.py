@@ -216,7 +216,7 @@ class CompiledEngine:
             math.radians(params.angle_epsilon_deg), float(params.damping * problem.length_scale),
             bool(params.adaptive_damping), float(params.step), float(engine.cap),
             bool(engine.use_limits), float(params.needed_progress),
-            (1e-6 * problem.length_scale) ** 2 + 1e-300)
+            (1e-6 * problem.length_scale) ** 2 + 1e-300, bool(params.release_limits))
         self._run_tables = (  # run_frames' arguments fixed for the problem, in its order
             self.fk_tables, self.axis_tables, self.anchor_ints, self.anchor_floats, self.moving,
             self.pos_goals, self.pos_bones, self.pos_depends, self.row_p, self.rot_goals,
@@ -280,6 +280,7 @@ class CompiledEngine:
         recent, best_before = _own(live.recent, float), _own(live.best_before, float)
         iterations = _own(live.iterations, np.int64)
         settled, approach_pull = _own(live.settled, np.bool_), _own(live.approach_pull, np.bool_)
+        release = _own(live.release, np.bool_)
         out = self._outputs(count)
         position_error = np.empty((count, self.pos_bones.size, 3))
         rotation_error = np.empty((count, self.rot_bones.size, 3))
@@ -288,10 +289,10 @@ class CompiledEngine:
         _kernels.run_frames(
             x_sub, _c(live.position_target), _c(live.rotation_target), _c(live.weights),
             _c(live.lower), _c(live.upper), _c(live.reference), trust, recent, best_before,
-            int(live.count), iterations, total, reached, settled, approach_pull, *out,
+            int(live.count), iterations, total, reached, settled, approach_pull, release, *out,
             position_error, rotation_error, status, log, *self._run_tables, int(n_iterations),
             bool(fresh))
-        live.settled, live.approach_pull = settled, approach_pull
+        live.settled, live.approach_pull, live.release = settled, approach_pull, release
         live.recent, live.best_before, live.iterations = recent, best_before, iterations
         live.set_trust_unchecked(trust)
         live.count += n_iterations + (1 if fresh else 0)  # (what every live frame has done)
@@ -329,6 +330,7 @@ class CompiledFrame:
         self.iterations = np.zeros(1, dtype=np.int64)
         self.total, self.reached = np.full(1, np.nan), np.zeros(1, dtype=np.bool_)
         self.settled, self.approach_pull = np.zeros(1, dtype=np.bool_), np.ones(1, np.bool_)
+        self.release = np.zeros(1, dtype=np.bool_)
         self.rotation, self.start_world, self.tip = compiled._outputs(1)
         self.position_error = np.zeros((1, compiled.pos_bones.size, 3))
         self.rotation_error = np.zeros((1, compiled.rot_bones.size, 3))
@@ -340,8 +342,9 @@ class CompiledFrame:
             self.x_sub, _c(position_target), _c(rotation_target), _c(weights), self.lower,
             self.upper, self.reference, self.trust, self.recent, self.best_before, 0,
             self.iterations, self.total, self.reached, self.settled, self.approach_pull,
-            self.rotation, self.start_world, self.tip, self.position_error,
+            self.release, self.rotation, self.start_world, self.tip, self.position_error,
             self.rotation_error, self.status, self._log, *compiled._run_tables, 0, True]
+        self._log_at = next(i for i, a in enumerate(self._args) if a is self._log)
         if self._args[1] is not position_target or self._args[2] is not rotation_target or \
                 self._args[3] is not weights:
             raise ValueError("CompiledFrame reads its targets in place: pass C-contiguous "
@@ -367,7 +370,7 @@ class CompiledFrame:
         self.trust[0] = 1.0
         self.recent.fill(np.inf)
         self.best_before[0] = np.inf
-        self.settled[0], self.approach_pull[0] = False, True
+        self.settled[0], self.approach_pull[0], self.release[0] = False, True, False
         self.count = 0
         self.fresh = True
 
@@ -377,7 +380,7 @@ class CompiledFrame:
         before = int(self.iterations[0])
         args = self._args
         if self._log.shape[1] < n_iterations:
-            self._log = args[22] = np.empty((1, n_iterations))
+            self._log = args[self._log_at] = np.empty((1, n_iterations))
         args[10], args[-2], args[-1] = self.count, n_iterations, self.fresh
         _kernels.run_frames(*args)
         self.count += n_iterations + (1 if self.fresh else 0)

@@ -554,9 +554,10 @@ def _null_space(jacobian, vector, free, damping_sq, out, ws):
 
 @njit(cache=_CACHE)
 def _propose(x, jacobian, error, lower, upper, use_limits, is_rotation, column_scale, damping,
-             adaptive, step, cap, pull, pulling, null_damping_sq, moved, ws):
+             adaptive, step, cap, pull, pulling, null_damping_sq, release, moved, ws):
     """moved (n,) = Engine.propose for dls: the update, DOFs on a limit they push against
-    pinned, the posture's `pull` (when `pulling`) in the goals' null space with the DOFs it
+    pinned (with `release`, those whose multiplier points inwards back: Engine._release),
+    the posture's `pull` (when `pulling`) in the goals' null space with the DOFs it
     would push past a limit sitting out, the cap, and the overshoot re-solve. ws:
     `workspace(k, n)`."""
     k, n = jacobian.shape
@@ -574,6 +575,26 @@ def _propose(x, jacobian, error, lower, upper, use_limits, is_rotation, column_s
                 any_stay = True
         if any_stay:
             _dls(jacobian, error, free, column_scale, damping, adaptive, step, update, ws)
+        if any_stay and release:
+            # a pinned DOF comes back when moving it inwards lowers what the others leave
+            # of the error (Engine._release: J^T (e - J update), plus the pull)
+            for i in range(k):
+                acc = 0.0
+                for j in range(n):
+                    acc += jacobian[i, j] * update[j]
+                goal[i] = error[i] - acc
+            any_back = False
+            for j in range(n):
+                if free[j] != 0.0 or not lower[j] < upper[j]:
+                    continue
+                descent = pull[j] if pulling else 0.0
+                for i in range(k):
+                    descent += jacobian[i, j] * goal[i]
+                if (x[j] <= lower[j] and descent > 0.0) or (x[j] >= upper[j] and descent < 0.0):
+                    free[j] = 1.0
+                    any_back = True
+            if any_back:
+                _dls(jacobian, error, free, column_scale, damping, adaptive, step, update, ws)
     if pulling:
         _null_space(jacobian, pull, free, null_damping_sq, shaped, ws)
         if use_limits:
@@ -651,12 +672,13 @@ def _posture_cost(reference, x, full):
 @njit(cache=_CACHE)
 def run_frames(x_sub, position_target, rotation_target, weights, lower, upper, reference,
                trust, recent, best_before, count, iterations, total, reached, settled,
-               approach_pull, rotation_out, start_out, tip_out, position_error,
+               approach_pull, release, rotation_out, start_out, tip_out, position_error,
                rotation_error, status, log, fk_tables, axis_tables, anchor_ints,
                anchor_floats, moving, pos_goals, pos_bones, pos_depends, row_p, rot_goals,
                rot_bones, rot_depends, row_o, column_scale, posture_gain, posture_full,
                has_posture, orientation_scale, epsilon, angle_epsilon, damping, adaptive, step,
-               cap, use_limits, needed_progress, null_damping_sq, n_iterations, fresh):
+               cap, use_limits, needed_progress, null_damping_sq, release_limits, n_iterations,
+               fresh):
     """Up to `n_iterations` iterations of each frame (arrays (L, ...), updated in place):
     Engine.advance, Engine.stalled and Engine.done, frame by frame.
 
@@ -708,7 +730,7 @@ def run_frames(x_sub, position_target, rotation_target, weights, lower, upper, r
             rot_bones, fk_tables, anchor_ints, anchor_floats, True, cur, scratch)
         total_f, reached_f = total[f], reached[f]  # (the run's own score of these values)
         trust_f = trust[f]
-        settled_f, pull_f = settled[f], approach_pull[f]
+        settled_f, pull_f, release_f = settled[f], approach_pull[f], release[f]
         c = count
         state = 0
         if fresh:  # (what the numpy run's set-up does: Engine.evaluate, Engine.stalled)
@@ -729,7 +751,8 @@ def run_frames(x_sub, position_target, rotation_target, weights, lower, upper, r
                     gain = posture_full[j] if reached_f else posture_gain[j]
                     pull[j] = gain * (ref[j] - x[j])
             _propose(x, jacobian, error, low, high, use_limits, is_rotation, column_scale,
-                     damping, adaptive, step, cap, pull, pulling, null_damping_sq, moved, ws)
+                     damping, adaptive, step, cap, pull, pulling, null_damping_sq, release_f,
+                     moved, ws)
             candidate[:] = here
             for j in range(n):
                 if trust_f == 1.0:
@@ -752,7 +775,7 @@ def run_frames(x_sub, position_target, rotation_target, weights, lower, upper, r
                             row_p, rot_bones, rot_depends, row_o, jacobian, error, axes, jr)
                     _propose(xc, jacobian, error, low, high, use_limits, is_rotation,
                              column_scale, damping, adaptive, step, cap, pull, False,
-                             null_damping_sq, moved, ws)
+                             null_damping_sq, release_f, moved, ws)
                     corrected[:] = candidate
                     for j in range(n):
                         corrected[moving[j]] = moved[j]
@@ -804,6 +827,17 @@ def run_frames(x_sub, position_target, rotation_target, weights, lower, upper, r
                 pull_f = False  # stalled on the way with the pull: the goals go on without it
                 trust_f = 1.0
                 stalled = False
+            if stalled and use_limits and release_limits and not release_f and not reached_f:
+                on_limit = False  # stalled on limits: once, they are released (Engine.stalled)
+                for j in range(n):
+                    value = here[moving[j]]
+                    if value <= low[j] or value >= high[j]:
+                        on_limit = True
+                        break
+                if on_limit:
+                    release_f = True
+                    trust_f = 1.0
+                    stalled = False
             log[f, i] = total_f
             # --- Engine.done
             if reached_f and (settled_f or not has_posture):
@@ -818,6 +852,7 @@ def run_frames(x_sub, position_target, rotation_target, weights, lower, upper, r
         trust[f] = trust_f
         settled[f] = settled_f
         approach_pull[f] = pull_f
+        release[f] = release_f
         position_error[f, :, :] = cur[3]
         rotation_error[f, :, :] = cur[4]
         _frames_out(cur[0], cur[1], f, rotation_out, start_out, tip_out)

@@ -30,6 +30,7 @@ from ik_testing import DEFAULT_ASF, random_skeleton, random_values
 from ikviewer.formats import load
 from ikviewer.ik import (
     GoalParams,
+    IKSolver,
     IKState,
     OrientationGoal,
     PinGoal,
@@ -742,3 +743,22 @@ def test_the_limits_release_runs_compiled_and_follows_numpy():
     assert a.reached[0] and b.reached[0]  # (the released one)
     assert np.array_equal(a.states, b.states) and np.array_equal(a.iterations, b.iterations)
     assert np.abs(a.values - b.values).max() < 1e-9
+
+
+def test_a_long_solve_returns_its_whole_log_but_the_frame_keeps_a_short_one():
+    """A solve allowed a million iterations hands the kernel a log that long for the call
+    (8 MB), returns the totals of the iterations it did, and the Stepper's kept frame does
+    not hold on to that log afterwards."""
+    skeleton = _default()
+    chain = build_chain(skeleton, "thorax", "rhand")
+    compiled.enable(True)
+    try:
+        solver = IKSolver(chain, SolverParams(max_iterations=10**6))
+        result = solver.solve(np.zeros(skeleton.n_dofs), np.array([-9.0, 14.0, 8.0]))
+        frame = solver._stepper._run.frame
+    finally:
+        compiled.enable(False)
+    assert result.state is IKState.CONVERGED
+    assert result.distances.shape == (result.iterations,)
+    assert np.all(np.diff(result.distances) <= 1e-12) and result.distances[-1] <= 1e-3
+    assert frame._log.size <= compiled._KEPT_LOG

@@ -42,6 +42,7 @@ _kernels = None  # the loaded kernels module
 _enabled = False
 _failure: str | None = None  # why loading failed
 _load_seconds: float | None = None
+_KEPT_LOG = 4096  # a CompiledFrame keeps its iterations' log up to this many entries
 
 
 def load() -> bool:
@@ -379,13 +380,17 @@ class CompiledFrame:
         (status: 0 live, 1 reached, 2 stalled; the weighted total after each iteration)."""
         before = int(self.iterations[0])
         args = self._args
-        if self._log.shape[1] < n_iterations:
-            self._log = args[self._log_at] = np.empty((1, n_iterations))
+        log = self._log
+        if log.shape[1] < n_iterations:  # (a long solve's log is not kept: 8 bytes each)
+            log = np.empty((1, n_iterations))
+            if n_iterations <= _KEPT_LOG:
+                self._log = log
+        args[self._log_at] = log
         args[10], args[-2], args[-1] = self.count, n_iterations, self.fresh
         _kernels.run_frames(*args)
         self.count += n_iterations + (1 if self.fresh else 0)
         self.fresh = False
-        return int(self.status[0]), self._log[0, :int(self.iterations[0]) - before].copy()
+        return int(self.status[0]), log[0, :int(self.iterations[0]) - before].copy()
 
 
 def _anchor_tables(engine: Engine) -> tuple[np.ndarray, np.ndarray]:

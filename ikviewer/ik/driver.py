@@ -61,9 +61,9 @@ def _check_values(values: np.ndarray, n_dofs: int) -> np.ndarray:
     return out
 
 
-def _same_values(values: object, last: np.ndarray) -> bool:
-    """`values` equals `last` (np.array_equal's answer; for the usual float array, first by
-    its bytes, which is cheaper: the viewer asks every frame)."""
+def same_values(values: object, last: np.ndarray) -> bool:
+    """`values` (any array-like) equals the array `last` (np.array_equal's answer; for the
+    usual float array, first by its bytes, which is cheaper: the viewer asks every frame)."""
     if type(values) is np.ndarray and values.dtype is last.dtype and \
             values.shape == last.shape and values.tobytes() == last.tobytes():
         return True
@@ -256,18 +256,6 @@ class _Run:
         new, status, log = kernel.run(live, n_iterations, self._fresh)
         self._fresh = False
         live.ev = new
-        if count == 1:  # (the viewer's and the chain API's every call: plain scalars)
-            verdict = int(status[0])
-            steps = n_iterations if verdict == 0 else int(np.count_nonzero(log == log))
-            self.errors.extend(log[:, :steps].T)  # (log == log: not nan)
-            if verdict:
-                self.state[0] = IKState.CONVERGED if verdict == 1 else IKState.UNREACHABLE
-                self._store(slice(None), new, live.iterations, slice(None))
-                self.final_frames = new.frames
-                live.keep(np.zeros(1, dtype=bool))
-            else:
-                self._store(slice(None), new, live.iterations, slice(None))
-            return
         stopped = status != 0
         steps = n_iterations if not stopped.all() else \
             int(np.isfinite(log).sum(axis=1).max(initial=0))
@@ -295,6 +283,8 @@ class _FrameRun:
     calls (`compiled.CompiledFrame`): `Stepper`'s run when the compiled path is on. The same
     iterations, outcome and retargeting as a one-frame `_Run`, with a few µs of Python per
     call instead of tens. A `Stepper` reuses one for all its runs (`start`)."""
+
+    final_frames = None  # (a compiled run scores its start itself: no frames to hand on)
 
     def __init__(self, engine: Engine, kernel, targets: _Targets) -> None:
         self.engine = engine
@@ -334,9 +324,6 @@ class _FrameRun:
             self.finished = True
         self._outcome_due = self._tips_due = True
         return errors
-
-    def run(self, n_iterations: int) -> None:
-        self.advance(n_iterations)
 
     @property
     def distance(self) -> np.ndarray:
@@ -510,10 +497,8 @@ class Stepper:
         self._idle: SolveResult | None = None  # the answer of a call that can do nothing
         self._stale = False  # the finished run's targets moved: a fresh run is due
         engine = self._engine
-        self._position_goals = engine.position_goals.tolist()
-        self._rotation_goals = engine.rotation_goals.tolist()
-        self._position_slot = {g: k for k, g in enumerate(self._position_goals)}
-        self._rotation_slot = {g: k for k, g in enumerate(self._rotation_goals)}
+        self._position_slot = {g: k for k, g in enumerate(engine.position_goals.tolist())}
+        self._rotation_slot = {g: k for k, g in enumerate(engine.rotation_goals.tolist())}
         # per goal: bone, kind, and its slots among the position and the rotation parts
         self._report_plan = [(goal.bone, goal.kind, self._position_slot.get(i, -1),
                               self._rotation_slot.get(i, -1))
@@ -607,8 +592,7 @@ class Stepper:
         run = self._run
         assert run is not None
         x_sub = run.x_sub.copy()
-        return self._new_run(x_sub, _reference(self._engine, x_sub),
-                             getattr(run, "final_frames", None))
+        return self._new_run(x_sub, _reference(self._engine, x_sub), run.final_frames)
 
     def _new_run(self, x_sub: np.ndarray, reference: np.ndarray, frames: Frames | None
                  ) -> _Run | _FrameRun:
@@ -638,7 +622,7 @@ class Stepper:
                 or n_iterations < 0:
             raise UsageError(f"n_iterations must be an integer >= 0, got {n_iterations!r}")
         last = self._last
-        warm = last is not None and self._run is not None and _same_values(values, last)
+        warm = last is not None and self._run is not None and same_values(values, last)
         engine = self._engine
         if warm and self._stale:
             self._run = self._fresh_run()
@@ -661,7 +645,7 @@ class Stepper:
         run = self._run
         assert run is not None and self._resolved is not None
         if n_iterations == 0 and run.fresh:
-            run.run(0)  # (a compiled run scores its start in its first call)
+            run.advance(0)  # (a compiled run scores its start in its first call)
         if n_iterations == 0 or run.finished:
             if self._idle is None:
                 self._idle = self._result(np.zeros(0), 0, 0.0)

@@ -18,7 +18,7 @@ import numpy as np
 
 from ikviewer.errors import PoseError, UsageError
 from ikviewer.ik.chain import Chain
-from ikviewer.ik.driver import Stepper
+from ikviewer.ik.driver import Stepper, same_values
 from ikviewer.ik.goals import PinGoal, PinMode, PositionGoal
 from ikviewer.ik.params import SolverParams
 from ikviewer.ik.problem import Problem, RootMode, build_problem
@@ -68,14 +68,6 @@ def chain_problem(chain: Chain, target_world: np.ndarray, use_limits: bool = Tru
         moving = np.union1d(moving, root)
     return build_problem(skeleton, goals, root=RootMode.FREE, use_limits=use_limits,
                          moving_dofs=moving, length_scale=chain.reach)
-
-
-def _same_point(a: object, b: np.ndarray) -> bool:
-    """`a` (any (3,) array-like) equals the (3,) point `b` exactly (np.array_equal's answer,
-    cheaper: the viewer asks every frame)."""
-    if isinstance(a, np.ndarray):
-        return a.shape == b.shape and a.tolist() == b.tolist()
-    return np.array_equal(a, b)
 
 
 class IKSolver:
@@ -152,8 +144,8 @@ class IKSolver:
         stepper = self._stepper
         assert stepper is not None
         last = self._last_values
-        if last is not None and (values is last or np.array_equal(values, last)) and (
-                target_world is self._target or _same_point(target_world, self._target)):
+        if last is not None and same_values(values, last) and (
+                target_world is self._target or same_values(target_world, self._target)):
             return self._finish(stepper, values, n_iterations, restart, began)  # warm: checked
         values = np.asarray(values, dtype=float)
         if values.shape != (self._n_values,):
@@ -166,7 +158,7 @@ class IKSolver:
             raise PoseError(f"the target needs 3 coordinates, got {target.size}")
         if not np.isfinite(target).all():
             raise PoseError(f"the target {target.tolist()} contains NaN or infinite values")
-        if not _same_point(target, self._target):
+        if not same_values(target, self._target):
             self._target = target.copy()
             stepper.retarget(0, target_world=target)
         return self._finish(stepper, values, n_iterations, restart, began)

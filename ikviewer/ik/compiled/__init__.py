@@ -192,18 +192,19 @@ class CompiledEngine:
         self.anchor_ints, self.anchor_floats = _anchor_tables(engine)
         n = engine.moving.size
         self.moving = ints(engine.moving)
-        self.pos_goals = ints(engine.position_goals)
-        self.pos_bones = ints(engine.position_bones)
-        self.pos_depends = as_int(engine.position_depends, dtype=float).reshape(
-            engine.position_goals.size, n)
-        self.row_p = ints(np.arange(engine.position_goals.size) if engine._row_p is None
-                          else engine._row_p)
-        self.rot_goals = ints(engine.rotation_goals)
-        self.rot_bones = ints(engine.rotation_bones)
-        self.rot_depends = as_int(engine.rotation_depends, dtype=float).reshape(
-            engine.rotation_goals.size, n)
-        self.row_o = ints(np.arange(engine.rotation_goals.size) if engine._row_o is None
-                          else engine._row_o)
+
+        def part(goals, bones, depends, rows) -> tuple[np.ndarray, ...]:
+            """A goal part's tables: its goals, their bones, (m, n) which DOFs move them,
+            the goals with rows in the system (all but the anchor's)."""
+            return (ints(goals), ints(bones), as_int(depends, dtype=float).reshape(goals.size, n),
+                    ints(np.arange(goals.size) if rows is None else rows))
+
+        self.pos_goals, self.pos_bones, self.pos_depends, self.row_p = part(
+            engine.position_goals, engine.position_bones, engine.position_depends,
+            engine._row_p)
+        self.rot_goals, self.rot_bones, self.rot_depends, self.row_o = part(
+            engine.rotation_goals, engine.rotation_bones, engine.rotation_depends,
+            engine._row_o)
         self.column_scale = np.ones(n) if engine.column_scale is None \
             else as_int(engine.column_scale, dtype=float)
         self.has_posture = engine.posture is not None

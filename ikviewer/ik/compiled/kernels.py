@@ -553,6 +553,17 @@ def _null_space(jacobian, vector, free, damping_sq, out, ws):
 
 
 @njit(cache=_CACHE)
+def _residual(jacobian, error, scale, vector, out):
+    """out (k,) = error * scale - jacobian @ vector (what a move by `vector` leaves)."""
+    k, n = jacobian.shape
+    for i in range(k):
+        acc = 0.0
+        for j in range(n):
+            acc += jacobian[i, j] * vector[j]
+        out[i] = (error[i] if scale == 1.0 else error[i] * scale) - acc
+
+
+@njit(cache=_CACHE)
 def _propose(x, jacobian, error, lower, upper, use_limits, is_rotation, column_scale, damping,
              adaptive, step, cap, pull, pulling, null_damping_sq, release, moved, ws):
     """moved (n,) = Engine.propose for dls: the update, DOFs on a limit they push against
@@ -578,11 +589,7 @@ def _propose(x, jacobian, error, lower, upper, use_limits, is_rotation, column_s
         if any_stay and release:
             # a pinned DOF comes back when moving it inwards lowers what the others leave
             # of the error (Engine._release: J^T (e - J update), plus the pull)
-            for i in range(k):
-                acc = 0.0
-                for j in range(n):
-                    acc += jacobian[i, j] * update[j]
-                goal[i] = error[i] - acc
+            _residual(jacobian, error, 1.0, update, goal)
             any_back = False
             for j in range(n):
                 if free[j] != 0.0 or not lower[j] < upper[j]:
@@ -621,11 +628,7 @@ def _propose(x, jacobian, error, lower, upper, use_limits, is_rotation, column_s
             clipped = min(max(moved[j], lower[j]), upper[j])
             delta[j] = (clipped - x[j]) if over else 0.0
             still[j] = free[j] if not over else 0.0
-        for i in range(k):
-            acc = 0.0
-            for j in range(n):
-                acc += jacobian[i, j] * delta[j]
-            goal[i] = (error[i] if scale == 1.0 else error[i] * scale) - acc
+        _residual(jacobian, error, scale, delta, goal)
         _dls(jacobian, goal, still, column_scale, damping, adaptive, step, again, ws)
         _cap(again, is_rotation, cap)
         for j in range(n):

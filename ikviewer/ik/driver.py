@@ -366,6 +366,7 @@ class _FrameRun:
             return
         ev = engine.evaluate(frame.x_sub.copy(), targets.position, targets.rotation,
                              targets.weights, derive=False)
+        frame.touched()
         frame.total[0], frame.reached[0] = ev.total[0], ev.reached[0]
         frame.position_error[...] = ev.position_error
         frame.rotation_error[...] = ev.rotation_error

@@ -19,6 +19,7 @@ after its first frame; until then, and if numba is missing, the numpy engine run
 from __future__ import annotations
 
 import contextlib
+import ctypes
 import math
 import os
 import subprocess
@@ -39,6 +40,7 @@ if TYPE_CHECKING:
 
 _lock = threading.Lock()
 _kernels = None  # the loaded kernels module
+_entry = None  # kernels.run_frame_entry as a ctypes function of the pack's address
 _enabled = False
 _failure: str | None = None  # why loading failed
 _load_seconds: float | None = None
@@ -58,6 +60,9 @@ def load() -> bool:
         try:
             from ikviewer.ik.compiled import kernels  # noqa: PLC0415 (numba: slow import)
 
+            global _entry
+            _entry = ctypes.CFUNCTYPE(ctypes.c_int64, ctypes.c_void_p)(
+                kernels.run_frame_entry.address)
             _kernels = kernels  # (no engine runs compiled before `enable` returns)
             _warm_up()
         except ImportError as exc:
@@ -346,11 +351,19 @@ class CompiledFrame:
             self.iterations, self.total, self.reached, self.settled, self.approach_pull,
             self.release, self.rotation, self.start_world, self.tip, self.position_error,
             self.rotation_error, self.status, self._log, *compiled._run_tables, 0, True]
-        self._log_at = next(i for i, a in enumerate(self._args) if a is self._log)
         if self._args[1] is not position_target or self._args[2] is not rotation_target or \
                 self._args[3] is not weights:
             raise ValueError("CompiledFrame reads its targets in place: pass C-contiguous "
                              "float64 arrays")
+        # the kernel's work arrays, carved from this memory (no allocation in a call)
+        rows = 3 * (compiled.row_p.size + compiled.row_o.size)
+        self._work = np.zeros(_kernels.work_size(
+            rows, n, compiled.n_bones, n_sub, compiled.pos_bones.size, compiled.rot_bones.size))
+        self._pack, self._floats, self._at = pack([*self._args, self._work, False],
+                                                  _kernels.ENTRY_KINDS)
+        self._kept = False  # the work memory's first state is the evaluation at x_sub
+        self._pack_address = self._pack.ctypes.data
+        self._packed_log = self._log
 
     def start(self, x_sub: np.ndarray, lower: np.ndarray, upper: np.ndarray,
               reference: np.ndarray | None) -> None:
@@ -375,23 +388,75 @@ class CompiledFrame:
         self.settled[0], self.approach_pull[0], self.release[0] = False, True, False
         self.count = 0
         self.fresh = True
+        self._kept = False
+
+    def touched(self) -> None:
+        """The values or the targets were written to from outside (a retarget's re-score):
+        the next `run` evaluates the current values again before it iterates."""
+        self._kept = False
 
     def run(self, n_iterations: int) -> tuple[int, np.ndarray]:
         """Up to `n_iterations` iterations (a fresh state scores its start first); returns
         (status: 0 live, 1 reached, 2 stalled; the weighted total after each iteration)."""
         before = int(self.iterations[0])
-        args = self._args
         log = self._log
         if log.shape[1] < n_iterations:  # (a long solve's log is not kept: 8 bytes each)
             log = np.empty((1, n_iterations))
             if n_iterations <= _KEPT_LOG:
                 self._log = log
-        args[self._log_at] = log
-        args[10], args[-2], args[-1] = self.count, n_iterations, self.fresh
-        _kernels.run_frames(*args)
+        pack, at = self._pack, self._at
+        if log is not self._packed_log:
+            self._args[_LOG] = self._packed_log = log
+            pack[at[_LOG]:at[_LOG] + 3] = (log.ctypes.data, 1, log.shape[1])
+        pack[at[_COUNT]], pack[at[_N_ITERATIONS]], pack[at[_FRESH]], pack[at[_KEPT]] = \
+            self.count, n_iterations, self.fresh, self._kept
+        self._kept = False
+        if not _entry(self._pack_address):
+            raise RuntimeError("the compiled IK kernel failed (its error is printed above)")
+        self._kept = True
         self.count += n_iterations + (1 if self.fresh else 0)
         self.fresh = False
         return int(self.status[0]), log[0, :int(self.iterations[0]) - before].copy()
+
+
+# run_frames' arguments a kept frame changes between calls (their positions)
+_COUNT, _LOG, _N_ITERATIONS, _FRESH = 10, 23, 52, 53
+_KEPT = 55  # (after the work memory: see kernels.ENTRY_KINDS)
+
+
+def pack(args: list, kinds: tuple) -> tuple[np.ndarray, np.ndarray, list[int]]:
+    """run_frames' arguments as `kernels.run_frame_entry` reads them (`kernels.ENTRY_KINDS`):
+    (the int64 pack, the float64 array of its floats, where each argument starts in the
+    pack). The pack holds addresses: the caller keeps the arrays alive."""
+    ints: list[int] = [0, 0]  # (the floats' address and count, set below)
+    floats: list[float] = []
+    dtypes = {"f": np.float64, "i": np.int64, "b": np.bool_, "s": np.int8}
+
+    def put(value: object, kind: str | tuple, where: str) -> None:
+        if isinstance(kind, tuple):
+            for k, (item, item_kind) in enumerate(zip(value, kind, strict=True)):
+                put(item, item_kind, f"{where}[{k}]")
+        elif kind == "f":
+            floats.append(float(value))
+        elif kind in ("i", "b"):
+            ints.append(int(value))
+        else:
+            dtype, ndim = dtypes[kind[0]], int(kind[1:])
+            if not isinstance(value, np.ndarray) or value.dtype != dtype or \
+                    value.ndim != ndim or not value.flags.c_contiguous:
+                raise TypeError(f"run_frames argument {where}: expected a C-contiguous "
+                                f"{np.dtype(dtype).name} array of {ndim} dimensions")
+            ints.append(value.ctypes.data)
+            ints.extend(value.shape)
+
+    starts = []
+    for k, (value, kind) in enumerate(zip(args, kinds, strict=True)):
+        starts.append(len(ints))
+        put(value, kind, str(k))
+    float_array = np.array(floats, dtype=np.float64)
+    packed = np.array(ints, dtype=np.int64)
+    packed[0], packed[1] = float_array.ctypes.data, float_array.size
+    return packed, float_array, starts
 
 
 def _anchor_tables(engine: Engine) -> tuple[np.ndarray, np.ndarray]:

@@ -15,7 +15,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from numba import carray, cfunc, njit, types
+from numba.core import cgutils
+from numba.extending import intrinsic
 
 _CACHE = True
 _SETTLED_RAD = 1e-4  # (Engine's settling and spoiling constants, see ikviewer.ik.engine)
@@ -690,33 +692,64 @@ def run_frames(x_sub, position_target, rotation_target, weights, lower, upper, r
     the frame's state at its current values. `fresh`: the run's first call, which scores the
     start (total, reached), records it as the first entry of the stall history (`count` then
     counts it) and stops a frame reached there before any iteration."""
+    work = _allocate_work(*_work_dims(x_sub, tip_out, moving, pos_bones, rot_bones, row_p,
+                                      row_o))
+    _run_frames(x_sub, position_target, rotation_target, weights, lower, upper, reference,
+                trust, recent, best_before, count, iterations, total, reached, settled,
+                approach_pull, release, rotation_out, start_out, tip_out, position_error,
+                rotation_error, status, log, fk_tables, axis_tables, anchor_ints,
+                anchor_floats, moving, pos_goals, pos_bones, pos_depends, row_p, rot_goals,
+                rot_bones, rot_depends, row_o, column_scale, posture_gain, posture_full,
+                has_posture, orientation_scale, epsilon, angle_epsilon, damping, adaptive, step,
+                cap, use_limits, needed_progress, null_damping_sq, release_limits, n_iterations,
+                fresh, work, False)
+
+
+@njit(cache=_CACHE)
+def _work_dims(x_sub, tip_out, moving, pos_bones, rot_bones, row_p, row_o):
+    """(k, n, nb, n_sub, mp, mo): the sizes of run_frames' work arrays."""
+    return (3 * (row_p.shape[0] + row_o.shape[0]), moving.shape[0], tip_out.shape[1],
+            x_sub.shape[1], pos_bones.shape[0], rot_bones.shape[0])
+
+
+@njit(cache=_CACHE)
+def _allocate_work(k, n, nb, n_sub, mp, mo):
+    """run_frames' work arrays (see `_run_frames`), allocated."""
+    return (np.empty((k, n)), np.empty(k), np.empty(n), np.empty(n), np.empty(n),
+            np.empty(n), np.empty(mp), np.empty(mo), workspace(k, n), np.empty((n, 3)),
+            np.empty((3, 3)), np.empty((8, 3, 3)), _state(nb, n_sub, mp, mo),
+            _state(nb, n_sub, mp, mo), _state(nb, n_sub, mp, mo), np.empty(n_sub),
+            np.empty(n_sub), np.empty(n_sub))
+
+
+@njit(cache=_CACHE)
+def _run_frames(x_sub, position_target, rotation_target, weights, lower, upper, reference,
+                trust, recent, best_before, count, iterations, total, reached, settled,
+                approach_pull, release, rotation_out, start_out, tip_out, position_error,
+                rotation_error, status, log, fk_tables, axis_tables, anchor_ints,
+                anchor_floats, moving, pos_goals, pos_bones, pos_depends, row_p, rot_goals,
+                rot_bones, rot_depends, row_o, column_scale, posture_gain, posture_full,
+                has_posture, orientation_scale, epsilon, angle_epsilon, damping, adaptive, step,
+                cap, use_limits, needed_progress, null_damping_sq, release_limits, n_iterations,
+                fresh, work, kept):
+    """run_frames with its work arrays given: (jacobian (k, n), error (k,), x, xc, moved,
+    pull (n,), w_pos (mp,), w_rot (mo,), `workspace(k, n)`, axes (n, 3), jr (3, 3), scratch
+    (8, 3, 3), three `_state(nb, n_sub, mp, mo)`, entry, candidate, corrected (n_sub,)).
+
+    `kept` (one frame, not fresh): work's first state already holds the evaluation of
+    x_sub[0] at these targets (the last call's, see `run_frame_entry`), so it is not redone.
+    Returns the state that holds the final values' evaluation."""
     frames = x_sub.shape[0]
-    nb = tip_out.shape[1]
     n = moving.shape[0]
     mp, mo = pos_bones.shape[0], rot_bones.shape[0]
-    k = 3 * (row_p.shape[0] + row_o.shape[0])
     is_rotation = axis_tables[1]
     window = recent.shape[1]
     far = 10.0 * epsilon
-    jacobian = np.empty((k, n))
-    error = np.empty(k)
-    x = np.empty(n)
-    xc = np.empty(n)
-    moved = np.empty(n)
-    pull = np.zeros(n)
-    w_pos = np.empty(mp)
-    w_rot = np.empty(mo)
-    ws = workspace(k, n)
-    axes = np.empty((n, 3))
-    jr = np.empty((3, 3))
-    scratch = np.empty((8, 3, 3))
-    n_sub = x_sub.shape[1]
-    # the accepted values' evaluation, the candidate's, and a correction's (swapped, not copied)
-    cur, new, alt = _state(nb, n_sub, mp, mo), _state(nb, n_sub, mp, mo), \
-        _state(nb, n_sub, mp, mo)
-    entry = np.empty(n_sub)
-    candidate = np.empty(n_sub)
-    corrected = np.empty(n_sub)
+    # the accepted values' evaluation is cur, the candidate's new, a correction's alt
+    # (swapped, not copied)
+    jacobian, error, x, xc, moved, pull, w_pos, w_rot, ws, axes, jr, scratch, cur, new, alt, \
+        entry, candidate, corrected = work
+    pull[:] = 0.0
     for f in range(frames):
         for p in range(mp):
             w_pos[p] = weights[f, pos_goals[p]]
@@ -727,10 +760,12 @@ def run_frames(x_sub, position_target, rotation_target, weights, lower, upper, r
         low, high, ref = lower[f], upper[f], reference[f]
         # the frames and residuals to go on; with an anchor, those of the re-derived root
         # (as the run's start evaluation), the values kept as they are until a step is taken
-        entry[:] = here
-        entry_total, entry_reached = _evaluate(
-            entry, targets_p, targets_o, w_pos, w_rot, epsilon, angle_epsilon, pos_bones,
-            rot_bones, fk_tables, anchor_ints, anchor_floats, True, cur, scratch)
+        entry_total, entry_reached = np.inf, False
+        if not kept or fresh:
+            entry[:] = here
+            entry_total, entry_reached = _evaluate(
+                entry, targets_p, targets_o, w_pos, w_rot, epsilon, angle_epsilon, pos_bones,
+                rot_bones, fk_tables, anchor_ints, anchor_floats, True, cur, scratch)
         total_f, reached_f = total[f], reached[f]  # (the run's own score of these values)
         trust_f = trust[f]
         settled_f, pull_f, release_f = settled[f], approach_pull[f], release[f]
@@ -859,6 +894,7 @@ def run_frames(x_sub, position_target, rotation_target, weights, lower, upper, r
         position_error[f, :, :] = cur[3]
         rotation_error[f, :, :] = cur[4]
         _frames_out(cur[0], cur[1], f, rotation_out, start_out, tip_out)
+    return cur
 
 
 @njit(cache=_CACHE)
@@ -912,3 +948,221 @@ def fk_frames(x_sub, fk_tables, rotation_out, start_out, tip_out, axes_out):
     for f in range(x_sub.shape[0]):
         _fk(x_sub[f], fk_tables, world, tips, axes_out[f])
         _frames_out(world, tips, f, rotation_out, start_out, tip_out)
+
+
+# --- run_frames through one C pointer (a kept frame's call: `compiled.CompiledFrame`)
+#
+# numba's dispatcher checks the types of a call's arguments one by one: ~4 µs for run_frames'
+# 54. A kept frame's arguments never change type, so they are packed once into an int64
+# array (`compiled.pack`: per array its address and shape, per bool or int its value, the
+# floats in a float64 array first) and `run_frame_entry` rebuilds them from it, called through
+# ctypes with the pack's address (~0.3 µs). The pack's order is run_frames' own.
+
+
+@intrinsic
+def _pointer(typingctx, address):
+    """The void pointer at an int64 address (what carray reads)."""
+    def codegen(context, builder, signature, args):
+        return builder.inttoptr(args[0], cgutils.voidptr_t)
+    return types.voidptr(types.int64), codegen
+
+
+@njit(cache=_CACHE)
+def _f1(p, c):
+    return carray(_pointer(p[c]), (p[c + 1],), np.float64), c + 2
+
+
+@njit(cache=_CACHE)
+def _f2(p, c):
+    return carray(_pointer(p[c]), (p[c + 1], p[c + 2]), np.float64), c + 3
+
+
+@njit(cache=_CACHE)
+def _f3(p, c):
+    return carray(_pointer(p[c]), (p[c + 1], p[c + 2], p[c + 3]), np.float64), c + 4
+
+
+@njit(cache=_CACHE)
+def _f4(p, c):
+    return carray(_pointer(p[c]), (p[c + 1], p[c + 2], p[c + 3], p[c + 4]), np.float64), c + 5
+
+
+@njit(cache=_CACHE)
+def _i1(p, c):
+    return carray(_pointer(p[c]), (p[c + 1],), np.int64), c + 2
+
+
+@njit(cache=_CACHE)
+def _i2(p, c):
+    return carray(_pointer(p[c]), (p[c + 1], p[c + 2]), np.int64), c + 3
+
+
+@njit(cache=_CACHE)
+def _b1(p, c):
+    return carray(_pointer(p[c]), (p[c + 1],), np.bool_), c + 2
+
+
+@njit(cache=_CACHE)
+def _s1(p, c):
+    return carray(_pointer(p[c]), (p[c + 1],), np.int8), c + 2
+
+
+@njit(cache=_CACHE)
+def _take(base, used, shape):
+    """A C array of `shape` at float64 slot `used` from address `base`; the next slot."""
+    size = 1
+    for extent in shape:
+        size *= extent
+    return carray(_pointer(base + 8 * used), shape, np.float64), used + size
+
+
+@njit(cache=_CACHE)
+def _carve_state(base, used, nb, n_sub, mp, mo):
+    world, used = _take(base, used, (nb + 1, 4, 4))
+    tips, used = _take(base, used, (nb, 3))
+    dof_axes, used = _take(base, used, (n_sub, 3))
+    position_error, used = _take(base, used, (mp, 3))
+    rotation_error, used = _take(base, used, (mo, 3))
+    return (world, tips, dof_axes, position_error, rotation_error), used
+
+
+@njit(cache=_CACHE)
+def _carve_work(base, k, n, nb, n_sub, mp, mo):
+    """`_allocate_work`'s arrays carved from float64 memory at address `base` (kept alive by
+    the caller), and how many float64 they take (`work_size`)."""
+    jacobian, used = _take(base, 0, (k, n))
+    error, used = _take(base, used, (k,))
+    x, used = _take(base, used, (n,))
+    xc, used = _take(base, used, (n,))
+    moved, used = _take(base, used, (n,))
+    pull, used = _take(base, used, (n,))
+    w_pos, used = _take(base, used, (mp,))
+    w_rot, used = _take(base, used, (mo,))
+    w0, used = _take(base, used, (k, n))  # workspace(k, n)
+    w1, used = _take(base, used, (k, k))
+    w2, used = _take(base, used, (k,))
+    w3, used = _take(base, used, (k, k))
+    w4, used = _take(base, used, (k,))
+    w5, used = _take(base, used, (n,))
+    w6, used = _take(base, used, (k,))
+    w7, used = _take(base, used, (n,))
+    w8, used = _take(base, used, (n,))
+    w9, used = _take(base, used, (n,))
+    w10, used = _take(base, used, (n,))
+    w11, used = _take(base, used, (n,))
+    w12, used = _take(base, used, (k,))
+    w13, used = _take(base, used, (n,))
+    axes, used = _take(base, used, (n, 3))
+    jr, used = _take(base, used, (3, 3))
+    scratch, used = _take(base, used, (8, 3, 3))
+    cur, used = _carve_state(base, used, nb, n_sub, mp, mo)
+    new, used = _carve_state(base, used, nb, n_sub, mp, mo)
+    alt, used = _carve_state(base, used, nb, n_sub, mp, mo)
+    entry, used = _take(base, used, (n_sub,))
+    candidate, used = _take(base, used, (n_sub,))
+    corrected, used = _take(base, used, (n_sub,))
+    ws = (w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13)
+    return (jacobian, error, x, xc, moved, pull, w_pos, w_rot, ws, axes, jr, scratch, cur, new,
+            alt, entry, candidate, corrected), used
+
+
+@njit(cache=_CACHE)
+def work_size(k, n, nb, n_sub, mp, mo):
+    """How many float64 `_carve_work` takes for these sizes (what a kept frame allocates;
+    nothing is read or written at address 0)."""
+    return _carve_work(0, k, n, nb, n_sub, mp, mo)[1]
+
+
+# run_frames' arguments as the pack holds them, in order (tuples nested): f/i/b/s + ndim an
+# array of float64/int64/bool/int8, "f" a float, "i" an int, "b" a bool
+ENTRY_KINDS = (
+    "f2", "f3", "f4", "f2", "f2", "f2", "f2", "f1", "f2", "f1", "i", "i1", "f1", "b1", "b1",
+    "b1", "b1", "f4", "f3", "f3", "f3", "f3", "s1", "f2",
+    ("i2", "i2", "f3", "i1", "f2", "i2", "i1", "f2"), ("i1", "b1"), "i1", "f2", "i1",
+    "i1", "i1", "f2", "i1", "i1", "i1", "f2", "i1", "f1", "f1", "f1", "b",
+    "f", "f", "f", "f", "b", "f", "f", "b", "f", "f", "b", "i", "b",
+    "f1", "b")  # (and the work memory, and whether its first state is kept)
+
+
+@cfunc(types.int64(types.CPointer(types.int64)), cache=_CACHE)
+def run_frame_entry(p):
+    """run_frames with the arguments packed at p (see ENTRY_KINDS); 1 when it returned, 0
+    when it raised (numba prints the exception; the caller reports it)."""
+    floats, c = _f1(p, 0)
+    x_sub, c = _f2(p, c)
+    position_target, c = _f3(p, c)
+    rotation_target, c = _f4(p, c)
+    weights, c = _f2(p, c)
+    lower, c = _f2(p, c)
+    upper, c = _f2(p, c)
+    reference, c = _f2(p, c)
+    trust, c = _f1(p, c)
+    recent, c = _f2(p, c)
+    best_before, c = _f1(p, c)
+    count = p[c]
+    iterations, c = _i1(p, c + 1)
+    total, c = _f1(p, c)
+    reached, c = _b1(p, c)
+    settled, c = _b1(p, c)
+    approach_pull, c = _b1(p, c)
+    release, c = _b1(p, c)
+    rotation_out, c = _f4(p, c)
+    start_out, c = _f3(p, c)
+    tip_out, c = _f3(p, c)
+    position_error, c = _f3(p, c)
+    rotation_error, c = _f3(p, c)
+    status, c = _s1(p, c)
+    log, c = _f2(p, c)
+    rot_value, c = _i2(p, c)
+    rot_axis, c = _i2(p, c)
+    axis_frame, c = _f3(p, c)
+    plain, c = _i1(p, c)
+    offset, c = _f2(p, c)
+    trans_value, c = _i2(p, c)
+    parents, c = _i1(p, c)
+    tail_axis, c = _f2(p, c)
+    dof_bone, c = _i1(p, c)
+    is_rotation, c = _b1(p, c)
+    anchor_ints, c = _i1(p, c)
+    anchor_floats, c = _f2(p, c)
+    moving, c = _i1(p, c)
+    pos_goals, c = _i1(p, c)
+    pos_bones, c = _i1(p, c)
+    pos_depends, c = _f2(p, c)
+    row_p, c = _i1(p, c)
+    rot_goals, c = _i1(p, c)
+    rot_bones, c = _i1(p, c)
+    rot_depends, c = _f2(p, c)
+    row_o, c = _i1(p, c)
+    column_scale, c = _f1(p, c)
+    posture_gain, c = _f1(p, c)
+    posture_full, c = _f1(p, c)
+    has_posture = p[c] != 0
+    adaptive, use_limits, release_limits = p[c + 1] != 0, p[c + 2] != 0, p[c + 3] != 0
+    n_iterations, fresh = p[c + 4], p[c + 5] != 0
+    work_at = c + 6
+    work_memory, c = _f1(p, work_at)
+    kept = p[c] != 0 and x_sub.shape[0] == 1
+    k, n, nb, n_sub, mp, mo = _work_dims(x_sub, tip_out, moving, pos_bones, rot_bones, row_p,
+                                         row_o)
+    work, used = _carve_work(p[work_at], k, n, nb, n_sub, mp, mo)
+    if used > work_memory.shape[0]:
+        return 0
+    final = _run_frames(x_sub, position_target, rotation_target, weights, lower, upper, reference,
+                        trust, recent, best_before, count, iterations, total, reached, settled,
+                        approach_pull, release, rotation_out, start_out, tip_out, position_error,
+                        rotation_error, status, log,
+                        (rot_value, rot_axis, axis_frame, plain, offset, trans_value, parents,
+                         tail_axis), (dof_bone, is_rotation), anchor_ints, anchor_floats, moving,
+                        pos_goals, pos_bones, pos_depends, row_p, rot_goals, rot_bones, rot_depends,
+                        row_o, column_scale, posture_gain, posture_full, has_posture, floats[0],
+                        floats[1], floats[2], floats[3], adaptive, floats[4], floats[5], use_limits,
+                        floats[6], floats[7], release_limits, n_iterations, fresh, work, kept)
+    first = work[12]
+    if final[0].ctypes.data != first[0].ctypes.data:  # (kept where the next call reads it)
+        first[0][...] = final[0]
+        first[1][...] = final[1]
+        first[2][...] = final[2]
+        first[3][...] = final[3]
+        first[4][...] = final[4]
+    return 1

@@ -192,6 +192,10 @@ class _Run:
         self.run(n_iterations)
         return np.array([e[0] for e in self.errors[before:]])
 
+    def report_errors(self) -> tuple[list[float], list[float]]:
+        """Frame 0's position goals' distances and rotation goals' angles (radians)."""
+        return self.distance[0].tolist(), self.angle[0].tolist()
+
     def _retire(self, mask: np.ndarray) -> None:
         live = self.live
         if not mask.any():
@@ -298,7 +302,9 @@ class _FrameRun:
         self._distance = np.zeros((1, engine.position_goals.size))
         self._tips = np.zeros((1, engine.position_goals.size, 3))
         self._angle = np.zeros((1, engine.rotation_goals.size))
-        self._outcome_due = False  # the outcome arrays lag the kernel's (see `_outcome`)
+        self._outcome_due = False  # the outcome lags the kernel's (see `report_errors`)
+        self._arrays_due = False  # the arrays lag the lists
+        self._lists: tuple[list[float], list[float]] | None = None
         self._tips_due = False
         self._position_bones = engine.position_bones
         self.finished = False
@@ -327,13 +333,14 @@ class _FrameRun:
 
     @property
     def distance(self) -> np.ndarray:
-        """(1, mp) the position goals' distances (as `_Run.distance`)."""
-        return self._outcome()[0]
+        """(1, mp) the position goals' distances (as `_Run.distance`; `_restart` writes
+        into it)."""
+        return self._arrays()[0]
 
     @property
     def angle(self) -> np.ndarray:
         """(1, mo) the rotation goals' angles, radians."""
-        return self._outcome()[1]
+        return self._arrays()[1]
 
     @property
     def tips(self) -> np.ndarray:
@@ -343,16 +350,26 @@ class _FrameRun:
             self._tips_due = False
         return self._tips
 
-    def _outcome(self) -> tuple[np.ndarray, np.ndarray]:
-        """The distance and angle arrays, brought up to date with the kernel's state when a
-        call changed it (written to only here and by `_restart`, which reads them first)."""
+    def report_errors(self) -> tuple[list[float], list[float]]:
+        """The position goals' distances and the rotation goals' angles (radians), as
+        plain floats (what a call's reports read), from the kernel's residuals when a
+        call changed them, else from the arrays (which their readers may have written)."""
         if self._outcome_due:
-            frame = self.frame
-            self._distance[0] = [math.sqrt(a * a + b * b + c * c)
-                                 for a, b, c in frame.position_error[0].tolist()]
-            self._angle[0] = [math.sqrt(a * a + b * b + c * c)
-                              for a, b, c in frame.rotation_error[0].tolist()]
+            self._lists = (self.frame.distance.tolist(), self.frame.angle.tolist())
             self._outcome_due = False
+            self._arrays_due = True
+        elif self._lists is None:
+            self._lists = (self._distance[0].tolist(), self._angle[0].tolist())
+        return self._lists
+
+    def _arrays(self) -> tuple[np.ndarray, np.ndarray]:
+        """The distance and angle arrays, up to date (a reader may write into them: the
+        lists are then made from them again)."""
+        lists = self.report_errors()
+        if self._arrays_due:
+            self._distance[0], self._angle[0] = lists
+            self._arrays_due = False
+        self._lists = None
         return self._distance, self._angle
 
     def rescore(self, moved_far: bool) -> None:
@@ -370,6 +387,10 @@ class _FrameRun:
         frame.total[0], frame.reached[0] = ev.total[0], ev.reached[0]
         frame.position_error[...] = ev.position_error
         frame.rotation_error[...] = ev.rotation_error
+        frame.distance[:] = [math.sqrt(a * a + b * b + c * c)  # (as the kernel computes them)
+                             for a, b, c in ev.position_error[0].tolist()]
+        frame.angle[:] = [math.sqrt(a * a + b * b + c * c)
+                          for a, b, c in ev.rotation_error[0].tolist()]
         self._outcome_due = self._tips_due = True
         if ev.reached[0]:
             self.state[0] = IKState.CONVERGED
@@ -494,7 +515,12 @@ class Stepper:
         self._run: _Run | _FrameRun | None = None
         self._frame_run: _FrameRun | None = None  # (reused by every compiled run)
         self._resolved: _Targets | None = None
-        self._last: np.ndarray | None = None
+        self._last: bytes | None = None  # the last result's values, as bytes
+        self._shape = (problem.skeleton.n_dofs,)
+        self._value_index = self._engine.model.value_index
+        # per goal: _report_plan's entry and whether its weight is positive (set with the
+        # targets)
+        self._plan: list[tuple] = []
         self._idle: SolveResult | None = None  # the answer of a call that can do nothing
         self._stale = False  # the finished run's targets moved: a fresh run is due
         engine = self._engine
@@ -619,16 +645,25 @@ class Stepper:
             restart: after a stall, try once from mid-range (`solve` does; the viewer not).
         """
         began = time.perf_counter()
-        if isinstance(n_iterations, bool) or not isinstance(n_iterations, (int, np.integer)) \
+        if type(n_iterations) is not int and (isinstance(n_iterations, bool) or
+                                              not isinstance(n_iterations, np.integer)) \
                 or n_iterations < 0:
             raise UsageError(f"n_iterations must be an integer >= 0, got {n_iterations!r}")
-        last = self._last
-        warm = last is not None and self._run is not None and same_values(values, last)
+        run, last = self._run, self._last
+        # warm: the values the last call returned (compared by their bytes: the usual case
+        # costs no numpy call); they are then the base of the result's pose too
+        base = None
+        if run is not None and last is not None:
+            if type(values) is np.ndarray and values.dtype is _FLOAT and \
+                    values.shape == self._shape and values.tobytes() == last:
+                base = values
+            elif np.array_equal(values, np.frombuffer(last)):
+                base = np.frombuffer(last)
         engine = self._engine
-        if warm and self._stale:
-            self._run = self._fresh_run()
+        if base is not None and self._stale:
+            run = self._run = self._fresh_run()
         self._stale = False
-        if not warm:
+        if base is None:
             full = _check_values(values, self.problem.skeleton.n_dofs)
             x_sub = engine.model.sub_values(full)
             start = None
@@ -640,51 +675,59 @@ class Stepper:
                 else:  # (in place: a compiled run reads them there)
                     for mine, new in zip(self._resolved, resolved, strict=True):
                         mine[...] = new
-            self._run = self._new_run(x_sub, _reference(engine, x_sub), start)
-            self._full = full
+                self._plan = [(*plan, w > 0.0) for plan, w in zip(
+                    self._report_plan, self._resolved.weights[0].tolist(), strict=True)]
+            run = self._run = self._new_run(x_sub, _reference(engine, x_sub), start)
+            base = full[0]
             self._idle = None
-        run = self._run
-        assert run is not None and self._resolved is not None
         if n_iterations == 0 and run.fresh:
             run.advance(0)  # (a compiled run scores its start in its first call)
         if n_iterations == 0 or run.finished:
             if self._idle is None:
-                self._idle = self._result(np.zeros(0), 0, 0.0)
-                self._last = self._idle.values.copy()
+                self._idle = self._result(base, _NO_ERRORS, 0, 0.0)
             return self._idle  # nothing can change: the same answer, no work
-        start_iterations = int(run.iterations[0])
-        errors = run.advance(n_iterations)
-        if restart and run.state[0] is IKState.UNREACHABLE and self.params.restart_on_stall:
-            _restart(engine, run, self._resolved, np.array([0]))
-        result = self._result(errors, int(run.iterations[0]) - start_iterations,
-                              time.perf_counter() - began)
-        self._last = result.values.copy()
-        self._full = self._last[None]  # (neither is ever written to)
+        if restart and self.params.restart_on_stall:
+            start_iterations = int(run.iterations[0])
+            errors = run.advance(n_iterations)
+            if run.state[0] is IKState.UNREACHABLE:
+                _restart(engine, run, self._resolved, np.array([0]))
+            done = int(run.iterations[0]) - start_iterations
+        else:
+            errors = run.advance(n_iterations)
+            done = errors.size  # (one total per iteration done)
         self._idle = None
-        return result
+        return self._result(base, errors, done, time.perf_counter() - began)
 
     def tip_world(self, goal_index: int) -> np.ndarray:
         """(3,) where the last result put goal `goal_index`'s tip (it must have a position)."""
         assert self._run is not None
         return self._run.tips[0, self._position_slot[goal_index]].copy()
 
-    def _result(self, errors: np.ndarray, iterations: int, seconds: float) -> SolveResult:
-        run, resolved, engine = self._run, self._resolved, self._engine
-        assert run is not None and resolved is not None
-        distance, angle = run.distance[0].tolist(), run.angle[0].tolist()  # (plain floats)
-        weights = resolved.weights[0].tolist()
+    def _result(self, base: np.ndarray, errors: np.ndarray, iterations: int, seconds: float
+                ) -> SolveResult:
+        """The call's result: `base` (n_dofs,) the pose it started from, with the run's
+        values in; the reports from the run's outcome. Remembers the values (as bytes) for
+        the next call's warm test."""
+        run = self._run
+        assert run is not None
+        distance, angle = run.report_errors()
         epsilon, angle_epsilon = self.params.epsilon, self.params.angle_epsilon_deg
         reports = []
-        for i, (bone, kind, p_slot, o_slot) in enumerate(self._report_plan):
+        for bone, kind, p_slot, o_slot, active in self._plan:
             p = None if p_slot < 0 else distance[p_slot]
             a = None if o_slot < 0 else math.degrees(angle[o_slot])
-            ok = weights[i] <= 0.0 or ((p is None or p <= epsilon) and
-                                       (a is None or a <= angle_epsilon))
+            ok = not active or ((p is None or p <= epsilon) and
+                                (a is None or a <= angle_epsilon))
             reports.append(GoalReport(bone, kind, p, a, ok))
-        values = self._full[0].copy()
-        values[engine.model.value_index] = run.x_sub[0]
-        return SolveResult(values=values, state=run.state[0], iterations=iterations,
-                           seconds=seconds, errors=errors, goals=tuple(reports))
+        values = base.copy()
+        values[self._value_index] = run.x_sub[0]
+        self._last = values.tobytes()
+        return SolveResult(values, run.state[0], iterations, seconds, errors, tuple(reports))
+
+
+_FLOAT = np.dtype(np.float64)
+_NO_ERRORS = np.zeros(0)
+_NO_ERRORS.flags.writeable = False
 
 
 class GoalSystem(NamedTuple):

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from enum import Enum
+from typing import NamedTuple
 
 import numpy as np
 
@@ -18,9 +19,8 @@ class IKState(str, Enum):
     UNREACHABLE = "unreachable"
 
 
-@dataclass(frozen=True)
-class GoalReport:
-    """One goal's outcome.
+class GoalReport(NamedTuple):
+    """One goal's outcome (a named tuple: made on every viewer frame, it must be cheap).
 
     Attributes:
         bone: the goal's bone.
@@ -37,9 +37,8 @@ class GoalReport:
     reached: bool
 
 
-@dataclass(frozen=True)
-class SolveResult:
-    """The outcome of `solve` or one `Stepper.iterate` call.
+class SolveResult(NamedTuple):
+    """The outcome of `solve` or one `Stepper.iterate` call (a named tuple, as GoalReport).
 
     Attributes:
         values: (n_dofs,) the new pose (radians, file units); the input is never mutated.

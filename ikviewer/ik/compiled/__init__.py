@@ -343,8 +343,6 @@ class CompiledFrame:
         self.rotation_error = np.zeros((1, compiled.rot_bones.size, 3))
         self.status = np.zeros(1, dtype=np.int8)
         self._log = np.full((1, 1), np.nan)
-        self.count = 0
-        self.fresh = True
         self._args = [
             self.x_sub, _c(position_target), _c(rotation_target), _c(weights), self.lower,
             self.upper, self.reference, self.trust, self.recent, self.best_before, 0,
@@ -359,10 +357,17 @@ class CompiledFrame:
         rows = 3 * (compiled.row_p.size + compiled.row_o.size)
         self._work = np.zeros(_kernels.work_size(
             rows, n, compiled.n_bones, n_sub, compiled.pos_bones.size, compiled.rot_bones.size))
-        self._pack, self._floats, self._at = pack([*self._args, self._work, False],
-                                                  _kernels.ENTRY_KINDS)
-        self._kept = False  # the work memory's first state is the evaluation at x_sub
+        # the goals' distances and angles (radians) after a call, as the kernel computes them
+        self.distance = np.zeros(compiled.pos_bones.size)
+        self.angle = np.zeros(compiled.rot_bones.size)
+        # kept: the work memory's first state is the evaluation at x_sub (the pack holds the
+        # frame's count of stall-history entries, fresh and kept: the kernel updates them)
+        self._pack, self._floats, self._at = pack(
+            [*self._args, self._work, False, self.distance, self.angle], _kernels.ENTRY_KINDS)
         self._pack_address = self._pack.ctypes.data
+        self._count_at, self._n_at, self._fresh_at, self._kept_at = (
+            self._at[k] for k in (_COUNT, _N_ITERATIONS, _FRESH, _KEPT))
+        self._pack[self._fresh_at] = 1
         self._packed_log = self._log
 
     def start(self, x_sub: np.ndarray, lower: np.ndarray, upper: np.ndarray,
@@ -386,37 +391,43 @@ class CompiledFrame:
         self.recent.fill(np.inf)
         self.best_before[0] = np.inf
         self.settled[0], self.approach_pull[0], self.release[0] = False, True, False
-        self.count = 0
-        self.fresh = True
-        self._kept = False
+        pack = self._pack
+        pack[self._count_at], pack[self._fresh_at], pack[self._kept_at] = 0, 1, 0
+
+    @property
+    def fresh(self) -> bool:
+        """The next `run` scores the current values first (after `start` or
+        `restart_history`, until a run)."""
+        return bool(self._pack[self._fresh_at])
+
+    @property
+    def count(self) -> int:
+        """Entries of the stall history since it restarted (the start's included)."""
+        return int(self._pack[self._count_at])
 
     def touched(self) -> None:
         """The values or the targets were written to from outside (a retarget's re-score):
         the next `run` evaluates the current values again before it iterates."""
-        self._kept = False
+        self._pack[self._kept_at] = 0
 
     def run(self, n_iterations: int) -> tuple[int, np.ndarray]:
         """Up to `n_iterations` iterations (a fresh state scores its start first); returns
         (status: 0 live, 1 reached, 2 stalled; the weighted total after each iteration)."""
-        before = int(self.iterations[0])
         log = self._log
         if log.shape[1] < n_iterations:  # (a long solve's log is not kept: 8 bytes each)
             log = np.empty((1, n_iterations))
             if n_iterations <= _KEPT_LOG:
                 self._log = log
-        pack, at = self._pack, self._at
+        pack = self._pack
         if log is not self._packed_log:
             self._args[_LOG] = self._packed_log = log
-            pack[at[_LOG]:at[_LOG] + 3] = (log.ctypes.data, 1, log.shape[1])
-        pack[at[_COUNT]], pack[at[_N_ITERATIONS]], pack[at[_FRESH]], pack[at[_KEPT]] = \
-            self.count, n_iterations, self.fresh, self._kept
-        self._kept = False
-        if not _entry(self._pack_address):
+            at = self._at[_LOG]
+            pack[at:at + 3] = (log.ctypes.data, 1, log.shape[1])
+        pack[self._n_at] = n_iterations
+        code = _entry(self._pack_address) - 1  # (status + 4 * iterations done)
+        if code < 0:
             raise RuntimeError("the compiled IK kernel failed (its error is printed above)")
-        self._kept = True
-        self.count += n_iterations + (1 if self.fresh else 0)
-        self.fresh = False
-        return int(self.status[0]), log[0, :int(self.iterations[0]) - before].copy()
+        return code & 3, log.reshape(-1)[:code >> 2].copy()
 
 
 # run_frames' arguments a kept frame changes between calls (their positions)

@@ -665,6 +665,31 @@ def workspace(k, n):
 
 
 @njit(cache=_CACHE)
+def _copy1(out, source):
+    """out[:] = source (1-D; a plain loop: numba's slice assignment checks overlap and
+    broadcasting first, which costs more than the copy at these sizes)."""
+    for i in range(out.shape[0]):
+        out[i] = source[i]
+
+
+@njit(cache=_CACHE)
+def _copy2(out, source):
+    """out[:, :] = source (2-D, as `_copy1`)."""
+    for i in range(out.shape[0]):
+        for j in range(out.shape[1]):
+            out[i, j] = source[i, j]
+
+
+@njit(cache=_CACHE)
+def _copy3(out, source):
+    """out[:, :, :] = source (3-D, as `_copy1`)."""
+    for i in range(out.shape[0]):
+        for j in range(out.shape[1]):
+            for q in range(out.shape[2]):
+                out[i, j, q] = source[i, j, q]
+
+
+@njit(cache=_CACHE)
 def _posture_cost(reference, x, full):
     """Engine._posture_cost for one frame."""
     cost = 0.0
@@ -749,7 +774,8 @@ def _run_frames(x_sub, position_target, rotation_target, weights, lower, upper, 
     # (swapped, not copied)
     jacobian, error, x, xc, moved, pull, w_pos, w_rot, ws, axes, jr, scratch, cur, new, alt, \
         entry, candidate, corrected = work
-    pull[:] = 0.0
+    for j in range(n):
+        pull[j] = 0.0
     for f in range(frames):
         for p in range(mp):
             w_pos[p] = weights[f, pos_goals[p]]
@@ -762,7 +788,7 @@ def _run_frames(x_sub, position_target, rotation_target, weights, lower, upper, 
         # (as the run's start evaluation), the values kept as they are until a step is taken
         entry_total, entry_reached = np.inf, False
         if not kept or fresh:
-            entry[:] = here
+            _copy1(entry, here)
             entry_total, entry_reached = _evaluate(
                 entry, targets_p, targets_o, w_pos, w_rot, epsilon, angle_epsilon, pos_bones,
                 rot_bones, fk_tables, anchor_ints, anchor_floats, True, cur, scratch)
@@ -791,7 +817,7 @@ def _run_frames(x_sub, position_target, rotation_target, weights, lower, upper, 
             _propose(x, jacobian, error, low, high, use_limits, is_rotation, column_scale,
                      damping, adaptive, step, cap, pull, pulling, null_damping_sq, release_f,
                      moved, ws)
-            candidate[:] = here
+            _copy1(candidate, here)
             for j in range(n):
                 if trust_f == 1.0:
                     candidate[moving[j]] = moved[j]
@@ -814,7 +840,7 @@ def _run_frames(x_sub, position_target, rotation_target, weights, lower, upper, 
                     _propose(xc, jacobian, error, low, high, use_limits, is_rotation,
                              column_scale, damping, adaptive, step, cap, pull, False,
                              null_damping_sq, release_f, moved, ws)
-                    corrected[:] = candidate
+                    _copy1(corrected, candidate)
                     for j in range(n):
                         corrected[moving[j]] = moved[j]
                     again_total, again_reached = _evaluate(
@@ -837,7 +863,7 @@ def _run_frames(x_sub, position_target, rotation_target, weights, lower, upper, 
                 settled_f = (accept and barely) or (not accept and trust_f < _SETTLED_TRUST)
             total_before, reached_before = total_f, reached_f
             if accept:
-                here[:] = candidate
+                _copy1(here, candidate)
                 cur, new = new, cur
                 total_f, reached_f = new_total, new_reached
             elif has_posture and not reached_before and pull_f and total_before > far \
@@ -891,8 +917,8 @@ def _run_frames(x_sub, position_target, rotation_target, weights, lower, upper, 
         settled[f] = settled_f
         approach_pull[f] = pull_f
         release[f] = release_f
-        position_error[f, :, :] = cur[3]
-        rotation_error[f, :, :] = cur[4]
+        _copy2(position_error[f], cur[3])
+        _copy2(rotation_error[f], cur[4])
         _frames_out(cur[0], cur[1], f, rotation_out, start_out, tip_out)
     return cur
 
@@ -1081,13 +1107,17 @@ ENTRY_KINDS = (
     ("i2", "i2", "f3", "i1", "f2", "i2", "i1", "f2"), ("i1", "b1"), "i1", "f2", "i1",
     "i1", "i1", "f2", "i1", "i1", "i1", "f2", "i1", "f1", "f1", "f1", "b",
     "f", "f", "f", "f", "b", "f", "f", "b", "f", "f", "b", "i", "b",
-    "f1", "b")  # (and the work memory, and whether its first state is kept)
+    "f1", "b", "f1", "f1")  # (then: the work memory, whether its first state is kept, and
+#                              the outputs (mp,) distances and (mo,) angles)
 
 
 @cfunc(types.int64(types.CPointer(types.int64)), cache=_CACHE)
 def run_frame_entry(p):
-    """run_frames with the arguments packed at p (see ENTRY_KINDS); 1 when it returned, 0
-    when it raised (numba prints the exception; the caller reports it)."""
+    """run_frames with the arguments packed at p (see ENTRY_KINDS) on one frame: returns
+    1 + its status + 4 * the iterations it did, or 0 when it raised (numba prints the
+    exception; the caller reports it). On return the pack is ready for the next call: its
+    count of stall-history entries advanced, fresh cleared, kept set; the goals' distances
+    and angles written."""
     floats, c = _f1(p, 0)
     x_sub, c = _f2(p, c)
     position_target, c = _f3(p, c)
@@ -1099,6 +1129,7 @@ def run_frame_entry(p):
     trust, c = _f1(p, c)
     recent, c = _f2(p, c)
     best_before, c = _f1(p, c)
+    count_at = c
     count = p[c]
     iterations, c = _i1(p, c + 1)
     total, c = _f1(p, c)
@@ -1139,15 +1170,21 @@ def run_frame_entry(p):
     posture_full, c = _f1(p, c)
     has_posture = p[c] != 0
     adaptive, use_limits, release_limits = p[c + 1] != 0, p[c + 2] != 0, p[c + 3] != 0
-    n_iterations, fresh = p[c + 4], p[c + 5] != 0
+    n_iterations, fresh_at = p[c + 4], c + 5
+    fresh = p[fresh_at] != 0
     work_at = c + 6
     work_memory, c = _f1(p, work_at)
-    kept = p[c] != 0 and x_sub.shape[0] == 1
+    kept_at = c
+    kept = p[kept_at] != 0 and x_sub.shape[0] == 1
+    distance, c = _f1(p, c + 1)
+    angle, c = _f1(p, c)
     k, n, nb, n_sub, mp, mo = _work_dims(x_sub, tip_out, moving, pos_bones, rot_bones, row_p,
                                          row_o)
     work, used = _carve_work(p[work_at], k, n, nb, n_sub, mp, mo)
     if used > work_memory.shape[0]:
         return 0
+    before = iterations[0]
+    p[kept_at] = 0  # (until the kernel returned: an exception leaves it so)
     final = _run_frames(x_sub, position_target, rotation_target, weights, lower, upper, reference,
                         trust, recent, best_before, count, iterations, total, reached, settled,
                         approach_pull, release, rotation_out, start_out, tip_out, position_error,
@@ -1160,9 +1197,18 @@ def run_frame_entry(p):
                         floats[6], floats[7], release_limits, n_iterations, fresh, work, kept)
     first = work[12]
     if final[0].ctypes.data != first[0].ctypes.data:  # (kept where the next call reads it)
-        first[0][...] = final[0]
-        first[1][...] = final[1]
-        first[2][...] = final[2]
-        first[3][...] = final[3]
-        first[4][...] = final[4]
-    return 1
+        _copy3(first[0], final[0])
+        _copy2(first[1], final[1])
+        _copy2(first[2], final[2])
+        _copy2(first[3], final[3])
+        _copy2(first[4], final[4])
+    for g in range(distance.shape[0]):  # (as Python's math.sqrt(a * a + b * b + c * c))
+        e = position_error[0, g]
+        distance[g] = math.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2])
+    for g in range(angle.shape[0]):
+        e = rotation_error[0, g]
+        angle[g] = math.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2])
+    p[count_at] = count + n_iterations + (1 if fresh else 0)  # (the frame's bookkeeping)
+    p[fresh_at] = 0
+    p[kept_at] = 1
+    return 1 + status[0] + 4 * (iterations[0] - before)

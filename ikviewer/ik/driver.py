@@ -196,6 +196,15 @@ class _Run:
         """Frame 0's position goals' distances and rotation goals' angles (radians)."""
         return self.distance[0].tolist(), self.angle[0].tolist()
 
+    def tip(self, slot: int) -> np.ndarray:
+        """(3,) frame 0's tip of position goal `slot` (a copy)."""
+        return self.tips[0, slot].copy()
+
+    @property
+    def x_row(self) -> np.ndarray:
+        """(n_sub,) frame 0's values."""
+        return self.x_sub[0]
+
     def _retire(self, mask: np.ndarray) -> None:
         live = self.live
         if not mask.any():
@@ -297,6 +306,7 @@ class _FrameRun:
                                   engine.params.stall_window)
         frame = self.frame
         self.x_sub, self.total, self.reached = frame.x_sub, frame.total, frame.reached
+        self.x_row = frame.x_sub[0]  # (n_sub,) the values, a view
         self.iterations = frame.iterations
         self.state = np.empty(1, dtype=object)
         self._distance = np.zeros((1, engine.position_goals.size))
@@ -307,6 +317,7 @@ class _FrameRun:
         self._lists: tuple[list[float], list[float]] | None = None
         self._tips_due = False
         self._position_bones = engine.position_bones
+        self._position_bone_list = engine.position_bones.tolist()
         self.finished = False
 
     def start(self, x_sub: np.ndarray, reference: np.ndarray) -> _FrameRun:
@@ -349,6 +360,12 @@ class _FrameRun:
             self._tips[0] = self.frame.tip[0, self._position_bones]
             self._tips_due = False
         return self._tips
+
+    def tip(self, slot: int) -> np.ndarray:
+        """(3,) the tip of position goal `slot` (a copy; `_restart` may have written it)."""
+        if self._tips_due:
+            return self.frame.tip[0, self._position_bone_list[slot]].copy()
+        return self._tips[0, slot].copy()
 
     def report_errors(self) -> tuple[list[float], list[float]]:
         """The position goals' distances and the rotation goals' angles (radians), as
@@ -701,7 +718,7 @@ class Stepper:
     def tip_world(self, goal_index: int) -> np.ndarray:
         """(3,) where the last result put goal `goal_index`'s tip (it must have a position)."""
         assert self._run is not None
-        return self._run.tips[0, self._position_slot[goal_index]].copy()
+        return self._run.tip(self._position_slot[goal_index])
 
     def _result(self, base: np.ndarray, errors: np.ndarray, iterations: int, seconds: float
                 ) -> SolveResult:
@@ -718,14 +735,16 @@ class Stepper:
             a = None if o_slot < 0 else math.degrees(angle[o_slot])
             ok = not active or ((p is None or p <= epsilon) and
                                 (a is None or a <= angle_epsilon))
-            reports.append(GoalReport(bone, kind, p, a, ok))
+            reports.append(_new_tuple(GoalReport, (bone, kind, p, a, ok)))
         values = base.copy()
-        values[self._value_index] = run.x_sub[0]
+        values[self._value_index] = run.x_row
         self._last = values.tobytes()
-        return SolveResult(values, run.state[0], iterations, seconds, errors, tuple(reports))
+        return _new_tuple(SolveResult, (values, run.state[0], iterations, seconds, errors,
+                                        tuple(reports)))
 
 
 _FLOAT = np.dtype(np.float64)
+_new_tuple = tuple.__new__  # (a named tuple from all its fields, without its Python __new__)
 _NO_ERRORS = np.zeros(0)
 _NO_ERRORS.flags.writeable = False
 

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -26,9 +26,9 @@ from ikviewer.ik.results import IKState
 from ikviewer.kinematics.fk import forward_kinematics
 
 
-@dataclass(frozen=True)
-class IKResult:
-    """The outcome of one `IKSolver.iterate` / `IKSolver.solve` call.
+class IKResult(NamedTuple):
+    """The outcome of one `IKSolver.iterate` / `IKSolver.solve` call (a named tuple: the
+    viewer makes one every frame).
 
     Attributes:
         values: (n_dofs,) the new full pose vector (radians, file units); the input is never
@@ -144,7 +144,7 @@ class IKSolver:
         stepper = self._stepper
         assert stepper is not None
         last = self._last_values
-        if last is not None and same_values(values, last) and (
+        if last is not None and (values is last or same_values(values, last)) and (
                 target_world is self._target or same_values(target_world, self._target)):
             return self._finish(stepper, values, n_iterations, restart, began)  # warm: checked
         values = np.asarray(values, dtype=float)
@@ -169,11 +169,9 @@ class IKSolver:
         if result is self._last_inner and self._last_outer is not None:
             return self._last_outer  # nothing changed (converged or stalled): same answer
         self._last_values = result.values
-        outer = IKResult(values=result.values, distances=result.errors,
-                         iterations=result.iterations,
-                         distance=float(result.goals[0].position_error),
-                         end_world=stepper.tip_world(0), state=result.state,
-                         seconds=time.perf_counter() - began)
+        outer = IKResult(result.values, result.errors, result.iterations,
+                         float(result.goals[0].position_error), stepper.tip_world(0),
+                         result.state, time.perf_counter() - began)
         self._last_inner, self._last_outer = result, outer
         return outer
 

@@ -363,12 +363,13 @@ class CompiledFrame:
         # kept: the work memory's first state is the evaluation at x_sub (the pack holds the
         # frame's count of stall-history entries, fresh and kept: the kernel updates them)
         self._pack, self._floats, self._at = pack(
-            [*self._args, self._work, False, self.distance, self.angle], _kernels.ENTRY_KINDS)
+            [*self._args, self._work, False, self.distance, self.angle, 0],
+            _kernels.ENTRY_KINDS)
         self._pack_address = self._pack.ctypes.data
         self._count_at, self._n_at, self._fresh_at, self._kept_at = (
             self._at[k] for k in (_COUNT, _N_ITERATIONS, _FRESH, _KEPT))
         self._pack[self._fresh_at] = 1
-        self._packed_log = self._log
+        self._log_row, self._log_size = self._log[0], 1
 
     def start(self, x_sub: np.ndarray, lower: np.ndarray, upper: np.ndarray,
               reference: np.ndarray | None) -> None:
@@ -413,21 +414,26 @@ class CompiledFrame:
     def run(self, n_iterations: int) -> tuple[int, np.ndarray]:
         """Up to `n_iterations` iterations (a fresh state scores its start first); returns
         (status: 0 live, 1 reached, 2 stalled; the weighted total after each iteration)."""
-        log = self._log
-        if log.shape[1] < n_iterations:  # (a long solve's log is not kept: 8 bytes each)
-            log = np.empty((1, n_iterations))
-            if n_iterations <= _KEPT_LOG:
-                self._log = log
-        pack = self._pack
-        if log is not self._packed_log:
-            self._args[_LOG] = self._packed_log = log
-            at = self._at[_LOG]
-            pack[at:at + 3] = (log.ctypes.data, 1, log.shape[1])
-        pack[self._n_at] = n_iterations
+        log = self._log_row
+        if n_iterations > self._log_size:  # (a long solve's log is not kept: 8 bytes each)
+            log = self._set_log(np.empty((1, n_iterations)), n_iterations <= _KEPT_LOG)
+        self._pack[self._n_at] = n_iterations
         code = _entry(self._pack_address) - 1  # (status + 4 * iterations done)
         if code < 0:
             raise RuntimeError("the compiled IK kernel failed (its error is printed above)")
-        return code & 3, log.reshape(-1)[:code >> 2].copy()
+        if log is not self._log_row:
+            self._set_log(self._log, True)  # (back to the kept one)
+        return code & 3, log[:code >> 2].copy()
+
+    def _set_log(self, log: np.ndarray, keep: bool) -> np.ndarray:
+        """Make (1, L) `log` the one the kernel writes (kept for later calls or not);
+        returns its row."""
+        self._args[_LOG] = log
+        at = self._at[_LOG]
+        self._pack[at:at + 3] = (log.ctypes.data, 1, log.shape[1])
+        if keep:
+            self._log, self._log_row, self._log_size = log, log[0], log.shape[1]
+        return log[0]
 
 
 # run_frames' arguments a kept frame changes between calls (their positions)

@@ -1053,9 +1053,12 @@ def _carve_state(base, used, nb, n_sub, mp, mo):
 
 
 @njit(cache=_CACHE)
-def _carve_work(base, k, n, nb, n_sub, mp, mo):
+def _carve_work(base, k, n, nb, n_sub, mp, mo, first):
     """`_allocate_work`'s arrays carved from float64 memory at address `base` (kept alive by
-    the caller), and how many float64 they take (`work_size`)."""
+    the caller), and how many float64 they take (`work_size`). The three evaluation states
+    are carved in a fixed order; `first` (0-2) says which of them is `cur` (the next two
+    are new and alt): a call ends with its final evaluation in any of them, and the next
+    call starts from it without a copy."""
     jacobian, used = _take(base, 0, (k, n))
     error, used = _take(base, used, (k,))
     x, used = _take(base, used, (n,))
@@ -1081,9 +1084,11 @@ def _carve_work(base, k, n, nb, n_sub, mp, mo):
     axes, used = _take(base, used, (n, 3))
     jr, used = _take(base, used, (3, 3))
     scratch, used = _take(base, used, (8, 3, 3))
-    cur, used = _carve_state(base, used, nb, n_sub, mp, mo)
-    new, used = _carve_state(base, used, nb, n_sub, mp, mo)
-    alt, used = _carve_state(base, used, nb, n_sub, mp, mo)
+    s0, used = _carve_state(base, used, nb, n_sub, mp, mo)
+    s1, used = _carve_state(base, used, nb, n_sub, mp, mo)
+    s2, used = _carve_state(base, used, nb, n_sub, mp, mo)
+    states = (s0, s1, s2)
+    cur, new, alt = states[first % 3], states[(first + 1) % 3], states[(first + 2) % 3]
     entry, used = _take(base, used, (n_sub,))
     candidate, used = _take(base, used, (n_sub,))
     corrected, used = _take(base, used, (n_sub,))
@@ -1096,7 +1101,7 @@ def _carve_work(base, k, n, nb, n_sub, mp, mo):
 def work_size(k, n, nb, n_sub, mp, mo):
     """How many float64 `_carve_work` takes for these sizes (what a kept frame allocates;
     nothing is read or written at address 0)."""
-    return _carve_work(0, k, n, nb, n_sub, mp, mo)[1]
+    return _carve_work(0, k, n, nb, n_sub, mp, mo, 0)[1]
 
 
 # run_frames' arguments as the pack holds them, in order (tuples nested): f/i/b/s + ndim an
@@ -1107,8 +1112,8 @@ ENTRY_KINDS = (
     ("i2", "i2", "f3", "i1", "f2", "i2", "i1", "f2"), ("i1", "b1"), "i1", "f2", "i1",
     "i1", "i1", "f2", "i1", "i1", "i1", "f2", "i1", "f1", "f1", "f1", "b",
     "f", "f", "f", "f", "b", "f", "f", "b", "f", "f", "b", "i", "b",
-    "f1", "b", "f1", "f1")  # (then: the work memory, whether its first state is kept, and
-#                              the outputs (mp,) distances and (mo,) angles)
+    "f1", "b", "f1", "f1", "i")  # (then: the work memory, whether its cur state is kept,
+#            the outputs (mp,) distances and (mo,) angles, which carved state is cur)
 
 
 @cfunc(types.int64(types.CPointer(types.int64)), cache=_CACHE)
@@ -1178,9 +1183,10 @@ def run_frame_entry(p):
     kept = p[kept_at] != 0 and x_sub.shape[0] == 1
     distance, c = _f1(p, c + 1)
     angle, c = _f1(p, c)
+    first_at = c
     k, n, nb, n_sub, mp, mo = _work_dims(x_sub, tip_out, moving, pos_bones, rot_bones, row_p,
                                          row_o)
-    work, used = _carve_work(p[work_at], k, n, nb, n_sub, mp, mo)
+    work, used = _carve_work(p[work_at], k, n, nb, n_sub, mp, mo, p[first_at])
     if used > work_memory.shape[0]:
         return 0
     before = iterations[0]
@@ -1195,13 +1201,11 @@ def run_frame_entry(p):
                         row_o, column_scale, posture_gain, posture_full, has_posture, floats[0],
                         floats[1], floats[2], floats[3], adaptive, floats[4], floats[5], use_limits,
                         floats[6], floats[7], release_limits, n_iterations, fresh, work, kept)
-    first = work[12]
-    if final[0].ctypes.data != first[0].ctypes.data:  # (kept where the next call reads it)
-        _copy3(first[0], final[0])
-        _copy2(first[1], final[1])
-        _copy2(first[2], final[2])
-        _copy2(first[3], final[3])
-        _copy2(first[4], final[4])
+    # which carved state holds the final evaluation (cur, new or alt): the next call's cur
+    address = final[0].ctypes.data
+    shift = 0 if address == work[12][0].ctypes.data else (
+        1 if address == work[13][0].ctypes.data else 2)
+    p[first_at] = (p[first_at] + shift) % 3
     for g in range(distance.shape[0]):  # (as Python's math.sqrt(a * a + b * b + c * c))
         e = position_error[0, g]
         distance[g] = math.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2])

@@ -762,3 +762,82 @@ def test_a_long_solve_returns_its_whole_log_but_the_frame_keeps_a_short_one():
     assert result.distances.shape == (result.iterations,)
     assert np.all(np.diff(result.distances) <= 1e-12) and result.distances[-1] <= 1e-3
     assert frame._log.size <= compiled._KEPT_LOG
+
+
+def _calls_kept_and_rescored(problem, skeleton, calls, per_call, params):
+    """The same warm calls on two compiled Steppers: one as the viewer makes them (each call
+    starts from the evaluation the last one left in the frame's work memory), one whose
+    frame is told before every call that its values were written (`touched`: the kernel
+    evaluates them again first). Returns both lists of results."""
+    compiled.enable(True)
+    try:
+        out = []
+        for rescore in (False, True):
+            stepper = Stepper(problem, params)
+            values, seen = np.zeros(skeleton.n_dofs), []
+            for _ in range(calls):
+                if rescore and stepper._run is not None:
+                    stepper._run.frame.touched()
+                result = stepper.iterate(values, per_call)
+                values = result.values
+                seen.append(result)
+            out.append(seen)
+    finally:
+        compiled.enable(False)
+    return out
+
+
+@pytest.mark.parametrize("kind", ["chain", "body with posture"])
+def test_a_warm_call_starts_from_the_kept_evaluation_as_from_a_fresh_one(kind):
+    """A warm compiled call does not evaluate its start again: it goes on from whichever of
+    the kernel's three evaluation states (current, candidate, correction) the last call
+    ended in. That must equal evaluating the values afresh: bit for bit on a chain, to
+    rounding with the anchor's re-derived root; a call that started from the wrong state
+    would take other steps. The body problem's posture corrections swap all three."""
+    skeleton = _default()
+    if kind == "chain":  # (short steps: every call iterates)
+        chain = build_chain(skeleton, "thorax", "rhand")
+        problem = chain_problem(chain, np.array([-9.0, 14.0, 8.0]), use_limits=False)
+        params = GoalParams(step=0.2)
+    else:
+        problem = build_problem(skeleton, _body_cases(skeleton, 1, 6)[0], posture=Posture(0.1))
+        params = GoalParams()
+    kept, rescored = _calls_kept_and_rescored(problem, skeleton, 60, 1, params)
+    moved = 0
+    for k, (a, b) in enumerate(zip(kept, rescored, strict=True)):
+        assert a.state == b.state and a.iterations == b.iterations, f"call {k}"
+        if kind == "chain":
+            assert np.array_equal(a.values, b.values) and np.array_equal(a.errors, b.errors)
+        else:
+            assert np.abs(a.values - b.values).max() < 1e-9, f"call {k}"
+            assert np.allclose(a.errors, b.errors, rtol=1e-9, atol=1e-12), f"call {k}"
+        moved += a.iterations
+    assert moved >= 10 and kept[-1].state is IKState.CONVERGED
+
+
+def test_the_kernels_pack_checks_each_argument_and_a_failed_call_raises():
+    """`compiled.pack` refuses an argument of the wrong type (naming it) rather than handing
+    the kernel an address it would misread; a kernel call that fails (here: a pack claiming
+    less work memory than the problem needs) raises and leaves the frame not kept."""
+    skeleton = _default()
+    chain = build_chain(skeleton, "thorax", "rhand")
+    compiled.enable(True)
+    try:
+        stepper = Stepper(chain_problem(chain, np.array([-9.0, 14.0, 8.0])), GoalParams())
+        stepper.iterate(np.zeros(skeleton.n_dofs), 1)
+        frame = stepper._run.frame
+        args = list(frame._args)
+        args[0] = args[0].astype(np.float32)
+        with pytest.raises(TypeError, match="argument 0: expected a C-contiguous float64"):
+            compiled.pack([*args, frame._work, False, frame.distance, frame.angle, 0],
+                          kernels.ENTRY_KINDS)
+        work_at = frame._at[len(frame._args)]
+        frame._pack[work_at + 1] = 10  # (the work memory's size)
+        with pytest.raises(RuntimeError, match="compiled IK kernel failed"):
+            frame.run(1)
+        assert frame._pack[frame._kept_at] == 0
+        frame._pack[work_at + 1] = frame._work.size
+        status, errors = frame.run(1)  # (and the frame goes on once the pack is right)
+        assert status == 0 and errors.shape == (1,)
+    finally:
+        compiled.enable(False)

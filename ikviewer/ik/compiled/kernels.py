@@ -1187,10 +1187,10 @@ def run_frame_entry(p):
     k, n, nb, n_sub, mp, mo = _work_dims(x_sub, tip_out, moving, pos_bones, rot_bones, row_p,
                                          row_o)
     work, used = _carve_work(p[work_at], k, n, nb, n_sub, mp, mo, p[first_at])
+    p[kept_at] = 0  # (until the kernel returned: a failure leaves it so)
     if used > work_memory.shape[0]:
         return 0
     before = iterations[0]
-    p[kept_at] = 0  # (until the kernel returned: an exception leaves it so)
     final = _run_frames(x_sub, position_target, rotation_target, weights, lower, upper, reference,
                         trust, recent, best_before, count, iterations, total, reached, settled,
                         approach_pull, release, rotation_out, start_out, tip_out, position_error,

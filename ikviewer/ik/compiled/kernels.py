@@ -719,15 +719,16 @@ def run_frames(x_sub, position_target, rotation_target, weights, lower, upper, r
     counts it) and stops a frame reached there before any iteration."""
     work = _allocate_work(*_work_dims(x_sub, tip_out, moving, pos_bones, rot_bones, row_p,
                                       row_o))
-    _run_frames(x_sub, position_target, rotation_target, weights, lower, upper, reference,
-                trust, recent, best_before, count, iterations, total, reached, settled,
-                approach_pull, release, rotation_out, start_out, tip_out, position_error,
-                rotation_error, status, log, fk_tables, axis_tables, anchor_ints,
-                anchor_floats, moving, pos_goals, pos_bones, pos_depends, row_p, rot_goals,
-                rot_bones, rot_depends, row_o, column_scale, posture_gain, posture_full,
-                has_posture, orientation_scale, epsilon, angle_epsilon, damping, adaptive, step,
-                cap, use_limits, needed_progress, null_damping_sq, release_limits, n_iterations,
-                fresh, work, False)
+    _run_frames(
+        (x_sub, position_target, rotation_target, weights, lower, upper, reference, trust, recent,
+         best_before, count, iterations, total, reached, settled, approach_pull, release),
+        (rotation_out, start_out, tip_out, position_error, rotation_error, status, log),
+        (fk_tables, axis_tables, anchor_ints, anchor_floats, moving, pos_goals, pos_bones,
+         pos_depends, row_p, rot_goals, rot_bones, rot_depends, row_o, column_scale, posture_gain,
+         posture_full),
+        (has_posture, orientation_scale, epsilon, angle_epsilon, damping, adaptive, step, cap,
+         use_limits, needed_progress, null_damping_sq, release_limits),
+        n_iterations, fresh, work, False)
 
 
 @njit(cache=_CACHE)
@@ -747,16 +748,8 @@ def _allocate_work(k, n, nb, n_sub, mp, mo):
             np.empty(n_sub), np.empty(n_sub))
 
 
-@njit(cache=_CACHE)
-def _run_frames(x_sub, position_target, rotation_target, weights, lower, upper, reference,
-                trust, recent, best_before, count, iterations, total, reached, settled,
-                approach_pull, release, rotation_out, start_out, tip_out, position_error,
-                rotation_error, status, log, fk_tables, axis_tables, anchor_ints,
-                anchor_floats, moving, pos_goals, pos_bones, pos_depends, row_p, rot_goals,
-                rot_bones, rot_depends, row_o, column_scale, posture_gain, posture_full,
-                has_posture, orientation_scale, epsilon, angle_epsilon, damping, adaptive, step,
-                cap, use_limits, needed_progress, null_damping_sq, release_limits, n_iterations,
-                fresh, work, kept):
+@njit(cache=_CACHE, inline="always")
+def _run_frames(frame_state, outputs, tables, options, n_iterations, fresh, work, kept):
     """run_frames with its work arrays given: (jacobian (k, n), error (k,), x, xc, moved,
     pull (n,), w_pos (mp,), w_rot (mo,), `workspace(k, n)`, axes (n, 3), jr (3, 3), scratch
     (8, 3, 3), three `_state(nb, n_sub, mp, mo)`, entry, candidate, corrected (n_sub,)).
@@ -764,6 +757,17 @@ def _run_frames(x_sub, position_target, rotation_target, weights, lower, upper, 
     `kept` (one frame, not fresh): work's first state already holds the evaluation of
     x_sub[0] at these targets (the last call's, see `run_frame_entry`), so it is not redone.
     Returns the state that holds the final values' evaluation."""
+    # (four tuples, not 52 arguments: a call with more than 30 is made through a tuple
+    # that numba builds and takes apart again, and it cannot be inlined)
+    (x_sub, position_target, rotation_target, weights, lower, upper, reference, trust, recent,
+     best_before, count, iterations, total, reached, settled, approach_pull,
+     release) = frame_state
+    (rotation_out, start_out, tip_out, position_error, rotation_error, status, log) = outputs
+    (fk_tables, axis_tables, anchor_ints, anchor_floats, moving, pos_goals, pos_bones,
+     pos_depends, row_p, rot_goals, rot_bones, rot_depends, row_o, column_scale, posture_gain,
+     posture_full) = tables
+    (has_posture, orientation_scale, epsilon, angle_epsilon, damping, adaptive, step, cap,
+     use_limits, needed_progress, null_damping_sq, release_limits) = options
     frames = x_sub.shape[0]
     n = moving.shape[0]
     mp, mo = pos_bones.shape[0], rot_bones.shape[0]
@@ -1191,16 +1195,17 @@ def run_frame_entry(p):
     if used > work_memory.shape[0]:
         return 0
     before = iterations[0]
-    final = _run_frames(x_sub, position_target, rotation_target, weights, lower, upper, reference,
-                        trust, recent, best_before, count, iterations, total, reached, settled,
-                        approach_pull, release, rotation_out, start_out, tip_out, position_error,
-                        rotation_error, status, log,
-                        (rot_value, rot_axis, axis_frame, plain, offset, trans_value, parents,
-                         tail_axis), (dof_bone, is_rotation), anchor_ints, anchor_floats, moving,
-                        pos_goals, pos_bones, pos_depends, row_p, rot_goals, rot_bones, rot_depends,
-                        row_o, column_scale, posture_gain, posture_full, has_posture, floats[0],
-                        floats[1], floats[2], floats[3], adaptive, floats[4], floats[5], use_limits,
-                        floats[6], floats[7], release_limits, n_iterations, fresh, work, kept)
+    final = _run_frames(
+        (x_sub, position_target, rotation_target, weights, lower, upper, reference, trust, recent,
+         best_before, count, iterations, total, reached, settled, approach_pull, release),
+        (rotation_out, start_out, tip_out, position_error, rotation_error, status, log),
+        ((rot_value, rot_axis, axis_frame, plain, offset, trans_value, parents, tail_axis),
+         (dof_bone, is_rotation), anchor_ints, anchor_floats, moving, pos_goals, pos_bones,
+         pos_depends, row_p, rot_goals, rot_bones, rot_depends, row_o, column_scale, posture_gain,
+         posture_full),
+        (has_posture, floats[0], floats[1], floats[2], floats[3], adaptive, floats[4], floats[5],
+         use_limits, floats[6], floats[7], release_limits),
+        n_iterations, fresh, work, kept)
     # which carved state holds the final evaluation (cur, new or alt): the next call's cur
     address = final[0].ctypes.data
     shift = 0 if address == work[12][0].ctypes.data else (

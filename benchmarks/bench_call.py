@@ -13,11 +13,13 @@ with the stall rule switched off, so every call really iterates:
   fixed cost is t(1) - (t(10) - t(1)) / 9, the per-iteration cost (t(10) - t(1)) / 9;
 * **cold solve**: `IKSolver.solve` from a random pose towards a target 3 degrees per DOF
   away (as bench_ik's warm rows), reset before each solve;
-* with the compiled path, the kernel alone: one call with 0 and 1 iterations through numba's
-  dispatcher, and the same calls made from compiled code (no dispatch), which splits the
-  fixed cost into dispatch, the kernel's own set-up and the Python around it.
+* with the compiled path, the kernel alone at the Stepper's frame: one call with 0 and 1
+  iterations through its packed entry (the Stepper's call: one pointer through ctypes),
+  through numba's dispatcher (a batch's call) and from compiled code (no dispatch), which
+  splits the fixed cost into the kernel's own part and the Python around it.
 
-Each figure is the best of 9 rounds of many calls (the machine is shared). This is a script,
+Each figure is the best of 9 rounds of many calls (the machine is shared; the warm calls'
+n = 1 and n = 10 rounds interleaved, 15 each). This is a script,
 not a test: nothing asserts on time; the issue's target for the warm fixed cost is 5 µs.
 """
 
@@ -81,8 +83,10 @@ def warm_rows(engine: str, chain, calls: int) -> list[tuple[str, str, float, flo
 
     rows = []
     for api, fn in (("Stepper.iterate", step), ("IKSolver.iterate", chain_step)):
-        one = best_us(lambda fn=fn: fn(1), calls)
-        ten = best_us(lambda fn=fn: fn(10), max(1, calls // 3))
+        one = ten = float("inf")
+        for _ in range(5):  # (interleaved, so a slow spell of the machine hits both alike)
+            one = min(one, best_us(lambda fn=fn: fn(1), calls, rounds=3))
+            ten = min(ten, best_us(lambda fn=fn: fn(10), max(1, calls // 3), rounds=3))
         per = (ten - one) / 9
         rows.append((engine, api, one - per, per))
     return rows
@@ -110,7 +114,9 @@ def cold_us(chain, count: int, repeats: int) -> float:
 
 
 def kernel_split(chain, calls: int) -> dict[str, float] | None:
-    """The compiled kernel alone: through numba's dispatcher and from compiled code."""
+    """The compiled kernel alone, at a warm Stepper's frame: through its packed entry (one
+    pointer through ctypes, as the Stepper calls it), through numba's dispatcher with its
+    arguments one by one (as a batch calls it), and from compiled code (no dispatch)."""
     from numba import njit  # noqa: PLC0415 (only with the compiled path)
 
     from ikviewer.ik.compiled import kernels  # noqa: PLC0415
@@ -121,6 +127,9 @@ def kernel_split(chain, calls: int) -> dict[str, float] | None:
     frame = getattr(stepper._run, "frame", None)  # (the compiled frame's kept arguments)
     if frame is None:
         return None
+    out = {}
+    for n in (0, 1):  # (the packed entry: what Stepper.iterate calls)
+        out[f"packed {n}"] = best_us(lambda n=n: frame.run(n), calls)
     args = list(frame._args)
     args[10], args[-1] = frame.count, False
 
@@ -133,7 +142,6 @@ def kernel_split(chain, calls: int) -> dict[str, float] | None:
     exec(f"def loop(reps, {names}):\n    for _ in range(reps):\n"  # noqa: S102
          f"        run_frames({names})\n", space)
     loop = njit(space["loop"])
-    out = {}
     for n in (0, 1):
         out[f"dispatched {n}"] = best_us(lambda n=n: call(n), calls)
         args[-2] = n
@@ -180,12 +188,14 @@ def main(argv: list[str] | None = None) -> int:
     if "compiled" in engines:
         split = kernel_split(chain, args.calls)
         if split is not None:
-            dispatch = split["dispatched 0"] - split["inside 0"]
-            print(f"- compiled kernel, 0 iterations: {split['dispatched 0']:.1f} µs through "
-                  f"numba's dispatcher, {split['inside 0']:.1f} µs called from compiled code "
-                  f"(dispatch {dispatch:.1f} µs, the kernel's set-up {split['inside 0']:.1f})")
-            print(f"- compiled kernel, 1 iteration: {split['dispatched 1']:.1f} µs dispatched, "
-                  f"{split['inside 1']:.1f} inside")
+            print(f"- compiled kernel at a warm Stepper's frame, 0 iterations: "
+                  f"{split['packed 0']:.1f} µs through its packed entry (ctypes, the Stepper's "
+                  f"call), {split['dispatched 0']:.1f} µs through numba's dispatcher with its "
+                  f"54 arguments (a batch's call; it allocates its work arrays and evaluates "
+                  f"its start again), {split['inside 0']:.1f} µs of that called from compiled "
+                  f"code")
+            print(f"- the same with 1 iteration: packed {split['packed 1']:.1f} µs, "
+                  f"dispatched {split['dispatched 1']:.1f} µs, inside {split['inside 1']:.1f}")
         fixed = next(f for e, api, f, _ in rows if e == "compiled" and api == "Stepper.iterate")
         verdict = "ok" if fixed < TARGET_FIXED_US else "MISSED"
         print(f"- warm fixed cost (Stepper, compiled) {fixed:.1f} µs: {verdict} "

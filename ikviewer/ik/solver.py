@@ -169,11 +169,13 @@ class IKSolver:
         if result is self._last_inner and self._last_outer is not None:
             return self._last_outer  # nothing changed (converged or stalled): same answer
         self._last_values = result.values
-        outer = IKResult(result.values, result.errors, result.iterations,
-                         float(result.goals[0].position_error), stepper.tip_world(0),
-                         result.state, time.perf_counter() - began)
+        outer = _new_tuple(IKResult, (result.values, result.errors, result.iterations,
+                                      result.goals[0].position_error, stepper.tip_world(0),
+                                      result.state, time.perf_counter() - began))
         self._last_inner, self._last_outer = result, outer
         return outer
 
+
+_new_tuple = tuple.__new__  # (a named tuple from all its fields, without its Python __new__)
 
 __all__ = ["IKResult", "IKSolver", "chain_problem"]

@@ -841,3 +841,28 @@ def test_the_kernels_pack_checks_each_argument_and_a_failed_call_raises():
         assert status == 0 and errors.shape == (1,)
     finally:
         compiled.enable(False)
+
+
+def test_a_restart_after_a_stall_hands_back_the_restarted_pose():
+    """The compiled frame keeps the whole pose and each call writes its values into it; a
+    restart from mid-range after a stall (IKSolver.solve, `restart`) replaces the values
+    from Python, and the pose returned must be the restarted one: the stall of
+    rfemur -> rtoes without the limits' release (see test_goals_solve), solved by the
+    restart, as numpy solves it; the returned values put the toes where the result says,
+    on the target, by FK."""
+    skeleton = _default()
+    chain = build_chain(skeleton, "rfemur", "rtoes")
+    target = np.array([-4.003162936307443, -11.590902992054332, -8.385627387806561])
+    params = SolverParams(adaptive_damping=False, release_limits=False)
+    rest = np.zeros(skeleton.n_dofs)
+    plain, fast = _both(lambda: IKSolver(chain, params).solve(rest, target))
+    stalled = Stepper(chain_problem(chain, target), GoalParams(
+        adaptive_damping=False, release_limits=False)).iterate(rest, 200)
+    assert stalled.state is IKState.UNREACHABLE  # (so the solve needed its restart)
+    for result in (plain, fast):
+        assert result.state is IKState.CONVERGED
+        tip = forward_kinematics(skeleton, result.values).end_world[chain.end]
+        assert np.abs(tip - result.end_world).max() < 1e-9
+        assert np.linalg.norm(tip - target) <= 1e-3
+    assert fast.iterations == plain.iterations
+    assert np.abs(fast.values - plain.values).max() < 1e-9

@@ -200,10 +200,18 @@ class _Run:
         """(3,) frame 0's tip of position goal `slot` (a copy)."""
         return self.tips[0, slot].copy()
 
-    @property
-    def x_row(self) -> np.ndarray:
-        """(n_sub,) frame 0's values."""
-        return self.x_sub[0]
+    def set_base(self, base: np.ndarray) -> None:
+        """The (n_dofs,) pose this run's values came from (`full_values` takes it each
+        time: nothing to keep)."""
+
+    def values_changed(self) -> None:
+        """x_sub was written to from outside (`_restart`): nothing to follow."""
+
+    def full_values(self, base: np.ndarray) -> np.ndarray:
+        """(n_dofs,) `base` with frame 0's values in (a new array)."""
+        values = base.copy()
+        values[self.engine.model.value_index] = self.x_sub[0]
+        return values
 
     def _retire(self, mask: np.ndarray) -> None:
         live = self.live
@@ -316,8 +324,7 @@ class _FrameRun:
         self._arrays_due = False  # the arrays lag the lists
         self._lists: tuple[list[float], list[float]] | None = None
         self._tips_due = False
-        self._position_bones = engine.position_bones
-        self._position_bone_list = engine.position_bones.tolist()
+        self._value_index = engine.model.value_index
         self.finished = False
 
     def start(self, x_sub: np.ndarray, reference: np.ndarray) -> _FrameRun:
@@ -357,14 +364,27 @@ class _FrameRun:
     def tips(self) -> np.ndarray:
         """(1, mp, 3) the position goals' tips."""
         if self._tips_due:
-            self._tips[0] = self.frame.tip[0, self._position_bones]
+            self._tips[0] = self.frame.goal_tips
             self._tips_due = False
         return self._tips
+
+    def set_base(self, base: np.ndarray) -> None:
+        """The (n_dofs,) pose the frame's values came from: the frame keeps the whole pose,
+        and each call writes its values into it."""
+        self.frame.full[:] = base
+
+    def values_changed(self) -> None:
+        """x_sub was written to from outside (`_restart`): the whole pose follows."""
+        self.frame.full[self._value_index] = self.x_row
+
+    def full_values(self, base: np.ndarray) -> np.ndarray:
+        """(n_dofs,) the whole pose (`base`, which the frame keeps, with the values in)."""
+        return self.frame.full.copy()
 
     def tip(self, slot: int) -> np.ndarray:
         """(3,) the tip of position goal `slot` (a copy; `_restart` may have written it)."""
         if self._tips_due:
-            return self.frame.tip[0, self._position_bone_list[slot]].copy()
+            return self.frame.goal_tips[slot].copy()
         return self._tips[0, slot].copy()
 
     def report_errors(self) -> tuple[list[float], list[float]]:
@@ -534,7 +554,6 @@ class Stepper:
         self._resolved: _Targets | None = None
         self._last: bytes | None = None  # the last result's values, as bytes
         self._shape = (problem.skeleton.n_dofs,)
-        self._value_index = self._engine.model.value_index
         # per goal: _report_plan's entry and whether its weight is positive (set with the
         # targets)
         self._plan: list[tuple] = []
@@ -696,6 +715,7 @@ class Stepper:
                     self._report_plan, self._resolved.weights[0].tolist(), strict=True)]
             run = self._run = self._new_run(x_sub, _reference(engine, x_sub), start)
             base = full[0]
+            run.set_base(base)
             self._idle = None
         if n_iterations == 0 and run.fresh:
             run.advance(0)  # (a compiled run scores its start in its first call)
@@ -708,6 +728,7 @@ class Stepper:
             errors = run.advance(n_iterations)
             if run.state[0] is IKState.UNREACHABLE:
                 _restart(engine, run, self._resolved, np.array([0]))
+                run.values_changed()
             done = int(run.iterations[0]) - start_iterations
         else:
             errors = run.advance(n_iterations)
@@ -736,8 +757,7 @@ class Stepper:
             ok = not active or ((p is None or p <= epsilon) and
                                 (a is None or a <= angle_epsilon))
             reports.append(_new_tuple(GoalReport, (bone, kind, p, a, ok)))
-        values = base.copy()
-        values[self._value_index] = run.x_row
+        values = run.full_values(base)
         self._last = values.tobytes()
         return _new_tuple(SolveResult, (values, run.state[0], iterations, seconds, errors,
                                         tuple(reports)))

@@ -11,7 +11,6 @@ warm behaviour are those of `ikviewer.ik.driver.Stepper`.
 from __future__ import annotations
 
 import math
-import time
 from typing import NamedTuple
 
 import numpy as np
@@ -84,9 +83,9 @@ class IKSolver:
         self._n_values = chain.skeleton.n_dofs
         rest = forward_kinematics(chain.skeleton, np.zeros(self._n_values))
         self._target = rest.end_world[chain.end].copy()
+        self._target_bytes = self._target.tobytes()
         self._stepper: Stepper | None = None
         self._last_values: np.ndarray | None = None  # the values the last call returned
-        self._last_inner = self._last_outer = None
         self.params = params if params is not None else SolverParams()
 
     @property
@@ -102,16 +101,14 @@ class IKSolver:
             return  # re-assigning equal params (say, every frame) keeps the state
         self._params = params
         problem = chain_problem(self.chain, self._target, params.use_limits)
-        self._stepper = Stepper(problem, params.goal_params())
+        self._stepper = _ChainStepper(problem, params.goal_params())
         self._last_values = None
-        self._last_inner = self._last_outer = None
 
     def reset(self) -> None:
         """Forget the warm state."""
         assert self._stepper is not None
         self._stepper.reset()
         self._last_values = None
-        self._last_inner = self._last_outer = None
 
     def engine_label(self) -> str:
         """Which engine iterates (see `Stepper.engine_label`)."""
@@ -140,13 +137,14 @@ class IKSolver:
 
     def _call(self, values: np.ndarray, target_world: np.ndarray, n_iterations: int,
               restart: bool) -> IKResult:
-        began = time.perf_counter()
         stepper = self._stepper
         assert stepper is not None
         last = self._last_values
         if last is not None and (values is last or same_values(values, last)) and (
-                target_world is self._target or same_values(target_world, self._target)):
-            return self._finish(stepper, values, n_iterations, restart, began)  # warm: checked
+                (type(target_world) is np.ndarray and target_world.dtype is _FLOAT and
+                 target_world.tobytes() == self._target_bytes) or
+                same_values(target_world, self._target)):
+            return self._finish(stepper, values, n_iterations, restart)  # warm: checked
         values = np.asarray(values, dtype=float)
         if values.shape != (self._n_values,):
             raise PoseError(f"the pose has {values.size} values, the skeleton has "
@@ -160,22 +158,34 @@ class IKSolver:
             raise PoseError(f"the target {target.tolist()} contains NaN or infinite values")
         if not same_values(target, self._target):
             self._target = target.copy()
+            self._target_bytes = self._target.tobytes()
             stepper.retarget(0, target_world=target)
-        return self._finish(stepper, values, n_iterations, restart, began)
+        return self._finish(stepper, values, n_iterations, restart)
 
-    def _finish(self, stepper: Stepper, values: np.ndarray, n_iterations: int, restart: bool,
-                began: float) -> IKResult:
+    def _finish(self, stepper: _ChainStepper, values: np.ndarray, n_iterations: int,
+                restart: bool) -> IKResult:
         result = stepper.iterate(values, n_iterations, restart=restart)
-        if result is self._last_inner and self._last_outer is not None:
-            return self._last_outer  # nothing changed (converged or stalled): same answer
         self._last_values = result.values
-        outer = _new_tuple(IKResult, (result.values, result.errors, result.iterations,
-                                      result.goals[0].position_error, stepper.tip_world(0),
-                                      result.state, time.perf_counter() - began))
-        self._last_inner, self._last_outer = result, outer
-        return outer
+        return result  # type: ignore[return-value]  (the chain stepper's: an IKResult)
 
 
+class _ChainStepper(Stepper):
+    """The chain API's Stepper: a call answers with an `IKResult` (the effector's distance
+    and position) instead of a SolveResult with per-goal reports, and a call that can do
+    nothing hands back the same object (as Stepper's)."""
+
+    def _result(self, base: np.ndarray, errors: np.ndarray, iterations: int,
+                seconds: float) -> IKResult:  # type: ignore[override]
+        run = self._run
+        assert run is not None
+        values = run.full_values(base)
+        self._last = values.tobytes()
+        slot = self._position_slot[0]
+        return _new_tuple(IKResult, (values, errors, iterations, run.report_errors()[0][slot],
+                                     run.tip(slot), run.state[0], seconds))
+
+
+_FLOAT = np.dtype(np.float64)
 _new_tuple = tuple.__new__  # (a named tuple from all its fields, without its Python __new__)
 
 __all__ = ["IKResult", "IKSolver", "chain_problem"]

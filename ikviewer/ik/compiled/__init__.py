@@ -231,6 +231,8 @@ class CompiledEngine:
             self.posture_full, self.has_posture, *self.scalars)
         self.n_bones = nb
         self.n_values = model.value_index.size
+        self.value_index = ints(model.value_index)
+        self.n_dofs = engine.problem.skeleton.n_dofs
 
     def _outputs(self, count: int) -> tuple[np.ndarray, ...]:
         nb = self.n_bones
@@ -360,11 +362,15 @@ class CompiledFrame:
         # the goals' distances and angles (radians) after a call, as the kernel computes them
         self.distance = np.zeros(compiled.pos_bones.size)
         self.angle = np.zeros(compiled.rot_bones.size)
+        # the position goals' tips, and the whole pose: the caller sets it (`full[...] =`)
+        # when it starts the frame, a call writes the values into it
+        self.goal_tips = np.zeros((compiled.pos_bones.size, 3))
+        self.full = np.zeros(compiled.n_dofs)
         # kept: the work memory's first state is the evaluation at x_sub (the pack holds the
         # frame's count of stall-history entries, fresh and kept: the kernel updates them)
         self._pack, self._floats, self._at = pack(
-            [*self._args, self._work, False, self.distance, self.angle, 0],
-            _kernels.ENTRY_KINDS)
+            [*self._args, self._work, False, self.distance, self.angle, 0, self.full,
+             compiled.value_index, self.goal_tips], _kernels.ENTRY_KINDS)
         self._pack_address = self._pack.ctypes.data
         self._count_at, self._n_at, self._fresh_at, self._kept_at = (
             self._at[k] for k in (_COUNT, _N_ITERATIONS, _FRESH, _KEPT))

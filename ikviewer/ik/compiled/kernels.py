@@ -1116,8 +1116,10 @@ ENTRY_KINDS = (
     ("i2", "i2", "f3", "i1", "f2", "i2", "i1", "f2"), ("i1", "b1"), "i1", "f2", "i1",
     "i1", "i1", "f2", "i1", "i1", "i1", "f2", "i1", "f1", "f1", "f1", "b",
     "f", "f", "f", "f", "b", "f", "f", "b", "f", "f", "b", "i", "b",
-    "f1", "b", "f1", "f1", "i")  # (then: the work memory, whether its cur state is kept,
-#            the outputs (mp,) distances and (mo,) angles, which carved state is cur)
+    "f1", "b", "f1", "f1", "i", "f1", "i1", "f2")  # (then: the work memory, whether its cur
+# state is kept, the outputs (mp,) distances and (mo,) angles, which carved state is cur, the
+# whole pose (n_dofs,) that x_sub[0] is written into at value_index (n_sub,), and the
+# position goals' tips (mp, 3))
 
 
 @cfunc(types.int64(types.CPointer(types.int64)), cache=_CACHE)
@@ -1125,8 +1127,8 @@ def run_frame_entry(p):
     """run_frames with the arguments packed at p (see ENTRY_KINDS) on one frame: returns
     1 + its status + 4 * the iterations it did, or 0 when it raised (numba prints the
     exception; the caller reports it). On return the pack is ready for the next call: its
-    count of stall-history entries advanced, fresh cleared, kept set; the goals' distances
-    and angles written."""
+    count of stall-history entries advanced, fresh cleared, kept set; the goals' distances,
+    angles and tips and the whole pose written."""
     floats, c = _f1(p, 0)
     x_sub, c = _f2(p, c)
     position_target, c = _f3(p, c)
@@ -1188,6 +1190,9 @@ def run_frame_entry(p):
     distance, c = _f1(p, c + 1)
     angle, c = _f1(p, c)
     first_at = c
+    full, c = _f1(p, c + 1)
+    value_index, c = _i1(p, c)
+    goal_tips, c = _f2(p, c)
     k, n, nb, n_sub, mp, mo = _work_dims(x_sub, tip_out, moving, pos_bones, rot_bones, row_p,
                                          row_o)
     work, used = _carve_work(p[work_at], k, n, nb, n_sub, mp, mo, p[first_at])
@@ -1217,6 +1222,11 @@ def run_frame_entry(p):
     for g in range(angle.shape[0]):
         e = rotation_error[0, g]
         angle[g] = math.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2])
+    for j in range(value_index.shape[0]):  # (the whole pose: the values in the caller's)
+        full[value_index[j]] = x_sub[0, j]
+    for g in range(goal_tips.shape[0]):
+        for r in range(3):
+            goal_tips[g, r] = tip_out[0, pos_bones[g], r]
     p[count_at] = count + n_iterations + (1 if fresh else 0)  # (the frame's bookkeeping)
     p[fresh_at] = 0
     p[kept_at] = 1

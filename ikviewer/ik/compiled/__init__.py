@@ -6,10 +6,13 @@ iterations (same formulas, same acceptance, trust, limits, cap and stall rule) a
 scalar loops, 30-40x faster, for the problems `supports` accepts: every problem solved with
 the dls method (chains, several position/orientation goals, pins, the anchor whose root is
 re-derived each iteration, the posture and its settling, the clip editor's batches). The
-other methods run on numpy. Results agree with numpy's to rounding (tests compare).
+other methods run on numpy. Results agree with numpy's to rounding (tests compare). A
+batch calls `run_frames` through numba's dispatcher; a `Stepper`'s one frame calls
+`kernels.run_frame_entry` with its packed arguments (`CompiledFrame`), a few µs per call.
 
 Loading costs: importing numba and the kernels takes about 0.3-0.5 s from numba's cache; the
-first load after an install compiles them (several seconds) and fills that cache. So nothing
+first load after an install compiles them (about 35 s on the 2-core machine, in a child
+process: see `enable_in_background`) and fills that cache. So nothing
 here is imported with ``ikviewer.ik``: `enable()` loads and switches the compiled path on
 for the process (the benchmarks do), `enable_in_background()` does it in a thread (the viewer,
 after its first frame; until then, and if numba is missing, the numpy engine runs). Set
@@ -96,7 +99,7 @@ def enable_in_background() -> threading.Thread:
     """`enable()` in a daemon thread (the viewer's first frames run on numpy meanwhile).
 
     The kernels are first compiled, or found in numba's on-disk cache, by a child process
-    (`_fill_cache`): a compile is 15-25 s of work that mostly holds the GIL, and in a thread
+    (`_fill_cache`): a compile is 25-40 s of work that mostly holds the GIL, and in a thread
     it cut the viewer's frame rate from 55 to 16-33 fps for that long (measured on the
     2-core machine); in a child it runs beside the viewer, and the thread then only loads
     the cached kernels."""
@@ -317,14 +320,21 @@ class CompiledEngine:
 
 class CompiledFrame:
     """One frame's live state, kept in the kernel's own arrays between calls (the viewer's
-    per-frame IK and the chain API): a call passes the same argument list again, and on the
-    Python side nothing is allocated but the copy of the iterations' totals it returns (the
-    kernel allocates its scratch, about 40 small arrays: 2.5 µs of the call's ~7 in numba).
+    per-frame IK and the chain API). Its arguments are packed once (`pack`: addresses and
+    shapes in one int64 array) and a call hands `kernels.run_frame_entry` the pack's address
+    through ctypes: no type checks of 54 arguments by numba's dispatcher (4 µs), no
+    allocation (the kernel's work arrays are carved from memory the frame keeps), and a warm
+    call goes on from the evaluation the last one left there instead of evaluating its start
+    again. The kernel keeps the frame's bookkeeping in the pack (the stall history's count,
+    fresh, kept), and writes the goals' distances, angles, tips and the whole pose, so the
+    Python around a call reads plain results. Measured on the thorax chain: about 1.2 µs
+    for a call with no iteration, 1.4 µs per iteration (`benchmarks/bench_call.py`).
 
-    The arrays a caller reads: `x_sub` (1, n_sub) the current values, `total` and `reached`
-    (1,), `iterations` (1,) done since `start`, `tip` (1, nb, 3), `rotation` (1, nb + 1, 3, 3)
-    and `start_world` (1, nb, 3) the frames there, `position_error` (1, mp, 3) and
-    `rotation_error` (1, mo, 3)."""
+    The arrays a caller reads: `x_sub` (1, n_sub) the current values, `full` (n_dofs,) the
+    whole pose (its caller sets it when it starts the frame), `total` and `reached` (1,),
+    `iterations` (1,) done since `start`, `tip` (1, nb, 3) and `goal_tips` (mp, 3),
+    `position_error` (1, mp, 3) and `rotation_error` (1, mo, 3), `distance` (mp,) and `angle`
+    (mo,) their norms."""
 
     def __init__(self, compiled: CompiledEngine, position_target: np.ndarray,
                  rotation_target: np.ndarray, weights: np.ndarray, window: int) -> None:

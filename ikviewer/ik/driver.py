@@ -554,6 +554,7 @@ class Stepper:
         self._resolved: _Targets | None = None
         self._last: bytes | None = None  # the last result's values, as bytes
         self._shape = (problem.skeleton.n_dofs,)
+        self._epsilons = (self.params.epsilon, self.params.angle_epsilon_deg)
         # per goal: _report_plan's entry and whether its weight is positive (set with the
         # targets)
         self._plan: list[tuple] = []
@@ -680,7 +681,7 @@ class Stepper:
             n_iterations: iterations allowed (>= 0).
             restart: after a stall, try once from mid-range (`solve` does; the viewer not).
         """
-        began = time.perf_counter()
+        began = _clock()
         if type(n_iterations) is not int and (isinstance(n_iterations, bool) or
                                               not isinstance(n_iterations, np.integer)) \
                 or n_iterations < 0:
@@ -734,7 +735,7 @@ class Stepper:
             errors = run.advance(n_iterations)
             done = errors.size  # (one total per iteration done)
         self._idle = None
-        return self._result(base, errors, done, time.perf_counter() - began)
+        return self._result(base, errors, done, _clock() - began)
 
     def tip_world(self, goal_index: int) -> np.ndarray:
         """(3,) where the last result put goal `goal_index`'s tip (it must have a position)."""
@@ -749,7 +750,7 @@ class Stepper:
         run = self._run
         assert run is not None
         distance, angle = run.report_errors()
-        epsilon, angle_epsilon = self.params.epsilon, self.params.angle_epsilon_deg
+        epsilon, angle_epsilon = self._epsilons
         reports = []
         for bone, kind, p_slot, o_slot, active in self._plan:
             p = None if p_slot < 0 else distance[p_slot]
@@ -764,6 +765,7 @@ class Stepper:
 
 
 _FLOAT = np.dtype(np.float64)
+_clock = time.perf_counter
 _new_tuple = tuple.__new__  # (a named tuple from all its fields, without its Python __new__)
 _NO_ERRORS = np.zeros(0)
 _NO_ERRORS.flags.writeable = False

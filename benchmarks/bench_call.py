@@ -130,11 +130,11 @@ def kernel_split(chain, calls: int) -> dict[str, float] | None:
     out = {}
     for n in (0, 1):  # (the packed entry: what Stepper.iterate calls)
         out[f"packed {n}"] = best_us(lambda n=n: frame.run(n), calls)
-    args = list(frame._args)
-    args[10], args[-1] = frame.count, False
+    args = [*frame._args, kernels.run_frame_entry.address]
+    args[10], args[-2] = frame.count, False
 
     def call(n: int) -> None:
-        args[-2] = n
+        args[-3] = n
         kernels.run_frames(*args)
 
     names = ", ".join(f"a{i}" for i in range(len(args)))
@@ -144,7 +144,7 @@ def kernel_split(chain, calls: int) -> dict[str, float] | None:
     loop = njit(space["loop"])
     for n in (0, 1):
         out[f"dispatched {n}"] = best_us(lambda n=n: call(n), calls)
-        args[-2] = n
+        args[-3] = n
         loop(1, *args)
         inside = float("inf")
         for _ in range(9):

@@ -303,7 +303,7 @@ class CompiledEngine:
             _c(live.lower), _c(live.upper), _c(live.reference), trust, recent, best_before,
             int(live.count), iterations, total, reached, settled, approach_pull, release, *out,
             position_error, rotation_error, status, log, *self._run_tables, int(n_iterations),
-            bool(fresh))
+            bool(fresh), _kernels.run_frame_entry.address)
         live.settled, live.approach_pull, live.release = settled, approach_pull, release
         live.recent, live.best_before, live.iterations = recent, best_before, iterations
         live.set_trust_unchecked(trust)
@@ -458,38 +458,40 @@ _KEPT = 55  # (after the work memory: see kernels.ENTRY_KINDS)
 
 
 def pack(args: list, kinds: tuple) -> tuple[np.ndarray, np.ndarray, list[int]]:
-    """run_frames' arguments as `kernels.run_frame_entry` reads them (`kernels.ENTRY_KINDS`):
+    """run_frames' arguments and the entry's own as `kernels.run_frame_entry` reads them:
     (the int64 pack, the float64 array of its floats, where each argument starts in the
-    pack). The pack holds addresses: the caller keeps the arrays alive."""
-    ints: list[int] = [0, 0]  # (the floats' address and count, set below)
-    floats: list[float] = []
+    pack). Each argument's type is checked against `kinds` (`kernels.ENTRY_KINDS`) first,
+    then `kernels.pack_frames` (the one packer, which the batch's `run_frames` uses too)
+    writes the pack. The pack holds addresses: the caller keeps the arrays alive."""
     dtypes = {"f": np.float64, "i": np.int64, "b": np.bool_, "s": np.int8}
+    starts: list[int] = []
+    slot = 2  # (the floats' address and count come first)
 
-    def put(value: object, kind: str | tuple, where: str) -> None:
+    def check(value: object, kind: str | tuple, where: str) -> int:
+        """Slots taken by `value` (raising when it is not of `kind`)."""
         if isinstance(kind, tuple):
-            for k, (item, item_kind) in enumerate(zip(value, kind, strict=True)):
-                put(item, item_kind, f"{where}[{k}]")
-        elif kind == "f":
-            floats.append(float(value))
-        elif kind in ("i", "b"):
-            ints.append(int(value))
-        else:
-            dtype, ndim = dtypes[kind[0]], int(kind[1:])
-            if not isinstance(value, np.ndarray) or value.dtype != dtype or \
-                    value.ndim != ndim or not value.flags.c_contiguous:
-                raise TypeError(f"run_frames argument {where}: expected a C-contiguous "
-                                f"{np.dtype(dtype).name} array of {ndim} dimensions")
-            ints.append(value.ctypes.data)
-            ints.extend(value.shape)
+            return sum(check(item, item_kind, f"{where}[{k}]")
+                       for k, (item, item_kind) in enumerate(zip(value, kind, strict=True)))
+        if kind == "f":
+            return 0  # (into the floats)
+        if kind in ("i", "b"):
+            return 1
+        dtype, ndim = dtypes[kind[0]], int(kind[1:])
+        if not isinstance(value, np.ndarray) or value.dtype != dtype or \
+                value.ndim != ndim or not value.flags.c_contiguous:
+            raise TypeError(f"run_frames argument {where}: expected a C-contiguous "
+                            f"{np.dtype(dtype).name} array of {ndim} dimensions")
+        return 1 + ndim
 
-    starts = []
     for k, (value, kind) in enumerate(zip(args, kinds, strict=True)):
-        starts.append(len(ints))
-        put(value, kind, str(k))
-    float_array = np.array(floats, dtype=np.float64)
-    packed = np.array(ints, dtype=np.int64)
-    packed[0], packed[1] = float_array.ctypes.data, float_array.size
-    return packed, float_array, starts
+        starts.append(slot)
+        slot += check(value, kind, str(k))
+    packed = np.zeros(_kernels._PACK_SLOTS, dtype=np.int64)
+    floats = np.empty(8)
+    used = _kernels.pack_frames(packed, floats, *args)
+    if used != slot:  # (the kinds and the packer disagree: never hand the kernel that)
+        raise AssertionError(f"pack_frames wrote {used} slots, the kinds say {slot}")
+    return packed, floats, starts
 
 
 def _anchor_tables(engine: Engine) -> tuple[np.ndarray, np.ndarray]:

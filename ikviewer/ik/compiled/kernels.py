@@ -15,6 +15,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from llvmlite import ir
 from numba import carray, cfunc, njit, types
 from numba.core import cgutils
 from numba.extending import intrinsic
@@ -700,52 +701,10 @@ def _posture_cost(reference, x, full):
 
 
 @njit(cache=_CACHE)
-def run_frames(x_sub, position_target, rotation_target, weights, lower, upper, reference,
-               trust, recent, best_before, count, iterations, total, reached, settled,
-               approach_pull, release, rotation_out, start_out, tip_out, position_error,
-               rotation_error, status, log, fk_tables, axis_tables, anchor_ints,
-               anchor_floats, moving, pos_goals, pos_bones, pos_depends, row_p, rot_goals,
-               rot_bones, rot_depends, row_o, column_scale, posture_gain, posture_full,
-               has_posture, orientation_scale, epsilon, angle_epsilon, damping, adaptive, step,
-               cap, use_limits, needed_progress, null_damping_sq, release_limits, n_iterations,
-               fresh):
-    """Up to `n_iterations` iterations of each frame (arrays (L, ...), updated in place):
-    Engine.advance, Engine.stalled and Engine.done, frame by frame.
-
-    status[f] on return: 0 still live, 1 done, 2 stalled. log[f, i]: the total after
-    iteration i (nan once the frame stopped). rotation_out/start_out/tip_out and the errors:
-    the frame's state at its current values. `fresh`: the run's first call, which scores the
-    start (total, reached), records it as the first entry of the stall history (`count` then
-    counts it) and stops a frame reached there before any iteration."""
-    work = _allocate_work(*_work_dims(x_sub, tip_out, moving, pos_bones, rot_bones, row_p,
-                                      row_o))
-    _run_frames(
-        (x_sub, position_target, rotation_target, weights, lower, upper, reference, trust, recent,
-         best_before, count, iterations, total, reached, settled, approach_pull, release),
-        (rotation_out, start_out, tip_out, position_error, rotation_error, status, log),
-        (fk_tables, axis_tables, anchor_ints, anchor_floats, moving, pos_goals, pos_bones,
-         pos_depends, row_p, rot_goals, rot_bones, rot_depends, row_o, column_scale, posture_gain,
-         posture_full),
-        (has_posture, orientation_scale, epsilon, angle_epsilon, damping, adaptive, step, cap,
-         use_limits, needed_progress, null_damping_sq, release_limits),
-        n_iterations, fresh, work, False)
-
-
-@njit(cache=_CACHE)
 def _work_dims(x_sub, tip_out, moving, pos_bones, rot_bones, row_p, row_o):
     """(k, n, nb, n_sub, mp, mo): the sizes of run_frames' work arrays."""
     return (3 * (row_p.shape[0] + row_o.shape[0]), moving.shape[0], tip_out.shape[1],
             x_sub.shape[1], pos_bones.shape[0], rot_bones.shape[0])
-
-
-@njit(cache=_CACHE)
-def _allocate_work(k, n, nb, n_sub, mp, mo):
-    """run_frames' work arrays (see `_run_frames`), allocated."""
-    return (np.empty((k, n)), np.empty(k), np.empty(n), np.empty(n), np.empty(n),
-            np.empty(n), np.empty(mp), np.empty(mo), workspace(k, n), np.empty((n, 3)),
-            np.empty((3, 3)), np.empty((8, 3, 3)), _state(nb, n_sub, mp, mo),
-            _state(nb, n_sub, mp, mo), _state(nb, n_sub, mp, mo), np.empty(n_sub),
-            np.empty(n_sub), np.empty(n_sub))
 
 
 @njit(cache=_CACHE, inline="always")
@@ -997,6 +956,19 @@ def _pointer(typingctx, address):
     return types.voidptr(types.int64), codegen
 
 
+@intrinsic
+def _call_entry(typingctx, function_address, pack_address):
+    """The C function `int64 f(int64 *)` at `function_address` called with the pack at
+    `pack_address` (run_frame_entry from compiled code: its address comes as an argument,
+    so the caller stays cacheable, where calling the cfunc object would embed it)."""
+    def codegen(context, builder, signature, args):
+        int64 = ir.IntType(64)
+        function_type = ir.FunctionType(int64, [int64.as_pointer()])
+        function = builder.inttoptr(args[0], function_type.as_pointer())
+        return builder.call(function, [builder.inttoptr(args[1], int64.as_pointer())])
+    return types.int64(types.int64, types.int64), codegen
+
+
 @njit(cache=_CACHE)
 def _f1(p, c):
     return carray(_pointer(p[c]), (p[c + 1],), np.float64), c + 2
@@ -1211,6 +1183,8 @@ def run_frame_entry(p):
         (has_posture, floats[0], floats[1], floats[2], floats[3], adaptive, floats[4], floats[5],
          use_limits, floats[6], floats[7], release_limits),
         n_iterations, fresh, work, kept)
+    if x_sub.shape[0] == 0:
+        return 1
     # which carved state holds the final evaluation (cur, new or alt): the next call's cur
     address = final[0].ctypes.data
     shift = 0 if address == work[12][0].ctypes.data else (
@@ -1231,3 +1205,139 @@ def run_frame_entry(p):
     p[fresh_at] = 0
     p[kept_at] = 1
     return 1 + status[0] + 4 * (iterations[0] - before)
+
+
+_PACK_SLOTS = 256  # (run_frame_entry's pack takes about 170)
+
+
+@njit(cache=_CACHE)
+def _put(p, c, array):
+    """Array `array` into pack p at slot c (its address, then its shape); the next slot."""
+    p[c] = array.ctypes.data
+    c += 1
+    for extent in array.shape:
+        p[c] = extent
+        c += 1
+    return c
+
+
+@njit(cache=_CACHE)
+def pack_frames(p, floats, x_sub, position_target, rotation_target, weights, lower, upper,
+                reference, trust, recent, best_before, count, iterations, total, reached,
+                settled, approach_pull, release, rotation_out, start_out, tip_out,
+                position_error, rotation_error, status, log, fk_tables, axis_tables,
+                anchor_ints, anchor_floats, moving, pos_goals, pos_bones, pos_depends, row_p,
+                rot_goals, rot_bones, rot_depends, row_o, column_scale, posture_gain,
+                posture_full, has_posture, orientation_scale, epsilon, angle_epsilon, damping,
+                adaptive, step, cap, use_limits, needed_progress, null_damping_sq,
+                release_limits, n_iterations, fresh, work, kept, distance, angle, first, full,
+                value_index, goal_tips):
+    """run_frames' arguments and the entry's own (see ENTRY_KINDS) into the int64 pack p
+    that `run_frame_entry` reads, its floats into floats (8,); returns the slots used. The
+    pack holds addresses: the caller keeps every array alive while it is used."""
+    floats[0], floats[1], floats[2], floats[3] = orientation_scale, epsilon, angle_epsilon, \
+        damping
+    floats[4], floats[5], floats[6], floats[7] = step, cap, needed_progress, null_damping_sq
+    c = _put(p, 0, floats)
+    c = _put(p, c, x_sub)
+    c = _put(p, c, position_target)
+    c = _put(p, c, rotation_target)
+    c = _put(p, c, weights)
+    c = _put(p, c, lower)
+    c = _put(p, c, upper)
+    c = _put(p, c, reference)
+    c = _put(p, c, trust)
+    c = _put(p, c, recent)
+    c = _put(p, c, best_before)
+    p[c] = count
+    c = _put(p, c + 1, iterations)
+    c = _put(p, c, total)
+    c = _put(p, c, reached)
+    c = _put(p, c, settled)
+    c = _put(p, c, approach_pull)
+    c = _put(p, c, release)
+    c = _put(p, c, rotation_out)
+    c = _put(p, c, start_out)
+    c = _put(p, c, tip_out)
+    c = _put(p, c, position_error)
+    c = _put(p, c, rotation_error)
+    c = _put(p, c, status)
+    c = _put(p, c, log)
+    c = _put(p, c, fk_tables[0])
+    c = _put(p, c, fk_tables[1])
+    c = _put(p, c, fk_tables[2])
+    c = _put(p, c, fk_tables[3])
+    c = _put(p, c, fk_tables[4])
+    c = _put(p, c, fk_tables[5])
+    c = _put(p, c, fk_tables[6])
+    c = _put(p, c, fk_tables[7])
+    c = _put(p, c, axis_tables[0])
+    c = _put(p, c, axis_tables[1])
+    c = _put(p, c, anchor_ints)
+    c = _put(p, c, anchor_floats)
+    c = _put(p, c, moving)
+    c = _put(p, c, pos_goals)
+    c = _put(p, c, pos_bones)
+    c = _put(p, c, pos_depends)
+    c = _put(p, c, row_p)
+    c = _put(p, c, rot_goals)
+    c = _put(p, c, rot_bones)
+    c = _put(p, c, rot_depends)
+    c = _put(p, c, row_o)
+    c = _put(p, c, column_scale)
+    c = _put(p, c, posture_gain)
+    c = _put(p, c, posture_full)
+    p[c], p[c + 1], p[c + 2], p[c + 3] = has_posture, adaptive, use_limits, release_limits
+    p[c + 4], p[c + 5] = n_iterations, fresh
+    c = _put(p, c + 6, work)
+    p[c] = kept
+    c = _put(p, c + 1, distance)
+    c = _put(p, c, angle)
+    p[c] = first
+    c = _put(p, c + 1, full)
+    c = _put(p, c, value_index)
+    return _put(p, c, goal_tips)
+
+
+@njit(cache=_CACHE)
+def run_frames(x_sub, position_target, rotation_target, weights, lower, upper, reference,
+               trust, recent, best_before, count, iterations, total, reached, settled,
+               approach_pull, release, rotation_out, start_out, tip_out, position_error,
+               rotation_error, status, log, fk_tables, axis_tables, anchor_ints,
+               anchor_floats, moving, pos_goals, pos_bones, pos_depends, row_p, rot_goals,
+               rot_bones, rot_depends, row_o, column_scale, posture_gain, posture_full,
+               has_posture, orientation_scale, epsilon, angle_epsilon, damping, adaptive, step,
+               cap, use_limits, needed_progress, null_damping_sq, release_limits, n_iterations,
+               fresh, entry_address):
+    """Up to `n_iterations` iterations of each frame (arrays (L, ...), updated in place):
+    Engine.advance, Engine.stalled and Engine.done, frame by frame.
+
+    status[f] on return: 0 still live, 1 done, 2 stalled. log[f, i]: the total after
+    iteration i (nan once the frame stopped). rotation_out/start_out/tip_out and the errors:
+    the frame's state at its current values. `fresh`: the run's first call, which scores the
+    start (total, reached), records it as the first entry of the stall history (`count` then
+    counts it) and stops a frame reached there before any iteration.
+
+    Made as a kept frame's call is: packed (`pack_frames`) and run by `run_frame_entry`
+    (whose address `entry_address` is), with work memory for this call and no frame kept, so
+    the iterations are compiled once."""
+    k, n, nb, n_sub, mp, mo = _work_dims(x_sub, tip_out, moving, pos_bones, rot_bones, row_p,
+                                         row_o)
+    work = np.empty(work_size(k, n, nb, n_sub, mp, mo))
+    p = np.zeros(_PACK_SLOTS, dtype=np.int64)
+    floats = np.empty(8)
+    no_floats, no_ints, no_tips = np.empty(0), np.empty(0, dtype=np.int64), np.empty((0, 3))
+    pack_frames(p, floats, x_sub, position_target, rotation_target, weights, lower, upper,
+                reference, trust, recent, best_before, count, iterations, total, reached,
+                settled, approach_pull, release, rotation_out, start_out, tip_out,
+                position_error, rotation_error, status, log, fk_tables, axis_tables,
+                anchor_ints, anchor_floats, moving, pos_goals, pos_bones, pos_depends, row_p,
+                rot_goals, rot_bones, rot_depends, row_o, column_scale, posture_gain,
+                posture_full, has_posture, orientation_scale, epsilon, angle_epsilon, damping,
+                adaptive, step, cap, use_limits, needed_progress, null_damping_sq,
+                release_limits, n_iterations, fresh, work, False, no_floats, no_floats, 0,
+                no_floats, no_ints, no_tips)
+    code = _call_entry(entry_address, p.ctypes.data)
+    # (read after the call, so that none of the arrays the pack points into is freed before)
+    if code == 0 or p[0] == 0 or work.shape[0] == 0 or floats[0] != orientation_scale:
+        raise RuntimeError("the compiled IK kernel failed")

@@ -191,9 +191,9 @@ def main(argv: list[str] | None = None) -> int:
             print(f"- compiled kernel at a warm Stepper's frame, 0 iterations: "
                   f"{split['packed 0']:.1f} µs through its packed entry (ctypes, the Stepper's "
                   f"call), {split['dispatched 0']:.1f} µs through numba's dispatcher with its "
-                  f"54 arguments (a batch's call; it allocates its work arrays and evaluates "
-                  f"its start again), {split['inside 0']:.1f} µs of that called from compiled "
-                  f"code")
+                  f"54 arguments (a batch's call: it packs them, allocates its work memory and "
+                  f"evaluates its start again), {split['inside 0']:.1f} µs of that called from "
+                  f"compiled code")
             print(f"- the same with 1 iteration: packed {split['packed 1']:.1f} µs, "
                   f"dispatched {split['dispatched 1']:.1f} µs, inside {split['inside 1']:.1f}")
         fixed = next(f for e, api, f, _ in rows if e == "compiled" and api == "Stepper.iterate")

@@ -6,12 +6,14 @@ iterations (same formulas, same acceptance, trust, limits, cap and stall rule) a
 scalar loops, 30-40x faster, for the problems `supports` accepts: every problem solved with
 the dls method (chains, several position/orientation goals, pins, the anchor whose root is
 re-derived each iteration, the posture and its settling, the clip editor's batches). The
-other methods run on numpy. Results agree with numpy's to rounding (tests compare). A
-batch calls `run_frames` through numba's dispatcher; a `Stepper`'s one frame calls
-`kernels.run_frame_entry` with its packed arguments (`CompiledFrame`), a few µs per call.
+other methods run on numpy. Results agree with numpy's to rounding (tests compare). The
+iterations run in `kernels.run_frame_entry`, which reads its arguments from one packed int64
+array: a batch calls `run_frames` through numba's dispatcher, which packs them in compiled
+code; a `Stepper`'s one frame packs them once and calls the entry through ctypes
+(`CompiledFrame`), a few µs per call.
 
 Loading costs: importing numba and the kernels takes about 0.3-0.5 s from numba's cache; the
-first load after an install compiles them (about 35 s on the 2-core machine, in a child
+first load after an install compiles them (about 34 s on the 2-core machine, in a child
 process: see `enable_in_background`) and fills that cache. So nothing
 here is imported with ``ikviewer.ik``: `enable()` loads and switches the compiled path on
 for the process (the benchmarks do), `enable_in_background()` does it in a thread (the viewer,

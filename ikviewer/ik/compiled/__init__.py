@@ -368,9 +368,9 @@ class CompiledFrame:
             raise ValueError("CompiledFrame reads its targets in place: pass C-contiguous "
                              "float64 arrays")
         # the kernel's work arrays, carved from this memory (no allocation in a call)
-        rows = 3 * (compiled.row_p.size + compiled.row_o.size)
-        self._work = np.zeros(_kernels.work_size(
-            rows, n, compiled.n_bones, n_sub, compiled.pos_bones.size, compiled.rot_bones.size))
+        self._work = np.zeros(_kernels.work_size(*_kernels._work_dims(
+            self.x_sub, self.tip, compiled.moving, compiled.pos_bones, compiled.rot_bones,
+            compiled.row_p, compiled.row_o)))
         # the goals' distances and angles (radians) after a call, as the kernel computes them
         self.distance = np.zeros(compiled.pos_bones.size)
         self.angle = np.zeros(compiled.rot_bones.size)

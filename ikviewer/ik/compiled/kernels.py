@@ -159,7 +159,7 @@ def _right_jacobian_inverse(v, out):
 @njit(cache=_CACHE)
 def _evaluate(x_sub, position_target, rotation_target, w_pos, w_rot, epsilon, angle_epsilon,
               pos_bones, rot_bones, tables, anchor_ints, anchor_floats, derive, state, scratch):
-    """FK at x_sub and the goals' residuals there, into `state` (`_state`); returns (total,
+    """FK at x_sub and the goals' residuals there, into `state` (`_carve_state`); returns (total,
     reached). With an anchor (anchor_ints[0] >= 0) and `derive`, the root's values in x_sub
     are first re-derived in place so the anchor's frame is its target's
     (Engine._derive_root). scratch: (8, 3, 3) work space."""
@@ -650,14 +650,6 @@ def _propose(x, jacobian, error, lower, upper, use_limits, is_rotation, column_s
 
 
 @njit(cache=_CACHE)
-def _state(nb, n_sub, mp, mo):
-    """An evaluation's buffers: world (nb + 1, 4, 4), tips (nb, 3), DOF axes (n_sub, 3),
-    position and rotation residuals (mp, 3), (mo, 3)."""
-    return (np.empty((nb + 1, 4, 4)), np.empty((nb, 3)), np.empty((n_sub, 3)),
-            np.empty((mp, 3)), np.empty((mo, 3)))
-
-
-@njit(cache=_CACHE)
 def workspace(k, n):
     """The work space of `_dls`, `_null_space` and `_propose` for a (k, n) system."""
     return (np.empty((k, n)), np.empty((k, k)), np.empty(k), np.empty((k, k)), np.empty(k),
@@ -711,7 +703,8 @@ def _work_dims(x_sub, tip_out, moving, pos_bones, rot_bones, row_p, row_o):
 def _run_frames(frame_state, outputs, tables, options, n_iterations, fresh, work, kept):
     """run_frames with its work arrays given: (jacobian (k, n), error (k,), x, xc, moved,
     pull (n,), w_pos (mp,), w_rot (mo,), `workspace(k, n)`, axes (n, 3), jr (3, 3), scratch
-    (8, 3, 3), three `_state(nb, n_sub, mp, mo)`, entry, candidate, corrected (n_sub,)).
+    (8, 3, 3), three evaluation states (`_carve_state`), entry, candidate, corrected
+    (n_sub,)).
 
     `kept` (one frame, not fresh): work's first state already holds the evaluation of
     x_sub[0] at these targets (the last call's, see `run_frame_entry`), so it is not redone.
@@ -970,43 +963,25 @@ def _call_entry(typingctx, function_address, pack_address):
 
 
 @njit(cache=_CACHE)
-def _f1(p, c):
-    return carray(_pointer(p[c]), (p[c + 1],), np.float64), c + 2
+def _a1(p, c, dtype):
+    """The 1-D array of `dtype` packed at slot c of p (its address, then its shape); the
+    next slot (`_a2` to `_a4` likewise for 2-4 dimensions)."""
+    return carray(_pointer(p[c]), (p[c + 1],), dtype), c + 2
 
 
 @njit(cache=_CACHE)
-def _f2(p, c):
-    return carray(_pointer(p[c]), (p[c + 1], p[c + 2]), np.float64), c + 3
+def _a2(p, c, dtype):
+    return carray(_pointer(p[c]), (p[c + 1], p[c + 2]), dtype), c + 3
 
 
 @njit(cache=_CACHE)
-def _f3(p, c):
-    return carray(_pointer(p[c]), (p[c + 1], p[c + 2], p[c + 3]), np.float64), c + 4
+def _a3(p, c, dtype):
+    return carray(_pointer(p[c]), (p[c + 1], p[c + 2], p[c + 3]), dtype), c + 4
 
 
 @njit(cache=_CACHE)
-def _f4(p, c):
-    return carray(_pointer(p[c]), (p[c + 1], p[c + 2], p[c + 3], p[c + 4]), np.float64), c + 5
-
-
-@njit(cache=_CACHE)
-def _i1(p, c):
-    return carray(_pointer(p[c]), (p[c + 1],), np.int64), c + 2
-
-
-@njit(cache=_CACHE)
-def _i2(p, c):
-    return carray(_pointer(p[c]), (p[c + 1], p[c + 2]), np.int64), c + 3
-
-
-@njit(cache=_CACHE)
-def _b1(p, c):
-    return carray(_pointer(p[c]), (p[c + 1],), np.bool_), c + 2
-
-
-@njit(cache=_CACHE)
-def _s1(p, c):
-    return carray(_pointer(p[c]), (p[c + 1],), np.int8), c + 2
+def _a4(p, c, dtype):
+    return carray(_pointer(p[c]), (p[c + 1], p[c + 2], p[c + 3], p[c + 4]), dtype), c + 5
 
 
 @njit(cache=_CACHE)
@@ -1020,6 +995,9 @@ def _take(base, used, shape):
 
 @njit(cache=_CACHE)
 def _carve_state(base, used, nb, n_sub, mp, mo):
+    """An evaluation's state at float64 slot `used` from `base`: world (nb + 1, 4, 4), tips
+    (nb, 3), DOF axes (n_sub, 3), position and rotation residuals (mp, 3), (mo, 3); the next
+    slot."""
     world, used = _take(base, used, (nb + 1, 4, 4))
     tips, used = _take(base, used, (nb, 3))
     dof_axes, used = _take(base, used, (n_sub, 3))
@@ -1030,8 +1008,8 @@ def _carve_state(base, used, nb, n_sub, mp, mo):
 
 @njit(cache=_CACHE)
 def _carve_work(base, k, n, nb, n_sub, mp, mo, first):
-    """`_allocate_work`'s arrays carved from float64 memory at address `base` (kept alive by
-    the caller), and how many float64 they take (`work_size`). The three evaluation states
+    """`_run_frames`' work arrays carved from float64 memory at address `base` (kept alive
+    by the caller), and how many float64 they take (`work_size`). The three evaluation states
     are carved in a fixed order; `first` (0-2) says which of them is `cur` (the next two
     are new and alt): a call ends with its final evaluation in any of them, and the next
     call starts from it without a copy."""
@@ -1101,70 +1079,70 @@ def run_frame_entry(p):
     exception; the caller reports it). On return the pack is ready for the next call: its
     count of stall-history entries advanced, fresh cleared, kept set; the goals' distances,
     angles and tips and the whole pose written."""
-    floats, c = _f1(p, 0)
-    x_sub, c = _f2(p, c)
-    position_target, c = _f3(p, c)
-    rotation_target, c = _f4(p, c)
-    weights, c = _f2(p, c)
-    lower, c = _f2(p, c)
-    upper, c = _f2(p, c)
-    reference, c = _f2(p, c)
-    trust, c = _f1(p, c)
-    recent, c = _f2(p, c)
-    best_before, c = _f1(p, c)
+    floats, c = _a1(p, 0, np.float64)
+    x_sub, c = _a2(p, c, np.float64)
+    position_target, c = _a3(p, c, np.float64)
+    rotation_target, c = _a4(p, c, np.float64)
+    weights, c = _a2(p, c, np.float64)
+    lower, c = _a2(p, c, np.float64)
+    upper, c = _a2(p, c, np.float64)
+    reference, c = _a2(p, c, np.float64)
+    trust, c = _a1(p, c, np.float64)
+    recent, c = _a2(p, c, np.float64)
+    best_before, c = _a1(p, c, np.float64)
     count_at = c
     count = p[c]
-    iterations, c = _i1(p, c + 1)
-    total, c = _f1(p, c)
-    reached, c = _b1(p, c)
-    settled, c = _b1(p, c)
-    approach_pull, c = _b1(p, c)
-    release, c = _b1(p, c)
-    rotation_out, c = _f4(p, c)
-    start_out, c = _f3(p, c)
-    tip_out, c = _f3(p, c)
-    position_error, c = _f3(p, c)
-    rotation_error, c = _f3(p, c)
-    status, c = _s1(p, c)
-    log, c = _f2(p, c)
-    rot_value, c = _i2(p, c)
-    rot_axis, c = _i2(p, c)
-    axis_frame, c = _f3(p, c)
-    plain, c = _i1(p, c)
-    offset, c = _f2(p, c)
-    trans_value, c = _i2(p, c)
-    parents, c = _i1(p, c)
-    tail_axis, c = _f2(p, c)
-    dof_bone, c = _i1(p, c)
-    is_rotation, c = _b1(p, c)
-    anchor_ints, c = _i1(p, c)
-    anchor_floats, c = _f2(p, c)
-    moving, c = _i1(p, c)
-    pos_goals, c = _i1(p, c)
-    pos_bones, c = _i1(p, c)
-    pos_depends, c = _f2(p, c)
-    row_p, c = _i1(p, c)
-    rot_goals, c = _i1(p, c)
-    rot_bones, c = _i1(p, c)
-    rot_depends, c = _f2(p, c)
-    row_o, c = _i1(p, c)
-    column_scale, c = _f1(p, c)
-    posture_gain, c = _f1(p, c)
-    posture_full, c = _f1(p, c)
+    iterations, c = _a1(p, c + 1, np.int64)
+    total, c = _a1(p, c, np.float64)
+    reached, c = _a1(p, c, np.bool_)
+    settled, c = _a1(p, c, np.bool_)
+    approach_pull, c = _a1(p, c, np.bool_)
+    release, c = _a1(p, c, np.bool_)
+    rotation_out, c = _a4(p, c, np.float64)
+    start_out, c = _a3(p, c, np.float64)
+    tip_out, c = _a3(p, c, np.float64)
+    position_error, c = _a3(p, c, np.float64)
+    rotation_error, c = _a3(p, c, np.float64)
+    status, c = _a1(p, c, np.int8)
+    log, c = _a2(p, c, np.float64)
+    rot_value, c = _a2(p, c, np.int64)
+    rot_axis, c = _a2(p, c, np.int64)
+    axis_frame, c = _a3(p, c, np.float64)
+    plain, c = _a1(p, c, np.int64)
+    offset, c = _a2(p, c, np.float64)
+    trans_value, c = _a2(p, c, np.int64)
+    parents, c = _a1(p, c, np.int64)
+    tail_axis, c = _a2(p, c, np.float64)
+    dof_bone, c = _a1(p, c, np.int64)
+    is_rotation, c = _a1(p, c, np.bool_)
+    anchor_ints, c = _a1(p, c, np.int64)
+    anchor_floats, c = _a2(p, c, np.float64)
+    moving, c = _a1(p, c, np.int64)
+    pos_goals, c = _a1(p, c, np.int64)
+    pos_bones, c = _a1(p, c, np.int64)
+    pos_depends, c = _a2(p, c, np.float64)
+    row_p, c = _a1(p, c, np.int64)
+    rot_goals, c = _a1(p, c, np.int64)
+    rot_bones, c = _a1(p, c, np.int64)
+    rot_depends, c = _a2(p, c, np.float64)
+    row_o, c = _a1(p, c, np.int64)
+    column_scale, c = _a1(p, c, np.float64)
+    posture_gain, c = _a1(p, c, np.float64)
+    posture_full, c = _a1(p, c, np.float64)
     has_posture = p[c] != 0
     adaptive, use_limits, release_limits = p[c + 1] != 0, p[c + 2] != 0, p[c + 3] != 0
     n_iterations, fresh_at = p[c + 4], c + 5
     fresh = p[fresh_at] != 0
     work_at = c + 6
-    work_memory, c = _f1(p, work_at)
+    work_memory, c = _a1(p, work_at, np.float64)
     kept_at = c
     kept = p[kept_at] != 0 and x_sub.shape[0] == 1
-    distance, c = _f1(p, c + 1)
-    angle, c = _f1(p, c)
+    distance, c = _a1(p, c + 1, np.float64)
+    angle, c = _a1(p, c, np.float64)
     first_at = c
-    full, c = _f1(p, c + 1)
-    value_index, c = _i1(p, c)
-    goal_tips, c = _f2(p, c)
+    full, c = _a1(p, c + 1, np.float64)
+    value_index, c = _a1(p, c, np.int64)
+    goal_tips, c = _a2(p, c, np.float64)
     k, n, nb, n_sub, mp, mo = _work_dims(x_sub, tip_out, moving, pos_bones, rot_bones, row_p,
                                          row_o)
     work, used = _carve_work(p[work_at], k, n, nb, n_sub, mp, mo, p[first_at])

@@ -317,13 +317,11 @@ class _FrameRun:
         self.x_row = frame.x_sub[0]  # (n_sub,) the values, a view
         self.iterations = frame.iterations
         self.state = np.empty(1, dtype=object)
-        self._distance = np.zeros((1, engine.position_goals.size))
-        self._tips = np.zeros((1, engine.position_goals.size, 3))
-        self._angle = np.zeros((1, engine.rotation_goals.size))
-        self._outcome_due = False  # the outcome lags the kernel's (see `report_errors`)
-        self._arrays_due = False  # the arrays lag the lists
-        self._lists: tuple[list[float], list[float]] | None = None
-        self._tips_due = False
+        # the outcome as `_Run` has it, (1, ...) views of what the kernel writes (`_restart`
+        # writes into them too): the position goals' distances and tips, the rotation goals'
+        # angles (radians)
+        self.distance, self.tips = frame.distance[None], frame.goal_tips[None]
+        self.angle = frame.angle[None]
         self._value_index = engine.model.value_index
         self.finished = False
 
@@ -346,27 +344,7 @@ class _FrameRun:
         if status:
             self.state[0] = IKState.CONVERGED if status == 1 else IKState.UNREACHABLE
             self.finished = True
-        self._outcome_due = self._tips_due = True
         return errors
-
-    @property
-    def distance(self) -> np.ndarray:
-        """(1, mp) the position goals' distances (as `_Run.distance`; `_restart` writes
-        into it)."""
-        return self._arrays()[0]
-
-    @property
-    def angle(self) -> np.ndarray:
-        """(1, mo) the rotation goals' angles, radians."""
-        return self._arrays()[1]
-
-    @property
-    def tips(self) -> np.ndarray:
-        """(1, mp, 3) the position goals' tips."""
-        if self._tips_due:
-            self._tips[0] = self.frame.goal_tips
-            self._tips_due = False
-        return self._tips
 
     def set_base(self, base: np.ndarray) -> None:
         """The (n_dofs,) pose the frame's values came from: the frame keeps the whole pose,
@@ -382,32 +360,14 @@ class _FrameRun:
         return self.frame.full.copy()
 
     def tip(self, slot: int) -> np.ndarray:
-        """(3,) the tip of position goal `slot` (a copy; `_restart` may have written it)."""
-        if self._tips_due:
-            return self.frame.goal_tips[slot].copy()
-        return self._tips[0, slot].copy()
+        """(3,) the tip of position goal `slot` (a copy)."""
+        return self.frame.goal_tips[slot].copy()
 
     def report_errors(self) -> tuple[list[float], list[float]]:
         """The position goals' distances and the rotation goals' angles (radians), as
-        plain floats (what a call's reports read), from the kernel's residuals when a
-        call changed them, else from the arrays (which their readers may have written)."""
-        if self._outcome_due:
-            self._lists = (self.frame.distance.tolist(), self.frame.angle.tolist())
-            self._outcome_due = False
-            self._arrays_due = True
-        elif self._lists is None:
-            self._lists = (self._distance[0].tolist(), self._angle[0].tolist())
-        return self._lists
-
-    def _arrays(self) -> tuple[np.ndarray, np.ndarray]:
-        """The distance and angle arrays, up to date (a reader may write into them: the
-        lists are then made from them again)."""
-        lists = self.report_errors()
-        if self._arrays_due:
-            self._distance[0], self._angle[0] = lists
-            self._arrays_due = False
-        self._lists = None
-        return self._distance, self._angle
+        plain floats (what a call's reports read)."""
+        frame = self.frame
+        return frame.distance.tolist(), frame.angle.tolist()
 
     def rescore(self, moved_far: bool) -> None:
         """The targets moved (written into `targets` in place) while the frame is live:
@@ -428,7 +388,6 @@ class _FrameRun:
                              for a, b, c in ev.position_error[0].tolist()]
         frame.angle[:] = [math.sqrt(a * a + b * b + c * c)
                           for a, b, c in ev.rotation_error[0].tolist()]
-        self._outcome_due = self._tips_due = True
         if ev.reached[0]:
             self.state[0] = IKState.CONVERGED
             self.finished = True

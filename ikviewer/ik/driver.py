@@ -704,8 +704,7 @@ class Stepper:
     def _result(self, base: np.ndarray, errors: np.ndarray, iterations: int, seconds: float
                 ) -> SolveResult:
         """The call's result: `base` (n_dofs,) the pose it started from, with the run's
-        values in; the reports from the run's outcome. Remembers the values (as bytes) for
-        the next call's warm test."""
+        values in (`_pose`); the reports from the run's outcome."""
         run = self._run
         assert run is not None
         distance, angle = run.report_errors()
@@ -717,10 +716,16 @@ class Stepper:
             ok = not active or ((p is None or p <= epsilon) and
                                 (a is None or a <= angle_epsilon))
             reports.append(_new_tuple(GoalReport, (bone, kind, p, a, ok)))
-        values = run.full_values(base)
+        return _new_tuple(SolveResult, (self._pose(base), run.state[0], iterations, seconds,
+                                        errors, tuple(reports)))
+
+    def _pose(self, base: np.ndarray) -> np.ndarray:
+        """(n_dofs,) a new array: `base` with the run's values in, remembered (as bytes)
+        for the next call's warm test."""
+        assert self._run is not None
+        values = self._run.full_values(base)
         self._last = values.tobytes()
-        return _new_tuple(SolveResult, (values, run.state[0], iterations, seconds, errors,
-                                        tuple(reports)))
+        return values
 
 
 _FLOAT = np.dtype(np.float64)

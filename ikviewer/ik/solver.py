@@ -17,7 +17,7 @@ import numpy as np
 
 from ikviewer.errors import PoseError, UsageError
 from ikviewer.ik.chain import Chain
-from ikviewer.ik.driver import Stepper, same_values
+from ikviewer.ik.driver import _FLOAT, Stepper, _new_tuple, same_values
 from ikviewer.ik.goals import PinGoal, PinMode, PositionGoal
 from ikviewer.ik.params import SolverParams
 from ikviewer.ik.problem import Problem, RootMode, build_problem
@@ -178,14 +178,10 @@ class _ChainStepper(Stepper):
                 seconds: float) -> IKResult:  # type: ignore[override]
         run = self._run
         assert run is not None
-        values = run.full_values(base)
-        self._last = values.tobytes()
         slot = self._position_slot[0]
-        return _new_tuple(IKResult, (values, errors, iterations, run.report_errors()[0][slot],
-                                     run.tip(slot), run.state[0], seconds))
+        return _new_tuple(IKResult, (self._pose(base), errors, iterations,
+                                     run.report_errors()[0][slot], run.tip(slot), run.state[0],
+                                     seconds))
 
-
-_FLOAT = np.dtype(np.float64)
-_new_tuple = tuple.__new__  # (a named tuple from all its fields, without its Python __new__)
 
 __all__ = ["IKResult", "IKSolver", "chain_problem"]

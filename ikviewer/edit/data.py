@@ -10,7 +10,11 @@ EDITS.json (the ``ikviewer edit --edits`` file; both lists optional)::
                          {"bone": "lfoot", "pin": "pose"}],
                "posture": {"weight": 0.1, "reference": "start"},   # optional
                "fixed": ["head"], "root": "auto"}],                # optional
-     "plants": [{"bone": "lfoot", "frames": [120, 180], "blend": 10}]}
+     "plants": [{"bone": "lfoot", "frames": [120, 180], "blend": 10}],
+     "source": {"file": "07-walk.asf", "motion": "07_05-walk.amc"}}  # optional, ignored here
+
+(``source``: the files the edit was made on, written by the viewer's "Save clip" in
+``NAME.ikedit.json``, see `ikviewer.edit.sidecar`.)
 
 A key's goals, posture, fixed and root are read by ``ikviewer.formats.goals_json`` exactly
 as a problem of ``solve --goals``: ``position`` [x, y, z] (the bone's tip, world, file
@@ -238,7 +242,7 @@ def edit_from_json(data: Any, where: str = "edits") -> Edit:
         UsageError: wrong types, shapes or numbers; the message names ``keys[i]`` or
             ``plants[i]`` and the field.
     """
-    data = _keys_of(data, where, ("keys", "plants"))
+    data = _keys_of(data, where, ("keys", "plants", "source"))
     keys_json = data.get("keys", [])
     plants_json = data.get("plants", [])
     if not isinstance(keys_json, list):

@@ -13,7 +13,7 @@ undoable and the clip is always the one the edit derives::
     session.end_drag()
     session.undo(); session.redo()           # the clip comes back bit for bit
     session.tick()                           # once per viewer frame (recovery writes)
-    session.save()                           # whole clip; clears dirty, drops the recovery
+    session.save()                           # whole clip + NAME.ikedit.json; drops the recovery
 
 Attributes the viewer reads: ``clip`` (``clip.values`` is the edited clip, ``clip.original``
 the captured one), ``edit``, ``history`` (``can_undo``/``can_redo``, entry labels),
@@ -187,17 +187,19 @@ class EditSession:
         return self.recovery.tick() if self.recovery is not None else False
 
     def save(self, path: str | Path | None = None) -> Path:
-        """Write the whole edited clip (AMC/BVH by extension) and drop the recovery file.
+        """Write the whole edited clip (AMC/BVH by extension) and its edit beside it
+        (``NAME.ikedit.json``, `ikviewer.edit.sidecar`), and drop the recovery file.
 
         Raises:
             UsageError: no path, an input path, a wrong extension or an unwritable folder.
         """
+        from ikviewer.edit.sidecar import save_clip_with_edit
         from ikviewer.errors import UsageError
 
         target = Path(path) if path is not None else self.out
         if target is None:
             raise UsageError("no output file: give a path to save to")
-        written = self.clip.save(target)
+        written, _ = save_clip_with_edit(self.clip, self.edit, target)
         self.dirty = False
         if self.recovery is not None:
             self.recovery.discard()

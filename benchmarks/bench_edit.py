@@ -36,8 +36,8 @@ from ikviewer.edit.derive import DeriveParams, derive  # noqa: E402
 from ikviewer.edit.plants import detect_plants  # noqa: E402
 from ikviewer.edit.recovery import Recovery  # noqa: E402
 from ikviewer.edit.session import EditSession  # noqa: E402
+from ikviewer.formats.clips import Clip  # noqa: E402
 from ikviewer.kinematics.fk import forward_kinematics_batch  # noqa: E402
-from ikviewer.model import Clip  # noqa: E402
 
 MOCAP = REPO.parent / "shared" / "mocap"
 TARGET_BATCH_S = 0.100

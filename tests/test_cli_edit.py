@@ -13,8 +13,8 @@ import pytest
 from conftest import REPO_ROOT, mocap_file
 
 from ikviewer.cli import main
+from ikviewer.formats.clips import Clip
 from ikviewer.kinematics.fk import forward_kinematics_batch
-from ikviewer.model import Clip
 
 TOP_KEYS = ["frames", "changed_frames", "seconds", "keys", "plants", "out"]
 GOAL_KEYS = ["bone", "kind", "position_error", "orientation_error_deg", "reached"]

@@ -12,8 +12,8 @@ from ikviewer.edit.data import Edit, Key, KeyGoal, Plant, edit_from_json, edit_t
 from ikviewer.edit.resolve import plant_dofs, resolve, smoothstep
 from ikviewer.errors import UsageError
 from ikviewer.formats import load
+from ikviewer.formats.clips import Clip
 from ikviewer.kinematics.rotations import rotation_exp, rotation_log
-from ikviewer.model import Clip
 from ikviewer.resources import default_skeleton_path
 
 EXAMPLE = {

@@ -14,8 +14,8 @@ from conftest import mocap_file
 from ikviewer.edit.data import Edit, Key, KeyGoal, Plant
 from ikviewer.edit.derive import DeriveParams, derive
 from ikviewer.edit.plants import detect_plants
+from ikviewer.formats.clips import Clip
 from ikviewer.kinematics.fk import forward_kinematics_batch
-from ikviewer.model import Clip
 
 EPSILON = 1e-3
 

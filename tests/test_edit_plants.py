@@ -8,8 +8,8 @@ from conftest import mocap_file
 
 from ikviewer.edit.plants import DetectParams, contact_rows, detect_plants, skeleton_size
 from ikviewer.errors import UsageError
+from ikviewer.formats.clips import Clip
 from ikviewer.kinematics.fk import forward_kinematics_batch
-from ikviewer.model import Clip
 
 
 def _walk() -> Clip:

@@ -29,8 +29,8 @@ from ikviewer.edit.plants import detect_plants
 from ikviewer.edit.recovery import Recovery
 from ikviewer.edit.session import EditSession
 from ikviewer.errors import UsageError
+from ikviewer.formats.clips import Clip
 from ikviewer.kinematics.fk import forward_kinematics_batch
-from ikviewer.model import Clip
 
 
 def _session(tmp_path: Path) -> EditSession:

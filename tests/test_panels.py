@@ -17,6 +17,7 @@ from ikviewer.ik import IKSolver, SolverName, SolverParams
 from ikviewer.model import Skeleton
 from ikviewer.resources import default_skeleton_path
 from ikviewer.viewer import actions, panels
+from ikviewer.viewer.actions.clip import _clip_do
 from ikviewer.viewer.document import Document
 from ikviewer.viewer.requests import apply_requests
 from ikviewer.viewer.state import AppState
@@ -798,7 +799,7 @@ def test_clicking_a_key_on_the_timeline_goes_there(ui: HeadlessUi, tmp_path: Pat
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
     state = make_state(_five_frame_document(tmp_path))
     clip_edit = state.session.clip_edit
-    assert actions._clip_do(state, add_plant(clip_edit.edit, Plant("rhand", 2, 4, 1)), "plant")
+    assert _clip_do(state, add_plant(clip_edit.edit, Plant("rhand", 2, 4, 1)), "plant")
     actions.set_motion_frame(state, 5)
     ui.frame(state, 3)
     x0, _, x1, _ = ui.rects["##keys"]
@@ -857,7 +858,7 @@ def test_dragging_a_key_window_end_on_the_timeline_moves_it(
     clip_edit, clip = state.session.clip_edit, state.session.document.clip
     hand = state.session.fk.end_world[skeleton.index("rhand")]  # frame 1
     key = Key(41, 30, 30, (KeyGoal("rhand", tuple(float(v) for v in hand + [2.0, 3.0, 1.0])),))
-    assert actions._clip_do(state, add_key(clip_edit.edit, key), "key")
+    assert _clip_do(state, add_key(clip_edit.edit, key), "key")
     keyed = clip.values.copy()
     assert np.any(keyed[51:70] != clip.original[51:70])
     depth = actions.undo_depth(state)

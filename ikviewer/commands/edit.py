@@ -33,7 +33,7 @@ from ikviewer.edit.derive import SMOOTHNESS_BOUND_DEG, Derived, DeriveParams, de
 from ikviewer.edit.plants import detect_plants
 from ikviewer.errors import UsageError
 from ikviewer.fileio import check_destination, print_line
-from ikviewer.model.clip import Clip
+from ikviewer.formats.clips import Clip
 
 
 def add_parser(sub: argparse._SubParsersAction, solver_names: tuple[str, ...],

@@ -43,9 +43,9 @@ from ikviewer.edit.resolve import (
     resolve,
 )
 from ikviewer.errors import IKViewerError, UsageError
+from ikviewer.formats.clips import Clip
 from ikviewer.kinematics.fk import FKResult, forward_kinematics_batch
 from ikviewer.kinematics.rotations import rotation_log
-from ikviewer.model.clip import Clip
 
 SMOOTHNESS_BOUND_DEG = 5.0
 MERGE_PLANTS = True  # False: one call per exact structure (kept to measure the difference)

@@ -38,8 +38,8 @@ import numpy as np
 
 from ikviewer.edit.data import DEFAULT_BLEND, Plant
 from ikviewer.errors import UsageError
+from ikviewer.formats.clips import Clip
 from ikviewer.kinematics.fk import FKResult, forward_kinematics_batch
-from ikviewer.model.clip import Clip
 from ikviewer.model.skeleton import Skeleton
 
 UP_AXIS = 1  # y is up in CMU ASF/AMC and in BVH

@@ -31,9 +31,9 @@ import numpy as np
 
 from ikviewer.edit.data import Edit, Key, KeyGoal, Plant
 from ikviewer.errors import UsageError
+from ikviewer.formats.clips import Clip
 from ikviewer.kinematics.fk import FKResult
 from ikviewer.kinematics.rotations import rotation_exp, rotation_log
-from ikviewer.model.clip import Clip
 
 
 def smoothstep(s: np.ndarray) -> np.ndarray:

@@ -36,8 +36,8 @@ from ikviewer.edit.data import Edit
 from ikviewer.edit.derive import Derived, DeriveParams, derive
 from ikviewer.edit.recovery import Recovery
 from ikviewer.edit.resolve import Resolved, resolve
+from ikviewer.formats.clips import Clip
 from ikviewer.kinematics.fk import FKResult, forward_kinematics_batch
-from ikviewer.model.clip import Clip
 
 _NO_EDIT = Edit()
 _DEFAULTS = DeriveParams()

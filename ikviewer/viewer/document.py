@@ -11,9 +11,9 @@ import numpy as np
 
 from ikviewer.errors import PoseError
 from ikviewer.formats import Loaded, load, pose_for_frame
+from ikviewer.formats.clips import Clip
 from ikviewer.ik.chain import Chain, build_chain
 from ikviewer.kinematics.fk import FKResult, forward_kinematics, forward_kinematics_batch
-from ikviewer.model.clip import Clip
 from ikviewer.model.skeleton import Skeleton
 from ikviewer.resources import default_motion_path, default_skeleton_path
 
@@ -248,7 +248,7 @@ class Document:
 def clip_of(loaded: Loaded, values: np.ndarray) -> Clip:
     """The editable clip of a loaded file: its motion (an AMC keeps its header for the whole-
     clip save), or one frame of `values` for a skeleton without a motion."""
-    from ikviewer.model.clip import ClipSource
+    from ikviewer.formats.clips import ClipSource
 
     motion = loaded.motion
     skeleton = loaded.skeleton

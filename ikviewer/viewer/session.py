@@ -1,4 +1,4 @@
-"""`EditSession`: what is being edited and the IK working on it (the document, the solver
+"""`ViewerSession`: what is being edited and the IK working on it (the document, the solver
 settings, the solver and its outcome). No GL, no ImGui: the window and the tests share it."""
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ from ikviewer.viewer.history import PoseHistory
 
 if TYPE_CHECKING:
     from ikviewer.edit.clock import PlaybackClock
-    from ikviewer.edit.session import EditSession as ClipEditSession
+    from ikviewer.edit.session import EditSession
     from ikviewer.ik import IKSolver, SolverParams, Stepper
     from ikviewer.kinematics.fk import FKResult
     from ikviewer.viewer.document import Document
@@ -85,7 +85,7 @@ class IKStatus:
 
 
 @dataclass
-class EditSession:
+class ViewerSession:
     """The editing session: the document, the IK settings, the solver and its outcome.
 
     Attributes:
@@ -130,7 +130,7 @@ class EditSession:
     goal_reports: tuple = ()
     convergence: list[float] = field(default_factory=list)
     undo: PoseHistory = field(default_factory=PoseHistory)
-    clip_edit: ClipEditSession | None = None
+    clip_edit: EditSession | None = None
 
     @property
     def goals_mode(self) -> bool:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from ikviewer.viewer.session import EditSession
+from ikviewer.viewer.session import ViewerSession
 from ikviewer.viewer.ui import UiState
 from ikviewer.viewer.view import ViewState
 
@@ -22,6 +22,6 @@ class AppState:
         ui: the drag, hover, messages, widget text and the panels' requests.
     """
 
-    session: EditSession
+    session: ViewerSession
     view: ViewState
     ui: UiState = field(default_factory=UiState)

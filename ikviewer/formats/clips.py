@@ -19,6 +19,13 @@ from pathlib import Path
 import numpy as np
 
 from ikviewer.errors import PoseError, UsageError
+from ikviewer.fileio import check_destination
+from ikviewer.formats import load
+from ikviewer.formats._text import read_text
+from ikviewer.formats.amc import amc_header, parse_amc, write_amc
+from ikviewer.formats.asf import read_asf
+from ikviewer.formats.asf_to_bvh import export_bvh
+from ikviewer.formats.bvh import write_bvh
 from ikviewer.model.pose import Motion
 from ikviewer.model.skeleton import Skeleton
 
@@ -106,17 +113,11 @@ class Clip:
             if motion_path is None:
                 raise UsageError(f"{path} is a skeleton only; give its motion with --motion "
                                  "FILE.amc")
-            from ikviewer.formats._text import read_text
-            from ikviewer.formats.amc import amc_header, parse_amc
-            from ikviewer.formats.asf import read_asf
-
             skeleton = read_asf(path)
             text = read_text(motion_path)
             motion = parse_amc(text, skeleton, motion_path)
             source = ClipSource(path, Path(motion_path), amc_header(text))
             return Clip.from_motion(motion, source)
-        from ikviewer.formats import load
-
         loaded = load(path, motion_path, bvh_positions=bvh_positions)
         if loaded.motion is None or loaded.motion.n_frames == 0:
             raise PoseError(f"{path} has no motion frames to edit")
@@ -169,8 +170,6 @@ class Clip:
             UsageError: wrong extension for the skeleton, an input path, a missing folder,
                 or the folder cannot be written.
         """
-        from ikviewer.fileio import check_destination
-
         path = Path(path)
         guarded = tuple(protect) + (self.source.inputs if self.source else ())
         suffix = path.suffix.lower()
@@ -182,17 +181,11 @@ class Clip:
         resolved = check_destination(path, guarded)
         try:
             if suffix == ".bvh" and kind == "asf":
-                from ikviewer.formats.asf_to_bvh import export_bvh
-
                 export_bvh(path, self.motion(), protect=guarded)
             elif suffix == ".amc":
-                from ikviewer.formats.amc import write_amc
-
                 header = self.source.amc_header if self.source else None
                 write_amc(path, self.motion(), guarded, header=header or None)
             else:
-                from ikviewer.formats.bvh import write_bvh
-
                 write_bvh(path, self.motion(), guarded)
         except OSError as exc:
             raise UsageError(f"cannot write {path}: {exc.strerror or exc}") from None

@@ -1,4 +1,4 @@
-"""Tests for ikviewer.model.clip: frame numbers, saving whole clips (AMC header, BVH layout)."""
+"""Tests for ikviewer.formats.clips: frame numbers, saving whole clips (AMC header, BVH layout)."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ from ikviewer.errors import PoseError, UsageError
 from ikviewer.formats.amc import read_amc
 from ikviewer.formats.asf import read_asf
 from ikviewer.formats.bvh import read_bvh
-from ikviewer.model import Clip
+from ikviewer.formats.clips import Clip
 
 
 def _walk() -> Clip:

@@ -1,0 +1,325 @@
+"""Keys and plants (the clip edit of `ikviewer.edit.session`): keys, plants, recovery."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from ikviewer.errors import IKViewerError
+from ikviewer.viewer.actions.goals import _chain_goals
+from ikviewer.viewer.actions.history import _track_edit, snapshot
+from ikviewer.viewer.actions.playback import has_timeline
+from ikviewer.viewer.actions.pose import ball_to_effector
+from ikviewer.viewer.actions.solve import _refresh_fk, _settle_if_reached
+from ikviewer.viewer.history import Snapshot
+from ikviewer.viewer.state import AppState
+
+
+def tick_recovery(state: AppState) -> None:
+    """Once per frame: let the clip edit write a pending change to its recovery file when it
+    is due (at most every few seconds), so a crash loses at most that much."""
+    if state.session.clip_edit is not None:
+        state.session.clip_edit.tick()
+
+
+def open_clip_edit(state: AppState, edit: object | None = None) -> bool:
+    """Start the clip edit (keys, plants, recovery) of a motion with several frames; with
+    `edit` (an `Edit`, e.g. from --edits) derived at once. False, error shown, if it does not
+    fit the clip."""
+    from ikviewer.edit.data import Edit
+    from ikviewer.edit.session import EditSession
+
+    session = state.session
+    document = session.document
+    session.clip_edit = None
+    if not has_timeline(state):
+        return edit is None
+    document.store()
+    try:
+        session.clip_edit = EditSession(document.clip, edit or Edit())
+    except IKViewerError as error:
+        state.ui.error_message = str(error)
+        session.clip_edit = EditSession(document.clip)
+        return False
+    _reload_row(state)
+    return True
+
+
+def _reload_row(state: AppState) -> None:
+    """The current row's values changed in the clip (derived): show them."""
+    document = state.session.document
+    document.values = document.clip.values[document.row].copy()
+    _refresh_fk(state)
+    ball_to_effector(state)
+    _settle_if_reached(state)
+
+
+def _clip_do(state: AppState, command: object, label: str,
+             before: Snapshot | None = None) -> bool:
+    """Apply a key/plant command to the clip edit as one undo step (undo puts back
+    `before`, default: the state as it is now)."""
+    session = state.session
+    if session.clip_edit is None:
+        return False
+    session.document.store()
+    session.undo.seal()
+    session.undo.begin(label, snapshot(state) if before is None else before, clip_op=True)
+    try:
+        session.clip_edit.do(command)
+    except IKViewerError as error:
+        session.undo.take_open()  # the refused change leaves no step (nor a redo)
+        state.ui.error_message = str(error)
+        return False
+    _reload_row(state)
+    _track_edit(state)
+    session.undo.seal()
+    state.ui.error_message = ""
+    return True
+
+
+FOOT_NAMES = ("lfoot", "rfoot", "leftfoot", "rightfoot", "footl", "footr", "ltoes", "rtoes",
+              "lefttoebase", "righttoebase")
+
+
+def foot_bones(state: AppState) -> list[str]:
+    """The feet of the skeleton (CMU lfoot/rfoot, BVH LeftFoot/RightFoot, any prefix)."""
+    from ikviewer.viewer.document import _normalise
+
+    skeleton = state.session.document.skeleton
+    found: dict[str, str] = {}
+    for bone in skeleton.bones:
+        norm = _normalise(bone.name)
+        if norm in FOOT_NAMES:
+            found.setdefault(norm, bone.name)
+    for pair in (("lfoot", "rfoot"), ("leftfoot", "rightfoot"), ("footl", "footr"),
+                 ("ltoes", "rtoes"), ("lefttoebase", "righttoebase")):
+        if all(name in found for name in pair):
+            return [found[name] for name in pair]
+    return list(found.values())[:2]
+
+
+def detect_foot_plants(state: AppState) -> bool:
+    """Plants section: find the feet's plants in the original clip and add them (one step)."""
+    from ikviewer.edit.commands import add_plants
+    from ikviewer.edit.plants import detect_plants
+
+    session = state.session
+    feet = foot_bones(state)
+    if session.clip_edit is None or not feet:
+        state.ui.error_message = "no feet found to plant" if not feet else "no clip to plant"
+        return False
+    plants = detect_plants(session.document.clip, feet)
+    if not plants:
+        state.ui.info_message = "no plants found"
+        return False
+    return _clip_do(state, add_plants(session.clip_edit.edit, plants), "detect plants")
+
+
+def add_plant_here(state: AppState, bone: str, half_frames: int = 10) -> bool:
+    """Plants section: plant `bone` over the current frame +- `half_frames` (clipped)."""
+    from ikviewer.edit.commands import add_plant
+    from ikviewer.edit.data import Plant
+
+    session = state.session
+    if session.clip_edit is None:
+        return False
+    numbers = session.document.clip.frame_numbers
+    row = session.document.row
+    first = int(numbers[max(0, row - half_frames)])
+    last = int(numbers[min(len(numbers) - 1, row + half_frames)])
+    return _clip_do(state, add_plant(session.clip_edit.edit, Plant(bone, first, last)),
+                    f"plant {bone}")
+
+
+def remove_plant(state: AppState, index: int) -> bool:
+    """Plants section: delete plant `index`."""
+    from ikviewer.edit.commands import remove_plant as remove
+
+    clip_edit = state.session.clip_edit
+    if clip_edit is None or not 0 <= index < len(clip_edit.edit.plants):
+        return False
+    return _clip_do(state, remove(clip_edit.edit, index), f"remove plant {index}")
+
+
+def remove_key(state: AppState, index: int) -> bool:
+    """Delete key `index` of the clip edit."""
+    from ikviewer.edit.commands import remove_key as remove
+
+    clip_edit = state.session.clip_edit
+    if clip_edit is None or not 0 <= index < len(clip_edit.edit.keys):
+        return False
+    return _clip_do(state, remove(clip_edit.edit, index), f"remove key {index}")
+
+
+KEY_WINDOW_FRAMES = 30  # a key made by a drag fades in and out over this many frames
+
+
+def key_index_at(state: AppState, frame_number: int) -> int | None:
+    """The index of the clip edit's key at `frame_number` (None: no key there)."""
+    clip_edit = state.session.clip_edit
+    if clip_edit is None:
+        return None
+    return next((i for i, k in enumerate(clip_edit.edit.keys) if k.frame == frame_number), None)
+
+
+def _key_of_goals(state: AppState, before: int, after: int) -> object:
+    """A clip key at the current frame holding the current goals (the chain's in simple
+    mode, where the bones off the chain are held fixed, as the chain solver holds them)."""
+    from ikviewer.edit.data import Key, Posture
+    from ikviewer.viewer.goals import key_goals
+
+    session = state.session
+    document = session.document
+    frame = int(document.clip.frame_numbers[document.row])
+    if session.goals_mode:
+        goals, fixed = session.goals, tuple(sorted(session.fixed))
+    else:
+        goals = _chain_goals(state)
+        skeleton, chain = document.skeleton, document.chain
+        on_chain = {int(b) for b in chain.dof_bones}
+        ends = (chain.end, chain.start) if chain.through_ancestor else (chain.end,)
+        off = {b for end in ends for b in skeleton.ancestors(end)[:-1]  # not the root
+               if b not in on_chain and skeleton.dof_start[b + 1] > skeleton.dof_start[b]}
+        fixed = tuple(sorted(skeleton.bones[b].name for b in off))
+    posture = None
+    if session.goals_mode and session.posture_weight > 0:
+        posture = Posture(float(session.posture_weight), "start",
+                          tuple(sorted((k, float(v)) for k, v in session.stiffness.items())))
+    return Key(frame, before, after, key_goals(goals), posture, fixed)
+
+
+def key_this_frame(state: AppState) -> bool:
+    """A finished IK drag at a frame of a clip: the clip edit gets a key at that frame holding
+    the current goals (or its key there is updated, keeping its window), one undo step.
+
+    A new key fades in and out over `KEY_WINDOW_FRAMES` frames, cut to the rows the clip has
+    on each side (the first and last rows are then the window's untouched ends). The drag's
+    own step is replaced by the key's: undo restores the clip, the pose and the goals from
+    before the drag. The frame then shows the clip core's solve of the key (the edited clip,
+    as playback shows it) and the viewer's IK rests. False (the drag stays a plain edit of
+    the frame) without a clip edit, when nothing moved, or when the key does not fit the edit
+    (the reason shown).
+    """
+    from ikviewer.edit.commands import add_key, replace_key
+    from ikviewer.edit.resolve import resolve
+
+    session = state.session
+    clip_edit, document = session.clip_edit, session.document
+    if clip_edit is None:
+        return False
+    document.store()
+    history = session.undo
+    history.update(snapshot(state))
+    drag_step = history.take_open()
+    if drag_step is None:
+        return False
+    if drag_step.before.row != document.row or drag_step.before.same_as(drag_step.after):
+        history.begin(drag_step.label, drag_step.before)  # put it back as it was
+        history.update(drag_step.after)
+        return False
+    row, last = document.row, document.clip.n_frames - 1
+    index = key_index_at(state, int(document.clip.frame_numbers[row]))
+    if index is None:
+        key = _key_of_goals(state, min(KEY_WINDOW_FRAMES, row),
+                            min(KEY_WINDOW_FRAMES, last - row))
+        key = _clear_of_others(key, row, clip_edit.edit, document.clip)
+        command, label = add_key(clip_edit.edit, key), f"key frame {key.frame}"
+    else:
+        old = clip_edit.edit.keys[index]
+        key = _key_of_goals(state, old.before, old.after)
+        command, label = replace_key(clip_edit.edit, index, key), f"change key {index}"
+    try:
+        resolve(command.apply(clip_edit.edit), document.clip)
+    except IKViewerError as error:
+        history.begin(drag_step.label, drag_step.before)
+        history.update(drag_step.after)
+        state.ui.error_message = f"not keyed: {error}"
+        return False
+    # The row goes back to its values from before the drag, so the key's undo restores them.
+    document.values = drag_step.before.values.copy()
+    document.store()
+    done = _clip_do(state, command, label, before=drag_step.before)
+    if done:
+        _rest_on_key(state)
+    return done
+
+
+def set_key_window(state: AppState, index: int, before: int, after: int) -> bool:
+    """Timeline: key `index` fades in over `before` and out over `after` rows (cut at the
+    clip's ends), one undo step; False (the reason shown) when it would overlap another key
+    or plant acting on the same bones."""
+    from ikviewer.edit.commands import replace_key
+
+    clip_edit = state.session.clip_edit
+    if clip_edit is None or not 0 <= index < len(clip_edit.edit.keys):
+        return False
+    key = clip_edit.edit.keys[index]
+    clip = state.session.document.clip
+    row = clip.index(key.frame)
+    before = int(np.clip(before, 0, row))
+    after = int(np.clip(after, 0, clip.n_frames - 1 - row))
+    if (before, after) == (key.before, key.after):
+        return False
+    new = dataclasses.replace(key, before=before, after=after)
+    return _clip_do(state, replace_key(clip_edit.edit, index, new), f"window of key {index}")
+
+
+def _clear_of_others(key: object, row: int, edit: object, clip: object) -> object:
+    """`key` with its window shortened so that it stops before the windows of the keys and
+    plants acting on the same bones (the clip core refuses two goals on one bone in a row).
+    A key whose own row is inside such a window is returned unchanged (resolve refuses it,
+    naming the other key or plant)."""
+    from ikviewer.edit.resolve import resolve
+
+    mine_goals = {g.bone for g in key.goals}  # type: ignore[attr-defined]
+    mine_fixed = set(key.fixed)  # type: ignore[attr-defined]
+    resolved = resolve(edit, clip)  # type: ignore[arg-type]
+    others = [(
+        {g.bone for g in k.goals}, set(k.fixed), a.rows)
+        for k, a in zip(resolved.edit.keys, resolved.keys, strict=True)]
+    others += [({p.bone}, set(), a.rows)
+               for p, a in zip(resolved.edit.plants, resolved.plants, strict=True)]
+    before, after = key.before, key.after  # type: ignore[attr-defined]
+    for goals, fixed, rows in others:
+        if not rows.size or not (mine_goals & (goals | fixed) or mine_fixed & goals):
+            continue
+        if rows[0] <= row <= rows[-1]:
+            return key
+        if rows[-1] < row:  # my rows row-before+1..row must start after it
+            before = min(before, row - int(rows[-1]))
+        else:  # my rows row..row+after-1 must end before it
+            after = min(after, int(rows[0]) - row)
+    return dataclasses.replace(key, before=before, after=after)  # type: ignore[type-var]
+
+
+def _rest_on_key(state: AppState) -> None:
+    """After a key: the frame shows the derived values, the goals keep their targets, and the
+    viewer's IK settles with the state the clip core's solve reached."""
+    session = state.session
+    clip_edit = session.clip_edit
+    frame = int(session.document.clip.frame_numbers[session.document.row])
+    reports = [] if clip_edit is None or clip_edit.report is None else [
+        r for r in clip_edit.report.keys if r.frame == frame]
+    reached = all(g.reached for r in reports for g in r.goals)
+    session.goal_reports = ()
+    if session.stepper is not None:
+        session.stepper.reset()
+    session.status.state = "converged" if reached else "unreachable"
+    session.status.settled = True
+
+
+def answer_recovery(state: AppState, restore: bool) -> None:
+    """The recovery prompt: restore the unsaved edit found for these files, or discard it."""
+    clip_edit = state.session.clip_edit
+    if clip_edit is None or clip_edit.recovered is None:
+        return
+    if restore:
+        from ikviewer.edit.session import replace_all
+
+        _clip_do(state, replace_all(clip_edit.edit, clip_edit.recovered), "recover")
+        clip_edit.recovered = None
+    else:
+        clip_edit.recovered = None
+        if clip_edit.recovery is not None:
+            clip_edit.recovery.discard()

@@ -1,0 +1,317 @@
+"""Files: the state on a document, opening, saving poses and clips, the unsaved prompt."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from ikviewer.edit.clock import PlaybackClock
+from ikviewer.errors import IKViewerError
+from ikviewer.ik import IKSolver, SolverParams
+from ikviewer.model import Motion
+from ikviewer.resources import resource_dir
+from ikviewer.viewer.actions.clip import open_clip_edit
+from ikviewer.viewer.actions.framing import frame_scene
+from ikviewer.viewer.actions.settings import chain_names, limits_warning, set_iterations_per_frame
+from ikviewer.viewer.actions.solve import _rebuild_solver, _refresh_fk
+from ikviewer.viewer.document import Document
+from ikviewer.viewer.session import ViewerSession
+from ikviewer.viewer.state import AppState
+from ikviewer.viewer.view import ViewState
+
+if TYPE_CHECKING:
+    from ikviewer.viewer.camera import OrbitCamera
+    from ikviewer.viewer.scene import DisplayOptions
+
+
+def create_state(
+    document: Document,
+    params: SolverParams,
+    camera: OrbitCamera,
+    display: DisplayOptions,
+    iterations_per_frame: int | None = None,
+) -> AppState:
+    """A fresh `AppState` on `document` with a solver for its chain, FK done, camera framed."""
+    session = ViewerSession(document=document, params=params,
+                            solver=IKSolver(document.chain, params), clock=_clock(document))
+    state = AppState(session=session, view=ViewState(camera=camera, display=display))
+    if iterations_per_frame is not None:
+        set_iterations_per_frame(state, iterations_per_frame)
+    state.ui.file_ui.save_path = default_save_path(document)
+    _refresh_fk(state)
+    if state.session.status.distance <= float(params.epsilon):
+        state.session.status.state, state.session.status.settled = "converged", True
+    open_clip_edit(state)
+    frame_scene(state)
+    return state
+
+
+def _clock(document: Document) -> PlaybackClock:
+    clip = document.clip
+    clock = PlaybackClock(clip.n_frames, clip.frame_time_s)
+    clock.seek(document.row)
+    return clock
+
+
+def default_save_path(document: Document) -> str:
+    """Where "Save" proposes to write: ``<stem>_edited.amc|bvh`` beside the opened file.
+
+    The built-in skeleton lives inside the installed package, which is no place for a user's
+    work, so its edits are proposed in the current folder instead.
+    """
+    loaded = document.loaded
+    extension = ".bvh" if loaded.skeleton.source_format == "bvh" else ".amc"
+    source = Path(loaded.motion_path or loaded.path)
+    name = source.stem + "_edited" + extension
+    if source.resolve().parent == resource_dir("assets").resolve():
+        return str(Path.cwd() / name)
+    return str(source.with_name(name))
+
+
+def browser_start(state: AppState, current: str | Path | None) -> Path:
+    """Where the file chooser opens: the folder a file was last chosen in, else beside
+    `current` (the open file), except for the built-in skeleton, which lives inside the
+    installed package: then the current folder."""
+    last = state.ui.file_ui.last_folder
+    if last and Path(last).is_dir():
+        return Path(last)
+    if current is None:
+        return Path.cwd()
+    current = Path(current)
+    if current.resolve().parent == resource_dir("assets").resolve():
+        return Path.cwd()
+    return current
+
+
+def check_save_path(path: str | Path, extension: str) -> str:
+    """'' when `path` is a usable file name ending in `extension` (".amc" / ".bvh", any case),
+    else the reason, e.g. "x.amcfr : the name must end in .amc (no spaces around it)"."""
+    text = str(path)
+    name = Path(text).name
+    if not text.strip() or not name:
+        return "type a file name to save to"
+    if text != text.strip():
+        return f"{text!r}: the name has spaces around it"
+    if Path(text).suffix.lower() != extension or name.lower() == extension:
+        return f"{text}: the name must end in {extension}"
+    return ""
+
+
+def _replace_document(state: AppState, document: Document) -> None:
+    state.session.document = document
+    state.session.clip_edit = None
+    state.session.undo.clear()
+    state.session.goals, state.session.fixed, state.session.stepper = (), frozenset(), None
+    state.session.stiffness = {}
+    state.session.saved_values = None
+    state.session.clock = _clock(document)
+    state.ui.error_message = ""
+    state.session.history.clear()
+    state.ui.file_ui.save_path = default_save_path(document)
+    state.ui.file_ui.confirm_overwrite = False
+    state.ui.hover = None
+    state.ui.hover_cache = None
+    state.ui.drag = None
+    _rebuild_solver(state)
+    _refresh_fk(state)
+    open_clip_edit(state)
+    frame_scene(state)
+
+
+def open_file(state: AppState, path: str | Path, motion: str | Path | None = None,
+              bvh_positions: str = "auto") -> bool:
+    """Open a skeleton (ASF, optionally with an AMC, or BVH) in place of the current one;
+    `bvh_positions` ("add", "replace", "auto") for a BVH's position channels.
+
+    On failure the current skeleton stays and the error ("path:line: message") is shown.
+    """
+    try:
+        document = Document.open(path, motion=motion, bvh_positions=bvh_positions)
+    except IKViewerError as error:
+        state.ui.error_message = str(error)
+        return False
+    except OSError as error:  # a reader that let one through: never crash the viewer
+        state.ui.error_message = f"{path}: {error}"
+        return False
+    _replace_document(state, document)
+    also = f" + {Path(motion).name}" if motion else ""
+    state.ui.info_message = f"opened {Path(path).name}{also}"
+    warning = limits_warning(document)
+    if warning:
+        state.ui.info_message += f"; {warning}"
+    return True
+
+
+def apply_motion(state: AppState, motion_path: str | Path) -> bool:
+    """Apply an AMC to the current ASF skeleton, keeping the chain (first frame shown)."""
+    loaded = state.session.document.loaded
+    if loaded.skeleton.source_format != "asf":
+        state.ui.error_message = f"{motion_path}: an AMC motion needs an ASF skeleton open first"
+        return False
+    start, end = chain_names(state)
+    try:
+        document = Document.open(loaded.path, motion=motion_path, start=start, end=end)
+    except IKViewerError as error:
+        state.ui.error_message = str(error)
+        return False
+    except OSError as error:
+        state.ui.error_message = f"{motion_path}: {error}"
+        return False
+    # The new document's ball is beside the hand of the motion's first frame: the old one
+    # was placed for another pose (often far away: CMU motions start anywhere in the room).
+    _replace_document(state, document)
+    state.ui.info_message = f"applied motion {Path(motion_path).name}"
+    return True
+
+
+def open_dropped(state: AppState, paths: list[str]) -> None:
+    """Files dropped on the window: skeletons open, an .amc applies to the open ASF.
+
+    An ASF and an AMC dropped together open as one; extra files are ignored.
+    """
+    by_kind: dict[str, str] = {}
+    for raw in paths:
+        suffix = Path(raw).suffix.lower()
+        kind = {".asf": "skeleton", ".bvh": "skeleton", ".amc": "motion"}.get(suffix)
+        if kind is None:
+            state.ui.error_message = f"{raw}: not an .asf, .amc or .bvh file"
+            continue
+        by_kind.setdefault(kind, raw)
+    if "skeleton" in by_kind:
+        motion = by_kind.get("motion") if by_kind["skeleton"].lower().endswith(".asf") else None
+        open_file(state, by_kind["skeleton"], motion)
+    elif "motion" in by_kind:
+        apply_motion(state, by_kind["motion"])
+
+
+def _save_destination(state: AppState, path: str | Path, overwrite: bool,
+                      clip: bool) -> tuple[Path, tuple[Path, ...]] | None:
+    """The checks `save_pose` and `save_clip` share: the name's extension, never an opened
+    file, and an existing file only when confirmed (else the panel is asked to confirm).
+
+    Returns:
+        (target path, opened files to protect), or None (error or confirmation shown).
+    """
+    loaded = state.session.document.loaded
+    extension = ".bvh" if loaded.skeleton.source_format == "bvh" else ".amc"
+    problem = check_save_path(path, extension)
+    if problem:
+        state.ui.error_message = problem
+        return None
+    target = Path(path).expanduser()
+    protect = tuple(p for p in (loaded.path, loaded.motion_path) if p is not None)
+    if any(Path(p).resolve() == target.resolve() for p in protect):
+        state.ui.error_message = f"{target}: refusing to overwrite the opened file"
+        return None
+    if target.exists() and not overwrite:
+        state.ui.file_ui.confirm_overwrite = True
+        state.ui.file_ui.confirm_clip = clip
+        return None
+    state.ui.file_ui.confirm_overwrite = False
+    return target, protect
+
+
+def save_pose(state: AppState, path: str | Path, overwrite: bool = False) -> bool:
+    """Save the edited pose: AMC for ASF skeletons, BVH for BVH skeletons (one frame).
+
+    Never overwrites the opened files. An existing file is only replaced with
+    `overwrite=True`; otherwise `file_ui.confirm_overwrite` is set for the panel to ask.
+    """
+    document = state.session.document
+    loaded = document.loaded
+    checked = _save_destination(state, path, overwrite, clip=False)
+    if checked is None:
+        return False
+    target, protect = checked
+    skeleton = loaded.skeleton
+    frame_number = document.frame if document.frame is not None else 1
+    frame_time = loaded.motion.frame_time_s if loaded.motion is not None else 1.0 / 120.0
+    motion = Motion(skeleton, document.values[None, :].copy(), np.array([frame_number]),
+                    frame_time)
+    try:
+        if skeleton.source_format == "bvh":
+            from ikviewer.formats.bvh import write_bvh
+
+            write_bvh(target, motion, protect=protect)
+        else:
+            from ikviewer.formats.amc import write_amc
+
+            write_amc(target, motion, protect=protect)
+    except IKViewerError as error:
+        state.ui.error_message = str(error)
+        return False
+    except OSError as error:
+        state.ui.error_message = f"{target}: {error.strerror or error}"
+        return False
+    state.ui.error_message = ""
+    state.ui.info_message = f"saved {target}"
+    return True
+
+
+def save_clip(state: AppState, path: str | Path, overwrite: bool = False) -> bool:
+    """Save the whole edited clip (every frame; AMC with the opened header and frame numbers,
+    or BVH), with the same checks and confirmation as `save_pose`. Clears "unsaved"."""
+    document = state.session.document
+    checked = _save_destination(state, path, overwrite, clip=True)
+    if checked is None:
+        return False
+    target, protect = checked
+    document.store()
+    try:
+        document.clip.save(target, protect=protect)
+    except IKViewerError as error:
+        state.ui.error_message = str(error)
+        return False
+    state.session.saved_values = document.clip.values.copy()
+    state.ui.error_message = ""
+    state.ui.info_message = f"saved {document.clip.n_frames} frames to {target}"
+    return True
+
+
+def unsaved(state: AppState) -> bool:
+    """True when the clip differs from what was opened or last saved."""
+    clip = state.session.document.clip
+    saved = state.session.saved_values
+    reference = clip.original if saved is None or saved.shape != clip.values.shape else saved
+    return bool(np.any(clip.values != reference))
+
+
+def guarded(state: AppState, action: Callable[..., object], *args: object) -> None:
+    """Run `action(state, *args)` (open another file, quit) now, or, with unsaved changes,
+    after the user answers the "unsaved changes" prompt."""
+    if unsaved(state):
+        state.ui.pending = (action, args)
+    else:
+        action(state, *args)
+
+
+def request_quit(state: AppState) -> None:
+    """Ctrl+Q or the window's close button: quit, asking first about unsaved changes."""
+    guarded(state, _quit)
+
+
+def _quit(state: AppState) -> None:
+    state.ui.quit_requested = True
+
+
+def answer_pending(state: AppState, answer: str) -> None:
+    """The prompt's answer: "save" (the clip, then go on), "discard" (go on) or "cancel"."""
+    pending = state.ui.pending
+    state.ui.pending = None
+    if pending is None or answer == "cancel":
+        return
+    if answer == "save" and not save_clip(state, state.ui.file_ui.save_path, overwrite=True):
+        return  # the error shows; nothing is lost
+    action, args = pending
+    action(state, *args)
+
+
+def reopen_bvh(state: AppState, positions: str) -> bool:
+    """Open the current BVH again with the other position convention ("add" / "replace")."""
+    loaded = state.session.document.loaded
+    if loaded.skeleton.source_format != "bvh":
+        return False
+    return open_file(state, loaded.path, bvh_positions=positions)

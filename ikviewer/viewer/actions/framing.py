@@ -1,0 +1,92 @@
+"""Framing and the scene: the camera on the free part of the window, handles, scene."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ikviewer.viewer.actions.goals import _goal_mode_reports
+from ikviewer.viewer.goals import ViewerGoalKind
+from ikviewer.viewer.handles import Handle, HandleKind
+from ikviewer.viewer.layout import panel_layout
+from ikviewer.viewer.state import AppState
+
+
+def frame_scene(state: AppState) -> None:
+    """F: frame the skeleton and the ball in the part of the window the panels leave free."""
+    fk = state.session.fk
+    points = np.vstack([fk.start_world, fk.end_world,
+                        *(h.centre_world[None, :] for h in handles(state))])
+    width, height = state.view.viewport_px
+    left, right = free_region_px(state)
+    free_width = max(right - left, 1.0)
+    state.view.camera.frame_points(points, aspect=free_width / max(height, 1))
+    # Centre the framed skeleton in the free region, not in the whole window.
+    state.view.camera.pan((left + right) / 2.0 - width / 2.0, 0.0, state.view.viewport_px)
+    state.view.camera_moved_by_user = False
+
+
+def free_region_px(state: AppState) -> tuple[float, float]:
+    """(left, right) window x range not covered by the side panels."""
+    width = float(state.view.viewport_px[0])
+    layout = panel_layout(state.view.viewport_px, state.view.ui_scale)
+    left = 0.0 if state.ui.left_panel_collapsed else layout.left_px
+    right = width - (0.0 if state.ui.right_panel_collapsed else layout.right_px)
+    if right - left < width * 0.3:  # a tiny window: use it all
+        return 0.0, width
+    return left, right
+
+
+def panel_width_px(state: AppState, left: bool) -> float:
+    """Width of the left or right panel column in window pixels (`layout.panel_layout`)."""
+    layout = panel_layout(state.view.viewport_px, state.view.ui_scale)
+    return layout.left_px if left else layout.right_px
+
+
+def reset_camera(state: AppState) -> None:
+    """The camera's default orientation, framing the skeleton."""
+    state.view.camera.reset()
+    frame_scene(state)
+
+
+def handles(state: AppState) -> list[Handle]:
+    """The session's handles, in goal order: today the target ball of the chain."""
+    from ikviewer.viewer.scene import target_handle
+
+    session = state.session
+    skeleton = session.document.loaded.skeleton
+    if not session.goals_mode:
+        return [target_handle(skeleton, session.document.target_world, session.target_state,
+                              state.view.display, goal=0)]
+    radius = target_handle(skeleton, np.zeros(3), "moving", state.view.display).radius
+    reports = _goal_mode_reports(state)
+    out = []
+    for i, goal in enumerate(session.goals):
+        reached = reports[i].reached
+        colour = "paused" if session.paused else ("converged" if reached else (
+            "unreachable" if session.status.state == "unreachable" else "moving"))
+        if goal.kind is ViewerGoalKind.ORIENT:
+            tip = session.fk.end_world[skeleton.index(goal.bone)]
+            out.append(Handle(HandleKind.GIZMO, np.array(tip, dtype=float), radius * 0.8, colour,
+                              i, draggable=False))
+        elif goal.kind.is_pin:
+            out.append(Handle(HandleKind.PIN, goal.target_world, radius * 0.7, colour, i,
+                              draggable=False))
+        else:
+            out.append(Handle(HandleKind.BALL, goal.target_world, radius, colour, i))
+    return out
+
+
+def update_scene(state: AppState) -> None:
+    """Build this frame's scene arrays from the pose, chain, handles and hover state."""
+    from ikviewer.viewer.scene import build_scene
+
+    document = state.session.document
+    state.view.scene = build_scene(
+        document.loaded.skeleton,
+        state.session.fk,
+        document.chain,
+        handles(state),
+        hovered=state.ui.hover,
+        options=state.view.display,
+        floor_y=document.floor_y,
+    )

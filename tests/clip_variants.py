@@ -12,8 +12,8 @@ import dataclasses
 
 import numpy as np
 
+from ikviewer.formats.clips import Clip
 from ikviewer.kinematics.rotations import euler_to_matrix, matrix_to_euler_batch
-from ikviewer.model.clip import Clip
 from ikviewer.model.skeleton import Skeleton
 
 # +90 degrees about x: a Y-up world's (x, y, z) becomes (x, -z, y), so up is +z.

@@ -24,7 +24,7 @@ from ikviewer.edit.sidecar import (
     write_saved_edit,
 )
 from ikviewer.errors import UsageError
-from ikviewer.model import Clip
+from ikviewer.formats.clips import Clip
 
 
 def _walk() -> tuple[Path, Path]:

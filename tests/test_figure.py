@@ -8,9 +8,9 @@ from clip_variants import Y_TO_Z, resampled, scaled, turned
 from conftest import mocap_file
 
 from ikviewer.errors import UsageError
+from ikviewer.formats.clips import Clip
 from ikviewer.kinematics.figure import UpAxis, body_points, measure_figure, measure_points
 from ikviewer.kinematics.fk import forward_kinematics_batch
-from ikviewer.model.clip import Clip
 
 
 def _walk() -> Clip:

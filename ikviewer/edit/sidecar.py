@@ -27,7 +27,7 @@ from ikviewer.errors import UsageError
 from ikviewer.fileio import atomic_write_text, check_destination, read_json_file
 
 if TYPE_CHECKING:
-    from ikviewer.model.clip import Clip
+    from ikviewer.formats.clips import Clip
 
 SUFFIX = ".ikedit.json"
 

@@ -112,7 +112,7 @@ def test_mirror_twice_gives_the_pose_back() -> None:
 def test_mirror_on_the_cmu_walk_is_within_the_skeletons_own_asymmetry() -> None:
     """Real CMU frames: the mirrored pose's points sit within a few times the rest skeleton's
     left/right mismatch of the reflected points (and far closer than the unmirrored pose)."""
-    from ikviewer.model import Clip
+    from ikviewer.formats.clips import Clip
 
     clip = Clip.open(mocap_file("07-walk.asf"), mocap_file("07_05-walk.amc"))
     skeleton = clip.skeleton

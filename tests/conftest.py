@@ -18,6 +18,8 @@ if os.environ.get("IKVIEWER_TEST_COMPILED") == "1":  # the whole suite on the co
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 MOCAP_DIR = REPO_ROOT.parent / "shared" / "mocap"
+WILD_DIR = REPO_ROOT.parent / "shared" / "wild"  # the real-file corpus (its README.md)
+WILD_IN_REPO = REPO_ROOT / "tests" / "data" / "wild"  # the corpus files allowed in the repo
 
 
 def mocap_file(name: str) -> Path:
@@ -37,3 +39,49 @@ def mocap() -> type:
         file = staticmethod(mocap_file)
 
     return _Mocap
+
+
+def wild_file(relpath: str) -> Path:
+    """Path of a corpus file (``"bandai/dataset-1_walk_normal_001.bvh"``) in ../shared/wild.
+
+    Skips the test cleanly when the corpus is absent. The files kept in the repository
+    (tests/data/wild/, named there without a folder) are found even without the corpus.
+    """
+    path = WILD_DIR / relpath
+    if path.is_file():
+        return path
+    in_repo = WILD_IN_REPO / relpath
+    if in_repo.is_file():
+        return in_repo
+    pytest.skip(f"real-file corpus file not available: {path} (../shared/wild is absent)")
+
+
+def wild_files(pattern: str = "*.bvh") -> list[Path]:
+    """Every corpus file matching `pattern` under ../shared/wild, sorted (empty when absent)."""
+    if not WILD_DIR.is_dir():
+        return []
+    return sorted(path for path in WILD_DIR.rglob(pattern) if path.is_file())
+
+
+@pytest.fixture
+def wild() -> type:
+    """The real-file corpus: ``wild.file("xia/neutral_01_000.bvh")`` (skips when absent),
+    ``wild.files()`` (every BVH; skips when the corpus is absent), ``wild.in_repo()`` (the
+    licence-allowed copies in tests/data/wild, always there)."""
+
+    class _Wild:
+        dir = WILD_DIR
+        file = staticmethod(wild_file)
+
+        @staticmethod
+        def files(pattern: str = "*.bvh") -> list[Path]:
+            found = wild_files(pattern)
+            if not found:
+                pytest.skip(f"real-file corpus not available: {WILD_DIR} is absent or empty")
+            return found
+
+        @staticmethod
+        def in_repo(pattern: str = "*.bvh") -> list[Path]:
+            return sorted(WILD_IN_REPO.glob(pattern))
+
+    return _Wild

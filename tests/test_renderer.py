@@ -378,3 +378,32 @@ def test_no_shadow_over_the_body_seen_from_below(ctx: object, renderer: Renderer
     assert shadows_visible(with_shadows, above)
     assert np.abs(_draw(ctx, renderer, with_shadows, above)
                   - _draw(ctx, renderer, without, above)).sum() > 1000
+
+
+def test_onion_ghosts_tint_the_background_and_hide_behind_the_figure(
+        ctx: object, renderer: Renderer, document: Document) -> None:
+    """A ghost arm raised away from the figure tints the background blue, see-through (not
+    the solid ghost colour); where the figure is in front, the figure's pixel is unchanged."""
+    from ikviewer.kinematics.fk import forward_kinematics_batch
+    from ikviewer.viewer.onion import ghost_bones
+    from ikviewer.viewer.scene import ghost_segments
+
+    skeleton = document.skeleton
+    frames = np.tile(document.values, (2, 1))
+    frames[0, skeleton.dof_slice(skeleton.index("rhumerus")).start] += 1.4
+    fk_all = forward_kinematics_batch(skeleton, frames)
+    ghosts = ghost_bones(skeleton, fk_all, np.array([0]), np.array([-1]), 1, ghost_segments)
+    plain = _scene(document, options=DisplayOptions(show_shadows=False, show_grid=False))
+    ghosted = dataclasses.replace(plain, ghosts=ghosts)
+    camera = _camera(plain)
+    before = _draw(ctx, renderer, plain, camera)
+    after = _draw(ctx, renderer, ghosted, camera)
+    changed = np.abs(after - before).max(axis=2) > 12
+    assert changed.sum() > 100
+    tinted = after[changed]
+    assert np.mean(tinted[:, 2] - tinted[:, 0]) > 15  # blue ghost
+    assert np.all(tinted.max(axis=1) < 235)  # see-through: never the full ghost colour
+    hand = skeleton.index("lhumerus")  # the other arm is not ghosted away: same pixels
+    fk = document.fk()
+    mid = camera.project((fk.start_world[hand] + fk.end_world[hand]) / 2, SIZE).screen_px
+    np.testing.assert_array_equal(_patch(after, mid), _patch(before, mid))

@@ -200,6 +200,7 @@ class Renderer:
         self._marker_mesh = _SphereMesh(ctx, MARKER_SUBDIVISIONS)
 
         self._bones = _InstanceBuffer(ctx, 14)
+        self._ghosts = _InstanceBuffer(ctx, 14)
         self._joints = _InstanceBuffer(ctx, 8)
         self._markers = _InstanceBuffer(ctx, 8, rows=4)
         self._grid = _InstanceBuffer(ctx, 7, rows=512)
@@ -208,6 +209,7 @@ class Renderer:
         self._last_grid: np.ndarray | None = None
 
         self._bone_vao = self._bone_vertex_array(self._lit_bone)
+        self._ghost_vao = self._bone_vertex_array(self._lit_bone, instances=self._ghosts)
         self._shadow_bone_vao = self._bone_vertex_array(self._shadow_bone, shaded=False)
         self._sphere_vaos = [
             self._sphere_vertex_array(program, mesh, instances, shaded)
@@ -227,18 +229,20 @@ class Renderer:
         self._background_vao = ctx.vertex_array(self._background, [])
 
     def _bone_vertex_array(
-        self, program: moderngl.Program, shaded: bool = True
+        self, program: moderngl.Program, shaded: bool = True,
+        instances: _InstanceBuffer | None = None,
     ) -> moderngl.VertexArray:
-        """Bone mesh + bone instances; the shadow pass skips normals and colours (padding)."""
+        """Bone mesh + bone instances (the figure's, or `instances`, e.g. the ghosts'); the
+        shadow pass skips normals and colours (padding)."""
+        buffer = (instances or self._bones).buffer
         if shaded:
             mesh = (self._bone_mesh, "3f 3f", "in_position", "in_normal")
-            instances = (self._bones.buffer, "3f 3f 3f 1f 4f/i",
-                         "in_start", "in_end", "in_side", "in_radius", "in_colour")
+            layout = (buffer, "3f 3f 3f 1f 4f/i",
+                      "in_start", "in_end", "in_side", "in_radius", "in_colour")
         else:
             mesh = (self._bone_mesh, "3f 3x4", "in_position")
-            instances = (self._bones.buffer, "3f 3f 3f 1f 4x4/i",
-                         "in_start", "in_end", "in_side", "in_radius")
-        return self.ctx.vertex_array(program, [mesh, instances])
+            layout = (buffer, "3f 3f 3f 1f 4x4/i", "in_start", "in_end", "in_side", "in_radius")
+        return self.ctx.vertex_array(program, [mesh, layout])
 
     def _sphere_vertex_array(
         self, program: moderngl.Program, mesh: _SphereMesh, instances: _InstanceBuffer,
@@ -281,6 +285,10 @@ class Renderer:
             (self._markers, scene.marker_centre, scene.marker_radius, scene.marker_colour),
         ):
             buffer.write(np.concatenate([centre, radius[:, None], colour], axis=1).reshape(-1, 8))
+        ghosts = scene.ghosts
+        self._ghosts.write(np.concatenate(
+            [ghosts.start, ghosts.end, ghosts.side, ghosts.radius[:, None], ghosts.colour],
+            axis=1).reshape(-1, 14))
         grid = scene.grid_vertices
         if self._last_grid is None or not np.array_equal(grid, self._last_grid):
             self._grid.write(grid)
@@ -352,6 +360,7 @@ class Renderer:
         ctx.disable(moderngl.BLEND)
         ctx.enable(moderngl.CULL_FACE)
         self._draw_shapes(shaded=True)
+        self._draw_ghosts()
         self._draw_hidden_markers()
 
         ctx.disable(moderngl.CULL_FACE | moderngl.DEPTH_TEST)
@@ -380,6 +389,19 @@ class Renderer:
             if draw.shaded == shaded and draw.instances.count:
                 draw.vao.render(moderngl.TRIANGLES, vertices=draw.mesh.index_count,
                                 instances=draw.instances.count)
+
+    def _draw_ghosts(self) -> None:
+        """Onion-skin ghosts, see-through: the figure (drawn first) hides what is behind it,
+        and without depth writes no ghost hides another."""
+        if not self._ghosts.count:
+            return
+        ctx = self.ctx
+        ctx.enable(moderngl.BLEND)
+        ctx.fbo.depth_mask = False
+        self._ghost_vao.render(moderngl.TRIANGLES, vertices=self._bone_mesh_vertices,
+                               instances=self._ghosts.count)
+        ctx.fbo.depth_mask = True
+        ctx.disable(moderngl.BLEND)
 
     def _draw_hidden_markers(self) -> None:
         """The markers again, faintly, only where something in front hides them: the ball
@@ -418,12 +440,13 @@ class Renderer:
     def release(self) -> None:
         """Free the GL objects (the context itself belongs to the caller)."""
         for obj in (
-            self._bone_vao, self._shadow_bone_vao, *(d.vao for d in self._sphere_vaos),
-            self._grid_vao, self._lines_vao, self._gizmo_vao, self._background_vao,
+            self._bone_vao, self._shadow_bone_vao, self._ghost_vao,
+            *(d.vao for d in self._sphere_vaos), self._grid_vao, self._lines_vao,
+            self._gizmo_vao, self._background_vao,
             self._bone_mesh, self._joint_mesh.vertices, self._joint_mesh.indices,
             self._marker_mesh.vertices, self._marker_mesh.indices, self._gizmo,
             self._bones.buffer, self._joints.buffer, self._markers.buffer, self._grid.buffer,
-            self._lines.buffer, self._lit_bone, self._lit_sphere, self._shadow_bone,
-            self._shadow_sphere, self._line, self._background,
+            self._lines.buffer, self._ghosts.buffer, self._lit_bone, self._lit_sphere,
+            self._shadow_bone, self._shadow_sphere, self._line, self._background,
         ):
             obj.release()

@@ -19,6 +19,7 @@ import numpy as np
 from ikviewer.kinematics.fk import FKResult, forward_kinematics
 from ikviewer.model.skeleton import Skeleton
 from ikviewer.viewer.handles import Handle, HandleKind
+from ikviewer.viewer.onion import GhostBones
 from ikviewer.viewer.picking import Hit, HitKind
 
 TARGET_STATES = ("converged", "moving", "unreachable", "paused")
@@ -128,6 +129,7 @@ class SceneArrays:
         show_axes_gizmo: draw the corner axes gizmo.
         show_shadows: draw the shadows on the floor.
         handle_count: how many handles the markers end with.
+        ghosts: onion-skin ghost bones (`ikviewer.viewer.onion`), drawn see-through.
     """
 
     bone_index: np.ndarray
@@ -161,6 +163,7 @@ class SceneArrays:
     background_flat: np.ndarray = field(default_factory=lambda: np.array([0.14, 0.15, 0.18]))
     background_gradient: bool = False
     handle_count: int = 0
+    ghosts: GhostBones = field(default_factory=GhostBones.empty)
 
 
 def skeleton_size(skeleton: Skeleton) -> float:
@@ -376,6 +379,35 @@ def target_handle(
                   options.target_radius * skeleton_size(skeleton), _check_state(state), goal)
 
 
+def _bone_instances(skeleton: Skeleton, fk: FKResult, options: DisplayOptions
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(bone index, start, end, side, radius) of the drawn segments of the pose `fk`."""
+    size = skeleton_size(skeleton)
+    tables = _tables(skeleton)
+    segments = bone_segments(skeleton, fk)
+    drawn = segments.bone
+    along = segments.end - segments.start
+    seg_length = np.linalg.norm(along, axis=1)
+    seg_radius = np.clip(options.bone_width * seg_length, options.min_bone_radius * size,
+                         options.max_bone_radius * size)
+    sides = np.einsum("nij,nj->ni", fk.rotation_bone_to_world[drawn], tables.side_local[drawn])
+    # A segment toward a child is not along the bone's own direction: keep its side across it.
+    unit = along / np.maximum(seg_length, 1e-300)[:, None]
+    sides -= np.einsum("ni,ni->n", sides, unit)[:, None] * unit
+    side_norm = np.linalg.norm(sides, axis=1)
+    fallback = np.cross(unit, np.eye(3)[np.argmin(np.abs(unit), axis=1)])
+    sides = np.where((side_norm > 1e-6)[:, None], sides / np.maximum(side_norm, 1e-300)[:, None],
+                     fallback / np.maximum(np.linalg.norm(fallback, axis=1), 1e-300)[:, None])
+    return drawn, segments.start, segments.end, sides, seg_radius
+
+
+def ghost_segments(skeleton: Skeleton, fk: FKResult, options: DisplayOptions | None = None
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(start, end, side, radius) of the pose `fk`'s drawn bones, for onion-skin ghosts."""
+    _, start, end, side, radius = _bone_instances(skeleton, fk, options or DisplayOptions())
+    return start, end, side, radius
+
+
 def _check_state(state: object) -> str:
     name = str(getattr(state, "value", state))
     if name not in TARGET_STATES:
@@ -391,6 +423,7 @@ def build_scene(
     hovered: Hit | None = None,
     options: DisplayOptions | None = None,
     floor_y: float | None = None,
+    ghosts: GhostBones | None = None,
 ) -> SceneArrays:
     """The instance arrays for one frame.
 
@@ -404,6 +437,7 @@ def build_scene(
         options: colours, sizes and switches (defaults when None).
         floor_y: height of the ground (grid and shadows), file units; None: the lowest
             point of this pose.
+        ghosts: onion-skin ghosts to draw (None: none).
 
     Raises:
         ValueError: a handle with an unknown colour state.
@@ -421,20 +455,7 @@ def build_scene(
         options.bone_width * lengths, options.min_bone_radius * size, options.max_bone_radius * size
     )
     colours, joint_colours = _bone_colours(skeleton.n_bones, chain, hovered_bone, options)
-    segments = bone_segments(skeleton, fk)
-    drawn = segments.bone
-    along = segments.end - segments.start
-    seg_length = np.linalg.norm(along, axis=1)
-    seg_radius = np.clip(options.bone_width * seg_length, options.min_bone_radius * size,
-                         options.max_bone_radius * size)
-    sides = np.einsum("nij,nj->ni", fk.rotation_bone_to_world[drawn], tables.side_local[drawn])
-    # A segment toward a child is not along the bone's own direction: keep its side across it.
-    unit = along / np.maximum(seg_length, 1e-300)[:, None]
-    sides -= np.einsum("ni,ni->n", sides, unit)[:, None] * unit
-    side_norm = np.linalg.norm(sides, axis=1)
-    fallback = np.cross(unit, np.eye(3)[np.argmin(np.abs(unit), axis=1)])
-    sides = np.where((side_norm > 1e-6)[:, None], sides / np.maximum(side_norm, 1e-300)[:, None],
-                     fallback / np.maximum(np.linalg.norm(fallback, axis=1), 1e-300)[:, None])
+    drawn, seg_start, seg_end, sides, seg_radius = _bone_instances(skeleton, fk, options)
 
     if options.show_joints:
         joints = _joint_spheres(tables, starts, ends, radius_all, joint_colours, size, options)
@@ -480,8 +501,8 @@ def build_scene(
 
     return SceneArrays(
         bone_index=drawn,
-        bone_start=segments.start,
-        bone_end=segments.end,
+        bone_start=seg_start,
+        bone_end=seg_end,
         bone_side=sides,
         bone_radius=seg_radius,
         bone_colour=colours[drawn],
@@ -510,4 +531,5 @@ def build_scene(
         show_shadows=options.show_shadows,
         background_flat=np.array(options.background_flat, dtype=float),
         background_gradient=options.background_gradient,
+        ghosts=ghosts if ghosts is not None else GhostBones.empty(),
     )

@@ -436,3 +436,55 @@ def test_dragging_a_second_goal_with_both_feet_pinned_then_undo(display: str, tm
                                                                   abs=1e-9)
     finally:
         run.stop()
+
+
+def _long_clip(tmp_path: Path, frames: int = 240) -> Path:
+    """A `frames`-frame AMC on the built-in skeleton (120 fps), the right arm swinging."""
+    import numpy as np
+
+    from ikviewer.formats.amc import write_amc
+    from ikviewer.model import Motion
+    from ikviewer.viewer.document import Document
+
+    skeleton = Document.open().skeleton
+    values = np.zeros((frames, skeleton.n_dofs))
+    values[:, skeleton.dof_slice(skeleton.index("rhumerus"))] = np.linspace(0, 1, frames)[:, None]
+    amc = tmp_path / "long.amc"
+    write_amc(amc, Motion(skeleton, values, np.arange(1, frames + 1), 1.0 / 120.0))
+    return amc
+
+
+def test_a_step_after_a_pause_moves_one_frame_from_the_frame_shown(
+        display: str, tmp_path: Path, xdotool) -> None:
+    """Real keys, four play/pause cycles: Space pauses on a frame, then Right shows exactly
+    that frame + 1 and Left that frame again (a step used to start from the clock's time,
+    3-4 frames past the picture)."""
+    from ikviewer.resources import default_skeleton_path
+
+    run = Viewer(display, tmp_path / "t.jsonl", str(default_skeleton_path()), "--motion",
+                 str(_long_clip(tmp_path)), "--play")
+    try:
+        run.wait_frames(10)
+        xdotool("mousemove", SIZE[0] // 2, SIZE[1] // 3)  # over the scene, off the panels
+        for _ in range(4):
+            time.sleep(0.3)
+            xdotool("key", "space")
+            records = run.wait_for(lambda r: not r["playing"], after=len(run.records()) - 1)
+            time.sleep(0.2)
+            paused = run.records()[-1]
+            assert not paused["playing"]
+            shown = paused["clip_frame"]
+            steps = []
+            for key in ("Right", "Left"):
+                count = len(run.records())
+                xdotool("key", key)
+                records = run.wait_for(lambda r, s=shown: r["clip_frame"] != s, after=count)
+                time.sleep(0.2)
+                steps.append(run.records()[-1]["clip_frame"])
+                shown = steps[-1]
+            assert steps == [paused["clip_frame"] + 1, paused["clip_frame"]], steps
+            assert not any(r["playing"] for r in records[count:])
+            xdotool("key", "space")  # play again
+            run.wait_for(lambda r: r["playing"], after=len(run.records()) - 1)
+    finally:
+        run.stop()

@@ -81,6 +81,8 @@ class FileUi:
         browser: the file chooser in progress (native dialog or built-in browser), if any.
         last_folder: the folder a file was last chosen in (the chooser opens there).
         confirm_clip: the save waiting for confirmation is the whole clip (else the pose).
+        after_save: (action, args) to run once the confirmed save is written (the quit or
+            open that the "unsaved changes" prompt's Save clip was answered for), or None.
     """
 
     save_path: str = ""
@@ -88,6 +90,7 @@ class FileUi:
     browser: Browser | None = None
     last_folder: str = ""
     confirm_clip: bool = False
+    after_save: tuple | None = None
 
 
 @dataclass(frozen=True)

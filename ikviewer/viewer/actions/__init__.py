@@ -24,6 +24,7 @@ from ikviewer.viewer.actions.clip import (
     tick_recovery,
 )
 from ikviewer.viewer.actions.files import (
+    answer_overwrite,
     answer_pending,
     apply_motion,
     browser_start,
@@ -113,6 +114,7 @@ __all__ = [
     "MAX_CONVERGENCE_POINTS",
     "add_goal",
     "add_plant_here",
+    "answer_overwrite",
     "answer_pending",
     "answer_recovery",
     "apply_goal_spec",

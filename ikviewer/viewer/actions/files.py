@@ -266,9 +266,22 @@ def save_clip(state: AppState, path: str | Path, overwrite: bool = False) -> boo
         state.ui.error_message = str(error)
         return False
     state.session.saved_values = document.clip.values.copy()
+    _saved_clip_edit(state)
     state.ui.error_message = ""
     state.ui.info_message = f"saved {document.clip.n_frames} frames to {target}"
     return True
+
+
+def _saved_clip_edit(state: AppState) -> None:
+    """The whole clip is saved: its recovery file goes (it would offer again, on the next
+    opening, an edit that is already in the saved file) and the clip edit is clean."""
+    clip_edit = state.session.clip_edit
+    if clip_edit is None:
+        return
+    clip_edit.dirty = False
+    clip_edit.recovered = None
+    if clip_edit.recovery is not None:
+        clip_edit.recovery.discard()
 
 
 def unsaved(state: AppState) -> bool:
@@ -303,10 +316,32 @@ def answer_pending(state: AppState, answer: str) -> None:
     state.ui.pending = None
     if pending is None or answer == "cancel":
         return
-    if answer == "save" and not save_clip(state, state.ui.file_ui.save_path, overwrite=True):
-        return  # the error shows; nothing is lost
+    if answer == "save" and not save_clip(state, state.ui.file_ui.save_path):
+        # An existing file is replaced only after the same "Replace file?" confirmation as
+        # the File section's Save clip; the quit (or open) waits for it. Else the error
+        # shows and nothing happens: nothing is lost.
+        if state.ui.file_ui.confirm_overwrite:
+            state.ui.file_ui.after_save = pending
+        return
     action, args = pending
     action(state, *args)
+
+
+def answer_overwrite(state: AppState, replace: bool) -> bool:
+    """The "Replace file?" answer: write the waiting save over the existing file (then run
+    what waited for it, e.g. the quit), or keep the file and stay. True when written."""
+    file_ui = state.ui.file_ui
+    after, file_ui.after_save = file_ui.after_save, None
+    file_ui.confirm_overwrite = False
+    if not replace:
+        return False
+    save = save_clip if file_ui.confirm_clip else save_pose
+    if not save(state, file_ui.save_path, overwrite=True):
+        return False
+    if after is not None:
+        action, args = after
+        action(state, *args)
+    return True
 
 
 def reopen_bvh(state: AppState, positions: str) -> bool:

@@ -19,25 +19,32 @@ def has_timeline(state: AppState) -> bool:
 def toggle_playback(state: AppState) -> None:
     """Space: play or pause the motion (nothing for a single frame)."""
     if has_timeline(state):
-        state.session.clock.toggle()
+        set_playing(state, not state.session.clock.playing)
 
 
 def set_playing(state: AppState, playing: bool) -> None:
-    """Play (True) or pause the motion."""
+    """Play (True) or pause the motion. A pause stops on the frame shown: the clock ran on
+    since that frame was drawn, and a paused clock ahead of the picture would make the next
+    step start from a frame nobody saw."""
     if not has_timeline(state):
         return
+    clock = state.session.clock
     if playing:
-        state.session.clock.play()
+        clock.play()
     else:
-        state.session.clock.pause()
+        clock.pause()
+        clock.seek(state.session.document.row)
 
 
 def step_frames(state: AppState, frames: int) -> None:
-    """Left/Right: pause and go `frames` rows on (negative: back), wrapping when looping."""
+    """Left/Right: pause and go `frames` rows on from the frame shown (negative: back),
+    wrapping when looping."""
     if not has_timeline(state):
         return
-    state.session.clock.step(int(frames))
-    show_row(state, state.session.clock.frame_index)
+    clock = state.session.clock
+    clock.pause()
+    clock.seek(state.session.document.row + int(frames))
+    show_row(state, clock.frame_index)
 
 
 def go_to_end(state: AppState, last: bool) -> None:

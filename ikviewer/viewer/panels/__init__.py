@@ -9,6 +9,7 @@ the centre of the window belongs to the scene. Every control has a tooltip.
 from __future__ import annotations
 
 from ikviewer.viewer.panels.columns import draw_ik_panel, draw_info_panel
+from ikviewer.viewer.panels.file import draw_overwrite_popup
 from ikviewer.viewer.panels.file_browser import draw_file_browser
 from ikviewer.viewer.panels.gizmo import draw_gizmo
 from ikviewer.viewer.panels.goals import draw_context_menu
@@ -48,6 +49,7 @@ def draw_panels(state: AppState) -> None:
     draw_timeline(state)
     draw_context_menu(state)
     draw_unsaved_prompt(state)
+    draw_overwrite_popup(state)
     draw_recovery_prompt(state)
     draw_help_overlay(state)
     draw_error_overlay(state)

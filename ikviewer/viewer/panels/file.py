@@ -76,7 +76,6 @@ def draw_file_section(state: AppState) -> None:
     if actions.unsaved(state):
         imgui.text_colored(AMBER, "unsaved changes")
         tip("Some frames differ from the opened (or last saved) clip.")
-    _draw_overwrite_popup(state)
     if state.ui.info_message:
         imgui.text_colored(GREY, state.ui.info_message)
     imgui.push_style_color(imgui.Col_.text, imgui.get_style().color_(imgui.Col_.text_disabled))
@@ -84,7 +83,9 @@ def draw_file_section(state: AppState) -> None:
     imgui.pop_style_color()
 
 
-def _draw_overwrite_popup(state: AppState) -> None:
+def draw_overwrite_popup(state: AppState) -> None:
+    """"Replace file?": drawn at the top level, so that it shows whichever section is open
+    (the File section's Save, or the "unsaved changes" prompt's Save clip)."""
     if state.ui.file_ui.confirm_overwrite and not imgui.is_popup_open("Replace file?"):
         imgui.open_popup("Replace file?")
     opened, _ = imgui.begin_popup_modal("Replace file?", None,
@@ -93,13 +94,12 @@ def _draw_overwrite_popup(state: AppState) -> None:
         return
     imgui.text(f"{state.ui.file_ui.save_path}\nalready exists. Replace it?")
     if imgui.button("Replace", imgui.ImVec2(120, 0)):
-        save = actions.save_clip if state.ui.file_ui.confirm_clip else actions.save_pose
-        post(state, save, state.ui.file_ui.save_path, overwrite=True)
+        post(state, actions.answer_overwrite, True)
         imgui.close_current_popup()
     tip("Overwrite the existing file.")
     imgui.same_line()
     if imgui.button("Cancel", imgui.ImVec2(120, 0)) or imgui.is_key_pressed(imgui.Key.escape):
-        state.ui.file_ui.confirm_overwrite = False
+        post(state, actions.answer_overwrite, False)
         imgui.close_current_popup()
     tip("Keep the existing file.")
     imgui.end_popup()

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 from imgui_bundle import imgui
 
 from ikviewer.viewer import actions
@@ -58,7 +60,9 @@ def draw_unsaved_prompt(state: AppState) -> None:
     if not opened:
         return
     imgui.text("The clip has edits that are not saved.")
-    imgui.text_colored(GREY, f"Save clip writes {state.ui.file_ui.save_path}")
+    path = state.ui.file_ui.save_path
+    replaces = " (it exists: you are asked before it is replaced)" if Path(path).is_file() else ""
+    imgui.text_colored(GREY, f"Save clip writes {path}{replaces}")
     if imgui.button("Save clip", imgui.ImVec2(120, 0)):
         post(state, actions.answer_pending, "save")
         imgui.close_current_popup()

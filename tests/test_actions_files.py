@@ -1,0 +1,134 @@
+"""Tests of viewer/actions/files.py: saving never replaces a file unasked (the quit prompt
+too), and a saved clip leaves no recovery behind."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from test_actions import make_state
+
+from ikviewer.model import Motion
+from ikviewer.resources import default_skeleton_path
+from ikviewer.viewer import actions
+from ikviewer.viewer import input as viewer_input
+from ikviewer.viewer.document import Document
+
+
+def five_frame_document(tmp_path: Path) -> Document:
+    """The built-in skeleton with a 5-frame AMC written to `tmp_path` (frames 1..5)."""
+    from ikviewer.formats.amc import write_amc
+
+    skeleton = Document.open().skeleton
+    frames = np.zeros((5, skeleton.n_dofs))
+    frames[:, skeleton.dof_slice(skeleton.index("rhumerus"))] = np.arange(5)[:, None] * 0.1
+    amc = tmp_path / "five.amc"
+    write_amc(amc, Motion(skeleton, frames, np.arange(1, 6), 1.0 / 120.0))
+    return Document.open(default_skeleton_path(), motion=amc)
+
+
+def _edit_a_frame(state) -> None:
+    actions.set_target(state, state.session.status.end_world + np.array([1.0, -1.0, 1.0]))
+    for _ in range(10):
+        actions.run_ik_frame(state)
+    assert actions.unsaved(state)
+
+
+def _ctrl_q(state) -> None:
+    viewer_input.on_key(state, viewer_input.KEY_Q, True, False, mods=viewer_input.MOD_CONTROL)
+
+
+def test_quit_prompt_save_asks_before_replacing_an_existing_file(tmp_path: Path) -> None:
+    """Ctrl+Q, "Save clip" onto an earlier saved edit: nothing is written and the viewer
+    stays until "Replace file?" is answered; Cancel keeps the file and stays, Replace
+    writes the clip and then quits."""
+    state = make_state(five_frame_document(tmp_path))
+    earlier = tmp_path / "five_edited.amc"
+    earlier.write_text("an earlier saved edit\n")
+    state.ui.file_ui.save_path = str(earlier)
+    _edit_a_frame(state)
+    _ctrl_q(state)
+    actions.answer_pending(state, "save")
+    assert earlier.read_text() == "an earlier saved edit\n"
+    assert state.ui.file_ui.confirm_overwrite and not state.ui.quit_requested
+    assert not actions.answer_overwrite(state, False)
+    assert earlier.read_text() == "an earlier saved edit\n"
+    assert not state.ui.quit_requested and actions.unsaved(state)
+    _ctrl_q(state)
+    actions.answer_pending(state, "save")
+    assert actions.answer_overwrite(state, True)
+    assert earlier.read_text().startswith("# AMC")
+    assert state.ui.quit_requested and not actions.unsaved(state)
+
+
+def test_quit_prompt_save_to_a_new_file_saves_and_quits(tmp_path: Path) -> None:
+    """No file at the save path: "Save clip" in the quit prompt writes it and quits at once."""
+    state = make_state(five_frame_document(tmp_path))
+    out = tmp_path / "new.amc"
+    state.ui.file_ui.save_path = str(out)
+    _edit_a_frame(state)
+    _ctrl_q(state)
+    actions.answer_pending(state, "save")
+    assert out.read_text().startswith("# AMC") and state.ui.quit_requested
+
+
+def test_quit_prompt_never_writes_over_the_opened_files(tmp_path: Path) -> None:
+    """The save path set to the opened AMC: the quit prompt's Save refuses (error shown),
+    the file is untouched and the viewer stays."""
+    document = five_frame_document(tmp_path)
+    state = make_state(document)
+    amc = Path(document.loaded.motion_path)
+    before = amc.read_bytes()
+    state.ui.file_ui.save_path = str(amc)
+    _edit_a_frame(state)
+    _ctrl_q(state)
+    actions.answer_pending(state, "save")
+    assert amc.read_bytes() == before
+    assert "opened file" in state.ui.error_message and not state.ui.quit_requested
+
+
+def test_saving_the_whole_clip_removes_the_recovery_file(tmp_path: Path,
+                                                         monkeypatch: pytest.MonkeyPatch) -> None:
+    """A plant leaves a recovery file; Save clip removes it, and opening the same files
+    again offers no recovery."""
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
+    document = five_frame_document(tmp_path)
+    state = make_state(document)
+    assert actions.add_plant_here(state, "rhand")
+    recovery = state.session.clip_edit.recovery.path
+    assert recovery.is_file()
+    assert actions.save_clip(state, tmp_path / "saved.amc"), state.ui.error_message
+    assert not recovery.exists()
+    again = make_state(Document.open(document.loaded.path, motion=document.loaded.motion_path))
+    assert again.session.clip_edit.recovered is None
+
+
+def test_the_quit_prompt_then_the_replace_popup_with_real_clicks(
+        monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
+    """Through the panels (real ImGui clicks): the quit prompt's Save clip opens "Replace
+    file?" (even with the File section closed); its Cancel keeps the file, its Replace
+    writes the clip and quits."""
+    pytest.importorskip("imgui_bundle")
+    from test_panels import HeadlessUi
+
+    ui = HeadlessUi(monkeypatch, (1280, 720))
+    try:
+        state = make_state(five_frame_document(tmp_path))
+        earlier = tmp_path / "five_edited.amc"
+        earlier.write_text("an earlier saved edit\n")
+        state.ui.file_ui.save_path = str(earlier)
+        _edit_a_frame(state)
+        _ctrl_q(state)
+        ui.click(state, "Save clip")  # the prompt's (drawn after the File section's)
+        ui.frame(state, 2)
+        assert "Replace" in ui.rects and earlier.read_text() == "an earlier saved edit\n"
+        ui.click(state, "Cancel")
+        assert earlier.read_text() == "an earlier saved edit\n"
+        assert not state.ui.quit_requested and not state.ui.file_ui.confirm_overwrite
+        _ctrl_q(state)
+        ui.click(state, "Save clip")
+        ui.click(state, "Replace")
+        assert earlier.read_text().startswith("# AMC") and state.ui.quit_requested
+    finally:
+        ui.close()

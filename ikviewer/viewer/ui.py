@@ -144,6 +144,11 @@ class UiState:
         gizmo_dragging: the rotation gizmo is being turned.
         key_window_drag: (key index, "before" | "after", rows from the key) while an end of
             a key's fade window is dragged on the timeline's strip (set on release).
+        pose_clipboard: the pose "Copy pose" took: bone name -> (rotation DOF names,
+            values in radians), or None.
+        curve_bone: the bone the Curves section shows when picked there (None: follow the
+            bone under edit).
+        curves_window: the Curves section is in its own (resizable) window.
     """
 
     drag: Drag | None = None
@@ -170,6 +175,9 @@ class UiState:
     gizmo_active: bool = False
     gizmo_dragging: bool = False
     key_window_drag: tuple[int, str, int] | None = None
+    pose_clipboard: dict[str, tuple[tuple[str, ...], np.ndarray]] | None = None
+    curve_bone: int | None = None
+    curves_window: bool = False
 
     @property
     def hovered_bone(self) -> int | None:

@@ -3,8 +3,10 @@ the last scene drawn and the frame clock). Nothing here changes what is edited."
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
+
+from ikviewer.viewer.onion import OnionSettings
 
 if TYPE_CHECKING:
     from ikviewer.viewer.camera import OrbitCamera
@@ -27,6 +29,7 @@ class ViewState:
         time_s: seconds since the first frame.
         fps: frames per second over the last second.
         frame: frames drawn so far.
+        onion: the onion skin setting (ghosts of the frames before and after).
     """
 
     camera: OrbitCamera
@@ -39,3 +42,4 @@ class ViewState:
     time_s: float = 0.0
     fps: float = 0.0
     frame: int = 0
+    onion: OnionSettings = field(default_factory=OnionSettings)

@@ -2,7 +2,8 @@
 
 One module per role: `history` (undo/redo), `solve` (the IK's state after a change, the one
 rebuild), `ik` (the per-frame IK), `settings`, `pose` (pose and target), `goals`, `framing`
-(camera, handles, scene), `playback`, `clip` (keys and plants), `files` (open, save, quit).
+(camera, handles, scene), `playback`, `clip` (keys and plants), `joints` (joint values and
+pose operations), `files` (open, save, quit).
 Callers use `actions.NAME`; the names below are what they call.
 """
 
@@ -74,6 +75,16 @@ from ikviewer.viewer.actions.ik import (
     record_history,
     run_ik_frame,
 )
+from ikviewer.viewer.actions.joints import (
+    apply_pose,
+    copy_pose,
+    end_joint_edit,
+    mirror_pose,
+    paste_pose,
+    reset_bone_to_rest,
+    reset_pose_to_rest,
+    set_joint_value,
+)
 from ikviewer.viewer.actions.playback import (
     go_to_end,
     has_timeline,
@@ -108,6 +119,14 @@ from ikviewer.viewer.actions.settings import (
 )
 
 __all__ = [
+    "set_joint_value",
+    "reset_pose_to_rest",
+    "reset_bone_to_rest",
+    "paste_pose",
+    "mirror_pose",
+    "end_joint_edit",
+    "copy_pose",
+    "apply_pose",
     "FOOT_NAMES",
     "GoalReport",
     "KEY_WINDOW_FRAMES",

@@ -89,4 +89,20 @@ def update_scene(state: AppState) -> None:
         hovered=state.ui.hover,
         options=state.view.display,
         floor_y=document.floor_y,
+        ghosts=_ghosts(state),
     )
+
+
+def _ghosts(state: AppState) -> object | None:
+    """The onion skin's ghosts around the current row (the edited clip's poses), or None."""
+    from ikviewer.viewer.onion import ghost_bones, onion_rows
+    from ikviewer.viewer.scene import ghost_segments
+
+    clip_edit = state.session.clip_edit
+    settings = state.view.onion
+    if clip_edit is None or not settings.enabled:
+        return None
+    document = state.session.document
+    rows, offsets = onion_rows(document.row, document.clip.n_frames, settings)
+    return ghost_bones(document.skeleton, clip_edit.values_fk, rows, offsets, settings.count,
+                       lambda skeleton, fk: ghost_segments(skeleton, fk, state.view.display))

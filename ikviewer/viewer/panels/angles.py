@@ -10,8 +10,9 @@ import numpy as np
 from imgui_bundle import imgui
 
 from ikviewer.viewer import actions
-from ikviewer.viewer.panels.widgets import GREY, tip
+from ikviewer.viewer.panels.widgets import GREY, clamp_typed, show_clamp_note, tip
 from ikviewer.viewer.requests import post
+from ikviewer.viewer.scene import skeleton_size
 from ikviewer.viewer.state import AppState
 
 AMBER = imgui.ImVec4(1.0, 0.78, 0.35, 1.0)
@@ -53,6 +54,30 @@ def angle_rows(state: AppState) -> list[tuple[str, str, float, float, float, str
     return rows
 
 
+def _draw_value(state: AppState, bone: str, dof: str, value: float, low: float,
+                high: float) -> None:
+    """One value, dragged or typed: posted to `actions.set_joint_value` (clamped into the
+    limits with a note); the end of the edit posts `actions.end_joint_edit` (a key on a clip)."""
+    skeleton = state.session.document.skeleton
+    dofs = [str(getattr(d, "value", d)) for d in skeleton.bone(bone).dofs]
+    rotation = dof.startswith("r")
+    label = f"##{bone}.{dof}"
+    bounded = math.isfinite(low) and math.isfinite(high)
+    speed = 0.5 if rotation else 0.002 * skeleton_size(skeleton)
+    imgui.set_next_item_width(-1)
+    changed, picked = imgui.drag_float(label, value, speed, low if bounded else 0.0,
+                                       high if bounded else 0.0, "%.1f" if rotation else "%.3g")
+    tip(f"{bone} {dof}: drag, or double-click to type"
+        + (f" ({low:.0f} .. {high:.0f})" if bounded else "") + ".")
+    note = ""
+    if changed:
+        picked, note = clamp_typed(f"{bone} {dof}", float(picked), low, high)
+        post(state, actions.set_joint_value, bone, dofs.index(dof), picked)
+    if imgui.is_item_deactivated_after_edit():
+        post(state, actions.end_joint_edit)
+    show_clamp_note(state.ui, label, changed, note)
+
+
 def draw_angles_section(state: AppState) -> None:
     """The table, and per-bone stiffness sliders in goals mode."""
     rows = angle_rows(state)
@@ -71,7 +96,7 @@ def draw_angles_section(state: AppState) -> None:
             imgui.table_next_column()
             imgui.text(dof)
             imgui.table_next_column()
-            imgui.text(f"{value:.1f}")
+            _draw_value(state, bone, dof, value, low, high)
             imgui.table_next_column()
             bounds = "-" if not (np.isfinite(low) or np.isfinite(high)) else (
                 f"{low:.0f}..{high:.0f}")
@@ -81,7 +106,8 @@ def draw_angles_section(state: AppState) -> None:
                 imgui.text_colored(AMBER if mark == "at limit" else GREY, mark)
         imgui.end_table()
     tip("The angles the IK moves (degrees; lengths in file units) with the file's limits; "
-        "fixed and pinned bones and DOFs at a limit are marked.")
+        "fixed and pinned bones and DOFs at a limit are marked. Drag a value, or double-click "
+        "it to type one (kept inside the limits); at a frame of a clip the change is a key.")
     session = state.session
     if not session.goals_mode:
         return

@@ -11,6 +11,7 @@ from imgui_bundle import imgui
 from ikviewer.kinematics.rotations import euler_to_matrix, matrix_to_euler
 from ikviewer.viewer import actions
 from ikviewer.viewer.goals import ViewerGoalKind
+from ikviewer.viewer.panels.pose_menu import draw_pose_menu_items
 from ikviewer.viewer.panels.widgets import GREY, format_length, tip
 from ikviewer.viewer.picking import HitKind
 from ikviewer.viewer.requests import post
@@ -114,6 +115,7 @@ def draw_context_menu(state: AppState) -> None:
         if imgui.menu_item_simple("Unfix" if fixed else "Fix"):
             post(state, actions.set_fixed, bone, not fixed)
         tip("A fixed bone's joints never move.")
+        draw_pose_menu_items(state, bone)
     elif hit is not None and hit.kind is HitKind.HANDLE:
         goals = session.goals
         label = f"goal {hit.id}: {goals[hit.id].bone}" if hit.id < len(goals) else "target"

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 from imgui_bundle import imgui
 
 from ikviewer.viewer import actions
@@ -31,3 +33,30 @@ def draw_view_section(state: AppState) -> None:
     imgui.same_line()
     _, display.show_joints = imgui.checkbox("Joints", display.show_joints)
     tip("Show a sphere at every joint.")
+    draw_onion_controls(state)
+
+
+def draw_onion_controls(state: AppState) -> None:
+    """The onion skin setting: on/off, ghosts per side and the rows between them (a clip)."""
+    if not actions.has_timeline(state):
+        return
+    onion = state.view.onion
+    changed, enabled = imgui.checkbox("Onion skin", onion.enabled)
+    tip("Show see-through ghosts of the pose a few frames before (blue) and after (green), "
+        "so pops and arcs show while editing.")
+    if not enabled:
+        if changed:
+            state.view.onion = dataclasses.replace(onion, enabled=False)
+        return
+    imgui.same_line()
+    imgui.set_next_item_width(imgui.get_font_size() * 4.5)
+    count_changed, count = imgui.slider_int("##onion count", onion.count, 1, 5, "%d each",
+                                            imgui.SliderFlags_.always_clamp)
+    tip("Ghosts on each side of the current frame (1 .. 5).")
+    imgui.same_line()
+    imgui.set_next_item_width(imgui.get_font_size() * 5.0)
+    step_changed, step = imgui.slider_int("##onion step", onion.step, 1, 30, "every %d",
+                                          imgui.SliderFlags_.always_clamp)
+    tip("Frames between two ghosts (1 .. 30).")
+    if changed or count_changed or step_changed:
+        state.view.onion = dataclasses.replace(onion, enabled=enabled, count=count, step=step)

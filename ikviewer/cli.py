@@ -131,7 +131,8 @@ def build_parser() -> argparse.ArgumentParser:
     saves.add_argument("--save-amc", metavar="OUT.amc", help="write the solved poses as AMC")
     saves.add_argument("--save-bvh", metavar="OUT.bvh", help="write the solved poses as BVH")
     solve.add_argument("--json", action="store_true", help="print JSON (else a short summary)")
-    convert = sub.add_parser("convert", help="write an ASF/AMC clip as a BVH file")
+    convert = sub.add_parser("convert", help="write a clip as glTF (.glb, .gltf) or an ASF/AMC "
+                             "clip as BVH; many files with --out-dir")
     from ikviewer.commands.convert import add_arguments as add_convert_arguments
 
     add_convert_arguments(convert, _positive_float)

@@ -171,7 +171,7 @@ def test_units_option_scales_every_length(arm, tmp_path: Path, units: str, facto
 
 
 @pytest.mark.parametrize(("args", "words"), [
-    (["--out", "x.txt"], "--out must name a .bvh"),
+    (["--out", "x.txt"], "--out must name a .bvh, .glb or .gltf"),
     (["--out", "x.bvh", "--decimals", "3"], "--decimals must be 6..15"),
 ])
 def test_bad_options_exit_2(arm: tuple[Path, Path], tmp_path: Path, args, words) -> None:
@@ -187,7 +187,7 @@ def test_refusals(tmp_path: Path) -> None:
     bvh = tmp_path / "in.bvh"
     bvh.write_text((Path(__file__).parent / "data" / "root_offset.bvh").read_text())
     done = run_cli("convert", bvh, "--out", tmp_path / "out.bvh")
-    assert done.returncode == 2 and "reads an ASF skeleton" in done.stderr
+    assert done.returncode == 2 and "writes BVH from an ASF skeleton" in done.stderr
     sliding = parse_asf(ARM_ASF.replace("    dof rx\n    limits (-180 180)\n",
                                         "    dof tx rx\n    limits (-1 1)\n (-180 180)\n"))
     with pytest.raises(UsageError, match="translation DOFs"):

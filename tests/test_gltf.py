@@ -313,3 +313,22 @@ def test_cli_refusals(tmp_path: Path) -> None:
     for args, words in cases:
         done = run_cli("convert", *args)
         assert done.returncode == 2 and words in done.stderr, done.stderr
+
+
+def test_a_z_up_copy_of_a_walk_comes_out_as_the_y_up_original(tmp_path: Path) -> None:
+    """07_05 turned Z-up (tests/clip_variants.py): its up axis is measured as z, and the
+    file's joints are the original Y-up walk's, in metres."""
+    from clip_variants import turned
+
+    from ikviewer.formats.clips import Clip
+    from ikviewer.formats.gltf import figure_up_axis
+
+    clip = Clip.open(mocap_file("07-walk.asf"), mocap_file("07_05-walk.amc"))
+    z_up = turned(clip).motion()
+    up = figure_up_axis(z_up)
+    assert up == 2
+    metres = clip.skeleton.units.metres_per_unit
+    write_gltf(tmp_path / "z.glb", z_up, up_axis=up, metres_per_unit=metres)
+    _, world = gltf_world_positions(tmp_path / "z.glb")
+    original = forward_kinematics_batch(clip.skeleton, clip.original).start_world * metres
+    assert np.abs(world - original).max() < 2e-6

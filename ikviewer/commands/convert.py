@@ -58,6 +58,9 @@ def add_arguments(parser: argparse.ArgumentParser, positive_float: object) -> No
     parser.add_argument("--decimals", type=int, default=BVH_DECIMALS, metavar="N",
                         help=f"BVH output: digits after the point, {BVH_DECIMALS}..15 "
                         f"(default {BVH_DECIMALS})")
+    parser.add_argument("--up", choices=("y", "z"), default=None,
+                        help="glTF output: the input's up axis (default: measured from the "
+                        "motion, see kinematics/figure.py)")
     add_bvh_positions_option(parser)
 
 
@@ -70,12 +73,14 @@ class ConvertOptions:
         units: BVH output's lengths: "file", "m" or "cm".
         decimals: BVH output's digits after the point.
         bvh_positions: how BVH inputs' position channels are read ("add", "replace", "auto").
+        up: glTF output: the input's up axis ("y", "z"), or None to measure it.
     """
 
     fps: float | None = None
     units: str = "file"
     decimals: int = BVH_DECIMALS
     bvh_positions: str = "auto"
+    up: str | None = None
 
 
 def length_scale(skeleton: Skeleton, units: str) -> float:
@@ -135,9 +140,10 @@ def _to_bvh(loaded: Loaded, motion: Motion, out: Path, options: ConvertOptions,
             "max_difference": max_fk_difference(motion, back.motion, scale)}
 
 
-def _to_gltf(loaded: Loaded, motion: Motion, out: Path, protect: tuple[Path, ...]) -> dict:
+def _to_gltf(loaded: Loaded, motion: Motion, out: Path, options: ConvertOptions,
+             protect: tuple[Path, ...]) -> dict:
     metres = gltf_metres_per_unit(loaded.skeleton)
-    up = figure_up_axis(motion)
+    up = figure_up_axis(motion, options.up)
     written = write_gltf(out, motion, up_axis=up, metres_per_unit=metres, protect=protect,
                          animate=loaded.motion is not None)
     return {"format": out.suffix.lower()[1:], "joints": written.n_joints,
@@ -168,7 +174,7 @@ def convert_file(job: FileJob, options: ConvertOptions) -> dict:
     if options.units not in ("file",):
         raise UsageError("--units is for BVH output: glTF is in metres when the file's unit "
                          "is known, else in the file's units")
-    return _to_gltf(loaded, motion, job.out, protect)
+    return _to_gltf(loaded, motion, job.out, options, protect)
 
 
 def _summary(report: dict, out: str) -> str:
@@ -195,7 +201,7 @@ def run(args: argparse.Namespace) -> int:
     """Convert one file (print one line) or, with --out-dir, many (JSON lines)."""
     check_single(args, args.inputs)
     options = ConvertOptions(fps=args.fps, units=args.units or "file", decimals=args.decimals,
-                             bvh_positions=args.bvh_positions)
+                             bvh_positions=args.bvh_positions, up=args.up)
     if args.out_dir is not None:
         if args.motion is not None:
             raise UsageError("--motion names one AMC; with --out-dir give the AMC files as "

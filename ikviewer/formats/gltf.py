@@ -71,10 +71,12 @@ def gltf_metres_per_unit(skeleton: Skeleton) -> float | None:
     return skeleton.units.metres_per_unit
 
 
-def figure_up_axis(motion: Motion) -> int:
-    """The clip's up axis (0, 1, 2). ASF/AMC and BVH are y-up by convention."""
-    del motion
-    return 1
+def figure_up_axis(motion: Motion, up: str | None = None) -> int:
+    """The clip's up axis index (1: y, 2: z), measured from its motion
+    (`ikviewer.kinematics.figure`) unless `up` ("y" or "z") says."""
+    from ikviewer.kinematics.figure import measure_figure
+
+    return measure_figure(motion.skeleton, motion.frames, up=up).up_index
 
 
 class GLTFReport(NamedTuple):

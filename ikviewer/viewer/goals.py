@@ -161,7 +161,7 @@ def key_goals(goals: Sequence[ViewerGoal]) -> tuple[KeyGoal, ...]:
     def matrix(m: np.ndarray) -> tuple:
         return tuple(point(row) for row in np.asarray(m).reshape(3, 3))
 
-    out = []
+    out: list[KeyGoal] = []
     for goal in goals:
         if goal.kind.is_pin:
             pin = "pose" if goal.kind is ViewerGoalKind.PIN_POSE else "position"
@@ -170,5 +170,14 @@ def key_goals(goals: Sequence[ViewerGoal]) -> tuple[KeyGoal, ...]:
         position = None if goal.kind is ViewerGoalKind.ORIENT else point(goal.target_world)
         orientation = (matrix(goal.rotation_world) if goal.kind in (
             ViewerGoalKind.ORIENT, ViewerGoalKind.POSE) else None)
+        # A reach and an orientation on one bone (the chain's ball and the gizmo on the
+        # hand) are one key goal with both targets: a key holds one goal per bone.
+        same = next((i for i, g in enumerate(out) if g.bone == goal.bone and g.pin is None
+                     and (g.position is None) != (position is None)), None)
+        if same is not None:
+            other = out[same]
+            out[same] = KeyGoal(goal.bone, other.position or position,
+                                other.orientation or orientation, None, other.weight)
+            continue
         out.append(KeyGoal(goal.bone, position, orientation, None, float(goal.weight)))
     return tuple(out)

@@ -190,8 +190,11 @@ def _key_of_goals(state: AppState, before: int, after: int) -> object:
 
 
 def key_this_frame(state: AppState) -> bool:
-    """A finished IK drag at a frame of a clip: the clip edit gets a key at that frame holding
-    the current goals (or its key there is updated, keeping its window), one undo step.
+    """A finished edit at a frame of a clip (a handle's drag released, the gizmo let go, a
+    Target or rotation value typed or dragged): the clip edit gets a key at that frame
+    holding the current goals (or its key there is updated, keeping its window), one undo
+    step, noted for the recovery file. Every such edit comes here, so none changes one frame
+    alone (which playback would show as a one-frame jump).
 
     A new key fades in and out over `KEY_WINDOW_FRAMES` frames, cut to the rows the clip has
     on each side (the first and last rows are then the window's untouched ends). The drag's

@@ -74,5 +74,7 @@ def draw_gizmo(state: AppState) -> None:
         if not state.ui.gizmo_dragging:
             actions.begin_edit(state, "rotate goal")
         post(state, actions.set_goal_rotation, index, rotation_of(from_gl(matrix.values)))
-    state.ui.gizmo_dragging = GIZMO.is_using()
+    was_dragging, state.ui.gizmo_dragging = state.ui.gizmo_dragging, GIZMO.is_using()
+    if was_dragging and not state.ui.gizmo_dragging:
+        post(state, actions.key_this_frame)  # let go: on a clip the turn becomes a key
     state.ui.gizmo_active = GIZMO.is_over() or GIZMO.is_using()

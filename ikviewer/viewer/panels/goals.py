@@ -82,6 +82,8 @@ def _rotation_entry(state: AppState, index: int, rotation: np.ndarray) -> None:
     if changed:
         post(state, actions.set_goal_rotation, index,
              euler_to_matrix(np.radians(np.asarray(angles, dtype=float)), "XYZ"))
+    if imgui.is_item_deactivated_after_edit():
+        post(state, actions.key_this_frame)  # typed or dragged: on a clip, a key
 
 
 def draw_context_menu(state: AppState) -> None:

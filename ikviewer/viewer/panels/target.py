@@ -21,6 +21,8 @@ def draw_target_section(state: AppState) -> None:
     tip("Target position X, Y, Z (world, file units). Drag to change, Ctrl+click to type.")
     if changed:
         post(state, actions.type_target, np.array(target))
+    if imgui.is_item_deactivated_after_edit():
+        post(state, actions.key_this_frame)  # typed or dragged: on a clip, a key
     width = (imgui.get_content_region_avail().x - imgui.get_style().item_spacing.x) / 2.0
     pause_label = "Resume IK (P)" if state.session.paused else "Pause IK (P)"
     if imgui.button(pause_label, imgui.ImVec2(width, 0)):

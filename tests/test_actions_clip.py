@@ -1,0 +1,162 @@
+"""Tests of viewer/actions/clip.py: every edit at a clip frame (a handle's drag, the gizmo, a
+typed angle or target) becomes a key with its fade window, one undo step, in the recovery
+file."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from pathlib import Path
+
+import numpy as np
+import pytest
+from test_actions import make_state
+
+from ikviewer.edit.recovery import Recovery
+from ikviewer.kinematics.rotations import axis_rotation
+from ikviewer.model import Motion
+from ikviewer.resources import default_skeleton_path
+from ikviewer.viewer import actions
+from ikviewer.viewer.document import Document
+from ikviewer.viewer.goals import ViewerGoalKind
+from ikviewer.viewer.state import AppState
+
+imgui_bundle = pytest.importorskip("imgui_bundle")
+imgui = imgui_bundle.imgui
+
+FRAMES = 61
+MIDDLE = 31  # the frame edited: a full 30-frame window on each side
+
+
+def clip_document(tmp_path: Path, frames: int = FRAMES) -> Document:
+    """The built-in skeleton with a `frames`-frame AMC (the right arm rising slowly)."""
+    from ikviewer.formats.amc import write_amc
+
+    skeleton = Document.open().skeleton
+    values = np.zeros((frames, skeleton.n_dofs))
+    values[:, skeleton.dof_slice(skeleton.index("rhumerus"))] = np.linspace(0, 0.3, frames)[
+        :, None]
+    amc = tmp_path / "clip.amc"
+    write_amc(amc, Motion(skeleton, values, np.arange(1, frames + 1), 1.0 / 120.0))
+    return Document.open(default_skeleton_path(), motion=amc)
+
+
+@pytest.fixture
+def ui(monkeypatch: pytest.MonkeyPatch) -> Iterator[object]:
+    from test_panels import HeadlessUi
+
+    headless = HeadlessUi(monkeypatch, (1280, 720))
+    try:
+        yield headless
+    finally:
+        headless.close()
+
+
+def _orient_state(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> AppState:
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
+    state = make_state(clip_document(tmp_path))
+    assert actions.set_motion_frame(state, MIDDLE)
+    assert actions.add_goal(state, ViewerGoalKind.ORIENT, "rhand")
+    return state
+
+
+def _assert_one_keyed_step(state: AppState, depth_before: int) -> None:
+    """One key at MIDDLE fading over 30 frames each side, one new undo step, the clip rows
+    inside the window changed smoothly and the rows outside untouched; the recovery file
+    (written when due) holds the key."""
+    clip_edit = state.session.clip_edit
+    assert [k.frame for k in clip_edit.edit.keys] == [MIDDLE], state.ui.error_message
+    key = clip_edit.edit.keys[0]
+    assert (key.before, key.after) == (30, 30)
+    assert any(g.orientation is not None for g in key.goals)
+    assert actions.undo_depth(state) == depth_before + 1
+    clip = state.session.document.clip
+    changed = np.abs(clip.values - clip.original).max(axis=1)
+    row = MIDDLE - 1
+    assert changed[row] > 1e-3
+    assert changed[row - 1] > 0.5 * changed[row] and changed[row + 1] > 0.5 * changed[row]
+    assert changed[0] == 0.0 and changed[-1] == 0.0  # the window's untouched ends
+    recovery = clip_edit.recovery
+    recovery._last_write = None  # due now (the interval is the write rate, not the point)
+    actions.tick_recovery(state)
+    found = Recovery(recovery.inputs, cache_dir=recovery.cache_path.parent).load()
+    assert found is not None and [k.frame for k in found.keys] == [MIDDLE]
+
+
+def test_a_typed_world_angle_on_a_clip_becomes_a_key(ui, tmp_path: Path,
+                                                     monkeypatch: pytest.MonkeyPatch) -> None:
+    """Ctrl+click the orientation goal's X angle and type 40: a key at that frame with its
+    fade window, one undo step (undone: no key, the clip as opened), in the recovery file."""
+    from test_panels import _ctrl_click_and_type
+
+    state = _orient_state(tmp_path, monkeypatch)
+    depth = actions.undo_depth(state)
+    _ctrl_click_and_type(ui, state, "##rotation", "40")
+    _assert_one_keyed_step(state, depth)
+    assert actions.undo(state)
+    assert state.session.clip_edit.edit.keys == ()
+    clip = state.session.document.clip
+    np.testing.assert_array_equal(clip.values, clip.original)
+
+
+class _TurningGizmo:
+    """ImGuizmo, except that the user holds it for `frames` frames, turning it 3 degrees a
+    frame about world Y, then lets go."""
+
+    def __init__(self, real: object, frames: int) -> None:
+        self._real = real
+        self.left = frames
+
+    def __getattr__(self, name: str) -> object:
+        return getattr(self._real, name)
+
+    def manipulate(self, view, projection, operation, mode, matrix) -> bool:  # noqa: ANN001
+        if self.left <= 0:
+            return False
+        self.left -= 1
+        values = np.asarray(matrix.values, dtype=float).reshape(4, 4).T.copy()
+        values[:3, :3] = axis_rotation(1, np.radians(3.0)) @ values[:3, :3]
+        matrix.values[:] = values.T.ravel()
+        return True
+
+    def is_using(self) -> bool:
+        return self.left > 0
+
+    def is_over(self) -> bool:
+        return self.left > 0
+
+
+def test_letting_go_of_the_gizmo_on_a_clip_makes_a_key(ui, tmp_path: Path,
+                                                       monkeypatch: pytest.MonkeyPatch) -> None:
+    """The gizmo turned over 8 frames (the IK running between) and let go: one key at the
+    frame, one undo step, in the recovery file; playback no longer jumps at that frame."""
+    from ikviewer.viewer.panels import gizmo
+
+    state = _orient_state(tmp_path, monkeypatch)
+    depth = actions.undo_depth(state)
+    fake = _TurningGizmo(gizmo.GIZMO, 8)
+    monkeypatch.setattr(gizmo, "GIZMO", fake)
+    for _ in range(12):
+        ui.frame(state)
+        actions.run_ik_frame(state)
+    assert fake.left == 0
+    _assert_one_keyed_step(state, depth)
+
+
+def test_a_typed_target_on_a_clip_becomes_a_key(ui, tmp_path: Path,
+                                                monkeypatch: pytest.MonkeyPatch) -> None:
+    """The chain's Target X typed (Ctrl+click) at a clip frame: a key there holding the
+    chain's reach with its fade window, one undo step."""
+    from test_panels import _ctrl_click_and_type
+
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
+    state = make_state(clip_document(tmp_path))
+    assert actions.set_motion_frame(state, MIDDLE)
+    depth = actions.undo_depth(state)
+    x = float(state.session.document.target_world[0])
+    _ctrl_click_and_type(ui, state, "Target", f"{x + 1.5:.3f}")
+    keys = state.session.clip_edit.edit.keys
+    assert [k.frame for k in keys] == [MIDDLE], state.ui.error_message
+    assert keys[0].goals[0].position[0] == pytest.approx(x + 1.5, abs=1e-3)
+    assert actions.undo_depth(state) == depth + 1
+    clip = state.session.document.clip
+    assert np.abs(clip.values[MIDDLE - 2] - clip.original[MIDDLE - 2]).max() > 1e-4

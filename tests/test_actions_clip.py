@@ -25,6 +25,15 @@ imgui = imgui_bundle.imgui
 
 FRAMES = 61
 MIDDLE = 31  # the frame edited: a full 30-frame window on each side
+UI_SIZE = (1280, 1000)  # tall: the left column's Target and Goals fields in view
+
+
+def clip_state(tmp_path: Path) -> AppState:
+    """A state on `clip_document` in a UI_SIZE window, showing frame MIDDLE."""
+    state = make_state(clip_document(tmp_path))
+    state.view.viewport_px = UI_SIZE
+    assert actions.set_motion_frame(state, MIDDLE)
+    return state
 
 
 def clip_document(tmp_path: Path, frames: int = FRAMES) -> Document:
@@ -44,7 +53,7 @@ def clip_document(tmp_path: Path, frames: int = FRAMES) -> Document:
 def ui(monkeypatch: pytest.MonkeyPatch) -> Iterator[object]:
     from test_panels import HeadlessUi
 
-    headless = HeadlessUi(monkeypatch, (1280, 720))
+    headless = HeadlessUi(monkeypatch, UI_SIZE)
     try:
         yield headless
     finally:
@@ -53,8 +62,7 @@ def ui(monkeypatch: pytest.MonkeyPatch) -> Iterator[object]:
 
 def _orient_state(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> AppState:
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
-    state = make_state(clip_document(tmp_path))
-    assert actions.set_motion_frame(state, MIDDLE)
+    state = clip_state(tmp_path)
     assert actions.add_goal(state, ViewerGoalKind.ORIENT, "rhand")
     return state
 
@@ -149,8 +157,7 @@ def test_a_typed_target_on_a_clip_becomes_a_key(ui, tmp_path: Path,
     from test_panels import _ctrl_click_and_type
 
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
-    state = make_state(clip_document(tmp_path))
-    assert actions.set_motion_frame(state, MIDDLE)
+    state = clip_state(tmp_path)
     depth = actions.undo_depth(state)
     x = float(state.session.document.target_world[0])
     _ctrl_click_and_type(ui, state, "Target", f"{x + 1.5:.3f}")

@@ -17,7 +17,12 @@ file's plants). Output, one line::
 its point over ``[a, b]`` (file units). Notes go to stderr: windows cut at the clip's ends,
 each plant's drift before the edit, a DOF step beyond the 5-degree bound or a broken limit.
 Exit 0 when every key is reached and every plant holds within epsilon, 1 otherwise, 2 for
-bad input. The input files are never changed. An ASF clip written to ``OUT.bvh`` is exported
+bad input. The input files are never changed.
+
+With ``--out-dir DIR`` instead of ``--out``: any number of BVH or AMC inputs (``--skeleton``,
+``--jobs``, ``--force``, ``--format amc|bvh``; see `ikviewer.commands._batch`), one JSON line
+per file (the output above plus ``"ok"`` and the ``"notes"``); `edit_file` is the per-file
+work. An ASF clip written to ``OUT.bvh`` is exported
 as ``ikviewer convert`` does (joints named as the bones, the same world positions).
 """
 
@@ -26,7 +31,17 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from dataclasses import dataclass
+from pathlib import Path
 
+from ikviewer.commands._batch import (
+    FileJob,
+    add_batch_arguments,
+    check_job,
+    check_single,
+    plan_jobs,
+    run_batch,
+)
 from ikviewer.commands._options import add_bvh_positions_option
 from ikviewer.edit.data import Edit, read_edit
 from ikviewer.edit.derive import SMOOTHNESS_BOUND_DEG, Derived, DeriveParams, derive
@@ -40,13 +55,14 @@ def add_parser(sub: argparse._SubParsersAction, solver_names: tuple[str, ...],
                positive_float) -> None:
     """The ``edit`` subcommand's arguments."""
     edit = sub.add_parser("edit", help="edit a whole clip with keys and foot plants, save it")
-    edit.add_argument("file", metavar="FILE", help="ASF (with --motion) or BVH file")
+    edit.add_argument("inputs", nargs="+", metavar="FILE",
+                      help="ASF (with --motion) or BVH file; with --out-dir, any number of BVH "
+                      "files or AMC motions")
     edit.add_argument("--motion", metavar="IN.amc", help="the AMC motion of an ASF skeleton")
     edit.add_argument("--edits", metavar="EDITS.json", help="keys and plants (JSON)")
     edit.add_argument("--detect-plants", metavar="BONE[,BONE...]",
                       help="find the frames where these bones rest on the floor; plant them")
-    edit.add_argument("--out", required=True, metavar="OUT.amc|OUT.bvh",
-                      help="the edited clip (never an input file)")
+    add_batch_arguments(edit, "the edited clip, .amc or .bvh (never an input file)")
     edit.add_argument("--solver", choices=solver_names, help="IK method (default: dls)")
     edit.add_argument("--epsilon", type=positive_float, metavar="E",
                       help="distance at which a goal counts as reached (file units)")
@@ -91,32 +107,84 @@ def _notes(derived: Derived) -> list[str]:
     return notes
 
 
-def run(args: argparse.Namespace) -> int:
-    """Open, build the edit, derive, save, print; returns 0, 1 or 2 (see module)."""
-    if args.edits is None and args.detect_plants is None:
-        raise UsageError("give --edits EDITS.json, --detect-plants BONE[,BONE...], or both")
-    bones = _bones(args.detect_plants) if args.detect_plants is not None else []
-    inputs = [p for p in (args.file, args.motion, args.edits) if p is not None]
-    edit = read_edit(args.edits) if args.edits is not None else Edit()
-    clip = Clip.open(args.file, args.motion, bvh_positions=args.bvh_positions)
-    suffix = args.out.lower().rsplit(".", 1)[-1] if "." in args.out else ""
+@dataclass(frozen=True)
+class EditOptions:
+    """What `edit_file` does to each clip (the command line's options).
+
+    Attributes:
+        edits: EDITS.json (keys and plants), or None.
+        detect: bones whose plants are detected and added.
+        solver: IK method name.
+        epsilon: distance at which a goal counts as reached (file units).
+        sequential: solve frame by frame instead of in one batch.
+        bvh_positions: how BVH inputs' position channels are read.
+    """
+
+    edits: str | None = None
+    detect: tuple[str, ...] = ()
+    solver: str = "dls"
+    epsilon: float = 1e-3
+    sequential: bool = False
+    bvh_positions: str = "auto"
+
+
+def edit_file(job: FileJob, options: EditOptions) -> dict:
+    """Edit one clip and save it (the per-file work of `edit`, plain and picklable).
+
+    Returns:
+        The JSON output of the module docstring, plus ``"ok"`` (every key reached, every
+        plant within epsilon) and ``"notes"`` (what a single run prints to stderr).
+    """
+    skeleton, motion = check_job(job)
+    out = str(job.out)
+    inputs = [p for p in (skeleton, motion, options.edits) if p is not None]
+    edit = read_edit(options.edits) if options.edits is not None else Edit()
+    clip = Clip.open(skeleton, motion, bvh_positions=options.bvh_positions)
+    suffix = out.lower().rsplit(".", 1)[-1] if "." in out else ""
     wants = ("amc", "bvh") if clip.skeleton.source_format == "asf" else ("bvh",)
     if suffix not in wants:
         raise UsageError(f"--out: a {clip.skeleton.source_format.upper()} clip is saved as "
-                         f"{' or '.join('.' + w for w in wants)}, got {args.out}")
-    check_destination(args.out, inputs)
-    if bones:
-        edit = Edit(edit.keys, edit.plants + detect_plants(clip, bones))
-    params = DeriveParams(method=args.solver or "dls",
-                          epsilon=args.epsilon if args.epsilon is not None else 1e-3,
-                          sequential=args.sequential)
+                         f"{' or '.join('.' + w for w in wants)}, got {out}")
+    check_destination(out, inputs)
+    if options.detect:
+        edit = Edit(edit.keys, edit.plants + detect_plants(clip, list(options.detect)))
+    params = DeriveParams(method=options.solver, epsilon=options.epsilon,
+                          sequential=options.sequential)
     derived = derive(clip, edit, params)
     clip.values[:] = derived.values
-    text = json.dumps(_output(clip, derived, args.out), allow_nan=False)
-    clip.save(args.out, protect=tuple(inputs))
-    for note in _notes(derived):
-        print(f"ikviewer: note: {note}", file=sys.stderr)
-    print_line(text)
+    report = _output(clip, derived, out)
+    json.dumps(report, allow_nan=False)  # refuse NaN before anything is written
+    clip.save(out, protect=tuple(inputs))
     ok = all(k.reached for k in derived.keys) and all(
         p.max_drift <= params.epsilon for p in derived.plants)
+    return {**report, "ok": ok, "notes": _notes(derived)}
+
+
+def run(args: argparse.Namespace) -> int:
+    """Edit one clip (one JSON line) or, with --out-dir, many; returns 0, 1 or 2 (see
+    module)."""
+    if args.edits is None and args.detect_plants is None:
+        raise UsageError("give --edits EDITS.json, --detect-plants BONE[,BONE...], or both")
+    check_single(args, args.inputs)
+    bones = _bones(args.detect_plants) if args.detect_plants is not None else []
+    options = EditOptions(edits=args.edits, detect=tuple(bones), solver=args.solver or "dls",
+                          epsilon=args.epsilon if args.epsilon is not None else 1e-3,
+                          sequential=args.sequential, bvh_positions=args.bvh_positions)
+    if args.out_dir is not None:
+        if args.motion is not None:
+            raise UsageError("--motion names one AMC; with --out-dir give the AMC files as "
+                             "inputs (and --skeleton FILE.asf)")
+        suffix = None if args.out_format is None else args.out_format.lower().lstrip(".")
+        if suffix not in (None, "amc", "bvh"):
+            raise UsageError(f"--format: edit writes amc or bvh, got {args.out_format}")
+        jobs = plan_jobs(args.inputs, args.out_dir, suffix, args.skeleton)
+        return run_batch(edit_file, jobs, options, args.jobs, args.force)
+    source = Path(args.inputs[0])
+    motion = None if args.motion is None else Path(args.motion)
+    report = edit_file(FileJob(source, source, motion, Path(args.out)), options)
+    notes, ok = report.pop("notes"), report.pop("ok")
+    report["out"] = args.out
+    for note in notes:
+        print(f"ikviewer: note: {note}", file=sys.stderr)
+    print_line(json.dumps(report, allow_nan=False))
     return 0 if ok else 1

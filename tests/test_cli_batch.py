@@ -107,3 +107,25 @@ def test_batch_options_need_out_dir(inputs: Path, tmp_path: Path) -> None:
     assert two.returncode == 2 and "need --out-dir" in two.stderr
     jobs = run_cli("convert", inputs / "small.bvh", "--out", tmp_path / "x.glb", "--jobs", "2")
     assert jobs.returncode == 2 and "--jobs goes with --out-dir" in jobs.stderr
+
+
+def test_edit_many_files(inputs: Path, tmp_path: Path) -> None:
+    """edit --out-dir: each AMC edited as a single run would (same report), written as AMC;
+    the JSON line adds "ok" and the notes."""
+    second = inputs / "07_06.amc"
+    shutil.copy(inputs / "07_05.amc", second)
+    out = tmp_path / "out"
+    out.mkdir()
+    done = run_cli("edit", inputs / "07_05.amc", second, "--out-dir", out, "--detect-plants",
+                   "lfoot,rfoot", "--json", "--jobs", "2")
+    assert done.returncode == 0, done.stderr
+    records, summary = lines(done)
+    assert summary["done"] == 2
+    single = run_cli("edit", inputs / "07.asf", "--motion", inputs / "07_05.amc", "--out",
+                     tmp_path / "one.amc", "--detect-plants", "lfoot,rfoot", "--json")
+    expected = json.loads(single.stdout)
+    for record in records:
+        assert record["ok"] is True and isinstance(record["notes"], list)
+        assert record["plants"] == expected["plants"]
+        assert Path(record["out"]).suffix == ".amc" and Path(record["out"]).is_file()
+    assert (out / "07_05.amc").read_text() == (tmp_path / "one.amc").read_text()

@@ -174,3 +174,33 @@ def test_paste_pose_on_a_clip_keys_the_copied_rotations(tmp_path: Path,
                 for b in range(skeleton.n_bones))
     assert worst < 0.2
     np.testing.assert_allclose(document.clip.values[row, :3], root_before, atol=1e-6)
+
+
+def test_mirror_pose_swaps_the_arms_and_undo_restores() -> None:
+    """Right arm raised, left down: after Mirror pose the left hand is where the right one's
+    mirror image was (FK, within the built-in skeleton's own left/right mismatch) and the
+    right hand went down; one undo step puts the pose back bit for bit."""
+    state = _state()
+    document = state.session.document
+    skeleton = document.skeleton
+    actions.set_joint_value(state, "rhumerus", 2, -80.0)
+    actions.set_joint_value(state, "rradius", 0, 70.0)
+    actions.end_joint_edit(state)
+    before = document.values.copy()
+    fk = forward_kinematics(skeleton, before)
+    root = fk.start_world[0]
+    lateral = fk.start_world[skeleton.index("lfemur")] - fk.start_world[skeleton.index("rfemur")]
+    lateral[1] = 0.0
+    lateral /= np.linalg.norm(lateral)
+    reflect = np.eye(3) - 2 * np.outer(lateral, lateral)
+    right_hand = fk.end_world[skeleton.index("rhand")]
+    assert actions.mirror_pose(state)
+    after = forward_kinematics(skeleton, document.values)
+    left_hand = after.end_world[skeleton.index("lhand")]
+    expected = root + reflect @ (right_hand - root)
+    assert np.linalg.norm(left_hand - expected) < 0.05 * np.linalg.norm(right_hand - root)
+    old_left = fk.end_world[skeleton.index("lhand")]
+    assert np.linalg.norm(after.end_world[skeleton.index("rhand")]
+                          - (root + reflect @ (old_left - root))) < 1.0
+    assert actions.undo(state)
+    np.testing.assert_array_equal(document.values, before)

@@ -7,10 +7,11 @@ from __future__ import annotations
 import re
 
 import numpy as np
+import pytest
 from conftest import mocap_file
 
 from ikviewer.kinematics.fk import forward_kinematics
-from ikviewer.kinematics.mirror import mirror_pose, partner_indices, rest_lateral_axis
+from ikviewer.kinematics.mirror import mirror_pose, partner_indices
 from ikviewer.model.skeleton import Bone, Skeleton
 
 R3 = ("rx", "ry", "rz")
@@ -58,23 +59,50 @@ def _symmetric_skeleton() -> Skeleton:
     return Skeleton("symmetric", tuple(bones))
 
 
+def _pivot(skeleton: Skeleton, partners: np.ndarray) -> int:
+    """The deepest bone whose subtree (walked down through children here) holds every paired
+    bone: an independent version of `mirror_pivot`."""
+    paired = {i for i in range(skeleton.n_bones) if partners[i] != i}
+
+    def subtree(i: int) -> set[int]:
+        out = {i}
+        for child in skeleton.bones[i].children:
+            out |= subtree(child)
+        return out
+
+    holders = [i for i in range(skeleton.n_bones)
+               if i not in paired and paired <= subtree(i)]
+    return max(holders, key=lambda i: len(skeleton.ancestors(i)))
+
+
 def _reflected_points(skeleton: Skeleton, values: np.ndarray, mirrored: np.ndarray,
                       partners: np.ndarray, up: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(mirrored pose's points, the original's points reflected and swapped by partner),
-    each (2 * n_bones, 3): starts then ends. The reflection is computed here independently:
-    across the plane through the root containing `up` and the root's heading."""
+    each (2 * b, 3): the starts then the ends of the b bones from the pivot down.
+
+    Computed here independently of the module: the reflection is across the vertical plane
+    (containing `up`) through the pivot's start whose normal best fits the point pairs (the
+    principal direction of original-minus-mirrored partner points, made horizontal); only
+    if the mirrored pose is such a mirror image do the two agree."""
     fk = forward_kinematics(skeleton, values)
     fk_mirror = forward_kinematics(skeleton, mirrored)
-    root = fk.start_world[0]
-    lateral = fk.rotation_bone_to_world[0] @ rest_lateral_axis(skeleton, partners)
-    lateral -= up * (up @ lateral)
-    lateral /= np.linalg.norm(lateral)
-    reflect = np.eye(3) - 2 * np.outer(lateral, lateral)
-    expected = np.concatenate([
-        root + (fk.start_world[partners] - root) @ reflect.T,
-        root + (fk.end_world[partners] - root) @ reflect.T])
+    pivot = _pivot(skeleton, partners)
+    body = np.array([pivot in skeleton.ancestors(i) for i in range(skeleton.n_bones)])
+    body = np.r_[body, body]  # the pivot's subtree: the bones above it stay where they are
+    centre = fk.start_world[pivot]
+    original = np.concatenate([fk.start_world, fk.end_world]) - centre
     got = np.concatenate([fk_mirror.start_world, fk_mirror.end_world])
-    return got, expected
+    swapped = np.concatenate([fk_mirror.start_world[partners],
+                              fk_mirror.end_world[partners]]) - centre
+    differences = (original - swapped)[body]
+    differences -= np.outer(differences @ up, up)
+    _, vectors = np.linalg.eigh(differences.T @ differences)
+    normal = vectors[:, -1]
+    reflect = np.eye(3) - 2 * np.outer(normal, normal)
+    n = skeleton.n_bones
+    index = np.r_[partners, partners + n]
+    expected = centre + original[index] @ reflect.T
+    return got[body], expected[body]
 
 
 def test_mirror_on_a_symmetric_skeleton_reflects_every_point_exactly() -> None:
@@ -132,3 +160,65 @@ def test_mirror_on_the_cmu_walk_is_within_the_skeletons_own_asymmetry() -> None:
             np.concatenate([unmirrored.start_world, unmirrored.end_world]) - expected, axis=1)))
         assert error < 1.2 * asymmetry, (row, error, asymmetry)
         assert error < before / 4
+
+
+@pytest.mark.parametrize("relpath", [
+    "bandai/dataset-1_walk_normal_001.bvh",  # Bandai-Namco: bone lengths in position channels
+    "lafan1/walk1_subject1_first18.bvh",     # LaFAN1 / Ubisoft names, rest along +X
+    "cmu_bvh/example_cgspeed.bvh",           # CMU BVH names (LeftUpLeg, RightHand)
+    "games105/walk60.bvh",
+])
+def test_mirror_on_real_bvh_files_reflects_every_point(relpath: str) -> None:
+    """Real files of each naming family, paired by ikviewer.model.bone_names: the mirrored
+    frames put every bone on its partner's mirror image within 2.5% of the figure's height
+    (CMU's subjects differ that much left to right at rest: 0.46 of 24.9 units; the others
+    are exact to 1e-3), far closer than the unmirrored pose."""
+    from conftest import wild_file
+
+    from ikviewer.formats.clips import Clip
+    from ikviewer.kinematics.figure import measure_figure
+    from ikviewer.model.bone_names import mirror_names
+
+    clip = Clip.open(wild_file(relpath))
+    skeleton = clip.skeleton
+    partners = partner_indices(skeleton, mirror_names(list(skeleton.names)).get)
+    assert np.count_nonzero(partners != np.arange(skeleton.n_bones)) >= 8  # both legs, arms
+    figure = measure_figure(skeleton, clip.original)
+    up = np.zeros(3)
+    up[figure.up_index] = 1.0
+    errors, befores = [], []
+    for row in np.linspace(0, clip.n_frames - 1, 6).astype(int):
+        values = clip.original[row]
+        result = mirror_pose(skeleton, values, partners, up)
+        got, expected = _reflected_points(skeleton, values, result.values, partners, up)
+        errors.append(float(np.max(np.linalg.norm(got - expected, axis=1))))
+        unmirrored, _ = _reflected_points(skeleton, values, values, partners, up)
+        befores.append(float(np.max(np.linalg.norm(unmirrored - expected, axis=1))))
+    assert max(errors) < 0.025 * figure.height_units, (errors, figure.height_units)
+    assert max(errors) < max(befores) / 5, (errors, befores)  # the mirror moved things
+
+
+def test_mixamo_names_pair_and_mirror() -> None:
+    """The symmetric skeleton renamed the Mixamo way ("mixamorig:LeftUpLeg"): bone_names
+    pairs every side bone and the mirror is exact."""
+    from ikviewer.model.bone_names import mirror_names
+
+    base = _symmetric_skeleton()
+    rename = {"root": "mixamorig:Hips", "spine": "mixamorig:Spine"}
+    for side, word in (("l", "Left"), ("r", "Right")):
+        rename.update({f"{side}hip": f"mixamorig:{word}HipJoint",
+                       f"{side}femur": f"mixamorig:{word}UpLeg",
+                       f"{side}tibia": f"mixamorig:{word}Leg",
+                       f"{side}foot": f"mixamorig:{word}Foot"})
+    bones = tuple(Bone.create(rename[b.name], b.index, b.parent, b.children, b.offset,
+                              b.direction, b.length, b.axis_deg, b.axis_order,
+                              b.dofs, b.rotation_order) for b in base.bones)
+    skeleton = Skeleton("mixamo", bones)
+    partners = partner_indices(skeleton, mirror_names(list(skeleton.names)).get)
+    expected = partner_indices(base, _lr_name)
+    np.testing.assert_array_equal(partners, expected)
+    values = np.random.default_rng(11).uniform(-0.7, 0.7, skeleton.n_dofs)
+    result = mirror_pose(skeleton, values, partners)
+    got, reflected = _reflected_points(skeleton, values, result.values, partners,
+                                       np.array([0.0, 1.0, 0.0]))
+    assert np.max(np.abs(got - reflected)) < 1e-9

@@ -4,9 +4,11 @@ sagittal plane (Blender's "paste pose flipped").
 In the model of `ikviewer.model.skeleton` every bone's world rotation is the identity at
 rest (``G_i = G_p C_i M_i C_i.T``), so a posed bone's world rotation G_b is its change from
 rest. With ``S`` the reflection across the skeleton's rest sagittal plane (normal: the
-principal direction of the left-minus-right offsets of the paired bones, measured at rest)
-and ``W`` the same plane turned by the root's heading (the root's lateral axis with its
-component along ``up_world`` removed, so a pelvis roll is mirrored while the heading stays),
+principal direction of the left-minus-right points of the paired bones at rest: every
+rotation zero, the pose's translations kept)
+and ``W`` the same plane through the pivot (`mirror_pivot`: the root, or the bone the
+limbs branch from) turned by its heading (its lateral axis with the component along
+``up_world`` removed, so a pelvis roll is mirrored while the heading stays),
 bone b' (b's partner; an unpaired bone is its own) gets the world rotation::
 
     G'_b' = W @ G_b @ S
@@ -15,7 +17,8 @@ which makes every bone vector of the result the mirror image of its partner's, `
 when the rest skeleton is symmetric under ``S``. Each G'_b' is turned into the bone's DOF
 values top down (the local rotation from the parent's *achieved* world rotation, split into
 the bone's rotation order; bones with fewer than three rotation DOFs keep the part their
-axes can take), translation DOFs become ``S @ t`` and the root stays where it is. Angles are
+axes can take), translation DOFs become ``S @ t``, the pivot keeps its place and the bones
+above it (a root that stays at the origin) are left as they are. Angles are
 kept nearest to the bone's current values (an Euler triple and its twin, and whole turns).
 """
 
@@ -30,6 +33,8 @@ import numpy as np
 from ikviewer.kinematics.fk import forward_kinematics
 from ikviewer.kinematics.rotations import AXIS_INDEX, euler_to_matrix, matrix_to_euler
 from ikviewer.model.skeleton import Skeleton
+
+REST_FIT_DEG = 10.0  # a bone whose rest vectors mirror within this takes the rest reflection
 
 
 class MirroredPose(NamedTuple):
@@ -61,10 +66,21 @@ def partner_indices(skeleton: Skeleton,
     return partners
 
 
-def rest_lateral_axis(skeleton: Skeleton, partners: np.ndarray) -> np.ndarray:
-    """(3,) unit vector: the principal direction of the rest left-minus-right start points of
-    the paired bones (world, rest pose). Falls back to +X when nothing is paired."""
-    rest = forward_kinematics(skeleton, np.zeros(skeleton.n_dofs))
+def rest_values(skeleton: Skeleton, values: np.ndarray | None = None) -> np.ndarray:
+    """(n_dofs,) the rest pose as the mirror sees it: every rotation zero, the translations
+    of `values` kept (a BVH that puts its bone lengths in position channels on every joint
+    has its skeleton there, not in OFFSET)."""
+    rest = np.zeros(skeleton.n_dofs) if values is None else np.array(values, dtype=float)
+    rest[skeleton.rotation_mask()] = 0.0
+    return rest
+
+
+def rest_lateral_axis(skeleton: Skeleton, partners: np.ndarray,
+                      values: np.ndarray | None = None) -> np.ndarray:
+    """(3,) unit vector: the principal direction of the left-minus-right start and end
+    points of the paired bones at rest (`rest_values(skeleton, values)`, world). Falls back
+    to +X when nothing is paired."""
+    rest = forward_kinematics(skeleton, rest_values(skeleton, values))
     points = np.concatenate([rest.start_world, rest.end_world])
     n = skeleton.n_bones
     scatter = np.zeros((3, 3))
@@ -78,6 +94,21 @@ def rest_lateral_axis(skeleton: Skeleton, partners: np.ndarray) -> np.ndarray:
         return np.array([1.0, 0.0, 0.0])
     eigenvalues, eigenvectors = np.linalg.eigh(scatter)
     return eigenvectors[:, int(np.argmax(eigenvalues))]
+
+
+def mirror_pivot(skeleton: Skeleton, partners: np.ndarray) -> int:
+    """The bone the mirror turns about: the lowest one whose subtree holds every paired bone
+    (CMU: the root; a BVH whose root stays at the origin while "Hips" carries the motion:
+    the hips). It and its ancestors keep their place; the mirror plane goes through its
+    start, turned with its heading. 0 when nothing is paired."""
+    paired = [i for i in range(skeleton.n_bones) if int(partners[i]) != i]
+    if not paired:
+        return 0
+    common = set(skeleton.ancestors(paired[0]))
+    for i in paired[1:]:
+        common &= set(skeleton.ancestors(i))
+    common -= set(paired)
+    return max(common)  # tree order: the deepest common ancestor has the largest index
 
 
 def _reflection(normal: np.ndarray) -> np.ndarray:
@@ -116,6 +147,67 @@ def _local_angles(local: np.ndarray, order: str, present: Sequence[int],
     return best
 
 
+def _bone_vectors(skeleton: Skeleton, rest: np.ndarray, b: int, partners: np.ndarray
+                  ) -> tuple[list[np.ndarray], list[np.ndarray]]:
+    """The vectors fixed in bone b's frame (its tail, each child's offset plus its rest
+    translation) and the matching ones of its partner (the partner's tail, the offsets of
+    its children that partner b's children)."""
+    def offset(c: int) -> np.ndarray:
+        t = np.zeros(3)
+        for n, d in enumerate(skeleton.bones[c].dofs):
+            if not d.is_rotation:
+                t[d.axis] = rest[skeleton.dof_start[c] + n]
+        return skeleton.bones[c].offset + t
+
+    bone, other = skeleton.bones[b], skeleton.bones[int(partners[b])]
+    mine, theirs = [bone.tail], [other.tail]
+    for c in bone.children:
+        if skeleton.bones[int(partners[c])].parent == other.index:
+            mine.append(offset(c))
+            theirs.append(offset(int(partners[c])))
+    keep = [k for k in range(len(mine))
+            if np.linalg.norm(mine[k]) > 1e-9 and np.linalg.norm(theirs[k]) > 1e-9]
+    return [mine[k] for k in keep], [theirs[k] for k in keep]
+
+
+def _bone_mirror(mine: list[np.ndarray], theirs: list[np.ndarray], rest_normal: np.ndarray,
+                 fallback_normal: np.ndarray, prefer_rest: bool) -> np.ndarray:
+    """The improper orthogonal X (det -1) with X @ mine[k] ~ theirs[k].
+
+    With `prefer_rest` (a skeleton with one- or two-DOF bones: they can follow only one
+    reflection shared by parent and child), the rest reflection across `rest_normal` when it
+    takes every vector within `REST_FIT_DEG` of its partner. Else the best fit when the
+    vectors span a plane, else the reflection taking the one direction onto the other (or,
+    when that direction maps to itself, the reflection across the plane normal to
+    `fallback_normal` made perpendicular to it)."""
+    units = [v / np.linalg.norm(v) for v in mine]
+    targets = [v / np.linalg.norm(v) for v in theirs]
+    rest = _reflection(rest_normal)
+    if prefer_rest and all(float(t @ rest @ u) >= math.cos(math.radians(REST_FIT_DEG))
+                           for u, t in zip(units, targets, strict=True)):
+        return rest
+    if len(units) >= 2 and np.linalg.matrix_rank(np.array(units), tol=1e-6) >= 2:
+        u, _, vt = np.linalg.svd(sum(np.outer(t, m) for m, t in zip(units, targets,
+                                                                     strict=True)))
+        flip = -np.linalg.det(u) * np.linalg.det(vt)
+        return u @ np.diag([1.0, 1.0, flip]) @ vt
+    normal = np.asarray(fallback_normal, dtype=float)
+    if units:
+        difference = units[0] - targets[0]
+        if np.linalg.norm(difference) > 1e-9:
+            return _reflection(difference)
+        normal = normal - units[0] * float(units[0] @ normal)
+    if np.linalg.norm(normal) < 1e-6:
+        return np.diag([-1.0, 1.0, 1.0])
+    return _reflection(normal)
+
+
+def _normal_of(reflection: np.ndarray) -> np.ndarray:
+    """The axis an improper orthogonal matrix turns over (its eigenvalue -1)."""
+    eigenvalues, eigenvectors = np.linalg.eig(reflection)
+    return np.real(eigenvectors[:, int(np.argmin(np.real(eigenvalues)))])
+
+
 def mirror_pose(skeleton: Skeleton, values: np.ndarray, partners: np.ndarray,
                 up_world: np.ndarray | Sequence[float] = (0.0, 1.0, 0.0)) -> MirroredPose:
     """The pose `values` mirrored left to right (see the module docstring).
@@ -127,29 +219,50 @@ def mirror_pose(skeleton: Skeleton, values: np.ndarray, partners: np.ndarray,
         up_world: the world's up direction (the heading is kept about it).
 
     Returns:
-        The mirrored values (the root's translation unchanged) and the largest residual.
+        The mirrored values (the pivot's place unchanged) and the largest residual.
     """
     values = np.asarray(values, dtype=float)
     partners = np.asarray(partners, dtype=int)
     fk = forward_kinematics(skeleton, values)
     rotation_world = fk.rotation_bone_to_world
-    lateral = rest_lateral_axis(skeleton, partners)
-    rest_mirror = _reflection(lateral)
+    rest = rest_values(skeleton, values)
+    rest_lateral = rest_lateral_axis(skeleton, partners, values)
     up = np.asarray(up_world, dtype=float)
     up = up / np.linalg.norm(up)
-    heading_lateral = rotation_world[0] @ lateral
-    heading_lateral = heading_lateral - up * float(up @ heading_lateral)
-    if np.linalg.norm(heading_lateral) < 1e-9:  # lateral axis along up: keep it as is
-        heading_lateral = rotation_world[0] @ lateral
-    world_mirror = _reflection(heading_lateral)
+    pivot = mirror_pivot(skeleton, partners)
+    # Bones with fewer than three rotations follow only the one rest reflection (ASF).
+    prefer_rest = any(0 < sum(d.is_rotation for d in bone.dofs) < 3 for bone in skeleton.bones)
+    pivot_mirror = _bone_mirror(*_bone_vectors(skeleton, rest, pivot, partners), rest_lateral,
+                                rest_lateral, prefer_rest)
+    heading_lateral = rotation_world[pivot] @ _normal_of(pivot_mirror)
+    flat = heading_lateral - up * float(up @ heading_lateral)
+    world_mirror = _reflection(flat if np.linalg.norm(flat) > 1e-6 else heading_lateral)
+    lateral_world = _normal_of(world_mirror)
+    bone_mirrors = []
+    for b in range(skeleton.n_bones):
+        fallback = rest_lateral
+        mine, _ = _bone_vectors(skeleton, rest, b, partners)
+        if mine:  # a rest lateral along the bone says nothing: the pose's, in its frame
+            along = mine[0] / np.linalg.norm(mine[0])
+            if np.linalg.norm(fallback - along * float(along @ fallback)) < 0.1:
+                fallback = rotation_world[b].T @ lateral_world
+        bone_mirrors.append(pivot_mirror if b == pivot else
+                            _bone_mirror(*_bone_vectors(skeleton, rest, b, partners),
+                                         rest_lateral, fallback, prefer_rest))
 
+    keep_place = set(skeleton.ancestors(pivot))  # the pivot and above keep their place
     out = values.copy()
     achieved = np.zeros((skeleton.n_bones, 3, 3))
     residual = 0.0
+    above = set(skeleton.ancestors(pivot)[1:])  # bones above the pivot are left alone
     for bone in skeleton.bones:
         b = bone.index
+        if b in above:
+            achieved[b] = rotation_world[b]
+            continue
         source = int(partners[b])
-        wanted_world = world_mirror @ rotation_world[source] @ rest_mirror
+        # X maps the partner's frame vectors onto this bone's: G'_b = W G_source X_source^T.
+        wanted_world = world_mirror @ rotation_world[source] @ bone_mirrors[source].T
         parent_world = np.eye(3) if bone.parent < 0 else achieved[bone.parent]
         c = bone.axis_rotation
         wanted_local = c.T @ parent_world.T @ wanted_world @ c
@@ -167,21 +280,27 @@ def mirror_pose(skeleton: Skeleton, values: np.ndarray, partners: np.ndarray,
         else:
             local = np.eye(3)
         achieved[b] = parent_world @ c @ local @ c.T
-        error = local.T @ wanted_local
-        axis = (error[2, 1] - error[1, 2], error[0, 2] - error[2, 0], error[1, 0] - error[0, 1])
-        angle = math.atan2(math.hypot(*axis), float(np.trace(error)) - 1.0)  # no acos: exact
-        residual = max(residual, math.degrees(angle))
+        if rotations:  # a bone without rotations takes what its parent gives
+            error = local.T @ wanted_local
+            axis = (error[2, 1] - error[1, 2], error[0, 2] - error[2, 0],
+                    error[1, 0] - error[0, 1])
+            angle = math.atan2(math.hypot(*axis), float(np.trace(error)) - 1.0)  # exact
+            residual = max(residual, math.degrees(angle))
         translations = [(n, d) for n, d in enumerate(bone.dofs) if not d.is_rotation]
-        if translations and bone.parent >= 0:
-            source_bone = skeleton.bones[source]
+        if translations and b not in keep_place:
+            # start_b - start_parent = G'_parent (offset_b + t'_b) must be the mirror of the
+            # partner's: t'_b = X_parent_source (offset_source + t_source) - offset_b.
+            parent_source = int(partners[bone.parent])
             t = np.zeros(3)
-            for n, d in enumerate(source_bone.dofs):
+            for n, d in enumerate(skeleton.bones[source].dofs):
                 if not d.is_rotation:
                     t[d.axis] = values[skeleton.dof_start[source] + n]
-            mirrored = rest_mirror @ t
+            mirrored = (bone_mirrors[parent_source] @ (skeleton.bones[source].offset + t)
+                        - bone.offset)
             for n, d in translations:
                 out[columns[n]] = mirrored[d.axis]
     return MirroredPose(out, partners, residual)
 
 
-__all__ = ["MirroredPose", "mirror_pose", "partner_indices", "rest_lateral_axis"]
+__all__ = ["MirroredPose", "mirror_pivot", "mirror_pose", "partner_indices", "rest_lateral_axis",
+           "rest_values"]

@@ -28,3 +28,7 @@ def draw_pose_menu_items(state: AppState, bone: str) -> None:
     if imgui.menu_item_simple("Paste pose", enabled=bool(state.ui.pose_clipboard)):
         post(state, actions.paste_pose)
     tip(f"Put the copied joint angles on the bones of the same names; the root stays{keyed}.")
+    if imgui.menu_item_simple("Mirror pose"):
+        post(state, actions.mirror_pose)
+    tip("Swap left and right (by the bones' names: .L/.R, Left/Right, l/r prefixes), "
+        f"reflected through the body's middle; the body stays where it is{keyed}.")

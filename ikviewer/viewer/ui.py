@@ -149,6 +149,8 @@ class UiState:
         curve_bone: the bone the Curves section shows when picked there (None: follow the
             bone under edit).
         curves_window: the Curves section is in its own (resizable) window.
+        saved_edit_offer: the edit saved beside the opened clip (`ikviewer.edit.sidecar`
+            ``SavedEdit``), offered until answered.
     """
 
     drag: Drag | None = None
@@ -178,6 +180,7 @@ class UiState:
     pose_clipboard: dict[str, tuple[tuple[str, ...], np.ndarray]] | None = None
     curve_bone: int | None = None
     curves_window: bool = False
+    saved_edit_offer: Any = None
 
     @property
     def hovered_bone(self) -> int | None:

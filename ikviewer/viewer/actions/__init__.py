@@ -106,6 +106,7 @@ from ikviewer.viewer.actions.pose import (
     set_target,
     type_target,
 )
+from ikviewer.viewer.actions.saved_edit import answer_saved_edit, offer_saved_edit
 from ikviewer.viewer.actions.settings import (
     chain_names,
     limits_warning,
@@ -119,6 +120,8 @@ from ikviewer.viewer.actions.settings import (
 )
 
 __all__ = [
+    "offer_saved_edit",
+    "answer_saved_edit",
     "set_joint_value",
     "reset_pose_to_rest",
     "reset_bone_to_rest",

@@ -29,10 +29,12 @@ def open_clip_edit(state: AppState, edit: object | None = None) -> bool:
     fit the clip."""
     from ikviewer.edit.data import Edit
     from ikviewer.edit.session import EditSession
+    from ikviewer.viewer.actions.saved_edit import offer_saved_edit
 
     session = state.session
     document = session.document
     session.clip_edit = None
+    state.ui.saved_edit_offer = None
     if not has_timeline(state):
         return edit is None
     document.store()
@@ -42,6 +44,8 @@ def open_clip_edit(state: AppState, edit: object | None = None) -> bool:
         state.ui.error_message = str(error)
         session.clip_edit = EditSession(document.clip)
         return False
+    if edit is None:  # an edit given (--edits) replaces any saved beside the clip
+        offer_saved_edit(state)
     _reload_row(state)
     return True
 

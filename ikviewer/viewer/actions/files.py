@@ -9,6 +9,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ikviewer.edit.clock import PlaybackClock
+from ikviewer.edit.data import Edit
+from ikviewer.edit.sidecar import save_clip_with_edit, sidecar_path
 from ikviewer.errors import IKViewerError
 from ikviewer.ik import IKSolver, SolverParams
 from ikviewer.model import Motion
@@ -206,7 +208,7 @@ def _save_destination(state: AppState, path: str | Path, overwrite: bool,
     if any(Path(p).resolve() == target.resolve() for p in protect):
         state.ui.error_message = f"{target}: refusing to overwrite the opened file"
         return None
-    if target.exists() and not overwrite:
+    if (target.exists() or (clip and sidecar_path(target).exists())) and not overwrite:
         state.ui.file_ui.confirm_overwrite = True
         state.ui.file_ui.confirm_clip = clip
         return None
@@ -260,15 +262,18 @@ def save_clip(state: AppState, path: str | Path, overwrite: bool = False) -> boo
         return False
     target, protect = checked
     document.store()
+    clip_edit = state.session.clip_edit
     try:
-        document.clip.save(target, protect=protect)
+        _, sidecar = save_clip_with_edit(document.clip, clip_edit.edit if clip_edit else Edit(),
+                                         target, protect=protect)
     except IKViewerError as error:
         state.ui.error_message = str(error)
         return False
     state.session.saved_values = document.clip.values.copy()
     _saved_clip_edit(state)
     state.ui.error_message = ""
-    state.ui.info_message = f"saved {document.clip.n_frames} frames to {target}"
+    state.ui.info_message = f"saved {document.clip.n_frames} frames to {target}" + (
+        f" and its edit to {sidecar.name}" if sidecar is not None else "")
     return True
 
 

@@ -20,6 +20,7 @@ from ikviewer.viewer.panels.overlays import (
     draw_unsaved_prompt,
 )
 from ikviewer.viewer.panels.plants import draw_recovery_prompt
+from ikviewer.viewer.panels.saved_edit import draw_saved_edit_prompt
 from ikviewer.viewer.panels.solver import SOLVER_LABELS, SOLVER_TIPS, file_has_limits
 from ikviewer.viewer.panels.status import plot_y_limits
 from ikviewer.viewer.panels.timeline import draw_timeline
@@ -51,6 +52,7 @@ def draw_panels(state: AppState) -> None:
     draw_unsaved_prompt(state)
     draw_overwrite_popup(state)
     draw_recovery_prompt(state)
+    draw_saved_edit_prompt(state)
     draw_help_overlay(state)
     draw_error_overlay(state)
     draw_hover_tooltip(state)

@@ -92,7 +92,7 @@ def draw_overwrite_popup(state: AppState) -> None:
                                         imgui.WindowFlags_.always_auto_resize)
     if not opened:
         return
-    imgui.text(f"{state.ui.file_ui.save_path}\nalready exists. Replace it?")
+    imgui.text(replace_question(state.ui.file_ui.save_path, state.ui.file_ui.confirm_clip))
     if imgui.button("Replace", imgui.ImVec2(120, 0)):
         post(state, actions.answer_overwrite, True)
         imgui.close_current_popup()
@@ -103,6 +103,22 @@ def draw_overwrite_popup(state: AppState) -> None:
         imgui.close_current_popup()
     tip("Keep the existing file.")
     imgui.end_popup()
+
+
+def replace_question(path: str, clip: bool) -> str:
+    """What "Replace file?" asks: the file, and for a clip the edit saved beside it when that
+    exists too (both are replaced)."""
+    from pathlib import Path
+
+    from ikviewer.edit.sidecar import sidecar_path
+
+    target = Path(path).expanduser()
+    sidecar = sidecar_path(target) if clip else None
+    if sidecar is not None and sidecar.exists():
+        what = f"{path}\nand its edit {sidecar.name} already exist" if target.exists() else (
+            f"{sidecar}\n(the edit saved with {target.name}) already exists")
+        return what + ". Replace them?" if target.exists() else what + ". Replace it?"
+    return f"{path}\nalready exists. Replace it?"
 
 
 def frames_text(count: int) -> str:

@@ -28,11 +28,11 @@ MIDDLE = 31  # the frame edited: a full 30-frame window on each side
 UI_SIZE = (1280, 1000)  # tall: the left column's Target and Goals fields in view
 
 
-def clip_state(tmp_path: Path) -> AppState:
-    """A state on `clip_document` in a UI_SIZE window, showing frame MIDDLE."""
-    state = make_state(clip_document(tmp_path))
+def clip_state(tmp_path: Path, frames: int = FRAMES, shown: int = MIDDLE) -> AppState:
+    """A state on `clip_document` in a UI_SIZE window, showing frame `shown`."""
+    state = make_state(clip_document(tmp_path, frames))
     state.view.viewport_px = UI_SIZE
-    assert actions.set_motion_frame(state, MIDDLE)
+    assert actions.set_motion_frame(state, shown)
     return state
 
 
@@ -167,3 +167,84 @@ def test_a_typed_target_on_a_clip_becomes_a_key(ui, tmp_path: Path,
     assert actions.undo_depth(state) == depth + 1
     clip = state.session.document.clip
     assert np.abs(clip.values[MIDDLE - 2] - clip.original[MIDDLE - 2]).max() > 1e-4
+
+
+def _pin_feet_and_key_the_hand(state: AppState, lift: np.ndarray) -> None:
+    """Goals mode: both feet pinned, the right hand's ball moved by `lift` and let go (the
+    drag becomes a key at the frame shown)."""
+    for foot in ("lfoot", "rfoot"):
+        assert actions.add_goal(state, ViewerGoalKind.PIN_POSE, foot), state.ui.error_message
+    hand = next(i for i, g in enumerate(state.session.goals) if g.bone == "rhand")
+    actions.begin_edit(state, "drag")
+    start = state.session.goals[hand].target_world.copy()
+    for step in range(1, 6):
+        actions.move_handle(state, hand, start + lift * step / 5)
+        actions.run_ik_frame(state)
+    assert actions.key_this_frame(state), state.ui.error_message
+
+
+def test_plants_go_around_a_key_that_pins_the_foot(tmp_path: Path,
+                                                   monkeypatch: pytest.MonkeyPatch) -> None:
+    """A key pinning both feet at frame 61 of 121 (acting on frames 32..90): planting lfoot
+    over the whole clip is split around the key's window (no row where both act), the edit
+    resolves, and the note says so in plain words."""
+    from ikviewer.edit.data import Plant
+    from ikviewer.edit.resolve import resolve
+
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
+    state = clip_state(tmp_path, 121, 61)
+    _pin_feet_and_key_the_hand(state, np.array([0.0, 1.0, 0.0]))
+    clip_edit = state.session.clip_edit
+    clip = state.session.document.clip
+    plants, notes = actions.plants_around_keys([Plant("lfoot", 1, 121, blend=3)],
+                                               clip_edit.edit, clip)
+    key_rows = resolve(clip_edit.edit, clip).keys[0].rows
+    assert [(p.first, p.last) for p in plants] == [
+        (1, int(key_rows[0]) + 1 - 3), (int(key_rows[-1]) + 1 + 3, 121)]
+    edit = clip_edit.edit
+    for plant in plants:
+        edit = edit.with_plant(len(edit.plants), plant)
+    resolved = resolve(edit, clip)  # raises on a contradiction
+    for act in resolved.plants:
+        assert not set(act.rows.tolist()) & set(key_rows.tolist())
+    assert notes == ["lfoot is planted around the key at frame 61 (not in frames "
+                     f"{key_rows[0] + 1}..{key_rows[-1] + 1}, where the key holds it)."]
+
+
+def test_plant_here_inside_a_pinning_key_says_why_not(tmp_path: Path,
+                                                      monkeypatch: pytest.MonkeyPatch) -> None:
+    """"Plant here" on a foot at the very frame of a key that pins it: no plant, no error
+    in internal notation, a plain reason."""
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
+    state = clip_state(tmp_path)
+    _pin_feet_and_key_the_hand(state, np.array([0.0, 1.0, 0.0]))
+    assert not actions.add_plant_here(state, "lfoot")
+    assert state.session.clip_edit.edit.plants == ()
+    assert "contradicts" not in state.ui.error_message
+    assert "a key holds it" in state.ui.info_message
+    assert "lfoot is planted around the key at frame 31" in state.ui.plants_note
+
+
+def test_detecting_plants_on_the_cmu_walk_with_a_key_pinning_the_feet(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """07_05 walk, a hand key at frame 100 with both feet pinned: Detect foot plants adds
+    plants (it used to refuse them all), none acting inside the key's window on its feet,
+    and the Plants section's note names the feet planted around it."""
+    from conftest import mocap_file
+
+    from ikviewer.edit.resolve import resolve
+
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
+    state = make_state(Document.open(mocap_file("07-walk.asf"),
+                                     motion=mocap_file("07_05-walk.amc")))
+    assert actions.set_motion_frame(state, 100)
+    _pin_feet_and_key_the_hand(state, np.array([0.0, 5.4, 0.0]))
+    assert actions.detect_foot_plants(state), state.ui.error_message
+    clip_edit = state.session.clip_edit
+    assert len(clip_edit.edit.plants) >= 2
+    resolved = resolve(clip_edit.edit, state.session.document.clip)
+    key_rows = set(resolved.keys[0].rows.tolist())
+    for plant, act in zip(clip_edit.edit.plants, resolved.plants, strict=True):
+        assert plant.bone in ("lfoot", "rfoot")
+        assert not set(act.rows.tolist()) & key_rows
+    assert "planted around the key at frame 100" in state.ui.plants_note

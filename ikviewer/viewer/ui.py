@@ -122,6 +122,8 @@ class UiState:
         hover_cache: the last hover pick and what it depended on (`input.update_hover`).
         error_message: the last error to show in the UI ('' = none), e.g. "path:line: msg".
         info_message: the last informative message ('' = none), e.g. "saved x.amc".
+        plants_note: what the last plant detection left out, in plain words ('' = nothing),
+            e.g. "lfoot is planted around the key at frame 100 (not in frames 71..129)".
         file_ui: the File panel's own widget state.
         start_filter: text typed in the start-bone picker's filter box.
         end_filter: text typed in the end-bone picker's filter box.
@@ -159,6 +161,7 @@ class UiState:
     hover_cache: HoverCache | None = None
     error_message: str = ""
     info_message: str = ""
+    plants_note: str = ""
     file_ui: FileUi = field(default_factory=FileUi)
     start_filter: str = ""
     end_filter: str = ""

@@ -3,10 +3,13 @@
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Sequence
 
 import numpy as np
 
+from ikviewer.edit.data import Edit, Plant
 from ikviewer.errors import IKViewerError
+from ikviewer.formats.clips import Clip
 from ikviewer.viewer.actions.goals import _chain_goals
 from ikviewer.viewer.actions.history import _track_edit, snapshot
 from ikviewer.viewer.actions.playback import has_timeline
@@ -104,7 +107,11 @@ def foot_bones(state: AppState) -> list[str]:
 
 
 def detect_foot_plants(state: AppState) -> bool:
-    """Plants section: find the feet's plants in the original clip and add them (one step)."""
+    """Plants section: find the feet's plants in the original clip and add them (one step).
+
+    A foot that a key holds (a pin, a goal, or fixed) is planted around that key's window,
+    not through it; the Plants section says where, in plain words (`UiState.plants_note`).
+    """
     from ikviewer.edit.commands import add_plants
     from ikviewer.edit.plants import detect_plants
 
@@ -113,27 +120,84 @@ def detect_foot_plants(state: AppState) -> bool:
     if session.clip_edit is None or not feet:
         state.ui.error_message = "no feet found to plant" if not feet else "no clip to plant"
         return False
-    plants = detect_plants(session.document.clip, feet)
+    clip = session.document.clip
+    found = detect_plants(clip, feet)
+    plants, notes = plants_around_keys(found, session.clip_edit.edit, clip)
+    state.ui.plants_note = " ".join(notes)
     if not plants:
-        state.ui.info_message = "no plants found"
+        state.ui.info_message = "no plants found" if not found else "no plants outside the keys"
         return False
     return _clip_do(state, add_plants(session.clip_edit.edit, plants), "detect plants")
 
 
 def add_plant_here(state: AppState, bone: str, half_frames: int = 10) -> bool:
-    """Plants section: plant `bone` over the current frame +- `half_frames` (clipped)."""
-    from ikviewer.edit.commands import add_plant
+    """Plants section: plant `bone` over the current frame +- `half_frames` (clipped), around
+    the windows of keys that hold `bone` (said in the Plants section)."""
+    from ikviewer.edit.commands import add_plants
     from ikviewer.edit.data import Plant
 
     session = state.session
     if session.clip_edit is None:
         return False
-    numbers = session.document.clip.frame_numbers
+    clip = session.document.clip
+    numbers = clip.frame_numbers
     row = session.document.row
     first = int(numbers[max(0, row - half_frames)])
     last = int(numbers[min(len(numbers) - 1, row + half_frames)])
-    return _clip_do(state, add_plant(session.clip_edit.edit, Plant(bone, first, last)),
-                    f"plant {bone}")
+    plants, notes = plants_around_keys([Plant(bone, first, last)], session.clip_edit.edit, clip)
+    state.ui.plants_note = " ".join(notes)
+    if not plants:
+        state.ui.info_message = f"{bone} not planted: a key holds it at this frame"
+        return False
+    return _clip_do(state, add_plants(session.clip_edit.edit, plants), f"plant {bone}")
+
+
+def plants_around_keys(plants: Sequence[Plant], edit: Edit,
+                       clip: Clip) -> tuple[list[Plant], list[str]]:
+    """`plants` cut (or split) so that none acts in a row where a key acts on its bone.
+
+    A key holding a foot (a pin or goal on it, or the foot fixed) and a plant of that foot
+    would be two goals on one bone in one row, which the clip core refuses; the key, made by
+    hand, wins. A plant's rows with any weight are its frames plus ``blend - 1`` on each side
+    (`ikviewer.edit.resolve`), so the frames stop ``blend`` rows short of the key's window.
+
+    Returns:
+        (the plants kept, each at least one frame long, in the given order; one plain
+        sentence per plant that was cut, e.g. "lfoot is planted around the key at frame 100
+        (not in frames 71..129)").
+    """
+    from ikviewer.edit.resolve import resolve
+
+    resolved = resolve(edit, clip)
+    held: dict[str, list[tuple[int, int, int]]] = {}
+    for key, act in zip(resolved.edit.keys, resolved.keys, strict=True):
+        if not act.rows.size:
+            continue
+        for bone in {g.bone for g in key.goals} | set(key.fixed):
+            held.setdefault(bone, []).append((int(act.rows[0]), int(act.rows[-1]), key.frame))
+    numbers = clip.frame_numbers
+    kept: list[Plant] = []
+    notes: list[str] = []
+    for plant in plants:
+        pieces = [(clip.index(plant.first), clip.index(plant.last))]
+        reach = max(plant.blend - 1, 0)  # rows a plant's blend acts on beyond its frames
+        for low, high, frame in held.get(plant.bone, ()):
+            cut: list[tuple[int, int]] = []
+            for a, b in pieces:
+                if b + reach < low or a - reach > high:
+                    cut.append((a, b))
+                    continue
+                if a <= low - 1 - reach:
+                    cut.append((a, low - 1 - reach))
+                if b >= high + 1 + reach:
+                    cut.append((high + 1 + reach, b))
+                notes.append(f"{plant.bone} is planted around the key at frame {frame} "
+                             f"(not in frames {numbers[low]}..{numbers[high]}, where the key "
+                             "holds it).")
+            pieces = cut
+        kept += [dataclasses.replace(plant, first=int(numbers[a]), last=int(numbers[b]))
+                 for a, b in pieces]
+    return kept, list(dict.fromkeys(notes))
 
 
 def remove_plant(state: AppState, index: int) -> bool:

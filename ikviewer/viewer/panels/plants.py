@@ -30,6 +30,12 @@ def draw_plants_section(state: AppState) -> None:
     if imgui.button(f"Plant {end} here", imgui.ImVec2(width, 0)):
         post(state, actions.add_plant_here, end)
     tip(f"Hold {end}'s tip over this frame +- 10 frames (blended in and out).")
+    if state.ui.plants_note:
+        imgui.push_text_wrap_pos(0.0)
+        imgui.text_colored(GREY, state.ui.plants_note)
+        imgui.pop_text_wrap_pos()
+        tip("A key holds this foot there: the key wins, and the plant stops before its "
+            "window (a key and a plant on one foot in one frame would be two goals).")
     report = clip_edit.report
     drifts = {i: r for i, r in enumerate(report.plants)} if report is not None else {}
     for i, plant in enumerate(clip_edit.edit.plants):

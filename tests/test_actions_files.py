@@ -132,3 +132,63 @@ def test_the_quit_prompt_then_the_replace_popup_with_real_clicks(
         assert earlier.read_text().startswith("# AMC") and state.ui.quit_requested
     finally:
         ui.close()
+
+
+def _cut_amc(tmp_path: Path, frames: int = 20, keep: int = 12) -> tuple[Path, np.ndarray]:
+    """An AMC of `frames` frames on the built-in skeleton cut in the middle of frame
+    `keep` + 1 (as a copy interrupted); returns it and the frames written."""
+    from ikviewer.formats.amc import write_amc
+
+    skeleton = Document.open().skeleton
+    values = np.zeros((frames, skeleton.n_dofs))
+    values[:, skeleton.dof_slice(skeleton.index("rhumerus"))] = np.linspace(0, 1, frames)[:, None]
+    amc = tmp_path / "whole.amc"
+    write_amc(amc, Motion(skeleton, values, np.arange(1, frames + 1), 1.0 / 120.0))
+    lines = amc.read_text().splitlines(keepends=True)
+    start = next(i for i, line in enumerate(lines) if line.strip() == str(keep + 1))
+    cut = tmp_path / "cut.amc"
+    cut.write_text("".join(lines[:start + 3]) + lines[start + 3][:4])
+    return cut, values
+
+
+def test_a_cut_amc_offers_its_complete_frames_with_the_count(monkeypatch: pytest.MonkeyPatch,
+                                                             tmp_path: Path) -> None:
+    """Opening a cut AMC (real ImGui clicks): no error, the prompt offers "Open 12 complete
+    frames"; it opens them (the values of the frames before the cut) and the file stays as
+    it was; Cancel keeps the open file."""
+    pytest.importorskip("imgui_bundle")
+    from test_panels import HeadlessUi
+
+    cut, values = _cut_amc(tmp_path)
+    before = cut.read_bytes()
+    ui = HeadlessUi(monkeypatch, (1280, 720))
+    try:
+        state = make_state()
+        assert not actions.open_file(state, default_skeleton_path(), cut)
+        assert state.ui.truncated is not None and state.ui.truncated.frames == 12
+        assert state.ui.error_message == ""
+        ui.click(state, "Cancel##truncated")
+        assert state.ui.truncated is None and state.session.document.loaded.motion_path != cut
+        actions.open_dropped(state, [str(default_skeleton_path()), str(cut)])
+        ui.click(state, "Open 12 complete frames")
+        clip = state.session.document.clip
+        assert clip.n_frames == 12 and state.session.document.loaded.motion_path == cut
+        np.testing.assert_allclose(clip.original, values[:12], atol=1e-5)
+        assert "12 complete frames" in state.ui.info_message
+        assert cut.read_bytes() == before
+        assert actions.default_save_path(state.session.document) != str(cut)
+    finally:
+        ui.close()
+
+
+def test_a_cut_amc_applied_to_the_open_skeleton_is_offered_too(tmp_path: Path) -> None:
+    """"Open motion..." of a cut AMC on the open ASF: the same offer; accepted, the chain
+    stays."""
+    cut, _ = _cut_amc(tmp_path)
+    state = make_state()
+    assert actions.set_end_bone(state, "rradius")
+    assert not actions.apply_motion(state, cut)
+    assert state.ui.truncated.frames == 12
+    assert actions.answer_truncated(state, True)
+    assert state.session.document.clip.n_frames == 12
+    assert actions.chain_names(state)[1] == "rradius"

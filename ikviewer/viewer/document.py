@@ -184,6 +184,7 @@ class Document:
         end: str | None = None,
         target: object | None = None,
         bvh_positions: str = "auto",
+        keep_complete_frames: bool = False,
     ) -> Document:
         """Load a file (None: the built-in skeleton and its rest-pose AMC) and set it up.
 
@@ -197,6 +198,8 @@ class Document:
                 shows exactly its own pose until the user moves the ball.
             bvh_positions: "add", "replace" or "auto" for a BVH file (see `load`); the one
                 used is ``skeleton.metadata["bvh_positions"]``.
+            keep_complete_frames: a motion cut short opens with its complete frames (see
+                `load`; ``loaded.warning`` says which) instead of raising.
 
         Raises:
             IKViewerError: SkeletonFormatError, PoseError, ChainError, UsageError.
@@ -205,7 +208,8 @@ class Document:
             file = default_skeleton_path()
             if motion is None:
                 motion = default_motion_path()
-        loaded = load(file, motion, bvh_positions=bvh_positions)
+        loaded = load(file, motion, bvh_positions=bvh_positions,
+                      keep_complete_frames=keep_complete_frames)
         pose = pose_for_frame(loaded, frame)
         if frame is None and loaded.motion is not None and loaded.motion.n_frames:
             frame = 1 if loaded.skeleton.source_format == "bvh" else int(

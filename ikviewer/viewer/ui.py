@@ -94,6 +94,22 @@ class FileUi:
 
 
 @dataclass(frozen=True)
+class TruncatedOffer:
+    """A file that is cut short, and the offer to open its complete frames.
+
+    Attributes:
+        open_args: the `Document.open` arguments that failed (opened again with
+            ``keep_complete_frames=True`` when the user accepts).
+        frames: how many complete frames the file holds.
+        message: the reader's error ("path:line: message").
+    """
+
+    open_args: dict
+    frames: int
+    message: str
+
+
+@dataclass(frozen=True)
 class HoverCache:
     """The last hover pick and what it was computed from.
 
@@ -122,6 +138,7 @@ class UiState:
         hover_cache: the last hover pick and what it depended on (`input.update_hover`).
         error_message: the last error to show in the UI ('' = none), e.g. "path:line: msg".
         info_message: the last informative message ('' = none), e.g. "saved x.amc".
+        truncated: a file cut short that the "open the complete frames?" prompt offers.
         plants_note: what the last plant detection left out, in plain words ('' = nothing),
             e.g. "lfoot is planted around the key at frame 100 (not in frames 71..129)".
         file_ui: the File panel's own widget state.
@@ -162,6 +179,7 @@ class UiState:
     error_message: str = ""
     info_message: str = ""
     plants_note: str = ""
+    truncated: TruncatedOffer | None = None
     file_ui: FileUi = field(default_factory=FileUi)
     start_filter: str = ""
     end_filter: str = ""

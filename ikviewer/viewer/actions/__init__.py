@@ -28,6 +28,7 @@ from ikviewer.viewer.actions.clip import (
 from ikviewer.viewer.actions.files import (
     answer_overwrite,
     answer_pending,
+    answer_truncated,
     apply_motion,
     browser_start,
     check_save_path,
@@ -139,6 +140,7 @@ __all__ = [
     "add_plant_here",
     "answer_overwrite",
     "answer_pending",
+    "answer_truncated",
     "answer_recovery",
     "apply_goal_spec",
     "apply_motion",

@@ -11,7 +11,7 @@ import numpy as np
 from ikviewer.edit.clock import PlaybackClock
 from ikviewer.edit.data import Edit
 from ikviewer.edit.sidecar import save_clip_with_edit, sidecar_path
-from ikviewer.errors import IKViewerError
+from ikviewer.errors import IKViewerError, TruncatedFileError
 from ikviewer.ik import IKSolver, SolverParams
 from ikviewer.model import Motion
 from ikviewer.resources import resource_dir
@@ -22,6 +22,7 @@ from ikviewer.viewer.actions.solve import _rebuild_solver, _refresh_fk
 from ikviewer.viewer.document import Document
 from ikviewer.viewer.session import ViewerSession
 from ikviewer.viewer.state import AppState
+from ikviewer.viewer.ui import TruncatedOffer
 from ikviewer.viewer.view import ViewState
 
 if TYPE_CHECKING:
@@ -130,13 +131,9 @@ def open_file(state: AppState, path: str | Path, motion: str | Path | None = Non
 
     On failure the current skeleton stays and the error ("path:line: message") is shown.
     """
-    try:
-        document = Document.open(path, motion=motion, bvh_positions=bvh_positions)
-    except IKViewerError as error:
-        state.ui.error_message = str(error)
-        return False
-    except OSError as error:  # a reader that let one through: never crash the viewer
-        state.ui.error_message = f"{path}: {error}"
+    document = _open_document(state, path, file=path, motion=motion,
+                              bvh_positions=bvh_positions)
+    if document is None:
         return False
     _replace_document(state, document)
     also = f" + {Path(motion).name}" if motion else ""
@@ -147,6 +144,51 @@ def open_file(state: AppState, path: str | Path, motion: str | Path | None = Non
     return True
 
 
+def _open_document(state: AppState, shown: str | Path, **open_args: object) -> Document | None:
+    """`Document.open(**open_args)`, or None with the error shown. A motion cut short with
+    complete frames before the cut is offered instead (`UiState.truncated`: the window asks
+    "open its N complete frames?")."""
+    try:
+        return Document.open(**open_args)  # type: ignore[arg-type]
+    except TruncatedFileError as error:
+        frames = _complete_frames(error)
+        if frames:
+            state.ui.truncated = TruncatedOffer(dict(open_args), frames, str(error))
+            state.ui.error_message = ""
+        else:
+            state.ui.error_message = str(error)
+    except IKViewerError as error:
+        state.ui.error_message = str(error)
+    except OSError as error:  # a reader that let one through: never crash the viewer
+        state.ui.error_message = f"{shown}: {error}"
+    return None
+
+
+def _complete_frames(error: TruncatedFileError) -> int:
+    """How many complete frames a file cut short holds (AMC: a `Motion`; BVH: a file)."""
+    partial = error.partial
+    motion = getattr(partial, "motion", partial)
+    return int(getattr(motion, "n_frames", 0) or 0)
+
+
+def answer_truncated(state: AppState, accept: bool) -> bool:
+    """The "cut short" prompt: open the complete frames of the file (True) or not. True when
+    they opened; the File section then says which frames were kept."""
+    offer, state.ui.truncated = state.ui.truncated, None
+    if offer is None or not accept:
+        return False
+    try:
+        document = Document.open(**offer.open_args, keep_complete_frames=True)
+    except (IKViewerError, OSError) as error:
+        state.ui.error_message = str(error)
+        return False
+    _replace_document(state, document)
+    state.ui.info_message = (f"opened the {document.clip.n_frames} complete frames of "
+                             f"{Path(document.loaded.motion_path or document.loaded.path).name}"
+                             " (the file is cut short)")
+    return True
+
+
 def apply_motion(state: AppState, motion_path: str | Path) -> bool:
     """Apply an AMC to the current ASF skeleton, keeping the chain (first frame shown)."""
     loaded = state.session.document.loaded
@@ -154,13 +196,9 @@ def apply_motion(state: AppState, motion_path: str | Path) -> bool:
         state.ui.error_message = f"{motion_path}: an AMC motion needs an ASF skeleton open first"
         return False
     start, end = chain_names(state)
-    try:
-        document = Document.open(loaded.path, motion=motion_path, start=start, end=end)
-    except IKViewerError as error:
-        state.ui.error_message = str(error)
-        return False
-    except OSError as error:
-        state.ui.error_message = f"{motion_path}: {error}"
+    document = _open_document(state, motion_path, file=loaded.path, motion=motion_path,
+                              start=start, end=end)
+    if document is None:
         return False
     # The new document's ball is beside the hand of the motion's first frame: the old one
     # was placed for another pose (often far away: CMU motions start anywhere in the room).

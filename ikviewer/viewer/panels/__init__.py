@@ -17,6 +17,7 @@ from ikviewer.viewer.panels.help import draw_help_overlay
 from ikviewer.viewer.panels.overlays import (
     draw_error_overlay,
     draw_hover_tooltip,
+    draw_truncated_prompt,
     draw_unsaved_prompt,
 )
 from ikviewer.viewer.panels.plants import draw_recovery_prompt
@@ -51,6 +52,7 @@ def draw_panels(state: AppState) -> None:
     draw_context_menu(state)
     draw_unsaved_prompt(state)
     draw_overwrite_popup(state)
+    draw_truncated_prompt(state)
     draw_recovery_prompt(state)
     draw_saved_edit_prompt(state)
     draw_help_overlay(state)

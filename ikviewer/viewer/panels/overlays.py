@@ -78,3 +78,37 @@ def draw_unsaved_prompt(state: AppState) -> None:
         imgui.close_current_popup()
     tip("Stay here; nothing happens.")
     imgui.end_popup()
+
+
+TRUNCATED_POPUP = "File cut short"
+
+
+def draw_truncated_prompt(state: AppState) -> None:
+    """A motion file cut short: offer to open its complete frames (with the count)."""
+    offer = state.ui.truncated
+    if offer is not None and not imgui.is_popup_open(TRUNCATED_POPUP):
+        imgui.open_popup(TRUNCATED_POPUP)
+    opened, _ = imgui.begin_popup_modal(TRUNCATED_POPUP, None,
+                                        imgui.WindowFlags_.always_auto_resize)
+    if not opened:
+        return
+    if offer is None:  # answered
+        imgui.close_current_popup()
+        imgui.end_popup()
+        return
+    imgui.push_text_wrap_pos(min(state.view.viewport_px[0] * 0.6, 640.0))
+    imgui.text_wrapped(offer.message)
+    imgui.pop_text_wrap_pos()
+    frames = f"{offer.frames} complete frame" + ("" if offer.frames == 1 else "s")
+    imgui.text(f"Open its {frames}?")
+    if imgui.button(f"Open {frames}", imgui.ImVec2(0, 0)):
+        post(state, actions.answer_truncated, True)
+        imgui.close_current_popup()
+    tip("Open the frames before the cut; the file itself is never written.")
+    imgui.same_line()
+    if imgui.button("Cancel##truncated", imgui.ImVec2(120, 0)) or imgui.is_key_pressed(
+            imgui.Key.escape):
+        post(state, actions.answer_truncated, False)
+        imgui.close_current_popup()
+    tip("Keep what is open now.")
+    imgui.end_popup()

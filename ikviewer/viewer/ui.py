@@ -168,6 +168,10 @@ class UiState:
         curve_bone: the bone the Curves section shows when picked there (None: follow the
             bone under edit).
         curves_window: the Curves section is in its own (resizable) window.
+        curves_follow: the Curves plot keeps the current frame in the middle.
+        curves_span: how many frames the following plot shows (the wheel zooms it).
+        edited_bone: the bone whose joint value was last typed or dragged (the Curves
+            follow it until another edit starts), or None.
         saved_edit_offer: the edit saved beside the opened clip (`ikviewer.edit.sidecar`
             ``SavedEdit``), offered until answered.
     """
@@ -201,6 +205,9 @@ class UiState:
     pose_clipboard: dict[str, tuple[tuple[str, ...], np.ndarray]] | None = None
     curve_bone: int | None = None
     curves_window: bool = False
+    curves_follow: bool = True
+    curves_span: float = 240.0
+    edited_bone: int | None = None
     saved_edit_offer: Any = None
 
     @property

@@ -27,6 +27,7 @@ def begin_edit(state: AppState, label: str, merge: bool = False) -> None:
     history = state.session.undo
     if merge and history.open and history.last_label == label:
         return
+    state.ui.edited_bone = None  # the Curves follow what this change edits
     history.seal()
     history.begin(label, snapshot(state))
 

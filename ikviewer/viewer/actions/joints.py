@@ -85,6 +85,7 @@ def set_joint_value(state: AppState, bone: str, dof: int, value_display: float) 
     values = document.values.copy()
     values[column] = clamped
     begin_edit(state, f"{JOINT_EDIT_LABEL} {name}", merge=True)
+    state.ui.edited_bone = index
     _show_values(state, values)
     _track_edit(state)
     return True
@@ -217,7 +218,10 @@ def reset_bone_to_rest(state: AppState, bone: str) -> bool:
     for k, dof in enumerate(skeleton.bones[index].dofs):
         if dof.is_rotation:
             values[skeleton.dof_start[index] + k] = 0.0
-    return apply_pose(state, values, f"reset {bone} to rest")
+    done = apply_pose(state, values, f"reset {bone} to rest")
+    if done:
+        state.ui.edited_bone = index
+    return done
 
 
 def reset_pose_to_rest(state: AppState) -> bool:

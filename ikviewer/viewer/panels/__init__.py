@@ -9,6 +9,7 @@ the centre of the window belongs to the scene. Every control has a tooltip.
 from __future__ import annotations
 
 from ikviewer.viewer.panels.columns import draw_ik_panel, draw_info_panel
+from ikviewer.viewer.panels.curves import draw_curves_window
 from ikviewer.viewer.panels.file import draw_overwrite_popup
 from ikviewer.viewer.panels.file_browser import draw_file_browser
 from ikviewer.viewer.panels.gizmo import draw_gizmo
@@ -49,6 +50,7 @@ def draw_panels(state: AppState) -> None:
     draw_ik_panel(state)
     draw_info_panel(state)
     draw_timeline(state)
+    draw_curves_window(state)
     draw_context_menu(state)
     draw_unsaved_prompt(state)
     draw_overwrite_popup(state)

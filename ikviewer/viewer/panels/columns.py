@@ -74,7 +74,8 @@ def _draw_file_and_view(state: AppState) -> None:
             default_open=False):
         draw_plants_section(state)
     if actions.has_timeline(state) and section(
-            "Curves", "The end bone's joint angles over the clip.", default_open=False):
+            "Curves", "The edited bone's joint angles over the clip, original and edited, "
+            "with keys and plants.", default_open=False):
         draw_curves_section(state)
     if section("File", "Open a skeleton or a motion, pick a frame, save the pose."):
         draw_file_section(state)

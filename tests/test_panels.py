@@ -681,8 +681,9 @@ def test_unsaved_changes_are_asked_about_before_quit_and_open(ui: HeadlessUi,
 
 
 def test_curves_and_the_iteration_plot_draw(ui: HeadlessUi, tmp_path: Path) -> None:
-    """With a clip, the Curves section opens and draws the end bone's curves; the plot by
-    iteration shows the current solve (its points are the iterations run)."""
+    """With a clip, the Curves section opens and draws the curves of the bone the IK turned
+    most (one of the chain's, issue 22 defect 8); the plot by iteration shows the current
+    solve (its points are the iterations run)."""
     state = make_state(_five_frame_document(tmp_path))
     actions.set_target(state, state.session.status.end_world + np.array([1.0, -1.0, 1.0]))
     for _ in range(5):
@@ -692,9 +693,10 @@ def test_curves_and_the_iteration_plot_draw(ui: HeadlessUi, tmp_path: Path) -> N
     assert state.ui.plot_by_iteration
     ui.click(state, "Curves")  # unfold: the curves draw (original, edited, limits, frame)
     ui.frame(state, 2)
-    from ikviewer.viewer.panels.curves import curve_bone
+    from ikviewer.viewer.panels.curves import bone_under_edit, curve_bone
 
-    assert curve_bone(state) == state.session.document.chain.end
+    assert curve_bone(state) == bone_under_edit(state)
+    assert curve_bone(state) in set(state.session.document.chain.bone_indices)
 
 
 def test_bvh_position_convention_shows_and_switches(ui: HeadlessUi, tmp_path: Path) -> None:

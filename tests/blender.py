@@ -50,8 +50,17 @@ class BlenderPositions:
 
     def of_joints(self, skeleton) -> np.ndarray:
         """(F, n_bones, 3) in the order of a BVH skeleton: a joint is its bone's head, an End
-        Site the tail of its joint's bone (Blender makes no bone of its own for it)."""
+        Site the tail of its joint's bone (Blender makes no bone of its own for it). An End
+        Site at a zero OFFSET is its joint's head: Blender gives a zero-length bone a tail
+        0.1 units up (import_bvh.py: rest_tail.y += global_scale / 10), which is no point of
+        the file."""
         ends = set(skeleton.metadata["bvh_end_sites"])
-        columns = [self.tails[skeleton.bones[b.parent].name] if b.name in ends
-                   else self.heads[b.name] for b in skeleton.bones]
+
+        def column(bone) -> np.ndarray:
+            if bone.name not in ends:
+                return self.heads[bone.name]
+            owner = skeleton.bones[bone.parent].name
+            return self.heads[owner] if not np.any(bone.offset) else self.tails[owner]
+
+        columns = [column(b) for b in skeleton.bones]
         return np.stack(columns, axis=1)

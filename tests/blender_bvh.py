@@ -1,7 +1,8 @@
 """Runs inside Blender (``blender -b --factory-startup --python tests/blender_bvh.py -- JOBS``).
 
 JOBS is a JSON file: a list of ``{"import": IN.bvh, "json": OUT.json}`` (import with no axis
-change and write every bone's world head and tail per frame, frame k = BVH row k) and
+change and write every bone's world head and tail per frame, frame k = BVH row k; an optional
+``"max_frames": N`` writes only the first N frames) and
 ``{"import": IN.bvh, "export": OUT.bvh}`` (import, then write it back with Blender's own BVH
 exporter). Used by tests/blender.py; never imported by the test suite itself.
 """
@@ -54,8 +55,9 @@ def main():
     for job in jobs:
         armature, n_frames = load(job["import"])
         if "json" in job:
+            count = min(n_frames, int(job.get("max_frames", n_frames)))
             with open(job["json"], "w") as out:
-                json.dump(positions(armature, n_frames), out)
+                json.dump(positions(armature, count), out)
         if "export" in job:
             bpy.ops.export_anim.bvh(filepath=job["export"], frame_start=1, frame_end=n_frames,
                                     global_scale=1.0, rotate_mode="NATIVE",

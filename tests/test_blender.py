@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from blender import BlenderPositions, blender_executable, run_blender
+from blender_corpus import compare, corpus, label
 from conftest import MOCAP_DIR, mocap_file
 
 from ikviewer.formats import load
@@ -30,6 +31,10 @@ CLIPS = {"02_01": ("02.asf", "02_01.amc"), "07_05": ("07-walk.asf", "07_05-walk.
 REAL_BVH = {"131_01": "131_01.bvh", "mocapbank": "test_mocapbank.bvh"}
 HAND_WRITTEN = ["blender_style.bvh", "root_offset.bvh", "end_site_collision.bvh"]
 TRIMMED_FRAMES = 150  # Blender's re-export of the real files: enough frames, a few seconds
+CORPUS = corpus()  # every real BVH file (../shared/wild, ../shared/mocap); empty when absent
+CORPUS_FRAMES = 40  # Blender's positions of each corpus file's first frames (time: ~10 s)
+CORPUS_REEXPORTS = ("lafan1/walk1_subject1_first18.bvh", "bandai/dataset-1_walk_normal_001.bvh",
+                    "xia/neutral_01_000.bvh", "video2bvh/cxk.bvh", "games105/walk60.bvh")
 
 
 class Results:
@@ -70,6 +75,14 @@ def blender(tmp_path_factory) -> Results:
                          "json": folder / f"blender_{name}.json"})
     for file in HAND_WRITTEN:
         jobs.append({"import": DATA / file, "json": folder / f"{Path(file).stem}.json"})
+    for k, path in enumerate(CORPUS):
+        jobs.append({"import": path, "json": folder / f"corpus_{k}.json",
+                     "max_frames": CORPUS_FRAMES})
+        if label(path) in CORPUS_REEXPORTS:
+            jobs.append({"import": path, "export": folder / f"corpus_{k}_blender.bvh"})
+            jobs.append({"import": folder / f"corpus_{k}_blender.bvh",
+                         "json": folder / f"corpus_{k}_blender.json",
+                         "max_frames": CORPUS_FRAMES})
     run_blender(jobs, folder)
     return Results(folder)
 
@@ -136,3 +149,25 @@ def test_hand_written_files_read_as_blender_reads_them(blender: Results, file: s
     skeleton, ours = ikviewer_positions(DATA / file)
     theirs = blender.positions(Path(file).stem).of_joints(skeleton)
     np.testing.assert_allclose(ours, theirs, atol=1e-5)
+
+
+@pytest.mark.parametrize("k", range(len(CORPUS)), ids=[label(p) for p in CORPUS])
+def test_every_real_file_opens_in_blenders_pose(blender: Results, k: int) -> None:
+    """Each real BVH file, read with the default (auto), has Blender's joint positions within
+    float32 tolerance; where the conventions differ, the other one is far off."""
+    got = compare(CORPUS[k], blender.path(f"corpus_{k}.json"))
+    assert got.error < got.tolerance, got
+    assert got.other_error is None or got.other_error > 100 * got.tolerance, got
+
+
+@pytest.mark.parametrize("name", CORPUS_REEXPORTS)
+def test_blenders_reexport_of_real_files_opens_in_blenders_pose(blender: Results,
+                                                                name: str) -> None:
+    """Blender's own re-export (root OFFSET at the rest position, absolute channels: the
+    Mixamo-through-Blender shape) reads as replace and in Blender's pose."""
+    found = [k for k, path in enumerate(CORPUS) if label(path) == name]
+    if not found:
+        pytest.skip(f"{name} is not in the corpus here")
+    k = found[0]
+    got = compare(blender.path(f"corpus_{k}_blender.bvh"), blender.path(f"corpus_{k}_blender.json"))
+    assert got.convention == "replace" and got.error < got.tolerance, got

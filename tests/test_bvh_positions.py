@@ -14,13 +14,20 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import REPO_ROOT
+from conftest import REPO_ROOT, WILD_IN_REPO, wild_files
 
 from ikviewer.errors import UsageError
 from ikviewer.formats import load
 from ikviewer.formats.bvh import end_site_name, format_bvh, parse_bvh, read_bvh
-from ikviewer.formats.bvh_positions import BVHPositions, choose_positions
+from ikviewer.formats.bvh_positions import (
+    BVHPositions,
+    choose_positions,
+    position_columns,
+    translations,
+)
 from ikviewer.kinematics.fk import forward_kinematics_batch
+from ikviewer.model.bone_names import Side
+from ikviewer.model.humanoid import Role, humanoid_of
 
 DATA = Path(__file__).resolve().parent / "data"
 BLENDER_STYLE = DATA / "blender_style.bvh"
@@ -81,22 +88,61 @@ def test_auto_reads_blender_style_files_as_replace(path: Path) -> None:
 
 
 def test_auto_keeps_add_for_displacement_channels() -> None:
-    """Inner position channels near zero (displacements) and a moving root stay add."""
+    """Inner position channels near zero (displacements), and a root OFFSET at the hips'
+    height whose channels are displacements from it (add keeps the feet on the floor): add."""
     header = BLENDER_STYLE.read_text().split("Frame Time: 0.041667\n")[0]
     text = header + "Frame Time: 0.041667\n" + "0 1 0 0 0 0 0 0.1 0 0 0 0 0 0 0\n" \
         "1 1 0 90 0 0 0.5 0 0 0 0 0 0 0 0\n"
     assert parse_bvh(text).skeleton.metadata["bvh_positions"] == "add"
-    moved = ROOT_OFFSET.read_text().replace("\n0 10 0 0 0 0 0 0 0\n", "\n0 10.1 0 0 0 0 0 0 0\n")
-    assert parse_bvh(moved).skeleton.metadata["bvh_positions"] == "add"
+    shifted = ROOT_OFFSET.read_text().replace("\n0 10 0 0 0 0 0 0 0\n2 10 0 90 0 0 0 0 0\n",
+                                              "\n0 0 0 0 0 0 0 0 0\n2 0.1 0 0 0 0 0 0 0\n")
+    skeleton = parse_bvh(shifted).skeleton
+    assert skeleton.metadata["bvh_positions"] == "add"
+    assert "as add at 0" in skeleton.metadata["bvh_positions_evidence"]
 
 
-def test_root_rule_tolerance_is_relative_to_the_offset() -> None:
-    """Frame 1 within 1e-4 x |OFFSET| of a large root OFFSET counts as equal (replace)."""
-    text = ROOT_OFFSET.read_text().replace("OFFSET 0 10 0", "OFFSET 0 1000 0")
-    near = text.replace("\n0 10 0 0 0 0 0 0 0\n", "\n0 1000.05 0 0 0 0 0 0 0\n")
-    far = text.replace("\n0 10 0 0 0 0 0 0 0\n", "\n0 1000.2 0 0 0 0 0 0 0\n")
-    assert parse_bvh(near).skeleton.metadata["bvh_positions"] == "replace"
-    assert parse_bvh(far).skeleton.metadata["bvh_positions"] == "add"
+def _root_file(offset: str, rows: list[str]) -> str:
+    """ROOT_OFFSET's skeleton (hips, a 5-unit leg and its 5-unit End Site) with another root
+    OFFSET and data rows."""
+    header = ROOT_OFFSET.read_text().split("MOTION")[0]
+    header = header.replace("OFFSET 0 10 0", f"OFFSET {offset}")
+    return (header + f"MOTION\nFrames: {len(rows)}\nFrame Time: 0.0083333\n"
+            + "\n".join(rows) + "\n")
+
+
+def test_root_rule_looks_at_every_frame() -> None:
+    """A root OFFSET at the hips' rest position and absolute channels read as replace even
+    when frame 1 is not the rest pose (LaFAN1, Mixamo through Blender): add would stand the
+    body 10 units above its floor."""
+    rows = [f"{0.3 + k} {10 + 0.01 * k} 0 0 0 0 0 0 0" for k in range(20)]
+    skeleton = parse_bvh(_root_file("0 10 0", rows)).skeleton
+    assert skeleton.metadata["bvh_positions"] == "replace"
+    assert "root OFFSET (0, 10, 0): read as replace the body's floor is at 0" \
+        in skeleton.metadata["bvh_positions_evidence"]
+
+
+def test_root_floor_outweighs_travel() -> None:
+    """The root's values travel far from a LaFAN1-like OFFSET (mostly horizontal): nearer zero
+    than the OFFSET, yet only replace keeps the feet on the floor, so replace."""
+    rows = [f"{500 - 60 * k} 10 {-500 + 60 * k} 0 0 0 0 0 0" for k in range(20)]
+    text = _root_file("500 10 -500", rows)
+    skeleton = parse_bvh(text).skeleton
+    assert skeleton.metadata["bvh_positions"] == "replace"
+    values = parse_bvh(text, positions="replace").motion.frames
+    root = translations(values, position_columns(skeleton, skeleton.root))
+    offset = np.array([500.0, 10.0, -500.0])
+    assert np.linalg.norm(root, axis=1).sum() < np.linalg.norm(root - offset, axis=1).sum()
+
+
+def test_root_values_decide_when_the_floor_cannot() -> None:
+    """An OFFSET with no height (horizontal only): the values decide, nearer OFFSET -> replace,
+    nearer zero -> add."""
+    near = [f"{100 + 0.1 * k} 10 0 0 0 0 0 0 0" for k in range(5)]
+    far = [f"{0.1 * k} 10 0 0 0 0 0 0 0" for k in range(5)]
+    chosen = parse_bvh(_root_file("100 0 0", near)).skeleton.metadata
+    assert chosen["bvh_positions"] == "replace"
+    assert "from it and" in chosen["bvh_positions_evidence"]
+    assert parse_bvh(_root_file("100 0 0", far)).skeleton.metadata["bvh_positions"] == "add"
 
 
 def test_files_where_the_conventions_agree_read_as_add() -> None:
@@ -220,3 +266,44 @@ def test_solve_save_bvh_keeps_the_convention(tmp_path: Path) -> None:
     translations = [0, 1, 2, 6, 7, 8]  # Hips and Spine position channels: unchanged
     np.testing.assert_array_equal(saved.motion.frames[0, translations],
                                   original.motion.frames[0, translations])
+
+
+REAL = wild_files() + sorted(WILD_IN_REPO.glob("*.bvh"))
+
+
+@pytest.mark.parametrize("path", REAL, ids=lambda p: f"{p.parent.name}/{p.name}")
+def test_real_files_round_trip_with_their_convention(path: Path) -> None:
+    """Every real file written back (as ikviewer writes it) reads with the same convention,
+    and the same OFFSETs, values and joint positions up to 15-digit and degree-radian
+    rounding (video2bvh writes 17 digits)."""
+    first = read_bvh(path)
+    again = parse_bvh(format_bvh(first.motion), path)
+    assert again.skeleton.metadata["bvh_positions"] == first.skeleton.metadata["bvh_positions"]
+    np.testing.assert_allclose(again.motion.frames, first.motion.frames, rtol=1e-12, atol=1e-12)
+    for a, b in zip(first.skeleton.bones, again.skeleton.bones, strict=True):
+        np.testing.assert_allclose(a.offset, b.offset, rtol=1e-13, atol=1e-13)
+    positions = forward_kinematics_batch(first.skeleton, first.motion.frames[:50]).start_world
+    scale = max(1.0, float(np.abs(positions).max()))
+    np.testing.assert_allclose(
+        forward_kinematics_batch(again.skeleton, again.motion.frames[:50]).start_world,
+        positions, rtol=0, atol=1e-12 * scale)
+
+
+@pytest.mark.parametrize("path", REAL, ids=lambda p: f"{p.parent.name}/{p.name}")
+def test_real_files_stand_on_their_floor(path: Path) -> None:
+    """No real file is read with its body lifted off its floor: the feet's lowest point
+    (median over frames) is within 15% of the hips' height above it from 0, along the axis
+    where the hips stand highest above the feet."""
+    bvh = read_bvh(path)
+    if path.parent.name == "secondlife" or path.name.startswith("opencollar"):
+        pytest.skip("Second Life poses put the hips at 0 or seat the figure")
+    human = humanoid_of(bvh.skeleton)
+    feet = [bvh.skeleton.index(human.bone(role, side)) for side in Side
+            for role in (Role.FOOT, Role.TOES) if human.bone(role, side)]
+    points = forward_kinematics_batch(bvh.skeleton, bvh.motion.frames).start_world
+    hips = points[:, bvh.skeleton.index(human.bone(Role.HIPS))]
+    low = points[:, feet].min(axis=1)
+    up = max((1, 2), key=lambda axis: float(np.median(hips[:, axis] - low[:, axis])))
+    floor = float(np.median(low[:, up]))
+    hips_height = float(np.median(hips[:, up] - low[:, up]))
+    assert abs(floor) < 0.15 * hips_height, (floor, hips_height, up)

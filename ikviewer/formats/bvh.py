@@ -30,7 +30,7 @@ import numpy as np
 from ikviewer.errors import PoseError, SkeletonFormatError, TruncatedFileError, UsageError
 from ikviewer.fileio import atomic_write_text
 from ikviewer.formats._text import check_text, decode, read_bytes
-from ikviewer.formats.bvh_positions import BVHPositions, choose_positions, positions_differ
+from ikviewer.formats.bvh_positions import BVHPositions, decide_positions, positions_differ
 from ikviewer.model import Bone, Dof, Motion, Skeleton, Units
 
 _CHANNEL_TO_DOF = {
@@ -422,7 +422,10 @@ class _Parser:
     ) -> Skeleton:
         """The skeleton under `positions` (auto: chosen from `values`, the file's numbers)."""
         as_add = self.build_skeleton(name)
-        chosen = choose_positions(as_add, values) if positions is BVHPositions.AUTO else positions
+        if positions is BVHPositions.AUTO:
+            chosen, _, evidence = decide_positions(as_add, values)
+        else:
+            chosen, evidence = positions, f"{positions.value} was asked for (--bvh-positions)"
         replaced = frozenset(
             bone.index for bone in as_add.bones
             if chosen is BVHPositions.REPLACE and any(not d.is_rotation for d in bone.dofs)
@@ -430,6 +433,7 @@ class _Parser:
         metadata: dict[str, object] = {
             "bvh_positions": chosen.value,
             "bvh_positions_requested": positions.value,
+            "bvh_positions_evidence": evidence,
             "bvh_positions_differ": positions_differ(as_add),
             "bvh_end_sites": tuple(j.name for j in self.joints if j.is_end_site),
             "bvh_file_offsets": MappingProxyType(

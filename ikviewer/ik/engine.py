@@ -14,6 +14,7 @@ import numpy as np
 
 from ikviewer.errors import UsageError
 from ikviewer.ik import compiled as compiled_path
+from ikviewer.ik import rules
 from ikviewer.ik.evaluation import Eval
 from ikviewer.ik.goals import PinGoal, PinMode
 from ikviewer.ik.goals.orientation import orientation_jacobian, orientation_residual
@@ -26,10 +27,6 @@ from ikviewer.ik.reduced import Frames
 from ikviewer.kinematics.rotations import EulerAngles
 
 _EYE3 = np.eye(3)
-_SETTLED_RAD = 1e-4  # with a posture, a frame whose goals are reached settles below this step
-_SETTLED_GAIN = 0.98  # ... or when a step brings it less than 2% closer to the reference,
-_SETTLED_TRUST = 1.0 / 64  # ... or when six refusals in a row have shortened its steps so
-_SPOILED_TRUST = 0.25  # on the way, the posture's pull stops after three refusals in a row
 
 
 class _Weights(NamedTuple):
@@ -41,6 +38,41 @@ class _Weights(NamedTuple):
     score_rotation_off: np.ndarray | None
     row_position: np.ndarray | None  # (L, mp') weights of the position rows, None: all 1
     row_rotation: np.ndarray  # (L, mo') weights of the orientation rows (the anchor's out)
+
+
+class AnchorTables(NamedTuple):
+    """The anchor (see `_find_anchor`) as index and geometry tables."""
+
+    bone: int  # the anchor's bone in the reduced model
+    position_slot: int  # its goal's index among the position parts
+    rotation_slot: int  # ... and among the rotation parts
+    root_rotation: np.ndarray  # (3,) int: the root's rotation values, in its rotation order
+    root_translation: np.ndarray  # (3,) int: the root's x, y, z translation values
+    root_order: str  # the root's rotation order ("ZYX", ...)
+    root_axis: np.ndarray  # (3, 3) the root's axis frame C
+    root_offset: np.ndarray  # (3,) the root's offset
+    tail: np.ndarray  # (3,) the anchor bone's tail in its own frame
+
+
+class EngineTables(NamedTuple):
+    """What an engine fixes for its problem, as plain arrays: the record the compiled path
+    reads (it never looks inside an `Engine`). n: the moving DOFs (an anchor's root out)."""
+
+    moving: np.ndarray  # (n,) int: each moving DOF's value index
+    dof_bone: np.ndarray  # (n,) int: its bone (reduced model)
+    is_rotation: np.ndarray  # (n,) bool
+    position_goals: np.ndarray  # (mp,) int: the goals with a position part
+    position_bones: np.ndarray  # (mp,) int: their bones (reduced model)
+    position_depends: np.ndarray  # (mp, n) float: which DOFs move them (+1, 0, -1)
+    position_rows: np.ndarray  # the position parts with rows in the system (all but an
+    rotation_goals: np.ndarray  # anchor's, held exactly); the same for rotation parts
+    rotation_bones: np.ndarray
+    rotation_depends: np.ndarray
+    rotation_rows: np.ndarray
+    column_scale: np.ndarray  # (n,) 1 / sqrt(stiffness)
+    posture_gain: np.ndarray | None  # (n,) the posture's pull on the way; None: no posture
+    posture_full: np.ndarray | None  # (n,) ... and once reached
+    anchor: AnchorTables | None
 
 
 class Live:
@@ -198,6 +230,27 @@ class Engine:
         self._no_rotations = np.zeros((1, 0, 3))
         self._ccd_order: list | None = None  # (built when CCD first asks)
         self._compiled = None  # (bound when the compiled path is first on, see `compiled`)
+
+    def tables(self) -> EngineTables:
+        """This engine's fixed tables (what the compiled path reads)."""
+        mp, mo = self.position_goals.size, self.rotation_goals.size
+        anchor = None
+        if self.anchor is not None:
+            anchor = AnchorTables(
+                int(self._anchor_bone), self._anchor_position_slot,
+                self._anchor_rotation_slot, self._root_rotation.copy(),
+                self._root_translation.copy(), self.model.sub.bones[0].rotation_order,
+                self._root_axis, self._root_offset, self._anchor_tail)
+        has_posture = self.posture is not None
+        return EngineTables(
+            self.moving, self.dof_bone, self.is_rotation, self.position_goals,
+            self.position_bones, self.position_depends,
+            np.arange(mp) if self._row_p is None else self._row_p, self.rotation_goals,
+            self.rotation_bones, self.rotation_depends,
+            np.arange(mo) if self._row_o is None else self._row_o,
+            np.ones(self.moving.size) if self.column_scale is None else self.column_scale,
+            self.posture_gain if has_posture else None,
+            self.posture_full if has_posture else None, anchor)
 
     def frames(self, x_sub: np.ndarray) -> Frames:
         """The reduced model's frames at (L, n_sub) values (compiled when bound)."""
@@ -456,7 +509,7 @@ class Engine:
             vector = vector * free
         normal = np.matmul(jacobian, jacobian.swapaxes(-1, -2))
         k = normal.shape[-1]
-        normal[:, np.arange(k), np.arange(k)] += (1e-6 * self.problem.length_scale) ** 2 + 1e-300
+        normal[:, np.arange(k), np.arange(k)] += rules.null_damping_sq(self.problem.length_scale)
         moved = np.matmul(jacobian, vector[..., None])[..., 0]
         weights = solve_each(normal, moved)
         return vector - np.matmul(weights[:, None, :], jacobian)[:, 0]
@@ -480,7 +533,8 @@ class Engine:
             # is the whole way (a Gauss-Newton step of "closest to the reference" in the
             # goals' null space), shortened by the trust factor (see `advance`).
             reached = live.ev.reached
-            pulling = ((live.ev.total > 10.0 * self.epsilon) & live.approach_pull) | reached
+            far = live.ev.total > rules.PULL_FAR * self.epsilon
+            pulling = (far & live.approach_pull) | reached
             if pulling.any():
                 gain = np.where(reached[:, None], self.posture_full, self.posture_gain)
                 pull = gain * (live.reference - x) * pulling[:, None]
@@ -582,7 +636,7 @@ class Engine:
                                                  x + trust * (proposal - x))
         new = self.evaluate(candidate, live.position_target, live.rotation_target,
                             live.weights)
-        accept = new.total <= ev.total * (1.0 + 1e-12)
+        accept = new.total <= ev.total * (1.0 + rules.ACCEPT_SLACK)
         if self.posture is not None and ev.reached.any():
             # Once reached, each iteration is a posture move in the goals' null space, then
             # up to two goal-only corrections of its second-order effect (Newton steps); it
@@ -604,9 +658,10 @@ class Engine:
             cost_after = self._posture_cost(live.reference, moved)
             accept = np.where(refining, new.reached & (cost_after < cost_before), accept)
             step_size = np.max(np.abs(moved - x), axis=1, initial=0.0)
-            barely = (step_size <= _SETTLED_RAD) | (cost_after > _SETTLED_GAIN * cost_before)
+            barely = (step_size <= rules.SETTLED_RAD) | (
+                cost_after > rules.SETTLED_GAIN * cost_before)
             live.settled = refining & ((accept & barely)
-                                       | (~accept & (live.trust < _SETTLED_TRUST)))
+                                       | (~accept & (live.trust < rules.SETTLED_TRUST)))
         if np.logical_and.reduce(accept):
             live.ev = new
         elif np.logical_or.reduce(accept):
@@ -616,13 +671,15 @@ class Engine:
             # row, it stays off until the goals are reached, and the step is tried again at
             # full length without it (the pull only shapes the path; it must not stall it).
             spoiled = ~accept & ~ev.reached & live.approach_pull & (
-                ev.total > 10.0 * self.epsilon) & (live.trust <= _SPOILED_TRUST)
+                ev.total > rules.PULL_FAR * self.epsilon) & (live.trust <= rules.SPOILED_TRUST)
             if spoiled.any():
                 live.approach_pull = live.approach_pull & ~spoiled
-                live.trust = np.where(spoiled, 0.5, live.trust)  # doubled back to 1 below
+                # (doubled back to 1 below)
+                live.trust = np.where(spoiled, rules.SPOILED_RESTART_TRUST, live.trust)
                 accept = accept | spoiled  # (only for the trust update below)
         if not (live.full_trust and np.logical_and.reduce(accept)):
-            live.trust = np.where(accept, np.minimum(1.0, 2.0 * live.trust), 0.5 * live.trust)
+            live.trust = np.where(accept, np.minimum(1.0, rules.TRUST_GROW * live.trust),
+                                  rules.TRUST_SHRINK * live.trust)
         live.iterations += 1
 
     def _posture_cost(self, reference: np.ndarray, x: np.ndarray) -> np.ndarray:

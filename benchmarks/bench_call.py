@@ -15,8 +15,7 @@ with the stall rule switched off, so every call really iterates:
   away (as bench_ik's warm rows), reset before each solve;
 * with the compiled path, the kernel alone at the Stepper's frame: one call with 0 and 1
   iterations through its packed entry (the Stepper's call: one pointer through ctypes),
-  through numba's dispatcher (a batch's call) and from compiled code (no dispatch), which
-  splits the fixed cost into the kernel's own part and the Python around it.
+  which splits the fixed cost into the kernel's own part and the Python around it.
 
 Each figure is the best of 9 rounds of many calls (the machine is shared; the warm calls'
 n = 1 and n = 10 rounds interleaved, 15 each). This is a script,
@@ -114,45 +113,15 @@ def cold_us(chain, count: int, repeats: int) -> float:
 
 
 def kernel_split(chain, calls: int) -> dict[str, float] | None:
-    """The compiled kernel alone, at a warm Stepper's frame: through its packed entry (one
-    pointer through ctypes, as the Stepper calls it), through numba's dispatcher with its
-    arguments one by one (as a batch calls it), and from compiled code (no dispatch)."""
-    from numba import njit  # noqa: PLC0415 (only with the compiled path)
-
-    from ikviewer.ik.compiled import kernels  # noqa: PLC0415
-
+    """The compiled kernel alone, at a warm Stepper's frame, through its packed entry (one
+    pointer through ctypes, as the Stepper calls it), with 0 and 1 iterations."""
     stepper = Stepper(chain_problem(chain, FAR), GoalParams(stall_window=10**6,
                                                             max_iterations=10**7))
     stepper.iterate(np.zeros(chain.skeleton.n_dofs), 1)
-    frame = getattr(stepper._run, "frame", None)  # (the compiled frame's kept arguments)
+    frame = getattr(stepper._run, "frame", None)  # (the compiled frame)
     if frame is None:
         return None
-    out = {}
-    for n in (0, 1):  # (the packed entry: what Stepper.iterate calls)
-        out[f"packed {n}"] = best_us(lambda n=n: frame.run(n), calls)
-    args = [*frame._args, kernels.run_frame_entry.address]
-    args[10], args[-2] = frame.count, False
-
-    def call(n: int) -> None:
-        args[-3] = n
-        kernels.run_frames(*args)
-
-    names = ", ".join(f"a{i}" for i in range(len(args)))
-    space: dict = {"run_frames": kernels.run_frames, "njit": njit}
-    exec(f"def loop(reps, {names}):\n    for _ in range(reps):\n"  # noqa: S102
-         f"        run_frames({names})\n", space)
-    loop = njit(space["loop"])
-    for n in (0, 1):
-        out[f"dispatched {n}"] = best_us(lambda n=n: call(n), calls)
-        args[-3] = n
-        loop(1, *args)
-        inside = float("inf")
-        for _ in range(9):
-            began = time.perf_counter()
-            loop(calls, *args)
-            inside = min(inside, (time.perf_counter() - began) / calls * 1e6)
-        out[f"inside {n}"] = inside
-    return out
+    return {f"packed {n}": best_us(lambda n=n: frame.run(n), calls) for n in (0, 1)}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -188,14 +157,9 @@ def main(argv: list[str] | None = None) -> int:
     if "compiled" in engines:
         split = kernel_split(chain, args.calls)
         if split is not None:
-            print(f"- compiled kernel at a warm Stepper's frame, 0 iterations: "
-                  f"{split['packed 0']:.1f} µs through its packed entry (ctypes, the Stepper's "
-                  f"call), {split['dispatched 0']:.1f} µs through numba's dispatcher with its "
-                  f"54 arguments (a batch's call: it packs them, allocates its work memory and "
-                  f"evaluates its start again), {split['inside 0']:.1f} µs of that called from "
-                  f"compiled code")
-            print(f"- the same with 1 iteration: packed {split['packed 1']:.1f} µs, "
-                  f"dispatched {split['dispatched 1']:.1f} µs, inside {split['inside 1']:.1f}")
+            print(f"- compiled kernel at a warm Stepper's frame through its packed entry "
+                  f"(ctypes, the Stepper's call): {split['packed 0']:.1f} µs with 0 "
+                  f"iterations, {split['packed 1']:.1f} µs with 1")
         fixed = next(f for e, api, f, _ in rows if e == "compiled" and api == "Stepper.iterate")
         verdict = "ok" if fixed < TARGET_FIXED_US else "MISSED"
         print(f"- warm fixed cost (Stepper, compiled) {fixed:.1f} µs: {verdict} "

@@ -47,6 +47,7 @@ from ikviewer.ik import (
     solve,
     solve_batch,
 )
+from ikviewer.ik.compiled import abi
 from ikviewer.ik.engine import Engine
 from ikviewer.ik.methods.dls import damped_solve
 from ikviewer.kinematics.fk import forward_kinematics
@@ -215,7 +216,7 @@ def test_kernel_fk_of_every_bone_equals_numpy_on_real_skeletons(name, mocap):
     values = np.stack([random_values(rng, skeleton) for _ in range(3)])
     fast, ours, numpy_frames, textbook = _whole_skeleton_frames(skeleton, values)
     _assert_close(ours, numpy_frames, textbook)
-    plain = fast.fk_tables[3]
+    plain = fast.fk.plain
     assert plain.all() if name.endswith(".bvh") else not plain.all()
 
 
@@ -816,9 +817,10 @@ def test_a_warm_call_starts_from_the_kept_evaluation_as_from_a_fresh_one(kind):
 
 
 def test_the_kernels_pack_checks_each_argument_and_a_failed_call_raises():
-    """`compiled.pack` refuses an argument of the wrong type (naming it) rather than handing
-    the kernel an address it would misread; a kernel call that fails (here: a pack claiming
-    less work memory than the problem needs) raises and leaves the frame not kept."""
+    """The pack (`abi.Pack`) refuses an argument of the wrong type, naming it, rather than
+    handing the kernel an address it would misread; a kernel call that fails (here: a pack
+    claiming less work memory than the problem needs) raises and leaves the frame not
+    kept."""
     skeleton = _default()
     chain = build_chain(skeleton, "thorax", "rhand")
     compiled.enable(True)
@@ -826,19 +828,20 @@ def test_the_kernels_pack_checks_each_argument_and_a_failed_call_raises():
         stepper = Stepper(chain_problem(chain, np.array([-9.0, 14.0, 8.0])), GoalParams())
         stepper.iterate(np.zeros(skeleton.n_dofs), 1)
         frame = stepper._run.frame
-        args = list(frame._args)
-        args[0] = args[0].astype(np.float32)
-        with pytest.raises(TypeError, match="argument 0: expected a C-contiguous float64"):
-            compiled.pack([*args, frame._work, False, frame.distance, frame.angle, 0],
-                          kernels.ENTRY_KINDS)
-        work_at = frame._at[len(frame._args)]
-        frame._pack[work_at + 1] = 10  # (the work memory's size)
+        with pytest.raises(TypeError, match="argument x_sub: expected a C-contiguous float64"):
+            frame._pack.set_array("x_sub", frame.x_sub.astype(np.float32))
+        with pytest.raises(TypeError, match="argument recent: expected .* 2 dimensions"):
+            frame._pack.set_array("recent", frame.recent[0])
+        with pytest.raises(TypeError, match="missing \\['n_iterations'"):
+            abi.Pack({name: None for name in abi.BY_NAME if name != "n_iterations"})
+        work_at = abi.SLOT["work"]
+        frame._pack.ints[work_at + 1] = 10  # (the work memory's size)
         with pytest.raises(RuntimeError, match="compiled IK kernel failed"):
             frame.run(1)
-        assert frame._pack[frame._kept_at] == 0
-        frame._pack[work_at + 1] = frame._work.size
+        assert not frame.kept
+        frame._pack.ints[work_at + 1] = frame._work.size
         status, errors = frame.run(1)  # (and the frame goes on once the pack is right)
-        assert status == 0 and errors.shape == (1,)
+        assert status == 0 and errors.shape == (1,) and frame.kept
     finally:
         compiled.enable(False)
 

@@ -1,16 +1,18 @@
 """Compiled iterations for the goals solver (numba), used when they are loaded and enabled.
 
 The numpy engine (`ikviewer.ik.engine`) does each iteration as ~200 small array operations,
-100-500 µs of fixed cost whatever the problem's size. `kernels.run_frames` does the same
-iterations (same formulas, same acceptance, trust, limits, cap and stall rule) as compiled
-scalar loops, 30-40x faster, for the problems `supports` accepts: every problem solved with
-the dls method (chains, several position/orientation goals, pins, the anchor whose root is
-re-derived each iteration, the posture and its settling, the clip editor's batches). The
-other methods run on numpy. Results agree with numpy's to rounding (tests compare). The
-iterations run in `kernels.run_frame_entry`, which reads its arguments from one packed int64
-array: a batch calls `run_frames` through numba's dispatcher, which packs them in compiled
-code; a `Stepper`'s one frame packs them once and calls the entry through ctypes
-(`CompiledFrame`), a few µs per call.
+100-500 µs of fixed cost whatever the problem's size. `kernels.run_packed` does the same
+iterations (same formulas, same acceptance, trust, limits, cap and stall rule, the same
+constants from `ikviewer.ik.rules`) as compiled scalar loops, 30-40x faster, for the
+problems `supports` accepts: every problem solved with the dls method (chains, several
+position/orientation goals, pins, the anchor whose root is re-derived each iteration, the
+posture and its settling, the clip editor's batches). The other methods run on numpy.
+Results agree with numpy's to rounding (tests compare). Every call goes through one entry,
+`entry.run_frame_entry`, which reads its arguments from one packed int64 array (`abi.Pack`;
+the arguments are declared once in `abi.ARGS`, which also says how to add a goal kind): a
+batch packs them per call, a `Stepper`'s one frame packs them once and calls the entry
+through ctypes (`CompiledFrame`), a few µs per call. The kernels read the engine's tables
+through `Engine.tables()`, never its private fields.
 
 Loading costs: importing numba and the kernels takes about 0.3-0.5 s from numba's cache; the
 first load after an install compiles them (about 34 s on the 2-core machine, in a child
@@ -35,13 +37,15 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ikviewer.ik import rules
+from ikviewer.ik.compiled import abi
 from ikviewer.ik.evaluation import Eval
 from ikviewer.ik.reduced import Frames
 from ikviewer.kinematics.fk import FKPlan
 from ikviewer.kinematics.rotations import AXIS_INDEX
 
 if TYPE_CHECKING:
-    from ikviewer.ik.engine import Engine, Live
+    from ikviewer.ik.engine import AnchorTables, Engine, Live
 
 _lock = threading.Lock()
 _kernels = None  # the loaded kernels module
@@ -63,11 +67,11 @@ def load() -> bool:
             return False
         began = time.perf_counter()
         try:
-            from ikviewer.ik.compiled import kernels  # noqa: PLC0415 (numba: slow import)
+            from ikviewer.ik.compiled import entry, kernels  # noqa: PLC0415 (numba: slow)
 
             global _entry
             _entry = ctypes.CFUNCTYPE(ctypes.c_int64, ctypes.c_void_p)(
-                kernels.run_frame_entry.address)
+                entry.run_frame_entry.address)
             _kernels = kernels  # (no engine runs compiled before `enable` returns)
             _warm_up()
         except ImportError as exc:
@@ -155,14 +159,14 @@ def supports(engine: Engine) -> str | None:
     return None
 
 
-def fk_tables(plan: FKPlan) -> tuple[np.ndarray, ...]:
+def fk_tables(plan: FKPlan) -> abi.FK:
     """The tables `kernels._fk` reads for `plan`'s skeleton (nb bones), C-contiguous:
 
     rot_value (nb, 3) int64: the value index of rotation slot k (the k-th factor of the bone's
         rotation order), -1 when absent; rot_axis (nb, 3) int64: that slot's axis (0, 1, 2);
     axis_frame (nb, 3, 3): C; plain (nb,) int64: 1 where C is exactly the identity;
-    offset (nb, 3): in the parent's frame; trans_value (nb, 3) int64: the value index of the
-        x, y, z translation DOF, -1 when absent; parents (nb,) int64 (-1: the world);
+    offset (nb, 3): in the parent's frame; trans_value (nb, 3) int64: the value index of
+        the x, y, z translation DOF, -1 when absent; parents (nb,) int64 (-1: the world);
     tail_axis (nb, 3): C^T tail, the tail in the frame the elementary rotations turn.
     """
     skeleton = plan.skeleton
@@ -176,73 +180,103 @@ def fk_tables(plan: FKPlan) -> tuple[np.ndarray, ...]:
     axis_frame = plan.axis.reshape(nb, 3, 3)
     plain = np.array([np.array_equal(c, np.eye(3)) for c in axis_frame], dtype=np.int64)
     tail_axis = np.einsum("bki,bk->bi", axis_frame, plan.tail.reshape(nb, 3))
+    return abi.FK(
+        rot_value=_ints(rot_value), rot_axis=_ints(rot_axis), axis_frame=_floats(axis_frame),
+        plain=_ints(plain), offset=_floats(plan.offset.reshape(nb, 3)),
+        trans_value=_ints(trans_value),
+        parents=_ints([b.parent for b in skeleton.bones]).reshape(nb),
+        tail_axis=_floats(tail_axis))
 
-    def c(array: np.ndarray, dtype: type) -> np.ndarray:
-        return np.ascontiguousarray(array, dtype=dtype)
 
-    return (c(rot_value, np.int64), c(rot_axis, np.int64), c(axis_frame, float),
-            c(plain, np.int64), c(plan.offset.reshape(nb, 3), float), c(trans_value, np.int64),
-            c([b.parent for b in skeleton.bones], np.int64).reshape(nb), c(tail_axis, float))
+def _ints(values) -> np.ndarray:
+    """A fresh C-contiguous int64 copy (writeable: one numba type for every table)."""
+    return np.array(values, dtype=np.int64, order="C")
+
+
+def _floats(values) -> np.ndarray:
+    """A fresh C-contiguous float64 copy."""
+    return np.array(values, dtype=np.float64, order="C")
+
+
+_NO_ENTRY = None  # (abi.Entry of empty arrays: a batch's; made on first use)
+
+
+def _no_entry() -> abi.Entry:
+    global _NO_ENTRY
+    if _NO_ENTRY is None:
+        _NO_ENTRY = abi.Entry(work=np.empty(0), kept=False, distance=np.empty(0),
+                              angle=np.empty(0), first=0, full=np.empty(0),
+                              value_index=np.empty(0, dtype=np.int64),
+                              goal_tips=np.empty((0, 3)))
+    return _NO_ENTRY
 
 
 class CompiledEngine:
-    """An engine's tables as the kernel reads them, and the call that runs live frames."""
+    """An engine's tables as the kernel reads them (`abi.FK`, `abi.Goals`, `abi.Options`,
+    from `Engine.tables()` and its params), and the calls that run live frames."""
 
     def __init__(self, engine: Engine) -> None:
         model, plan = engine.model, engine.model.plan
-        nb = model.n_bones
-        as_int = np.ascontiguousarray
-
-        def ints(values) -> np.ndarray:
-            return as_int(np.asarray(values, dtype=np.int64).reshape(-1))
-
-        self.fk_tables = fk_tables(plan)
-        # per moving DOF (with an anchor, all but the root's): its bone, and whether it turns
-        self.axis_tables = (ints(engine.dof_bone), as_int(engine.is_rotation, dtype=np.bool_))
-        self.anchor_ints, self.anchor_floats = _anchor_tables(engine)
-        n = engine.moving.size
-        self.moving = ints(engine.moving)
-
-        def part(goals, bones, depends, rows) -> tuple[np.ndarray, ...]:
-            """A goal part's tables: its goals, their bones, (m, n) which DOFs move them,
-            the goals with rows in the system (all but the anchor's)."""
-            return (ints(goals), ints(bones), as_int(depends, dtype=float).reshape(goals.size, n),
-                    ints(np.arange(goals.size) if rows is None else rows))
-
-        self.pos_goals, self.pos_bones, self.pos_depends, self.row_p = part(
-            engine.position_goals, engine.position_bones, engine.position_depends,
-            engine._row_p)
-        self.rot_goals, self.rot_bones, self.rot_depends, self.row_o = part(
-            engine.rotation_goals, engine.rotation_bones, engine.rotation_depends,
-            engine._row_o)
-        self.column_scale = np.ones(n) if engine.column_scale is None \
-            else as_int(engine.column_scale, dtype=float)
-        self.has_posture = engine.posture is not None
-        self.posture_gain = as_int(engine.posture_gain, dtype=float) if self.has_posture \
-            else np.zeros(n)
-        self.posture_full = as_int(engine.posture_full, dtype=float) if self.has_posture \
-            else np.zeros(n)
+        tables = engine.tables()
+        n = tables.moving.size
+        self.fk = fk_tables(plan)
+        anchor_ints, anchor_floats = _anchor_tables(tables.anchor)
+        has_posture = tables.posture_gain is not None
+        self.goals = abi.Goals(
+            dof_bone=_ints(tables.dof_bone), is_rotation=np.array(tables.is_rotation,
+                                                                  dtype=np.bool_),
+            anchor_ints=anchor_ints, anchor_floats=anchor_floats, moving=_ints(tables.moving),
+            pos_goals=_ints(tables.position_goals), pos_bones=_ints(tables.position_bones),
+            pos_depends=_floats(tables.position_depends).reshape(-1, n),
+            row_p=_ints(tables.position_rows), rot_goals=_ints(tables.rotation_goals),
+            rot_bones=_ints(tables.rotation_bones),
+            rot_depends=_floats(tables.rotation_depends).reshape(-1, n),
+            row_o=_ints(tables.rotation_rows), column_scale=_floats(tables.column_scale),
+            posture_gain=_floats(tables.posture_gain) if has_posture else np.zeros(n),
+            posture_full=_floats(tables.posture_full) if has_posture else np.zeros(n))
         params, problem = engine.params, engine.problem
-        self.scalars = (
-            float(problem.orientation_scale), float(params.epsilon),
-            math.radians(params.angle_epsilon_deg), float(params.damping * problem.length_scale),
-            bool(params.adaptive_damping), float(params.step), float(engine.cap),
-            bool(engine.use_limits), float(params.needed_progress),
-            (1e-6 * problem.length_scale) ** 2 + 1e-300, bool(params.release_limits))
-        self._run_tables = (  # run_frames' arguments fixed for the problem, in its order
-            self.fk_tables, self.axis_tables, self.anchor_ints, self.anchor_floats, self.moving,
-            self.pos_goals, self.pos_bones, self.pos_depends, self.row_p, self.rot_goals,
-            self.rot_bones, self.rot_depends, self.row_o, self.column_scale, self.posture_gain,
-            self.posture_full, self.has_posture, *self.scalars)
-        self.n_bones = nb
+        self.options = abi.Options(
+            has_posture=has_posture, orientation_scale=float(problem.orientation_scale),
+            epsilon=float(params.epsilon),
+            angle_epsilon=math.radians(params.angle_epsilon_deg),
+            damping=float(params.damping * problem.length_scale),
+            adaptive=bool(params.adaptive_damping), step=float(params.step),
+            cap=math.radians(params.max_angle_step_deg), use_limits=bool(engine.use_limits),
+            needed_progress=float(params.needed_progress),
+            null_damping_sq=rules.null_damping_sq(problem.length_scale),
+            release_limits=bool(params.release_limits), accept_slack=rules.ACCEPT_SLACK,
+            trust_grow=rules.TRUST_GROW, trust_shrink=rules.TRUST_SHRINK,
+            pull_far=rules.PULL_FAR, settled_rad=rules.SETTLED_RAD,
+            settled_gain=rules.SETTLED_GAIN, settled_trust=rules.SETTLED_TRUST,
+            spoiled_trust=rules.SPOILED_TRUST,
+            spoiled_restart_trust=rules.SPOILED_RESTART_TRUST)
+        self.n_bones = model.n_bones
         self.n_values = model.value_index.size
-        self.value_index = ints(model.value_index)
+        self.value_index = _ints(model.value_index)
         self.n_dofs = engine.problem.skeleton.n_dofs
 
-    def _outputs(self, count: int) -> tuple[np.ndarray, ...]:
-        nb = self.n_bones
-        return (np.empty((count, nb + 1, 3, 3)), np.empty((count, nb, 3)),
-                np.empty((count, nb, 3)))
+    def pack(self, frame: abi.Frame, out: abi.Out, n_iterations: int, fresh: bool,
+             entry: abi.Entry | None = None) -> abi.Pack:
+        """The kernel's whole argument pack: these frames and outputs, this engine's tables
+        and options, the call's and the kept frame's (None: a batch's, empty)."""
+        return abi.Pack({"frame": frame, "outputs": out, "fk": self.fk, "goals": self.goals,
+                         "options": self.options, "n_iterations": int(n_iterations),
+                         "fresh": bool(fresh), "entry": _no_entry() if entry is None else entry})
+
+    def work_size(self) -> int:
+        """The float64 work memory one frame's call carves its arrays from."""
+        return int(_kernels.work_size(*_kernels.work_dims(self.n_values, self.n_bones,
+                                                          self.goals)))
+
+    def _out(self, count: int, log: np.ndarray | None = None) -> abi.Outputs:
+        nb, goals = self.n_bones, self.goals
+        return abi.Outputs(
+            rotation=np.empty((count, nb + 1, 3, 3)), start=np.empty((count, nb, 3)),
+            tip=np.empty((count, nb, 3)),
+            position_error=np.zeros((count, goals.pos_bones.size, 3)),
+            rotation_error=np.zeros((count, goals.rot_bones.size, 3)),
+            status=np.zeros(count, dtype=np.int8),
+            log=np.empty((count, 0)) if log is None else log)
 
     def frames(self, x_sub: np.ndarray) -> Frames:
         """`ReducedModel.frames` at (L, n_sub) values."""
@@ -251,10 +285,10 @@ class CompiledEngine:
     def frames_and_axes(self, x_sub: np.ndarray) -> tuple[Frames, np.ndarray]:
         """`frames` and (L, n_sub, 3) the world axis of every value's DOF (what the kernels'
         Jacobians use; `ReducedModel.axes` gives the moving DOFs' by its own formula)."""
-        out = self._outputs(x_sub.shape[0])
+        out = self._out(x_sub.shape[0])
         axes = np.empty((*x_sub.shape, 3))
-        _kernels.fk_frames(_c(x_sub), self.fk_tables, *out, axes)
-        return Frames(*out), axes
+        _kernels.fk_frames(_c(x_sub), self.fk, out.rotation, out.start, out.tip, axes)
+        return Frames(out.rotation, out.start, out.tip), axes
 
     def evaluate(self, x_sub: np.ndarray, position_target: np.ndarray,
                  rotation_target: np.ndarray, weights: np.ndarray, derive: bool = False
@@ -262,20 +296,17 @@ class CompiledEngine:
         """`Engine.evaluate` at (L, n_sub) values (with an anchor and `derive`, the root's
         values re-derived in place)."""
         count = x_sub.shape[0]
-        out = self._outputs(count)
-        position_error = np.empty((count, self.pos_bones.size, 3))
-        rotation_error = np.empty((count, self.rot_bones.size, 3))
+        out = self._out(count)
         total = np.empty(count)
         reached = np.empty(count, dtype=np.bool_)
         values = _c(x_sub)
-        _kernels.evaluate_frames(
-            values, _c(position_target), _c(rotation_target), _c(weights), *out,
-            position_error, rotation_error, total, reached, self.fk_tables, self.anchor_ints,
-            self.anchor_floats, bool(derive), self.pos_goals, self.pos_bones, self.rot_goals,
-            self.rot_bones, *self.scalars[:3])
+        _kernels.evaluate_frames(values, _c(position_target), _c(rotation_target),
+                                 _c(weights), out, self.fk, self.goals, self.options,
+                                 bool(derive), total, reached)
         if derive and values is not x_sub:
             x_sub[...] = values
-        return Eval(x_sub, Frames(*out), position_error, rotation_error, total, reached)
+        return Eval(x_sub, Frames(out.rotation, out.start, out.tip), out.position_error,
+                    out.rotation_error, total, reached)
 
     def run(self, live: Live, n_iterations: int, fresh: bool = False
             ) -> tuple[Eval, np.ndarray, np.ndarray]:
@@ -286,32 +317,30 @@ class CompiledEngine:
         placeholders then) and a frame reached there stops with status 1."""
         ev = live.ev
         count = ev.x_sub.shape[0]
-        x_sub = np.array(ev.x_sub, dtype=float)  # (a copy: the old Eval stays as it was)
         # the live state's own arrays, updated in place (the old Eval's total and reached
-        # too: it is replaced by the new one)
-        trust, total, reached = _own(live.trust, float), _own(ev.total, float), \
-            _own(ev.reached, np.bool_)
-        recent, best_before = _own(live.recent, float), _own(live.best_before, float)
-        iterations = _own(live.iterations, np.int64)
-        settled, approach_pull = _own(live.settled, np.bool_), _own(live.approach_pull, np.bool_)
-        release = _own(live.release, np.bool_)
-        out = self._outputs(count)
-        position_error = np.empty((count, self.pos_bones.size, 3))
-        rotation_error = np.empty((count, self.rot_bones.size, 3))
-        status = np.zeros(count, dtype=np.int8)
-        log = np.full((count, n_iterations), np.nan)
-        _kernels.run_frames(
-            x_sub, _c(live.position_target), _c(live.rotation_target), _c(live.weights),
-            _c(live.lower), _c(live.upper), _c(live.reference), trust, recent, best_before,
-            int(live.count), iterations, total, reached, settled, approach_pull, release, *out,
-            position_error, rotation_error, status, log, *self._run_tables, int(n_iterations),
-            bool(fresh), _kernels.run_frame_entry.address)
-        live.settled, live.approach_pull, live.release = settled, approach_pull, release
-        live.recent, live.best_before, live.iterations = recent, best_before, iterations
-        live.set_trust_unchecked(trust)
+        # too: it is replaced by the new one); x_sub a copy: the old Eval stays as it was
+        frame = abi.Frame(
+            x_sub=np.array(ev.x_sub, dtype=float), position_target=_c(live.position_target),
+            rotation_target=_c(live.rotation_target), weights=_c(live.weights),
+            lower=_c(live.lower), upper=_c(live.upper), reference=_c(live.reference),
+            trust=_own(live.trust, float), recent=_own(live.recent, float),
+            best_before=_own(live.best_before, float), count=int(live.count),
+            iterations=_own(live.iterations, np.int64), total=_own(ev.total, float),
+            reached=_own(ev.reached, np.bool_), settled=_own(live.settled, np.bool_),
+            approach_pull=_own(live.approach_pull, np.bool_),
+            release=_own(live.release, np.bool_))
+        out = self._out(count, np.full((count, n_iterations), np.nan))
+        pack = self.pack(frame, out, n_iterations, fresh)
+        if _entry(pack.address) == 0:
+            raise RuntimeError("the compiled IK kernel failed (its error is printed above)")
+        live.settled, live.approach_pull, live.release = frame.settled, frame.approach_pull, \
+            frame.release
+        live.recent, live.best_before = frame.recent, frame.best_before
+        live.iterations = frame.iterations
+        live.set_trust_unchecked(frame.trust)
         live.count += n_iterations + (1 if fresh else 0)  # (what every live frame has done)
-        return Eval(x_sub, Frames(*out), position_error, rotation_error, total, reached), \
-            status, log
+        return Eval(frame.x_sub, Frames(out.rotation, out.start, out.tip), out.position_error,
+                    out.rotation_error, frame.total, frame.reached), out.status, out.log
 
     def frame(self, position_target: np.ndarray, rotation_target: np.ndarray,
               weights: np.ndarray, window: int) -> CompiledFrame:
@@ -322,15 +351,15 @@ class CompiledEngine:
 
 class CompiledFrame:
     """One frame's live state, kept in the kernel's own arrays between calls (the viewer's
-    per-frame IK and the chain API). Its arguments are packed once (`pack`: addresses and
-    shapes in one int64 array) and a call hands `kernels.run_frame_entry` the pack's address
-    through ctypes: no type checks of 54 arguments by numba's dispatcher (4 µs), no
-    allocation (the kernel's work arrays are carved from memory the frame keeps), and a warm
-    call goes on from the evaluation the last one left there instead of evaluating its start
-    again. The kernel keeps the frame's bookkeeping in the pack (the stall history's count,
-    fresh, kept), and writes the goals' distances, angles, tips and the whole pose, so the
-    Python around a call reads plain results. Measured on the thorax chain: about 1.2 µs
-    for a call with no iteration, 1.4 µs per iteration (`benchmarks/bench_call.py`).
+    per-frame IK and the chain API). Its arguments are packed once (`CompiledEngine.pack`)
+    and a call hands `entry.run_frame_entry` the pack's address through ctypes: no type
+    checks of 70-odd arguments by numba's dispatcher (4 µs), no allocation (the kernel's work
+    arrays are carved from memory the frame keeps), and a warm call goes on from the
+    evaluation the last one left there instead of evaluating its start again. The kernel
+    keeps the frame's bookkeeping in the pack (the stall history's count, fresh, kept,
+    first), and writes the goals' distances, angles, tips and the whole pose, so the Python
+    around a call reads plain results. Measured on the thorax chain: about 1.2 µs for a call
+    with no iteration, 1.4 µs per iteration (`benchmarks/bench_call.py`).
 
     The arrays a caller reads: `x_sub` (1, n_sub) the current values, `full` (n_dofs,) the
     whole pose (its caller sets it when it starts the frame), `total` and `reached` (1,),
@@ -340,10 +369,16 @@ class CompiledFrame:
 
     def __init__(self, compiled: CompiledEngine, position_target: np.ndarray,
                  rotation_target: np.ndarray, weights: np.ndarray, window: int) -> None:
-        n = compiled.moving.size
-        n_sub = compiled.n_values
+        goals = compiled.goals
+        n = goals.moving.size
+        mp, mo = goals.pos_bones.size, goals.rot_bones.size
         self.compiled = compiled
-        self.x_sub = np.zeros((1, n_sub))
+        for name, array in (("position_target", position_target),
+                            ("rotation_target", rotation_target), ("weights", weights)):
+            if _c(array) is not array:
+                raise ValueError(f"CompiledFrame reads its targets in place: pass {name} as "
+                                 "a C-contiguous float64 array")
+        self.x_sub = np.zeros((1, compiled.n_values))
         self.lower, self.upper = np.empty((1, n)), np.empty((1, n))
         self.reference = np.zeros((1, n))
         self.trust, self.recent = np.ones(1), np.full((1, window), np.inf)
@@ -352,41 +387,35 @@ class CompiledFrame:
         self.total, self.reached = np.full(1, np.nan), np.zeros(1, dtype=np.bool_)
         self.settled, self.approach_pull = np.zeros(1, dtype=np.bool_), np.ones(1, np.bool_)
         self.release = np.zeros(1, dtype=np.bool_)
-        self.rotation, self.start_world, self.tip = compiled._outputs(1)
-        self.position_error = np.zeros((1, compiled.pos_bones.size, 3))
-        self.rotation_error = np.zeros((1, compiled.rot_bones.size, 3))
-        self.status = np.zeros(1, dtype=np.int8)
         self._log = np.full((1, 1), np.nan)
-        self._args = [
-            self.x_sub, _c(position_target), _c(rotation_target), _c(weights), self.lower,
-            self.upper, self.reference, self.trust, self.recent, self.best_before, 0,
-            self.iterations, self.total, self.reached, self.settled, self.approach_pull,
-            self.release, self.rotation, self.start_world, self.tip, self.position_error,
-            self.rotation_error, self.status, self._log, *compiled._run_tables, 0, True]
-        if self._args[1] is not position_target or self._args[2] is not rotation_target or \
-                self._args[3] is not weights:
-            raise ValueError("CompiledFrame reads its targets in place: pass C-contiguous "
-                             "float64 arrays")
+        out = compiled._out(1, self._log)
+        self.rotation, self.start_world, self.tip = out.rotation, out.start, out.tip
+        self.position_error, self.rotation_error = out.position_error, out.rotation_error
+        self.status = out.status
         # the kernel's work arrays, carved from this memory (no allocation in a call)
-        self._work = np.zeros(_kernels.work_size(*_kernels._work_dims(
-            self.x_sub, self.tip, compiled.moving, compiled.pos_bones, compiled.rot_bones,
-            compiled.row_p, compiled.row_o)))
+        self._work = np.zeros(compiled.work_size())
         # the goals' distances and angles (radians) after a call, as the kernel computes them
-        self.distance = np.zeros(compiled.pos_bones.size)
-        self.angle = np.zeros(compiled.rot_bones.size)
+        self.distance = np.zeros(mp)
+        self.angle = np.zeros(mo)
         # the position goals' tips, and the whole pose: the caller sets it (`full[...] =`)
         # when it starts the frame, a call writes the values into it
-        self.goal_tips = np.zeros((compiled.pos_bones.size, 3))
+        self.goal_tips = np.zeros((mp, 3))
         self.full = np.zeros(compiled.n_dofs)
+        frame = abi.Frame(
+            x_sub=self.x_sub, position_target=position_target, rotation_target=rotation_target,
+            weights=weights, lower=self.lower, upper=self.upper, reference=self.reference,
+            trust=self.trust, recent=self.recent, best_before=self.best_before, count=0,
+            iterations=self.iterations, total=self.total, reached=self.reached,
+            settled=self.settled, approach_pull=self.approach_pull, release=self.release)
         # kept: the work memory's first state is the evaluation at x_sub (the pack holds the
-        # frame's count of stall-history entries, fresh and kept: the kernel updates them)
-        self._pack, self._floats, self._at = pack(
-            [*self._args, self._work, False, self.distance, self.angle, 0, self.full,
-             compiled.value_index, self.goal_tips], _kernels.ENTRY_KINDS)
-        self._pack_address = self._pack.ctypes.data
-        self._count_at, self._n_at, self._fresh_at, self._kept_at = (
-            self._at[k] for k in (_COUNT, _N_ITERATIONS, _FRESH, _KEPT))
-        self._pack[self._fresh_at] = 1
+        # frame's count of stall-history entries, fresh, kept and first: the kernel updates
+        # them)
+        entry = abi.Entry(work=self._work, kept=False, distance=self.distance, angle=self.angle,
+                          first=0, full=self.full, value_index=compiled.value_index,
+                          goal_tips=self.goal_tips)
+        self._pack = compiled.pack(frame, out, 0, True, entry)
+        self._pack_address = self._pack.address
+        self._n_at = abi.SLOT["n_iterations"]
         self._log_row, self._log_size = self._log[0], 1
 
     def start(self, x_sub: np.ndarray, lower: np.ndarray, upper: np.ndarray,
@@ -411,23 +440,29 @@ class CompiledFrame:
         self.best_before[0] = np.inf
         self.settled[0], self.approach_pull[0], self.release[0] = False, True, False
         pack = self._pack
-        pack[self._count_at], pack[self._fresh_at], pack[self._kept_at] = 0, 1, 0
+        pack["count"], pack["fresh"], pack["kept"] = 0, 1, 0
 
     @property
     def fresh(self) -> bool:
         """The next `run` scores the current values first (after `start` or
         `restart_history`, until a run)."""
-        return bool(self._pack[self._fresh_at])
+        return bool(self._pack["fresh"])
 
     @property
     def count(self) -> int:
         """Entries of the stall history since it restarted (the start's included)."""
-        return int(self._pack[self._count_at])
+        return self._pack["count"]
+
+    @property
+    def kept(self) -> bool:
+        """The work memory holds the evaluation of the current values (the next warm `run`
+        goes on from it)."""
+        return bool(self._pack["kept"])
 
     def touched(self) -> None:
         """The values or the targets were written to from outside (a retarget's re-score):
         the next `run` evaluates the current values again before it iterates."""
-        self._pack[self._kept_at] = 0
+        self._pack["kept"] = 0
 
     def run(self, n_iterations: int) -> tuple[int, np.ndarray]:
         """Up to `n_iterations` iterations (a fresh state scores its start first); returns
@@ -435,7 +470,7 @@ class CompiledFrame:
         log = self._log_row
         if n_iterations > self._log_size:  # (a long solve's log is not kept: 8 bytes each)
             log = self._set_log(np.empty((1, n_iterations)), n_iterations <= _KEPT_LOG)
-        self._pack[self._n_at] = n_iterations
+        self._pack.ints[self._n_at] = n_iterations
         code = _entry(self._pack_address) - 1  # (status + 4 * iterations done)
         if code < 0:
             raise RuntimeError("the compiled IK kernel failed (its error is printed above)")
@@ -446,71 +481,26 @@ class CompiledFrame:
     def _set_log(self, log: np.ndarray, keep: bool) -> np.ndarray:
         """Make (1, L) `log` the one the kernel writes (kept for later calls or not);
         returns its row."""
-        self._args[_LOG] = log
-        at = self._at[_LOG]
-        self._pack[at:at + 3] = (log.ctypes.data, 1, log.shape[1])
+        self._pack.set_array("log", log)
         if keep:
             self._log, self._log_row, self._log_size = log, log[0], log.shape[1]
         return log[0]
 
 
-# run_frames' arguments a kept frame changes between calls (their positions)
-_COUNT, _LOG, _N_ITERATIONS, _FRESH = 10, 23, 52, 53
-_KEPT = 55  # (after the work memory: see kernels.ENTRY_KINDS)
-
-
-def pack(args: list, kinds: tuple) -> tuple[np.ndarray, np.ndarray, list[int]]:
-    """run_frames' arguments and the entry's own as `kernels.run_frame_entry` reads them:
-    (the int64 pack, the float64 array of its floats, where each argument starts in the
-    pack). Each argument's type is checked against `kinds` (`kernels.ENTRY_KINDS`) first,
-    then `kernels.pack_frames` (the one packer, which the batch's `run_frames` uses too)
-    writes the pack. The pack holds addresses: the caller keeps the arrays alive."""
-    dtypes = {"f": np.float64, "i": np.int64, "b": np.bool_, "s": np.int8}
-    starts: list[int] = []
-    slot = 2  # (the floats' address and count come first)
-
-    def check(value: object, kind: str | tuple, where: str) -> int:
-        """Slots taken by `value` (raising when it is not of `kind`)."""
-        if isinstance(kind, tuple):
-            return sum(check(item, item_kind, f"{where}[{k}]")
-                       for k, (item, item_kind) in enumerate(zip(value, kind, strict=True)))
-        if kind == "f":
-            return 0  # (into the floats)
-        if kind in ("i", "b"):
-            return 1
-        dtype, ndim = dtypes[kind[0]], int(kind[1:])
-        if not isinstance(value, np.ndarray) or value.dtype != dtype or \
-                value.ndim != ndim or not value.flags.c_contiguous:
-            raise TypeError(f"run_frames argument {where}: expected a C-contiguous "
-                            f"{np.dtype(dtype).name} array of {ndim} dimensions")
-        return 1 + ndim
-
-    for k, (value, kind) in enumerate(zip(args, kinds, strict=True)):
-        starts.append(slot)
-        slot += check(value, kind, str(k))
-    packed = np.zeros(_kernels._PACK_SLOTS, dtype=np.int64)
-    floats = np.empty(8)
-    used = _kernels.pack_frames(packed, floats, *args)
-    if used != slot:  # (the kinds and the packer disagree: never hand the kernel that)
-        raise AssertionError(f"pack_frames wrote {used} slots, the kinds say {slot}")
-    return packed, floats, starts
-
-
-def _anchor_tables(engine: Engine) -> tuple[np.ndarray, np.ndarray]:
+def _anchor_tables(anchor: AnchorTables | None) -> tuple[np.ndarray, np.ndarray]:
     """The anchor as the kernels read it: ints (anchor bone, its position and rotation slots,
     the root's three rotation and three translation values, its rotation order's axes) and
     floats (5, 3): the root's axis frame C (rows 0-2), offset, the anchor's tail. Without an
     anchor the bone is -1 (nothing is re-derived)."""
     ints = np.full(12, -1, dtype=np.int64)
     floats = np.zeros((5, 3))
-    if engine.anchor is not None:
-        order = engine.model.sub.bones[0].rotation_order.lower()
-        ints[:] = (engine._anchor_bone, engine._anchor_position_slot,
-                   engine._anchor_rotation_slot, *engine._root_rotation,
-                   *engine._root_translation, *("xyz".index(axis) for axis in order))
-        floats[:3] = engine._root_axis
-        floats[3] = engine._root_offset
-        floats[4] = engine._anchor_tail
+    if anchor is not None:
+        ints[:] = (anchor.bone, anchor.position_slot, anchor.rotation_slot,
+                   *anchor.root_rotation, *anchor.root_translation,
+                   *("xyz".index(axis) for axis in anchor.root_order.lower()))
+        floats[:3] = anchor.root_axis
+        floats[3] = anchor.root_offset
+        floats[4] = anchor.tail
     return ints, floats
 
 
@@ -557,5 +547,6 @@ def _warm_up() -> None:
     live = Live(np.arange(1), ev, targets[0], targets[1], np.ones((1, 2)), lower, upper,
                 np.zeros((1, engine.moving.size)), 5)
     compiled.run(live, 3)
+    compiled.work_size()
     compiled.frames(x_sub)  # (every kernel, so none compiles later, in the middle of a frame)
     compiled.evaluate(x_sub.copy(), targets[0], targets[1], np.ones((1, 2)), derive=True)

@@ -1,13 +1,16 @@
 """The goals solver's iterations compiled with numba (imported only by `ikviewer.ik.compiled`).
 
-`run_frames` does what `Engine.advance`, `Engine.stalled` and `Engine.done` do for each live
-frame, in a loop of up to `n_iterations` per frame, for the problems `compiled.supports`
-accepts (the dls method: chains, several goals, pins, the anchor's re-derived root, the
-posture and its settling, batches of these): the same formulas in the same order, written out
+`run_packed` (called by `entry.run_frame_entry`, the one entry) does what `Engine.advance`,
+`Engine.stalled` and `Engine.done` do for each live frame, in a loop of up to
+`n_iterations` per frame, for the problems `compiled.supports` accepts (the dls method:
+chains, several goals, pins, the anchor's re-derived root, the posture and its settling,
+batches of these): the same formulas in the same order, written out
 per frame as scalar loops instead of ~200 small numpy operations per iteration. Frames are
-independent (a frame's result never depends on its batch). Every argument is a C-contiguous
-float64/int64/bool array or a Python scalar, so one compiled signature serves every problem
-(`numba`'s cache keeps it across processes).
+independent (a frame's result never depends on its batch). The arguments are declared once,
+in `abi.ARGS`, and read through its named tuples (``goals.pos_bones``, ``options.epsilon``);
+every argument is a C-contiguous float64/int64/bool array or a scalar, so one compiled
+signature serves every problem (numba's cache keeps it across processes). The constants of
+the iteration come in `options` too (`ikviewer.ik.rules`: nothing here to keep in step).
 """
 
 from __future__ import annotations
@@ -15,20 +18,15 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from llvmlite import ir
-from numba import carray, cfunc, njit, types
+from numba import carray, njit, types
 from numba.core import cgutils
 from numba.extending import intrinsic
 
 _CACHE = True
-_SETTLED_RAD = 1e-4  # (Engine's settling and spoiling constants, see ikviewer.ik.engine)
-_SETTLED_GAIN = 0.98
-_SETTLED_TRUST = 1.0 / 64
-_SPOILED_TRUST = 0.25
 
 
 @njit(cache=_CACHE)
-def _fk(x, tables, world, tips, dof_axes):
+def _fk(x, fk, world, tips, dof_axes):
     """World transforms (nb + 1, 4, 4; row nb the identity) and tips (nb, 3) at values x,
     and dof_axes (n_values, 3): the world axis of each value's DOF (a rotation's: the column
     of G_p C R_0 .. R_(k-1) it turns about; a translation's: G_p's column), the Jacobian's
@@ -38,8 +36,10 @@ def _fk(x, tables, world, tips, dof_axes):
     its rotation order, absent slots skipped) and its start s_b = s_p + G_p (offset + t): the
     elementary rotations turn two columns of G_p C in place (12 products each) instead of
     summing a (27, 16) trilinear basis (432); C is skipped where it is the identity (BVH).
-    `tables` as `CompiledEngine.fk_tables` builds them (`fk_tables`)."""
-    rot_value, rot_axis, axis_frame, plain, offset, trans_value, parents, tail_axis = tables
+    `fk`: `abi.FK`, as `compiled.fk_tables` builds it."""
+    rot_value, rot_axis, axis_frame, plain = fk.rot_value, fk.rot_axis, fk.axis_frame, fk.plain
+    offset, trans_value, parents, tail_axis = fk.offset, fk.trans_value, fk.parents, \
+        fk.tail_axis
     nb = parents.shape[0]
     for i in range(4):
         for j in range(4):
@@ -157,17 +157,19 @@ def _right_jacobian_inverse(v, out):
 
 
 @njit(cache=_CACHE)
-def _evaluate(x_sub, position_target, rotation_target, w_pos, w_rot, epsilon, angle_epsilon,
-              pos_bones, rot_bones, tables, anchor_ints, anchor_floats, derive, state, scratch):
+def _evaluate(x_sub, position_target, rotation_target, w_pos, w_rot, fk, goals, options,
+              derive, state, scratch):
     """FK at x_sub and the goals' residuals there, into `state` (`_carve_state`); returns (total,
-    reached). With an anchor (anchor_ints[0] >= 0) and `derive`, the root's values in x_sub
-    are first re-derived in place so the anchor's frame is its target's
+    reached). With an anchor (goals.anchor_ints[0] >= 0) and `derive`, the root's values in
+    x_sub are first re-derived in place so the anchor's frame is its target's
     (Engine._derive_root). scratch: (8, 3, 3) work space."""
     world, tips, dof_axes, position_error, rotation_error = state
-    _fk(x_sub, tables, world, tips, dof_axes)
-    if derive and anchor_ints[0] >= 0:
-        _derive_root(x_sub, position_target, rotation_target, anchor_ints, anchor_floats,
-                     world, tips, dof_axes, scratch)
+    pos_bones, rot_bones = goals.pos_bones, goals.rot_bones
+    epsilon, angle_epsilon = options.epsilon, options.angle_epsilon
+    _fk(x_sub, fk, world, tips, dof_axes)
+    if derive and goals.anchor_ints[0] >= 0:
+        _derive_root(x_sub, position_target, rotation_target, goals.anchor_ints,
+                     goals.anchor_floats, world, tips, dof_axes, scratch)
     total_sq = 0.0
     reached = True
     for p in range(pos_bones.shape[0]):
@@ -303,13 +305,15 @@ def _derive_root(x_sub, position_target, rotation_target, anchor_ints, anchor_fl
 
 
 @njit(cache=_CACHE)
-def _system(moving, state, w_pos, w_rot, axis_tables, pos_bones, pos_depends, row_p,
-            rot_bones, rot_depends, row_o, jacobian, error, axes, jr):
+def _system(goals, state, w_pos, w_rot, jacobian, error, axes, jr):
     """The weighted stacked system (positions, then orientations) at the evaluated values
     (their `state`: FK's world, tips and DOF axes, the residuals); rows for the goal parts
-    row_p / row_o (all but an anchor's, held exactly). axes (n, 3), jr (3, 3): work space."""
+    goals.row_p / row_o (all but an anchor's, held exactly). axes (n, 3), jr (3, 3): work
+    space."""
     world, tips, dof_axes, position_error, rotation_error = state
-    dof_bone, is_rotation = axis_tables[0], axis_tables[1]
+    moving, dof_bone, is_rotation = goals.moving, goals.dof_bone, goals.is_rotation
+    pos_bones, pos_depends, row_p = goals.pos_bones, goals.pos_depends, goals.row_p
+    rot_depends, row_o = goals.rot_depends, goals.row_o
     n = moving.shape[0]
     for j in range(n):
         v = moving[j]
@@ -567,13 +571,16 @@ def _residual(jacobian, error, scale, vector, out):
 
 
 @njit(cache=_CACHE)
-def _propose(x, jacobian, error, lower, upper, use_limits, is_rotation, column_scale, damping,
-             adaptive, step, cap, pull, pulling, null_damping_sq, release, moved, ws):
+def _propose(x, jacobian, error, lower, upper, goals, options, pull, pulling, release, moved,
+             ws):
     """moved (n,) = Engine.propose for dls: the update, DOFs on a limit they push against
     pinned (with `release`, those whose multiplier points inwards back: Engine._release),
     the posture's `pull` (when `pulling`) in the goals' null space with the DOFs it
     would push past a limit sitting out, the cap, and the overshoot re-solve. ws:
     `workspace(k, n)`."""
+    is_rotation, column_scale = goals.is_rotation, goals.column_scale
+    use_limits, damping, adaptive = options.use_limits, options.damping, options.adaptive
+    step, cap, null_damping_sq = options.step, options.cap, options.null_damping_sq
     k, n = jacobian.shape
     free, update, shaped, delta, still, goal, again = ws[7], ws[8], ws[9], ws[10], ws[11], \
         ws[12], ws[13]
@@ -674,15 +681,6 @@ def _copy2(out, source):
 
 
 @njit(cache=_CACHE)
-def _copy3(out, source):
-    """out[:, :, :] = source (3-D, as `_copy1`)."""
-    for i in range(out.shape[0]):
-        for j in range(out.shape[1]):
-            for q in range(out.shape[2]):
-                out[i, j, q] = source[i, j, q]
-
-
-@njit(cache=_CACHE)
 def _posture_cost(reference, x, full):
     """Engine._posture_cost for one frame."""
     cost = 0.0
@@ -693,15 +691,24 @@ def _posture_cost(reference, x, full):
 
 
 @njit(cache=_CACHE)
-def _work_dims(x_sub, tip_out, moving, pos_bones, rot_bones, row_p, row_o):
-    """(k, n, nb, n_sub, mp, mo): the sizes of run_frames' work arrays."""
-    return (3 * (row_p.shape[0] + row_o.shape[0]), moving.shape[0], tip_out.shape[1],
-            x_sub.shape[1], pos_bones.shape[0], rot_bones.shape[0])
+def work_dims(n_sub, nb, goals):
+    """(k, n, nb, n_sub, mp, mo): the sizes of the work arrays for `goals` (`abi.Goals`),
+    n_sub values and nb bones."""
+    return (3 * (goals.row_p.shape[0] + goals.row_o.shape[0]), goals.moving.shape[0], nb,
+            n_sub, goals.pos_bones.shape[0], goals.rot_bones.shape[0])
 
 
-@njit(cache=_CACHE, inline="always")
-def _run_frames(frame_state, outputs, tables, options, n_iterations, fresh, work, kept):
-    """run_frames with its work arrays given: (jacobian (k, n), error (k,), x, xc, moved,
+@njit(cache=_CACHE)
+def _run_frames(frame, outputs, fk, goals, options, n_iterations, fresh, work, kept):
+    """Up to `n_iterations` iterations of each frame (`frame`'s arrays (L, ...), updated in
+    place): Engine.advance, Engine.stalled and Engine.done, frame by frame. outputs.status[f] on
+    return: 0 still live, 1 done, 2 stalled; outputs.log[f, i]: the total after iteration i (nan
+    once the frame stopped); outputs' frames and errors: the frame's state at its current
+    values. `fresh`: the run's first call, which scores the start (total, reached), records
+    it as the first entry of the stall history (frame.count then counts it) and stops a
+    frame reached there before any iteration.
+
+    The work arrays: (jacobian (k, n), error (k,), x, xc, moved,
     pull (n,), w_pos (mp,), w_rot (mo,), `workspace(k, n)`, axes (n, 3), jr (3, 3), scratch
     (8, 3, 3), three evaluation states (`_carve_state`), entry, candidate, corrected
     (n_sub,)).
@@ -709,23 +716,23 @@ def _run_frames(frame_state, outputs, tables, options, n_iterations, fresh, work
     `kept` (one frame, not fresh): work's first state already holds the evaluation of
     x_sub[0] at these targets (the last call's, see `run_frame_entry`), so it is not redone.
     Returns the state that holds the final values' evaluation."""
-    # (four tuples, not 52 arguments: a call with more than 30 is made through a tuple
-    # that numba builds and takes apart again, and it cannot be inlined)
-    (x_sub, position_target, rotation_target, weights, lower, upper, reference, trust, recent,
-     best_before, count, iterations, total, reached, settled, approach_pull,
-     release) = frame_state
-    (rotation_out, start_out, tip_out, position_error, rotation_error, status, log) = outputs
-    (fk_tables, axis_tables, anchor_ints, anchor_floats, moving, pos_goals, pos_bones,
-     pos_depends, row_p, rot_goals, rot_bones, rot_depends, row_o, column_scale, posture_gain,
-     posture_full) = tables
-    (has_posture, orientation_scale, epsilon, angle_epsilon, damping, adaptive, step, cap,
-     use_limits, needed_progress, null_damping_sq, release_limits) = options
+    x_sub, weights, lower, upper = frame.x_sub, frame.weights, frame.lower, frame.upper
+    trust, recent, best_before = frame.trust, frame.recent, frame.best_before
+    iterations, total, reached, settled = frame.iterations, frame.total, frame.reached, \
+        frame.settled
+    approach_pull, release, count = frame.approach_pull, frame.release, frame.count
+    status, log, position_error = outputs.status, outputs.log, outputs.position_error
+    moving, pos_goals, rot_goals = goals.moving, goals.pos_goals, goals.rot_goals
+    posture_gain, posture_full = goals.posture_gain, goals.posture_full
+    has_posture, orientation_scale = options.has_posture, options.orientation_scale
+    use_limits, needed_progress = options.use_limits, options.needed_progress
+    release_limits, trust_grow, trust_shrink = options.release_limits, options.trust_grow, \
+        options.trust_shrink
     frames = x_sub.shape[0]
     n = moving.shape[0]
-    mp, mo = pos_bones.shape[0], rot_bones.shape[0]
-    is_rotation = axis_tables[1]
+    mp, mo = goals.pos_bones.shape[0], goals.rot_bones.shape[0]
     window = recent.shape[1]
-    far = 10.0 * epsilon
+    far = options.pull_far * options.epsilon
     # the accepted values' evaluation is cur, the candidate's new, a correction's alt
     # (swapped, not copied)
     jacobian, error, x, xc, moved, pull, w_pos, w_rot, ws, axes, jr, scratch, cur, new, alt, \
@@ -738,16 +745,16 @@ def _run_frames(frame_state, outputs, tables, options, n_iterations, fresh, work
         for o in range(mo):
             w_rot[o] = weights[f, rot_goals[o]] * orientation_scale
         here = x_sub[f]
-        targets_p, targets_o = position_target[f], rotation_target[f]
-        low, high, ref = lower[f], upper[f], reference[f]
+        targets_p, targets_o = frame.position_target[f], frame.rotation_target[f]
+        low, high, ref = lower[f], upper[f], frame.reference[f]
         # the frames and residuals to go on; with an anchor, those of the re-derived root
         # (as the run's start evaluation), the values kept as they are until a step is taken
         entry_total, entry_reached = np.inf, False
         if not kept or fresh:
             _copy1(entry, here)
             entry_total, entry_reached = _evaluate(
-                entry, targets_p, targets_o, w_pos, w_rot, epsilon, angle_epsilon, pos_bones,
-                rot_bones, fk_tables, anchor_ints, anchor_floats, True, cur, scratch)
+                entry, targets_p, targets_o, w_pos, w_rot, fk, goals, options, True, cur,
+                scratch)
         total_f, reached_f = total[f], reached[f]  # (the run's own score of these values)
         trust_f = trust[f]
         settled_f, pull_f, release_f = settled[f], approach_pull[f], release[f]
@@ -763,15 +770,13 @@ def _run_frames(frame_state, outputs, tables, options, n_iterations, fresh, work
             # --- Engine.advance
             for j in range(n):
                 x[j] = here[moving[j]]
-            _system(moving, cur, w_pos, w_rot, axis_tables, pos_bones, pos_depends, row_p,
-                    rot_bones, rot_depends, row_o, jacobian, error, axes, jr)
+            _system(goals, cur, w_pos, w_rot, jacobian, error, axes, jr)
             pulling = has_posture and ((total_f > far and pull_f) or reached_f)
             if pulling:
                 for j in range(n):
                     gain = posture_full[j] if reached_f else posture_gain[j]
                     pull[j] = gain * (ref[j] - x[j])
-            _propose(x, jacobian, error, low, high, use_limits, is_rotation, column_scale,
-                     damping, adaptive, step, cap, pull, pulling, null_damping_sq, release_f,
+            _propose(x, jacobian, error, low, high, goals, options, pull, pulling, release_f,
                      moved, ws)
             _copy1(candidate, here)
             for j in range(n):
@@ -780,9 +785,9 @@ def _run_frames(frame_state, outputs, tables, options, n_iterations, fresh, work
                 else:
                     candidate[moving[j]] = x[j] + trust_f * (moved[j] - x[j])
             new_total, new_reached = _evaluate(
-                candidate, targets_p, targets_o, w_pos, w_rot, epsilon, angle_epsilon,
-                pos_bones, rot_bones, fk_tables, anchor_ints, anchor_floats, True, new, scratch)
-            accept = new_total <= total_f * (1.0 + 1e-12)
+                candidate, targets_p, targets_o, w_pos, w_rot, fk, goals, options, True, new,
+                scratch)
+            accept = new_total <= total_f * (1.0 + options.accept_slack)
             if has_posture and reached_f:
                 # a posture move in the goals' null space, up to two goal-only corrections,
                 # taken when the goals are reached again closer to the reference
@@ -791,18 +796,15 @@ def _run_frames(frame_state, outputs, tables, options, n_iterations, fresh, work
                         break
                     for j in range(n):
                         xc[j] = candidate[moving[j]]
-                    _system(moving, new, w_pos, w_rot, axis_tables, pos_bones, pos_depends,
-                            row_p, rot_bones, rot_depends, row_o, jacobian, error, axes, jr)
-                    _propose(xc, jacobian, error, low, high, use_limits, is_rotation,
-                             column_scale, damping, adaptive, step, cap, pull, False,
-                             null_damping_sq, release_f, moved, ws)
+                    _system(goals, new, w_pos, w_rot, jacobian, error, axes, jr)
+                    _propose(xc, jacobian, error, low, high, goals, options, pull, False,
+                             release_f, moved, ws)
                     _copy1(corrected, candidate)
                     for j in range(n):
                         corrected[moving[j]] = moved[j]
                     again_total, again_reached = _evaluate(
-                        corrected, targets_p, targets_o, w_pos, w_rot, epsilon, angle_epsilon,
-                        pos_bones, rot_bones, fk_tables, anchor_ints, anchor_floats, True, alt,
-                        scratch)
+                        corrected, targets_p, targets_o, w_pos, w_rot, fk, goals, options, True,
+                        alt, scratch)
                     if again_total <= new_total:
                         candidate, corrected = corrected, candidate
                         new, alt = alt, new
@@ -815,21 +817,23 @@ def _run_frames(frame_state, outputs, tables, options, n_iterations, fresh, work
                 step_size = 0.0
                 for j in range(n):
                     step_size = max(step_size, abs(xc[j] - x[j]))
-                barely = step_size <= _SETTLED_RAD or cost_after > _SETTLED_GAIN * cost_before
-                settled_f = (accept and barely) or (not accept and trust_f < _SETTLED_TRUST)
+                barely = step_size <= options.settled_rad or \
+                    cost_after > options.settled_gain * cost_before
+                settled_f = (accept and barely) or (
+                    not accept and trust_f < options.settled_trust)
             total_before, reached_before = total_f, reached_f
             if accept:
                 _copy1(here, candidate)
                 cur, new = new, cur
                 total_f, reached_f = new_total, new_reached
             elif has_posture and not reached_before and pull_f and total_before > far \
-                    and trust_f <= _SPOILED_TRUST:
+                    and trust_f <= options.spoiled_trust:
                 # the pull spoiled three steps in a row on the way: off until reached, and
                 # the next step at full length
                 pull_f = False
-                trust_f = 0.5
+                trust_f = options.spoiled_restart_trust
                 accept = True
-            trust_f = min(1.0, 2.0 * trust_f) if accept else 0.5 * trust_f
+            trust_f = min(1.0, trust_grow * trust_f) if accept else trust_shrink * trust_f
             iterations[f] += 1
             # --- Engine.stalled: a ring of the last `window` totals
             slot = c % window
@@ -874,8 +878,8 @@ def _run_frames(frame_state, outputs, tables, options, n_iterations, fresh, work
         approach_pull[f] = pull_f
         release[f] = release_f
         _copy2(position_error[f], cur[3])
-        _copy2(rotation_error[f], cur[4])
-        _frames_out(cur[0], cur[1], f, rotation_out, start_out, tip_out)
+        _copy2(outputs.rotation_error[f], cur[4])
+        _frames_out(cur[0], cur[1], f, outputs.rotation, outputs.start, outputs.tip)
     return cur
 
 
@@ -893,15 +897,15 @@ def _frames_out(world, tips, f, rotation_out, start_out, tip_out):
 
 
 @njit(cache=_CACHE)
-def evaluate_frames(x_sub, position_target, rotation_target, weights, rotation_out, start_out,
-                    tip_out, position_error, rotation_error, total, reached, fk_tables,
-                    anchor_ints, anchor_floats, derive, pos_goals, pos_bones, rot_goals,
-                    rot_bones, orientation_scale, epsilon, angle_epsilon):
-    """FK of each frame and the goals' residuals, totals and reached flags (Engine.evaluate;
-    with an anchor and `derive`, the root's values in x_sub re-derived in place)."""
+def evaluate_frames(x_sub, position_target, rotation_target, weights, outputs, fk, goals, options,
+                    derive, total, reached):
+    """FK of each frame and the goals' residuals, totals and reached flags into `out`'s
+    frames and errors (Engine.evaluate; with an anchor and `derive`, the root's values in
+    x_sub re-derived in place)."""
     frames = x_sub.shape[0]
-    nb = tip_out.shape[1]
-    mp, mo = pos_bones.shape[0], rot_bones.shape[0]
+    nb = outputs.tip.shape[1]
+    pos_goals, rot_goals = goals.pos_goals, goals.rot_goals
+    mp, mo = pos_goals.shape[0], rot_goals.shape[0]
     world = np.empty((nb + 1, 4, 4))
     tips = np.empty((nb, 3))
     w_pos = np.empty(mp)
@@ -912,33 +916,33 @@ def evaluate_frames(x_sub, position_target, rotation_target, weights, rotation_o
         for p in range(mp):
             w_pos[p] = weights[f, pos_goals[p]]
         for o in range(mo):
-            w_rot[o] = weights[f, rot_goals[o]] * orientation_scale
+            w_rot[o] = weights[f, rot_goals[o]] * options.orientation_scale
         total[f], reached[f] = _evaluate(
-            x_sub[f], position_target[f], rotation_target[f], w_pos, w_rot, epsilon,
-            angle_epsilon, pos_bones, rot_bones, fk_tables, anchor_ints, anchor_floats, derive,
-            (world, tips, dof_axes, position_error[f], rotation_error[f]), scratch)
-        _frames_out(world, tips, f, rotation_out, start_out, tip_out)
+            x_sub[f], position_target[f], rotation_target[f], w_pos, w_rot, fk, goals, options,
+            derive, (world, tips, dof_axes, outputs.position_error[f], outputs.rotation_error[f]),
+            scratch)
+        _frames_out(world, tips, f, outputs.rotation, outputs.start, outputs.tip)
 
 
 @njit(cache=_CACHE)
-def fk_frames(x_sub, fk_tables, rotation_out, start_out, tip_out, axes_out):
+def fk_frames(x_sub, fk, rotation_out, start_out, tip_out, axes_out):
     """The reduced model's frames (ReducedModel.frames) of each frame's values, and axes_out
     (L, n_values, 3) the world axis of every value's DOF."""
     nb = tip_out.shape[1]
     world = np.empty((nb + 1, 4, 4))
     tips = np.empty((nb, 3))
     for f in range(x_sub.shape[0]):
-        _fk(x_sub[f], fk_tables, world, tips, axes_out[f])
+        _fk(x_sub[f], fk, world, tips, axes_out[f])
         _frames_out(world, tips, f, rotation_out, start_out, tip_out)
 
 
-# --- run_frames through one C pointer (a kept frame's call: `compiled.CompiledFrame`)
+# --- the iterations behind one C pointer (`entry.run_frame_entry`)
 #
-# numba's dispatcher checks the types of a call's arguments one by one: ~4 µs for run_frames'
-# 54. A kept frame's arguments never change type, so they are packed once into an int64
-# array (`compiled.pack`: per array its address and shape, per bool or int its value, the
-# floats in a float64 array first) and `run_frame_entry` rebuilds them from it, called through
-# ctypes with the pack's address (~0.3 µs). The pack's order is run_frames' own.
+# numba's dispatcher checks the types of a call's arguments one by one: ~4 µs for the
+# kernel's 70-odd. So every caller packs them into an int64 array instead (`abi.Pack`: per
+# array its address and shape, per bool or int its value, the floats in a float64 array)
+# and calls the entry, generated from `abi.ARGS`, through ctypes with the pack's address
+# (~0.3 µs); the entry reads them back into `abi`'s named tuples and calls `run_packed`.
 
 
 @intrinsic
@@ -947,41 +951,6 @@ def _pointer(typingctx, address):
     def codegen(context, builder, signature, args):
         return builder.inttoptr(args[0], cgutils.voidptr_t)
     return types.voidptr(types.int64), codegen
-
-
-@intrinsic
-def _call_entry(typingctx, function_address, pack_address):
-    """The C function `int64 f(int64 *)` at `function_address` called with the pack at
-    `pack_address` (run_frame_entry from compiled code: its address comes as an argument,
-    so the caller stays cacheable, where calling the cfunc object would embed it)."""
-    def codegen(context, builder, signature, args):
-        int64 = ir.IntType(64)
-        function_type = ir.FunctionType(int64, [int64.as_pointer()])
-        function = builder.inttoptr(args[0], function_type.as_pointer())
-        return builder.call(function, [builder.inttoptr(args[1], int64.as_pointer())])
-    return types.int64(types.int64, types.int64), codegen
-
-
-@njit(cache=_CACHE)
-def _a1(p, c, dtype):
-    """The 1-D array of `dtype` packed at slot c of p (its address, then its shape); the
-    next slot (`_a2` to `_a4` likewise for 2-4 dimensions)."""
-    return carray(_pointer(p[c]), (p[c + 1],), dtype), c + 2
-
-
-@njit(cache=_CACHE)
-def _a2(p, c, dtype):
-    return carray(_pointer(p[c]), (p[c + 1], p[c + 2]), dtype), c + 3
-
-
-@njit(cache=_CACHE)
-def _a3(p, c, dtype):
-    return carray(_pointer(p[c]), (p[c + 1], p[c + 2], p[c + 3]), dtype), c + 4
-
-
-@njit(cache=_CACHE)
-def _a4(p, c, dtype):
-    return carray(_pointer(p[c]), (p[c + 1], p[c + 2], p[c + 3], p[c + 4]), dtype), c + 5
 
 
 @njit(cache=_CACHE)
@@ -1055,267 +1024,54 @@ def _carve_work(base, k, n, nb, n_sub, mp, mo, first):
 def work_size(k, n, nb, n_sub, mp, mo):
     """How many float64 `_carve_work` takes for these sizes (what a kept frame allocates;
     nothing is read or written at address 0)."""
-    return _carve_work(0, k, n, nb, n_sub, mp, mo, 0)[1]
+    return _carve_work(np.int64(0), k, n, nb, n_sub, mp, mo, np.int64(0))[1]
 
 
-# run_frames' arguments as the pack holds them, in order (tuples nested): f/i/b/s + ndim an
-# array of float64/int64/bool/int8, "f" a float, "i" an int, "b" a bool
-ENTRY_KINDS = (
-    "f2", "f3", "f4", "f2", "f2", "f2", "f2", "f1", "f2", "f1", "i", "i1", "f1", "b1", "b1",
-    "b1", "b1", "f4", "f3", "f3", "f3", "f3", "s1", "f2",
-    ("i2", "i2", "f3", "i1", "f2", "i2", "i1", "f2"), ("i1", "b1"), "i1", "f2", "i1",
-    "i1", "i1", "f2", "i1", "i1", "i1", "f2", "i1", "f1", "f1", "f1", "b",
-    "f", "f", "f", "f", "b", "f", "f", "b", "f", "f", "b", "i", "b",
-    "f1", "b", "f1", "f1", "i", "f1", "i1", "f2")  # (then: the work memory, whether its cur
-# state is kept, the outputs (mp,) distances and (mo,) angles, which carved state is cur, the
-# whole pose (n_dofs,) that x_sub[0] is written into at value_index (n_sub,), and the
-# position goals' tips (mp, 3))
-
-
-@cfunc(types.int64(types.CPointer(types.int64)), cache=_CACHE)
-def run_frame_entry(p):
-    """run_frames with the arguments packed at p (see ENTRY_KINDS) on one frame: returns
-    1 + its status + 4 * the iterations it did, or 0 when it raised (numba prints the
-    exception; the caller reports it). On return the pack is ready for the next call: its
-    count of stall-history entries advanced, fresh cleared, kept set; the goals' distances,
-    angles and tips and the whole pose written."""
-    floats, c = _a1(p, 0, np.float64)
-    x_sub, c = _a2(p, c, np.float64)
-    position_target, c = _a3(p, c, np.float64)
-    rotation_target, c = _a4(p, c, np.float64)
-    weights, c = _a2(p, c, np.float64)
-    lower, c = _a2(p, c, np.float64)
-    upper, c = _a2(p, c, np.float64)
-    reference, c = _a2(p, c, np.float64)
-    trust, c = _a1(p, c, np.float64)
-    recent, c = _a2(p, c, np.float64)
-    best_before, c = _a1(p, c, np.float64)
-    count_at = c
-    count = p[c]
-    iterations, c = _a1(p, c + 1, np.int64)
-    total, c = _a1(p, c, np.float64)
-    reached, c = _a1(p, c, np.bool_)
-    settled, c = _a1(p, c, np.bool_)
-    approach_pull, c = _a1(p, c, np.bool_)
-    release, c = _a1(p, c, np.bool_)
-    rotation_out, c = _a4(p, c, np.float64)
-    start_out, c = _a3(p, c, np.float64)
-    tip_out, c = _a3(p, c, np.float64)
-    position_error, c = _a3(p, c, np.float64)
-    rotation_error, c = _a3(p, c, np.float64)
-    status, c = _a1(p, c, np.int8)
-    log, c = _a2(p, c, np.float64)
-    rot_value, c = _a2(p, c, np.int64)
-    rot_axis, c = _a2(p, c, np.int64)
-    axis_frame, c = _a3(p, c, np.float64)
-    plain, c = _a1(p, c, np.int64)
-    offset, c = _a2(p, c, np.float64)
-    trans_value, c = _a2(p, c, np.int64)
-    parents, c = _a1(p, c, np.int64)
-    tail_axis, c = _a2(p, c, np.float64)
-    dof_bone, c = _a1(p, c, np.int64)
-    is_rotation, c = _a1(p, c, np.bool_)
-    anchor_ints, c = _a1(p, c, np.int64)
-    anchor_floats, c = _a2(p, c, np.float64)
-    moving, c = _a1(p, c, np.int64)
-    pos_goals, c = _a1(p, c, np.int64)
-    pos_bones, c = _a1(p, c, np.int64)
-    pos_depends, c = _a2(p, c, np.float64)
-    row_p, c = _a1(p, c, np.int64)
-    rot_goals, c = _a1(p, c, np.int64)
-    rot_bones, c = _a1(p, c, np.int64)
-    rot_depends, c = _a2(p, c, np.float64)
-    row_o, c = _a1(p, c, np.int64)
-    column_scale, c = _a1(p, c, np.float64)
-    posture_gain, c = _a1(p, c, np.float64)
-    posture_full, c = _a1(p, c, np.float64)
-    has_posture = p[c] != 0
-    adaptive, use_limits, release_limits = p[c + 1] != 0, p[c + 2] != 0, p[c + 3] != 0
-    n_iterations, fresh_at = p[c + 4], c + 5
-    fresh = p[fresh_at] != 0
-    work_at = c + 6
-    work_memory, c = _a1(p, work_at, np.float64)
-    kept_at = c
-    kept = p[kept_at] != 0 and x_sub.shape[0] == 1
-    distance, c = _a1(p, c + 1, np.float64)
-    angle, c = _a1(p, c, np.float64)
-    first_at = c
-    full, c = _a1(p, c + 1, np.float64)
-    value_index, c = _a1(p, c, np.int64)
-    goal_tips, c = _a2(p, c, np.float64)
-    k, n, nb, n_sub, mp, mo = _work_dims(x_sub, tip_out, moving, pos_bones, rot_bones, row_p,
-                                         row_o)
-    work, used = _carve_work(p[work_at], k, n, nb, n_sub, mp, mo, p[first_at])
-    p[kept_at] = 0  # (until the kernel returned: a failure leaves it so)
-    if used > work_memory.shape[0]:
+@njit(cache=_CACHE)
+def run_packed(p, frame, outputs, fk, goals, options, call, entry, slots):
+    """The iterations (`_run_frames`) with the arguments the entry read from pack p; returns
+    1 + the status + 4 * the iterations done (of frame 0), or 0 when the work memory is too
+    small. A kept frame (one frame, entry.kept) goes on from the evaluation its work memory
+    holds. On return the pack is ready for the next call: its count of stall-history
+    entries advanced, fresh cleared, kept set (at `slots`); the goals' distances, angles and
+    tips and the whole pose written. A batch passes empty entry arrays: its work memory is
+    allocated here."""
+    x_sub = frame.x_sub
+    k, n, nb, n_sub, mp, mo = work_dims(x_sub.shape[1], outputs.tip.shape[1], goals)
+    needed = work_size(k, n, nb, n_sub, mp, mo)
+    memory = entry.work
+    if memory.shape[0] == 0:
+        memory = np.empty(needed)
+    elif needed > memory.shape[0]:
+        p[slots.kept] = 0
         return 0
-    before = iterations[0]
-    final = _run_frames(
-        (x_sub, position_target, rotation_target, weights, lower, upper, reference, trust, recent,
-         best_before, count, iterations, total, reached, settled, approach_pull, release),
-        (rotation_out, start_out, tip_out, position_error, rotation_error, status, log),
-        ((rot_value, rot_axis, axis_frame, plain, offset, trans_value, parents, tail_axis),
-         (dof_bone, is_rotation), anchor_ints, anchor_floats, moving, pos_goals, pos_bones,
-         pos_depends, row_p, rot_goals, rot_bones, rot_depends, row_o, column_scale, posture_gain,
-         posture_full),
-        (has_posture, floats[0], floats[1], floats[2], floats[3], adaptive, floats[4], floats[5],
-         use_limits, floats[6], floats[7], release_limits),
-        n_iterations, fresh, work, kept)
-    if x_sub.shape[0] == 0:
-        return 1
+    first = entry.first
+    work, _ = _carve_work(np.int64(memory.ctypes.data), k, n, nb, n_sub, mp, mo, first)
+    kept = entry.kept and x_sub.shape[0] == 1
+    p[slots.kept] = 0  # (until the kernel returned: a failure leaves it so)
+    before = frame.iterations[0] if x_sub.shape[0] else 0
+    final = _run_frames(frame, outputs, fk, goals, options, call.n_iterations, call.fresh, work,
+                        kept)
+    if entry.work.shape[0] == 0 or x_sub.shape[0] != 1:
+        return 1  # (a batch: its caller reads the arrays)
     # which carved state holds the final evaluation (cur, new or alt): the next call's cur
     address = final[0].ctypes.data
     shift = 0 if address == work[12][0].ctypes.data else (
         1 if address == work[13][0].ctypes.data else 2)
-    p[first_at] = (p[first_at] + shift) % 3
-    for g in range(distance.shape[0]):  # (as Python's math.sqrt(a * a + b * b + c * c))
+    p[slots.first] = (first + shift) % 3
+    position_error, rotation_error = outputs.position_error, outputs.rotation_error
+    for g in range(entry.distance.shape[0]):  # (as Python's math.sqrt(a * a + b * b + c * c))
         e = position_error[0, g]
-        distance[g] = math.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2])
-    for g in range(angle.shape[0]):
+        entry.distance[g] = math.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2])
+    for g in range(entry.angle.shape[0]):
         e = rotation_error[0, g]
-        angle[g] = math.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2])
-    for j in range(value_index.shape[0]):  # (the whole pose: the values in the caller's)
-        full[value_index[j]] = x_sub[0, j]
-    for g in range(goal_tips.shape[0]):
+        entry.angle[g] = math.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2])
+    for j in range(entry.value_index.shape[0]):  # (the whole pose: the values in the caller's)
+        entry.full[entry.value_index[j]] = x_sub[0, j]
+    for g in range(entry.goal_tips.shape[0]):
         for r in range(3):
-            goal_tips[g, r] = tip_out[0, pos_bones[g], r]
-    p[count_at] = count + n_iterations + (1 if fresh else 0)  # (the frame's bookkeeping)
-    p[fresh_at] = 0
-    p[kept_at] = 1
-    return 1 + status[0] + 4 * (iterations[0] - before)
-
-
-_PACK_SLOTS = 256  # (run_frame_entry's pack takes about 170)
-
-
-@njit(cache=_CACHE)
-def _put(p, c, array):
-    """Array `array` into pack p at slot c (its address, then its shape); the next slot."""
-    p[c] = array.ctypes.data
-    c += 1
-    for extent in array.shape:
-        p[c] = extent
-        c += 1
-    return c
-
-
-@njit(cache=_CACHE)
-def pack_frames(p, floats, x_sub, position_target, rotation_target, weights, lower, upper,
-                reference, trust, recent, best_before, count, iterations, total, reached,
-                settled, approach_pull, release, rotation_out, start_out, tip_out,
-                position_error, rotation_error, status, log, fk_tables, axis_tables,
-                anchor_ints, anchor_floats, moving, pos_goals, pos_bones, pos_depends, row_p,
-                rot_goals, rot_bones, rot_depends, row_o, column_scale, posture_gain,
-                posture_full, has_posture, orientation_scale, epsilon, angle_epsilon, damping,
-                adaptive, step, cap, use_limits, needed_progress, null_damping_sq,
-                release_limits, n_iterations, fresh, work, kept, distance, angle, first, full,
-                value_index, goal_tips):
-    """run_frames' arguments and the entry's own (see ENTRY_KINDS) into the int64 pack p
-    that `run_frame_entry` reads, its floats into floats (8,); returns the slots used. The
-    pack holds addresses: the caller keeps every array alive while it is used."""
-    floats[0], floats[1], floats[2], floats[3] = orientation_scale, epsilon, angle_epsilon, \
-        damping
-    floats[4], floats[5], floats[6], floats[7] = step, cap, needed_progress, null_damping_sq
-    c = _put(p, 0, floats)
-    c = _put(p, c, x_sub)
-    c = _put(p, c, position_target)
-    c = _put(p, c, rotation_target)
-    c = _put(p, c, weights)
-    c = _put(p, c, lower)
-    c = _put(p, c, upper)
-    c = _put(p, c, reference)
-    c = _put(p, c, trust)
-    c = _put(p, c, recent)
-    c = _put(p, c, best_before)
-    p[c] = count
-    c = _put(p, c + 1, iterations)
-    c = _put(p, c, total)
-    c = _put(p, c, reached)
-    c = _put(p, c, settled)
-    c = _put(p, c, approach_pull)
-    c = _put(p, c, release)
-    c = _put(p, c, rotation_out)
-    c = _put(p, c, start_out)
-    c = _put(p, c, tip_out)
-    c = _put(p, c, position_error)
-    c = _put(p, c, rotation_error)
-    c = _put(p, c, status)
-    c = _put(p, c, log)
-    c = _put(p, c, fk_tables[0])
-    c = _put(p, c, fk_tables[1])
-    c = _put(p, c, fk_tables[2])
-    c = _put(p, c, fk_tables[3])
-    c = _put(p, c, fk_tables[4])
-    c = _put(p, c, fk_tables[5])
-    c = _put(p, c, fk_tables[6])
-    c = _put(p, c, fk_tables[7])
-    c = _put(p, c, axis_tables[0])
-    c = _put(p, c, axis_tables[1])
-    c = _put(p, c, anchor_ints)
-    c = _put(p, c, anchor_floats)
-    c = _put(p, c, moving)
-    c = _put(p, c, pos_goals)
-    c = _put(p, c, pos_bones)
-    c = _put(p, c, pos_depends)
-    c = _put(p, c, row_p)
-    c = _put(p, c, rot_goals)
-    c = _put(p, c, rot_bones)
-    c = _put(p, c, rot_depends)
-    c = _put(p, c, row_o)
-    c = _put(p, c, column_scale)
-    c = _put(p, c, posture_gain)
-    c = _put(p, c, posture_full)
-    p[c], p[c + 1], p[c + 2], p[c + 3] = has_posture, adaptive, use_limits, release_limits
-    p[c + 4], p[c + 5] = n_iterations, fresh
-    c = _put(p, c + 6, work)
-    p[c] = kept
-    c = _put(p, c + 1, distance)
-    c = _put(p, c, angle)
-    p[c] = first
-    c = _put(p, c + 1, full)
-    c = _put(p, c, value_index)
-    return _put(p, c, goal_tips)
-
-
-@njit(cache=_CACHE)
-def run_frames(x_sub, position_target, rotation_target, weights, lower, upper, reference,
-               trust, recent, best_before, count, iterations, total, reached, settled,
-               approach_pull, release, rotation_out, start_out, tip_out, position_error,
-               rotation_error, status, log, fk_tables, axis_tables, anchor_ints,
-               anchor_floats, moving, pos_goals, pos_bones, pos_depends, row_p, rot_goals,
-               rot_bones, rot_depends, row_o, column_scale, posture_gain, posture_full,
-               has_posture, orientation_scale, epsilon, angle_epsilon, damping, adaptive, step,
-               cap, use_limits, needed_progress, null_damping_sq, release_limits, n_iterations,
-               fresh, entry_address):
-    """Up to `n_iterations` iterations of each frame (arrays (L, ...), updated in place):
-    Engine.advance, Engine.stalled and Engine.done, frame by frame.
-
-    status[f] on return: 0 still live, 1 done, 2 stalled. log[f, i]: the total after
-    iteration i (nan once the frame stopped). rotation_out/start_out/tip_out and the errors:
-    the frame's state at its current values. `fresh`: the run's first call, which scores the
-    start (total, reached), records it as the first entry of the stall history (`count` then
-    counts it) and stops a frame reached there before any iteration.
-
-    Made as a kept frame's call is: packed (`pack_frames`) and run by `run_frame_entry`
-    (whose address `entry_address` is), with work memory for this call and no frame kept, so
-    the iterations are compiled once."""
-    k, n, nb, n_sub, mp, mo = _work_dims(x_sub, tip_out, moving, pos_bones, rot_bones, row_p,
-                                         row_o)
-    work = np.empty(work_size(k, n, nb, n_sub, mp, mo))
-    p = np.zeros(_PACK_SLOTS, dtype=np.int64)
-    floats = np.empty(8)
-    no_floats, no_ints, no_tips = np.empty(0), np.empty(0, dtype=np.int64), np.empty((0, 3))
-    pack_frames(p, floats, x_sub, position_target, rotation_target, weights, lower, upper,
-                reference, trust, recent, best_before, count, iterations, total, reached,
-                settled, approach_pull, release, rotation_out, start_out, tip_out,
-                position_error, rotation_error, status, log, fk_tables, axis_tables,
-                anchor_ints, anchor_floats, moving, pos_goals, pos_bones, pos_depends, row_p,
-                rot_goals, rot_bones, rot_depends, row_o, column_scale, posture_gain,
-                posture_full, has_posture, orientation_scale, epsilon, angle_epsilon, damping,
-                adaptive, step, cap, use_limits, needed_progress, null_damping_sq,
-                release_limits, n_iterations, fresh, work, False, no_floats, no_floats, 0,
-                no_floats, no_ints, no_tips)
-    code = _call_entry(entry_address, p.ctypes.data)
-    # (read after the call, so that none of the arrays the pack points into is freed before)
-    if code == 0 or p[0] == 0 or work.shape[0] == 0 or floats[0] != orientation_scale:
-        raise RuntimeError("the compiled IK kernel failed")
+            entry.goal_tips[g, r] = outputs.tip[0, goals.pos_bones[g], r]
+    p[slots.count] = frame.count + call.n_iterations + (1 if call.fresh else 0)
+    p[slots.fresh] = 0
+    p[slots.kept] = 1
+    return 1 + outputs.status[0] + 4 * (frame.iterations[0] - before)

@@ -1,0 +1,222 @@
+"""The compiled kernel's arguments declared once (`ARGS`); everything else derives from it.
+
+`ARGS` names every argument of the kernel's entry in order, with its kind and its group.
+From it come: the named tuples the kernels read their arguments through (one per group,
+e.g. `Goals`: ``goals.pos_bones``), the slot of each argument in the int64 pack (`SLOT`)
+and of each float in the float64 array (`FLOAT_INDEX`), the Python packer (`Pack`, which
+checks every argument's type by name), and the kernel's reader, `entry.py`, which is
+generated from `ARGS` (`generate.render_entry`; ``python -m ikviewer.ik.compiled.generate``
+writes it, and tests/test_compiled_abi.py checks that it is current). numpy only here:
+importing this module never imports numba.
+
+The pack: slots 0-1 hold the address and length of the float64 array of the float
+arguments; then, in `ARGS` order, an array takes 1 + ndim slots (its address, then its
+shape), an int or a bool one slot, a float none (it is in the float array).
+
+Adding a goal kind to the compiled path (the numpy engine first: one file in ik/goals/):
+1. its tables here: one `Arg` per array, in group "goals" when fixed for the problem (its
+   bones, which DOFs move it, ...) or "frame" when per frame (its targets, (L, ...));
+2. one kernel function in kernels.py for its residual and Jacobian rows, called from
+   `_evaluate` and `_system`, reading its tables by name (``goals.pole_bones``); its rows
+   counted in `_work_dims`;
+3. its tables filled in `compiled.CompiledEngine` from the engine's `Engine.tables()`;
+4. ``python -m ikviewer.ik.compiled.generate`` to regenerate entry.py.
+"""
+
+from __future__ import annotations
+
+from collections import namedtuple
+from typing import NamedTuple
+
+import numpy as np
+
+
+class Arg(NamedTuple):
+    """One argument of the kernel's entry."""
+
+    name: str
+    kind: str  # f/i/b/s + ndim: a C-contiguous float64/int64/bool/int8 array; or a scalar:
+    # "float", "int", "bool"
+    group: str  # the named tuple the kernels read it through (see GROUPS)
+    written: bool = False  # an int or bool the entry writes back into the pack
+
+
+# The groups, in the order the entry hands them to `kernels.run_packed`.
+GROUPS = ("frame", "outputs", "fk", "goals", "options", "call", "entry")
+
+ARGS: tuple[Arg, ...] = (
+    # frame: per live frame (L, ...): values, targets, bounds, and the progress history
+    Arg("x_sub", "f2", "frame"),  # (L, n_sub) the values, updated in place
+    Arg("position_target", "f3", "frame"),  # (L, mp, 3)
+    Arg("rotation_target", "f4", "frame"),  # (L, mo, 3, 3)
+    Arg("weights", "f2", "frame"),  # (L, m) per goal
+    Arg("lower", "f2", "frame"),  # (L, n) the moving DOFs' bounds for this run
+    Arg("upper", "f2", "frame"),
+    Arg("reference", "f2", "frame"),  # (L, n) the posture's reference
+    Arg("trust", "f1", "frame"),  # (L,) the step's length factor
+    Arg("recent", "f2", "frame"),  # (L, window) the stall ring
+    Arg("best_before", "f1", "frame"),  # (L,) the best total before the ring
+    Arg("count", "int", "frame", written=True),  # entries of the stall history so far
+    Arg("iterations", "i1", "frame"),  # (L,) done since the start
+    Arg("total", "f1", "frame"),  # (L,) the weighted total at x_sub
+    Arg("reached", "b1", "frame"),
+    Arg("settled", "b1", "frame"),
+    Arg("approach_pull", "b1", "frame"),  # the posture pulls on the way
+    Arg("release", "b1", "frame"),  # the limits are released by their multipliers
+    # outputs: what a call leaves for the caller
+    Arg("rotation", "f4", "outputs"),  # (L, nb + 1, 3, 3) the frames at x_sub
+    Arg("start", "f3", "outputs"),  # (L, nb, 3)
+    Arg("tip", "f3", "outputs"),  # (L, nb, 3)
+    Arg("position_error", "f3", "outputs"),  # (L, mp, 3)
+    Arg("rotation_error", "f3", "outputs"),  # (L, mo, 3)
+    Arg("status", "s1", "outputs"),  # (L,) 0 live, 1 reached, 2 stalled
+    Arg("log", "f2", "outputs"),  # (L, n_iterations) the total after each iteration
+    # fk: the skeleton as `kernels._fk` reads it (`compiled.fk_tables`)
+    Arg("rot_value", "i2", "fk"),
+    Arg("rot_axis", "i2", "fk"),
+    Arg("axis_frame", "f3", "fk"),
+    Arg("plain", "i1", "fk"),
+    Arg("offset", "f2", "fk"),
+    Arg("trans_value", "i2", "fk"),
+    Arg("parents", "i1", "fk"),
+    Arg("tail_axis", "f2", "fk"),
+    # goals: the problem's fixed tables (`Engine.tables`)
+    Arg("dof_bone", "i1", "goals"),  # (n,) per moving DOF
+    Arg("is_rotation", "b1", "goals"),
+    Arg("anchor_ints", "i1", "goals"),  # (12,) see `compiled._anchor_tables`
+    Arg("anchor_floats", "f2", "goals"),  # (5, 3)
+    Arg("moving", "i1", "goals"),  # (n,) value index of each moving DOF
+    Arg("pos_goals", "i1", "goals"),  # (mp,) goal index of each position part
+    Arg("pos_bones", "i1", "goals"),
+    Arg("pos_depends", "f2", "goals"),  # (mp, n)
+    Arg("row_p", "i1", "goals"),  # the position parts with rows in the system
+    Arg("rot_goals", "i1", "goals"),
+    Arg("rot_bones", "i1", "goals"),
+    Arg("rot_depends", "f2", "goals"),
+    Arg("row_o", "i1", "goals"),
+    Arg("column_scale", "f1", "goals"),  # (n,)
+    Arg("posture_gain", "f1", "goals"),  # (n,) zeros without a posture
+    Arg("posture_full", "f1", "goals"),
+    # options: the params and the rules (`ikviewer.ik.rules`)
+    Arg("has_posture", "bool", "options"),
+    Arg("orientation_scale", "float", "options"),
+    Arg("epsilon", "float", "options"),
+    Arg("angle_epsilon", "float", "options"),  # radians
+    Arg("damping", "float", "options"),  # times the length scale
+    Arg("adaptive", "bool", "options"),
+    Arg("step", "float", "options"),
+    Arg("cap", "float", "options"),  # radians
+    Arg("use_limits", "bool", "options"),
+    Arg("needed_progress", "float", "options"),
+    Arg("null_damping_sq", "float", "options"),
+    Arg("release_limits", "bool", "options"),
+    Arg("accept_slack", "float", "options"),
+    Arg("trust_grow", "float", "options"),
+    Arg("trust_shrink", "float", "options"),
+    Arg("pull_far", "float", "options"),
+    Arg("settled_rad", "float", "options"),
+    Arg("settled_gain", "float", "options"),
+    Arg("settled_trust", "float", "options"),
+    Arg("spoiled_trust", "float", "options"),
+    Arg("spoiled_restart_trust", "float", "options"),
+    # call: this call's
+    Arg("n_iterations", "int", "call"),
+    Arg("fresh", "bool", "call", written=True),  # score the start first
+    # entry: the kept frame's (`compiled.CompiledFrame`; empty for a batch)
+    Arg("work", "f1", "entry"),  # the work memory (empty: the entry allocates it)
+    Arg("kept", "bool", "entry", written=True),  # its first state holds x_sub's evaluation
+    Arg("distance", "f1", "entry"),  # (mp,) the goals' distances after a call
+    Arg("angle", "f1", "entry"),  # (mo,) and angles (radians)
+    Arg("first", "int", "entry", written=True),  # which carved state is the current one
+    Arg("full", "f1", "entry"),  # (n_dofs,) the whole pose x_sub[0] is written into
+    Arg("value_index", "i1", "entry"),  # (n_sub,) where
+    Arg("goal_tips", "f2", "entry"),  # (mp, 3) the position goals' tips
+)
+
+_DTYPES = {"f": np.float64, "i": np.int64, "b": np.bool_, "s": np.int8}
+
+
+def _layout() -> tuple[dict[str, int], dict[str, int], int]:
+    slot, floats = 2, 0
+    at: dict[str, int] = {}
+    float_index: dict[str, int] = {}
+    for arg in ARGS:
+        if arg.kind == "float":
+            float_index[arg.name] = floats
+            floats += 1
+            continue
+        at[arg.name] = slot
+        slot += 1 if arg.kind in ("int", "bool") else 1 + int(arg.kind[1:])
+    return at, float_index, slot
+
+
+SLOT, FLOAT_INDEX, N_SLOTS = _layout()
+N_FLOATS = len(FLOAT_INDEX)
+BY_NAME = {arg.name: arg for arg in ARGS}
+WRITTEN = tuple(arg.name for arg in ARGS if arg.written)
+
+Frame = namedtuple("Frame", [a.name for a in ARGS if a.group == "frame"])
+Outputs = namedtuple("Outputs", [a.name for a in ARGS if a.group == "outputs"])
+FK = namedtuple("FK", [a.name for a in ARGS if a.group == "fk"])
+Goals = namedtuple("Goals", [a.name for a in ARGS if a.group == "goals"])
+Options = namedtuple("Options", [a.name for a in ARGS if a.group == "options"])
+Call = namedtuple("Call", [a.name for a in ARGS if a.group == "call"])
+Entry = namedtuple("Entry", [a.name for a in ARGS if a.group == "entry"])
+Slots = namedtuple("Slots", WRITTEN)  # where the entry writes the frame's bookkeeping
+TUPLES = {"frame": Frame, "outputs": Outputs, "fk": FK, "goals": Goals, "options": Options,
+          "call": Call, "entry": Entry}
+
+
+class Pack:
+    """The kernel's arguments packed as the entry reads them: `ints` (N_SLOTS,) int64 and
+    `floats` (N_FLOATS,) float64. The pack holds addresses: it keeps a reference to every
+    array it was given, so they live as long as it does.
+
+    `values`: every argument of `ARGS` by name (a group's named tuple may stand for its
+    members: ``fk=FK(...)``); each is checked against its kind."""
+
+    def __init__(self, values: dict[str, object]) -> None:
+        flat = dict(values)
+        for group, cls in TUPLES.items():
+            if group in flat and isinstance(flat[group], cls):
+                flat.update(flat.pop(group)._asdict())
+        missing = [a.name for a in ARGS if a.name not in flat]
+        extra = sorted(set(flat) - set(BY_NAME))
+        if missing or extra:
+            raise TypeError(f"kernel arguments: missing {missing}, unknown {extra}")
+        self.ints = np.zeros(N_SLOTS, dtype=np.int64)
+        self.floats = np.zeros(max(N_FLOATS, 1))
+        self.ints[0], self.ints[1] = self.floats.ctypes.data, N_FLOATS
+        self._arrays: dict[str, np.ndarray] = {}
+        for arg in ARGS:
+            self._put(arg, flat[arg.name])
+        self.address = self.ints.ctypes.data
+
+    def _put(self, arg: Arg, value: object) -> None:
+        if arg.kind == "float":
+            self.floats[FLOAT_INDEX[arg.name]] = float(value)
+        elif arg.kind in ("int", "bool"):
+            self.ints[SLOT[arg.name]] = int(value)
+        else:
+            self.set_array(arg.name, value)
+
+    def set_array(self, name: str, array: np.ndarray) -> None:
+        """Point argument `name` at `array` (checked against its kind)."""
+        kind = BY_NAME[name].kind
+        dtype, ndim = _DTYPES[kind[0]], int(kind[1:])
+        if not isinstance(array, np.ndarray) or array.dtype != dtype or \
+                array.ndim != ndim or not array.flags.c_contiguous:
+            raise TypeError(f"kernel argument {name}: expected a C-contiguous "
+                            f"{np.dtype(dtype).name} array of {ndim} dimensions")
+        at = SLOT[name]
+        self.ints[at] = array.ctypes.data
+        self.ints[at + 1:at + 1 + ndim] = array.shape
+        self._arrays[name] = array
+
+    def __getitem__(self, name: str) -> int:
+        """An int or bool argument's value as the pack holds it now."""
+        return int(self.ints[SLOT[name]])
+
+    def __setitem__(self, name: str, value: int) -> None:
+        """Set an int or bool argument."""
+        self.ints[SLOT[name]] = int(value)

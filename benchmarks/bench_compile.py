@@ -1,0 +1,89 @@
+"""Prints the compiled kernels' load time: cold (an empty NUMBA_CACHE_DIR, a fresh process
+that compiles them) and warm (a fresh process that loads them from that cache).
+
+Usage: python benchmarks/bench_compile.py [--rounds N] [--profile]
+  --profile: in the cold round, also print numba's compile time per function (the slowest
+  first), from numba's event recorder.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+_CHILD = r"""
+import json, sys, time
+began = time.perf_counter()
+profile = sys.argv[1] == "1"
+if profile:
+    from numba.core import event
+    recording = event.install_recorder("numba:compile")
+    recorder = recording.__enter__()
+from ikviewer.ik import compiled
+imported = time.perf_counter()
+ok = compiled.load()
+done = time.perf_counter()
+report = {"ok": ok, "status": compiled.status(), "load": done - imported,
+          "in_process": done - began}
+if profile:
+    recording.__exit__(None, None, None)
+    per = {}
+    starts = {}
+    for ts, ev in recorder.buffer:
+        key = str(ev.data["dispatcher"].py_func.__qualname__) + str(ev.data.get("args", ""))
+        if ev.is_start:
+            starts[key] = ts
+        elif key in starts:
+            name = ev.data["dispatcher"].py_func.__qualname__
+            per[name] = per.get(name, 0.0) + ts - starts.pop(key)
+    report["per_function"] = per
+print(json.dumps(report))
+"""
+
+
+def _round(cache_dir: str, profile: bool) -> dict:
+    repo = Path(__file__).resolve().parents[1]
+    env = {**os.environ, "NUMBA_CACHE_DIR": cache_dir, "IKVIEWER_COMPILED": "1",
+           "PYTHONPATH": str(repo) + os.pathsep + os.environ.get("PYTHONPATH", "")}
+    began = time.perf_counter()
+    out = subprocess.run([sys.executable, "-c", _CHILD, "1" if profile else "0"], env=env,
+                         capture_output=True, text=True, check=False)
+    if out.returncode != 0:
+        sys.exit(f"the measuring child failed:\n{out.stderr}")
+    report = json.loads(out.stdout.strip().splitlines()[-1])
+    report["process"] = time.perf_counter() - began
+    return report
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--rounds", type=int, default=1, help="cold/warm pairs (default 1)")
+    parser.add_argument("--profile", action="store_true",
+                        help="numba's compile time per function in the cold round")
+    args = parser.parse_args()
+    print(f"load average {os.getloadavg()[0]:.2f} (2-core machine)")
+    for r in range(args.rounds):
+        with tempfile.TemporaryDirectory(prefix="ikviewer-numba-") as cache_dir:
+            cold = _round(cache_dir, args.profile)
+            warm = _round(cache_dir, False)
+        if not cold["ok"]:
+            print(f"the kernels did not load: {cold['status']}")
+            sys.exit(1)
+        print(f"round {r + 1}: cold compile {cold['load']:.1f} s (process {cold['process']:.1f}"
+              f" s); warm load from cache {warm['load']:.2f} s (process "
+              f"{warm['process']:.2f} s)")
+        if args.profile:
+            per = sorted(cold["per_function"].items(), key=lambda kv: -kv[1])
+            print("  numba compile time per function (inclusive of callees it compiles):")
+            for name, seconds in per[:25]:
+                print(f"    {seconds:7.2f} s  {name}")
+
+
+if __name__ == "__main__":
+    main()

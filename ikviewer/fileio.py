@@ -8,7 +8,7 @@ import os
 import secrets
 import stat
 import sys
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from pathlib import Path
 
 from ikviewer.errors import UsageError
@@ -101,13 +101,17 @@ def print_line(text: str) -> None:
 
 
 def read_json_file(path: str | Path, what: str,
-                   error: type[UsageError] = UsageError) -> object:
+                   error: type[UsageError] = UsageError,
+                   parse_constant: Callable[[str], object] | None = None) -> object:
     """The content of a JSON input file, strictly: NaN, Infinity and -Infinity are refused.
 
     Args:
         path: the file.
         what: what the file is, for the message ("goals file", "targets file").
         error: the error raised for a non-finite constant (a subclass of `UsageError`).
+        parse_constant: instead of refusing them here, what to put in their place (called
+            with "NaN", "Infinity" or "-Infinity"), for a reader that refuses them itself
+            with the field they stand in.
 
     Raises:
         UsageError: unreadable file (``cannot read <what> <path>: reason``), invalid JSON
@@ -123,7 +127,7 @@ def read_json_file(path: str | Path, what: str,
         raise error(f"{path}: {name} is not a finite number")
 
     try:
-        return json.loads(text, parse_constant=reject_constant)
+        return json.loads(text, parse_constant=parse_constant or reject_constant)
     except json.JSONDecodeError as exc:
         raise UsageError(f"{path}:{exc.lineno}: not valid JSON: {exc.msg}") from None
     except RecursionError:

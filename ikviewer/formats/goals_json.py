@@ -11,11 +11,18 @@ One problem::
      "posture": {"weight": 0.1, "reference": "rest"}, "fixed": ["head"], "root": "auto"}
 
 or a list of such objects. ``orientation`` is a row-major world rotation (the bone's G).
+
+Every message names the file, the problem (counted from 0, as the goals are) and the field,
+in one form scripts can parse: ``PATH: problem K: FIELD: what is wrong``, FIELD a path such
+as ``goals[0].position[2]``, ``posture.weight`` or ``fixed[1]`` (``PATH: problem K: what is
+wrong`` for the problem as a whole). NaN, Infinity and -Infinity are refused where they
+stand, in the same form.
 """
 
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -36,6 +43,8 @@ from ikviewer.ik.problem import Problem, RootMode, build_problem
 from ikviewer.model.skeleton import Skeleton
 
 _GOAL_FIELDS = {"bone", "position", "orientation", "pin", "weight"}
+_BUILD_GOAL = re.compile(r"^goal (\d+): ")  # build_problem's "goal 3: ..."
+_BUILD_GOALS = re.compile(r"^goals \[(\d+(?:, \d+)*)\]: ")  # and "goals [0, 2]: ..."
 _PROBLEM_FIELDS = {"goals", "posture", "fixed", "root"}
 
 
@@ -58,15 +67,55 @@ class ProblemSpec:
     where: str
 
     def build(self, skeleton: Skeleton, use_limits: bool = True) -> Problem:
-        """The frozen `Problem` on `skeleton` (GoalError naming the problem on bad bones)."""
+        """The frozen `Problem` on `skeleton` (GoalError naming the problem and the field on
+        bad bones: ``goals[2].bone``, ``fixed[0]``)."""
+        for k, goal in enumerate(self.goals):
+            if not skeleton.has_bone(goal.bone):
+                raise GoalError(f"{_field(self.where, f'goals[{k}].bone')}: unknown bone "
+                                f"{goal.bone!r} in skeleton {skeleton.name!r}")
+        for k, name in enumerate(self.fixed):
+            if not skeleton.has_bone(name):
+                raise GoalError(f"{_field(self.where, f'fixed[{k}]')}: unknown bone {name!r} "
+                                f"in skeleton {skeleton.name!r}")
         try:
             return build_problem(skeleton, self.goals, posture=self.posture, fixed=self.fixed,
                                  root=self.root, use_limits=use_limits)
         except GoalError as exc:
-            raise GoalError(f"{self.where}: {exc}") from None
+            raise GoalError(f"{self.where}: {_located(str(exc))}") from None
+
+
+def _field(where: str, name: str) -> str:
+    """A field of a problem in the module's message form: ``PATH: problem K: goals[0]``."""
+    return f"{where}: {name}"
+
+
+def _located(message: str) -> str:
+    """`build_problem`'s message with its goal numbers as fields: ``goal 3: x`` ->
+    ``goals[3].bone: x``; ``goals [0, 2]: x`` -> ``goals[2].bone: x (with goals[0])``."""
+    one = _BUILD_GOAL.match(message)
+    if one:
+        return f"goals[{one.group(1)}].bone: {message[one.end():]}"
+    several = _BUILD_GOALS.match(message)
+    if several:
+        numbers = several.group(1).split(", ")
+        others = ", ".join(f"goals[{n}]" for n in numbers[:-1])
+        return f"goals[{numbers[-1]}].bone: {message[several.end():]} (with {others})"
+    return message
+
+
+class NonFinite:
+    """A NaN, Infinity or -Infinity constant read from the file, refused where it stands."""
+
+    def __init__(self, name: str) -> None:
+        self.name = name
+
+    def __repr__(self) -> str:
+        return self.name
 
 
 def _number(value: Any, where: str) -> float:
+    if isinstance(value, NonFinite):
+        raise GoalError(f"{where}: {value.name} is not a finite number")
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise GoalError(f"{where}: {value!r} is not a number")
     try:
@@ -144,32 +193,37 @@ def parse_problem(data: Any, where: str) -> ProblemSpec:
                         f"{', '.join(sorted(_PROBLEM_FIELDS))})")
     goals = data.get("goals")
     if not isinstance(goals, list) or not goals:
-        raise GoalError(f"{where}.goals: expected a non-empty list of goals, got {goals!r}")
-    parsed = tuple(parse_goal(g, f"{where}.goals[{k}]") for k, g in enumerate(goals))
+        raise GoalError(f"{_field(where, 'goals')}: expected a non-empty list of goals, "
+                        f"got {goals!r}")
+    parsed = tuple(parse_goal(g, _field(where, f"goals[{k}]")) for k, g in enumerate(goals))
     posture = None
     if data.get("posture") is not None:
         raw = data["posture"]
         if not isinstance(raw, dict) or set(raw) - {"weight", "reference", "stiffness"}:
-            raise GoalError(f"{where}.posture: expected {{\"weight\": w, \"reference\": "
+            raise GoalError(f"{_field(where, 'posture')}: expected {{\"weight\": w, \"reference\": "
                             f"\"rest\"|\"start\"}}, got {raw!r}")
-        weight = _number(raw.get("weight", 0.1), f"{where}.posture.weight")
+        weight = _number(raw.get("weight", 0.1), _field(where, "posture.weight"))
         stiffness = raw.get("stiffness", {})
         if not isinstance(stiffness, dict):
-            raise GoalError(f"{where}.posture.stiffness: expected {{bone: number}}")
-        stiffness = {str(k): _number(v, f"{where}.posture.stiffness.{k}")
+            raise GoalError(f"{_field(where, 'posture.stiffness')}: expected {{bone: number}}")
+        stiffness = {str(k): _number(v, _field(where, f"posture.stiffness.{k}"))
                      for k, v in stiffness.items()}
+        reference = raw.get("reference", "rest")
+        if reference not in ("rest", "start"):
+            raise GoalError(f"{_field(where, 'posture.reference')}: must be \"rest\" or "
+                            f"\"start\", got {reference!r}")
         try:
-            posture = Posture(weight, raw.get("reference", "rest"), stiffness)
+            posture = Posture(weight, reference, stiffness)
         except GoalError as exc:
-            raise GoalError(f"{where}.{exc}") from None
+            raise GoalError(_field(where, str(exc))) from None
     fixed = data.get("fixed", [])
     if not isinstance(fixed, list) or not all(isinstance(b, str) for b in fixed):
-        raise GoalError(f"{where}.fixed: expected a list of bone names, got {fixed!r}")
+        raise GoalError(f"{_field(where, 'fixed')}: expected a list of bone names, got {fixed!r}")
     root = data.get("root", "auto")
     try:
         root_mode = RootMode(root)
     except ValueError:
-        raise GoalError(f"{where}.root: must be \"auto\", \"free\" or \"fixed\", "
+        raise GoalError(f"{_field(where, 'root')}: must be \"auto\", \"free\" or \"fixed\", "
                         f"got {root!r}") from None
     return ProblemSpec(parsed, posture, tuple(fixed), root_mode, where)
 
@@ -181,7 +235,7 @@ def read_goals_file(path: str | Path) -> tuple[list[ProblemSpec], bool]:
         UsageError: unreadable file or bad JSON.
         GoalError: any field that makes no sense (the message names problem and field).
     """
-    data = read_json_file(path, "goals file", GoalError)
+    data = read_json_file(path, "goals file", GoalError, parse_constant=NonFinite)
     if isinstance(data, list):
         if not data:
             raise GoalError(f"{path}: the list of problems is empty")

@@ -43,6 +43,7 @@ from ikviewer.ik.problem import Problem, RootMode, build_problem
 from ikviewer.model.skeleton import Skeleton
 
 _GOAL_FIELDS = {"bone", "position", "orientation", "pin", "weight"}
+_PROBLEM = re.compile(r"problem \d+$")  # how read_goals_file names a problem
 _BUILD_GOAL = re.compile(r"^goal (\d+): ")  # build_problem's "goal 3: ..."
 _BUILD_GOALS = re.compile(r"^goals \[(\d+(?:, \d+)*)\]: ")  # and "goals [0, 2]: ..."
 _PROBLEM_FIELDS = {"goals", "posture", "fixed", "root"}
@@ -85,8 +86,10 @@ class ProblemSpec:
 
 
 def _field(where: str, name: str) -> str:
-    """A field of a problem in the module's message form: ``PATH: problem K: goals[0]``."""
-    return f"{where}: {name}"
+    """A field of a problem in the module's message form: ``PATH: problem K: goals[0]``.
+    A problem named otherwise by its caller (EDITS.json's ``key 3``) keeps the caller's
+    ``key 3.goals[0]`` form."""
+    return f"{where}: {name}" if _PROBLEM.search(where) else f"{where}.{name}"
 
 
 def _located(message: str) -> str:

@@ -1,5 +1,5 @@
-"""Command line: argparse subcommands (view, render, fk, solve, convert, edit) that call the
-core and viewer."""
+"""Command line: argparse subcommands (view, render, fk, solve, convert, edit, info) that call
+the core and viewer."""
 
 from __future__ import annotations
 
@@ -140,6 +140,9 @@ def build_parser() -> argparse.ArgumentParser:
     from ikviewer.commands.edit import add_parser as add_edit_parser
 
     add_edit_parser(sub, SOLVER_NAMES, _positive_float)
+    from ikviewer.commands.info import add_parser as add_info_parser
+
+    add_info_parser(sub)
     for each in (parser, *sub.choices.values()):
         each._negative_number_matcher = _NEGATIVE_NUMBER  # argparse's private hook, 3.10-3.13
     return parser

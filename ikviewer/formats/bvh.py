@@ -423,9 +423,10 @@ class _Parser:
         """The skeleton under `positions` (auto: chosen from `values`, the file's numbers)."""
         as_add = self.build_skeleton(name)
         if positions is BVHPositions.AUTO:
-            chosen, _, evidence = decide_positions(as_add, values)
+            chosen, rule, evidence = decide_positions(as_add, values)
         else:
-            chosen, evidence = positions, f"{positions.value} was asked for (--bvh-positions)"
+            chosen, rule = positions, "given"
+            evidence = f"{positions.value} was asked for (--bvh-positions)"
         replaced = frozenset(
             bone.index for bone in as_add.bones
             if chosen is BVHPositions.REPLACE and any(not d.is_rotation for d in bone.dofs)
@@ -433,6 +434,7 @@ class _Parser:
         metadata: dict[str, object] = {
             "bvh_positions": chosen.value,
             "bvh_positions_requested": positions.value,
+            "bvh_positions_rule": rule,
             "bvh_positions_evidence": evidence,
             "bvh_positions_differ": positions_differ(as_add),
             "bvh_end_sites": tuple(j.name for j in self.joints if j.is_end_site),

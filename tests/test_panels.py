@@ -882,3 +882,15 @@ def test_dragging_a_key_window_end_on_the_timeline_moves_it(
     assert actions.undo(state)
     assert clip_edit.edit.keys == (key,)
     np.testing.assert_array_equal(clip.values, keyed)
+
+
+def test_file_section_facts_are_info_lines() -> None:
+    """The File section's "What was read" shows `ikviewer info`'s lines, worked out once."""
+    from ikviewer.formats.report import file_report
+    from ikviewer.viewer.panels.file import file_facts
+
+    loaded = make_state().session.document.loaded
+    facts = file_facts(loaded)
+    assert facts == file_report(loaded).lines()
+    assert file_facts(loaded) is facts
+    assert any(line.startswith("bone names: CMU ASF") for line in facts)

@@ -6,6 +6,8 @@ from pathlib import Path
 
 from imgui_bundle import imgui
 
+from ikviewer.formats import Loaded
+from ikviewer.formats.report import file_report
 from ikviewer.viewer import actions
 from ikviewer.viewer.document import length_unit_label
 from ikviewer.viewer.filebrowser import start_browser
@@ -81,6 +83,13 @@ def draw_file_section(state: AppState) -> None:
     imgui.push_style_color(imgui.Col_.text, imgui.get_style().color_(imgui.Col_.text_disabled))
     imgui.text_wrapped("Drop .asf, .amc or .bvh files on the window to open them.")
     imgui.pop_style_color()
+    if imgui.tree_node("What was read"):
+        for line in file_facts(loaded):
+            imgui.text_wrapped(line)
+        imgui.tree_pop()
+    tip("What ikviewer made of the file, as `ikviewer info` prints it: End Site names, frame "
+        "rate, BVH position convention and why, up axis, height, bone names and roles, what "
+        "was assumed.")
 
 
 def draw_overwrite_popup(state: AppState) -> None:
@@ -124,6 +133,12 @@ def replace_question(path: str, clip: bool) -> str:
 def frames_text(count: int) -> str:
     """"1 frame", "517 frames"."""
     return f"{count} frame" + ("" if count == 1 else "s")
+
+
+def file_facts(loaded: Loaded) -> list[str]:
+    """The lines of ``ikviewer info`` for the opened file (worked out once per opened file)."""
+    return loaded.skeleton.cached(f"file_report:{id(loaded.motion)}",
+                                  lambda: file_report(loaded).lines())
 
 
 def motion_summary(loaded: object) -> str:

@@ -172,6 +172,9 @@ class UiState:
         curves_span: how many frames the following plot shows (the wheel zooms it).
         edited_bone: the bone whose joint value was last typed or dragged (the Curves
             follow it until another edit starts), or None.
+        plant_drag: (plant index, "first" | "last" | "both", first, last) while a plant's
+            frames are dragged (the Plants section's field or its ends on the timeline's
+            strip); applied on release.
         saved_edit_offer: the edit saved beside the opened clip (`ikviewer.edit.sidecar`
             ``SavedEdit``), offered until answered.
     """
@@ -209,6 +212,7 @@ class UiState:
     curves_span: float = 240.0
     edited_bone: int | None = None
     saved_edit_offer: Any = None
+    plant_drag: tuple[int, str, int, int] | None = None
 
     @property
     def hovered_bone(self) -> int | None:

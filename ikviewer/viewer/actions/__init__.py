@@ -3,7 +3,7 @@
 One module per role: `history` (undo/redo), `solve` (the IK's state after a change, the one
 rebuild), `ik` (the per-frame IK), `settings`, `pose` (pose and target), `goals`, `framing`
 (camera, handles, scene), `playback`, `clip` (keys and plants), `joints` (joint values and
-pose operations), `files` (open, save, quit).
+pose operations), `plants` (shaping plants), `saved_edit`, `files` (open, save, quit).
 Callers use `actions.NAME`; the names below are what they call.
 """
 
@@ -87,6 +87,14 @@ from ikviewer.viewer.actions.joints import (
     reset_pose_to_rest,
     set_joint_value,
 )
+from ikviewer.viewer.actions.plants import (
+    PlantFoot,
+    plant_feet,
+    plant_foot_here,
+    set_plant_range,
+    set_plant_toe_pivot,
+    toe_pivot_bone,
+)
 from ikviewer.viewer.actions.playback import (
     go_to_end,
     has_timeline,
@@ -122,6 +130,12 @@ from ikviewer.viewer.actions.settings import (
 )
 
 __all__ = [
+    "toe_pivot_bone",
+    "set_plant_toe_pivot",
+    "set_plant_range",
+    "plant_foot_here",
+    "plant_feet",
+    "PlantFoot",
     "offer_saved_edit",
     "answer_saved_edit",
     "set_joint_value",

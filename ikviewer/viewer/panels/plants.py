@@ -30,6 +30,7 @@ def draw_plants_section(state: AppState) -> None:
     if imgui.button(f"Plant {end} here", imgui.ImVec2(width, 0)):
         post(state, actions.add_plant_here, end)
     tip(f"Hold {end}'s tip over this frame +- 10 frames (blended in and out).")
+    _draw_plant_feet_here(state, width)
     if state.ui.plants_note:
         imgui.push_text_wrap_pos(0.0)
         imgui.text_colored(GREY, state.ui.plants_note)
@@ -40,12 +41,7 @@ def draw_plants_section(state: AppState) -> None:
     drifts = {i: r for i, r in enumerate(report.plants)} if report is not None else {}
     for i, plant in enumerate(clip_edit.edit.plants):
         imgui.push_id(f"plant{i}")
-        imgui.text(f"{plant.bone} {plant.first}..{plant.last}")
-        imgui.same_line(imgui.get_window_width() - imgui.get_frame_height()
-                        - imgui.get_style().window_padding.x)
-        if imgui.small_button("x"):
-            post(state, actions.remove_plant, i)
-        tip("Delete this plant.")
+        _draw_plant_row(state, i, plant)
         if i in drifts:
             before = short_length(drifts[i].max_drift_before, skeleton)
             after = short_length(drifts[i].max_drift, skeleton)
@@ -93,6 +89,57 @@ def draw_recovery_prompt(state: AppState) -> None:
         imgui.close_current_popup()
     tip("Delete the recovery file and start from the opened clip.")
     imgui.end_popup()
+
+
+def _draw_plant_feet_here(state: AppState, width: float) -> None:
+    """"Plant <foot> here" for each foot that is not the chain's end bone."""
+    end = state.session.document.skeleton.bones[state.session.document.chain.end].name
+    feet = [foot for foot in actions.plant_feet(state) if foot.bone != end]
+    for k, foot in enumerate(feet):
+        if k % 2:
+            imgui.same_line()
+        if imgui.button(f"Plant {foot.bone} here", imgui.ImVec2(width, 0)):
+            post(state, actions.plant_foot_here, foot.bone)
+        side = f"the {foot.side} foot" if foot.side else "this foot"
+        tip(f"Hold {side} ({foot.bone}) over this frame +- 10 frames (blended in and out).")
+
+
+def _draw_plant_row(state: AppState, index: int, plant: object) -> None:
+    """One plant: its bone, its frames (drag or type either end; the timeline's strip
+    drags them too), the toe pivot where the foot has a toe, and delete."""
+    numbers = state.session.document.clip.frame_numbers
+    imgui.text(plant.bone)  # type: ignore[attr-defined]
+    imgui.same_line()
+    imgui.set_next_item_width(imgui.get_font_size() * 7.0)
+    live = state.ui.plant_drag
+    shown = ([live[2], live[3]] if live is not None and live[0] == index
+             else [plant.first, plant.last])  # type: ignore[attr-defined]
+    changed, frames = imgui.drag_int2("##frames", shown, 0.25, int(numbers[0]),
+                                      int(numbers[-1]))
+    tip("The plant's first and last frames: drag either, or double-click to type "
+        "(also: drag its ends on the timeline's strip). Applied when you let go.")
+    if changed:
+        state.ui.plant_drag = (index, "both", int(frames[0]), int(frames[1]))
+    if imgui.is_item_deactivated_after_edit():
+        live = state.ui.plant_drag
+        if live is not None and live[0] == index:
+            post(state, actions.set_plant_range, index, live[2], live[3])
+        state.ui.plant_drag = None
+    toe = actions.toe_pivot_bone(state, plant.bone)  # type: ignore[attr-defined]
+    on_toe = toe is None and any(f.toe == plant.bone  # type: ignore[attr-defined]
+                                 for f in actions.plant_feet(state))
+    if toe is not None or on_toe:
+        imgui.same_line()
+        clicked, pivot = imgui.checkbox("toe", on_toe)
+        tip("Toe pivot: plant the toe, so the heel can lift while the toe stays (off: the "
+            "whole foot is planted).")
+        if clicked:
+            post(state, actions.set_plant_toe_pivot, index, pivot)
+    imgui.same_line(imgui.get_window_width() - imgui.get_frame_height()
+                    - imgui.get_style().window_padding.x)
+    if imgui.small_button("x"):
+        post(state, actions.remove_plant, index)
+    tip("Delete this plant.")
 
 
 def short_length(value: float, skeleton: object) -> str:

@@ -115,7 +115,8 @@ def marked_frames(state: AppState) -> list[int]:
 
 def _draw_key_strip(state: AppState, low: imgui.ImVec2, high: imgui.ImVec2) -> None:
     """A thin strip under the slider: a click near a key (or a plant's end) goes there; a
-    drag from an end of a key's fade window moves that end (one change, on release)."""
+    drag from an end of a key's fade window, or of a plant, moves that end (one change, on
+    release)."""
     imgui.invisible_button("##keys", imgui.ImVec2(max(high.x - low.x, 1.0), 6.0))
     clip = state.session.document.clip
     grab = imgui.get_style().grab_min_size
@@ -139,11 +140,17 @@ def _draw_key_strip(state: AppState, low: imgui.ImVec2, high: imgui.ImVec2) -> N
             before, after = (rows, key.after) if side == "before" else (key.before, rows)
             post(state, actions.set_key_window, index, before, after)
         return
+    if _drag_plant_end(state, mouse_row):
+        return
     if not imgui.is_item_clicked():
         return
     end = _window_end_at(state, mouse_x, low.x + grab / 2.0, span / last_row)
     if end is not None:
         state.ui.key_window_drag = end
+        return
+    plant_end = _plant_end_at(state, mouse_x, low.x + grab / 2.0, span / last_row)
+    if plant_end is not None:
+        state.ui.plant_drag = plant_end
         return
     marked = marked_frames(state)
     if not marked:
@@ -153,6 +160,52 @@ def _draw_key_strip(state: AppState, low: imgui.ImVec2, high: imgui.ImVec2) -> N
     nearest = int(np.argmin(np.abs(xs - mouse_x)))
     if abs(xs[nearest] - mouse_x) <= KEY_PICK_PX:
         post(state, actions.set_motion_frame, marked[nearest])
+
+
+def _drag_plant_end(state: AppState, mouse_row: int) -> bool:
+    """While a plant's end is dragged on the strip: follow the mouse; on release, set the
+    plant's frames (one undo step), or, when it did not move, go to that frame. True while
+    such a drag is on."""
+    drag = state.ui.plant_drag
+    if drag is None or drag[1] not in ("first", "last"):
+        return False
+    clip_edit = state.session.clip_edit
+    clip = state.session.document.clip
+    index, side, first, last = drag
+    if clip_edit is None or index >= len(clip_edit.edit.plants):
+        state.ui.plant_drag = None  # the plant went (undo) while dragging
+        return False
+    frame = int(clip.frame_numbers[mouse_row])
+    first, last = (frame, last) if side == "first" else (first, frame)
+    state.ui.plant_drag = (index, side, first, last)
+    if imgui.is_item_active():
+        return True
+    state.ui.plant_drag = None
+    plant = clip_edit.edit.plants[index]
+    if (min(first, last), max(first, last)) == (plant.first, plant.last):
+        post(state, actions.set_motion_frame, frame)
+    else:
+        post(state, actions.set_plant_range, index, min(first, last), max(first, last))
+    return True
+
+
+def _plant_end_at(state: AppState, mouse_x: float, x0: float, px_per_row: float
+                  ) -> tuple[int, str, int, int] | None:
+    """The plant end (index, "first" | "last", first, last) within `KEY_PICK_PX` of
+    `mouse_x`, if any."""
+    clip_edit = state.session.clip_edit
+    if clip_edit is None:
+        return None
+    clip = state.session.document.clip
+    best, best_px = None, KEY_PICK_PX
+    for i, plant in enumerate(clip_edit.edit.plants):
+        for side, number in (("first", plant.first), ("last", plant.last)):
+            if not clip.has_frame(number):
+                continue
+            distance = abs(x0 + px_per_row * clip.index(number) - mouse_x)
+            if distance <= best_px:
+                best, best_px = (i, side, plant.first, plant.last), distance
+    return best
 
 
 def _window_end_at(state: AppState, mouse_x: float, x0: float, px_per_row: float
@@ -190,9 +243,16 @@ def _draw_marks(state: AppState, low: imgui.ImVec2, high: imgui.ImVec2) -> None:
 
     clip_edit = state.session.clip_edit
     if clip_edit is not None:
-        for plant in clip_edit.edit.plants:
-            draw.add_rect_filled(imgui.ImVec2(x_of(plant.first), high.y - 3.0),
-                                 imgui.ImVec2(x_of(plant.last), high.y), PLANT_COLOUR)
+        live = state.ui.plant_drag
+        for i, plant in enumerate(clip_edit.edit.plants):
+            first, last = plant.first, plant.last
+            if live is not None and live[0] == i:  # being dragged: the frames it will take
+                first, last = min(live[2], live[3]), max(live[2], live[3])
+            draw.add_rect_filled(imgui.ImVec2(x_of(first), high.y - 3.0),
+                                 imgui.ImVec2(x_of(last), high.y), PLANT_COLOUR)
+            for number in (first, last):  # the ends a drag on the strip moves
+                draw.add_line(imgui.ImVec2(x_of(number), high.y - 5.0),
+                              imgui.ImVec2(x_of(number), high.y + 6.0), PLANT_COLOUR, 2.0)
         dragging = state.ui.key_window_drag
         for i, key in enumerate(clip_edit.edit.keys):
             before, after = key.before, key.after

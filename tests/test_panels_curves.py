@@ -36,7 +36,7 @@ imgui = pytest.importorskip("imgui_bundle").imgui
 
 @pytest.fixture
 def ui(monkeypatch: pytest.MonkeyPatch) -> Iterator[HeadlessUi]:
-    headless = HeadlessUi(monkeypatch, (1600, 900))
+    headless = HeadlessUi(monkeypatch, (1600, 1400))
     monkeypatch.setattr(imgui, "drag_float", headless._recording(imgui.drag_float))
     try:
         yield headless
@@ -53,6 +53,18 @@ def _clip_state(tmp_path: Path, monkeypatch: pytest.MonkeyPatch, n: int = 90) ->
     amc = tmp_path / "clip.amc"
     write_amc(amc, Motion(skeleton, frames, np.arange(1, n + 1), 1.0 / 120.0))
     return make_state(Document.open(default_skeleton_path(), motion=amc))
+
+
+def _open_section(ui: HeadlessUi, state: AppState, header: str, inside: str) -> None:
+    """Unfold the section `header` (a click on it unless `inside`, one of its widgets, is
+    drawn already), so that `inside` is drawn in the last frame."""
+    ui.rects.clear()
+    ui.frame(state, 3)
+    if inside not in ui.rects:
+        ui.click(state, header)
+    ui.rects.clear()
+    ui.frame(state, 3)
+    assert inside in ui.rects, f"the {header} section did not open"
 
 
 def test_the_curves_follow_the_bone_under_edit_or_the_picked_one() -> None:
@@ -110,12 +122,11 @@ def test_the_section_draws_pops_out_and_comes_back(ui: HeadlessUi, tmp_path: Pat
     """With a key and a plant: the open section draws its plot; "Pop out" opens the Curves
     window; "Put them back here" closes it."""
     state = _clip_state(tmp_path, monkeypatch)
-    state.view.viewport_px = (1600, 900)
+    state.view.viewport_px = (1600, 1400)
     actions.set_motion_frame(state, 45)
     actions.set_joint_value(state, "rradius", 0, 50.0)
     actions.end_joint_edit(state)
-    ui.click(state, "Curves")
-    ui.frame(state, 3)
+    _open_section(ui, state, "Curves", "Follow frame")
     assert "Follow frame" in ui.rects and "Pop out" in ui.rects
     column_right = ui.rects["Curves"][2]  # the section header spans the column
     for label in ("Pop out", "Follow frame", "##curve bone"):
@@ -132,14 +143,12 @@ def test_dragging_an_angle_value_edits_the_joint_as_one_step(ui: HeadlessUi) -> 
     """The Angles section's rradius rx value dragged to the right grows the elbow angle; the
     release ends the step: one undo puts it back."""
     state = make_state()
-    state.view.viewport_px = (1600, 900)
+    state.view.viewport_px = (1600, 1400)
     column = state.session.document.skeleton.dof_slice(
         state.session.document.skeleton.index("rradius")).start
     before = state.session.document.values.copy()
     depth = actions.undo_depth(state)
-    ui.click(state, "Angles")
-    ui.frame(state, 3)
-    assert "##rradius.rx" in ui.rects
+    _open_section(ui, state, "Angles", "##rradius.rx")
     ui.drag(state, "##rradius.rx", 0.5, 0.9)
     assert state.session.document.values[column] > before[column] + np.radians(2.0)
     assert actions.undo_depth(state) == depth + 1

@@ -97,10 +97,9 @@ def _notes(derived: Derived) -> list[str]:
     for i, p in enumerate(derived.plants):
         notes.append(f"plant {i} ({p.bone}, frames {p.frames[0]}..{p.frames[1]}): foot slide "
                      f"{p.max_drift_before:.4g} before the edit, {p.max_drift:.4g} after")
-    if derived.max_step_change_deg > SMOOTHNESS_BOUND_DEG:
-        notes.append(f"a DOF's frame-to-frame step differs from the original's by "
-                     f"{derived.max_step_change_deg:.3g} degrees (bound "
-                     f"{SMOOTHNESS_BOUND_DEG:g})")
+    if derived.max_step_growth_deg > SMOOTHNESS_BOUND_DEG:
+        notes.append(f"a DOF's frame-to-frame step is {derived.max_step_growth_deg:.3g} "
+                     f"degrees larger than the original's (bound {SMOOTHNESS_BOUND_DEG:g})")
     if derived.limit_breaks.size:
         notes.append(f"{derived.limit_breaks.size} frames leave a joint limit the original "
                      "keeps")

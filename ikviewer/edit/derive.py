@@ -15,7 +15,8 @@
 4. Reports come from FK of the result, independent of the solver: each key goal's error at
    its key frame, each plant's largest drift from its point over its frames (before and
    after), the largest change of a DOF's frame-to-frame step against the original's
-   (`max_step_change_deg`, the no-pop bound is 5 degrees) and the rows that leave a joint
+   (`max_step_change_deg`) and how much larger than the original's a step became
+   (`max_step_growth_deg`; the no-pop bound is 5 degrees), and the rows that leave a joint
    limit the original kept.
 
 ``sequential=True`` solves the same rows one by one with `solve` (same results within
@@ -118,6 +119,8 @@ class Derived(NamedTuple):
             between consecutive frames, degrees.
         limit_breaks: rows where a DOF leaves a limit the original kept there.
         fk: FK of `values`, every row (None when ``report=False``).
+        max_step_growth_deg: largest |edited step| - |original step| of a rotation DOF,
+            degrees: a pop when above `SMOOTHNESS_BOUND_DEG` (see `Smoothness`).
     """
 
     values: np.ndarray
@@ -130,6 +133,7 @@ class Derived(NamedTuple):
     max_step_change_deg: float
     limit_breaks: np.ndarray
     fk: FKResult | None = None
+    max_step_growth_deg: float = 0.0
 
 
 class _Slot(NamedTuple):
@@ -470,30 +474,54 @@ def _report(clip: Clip, resolved: Resolved, values: np.ndarray, solved: np.ndarr
         before = float(np.linalg.norm(fk.end_world[act.span[0]:act.span[1] + 1, b] - point,
                                       axis=1).max())
         plants.append(PlantReport(plant.bone, (plant.first, plant.last), drift, before))
-    step_change, breaks = smoothness(clip.original, values, skeleton)
+    smooth = smoothness(clip.original, values, skeleton)
     return Derived(values, solved, tuple(keys), tuple(plants), seconds, structures,
-                   resolved.notes, step_change, breaks, after)
+                   resolved.notes, smooth.max_step_change_deg, smooth.limit_breaks, after,
+                   smooth.max_step_growth_deg)
 
 
 def _angle_deg(rotation: np.ndarray) -> float:
     return float(np.degrees(np.linalg.norm(rotation_log(rotation))))
 
 
-def smoothness(original: np.ndarray, values: np.ndarray, skeleton) -> tuple[float, np.ndarray]:
-    """(largest |edited step - original step| of a rotation DOF in degrees, rows that break
-    a joint limit the original keeps)."""
+class Smoothness(NamedTuple):
+    """How the edit changed the clip's frame-to-frame steps (rotation DOFs, degrees; steps
+    unwrapped: an angle going from 179.9 to -179.9 degrees steps 0.2).
+
+    Attributes:
+        max_step_change_deg: largest |edited step - original step|.
+        max_step_growth_deg: largest |edited step| - |original step|: how much larger than
+            the captured one a step became (a pop; the bound is `SMOOTHNESS_BOUND_DEG`).
+            Smoothing a captured jitter makes steps smaller, not larger.
+        limit_breaks: rows where a DOF leaves a joint limit the original keeps there.
+    """
+
+    max_step_change_deg: float
+    max_step_growth_deg: float
+    limit_breaks: np.ndarray
+
+
+def smoothness(original: np.ndarray, values: np.ndarray, skeleton) -> Smoothness:
+    """The step changes and limit breaks of `values` against `original` (see `Smoothness`)."""
     rotation = skeleton.rotation_mask()
     if original.shape[0] > 1 and rotation.any():
-        change = np.diff(values[:, rotation], axis=0) - np.diff(original[:, rotation], axis=0)
-        step = float(np.degrees(np.abs(change).max()))
+        edited = _wrapped(np.diff(values[:, rotation], axis=0))
+        captured = _wrapped(np.diff(original[:, rotation], axis=0))
+        change = float(np.degrees(np.abs(_wrapped(edited - captured)).max()))
+        growth = float(np.degrees(max((np.abs(edited) - np.abs(captured)).max(), 0.0)))
     else:
-        step = 0.0
+        change = growth = 0.0
     limits = skeleton.limits()
     tolerance = 1e-9
     kept = (original >= limits[:, 0] - tolerance) & (original <= limits[:, 1] + tolerance)
     inside = (values >= limits[:, 0] - tolerance) & (values <= limits[:, 1] + tolerance)
     breaks = np.nonzero(np.any(kept & ~inside, axis=1))[0]
-    return step, breaks
+    return Smoothness(change, growth, breaks)
+
+
+def _wrapped(angles_rad: np.ndarray) -> np.ndarray:
+    """Angles mapped to [-pi, pi)."""
+    return (angles_rad + np.pi) % (2.0 * np.pi) - np.pi
 
 
 def activity_rows(resolved: Resolved) -> np.ndarray:

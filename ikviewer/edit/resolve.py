@@ -16,8 +16,11 @@ Targets at row t (``orig_tip_b``, ``orig_G_b``: the original clip's FK of bone b
 - key pin: the bone where the original clip has it at row t (the solver's pins take it from
   the start values, which are the original ones);
 - plant on bone b, point ``q = orig_tip_b(middle)`` with ``middle = (a + b) // 2``:
-  ``orig_tip_b(t) + w(t) (q - orig_tip_b(t))``, which is q on ``a..b`` and eases the tip
-  from its captured path onto the point (and off it) with zero speed at the plant's ends.
+  q on ``a..b``; before it ``orig_tip_b(t) + w(t) (q - orig_tip_b(a))`` and after it
+  ``orig_tip_b(t) + w(t) (q - orig_tip_b(b))``: the captured path shifted, more and more,
+  by the plant end's offset from the point, so the tip lands on the point as captured and
+  the pull is never more than that offset (easing the path itself onto q would pull a
+  foot that is still swinging in by w times its distance from q).
 
 Contradictions are refused: two goals on one bone acting in the same row (from one key, two
 keys, a key and a plant, or two plants), or a goal on a bone that the same row holds fixed.
@@ -128,8 +131,9 @@ def _plant_activity(clip: Clip, plant: Plant, i: int, notes: list[str]) -> Activ
     label = f"plant {i}"
     _check_bone(clip, plant.bone, f"{label}.bone")
     if not plant_dofs(clip, plant.bone).size:
-        raise UsageError(f"{label}.bone: {plant.bone!r} has no DOFs between it and the root "
-                         "(a plant moves the bones from the planted one up to the root)")
+        raise UsageError(f"{label}.bone: {plant.bone!r} has no rotation DOFs between it and "
+                         "the root (a plant turns the joints from the planted bone up to the "
+                         "root)")
     a = _frame_row(clip, plant.first, f"{label}.frames[0]")
     b = _frame_row(clip, plant.last, f"{label}.frames[1]")
     if b < a:
@@ -141,11 +145,15 @@ def _plant_activity(clip: Clip, plant: Plant, i: int, notes: list[str]) -> Activ
 
 
 def plant_dofs(clip: Clip, bone: str) -> np.ndarray:
-    """Value indices a plant of `bone` moves: the bone's and its ancestors', root excluded."""
+    """Value indices a plant of `bone` moves: the rotation DOFs of the bone and its
+    ancestors, root excluded. A joint's translation channels (Bandai-Namco files have six
+    channels on every joint) never move: they would change a bone's length."""
     skeleton = clip.skeleton
     path = skeleton.ancestors(skeleton.index(bone))[:-1]  # the root is last
-    parts = [np.arange(skeleton.dof_start[i], skeleton.dof_start[i + 1]) for i in path]
-    return np.sort(np.concatenate(parts)).astype(int) if parts else np.zeros(0, int)
+    rotation = skeleton.rotation_mask()
+    parts = [d for i in path for d in range(skeleton.dof_start[i], skeleton.dof_start[i + 1])
+             if rotation[d]]
+    return np.array(sorted(parts), dtype=int)
 
 
 def _constrained(edit: Edit, resolved_keys: list, resolved_plants: list) -> list:
@@ -219,7 +227,10 @@ def plant_targets(act: Activity, fk: FKResult, bone: int) -> np.ndarray:
     """(m, 3) targets of a plant of bone `bone` over `act.rows` (see the module docstring)."""
     point = fk.end_world[act.hold_row, bone]
     tips = fk.end_world[act.rows, bone]
-    out = tips + act.weight[:, None] * (point - tips)
+    a, b = act.span
+    offset = np.where((act.rows < a)[:, None], point - fk.end_world[a, bone],
+                      point - fk.end_world[b, bone])
+    out = tips + act.weight[:, None] * offset
     out[act.weight == 1.0] = point
     return out
 

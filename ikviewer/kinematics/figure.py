@@ -2,7 +2,8 @@
 
 Real files put "up" along Y or along Z, and their rest poses need not stand (LaFAN1's rest
 skeleton lies along +X), so everything that means "height" or "floor" is measured here from
-the FK of the clip's frames (every bone's start and tip, world, file units):
+the FK of the clip's frames (every bone's start and tip but the root's, see `body_points`;
+world, file units):
 
 - **up axis** (Y or Z): the one of the two along which the body's per-frame extent (highest
   point minus lowest) is larger at the median frame; a standing or moving person is taller
@@ -168,8 +169,16 @@ def _detect(low: np.ndarray, extent: np.ndarray,
 
 
 def body_points(fk: FKResult) -> np.ndarray:
-    """(F, 2 n_bones, 3) every bone's start and tip per frame (world, file units)."""
-    return np.concatenate([fk.start_world, fk.end_world], axis=-2)
+    """(..., 2 n_bones - 2, 3) every bone's start and tip but the root's (world, file units).
+
+    The root's own points are left out: in some files (Bandai-Namco's) the root stays at the
+    world origin while the hips, its child, walk away, and the body is what they carry. A
+    root's tip is its child's start anyway (or its own start, in ASF). A one-bone skeleton
+    keeps its points.
+    """
+    first = 1 if fk.start_world.shape[-2] > 1 else 0
+    return np.concatenate([fk.start_world[..., first:, :], fk.end_world[..., first:, :]],
+                          axis=-2)
 
 
 def measure_figure(skeleton: Skeleton, values: np.ndarray | None = None,
@@ -195,5 +204,4 @@ def measure_figure(skeleton: Skeleton, values: np.ndarray | None = None,
     if fk is None:
         fk = forward_kinematics_batch(skeleton, np.asarray(values, dtype=float)[rows])
         rows = slice(None)
-    points = np.concatenate([fk.start_world[rows], fk.end_world[rows]], axis=-2)
-    return measure_points(points, up)
+    return measure_points(body_points(FKResult(*(part[rows] for part in fk))), up)

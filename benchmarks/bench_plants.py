@@ -18,7 +18,8 @@ per file and foot:
 - step: how much larger than the original's a rotation DOF's frame-to-frame step became
   (degrees; the bound is 5); chg: the largest |edited step - original step| (smoothing a
   captured jitter counts here too);
-- outside: whether every frame outside all plants' windows is bit-equal to the original.
+- outside: whether every value outside the plants' windows and legs (every DOF of a frame
+  no plant acts on, and every DOF no plant moves) is bit-equal to the original.
 
 A script, not a test: nothing asserts; the last line counts the rows that miss a target.
 """
@@ -41,10 +42,11 @@ sys.path.insert(0, str(REPO / "tests"))  # the independent labeller and the clip
 from clip_variants import resampled, scaled, turned  # noqa: E402
 from contact_labels import label_contacts  # noqa: E402
 
+from ikviewer.commands.edit import default_epsilon  # noqa: E402
 from ikviewer.edit.data import Edit  # noqa: E402
-from ikviewer.edit.derive import SMOOTHNESS_BOUND_DEG, derive  # noqa: E402
+from ikviewer.edit.derive import SMOOTHNESS_BOUND_DEG, DeriveParams, derive  # noqa: E402
 from ikviewer.edit.plants import DetectParams, detect  # noqa: E402
-from ikviewer.edit.resolve import resolve  # noqa: E402
+from ikviewer.edit.resolve import plant_dofs, resolve  # noqa: E402
 from ikviewer.formats.clips import Clip  # noqa: E402
 from ikviewer.kinematics.fk import forward_kinematics_batch  # noqa: E402
 
@@ -69,6 +71,7 @@ CLIPS = [
      ("Foot_L", "Foot_R")),
     ("bandai-2 walk (cm)", ("wild/bandai/dataset-2_walk_normal_001.bvh",), ("Foot_L", "Foot_R")),
     ("bandai-2 run (cm)", ("wild/bandai/dataset-2_run_normal_001.bvh",), ("Foot_L", "Foot_R")),
+    ("video2bvh dance (mm, Z-up)", ("wild/video2bvh/cxk.bvh",), ("LeftFoot", "RightFoot")),
 ]
 
 
@@ -95,12 +98,14 @@ class Row(NamedTuple):
 
 def _variants(label: str, clip: Clip, quick: bool) -> list[tuple[str, Clip, int]]:
     """(label, clip, up index) of the clip and its copies."""
-    out = [(label, clip, 1)]
+    out = [(label, clip, 2 if "Z-up" in label else 1)]
     if quick:
         return out
     fps = 1.0 / clip.frame_time_s
     if fps > 100:
         out += [(f"{label} /2", resampled(clip, 2), 1), (f"{label} /4", resampled(clip, 4), 1)]
+    if "Z-up" in label:
+        return out
     out.append((f"{label} Z-up", turned(clip), 2))
     factor = 1000.0 if clip.skeleton.source_format == "asf" or "(m)" in label else 0.01
     name = "x1000" if factor > 1 else "x0.01"
@@ -117,21 +122,23 @@ def _bone_lengths(skeleton, fk) -> np.ndarray:
 
 
 def measure(label: str, clip: Clip, feet: tuple[str, ...], up: int,
-            params: DetectParams = DetectParams()) -> list[Row]:
+            params: DetectParams | None = None) -> list[Row]:
     """The rows of one clip (see the module docstring)."""
-    found = detect(clip, list(feet), params)
+    found = detect(clip, list(feet), params or DetectParams())
     started = time.perf_counter()
-    derived = derive(clip, Edit(plants=found.plants))
+    epsilon = default_epsilon(found.figure)
+    derived = derive(clip, Edit(plants=found.plants), DeriveParams(epsilon=epsilon))
     seconds = time.perf_counter() - started
     labels = label_contacts(clip, list(feet), up)
     before = forward_kinematics_batch(clip.skeleton, clip.original)
     after = forward_kinematics_batch(clip.skeleton, derived.values)
     bone = float(np.abs(_bone_lengths(clip.skeleton, after)
                         - _bone_lengths(clip.skeleton, before)).max())
-    acted = np.zeros(clip.n_frames, dtype=bool)
-    for act in resolve(Edit(plants=found.plants), clip).plants:
-        acted[act.rows] = True
-    outside = bool(np.array_equal(derived.values[~acted], clip.original[~acted]))
+    untouched = np.ones(clip.original.shape, dtype=bool)  # (frame, DOF) no plant acts on
+    for plant, act in zip(found.plants, resolve(Edit(plants=found.plants), clip).plants,
+                          strict=True):
+        untouched[np.ix_(act.rows, plant_dofs(clip, plant.bone))] = False
+    outside = bool(np.array_equal(derived.values[untouched], clip.original[untouched]))
     height = found.figure.height_units
     rows = []
     for foot in feet:
@@ -146,8 +153,8 @@ def measure(label: str, clip: Clip, feet: tuple[str, ...], up: int,
         rows.append(Row(label, 1.0 / clip.frame_time_s, found.figure.up_axis, height, foot,
                         int(truth.sum()), int(planted.sum()), both / max(int(truth.sum()), 1),
                         both / max(int(planted.sum()), 1), hold, bone,
-                        derived.max_step_growth_deg, derived.max_step_change_deg, outside, len(found.glitches[foot]),
-                        seconds))
+                        derived.max_step_growth_deg, derived.max_step_change_deg, outside,
+                        len(found.glitches[foot]), seconds))
     return rows
 
 
@@ -180,8 +187,8 @@ def main() -> int:
     if args.radius_h is not None:
         params = dataclasses.replace(params, radius_share=args.radius_h)
     print(f"{'clip':38} {'fps':>4} {'up':>2} {'H':>7} {'foot':>10} {'contact':>7} "
-          f"{'planted':>7} {'recall':>6} {'prec':>5} {'hold/H':>8} {'bone':>7} {'step':>5} {'chg':>5} "
-          f"{'outside':>7} {'s':>5}")
+          f"{'planted':>7} {'recall':>6} {'prec':>5} {'hold/H':>8} {'bone':>7} {'step':>5} "
+          f"{'chg':>5} {'outside':>7} {'s':>5}")
     missed = total = 0
     for label, files, feet in CLIPS:
         paths = [SHARED / f for f in files]
@@ -195,8 +202,9 @@ def main() -> int:
                 missed += bool(misses)
                 print(f"{row.label:38} {row.fps:4.0f} {row.up:>2} {row.height:7.4g} "
                       f"{row.foot:>10} {row.contact:7d} {row.planted:7d} {row.recall:6.0%} "
-                      f"{row.precision:5.0%} {row.hold:8.1e} {row.bone:7.0e} {row.step:5.2f} {row.change:5.2f} "
-                      f"{'yes' if row.outside else 'NO':>7} {row.seconds:5.1f}"
+                      f"{row.precision:5.0%} {row.hold:8.1e} {row.bone:7.0e} {row.step:5.2f} "
+                      f"{row.change:5.2f} {'yes' if row.outside else 'NO':>7} "
+                      f"{row.seconds:5.1f}"
                       + (f"  misses: {', '.join(misses)}" if misses else ""), flush=True)
     print(f"{total} rows, {missed} miss a target")
     return 0

@@ -11,7 +11,7 @@ import sys
 from collections.abc import Sequence
 
 from ikviewer import __version__
-from ikviewer.commands._options import add_bvh_positions_option
+from ikviewer.commands._options import add_bvh_positions_option, add_up_option
 from ikviewer.errors import IKViewerError, SkeletonFormatError
 
 SOLVER_NAMES = ("pinv", "dls", "sdls", "transpose", "ccd")
@@ -101,6 +101,7 @@ def build_parser() -> argparse.ArgumentParser:
                       help="start with the keys and plants of an `edit --edits` file")
     view.add_argument("--goals", metavar="GOALS.json",
                       help="start with the goals of a `solve --goals` file (its first problem)")
+    add_up_option(view)
 
     render = sub.add_parser("render", help="draw one frame offscreen to a PNG (no window)")
     _add_scene_options(render)

@@ -70,3 +70,29 @@ def _frozen(array: np.ndarray) -> np.ndarray:
     out = np.array(array, dtype=float)
     out.setflags(write=False)
     return out
+
+
+def with_joint_translations(clip: Clip) -> Clip:
+    """The clip with tx, ty, tz channels (all zero) on every joint below the root, as
+    Bandai-Namco's files carry six channels on every joint; FK is unchanged."""
+    skeleton = clip.skeleton
+    bones, columns = [], []
+    for bone in skeleton.bones:
+        own = list(range(int(skeleton.dof_start[bone.index]),
+                         int(skeleton.dof_start[bone.index + 1])))
+        if bone.is_root or not bone.dofs:
+            bones.append(bone)
+            columns += own
+            continue
+        limits = np.concatenate([np.tile([-np.inf, np.inf], (3, 1)), bone.limits])
+        limits.setflags(write=False)
+        bones.append(dataclasses.replace(bone, dofs=("tx", "ty", "tz", *bone.dofs),
+                                         limits=limits))
+        columns += [-1, -1, -1] + own
+    from ikviewer.model.skeleton import Dof
+
+    bones = [dataclasses.replace(b, dofs=tuple(Dof(d) for d in b.dofs)) for b in bones]
+    other = dataclasses.replace(skeleton, bones=tuple(bones))
+    source = np.concatenate([clip.original, np.zeros((clip.n_frames, 1))], axis=1)
+    values = source[:, columns]  # column -1 is the appended zero
+    return Clip(other, values, clip.frame_numbers, clip.frame_time_s)

@@ -202,3 +202,41 @@ def test_an_asf_clip_edited_to_bvh_is_exported_and_loads_in_bvhio(tmp_path: Path
     bvhio = pytest.importorskip("bvhio")
     container = bvhio.readAsBvh(str(out))
     assert container.FrameCount == 517 and container.Root.Name == "root"
+
+
+def test_detect_plants_on_a_z_up_file_says_what_it_assumed(tmp_path: Path, capsys) -> None:
+    """A Z-up BVH (the real walk turned): Z is found and said; --up y is obeyed and said."""
+    from clip_variants import turned
+
+    z_file = tmp_path / "walk_z.bvh"
+    turned(Clip.open(mocap_file("131_01.bvh"))).save(z_file)
+    out = tmp_path / "out.bvh"
+    args = ["edit", str(z_file), "--detect-plants", "LeftAnkle,RightAnkle", "--out", str(out),
+            "--json"]
+    code = main(args)
+    captured = capsys.readouterr()
+    assert code == 0, captured.err
+    result = json.loads(captured.out)
+    assert list(result) == TOP_KEYS
+    assert len(result["plants"]) >= 10
+    assert all(p["max_drift"] <= 1e-3 for p in result["plants"])
+    assert "plants judged with up z (motion), height 24.6" in captured.err
+    code = main(args[:-1] + ["--up", "y", "--json"])
+    captured = capsys.readouterr()
+    assert "up y (override)" in captured.err
+    assert len(json.loads(captured.out)["plants"]) < len(result["plants"])
+    with pytest.raises(SystemExit) as exit_info:
+        main(args[:-1] + ["--up", "x", "--json"])
+    assert exit_info.value.code == 2
+    assert "--up: invalid choice: 'x'" in capsys.readouterr().err
+
+
+def test_default_epsilon_follows_a_small_figure() -> None:
+    """1e-3 units, or 1e-3 of the figure's height when that is smaller."""
+    from ikviewer.commands.edit import default_epsilon
+    from ikviewer.kinematics.figure import measure_points
+
+    tall = measure_points(np.array([[[0, 0, 0], [0, 1700.0, 0]]]))
+    short = measure_points(np.array([[[0, 0, 0], [0, 0.25, 0]]]))
+    assert default_epsilon(tall) == 1e-3
+    assert default_epsilon(short) == pytest.approx(2.5e-4)

@@ -100,7 +100,7 @@ def test_windows_past_the_ends_are_cut_with_a_note() -> None:
      r"key 0\.frame: frame 99 does not exist"),
     (Edit(keys=(Key(5, 1, 1, (KeyGoal("nose", position=(0, 0, 0)),)),)),
      r"key 0\.goals\[0\]\.bone: no bone named 'nose'"),
-    (Edit(plants=(Plant("root", 5, 9),)), r"plant 0\.bone: 'root' has no DOFs"),
+    (Edit(plants=(Plant("root", 5, 9),)), r"plant 0\.bone: 'root' has no rotation DOFs"),
     (Edit(plants=(Plant("lfoot", 5, 90),)), r"plant 0\.frames\[1\]: frame 90"),
     (Edit(keys=(Key(20, 5, 5, (KeyGoal("lfoot", position=(0, 0, 0)),)),),
           plants=(Plant("lfoot", 14, 18, 2),)),

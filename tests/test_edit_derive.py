@@ -12,8 +12,9 @@ import pytest
 from conftest import mocap_file
 
 from ikviewer.edit.data import Edit, Key, KeyGoal, Plant
-from ikviewer.edit.derive import DeriveParams, derive
+from ikviewer.edit.derive import DeriveParams, derive, smoothness
 from ikviewer.edit.plants import detect_plants
+from ikviewer.edit.resolve import plant_dofs, resolve
 from ikviewer.formats.clips import Clip
 from ikviewer.kinematics.fk import forward_kinematics_batch
 
@@ -150,7 +151,8 @@ def test_detected_plants_hold_after_cleanup_and_report_the_slide_before() -> Non
 
 
 def test_plant_blend_eases_onto_the_point() -> None:
-    """Over the blend frames the tip is orig + w (point - orig), as documented."""
+    """Over the blend frames the tip is orig + w (point - orig at the plant's end), as
+    documented: the captured path shifted by the end's offset, never pulled further."""
     clip = _walk()
     skeleton = clip.skeleton
     bone = skeleton.index("lfoot")
@@ -163,7 +165,9 @@ def test_plant_blend_eases_onto_the_point() -> None:
     rows = np.arange(a - 9, b + 10)
     s = np.clip(np.minimum((rows - (a - 10)) / 10, ((b + 10) - rows) / 10), 0, 1)
     w = np.where((rows >= a) & (rows <= b), 1.0, 3 * s**2 - 2 * s**3)
-    expected = fk.end_world[rows, bone] + w[:, None] * (point - fk.end_world[rows, bone])
+    end = np.where((rows < a)[:, None], fk.end_world[a, bone], fk.end_world[b, bone])
+    expected = fk.end_world[rows, bone] + w[:, None] * (point - end)
+    expected[(rows >= a) & (rows <= b)] = point
     assert np.linalg.norm(after.end_world[rows, bone] - expected, axis=1).max() <= EPSILON
     outside = np.setdiff1d(np.arange(clip.n_frames), rows)
     assert np.array_equal(derived.values[outside], clip.original[outside])
@@ -260,3 +264,42 @@ def test_a_resting_leg_stays_as_captured_while_the_other_is_planted() -> None:
     assert np.array_equal(derived.values[np.ix_(only_left, right_leg)],
                           clip.original[np.ix_(only_left, right_leg)])
     assert not np.array_equal(derived.values[only_left], clip.original[only_left])
+
+
+def test_smoothness_tells_a_pop_from_a_smoothed_jitter() -> None:
+    """A smaller step counts as change, not growth; a larger one as both; wraps cost nothing."""
+    skeleton = _walk().skeleton
+    dof = int(skeleton.dof_start[skeleton.index("ltibia")])
+    original = np.zeros((4, skeleton.n_dofs))
+    original[:, dof] = np.radians([0.0, 6.0, 0.0, 0.0])  # a 6-degree jitter
+    smoothed = np.array(original)
+    smoothed[1, dof] = 0.0
+    smooth = smoothness(original, smoothed, skeleton)
+    assert smooth.max_step_change_deg == pytest.approx(6.0)
+    assert smooth.max_step_growth_deg == 0.0
+    popped = np.array(original)
+    popped[2, dof] = np.radians(-3.0)
+    assert smoothness(original, popped, skeleton).max_step_growth_deg == pytest.approx(3.0)
+    wrapped = np.array(original)
+    wrapped[2:, dof] += 2 * np.pi
+    assert smoothness(original, wrapped, skeleton).max_step_change_deg == pytest.approx(0.0,
+                                                                                        abs=1e-9)
+
+
+@pytest.mark.parametrize("step", [1, 2, 4])
+def test_detected_plants_pop_nothing_and_leave_the_rest_bit_equal(step: int) -> None:
+    """Both walks at 120, 60 and 30 fps: every plant holds, no step grows by more than 5
+    degrees, and every value outside the plants' windows and legs is bit-equal."""
+    from clip_variants import resampled
+
+    for clip in (_walk(), Clip.open(mocap_file("02.asf"), mocap_file("02_01.amc"))):
+        copy = resampled(clip, step) if step > 1 else clip
+        plants = detect_plants(copy, ["lfoot", "rfoot"])
+        derived = derive(copy, Edit(plants=plants))
+        assert all(p.max_drift <= EPSILON for p in derived.plants)
+        assert derived.max_step_growth_deg <= 5.0
+        untouched = np.ones(copy.original.shape, dtype=bool)  # frame and DOF
+        for plant, act in zip(plants, resolve(Edit(plants=plants), copy).plants, strict=True):
+            untouched[np.ix_(act.rows, plant_dofs(copy, plant.bone))] = False
+        assert (~untouched).sum() > copy.n_frames and untouched.all(axis=0).any()
+        assert np.array_equal(derived.values[untouched], copy.original[untouched])

@@ -23,6 +23,19 @@ def add_bvh_positions_option(parser: argparse.ArgumentParser) -> None:
     )
 
 
+def add_up_option(parser: argparse.ArgumentParser) -> None:
+    """Add ``--up y|z`` (default: measured from the motion) as ``args.up`` (None or "y"/"z").
+
+    Pass it on as ``measure_figure(..., up=args.up)`` or ``DetectParams(up=args.up)``: the
+    up axis that floors and heights are measured along (`ikviewer.kinematics.figure`).
+    """
+    parser.add_argument(
+        "--up", choices=("y", "z"), default=None,
+        help="the world's up axis for floors and heights (default: measured from the motion: "
+        "the axis the body is tallest along)",
+    )
+
+
 def load_from_args(args: argparse.Namespace) -> Loaded:
     """The file a command was given (``args.file``, ``args.motion``, ``args.bvh_positions``).
 

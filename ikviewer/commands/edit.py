@@ -1,7 +1,7 @@
 """`ikviewer edit`: derive a whole edited clip from keys and plants, save it, print JSON.
 
 ``ikviewer edit FILE [--motion IN.amc] [--edits EDITS.json] [--detect-plants BONE[,BONE...]]
---out OUT.amc|OUT.bvh [--solver NAME] [--epsilon E] [--sequential] --json``
+--out OUT.amc|OUT.bvh [--solver NAME] [--epsilon E] [--sequential] [--up y|z] --json``
 (and ``--bvh-positions add|replace|auto`` as every command that reads BVH).
 
 At least one of ``--edits`` (keys and plants, see `ikviewer.edit.data`) and
@@ -14,8 +14,13 @@ file's plants). Output, one line::
      "plants": [{"bone": str, "frames": [a, b], "max_drift": float}], "out": path}
 
 ``seconds`` is the solve time; ``max_drift`` the largest distance of the planted tip from
-its point over ``[a, b]`` (file units). Notes go to stderr: windows cut at the clip's ends,
-each plant's drift before the edit, a DOF step beyond the 5-degree bound or a broken limit.
+its point over ``[a, b]`` (file units). Plants are judged with the figure's up axis and
+standing height measured from the motion (`ikviewer.kinematics.figure`; ``--up`` overrides
+the axis); ``--epsilon`` defaults to 1e-3 file units, or 1e-3 of the figure's height when
+that is smaller. Notes go to stderr: the figure (up axis, height, floor) and the detector's
+thresholds, glitches plants were kept clear of, windows cut at the clip's ends, each plant's
+drift before the edit, a DOF step that grew more than 5 degrees over the original's, a
+broken limit.
 Exit 0 when every key is reached and every plant holds within epsilon, 1 otherwise, 2 for
 bad input. The input files are never changed.
 
@@ -42,13 +47,14 @@ from ikviewer.commands._batch import (
     plan_jobs,
     run_batch,
 )
-from ikviewer.commands._options import add_bvh_positions_option
+from ikviewer.commands._options import add_bvh_positions_option, add_up_option
 from ikviewer.edit.data import Edit, read_edit
 from ikviewer.edit.derive import SMOOTHNESS_BOUND_DEG, Derived, DeriveParams, derive
-from ikviewer.edit.plants import detect_plants
+from ikviewer.edit.plants import Detection, DetectParams, detect
 from ikviewer.errors import UsageError
 from ikviewer.fileio import check_destination, print_line
 from ikviewer.formats.clips import Clip
+from ikviewer.kinematics.figure import Figure, measure_figure
 
 
 def add_parser(sub: argparse._SubParsersAction, solver_names: tuple[str, ...],
@@ -69,7 +75,14 @@ def add_parser(sub: argparse._SubParsersAction, solver_names: tuple[str, ...],
     edit.add_argument("--sequential", action="store_true",
                       help="solve frame by frame instead of in one batch (for benchmarks)")
     edit.add_argument("--json", action="store_true", required=True, help="print JSON (required)")
+    add_up_option(edit)
     add_bvh_positions_option(edit)
+
+
+def default_epsilon(figure: Figure) -> float:
+    """1e-3 file units, or 1e-3 of the figure's height when that is smaller (a figure in
+    metres holds its plants to a millimetre, one in millimetres to a thousandth of one)."""
+    return min(1e-3, 1e-3 * figure.height_units)
 
 
 def _bones(text: str) -> list[str]:
@@ -92,8 +105,17 @@ def _output(clip: Clip, derived: Derived, out: str) -> dict:
     }
 
 
-def _notes(derived: Derived) -> list[str]:
-    notes = list(derived.notes)
+def _notes(derived: Derived, figure: Figure, detection: Detection | None) -> list[str]:
+    notes = [detection.describe() if detection is not None
+             else f"figure: {figure.describe()}"]
+    if detection is not None:
+        for bone, frames in detection.glitches.items():
+            if frames:
+                shown = ", ".join(str(f) for f in frames[:8]) + (", ..." if len(frames) > 8
+                                                                 else "")
+                notes.append(f"{bone}: plants kept clear of a joint's jump after frame "
+                             f"{shown} (a glitch of the capture)")
+    notes += list(derived.notes)
     for i, p in enumerate(derived.plants):
         notes.append(f"plant {i} ({p.bone}, frames {p.frames[0]}..{p.frames[1]}): foot slide "
                      f"{p.max_drift_before:.4g} before the edit, {p.max_drift:.4g} after")
@@ -114,17 +136,20 @@ class EditOptions:
         edits: EDITS.json (keys and plants), or None.
         detect: bones whose plants are detected and added.
         solver: IK method name.
-        epsilon: distance at which a goal counts as reached (file units).
+        epsilon: distance at which a goal counts as reached (file units); None:
+            `default_epsilon` of the clip's figure.
         sequential: solve frame by frame instead of in one batch.
         bvh_positions: how BVH inputs' position channels are read.
+        up: "y" or "z" to override the up axis measured from each clip's motion.
     """
 
     edits: str | None = None
     detect: tuple[str, ...] = ()
     solver: str = "dls"
-    epsilon: float = 1e-3
+    epsilon: float | None = None
     sequential: bool = False
     bvh_positions: str = "auto"
+    up: str | None = None
 
 
 def edit_file(job: FileJob, options: EditOptions) -> dict:
@@ -145,9 +170,14 @@ def edit_file(job: FileJob, options: EditOptions) -> dict:
         raise UsageError(f"--out: a {clip.skeleton.source_format.upper()} clip is saved as "
                          f"{' or '.join('.' + w for w in wants)}, got {out}")
     check_destination(out, inputs)
+    figure = measure_figure(clip.skeleton, clip.original, up=options.up)
+    detection = None
     if options.detect:
-        edit = Edit(edit.keys, edit.plants + detect_plants(clip, list(options.detect)))
-    params = DeriveParams(method=options.solver, epsilon=options.epsilon,
+        detection = detect(clip, list(options.detect), DetectParams(up=options.up),
+                           figure=figure)
+        edit = Edit(edit.keys, edit.plants + detection.plants)
+    epsilon = options.epsilon if options.epsilon is not None else default_epsilon(figure)
+    params = DeriveParams(method=options.solver, epsilon=epsilon,
                           sequential=options.sequential)
     derived = derive(clip, edit, params)
     clip.values[:] = derived.values
@@ -156,7 +186,7 @@ def edit_file(job: FileJob, options: EditOptions) -> dict:
     clip.save(out, protect=tuple(inputs))
     ok = all(k.reached for k in derived.keys) and all(
         p.max_drift <= params.epsilon for p in derived.plants)
-    return {**report, "ok": ok, "notes": _notes(derived)}
+    return {**report, "ok": ok, "notes": _notes(derived, figure, detection)}
 
 
 def run(args: argparse.Namespace) -> int:
@@ -167,8 +197,8 @@ def run(args: argparse.Namespace) -> int:
     check_single(args, args.inputs)
     bones = _bones(args.detect_plants) if args.detect_plants is not None else []
     options = EditOptions(edits=args.edits, detect=tuple(bones), solver=args.solver or "dls",
-                          epsilon=args.epsilon if args.epsilon is not None else 1e-3,
-                          sequential=args.sequential, bvh_positions=args.bvh_positions)
+                          epsilon=args.epsilon, sequential=args.sequential,
+                          bvh_positions=args.bvh_positions, up=args.up)
     if args.out_dir is not None:
         if args.motion is not None:
             raise UsageError("--motion names one AMC; with --out-dir give the AMC files as "

@@ -41,6 +41,7 @@ def run(args: argparse.Namespace) -> int:
         args.file, motion=args.motion, frame=args.frame, start=args.start, end=args.end,
         target=args.target, bvh_positions=args.bvh_positions,
     )
+    document.up = getattr(args, "up", None)
     params = solver_params_from_args(args)
     goal_spec = None
     if getattr(args, "goals", None):

@@ -24,15 +24,16 @@ plants. For each bone:
    wrap-around of an angle (359.7 degrees that are really 0.3) is no glitch, and a walk or
    run has none. A plant and its blends never span a glitch (it is split around it), so the
    edit neither smooths nor sharpens a jump of the capture;
-6. blends (`blend_s`, in frames at the clip's rate) stay inside the clip: a plant starting
-   (ending) closer to the clip's first (last) frame than its blend either reaches that frame,
-   when the tip rests there too, or starts (ends) a blend later. Two plants of one bone whose
-   blends would meet are merged when their points are within `radius` of each other, and
-   otherwise shortened until each keeps a blend of at least half of `blend_s`.
+6. blends (`blend_s` in frames at the clip's rate, at least `MIN_BLEND`) stay inside the
+   clip: a plant starting (ending) closer to the clip's first (last) frame than its blend
+   either reaches that frame, when the tip rests there too, or starts (ends) a blend later.
+   Two plants of one bone whose blends would meet are merged when their points are within
+   `radius` of each other (and no glitch lies between), and otherwise shortened until each
+   keeps a blend of at least half of `blend_s` (and `MIN_BLEND` frames).
 
 Defaults, with H the figure's standing height (CMU 07: 27 units, about 1.5 m):
 ``height = 0.03 H``, ``speed = 0.2 H`` per second (0.34 m/s for a 1.7 m person: a walking
-foot's swing moves at 2 H/s or more), ``radius = 0.03 H``.
+foot's swing moves at 2 H/s or more), ``radius = 0.02 H``.
 """
 
 from __future__ import annotations
@@ -50,6 +51,8 @@ from ikviewer.kinematics.fk import FKResult, forward_kinematics_batch
 from ikviewer.kinematics.rotations import euler_to_matrix, rotation_log
 from ikviewer.model.skeleton import Skeleton
 
+MIN_BLEND = 3  # frames: a blend of n frames eases n - 1 of them; fewer is a jump
+
 
 @dataclass(frozen=True)
 class DetectParams:
@@ -59,7 +62,7 @@ class DetectParams:
         height: largest height above the local floor, file units (default 0.03 H).
         speed: largest tip speed, file units per second (default 0.2 H).
         radius: largest distance of the original tip from the plant's point, file units
-            (default 0.03 H).
+            (default `radius_share` H).
         up: "y" or "z" to override the up axis measured from the motion.
         min_seconds: shortest plant.
         max_gap_s: contact gaps up to this long are closed, seconds.
@@ -70,6 +73,7 @@ class DetectParams:
         jump_deg_per_s: a joint turning faster than this between two frames (and
             `jump_ratio` times faster than around it) is a glitch, degrees per second.
         jump_ratio: see `jump_deg_per_s`.
+        radius_share: the default radius as a share of the figure's height.
     """
 
     height: float | None = None
@@ -129,7 +133,7 @@ def thresholds(figure: Figure, frame_time_s: float,
         height=0.03 * size if params.height is None else params.height,
         speed=0.2 * size if params.speed is None else params.speed,
         radius=params.radius_share * size if params.radius is None else params.radius,
-        blend=max(1, int(round(params.blend_s / frame_time_s))),
+        blend=max(MIN_BLEND, int(round(params.blend_s / frame_time_s))),
         min_rows=max(1, int(round(params.min_seconds / frame_time_s))),
     )
 
@@ -304,7 +308,7 @@ def _space_plants(runs: list[tuple[int, int]], tips: np.ndarray, blend: int, rad
                   min_rows: int, jumps: np.ndarray) -> list[tuple[int, int, int]]:
     """(a, b, blend) per plant of one bone: neighbours merged (never across a glitch) or
     shortened (step 6)."""
-    least = max(1, blend // 2)
+    least = max(MIN_BLEND, blend // 2)
     runs = sorted(runs)
     merged: list[tuple[int, int]] = []
     for a, b in runs:

@@ -125,6 +125,9 @@ class Document:
         target_world: (3,) the target, world coordinates, file length units.
         floor_y: the ground's height, file units (None: `ground_height` of the loaded file);
             it stays put while the pose is edited.
+        clip: the opened motion as a clip (None without one).
+        up: "y" or "z" as given by ``view --up``, or None: measured from the motion
+            (`ikviewer.kinematics.figure`); plant detection and floors use it.
     """
 
     loaded: Loaded
@@ -134,6 +137,7 @@ class Document:
     target_world: np.ndarray
     floor_y: float | None = None
     clip: Clip | None = None
+    up: str | None = None
     _initial_values: np.ndarray = field(init=False, repr=False)
     _fk_cache: tuple[bytes, FKResult] | None = field(default=None, init=False, repr=False)
 

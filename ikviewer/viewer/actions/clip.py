@@ -113,7 +113,7 @@ def detect_foot_plants(state: AppState) -> bool:
     not through it; the Plants section says where, in plain words (`UiState.plants_note`).
     """
     from ikviewer.edit.commands import add_plants
-    from ikviewer.edit.plants import detect_plants
+    from ikviewer.edit.plants import DetectParams, detect
 
     session = state.session
     feet = foot_bones(state)
@@ -121,13 +121,17 @@ def detect_foot_plants(state: AppState) -> bool:
         state.ui.error_message = "no feet found to plant" if not feet else "no clip to plant"
         return False
     clip = session.document.clip
-    found = detect_plants(clip, feet)
-    plants, notes = plants_around_keys(found, session.clip_edit.edit, clip)
+    detection = detect(clip, feet, DetectParams(up=session.document.up))
+    plants, notes = plants_around_keys(detection.plants, session.clip_edit.edit, clip)
     state.ui.plants_note = " ".join(notes)
     if not plants:
-        state.ui.info_message = "no plants found" if not found else "no plants outside the keys"
+        state.ui.info_message = (f"no plants found ({detection.figure.describe()})"
+                                 if not detection.plants else "no plants outside the keys")
         return False
-    return _clip_do(state, add_plants(session.clip_edit.edit, plants), "detect plants")
+    done = _clip_do(state, add_plants(session.clip_edit.edit, plants), "detect plants")
+    if done:
+        state.ui.info_message = f"{len(plants)} plants: {detection.describe()}"
+    return done
 
 
 def add_plant_here(state: AppState, bone: str, half_frames: int = 10) -> bool:

@@ -313,7 +313,7 @@ def _up_world(state: AppState) -> np.ndarray:
     from ikviewer.kinematics.figure import measure_figure
 
     clip = state.session.document.clip
-    figure = measure_figure(clip.skeleton, clip.original)
+    figure = measure_figure(clip.skeleton, clip.original, up=state.session.document.up)
     up = np.zeros(3)
     up[figure.up_index] = 1.0
     return up

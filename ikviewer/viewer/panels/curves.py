@@ -12,6 +12,7 @@ from typing import NamedTuple
 import numpy as np
 from imgui_bundle import imgui, implot
 
+from ikviewer.viewer import actions
 from ikviewer.viewer.panels.widgets import GREY, tip
 from ikviewer.viewer.state import AppState
 
@@ -106,7 +107,14 @@ def draw_curves_window(state: AppState) -> None:
     """The popped-out curves: a movable, resizable window whose plot fills it."""
     if not state.ui.curves_window:
         return
-    imgui.set_next_window_size(imgui.ImVec2(*WINDOW_SIZE_PX), imgui.Cond_.first_use_ever)
+    # First shown over the lower part of the scene, above the timeline, clear of the panels.
+    left, right = actions.free_region_px(state)
+    height = float(state.view.viewport_px[1]) - state.ui.timeline_height_px
+    size = imgui.ImVec2(min(WINDOW_SIZE_PX[0], max(right - left - 20.0, 200.0)),
+                        min(WINDOW_SIZE_PX[1], max(height * 0.5, 150.0)))
+    imgui.set_next_window_pos(imgui.ImVec2(left + 10.0, height - size.y - 10.0),
+                              imgui.Cond_.first_use_ever)
+    imgui.set_next_window_size(size, imgui.Cond_.first_use_ever)
     expanded, still_open = imgui.begin("Curves##window", True)
     if expanded:
         _draw_curves(state, -1.0)
@@ -230,7 +238,7 @@ def _draw_marks(state: AppState, values: np.ndarray) -> None:
         implot.plot_inf_lines("keys", np.array([float(k[0]) for k in marks.keys]), key_line)
         window = implot.Spec()
         window.fill_color = KEY_COLOUR
-        window.fill_alpha = 0.08
+        window.fill_alpha = 0.12
         window.flags = implot.ItemFlags_.no_legend
         for _, first, last in marks.keys:
             implot.plot_shaded("##key window", np.array([first, last], dtype=float),
@@ -240,7 +248,7 @@ def _draw_marks(state: AppState, values: np.ndarray) -> None:
         side = sides.setdefault(bone, len(sides) % len(PLANT_COLOURS))
         band = implot.Spec()
         band.fill_color = PLANT_COLOURS[side]
-        band.fill_alpha = 0.16
+        band.fill_alpha = 0.45
         implot.plot_shaded(f"plant {bone}", np.array([first, last], dtype=float),
-                           np.array([low, low]), np.array([low + 0.06 * (high - low)] * 2),
+                           np.array([low, low]), np.array([low + 0.08 * (high - low)] * 2),
                            band)

@@ -108,6 +108,7 @@ def _draw_plant_row(state: AppState, index: int, plant: object) -> None:
     """One plant: its bone, its frames (drag or type either end; the timeline's strip
     drags them too), the toe pivot where the foot has a toe, and delete."""
     numbers = state.session.document.clip.frame_numbers
+    imgui.align_text_to_frame_padding()
     imgui.text(plant.bone)  # type: ignore[attr-defined]
     imgui.same_line()
     imgui.set_next_item_width(imgui.get_font_size() * 7.0)

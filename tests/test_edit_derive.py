@@ -303,3 +303,25 @@ def test_detected_plants_pop_nothing_and_leave_the_rest_bit_equal(step: int) -> 
             untouched[np.ix_(act.rows, plant_dofs(copy, plant.bone))] = False
         assert (~untouched).sum() > copy.n_frames and untouched.all(axis=0).any()
         assert np.array_equal(derived.values[untouched], copy.original[untouched])
+
+
+def test_keys_never_move_a_joint_translation() -> None:
+    """Six channels on every joint: a hand key with the root free is reached moving rotations
+    and the root only; every inner joint's translation stays bit-equal."""
+    from clip_variants import with_joint_translations
+
+    clip = with_joint_translations(Clip.open(mocap_file("131_01.bvh")))
+    skeleton = clip.skeleton
+    fk = forward_kinematics_batch(skeleton, clip.original)
+    k = clip.index(500)
+    target = fk.end_world[k, skeleton.index("rhand")] + np.array([2.0, 1.0, -1.0])
+    key = Key(500, 20, 20, (KeyGoal("rhand", position=tuple(target)),), root="free")
+    derived = derive(clip, Edit(keys=(key,)))
+    assert derived.keys[0].reached
+    root = np.zeros(skeleton.n_dofs, dtype=bool)
+    root[skeleton.dof_slice(0)] = True
+    inner_translation = ~skeleton.rotation_mask() & ~root
+    assert inner_translation.sum() > 80
+    assert np.array_equal(derived.values[:, inner_translation],
+                          clip.original[:, inner_translation])
+    assert not np.array_equal(derived.values[k, root], clip.original[k, root])  # root moved

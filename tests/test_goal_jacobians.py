@@ -14,9 +14,12 @@ from scipy.spatial.transform import Rotation
 
 from ikviewer.formats import load
 from ikviewer.ik import (
+    AimGoal,
+    ComGoal,
     OrientationGoal,
     PinGoal,
     PinMode,
+    PoleGoal,
     PoseGoal,
     PositionGoal,
     RootMode,
@@ -32,12 +35,16 @@ H = 1e-6  # central-difference step (radians, file units)
 TOLERANCE = 1e-5  # column error relative to the column's size (floored at 1)
 
 # goal sets: letters are goal kinds (p position, o orientation, x pose, n position pin,
-# a pose pin, the first one the anchor when the root moves with 6 DOFs) and the root mode
+# a pose pin, the first one the anchor when the root moves with 6 DOFs, l pole, m aim, c
+# centre of mass) and the root mode
 KIND_SETS = [
     ("p", RootMode.AUTO), ("o", RootMode.AUTO), ("x", RootMode.AUTO), ("n", RootMode.AUTO),
     ("a", RootMode.AUTO), ("a", RootMode.FIXED), ("pp", RootMode.FREE),
     ("pa", RootMode.AUTO), ("oxn", RootMode.AUTO), ("pxa", RootMode.AUTO),
     ("poxna", RootMode.AUTO), ("paa", RootMode.AUTO), ("xna", RootMode.FIXED),
+    ("l", RootMode.AUTO), ("m", RootMode.AUTO), ("c", RootMode.AUTO), ("c", RootMode.FREE),
+    ("plm", RootMode.FREE), ("almc", RootMode.AUTO), ("nmc", RootMode.AUTO),
+    ("xlc", RootMode.FIXED),
 ]
 
 
@@ -63,8 +70,23 @@ def _movable_bones(skeleton: Skeleton) -> list[int]:
             if any(skeleton.bones[a].dofs for a in skeleton.ancestors(b.index)[:-1])]
 
 
-def _goal(kind: str, bone: str, point: np.ndarray, rotation: np.ndarray, weight: float):
+def _knee_bones(skeleton: Skeleton) -> list[int]:
+    """Bones a pole goal can take: with a length, their parent not the root and with one."""
+    return [b.index for b in skeleton.bones[1:] if b.length > 0 and b.parent > 0
+            and skeleton.bones[b.parent].length > 0]
+
+
+def _goal(kind: str, bone: str, point: np.ndarray, rotation: np.ndarray, weight: float,
+          rng: np.random.Generator):
     """The goal of kind letter `kind` on `bone` (see KIND_SETS)."""
+    if kind == "l":
+        return PoleGoal(bone, point, weight)
+    if kind == "m":
+        return AimGoal(bone, point, rng.normal(size=3) if rng.uniform() < 0.5 else None,
+                       weight)
+    if kind == "c":
+        return ComGoal(point, "xyz"[: rng.integers(2, 4)] if rng.uniform() < 0.5 else None,
+                       weight)
     if kind == "p":
         return PositionGoal(bone, point, weight)
     if kind == "o":
@@ -78,15 +100,24 @@ def _random_problem(rng: np.random.Generator, skeleton: Skeleton, kinds: str,
                     root: RootMode, values: np.ndarray):
     """Goals of the given kinds on distinct random bones, targets near the current ones."""
     fk = forward_kinematics(skeleton, values)
-    bones = rng.choice(_movable_bones(skeleton), size=len(kinds), replace=False)
+    knees = [b for b in _knee_bones(skeleton) if b in _movable_bones(skeleton)]
+    aimable = [b for b in _movable_bones(skeleton) if skeleton.bones[b].length > 0]
+    bones: list[int] = []
+    for kind in kinds:
+        pool = knees if kind == "l" else aimable if kind == "m" else _movable_bones(skeleton)
+        bones.append(int(rng.choice([b for b in pool if b not in bones])))
     goals = []
     for kind, b in zip(kinds, bones, strict=True):
         name = skeleton.bones[b].name
         weight = float(rng.uniform(0.3, 3.0))
-        point = fk.end_world[b] + rng.normal(size=3)
+        point = fk.end_world[b] + rng.normal(size=3) * (10.0 if kind in "lm" else 1.0)
         turn = _random_rotation(rng) @ fk.rotation_bone_to_world[b]
-        goals.append(_goal(kind, name, point, turn, weight))
-    return build_problem(skeleton, goals, root=root, use_limits=False)
+        goals.append(_goal(kind, name, point, turn, weight, rng))
+    masses = None
+    if "c" in kinds and rng.uniform() < 0.5:  # some bones' masses given, the rest by length
+        listed = rng.choice(skeleton.n_bones, size=3, replace=False)
+        masses = {skeleton.bones[b].name: float(rng.uniform(0.5, 5.0)) for b in listed}
+    return build_problem(skeleton, goals, root=root, use_limits=False, masses=masses)
 
 
 def _random_values(rng: np.random.Generator, skeleton: Skeleton) -> np.ndarray:
@@ -111,12 +142,15 @@ def _expected_error(problem, values: np.ndarray, start: np.ndarray) -> np.ndarra
     now, then = forward_kinematics(skeleton, values), forward_kinematics(skeleton, start)
     anchor = next((i for i, g in enumerate(problem.goals) if isinstance(g, PinGoal)
                    and g.mode is PinMode.POSE), None) if _anchored(problem) else None
-    position_rows, rotation_rows = [], []
+    position_rows, rotation_rows, own_rows = [], [], []
     for i, goal in enumerate(problem.goals):
         if i == anchor:
             continue
-        b = skeleton.index(goal.bone)
         weight = goal.weight
+        if isinstance(goal, (PoleGoal, AimGoal, ComGoal)):
+            own_rows.append(weight * _expected_own_rows(problem, goal, now))
+            continue
+        b = skeleton.index(goal.bone)
         pinned = isinstance(goal, PinGoal)
         if goal.has_position:
             target = then.end_world[b] if pinned else goal.target_world
@@ -125,7 +159,43 @@ def _expected_error(problem, values: np.ndarray, start: np.ndarray) -> np.ndarra
             target = then.rotation_bone_to_world[b] if pinned else goal.rotation_world
             log = Rotation.from_matrix(target @ now.rotation_bone_to_world[b].T).as_rotvec()
             rotation_rows.append(weight * problem.orientation_scale * log)
-    return np.concatenate(position_rows + rotation_rows + [np.zeros(0)])
+    return np.concatenate(position_rows + rotation_rows + own_rows + [np.zeros(0)])
+
+
+def _expected_own_rows(problem, goal, fk) -> np.ndarray:
+    """A pole's, aim's or com's rows from plain FK (independently of the goal modules): the
+    pole's signed swivel angle from projections onto the plane across the hip-ankle line,
+    the aim's rotation vector from scipy's shortest turn, the com's from masses times
+    midpoints, summed bone by bone."""
+    skeleton = problem.skeleton
+    if isinstance(goal, ComGoal):
+        total, moment = 0.0, np.zeros(3)
+        for bone in skeleton.bones:
+            mass = problem.masses.get(bone.name)
+            if mass is None:
+                listed = [skeleton.bone(n) for n in problem.masses]
+                length = sum(b.length for b in listed)
+                mass = bone.length * (sum(problem.masses.values()) / length if length else 1.0)
+            total += mass
+            moment += mass * 0.5 * (fk.start_world[bone.index] + fk.end_world[bone.index])
+        offset = goal.target_world - moment / total
+        return np.array([offset["xyz".index(c)] for c in goal.axes])
+    b = skeleton.index(goal.bone)
+    if isinstance(goal, PoleGoal):
+        hip = fk.start_world[skeleton.bones[b].parent]
+        knee, ankle = fk.start_world[b], fk.end_world[b]
+        line = (ankle - hip) / np.linalg.norm(ankle - hip)
+        bend = (knee - hip) - np.dot(knee - hip, line) * line
+        pole = (goal.target_world - hip) - np.dot(goal.target_world - hip, line) * line
+        bend, pole = bend / np.linalg.norm(bend), pole / np.linalg.norm(pole)
+        angle = np.arccos(np.clip(np.dot(bend, pole), -1.0, 1.0))
+        return np.array([angle * np.sign(np.dot(np.cross(bend, pole), line))]) * \
+            problem.orientation_scale
+    axis = goal.axis if goal.axis is not None else skeleton.bones[b].direction
+    aim = fk.rotation_bone_to_world[b] @ (axis / np.linalg.norm(axis))
+    to = goal.target_world - fk.start_world[b]
+    turn, _ = Rotation.align_vectors([to / np.linalg.norm(to)], [aim])
+    return turn.as_rotvec() * problem.orientation_scale
 
 
 def check_goal_system(problem, values: np.ndarray, start: np.ndarray) -> None:

@@ -11,10 +11,13 @@ Modules: `goals` (one file per kind), `problem`, `params`, `methods` (one file p
 from ikviewer.ik.chain import Chain, build_chain
 from ikviewer.ik.driver import Stepper, solve, solve_batch
 from ikviewer.ik.goals import (
+    AimGoal,
+    ComGoal,
     GoalKind,
     OrientationGoal,
     PinGoal,
     PinMode,
+    PoleGoal,
     PoseGoal,
     PositionGoal,
     Posture,
@@ -28,10 +31,10 @@ from ikviewer.ik.results import BatchResult, GoalReport, IKState, SolveResult
 from ikviewer.ik.solver import IKResult, IKSolver, chain_problem
 
 __all__ = [
-    "METHODS", "BatchResult", "Chain", "GoalKind", "GoalParams", "GoalReport", "IKResult",
-    "IKSolver", "IKState", "LimitViolation", "MethodInfo", "MethodName", "OrientationGoal",
-    "PinGoal", "PinMode", "PoseGoal", "PositionGoal", "Posture", "PostureReference", "Problem",
-    "RootMode", "SolveResult", "SolverName", "SolverParams", "SolverParamsError", "Stepper",
-    "build_chain", "build_problem", "chain_problem", "clamp_into_limits", "limit_violations",
-    "make_method", "solve", "solve_batch",
+    "METHODS", "AimGoal", "BatchResult", "Chain", "ComGoal", "GoalKind", "GoalParams",
+    "GoalReport", "IKResult", "IKSolver", "IKState", "LimitViolation", "MethodInfo", "MethodName",
+    "OrientationGoal", "PinGoal", "PinMode", "PoleGoal", "PoseGoal", "PositionGoal", "Posture",
+    "PostureReference", "Problem", "RootMode", "SolveResult", "SolverName", "SolverParams",
+    "SolverParamsError", "Stepper", "build_chain", "build_problem", "chain_problem",
+    "clamp_into_limits", "limit_violations", "make_method", "solve", "solve_batch",
 ]

@@ -48,6 +48,7 @@ class _Targets(NamedTuple):
     position: np.ndarray  # (F, mp, 3)
     rotation: np.ndarray  # (F, mo, 3, 3)
     weights: np.ndarray  # (F, m)
+    point: np.ndarray  # (F, mx, 3) the row goals' (pole, aim, com) target points
 
 
 def _check_values(values: np.ndarray, n_dofs: int) -> np.ndarray:
@@ -103,6 +104,11 @@ def _resolve_targets(engine: Engine, start: Frames | None, count: int,
             rotation[:, slot] = _per_frame(override, (3, 3), count, f"targets[{i}]")
         else:
             rotation[:, slot] = goal.rotation_world
+    point = np.empty((count, engine.row_goals.size, 3))
+    for slot, i in enumerate(engine.row_goals):
+        override = None if targets is None else targets[i]
+        point[:, slot] = goals[i].target_world if override is None else \
+            _per_frame(override, (3,), count, f"targets[{i}]")
     goal_weights = np.array([g.weight for g in goals], dtype=float)
     if weights is None:
         scaled = np.broadcast_to(goal_weights, (count, len(goals))).copy()
@@ -112,7 +118,7 @@ def _resolve_targets(engine: Engine, start: Frames | None, count: int,
             raise GoalError(f"weights: expected finite values >= 0 of shape "
                             f"{(count, len(goals))}, got shape {w.shape}")
         scaled = w * goal_weights
-    return _Targets(position, rotation, scaled)
+    return _Targets(position, rotation, scaled, point)
 
 
 def _per_frame(value: object, shape: tuple[int, ...], count: int, where: str) -> np.ndarray:
@@ -150,14 +156,14 @@ class _Run:
                       np.zeros(count, dtype=bool))
         else:
             ev = engine.evaluate(x_sub.copy(), targets.position, targets.rotation,
-                                 targets.weights, frames=frames)
+                                 targets.weights, frames=frames, point_target=targets.point)
             # (with an anchor the evaluation re-derived the root, equal to rounding: keep
             # the values exactly as given until a step is taken)
             ev = ev._replace(x_sub=x_sub.copy())
         lower, upper = engine.bounds(x_sub[:, engine.moving])
         self.live = Live(np.arange(count), ev, targets.position, targets.rotation,
                           targets.weights, lower, upper, reference,
-                          engine.params.stall_window)
+                          engine.params.stall_window, targets.point)
         self.x_sub = x_sub.copy()
         self.total = ev.total.copy()
         self.reached = ev.reached.copy()
@@ -165,6 +171,8 @@ class _Run:
         self.distance = np.zeros((count, engine.position_goals.size))
         self.tips = np.zeros((count, engine.position_goals.size, 3))  # the goals' tips
         self.angle = np.zeros((count, engine.rotation_goals.size))
+        self.row_measure = np.zeros((count, engine.row_goals.size))  # (angle rad, distance)
+        self.row_reached = np.zeros((count, engine.row_goals.size), dtype=bool)
         self.state = np.empty(count, dtype=object)  # (np.full mangles str enums)
         self.state[:] = IKState.MOVING
         self.errors: list[np.ndarray] = []
@@ -195,6 +203,10 @@ class _Run:
     def report_errors(self) -> tuple[list[float], list[float]]:
         """Frame 0's position goals' distances and rotation goals' angles (radians)."""
         return self.distance[0].tolist(), self.angle[0].tolist()
+
+    def report_rows(self) -> tuple[list[float], list[bool]]:
+        """Frame 0's row goals' measures (angle in radians, or distance) and verdicts."""
+        return self.row_measure[0].tolist(), self.row_reached[0].tolist()
 
     def tip(self, slot: int) -> np.ndarray:
         """(3,) frame 0's tip of position goal `slot` (a copy)."""
@@ -240,6 +252,9 @@ class _Run:
         self.distance[where] = np.sqrt(np.add.reduce(ev.position_error[mask] ** 2, axis=-1))
         self.tips[where] = ev.frames.tip[mask][:, self.engine.position_bones]
         self.angle[where] = np.sqrt(np.add.reduce(ev.rotation_error[mask] ** 2, axis=-1))
+        if ev.rows is not None:
+            self.row_measure[where] = ev.rows.measure[mask]
+            self.row_reached[where] = ev.rows.reached[mask]
 
     def run(self, n_iterations: int) -> None:
         """Up to `n_iterations` more iterations of every live frame."""
@@ -410,7 +425,8 @@ def _restart(engine: Engine, run: _Run, targets: _Targets, rows: np.ndarray) -> 
     x_sub = run.x_sub[rows].copy()
     x = x_sub[:, engine.moving]
     x_sub[:, engine.moving] = np.where(limited, middle, x + nudge)
-    sub_targets = _Targets(targets.position[rows], targets.rotation[rows], targets.weights[rows])
+    sub_targets = _Targets(targets.position[rows], targets.rotation[rows], targets.weights[rows],
+                           targets.point[rows])
     fresh = _Run(engine, x_sub, sub_targets, _reference(engine, run.x_sub[rows]))
     fresh.run(engine.params.max_iterations)
     margin = np.maximum(engine.params.epsilon, 0.01 * run.total[rows])
@@ -423,6 +439,8 @@ def _restart(engine: Engine, run: _Run, targets: _Targets, rows: np.ndarray) -> 
     run.distance[where] = fresh.distance[better]
     run.tips[where] = fresh.tips[better]
     run.angle[where] = fresh.angle[better]
+    run.row_measure[where] = fresh.row_measure[better]
+    run.row_reached[where] = fresh.row_reached[better]
     run.iterations[where] += fresh.iterations[better]
 
 
@@ -433,6 +451,11 @@ def _reports(engine: Engine, run: _Run) -> tuple[np.ndarray, ...]:
     angle = np.full((count, m), np.nan)
     position[:, engine.position_goals] = run.distance
     angle[:, engine.rotation_goals] = np.degrees(run.angle)
+    for slot, i in enumerate(engine.row_goals):
+        if engine.terms[slot].angular:
+            angle[:, i] = np.degrees(run.row_measure[:, slot])
+        else:
+            position[:, i] = run.row_measure[:, slot]
     return position, angle
 
 
@@ -522,10 +545,14 @@ class Stepper:
         engine = self._engine
         self._position_slot = {g: k for k, g in enumerate(engine.position_goals.tolist())}
         self._rotation_slot = {g: k for k, g in enumerate(engine.rotation_goals.tolist())}
+        self._row_slot = {g: k for k, g in enumerate(engine.row_goals.tolist())}
         # per goal: bone, kind, and its slots among the position and the rotation parts
         self._report_plan = [(goal.bone, goal.kind, self._position_slot.get(i, -1),
                               self._rotation_slot.get(i, -1))
                              for i, goal in enumerate(problem.goals)]
+        # per row goal (pole, aim, com): its goal index, slot and whether it is an angle
+        self._row_plan = [(i, k, engine.terms[k].angular)
+                          for i, k in self._row_slot.items()]
 
     def engine_label(self) -> str:
         """Which engine iterates: "compiled", or "numpy" (with why, when the compiled path
@@ -551,7 +578,26 @@ class Stepper:
         where = f"goal {goal_index}"
         point = None if target_world is None else check_point(target_world, where)
         rotation = None if rotation_world is None else check_rotation(rotation_world, where)
+        if goal_index in self._row_slot:
+            if rotation is not None:
+                raise GoalError(f"{where}: a {goal.kind.value} goal's target is a point")
+            self._move_point(goal_index, point)
+            return
         self._move_target(goal, goal_index, point, rotation)
+
+    def _move_point(self, goal_index: int, point: np.ndarray | None) -> None:
+        """`retarget` for a row goal (pole, aim, com): its target point."""
+        if point is None:
+            return
+        self._targets[goal_index] = point
+        run, resolved = self._run, self._resolved
+        if resolved is None:
+            return
+        slot = self._row_slot[goal_index]
+        old = resolved.point[0, slot].tolist()
+        resolved.point[0, slot] = point
+        if run is not None:
+            self._restart_history(math.dist(old, point.tolist()) > self.params.epsilon)
 
     def _move_target(self, goal, goal_index: int, point: np.ndarray | None,
                      rotation: np.ndarray | None) -> None:
@@ -595,8 +641,10 @@ class Stepper:
         if not finished and run.x_sub.shape[0] == 1:  # the live frame re-scored in place
             live = run.live
             live.position_target, live.rotation_target = resolved.position, resolved.rotation
+            live.point_target = resolved.point
             ev = engine.evaluate(live.ev.x_sub, resolved.position, resolved.rotation,
-                                 live.weights, frames=live.ev.frames)
+                                 live.weights, frames=live.ev.frames,
+                                 point_target=resolved.point)
             live.ev = ev
             if moved_far:  # as a fresh run from here would start (see _Run)
                 live.lower, live.upper = engine.bounds(ev.x_sub[:, engine.moving])
@@ -716,6 +764,14 @@ class Stepper:
             ok = not active or ((p is None or p <= epsilon) and
                                 (a is None or a <= angle_epsilon))
             reports.append(_new_tuple(GoalReport, (bone, kind, p, a, ok)))
+        if self._row_plan:
+            measure, verdict = run.report_rows()
+            for i, slot, angular in self._row_plan:
+                bone, kind, active = reports[i][0], reports[i][1], self._plan[i][4]
+                value = measure[slot]
+                reports[i] = GoalReport(bone, kind, None if angular else value,
+                                        math.degrees(value) if angular else None,
+                                        not active or verdict[slot])
         return _new_tuple(SolveResult, (self._pose(base), run.state[0], iterations, seconds,
                                         errors, tuple(reports)))
 
@@ -765,9 +821,10 @@ def goal_system(problem: Problem, values: np.ndarray, start: np.ndarray | None =
     targets = _resolve_targets(engine, engine.model.frames(x_start), x_start.shape[0], None,
                                None)
     x_sub = engine.model.sub_values(full)
-    ev = engine.evaluate(x_sub, targets.position, targets.rotation, targets.weights)
+    ev = engine.evaluate(x_sub, targets.position, targets.rotation, targets.weights,
+                         point_target=targets.point)
     live = Live(np.arange(x_sub.shape[0]), ev, targets.position, targets.rotation,
-                 targets.weights, np.zeros(0), np.zeros(0), np.zeros(0), 2)
+                 targets.weights, np.zeros(0), np.zeros(0), np.zeros(0), 2, targets.point)
     jacobian, error, _ = engine.system(live)
     value_index = engine.model.value_index
     return GoalSystem(jacobian, error, value_index[engine.moving],

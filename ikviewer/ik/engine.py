@@ -15,8 +15,9 @@ import numpy as np
 from ikviewer.errors import UsageError
 from ikviewer.ik import compiled as compiled_path
 from ikviewer.ik import rules
-from ikviewer.ik.evaluation import Eval
-from ikviewer.ik.goals import PinGoal, PinMode
+from ikviewer.ik.evaluation import Eval, RowParts
+from ikviewer.ik.goals import ROW_GOALS, PinGoal, PinMode
+from ikviewer.ik.goals.base import TermContext
 from ikviewer.ik.goals.orientation import orientation_jacobian, orientation_residual
 from ikviewer.ik.goals.position import position_jacobian
 from ikviewer.ik.methods import make_method
@@ -80,11 +81,15 @@ class Live:
 
     def __init__(self, frame_index: np.ndarray, ev: Eval, position_target: np.ndarray,
                  rotation_target: np.ndarray, weights: np.ndarray, lower: np.ndarray,
-                 upper: np.ndarray, reference: np.ndarray, window: int) -> None:
+                 upper: np.ndarray, reference: np.ndarray, window: int,
+                 point_target: np.ndarray | None = None) -> None:
         self.frame_index = frame_index
         self.ev = ev
         self.position_target = position_target
         self.rotation_target = rotation_target
+        # (L, mx, 3) the row goals' (pole, aim, com) target points
+        self.point_target = point_target if point_target is not None else \
+            np.zeros((frame_index.size, 0, 3))
         self.weights = weights
         self.lower, self.upper = lower, upper
         self.reference = reference
@@ -128,9 +133,11 @@ class Live:
             return
         ev = self.ev
         frames = Frames(ev.frames.rotation[mask], ev.frames.start[mask], ev.frames.tip[mask])
+        rows = None if ev.rows is None else RowParts(*(a[mask] for a in ev.rows))
         self.ev = Eval(ev.x_sub[mask], frames, ev.position_error[mask],
-                        ev.rotation_error[mask], ev.total[mask], ev.reached[mask])
-        for name in ("frame_index", "position_target", "rotation_target", "weights", "lower",
+                        ev.rotation_error[mask], ev.total[mask], ev.reached[mask], rows)
+        for name in ("frame_index", "position_target", "rotation_target", "point_target",
+                     "weights", "lower",
                      "upper", "reference", "trust", "recent", "best_before",
                      "iterations", "settled", "approach_pull", "release"):
             setattr(self, name, getattr(self, name)[mask])
@@ -145,6 +152,7 @@ class Probe:
         self.reference, self.weights = live.reference, live.weights
         self.position_target = live.position_target
         self.rotation_target = live.rotation_target
+        self.point_target = live.point_target
         self.approach_pull = live.approach_pull
         self.release = live.release
 
@@ -153,10 +161,13 @@ def merge(take: np.ndarray, new: Eval, old: Eval) -> Eval:
     """Per frame, `new` where `take` (L,) else `old`."""
     frames = Frames(*(np.where(take.reshape(-1, *([1] * (a.ndim - 1))), a, b)
                       for a, b in zip(new.frames, old.frames, strict=True)))
+    rows = None if new.rows is None else RowParts(*(
+        np.where(take[:, None], a, b) for a, b in zip(new.rows, old.rows, strict=True)))
     return Eval(np.where(take[:, None], new.x_sub, old.x_sub), frames,
                  np.where(take[:, None, None], new.position_error, old.position_error),
                  np.where(take[:, None, None], new.rotation_error, old.rotation_error),
-                 np.where(take, new.total, old.total), np.where(take, new.reached, old.reached))
+                 np.where(take, new.total, old.total), np.where(take, new.reached, old.reached),
+                 rows)
 
 
 class Engine:
@@ -230,6 +241,45 @@ class Engine:
         self._no_rotations = np.zeros((1, 0, 3))
         self._ccd_order: list | None = None  # (built when CCD first asks)
         self._compiled = None  # (bound when the compiled path is first on, see `compiled`)
+        self._bind_row_goals()
+
+    def _bind_row_goals(self) -> None:
+        """The row goals' (pole, aim, com) terms and where their rows sit in the system."""
+        problem, model = self.problem, self.model
+        goals = problem.goals
+        self.row_goals = np.array([i for i, g in enumerate(goals) if isinstance(g, ROW_GOALS)],
+                                  dtype=int)
+        self.terms: list = []
+        if not self.row_goals.size:
+            return
+        if self.method.clamps_each_dof:
+            raise UsageError(f"method {self.params.method.value} does not solve pole, aim or "
+                             "com goals; use dls, sdls, pinv or transpose")
+        masks = model.ancestor[:, model.dof_bone].astype(float)  # (nb, n_moving)
+        if self.anchor is not None:
+            anchor_bone = model.reduced_index[int(problem.goal_bones[self.anchor])]
+            masks = masks - masks[anchor_bone]
+        masks = masks[:, self.variables]
+        skeleton = problem.skeleton
+        end_slots: dict[int, tuple] = {}
+        for i in self.row_goals:
+            b = int(problem.goal_bones[i])
+            end_slots[b] = tuple(
+                (slot, int(self.position_bones[slot]))
+                for slot, g in enumerate(self.position_goals)
+                if b in skeleton.ancestors(int(problem.goal_bones[g])))
+        masses = np.zeros(model.n_bones) if problem.bone_masses is None else \
+            problem.bone_masses[model.bones]
+        context = TermContext(model.reduced_index, model.n_bones, masks, self.is_rotation,
+                              self.epsilon, self.angle_epsilon, end_slots, masses)
+        self.terms = [goals[i].term(skeleton, context) for i in self.row_goals]
+        sizes = [term.n_rows for term in self.terms]
+        bounds = np.cumsum([0, *sizes])
+        self.row_slices = [slice(int(a), int(b)) for a, b in zip(bounds[:-1], bounds[1:],
+                                                                   strict=True)]
+        self.row_owner = np.repeat(self.row_goals, sizes)  # (kx,) goal index of each row
+        self.row_scale = np.repeat([problem.orientation_scale if t.angular else 1.0
+                                    for t in self.terms], sizes)  # (kx,)
 
     def tables(self) -> EngineTables:
         """This engine's fixed tables (what the compiled path reads)."""
@@ -345,10 +395,12 @@ class Engine:
 
     def evaluate(self, x_sub: np.ndarray, position_target: np.ndarray,
                  rotation_target: np.ndarray, weights: np.ndarray,
-                 derive: bool = True, frames: Frames | None = None) -> Eval:
+                 derive: bool = True, frames: Frames | None = None,
+                 point_target: np.ndarray | None = None) -> Eval:
         """FK at (L, n_sub) values and the goals' residuals there. With an anchor (and
         `derive`), the root's DOFs in `x_sub` are first re-derived in place. `frames`: FK
-        of `x_sub` already computed (then nothing is re-derived)."""
+        of `x_sub` already computed (then nothing is re-derived). `point_target`: (L, mx,
+        3) the row goals' targets (needed when the problem has row goals)."""
         if self._compiled:
             return self._compiled.evaluate(x_sub, position_target, rotation_target, weights,
                                            derive and frames is None and self.anchor is not None)
@@ -366,7 +418,25 @@ class Engine:
             rotation_error = self._no_rotations if x_sub.shape[0] == 1 else \
                 np.zeros((x_sub.shape[0], 0, 3))
         total, reached = self._score(position_error, rotation_error, weights)
-        return Eval(x_sub, frames, position_error, rotation_error, total, reached)
+        rows = None
+        if self.terms:
+            rows = self._row_parts(frames, point_target, position_target)
+            w = weights[:, self.row_owner] * self.row_scale
+            weighted = w * rows.error
+            total = np.sqrt(total * total + np.add.reduce(weighted * weighted, axis=-1))
+            active = weights[:, self.row_goals] > 0.0
+            reached = reached & np.logical_and.reduce(rows.reached | ~active, axis=-1)
+        return Eval(x_sub, frames, position_error, rotation_error, total, reached, rows)
+
+    def _row_parts(self, frames: Frames, point_target: np.ndarray | None,
+                   position_target: np.ndarray) -> RowParts:
+        if point_target is None:
+            raise UsageError("the row goals' (pole, aim, com) targets are missing")
+        parts = [term.residual(frames, point_target[:, k], position_target)
+                 for k, term in enumerate(self.terms)]
+        return RowParts(np.concatenate([p.rows for p in parts], axis=1),
+                        np.stack([p.measure for p in parts], axis=1),
+                        np.stack([p.reached for p in parts], axis=1))
 
     def _weights(self, weights: np.ndarray) -> _Weights:
         """What `_score` and `system` need from the (L, m) goal weights, kept for the last
@@ -437,6 +507,13 @@ class Engine:
                                        self.is_rotation)
             parts_j.append((jac * w_rot[..., None, None]).reshape(count, -1, n))
             parts_e.append((rotation_error * w_rot[..., None]).reshape(count, -1))
+        if self.terms:
+            w = live.weights[:, self.row_owner] * self.row_scale  # (L, kx)
+            for k, term in enumerate(self.terms):
+                rows = self.row_slices[k]
+                jac = term.jacobian(ev.frames, axes, pivots, live.point_target[:, k])
+                parts_j.append(jac * w[:, rows, None])
+                parts_e.append(ev.rows.error[:, rows] * w[:, rows])
         if not parts_j:  # (only the anchor: nothing to solve for)
             return np.zeros((count, 0, n)), np.zeros((count, 0)), axes
         jacobian = parts_j[0] if len(parts_j) == 1 else np.concatenate(parts_j, axis=1)
@@ -635,7 +712,7 @@ class Engine:
             candidate[:, self.moving] = np.where(trust == 1.0, proposal,
                                                  x + trust * (proposal - x))
         new = self.evaluate(candidate, live.position_target, live.rotation_target,
-                            live.weights)
+                            live.weights, point_target=live.point_target)
         accept = new.total <= ev.total * (1.0 + rules.ACCEPT_SLACK)
         if self.posture is not None and ev.reached.any():
             # Once reached, each iteration is a posture move in the goals' null space, then
@@ -651,7 +728,7 @@ class Engine:
                 corrected = new.x_sub.copy()
                 corrected[:, self.moving] = self.propose(Probe(live, new), posture=False)
                 again = self.evaluate(corrected, live.position_target, live.rotation_target,
-                                      live.weights)
+                                      live.weights, point_target=live.point_target)
                 new = merge(rows & (again.total <= new.total), again, new)
             moved = new.x_sub[:, self.moving]
             cost_before = self._posture_cost(live.reference, x)

@@ -10,6 +10,14 @@ import numpy as np
 from ikviewer.ik.reduced import Frames
 
 
+class RowParts(NamedTuple):
+    """The row goals' (pole, aim, com) evaluation for L live frames."""
+
+    error: np.ndarray  # (L, kx) their unweighted residual rows, stacked
+    measure: np.ndarray  # (L, mx) per goal: angle (radians) or distance (file units)
+    reached: np.ndarray  # (L, mx) bool per goal
+
+
 class Eval(NamedTuple):
     """Values and what they give, for L live frames."""
 
@@ -19,3 +27,4 @@ class Eval(NamedTuple):
     rotation_error: np.ndarray  # (L, mo, 3) log(R_goal G^T)
     total: np.ndarray  # (L,) weighted total error
     reached: np.ndarray  # (L,) bool
+    rows: RowParts | None = None  # the row goals' parts (None: the problem has none)

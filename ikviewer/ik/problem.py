@@ -16,14 +16,25 @@ degree) neither kind of row dominates the other on human-sized chains.
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Sequence
+import dataclasses
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from enum import Enum
 
 import numpy as np
 
 from ikviewer.errors import ChainError, GoalError
-from ikviewer.ik.goals import Goal, OrientationGoal, PinGoal, PoseGoal, PositionGoal, Posture
+from ikviewer.ik.goals import (
+    ROW_GOALS,
+    ComGoal,
+    Goal,
+    OrientationGoal,
+    PinGoal,
+    PoseGoal,
+    PositionGoal,
+    Posture,
+)
+from ikviewer.ik.goals.com import bone_masses, check_masses, horizontal_axes
 from ikviewer.ik.reduced import ReducedModel, reduced_model
 from ikviewer.kinematics.fk import forward_kinematics
 from ikviewer.model.skeleton import Skeleton
@@ -58,7 +69,9 @@ class Problem:
         length_scale: reach, file units (DLS damping scale).
         orientation_scale: file units per radian for orientation rows.
         model: the reduced kinematic model the solver evaluates.
-        depends: (m, n) bool, DOF j moves goal i's bone.
+        depends: (m, n) bool, DOF j moves goal i's bone (a com goal: every DOF).
+        masses: the problem's ``masses`` as given ({bone: mass}; empty: the length rule).
+        bone_masses: (n_bones,) the mass model's masses (see `ikviewer.ik.goals.com`).
     """
 
     skeleton: Skeleton
@@ -77,6 +90,8 @@ class Problem:
     orientation_scale: float
     model: ReducedModel
     depends: np.ndarray
+    masses: Mapping[str, float] = dataclasses.field(default_factory=dict)
+    bone_masses: np.ndarray | None = None
 
     @property
     def n_moving(self) -> int:
@@ -139,12 +154,15 @@ def build_problem(skeleton: Skeleton, goals: Iterable[Goal], *, posture: Posture
                   fixed: Iterable[str] = (), root: RootMode | str = RootMode.AUTO,
                   use_limits: bool = True, moving_dofs: np.ndarray | None = None,
                   length_scale: float | None = None,
-                  orientation_scale: float | None = None) -> Problem:
+                  orientation_scale: float | None = None,
+                  masses: Mapping[str, float] | None = None,
+                  up_axis: str = "y") -> Problem:
     """Validate goals and build the frozen `Problem`.
 
     Args:
         skeleton: the skeleton.
-        goals: goal objects (`PositionGoal`, `OrientationGoal`, `PoseGoal`, `PinGoal`).
+        goals: goal objects (`PositionGoal`, `OrientationGoal`, `PoseGoal`, `PinGoal`,
+            `PoleGoal`, `AimGoal`, `ComGoal`).
         posture: the posture term, or None for none.
         fixed: names of bones whose DOFs never move.
         root: AUTO (root moves iff a pin exists), FREE or FIXED.
@@ -152,17 +170,27 @@ def build_problem(skeleton: Skeleton, goals: Iterable[Goal], *, posture: Posture
         moving_dofs: value indices that move instead of the default set.
         length_scale: override the reach (file units).
         orientation_scale: override the orientation row scale (file units per radian).
+        masses: {bone: mass} for the centre of mass (see `ikviewer.ik.goals.com`).
+        up_axis: "x", "y" or "z": a com goal without axes works along the other two.
 
     Raises:
         GoalError: no goal, an unknown bone, contradictory goals on one bone, a target goal
-            on a bone nothing can move, a bad root mode.
+            on a bone nothing can move, a bad root mode, a pole on a bone with no knee, an
+            aim on a bone with no direction, bad masses.
     """
     goals = tuple(goals)
     if not goals:
         raise GoalError("a problem needs at least one goal")
     for i, goal in enumerate(goals):
-        if not isinstance(goal, (PositionGoal, OrientationGoal, PoseGoal, PinGoal)):
+        if not isinstance(goal, (PositionGoal, OrientationGoal, PoseGoal, PinGoal,
+                                 *ROW_GOALS)):
             raise GoalError(f"goal {i}: not a goal object: {goal!r}")
+    mass_values = check_masses(skeleton, masses)
+    has_com = any(isinstance(g, ComGoal) for g in goals)
+    if has_com:
+        default_axes = horizontal_axes(up_axis)
+        goals = tuple(dataclasses.replace(g, axes=default_axes) if isinstance(g, ComGoal)
+                      and g.axes is None else g for g in goals)
     try:
         root_mode = RootMode(root)
     except ValueError:
@@ -175,7 +203,13 @@ def build_problem(skeleton: Skeleton, goals: Iterable[Goal], *, posture: Posture
             raise GoalError(f"{where}: unknown bone {name!r} in skeleton "
                             f"{skeleton.name!r}") from None
 
-    bones = [index(g.bone, f"goal {i}") for i, g in enumerate(goals)]
+    bones = [0 if isinstance(g, ComGoal) else index(g.bone, f"goal {i}")
+             for i, g in enumerate(goals)]
+    for i, goal in enumerate(goals):
+        if isinstance(goal, ROW_GOALS):
+            goal.check(skeleton, f"goal {i}")
+    # a com goal needs every bone's frame, and every DOF moves it
+    frame_bones = bones + (list(range(skeleton.n_bones)) if has_com else [])
     fixed_names = tuple(fixed)
     fixed_set = {index(name, "fixed") for name in fixed_names}
     _check_contradictions(goals, bones, skeleton)
@@ -183,19 +217,23 @@ def build_problem(skeleton: Skeleton, goals: Iterable[Goal], *, posture: Posture
         root_mode is RootMode.AUTO and any(isinstance(g, PinGoal) for g in goals))
     if moving_dofs is None:
         chosen: set[int] = set()
-        for b in bones:
+        for b in frame_bones:
             chosen.update(_path_dofs(skeleton, b, with_root, fixed_set))
         moving = np.array(sorted(chosen), dtype=int)
     else:
         moving = np.unique(np.asarray(moving_dofs, dtype=int))
         if moving.size and (moving.min() < 0 or moving.max() >= skeleton.n_dofs):
             raise GoalError(f"moving DOF indices must lie in [0, {skeleton.n_dofs})")
-        on_paths = {int(skeleton.dof_start[a]) + k for b in bones for a in skeleton.ancestors(b)
+        on_paths = {int(skeleton.dof_start[a]) + k for b in frame_bones
+                    for a in skeleton.ancestors(b)
                     for k in range(len(skeleton.bones[a].dofs))}
         moving = np.array([v for v in moving if int(v) in on_paths], dtype=int)
-    model = reduced_model(skeleton, bones, moving)
+    model = reduced_model(skeleton, frame_bones, moving)
     goal_reduced = np.array([model.reduced_index[b] for b in bones], dtype=int)
     depends = model.ancestor[goal_reduced][:, model.dof_bone]
+    for i, goal in enumerate(goals):
+        if isinstance(goal, ComGoal):
+            depends[i] = True
     for i, goal in enumerate(goals):
         if not isinstance(goal, PinGoal) and not depends[i].any():
             raise GoalError(f"goal {i}: nothing can move bone {goal.bone!r} (no free DOF on its "
@@ -216,7 +254,7 @@ def build_problem(skeleton: Skeleton, goals: Iterable[Goal], *, posture: Posture
             skeleton, np.zeros(skeleton.n_dofs))))
         moving_set = {int(v) for v in moving}
         length_scale = max((_reach(skeleton, b, moving_set, rest.start_world, rest.end_world)
-                            for b in bones), default=0.0)
+                            for b in frame_bones), default=0.0)
         if length_scale <= 0.0:
             length_scale = 1.0
     if orientation_scale is None:
@@ -228,4 +266,5 @@ def build_problem(skeleton: Skeleton, goals: Iterable[Goal], *, posture: Posture
         fixed=fixed_names, root=root_mode, moving_dofs=moving, moving_bones=changing,
         lower=limits[:, 0], upper=limits[:, 1], stiffness=stiffness, posture_dofs=posture_dofs,
         length_scale=float(length_scale), orientation_scale=float(orientation_scale),
-        model=model, depends=depends)
+        model=model, depends=depends, masses=mass_values,
+        bone_masses=bone_masses(skeleton, mass_values) if has_com else None)

@@ -156,6 +156,8 @@ def supports(engine: Engine) -> str | None:
     """None when `engine`'s problem and params can run compiled, else why not."""
     if engine.params.method.value != "dls":
         return f"method {engine.params.method.value}"
+    if engine.row_goals.size:
+        return "pole, aim or com goals"
     return None
 
 

@@ -1,5 +1,8 @@
 """What every IK goal is: a bone, a weight, and which rows (position, orientation) it adds.
 
+Goals with rows of their own (pole, aim, centre of mass) carry a target point and build a
+`RowTerm` for a problem: its residual rows and their exact Jacobian (see `RowTerm`).
+
 A goal is data: it says what a bone must do. The residual and its exact Jacobian are computed
 by the kernels in `position` and `orientation`, batched over frames and over all goals of a
 kind at once (fewer numpy calls than one call per goal). `PinGoal` takes its targets from the
@@ -10,6 +13,7 @@ from __future__ import annotations
 
 import math
 from enum import Enum
+from typing import NamedTuple, Protocol
 
 import numpy as np
 
@@ -25,6 +29,9 @@ class GoalKind(str, Enum):
     ORIENTATION = "orientation"
     POSE = "pose"
     PIN = "pin"
+    POLE = "pole"
+    AIM = "aim"
+    COM = "com"
 
 
 def check_weight(weight: object, where: str) -> float:
@@ -82,3 +89,78 @@ def check_bone(bone: object, where: str) -> str:
     if not isinstance(bone, str) or not bone:
         raise GoalError(f"{where}: bone must be a bone name, got {bone!r}")
     return bone
+
+
+def check_axis(axis: object, where: str) -> np.ndarray:
+    """A read-only unit (3,) direction from a finite non-zero vector, else `GoalError`."""
+    out = check_point(axis, where).copy()
+    length = float(np.linalg.norm(out))
+    if not length > 1e-12:
+        raise GoalError(f"{where}: the axis must not be zero, got {out.tolist()}")
+    out /= length
+    out.setflags(write=False)
+    return out
+
+
+class Residual(NamedTuple):
+    """A row term's evaluation for L frames.
+
+    Attributes:
+        rows: (L, k) unweighted residual rows (radians for angular terms, file units else).
+        measure: (L,) what results report: an angle (radians) or a distance (file units).
+        reached: (L,) bool, the goal reached in each frame.
+    """
+
+    rows: np.ndarray
+    measure: np.ndarray
+    reached: np.ndarray
+
+
+class TermContext(NamedTuple):
+    """What a row term needs from the engine that binds it (reduced-model indices).
+
+    Attributes:
+        reduced_index: full bone index -> reduced bone index.
+        n_reduced: number of reduced bones.
+        masks: (nb, n) float, ``masks[b, j]``: how variable j moves bone b's frame: 1 on b's
+            path, 0 off it, -1 (with an anchor) when it turns the rest of the body about it.
+        is_rotation: (n,) bool per variable.
+        epsilon: reach distance, file units.
+        angle_epsilon: reach angle, radians.
+        end_slots: per full bone index, the position-goal slots (and their reduced bones) on
+            that bone or below it (a pole's end goals).
+        masses: (nb,) per reduced bone, the mass model's masses (see `goals.com`).
+    """
+
+    reduced_index: dict
+    n_reduced: int
+    masks: np.ndarray
+    is_rotation: np.ndarray
+    epsilon: float
+    angle_epsilon: float
+    end_slots: dict
+    masses: np.ndarray
+
+
+class RowTerm(Protocol):
+    """A goal's rows in the stacked system, bound to one problem.
+
+    ``angular`` rows are radians (the system multiplies them by the problem's
+    ``orientation_scale``, as orientation rows); others are file units. `jacobian` is the
+    solver's: solving ``J dq = rows`` reduces the residual, i.e. ``J = -d rows / d q``.
+    """
+
+    n_rows: int
+    angular: bool
+
+    def residual(self, frames, target: np.ndarray, position_target: np.ndarray
+                 ) -> Residual:
+        """At the (L,) frames, towards (L, 3) target points; the (L, mp, 3) position
+        goals' targets (a pole's end goals)."""
+        ...
+
+    def jacobian(self, frames, axes: np.ndarray, pivots: np.ndarray, target: np.ndarray
+                 ) -> np.ndarray:
+        """(L, n_rows, n) at the frames, with the variables' (L, n, 3) world axes and
+        pivots."""
+        ...

@@ -67,3 +67,21 @@ def position_jacobian(axes: np.ndarray, pivots: np.ndarray, tips: np.ndarray,
     if not depends_all:
         moment = moment * depends[None, :, :, None]
     return moment.swapaxes(-1, -2)
+
+
+def point_motion(axes: np.ndarray, pivots: np.ndarray, point: np.ndarray, mask: np.ndarray,
+                 is_rotation: np.ndarray) -> np.ndarray:
+    """(L, 3, n) d point / d q for one (L, 3) point that the variables move as (n,) `mask`
+    says (1 on its path, 0 off it, -1 turning the rest of the body about it): the
+    position goal's Jacobian of a single point."""
+    lever = point[:, None, :] - pivots  # (L, n, 3)
+    moment = np.where(is_rotation[:, None], cross(axes, lever), axes)
+    return (moment * mask[None, :, None]).swapaxes(-1, -2)
+
+
+def direction_motion(axes: np.ndarray, direction: np.ndarray, mask: np.ndarray,
+                     is_rotation: np.ndarray) -> np.ndarray:
+    """(L, 3, n) d direction / d q for an (L, 3) direction fixed in a bone whose frame the
+    variables move as (n,) `mask` says: ``w_j x d`` for rotations, 0 for translations."""
+    moment = cross(axes, direction[:, None, :]) * (mask * is_rotation)[None, :, None]
+    return moment.swapaxes(-1, -2)

@@ -128,6 +128,8 @@ def build_parser() -> argparse.ArgumentParser:
                        help="angle at which an orientation counts as reached (default 0.1)")
     solve.add_argument("--max-iterations", type=_positive_int, metavar="N")
     solve.add_argument("--no-limits", action="store_true", help="ignore joint limits")
+    solve.add_argument("--no-restart", action="store_true",
+                       help="no second try from mid-range after a stall (the viewer's way)")
     saves = solve.add_mutually_exclusive_group()
     saves.add_argument("--save-amc", metavar="OUT.amc", help="write the solved poses as AMC")
     saves.add_argument("--save-bvh", metavar="OUT.bvh", help="write the solved poses as BVH")

@@ -80,6 +80,8 @@ def read_targets(path: str) -> list[np.ndarray]:
 def _params(args: argparse.Namespace) -> SolverParams:
     """SolverParams defaults, overridden only where the user passed an option."""
     changes: dict[str, Any] = {"use_limits": not args.no_limits}
+    if getattr(args, "no_restart", False):  # (the viewer's behaviour, reproducible)
+        changes["restart_on_stall"] = False
     if args.solver is not None:
         changes["solver"] = SolverName(args.solver)
     for name in ("step", "epsilon", "max_iterations"):

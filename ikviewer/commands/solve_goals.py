@@ -4,12 +4,16 @@ Each problem (see `ikviewer.formats.goals_json`) is solved independently from th
 (the same as the chain form's). Output, one object per problem (a list for a list)::
 
     {"reached": bool, "iterations": int, "seconds": float, "moving_bones": [names],
-     "goals": [{"bone": str, "kind": "position"|"orientation"|"pose"|"pin",
+     "goals": [{"bone": str or null (com), "kind": "position"|"orientation"|"pose"|"pin"|
+                "pole"|"aim"|"com",
                 "position_error": float or null, "orientation_error_deg": float or null,
                 "reached": bool}],
      "pose": {"root": [...], "BONE": [...], ...}}
 
-Errors are measured from the goal (a pin's from the start pose). Exit 0 when every problem is
+Errors are measured from the goal (a pin's from the start pose; a pole's and an aim's angle in
+``orientation_error_deg``, a com's distance along its axes in ``position_error``). A com goal
+without ``axes`` works across the file's up axis, measured from its motion
+(`ikviewer.kinematics.figure`). Exit 0 when every problem is
 reached, 1 otherwise, 2 for bad input (messages name the problem index and the field).
 ``--save-amc``/``--save-bvh`` write one frame per problem, numbered from 1.
 """
@@ -29,13 +33,16 @@ from ikviewer.errors import PoseError, UsageError
 from ikviewer.fileio import print_line
 from ikviewer.formats import pose_for_frame
 from ikviewer.formats.goals_json import read_goals_file
-from ikviewer.ik import GoalParams, SolveResult, solve
+from ikviewer.ik import ComGoal, GoalParams, SolveResult, solve
+from ikviewer.kinematics.figure import measure_figure
 from ikviewer.model import Pose, Skeleton
 
 
 def goal_params(args: argparse.Namespace) -> GoalParams:
     """GoalParams defaults, overridden only where the user passed an option."""
     changes: dict[str, Any] = {"use_limits": not args.no_limits}
+    if getattr(args, "no_restart", False):  # (the viewer's behaviour, reproducible)
+        changes["restart_on_stall"] = False
     if args.solver is not None:
         changes["method"] = args.solver
     for name in ("step", "epsilon", "max_iterations", "angle_epsilon"):
@@ -77,11 +84,20 @@ def _summary(records: list[dict], saved: str | None) -> str:
             if goal["orientation_error_deg"] is not None:
                 parts.append(f"{goal['orientation_error_deg']:.3g} deg")
             mark = "ok" if goal["reached"] else "MISSED"
-            lines.append(f"  {goal['kind']:<11} {goal['bone']:<12} {', '.join(parts)}  {mark}")
+            bone = goal["bone"] if goal["bone"] is not None else "(body)"
+            lines.append(f"  {goal['kind']:<11} {bone:<12} {', '.join(parts)}  {mark}")
     if saved:
         lines.append(f"saved {len(records)} frame(s) to {saved}")
     lines.append("(--json prints the poses and full-precision errors)")
     return "\n".join(lines)
+
+
+def _up_axis(loaded, specs) -> str:
+    """The file's up axis ("y" or "z", measured from its motion), when a com goal needs it."""
+    if not any(isinstance(g, ComGoal) and g.axes is None for spec in specs for g in spec.goals):
+        return "y"
+    frames = loaded.motion.frames if loaded.motion is not None else None
+    return measure_figure(loaded.skeleton, frames).up_axis
 
 
 def run_goals(args: argparse.Namespace) -> int:
@@ -95,7 +111,8 @@ def run_goals(args: argparse.Namespace) -> int:
     start = pose_for_frame(loaded, args.frame).values
     checked_fk(skeleton, start)
     params = goal_params(args)
-    problems = [spec.build(skeleton, params.use_limits) for spec in specs]
+    up_axis = _up_axis(loaded, specs)
+    problems = [spec.build(skeleton, params.use_limits, up_axis) for spec in specs]
     _check_output(args, skeleton, inputs)
     records, frames = [], np.empty((len(problems), skeleton.n_dofs))
     for k, problem in enumerate(problems):

@@ -12,6 +12,14 @@ One problem::
 
 or a list of such objects. ``orientation`` is a row-major world rotation (the bone's G).
 
+Pole, aim and centre-of-mass goals (see `ikviewer.ik.goals.pole`, `aim`, `com`)::
+
+    {"bone": "rtibia", "pole": [x, y, z]}
+    {"bone": "head", "aim": [x, y, z], "axis": [ax, ay, az]}     (axis optional)
+    {"com": [x, y, z], "axes": "xz"}                             (axes optional, no bone)
+
+and, beside ``goals``, ``"masses": {"bone": m, ...}`` for the centre of mass's mass model.
+
 Every message names the file, the problem (counted from 0, as the goals are) and the field,
 in one form scripts can parse: ``PATH: problem K: FIELD: what is wrong``, FIELD a path such
 as ``goals[0].position[2]``, ``posture.weight`` or ``fixed[1]`` (``PATH: problem K: what is
@@ -30,23 +38,30 @@ from typing import Any
 from ikviewer.errors import GoalError
 from ikviewer.fileio import read_json_file
 from ikviewer.ik.goals import (
+    AimGoal,
+    ComGoal,
     Goal,
     OrientationGoal,
     PinGoal,
     PinMode,
+    PoleGoal,
     PoseGoal,
     PositionGoal,
     Posture,
 )
 from ikviewer.ik.goals.base import HUGE
+from ikviewer.ik.goals.com import check_axes
 from ikviewer.ik.problem import Problem, RootMode, build_problem
 from ikviewer.model.skeleton import Skeleton
 
-_GOAL_FIELDS = {"bone", "position", "orientation", "pin", "weight"}
 _PROBLEM = re.compile(r"problem \d+$")  # how read_goals_file names a problem
 _BUILD_GOAL = re.compile(r"^goal (\d+): ")  # build_problem's "goal 3: ..."
 _BUILD_GOALS = re.compile(r"^goals \[(\d+(?:, \d+)*)\]: ")  # and "goals [0, 2]: ..."
-_PROBLEM_FIELDS = {"goals", "posture", "fixed", "root"}
+_GOAL_FIELDS = {"bone", "position", "orientation", "pin", "pole", "aim", "axis", "com",
+                "axes", "weight"}
+_PROBLEM_FIELDS = {"goals", "posture", "fixed", "root", "masses"}
+# the fields each goal kind named by its key field takes (besides "weight")
+_OWN_FIELDS = {"pole": ("bone", "pole"), "aim": ("bone", "aim", "axis"), "com": ("com", "axes")}
 
 
 @dataclass(frozen=True)
@@ -59,6 +74,7 @@ class ProblemSpec:
         fixed: bones held fixed.
         root: the root mode.
         where: how messages name it ("GOALS.json: problem 2").
+        masses: {bone: mass} for a com goal's mass model (empty: the length rule).
     """
 
     goals: tuple[Goal, ...]
@@ -66,12 +82,15 @@ class ProblemSpec:
     fixed: tuple[str, ...]
     root: RootMode
     where: str
+    masses: dict | None = None
 
-    def build(self, skeleton: Skeleton, use_limits: bool = True) -> Problem:
+    def build(self, skeleton: Skeleton, use_limits: bool = True, up_axis: str = "y"
+              ) -> Problem:
         """The frozen `Problem` on `skeleton` (GoalError naming the problem and the field on
-        bad bones: ``goals[2].bone``, ``fixed[0]``)."""
+        bad bones: ``goals[2].bone``, ``fixed[0]``); a com goal without axes works across
+        `up_axis` (the file's, `kinematics.figure`)."""
         for k, goal in enumerate(self.goals):
-            if not skeleton.has_bone(goal.bone):
+            if goal.bone is not None and not skeleton.has_bone(goal.bone):
                 raise GoalError(f"{_field(self.where, f'goals[{k}].bone')}: unknown bone "
                                 f"{goal.bone!r} in skeleton {skeleton.name!r}")
         for k, name in enumerate(self.fixed):
@@ -80,7 +99,8 @@ class ProblemSpec:
                                 f"in skeleton {skeleton.name!r}")
         try:
             return build_problem(skeleton, self.goals, posture=self.posture, fixed=self.fixed,
-                                 root=self.root, use_limits=use_limits)
+                                 root=self.root, use_limits=use_limits, masses=self.masses,
+                                 up_axis=up_axis)
         except GoalError as exc:
             raise GoalError(f"{self.where}: {_located(str(exc))}") from None
 
@@ -152,6 +172,13 @@ def parse_goal(entry: Any, where: str) -> Goal:
     if unknown:
         raise GoalError(f"{where}: unknown field {unknown[0]!r} (a goal has "
                         f"{', '.join(sorted(_GOAL_FIELDS))})")
+    own = [kind for kind in _OWN_FIELDS if kind in entry]
+    if own:
+        return _own_goal(entry, own, where)
+    for field in ("axis", "axes"):
+        if field in entry:
+            raise GoalError(f"{where}.{field}: only {'an aim' if field == 'axis' else 'a com'}"
+                            f" goal takes {field!r}")
     bone = entry.get("bone")
     if not isinstance(bone, str) or not bone:
         raise GoalError(f"{where}.bone: expected a bone name, got {bone!r}")
@@ -183,6 +210,55 @@ def parse_goal(entry: Any, where: str) -> Goal:
             raise GoalError(f"{where}.orientation: {text.split(': ', 2)[-1]}") from None
         raise
     raise GoalError(f"{where}: needs \"position\", \"orientation\" or \"pin\"")
+
+
+def _weight(entry: dict, where: str) -> float:
+    weight = 1.0 if "weight" not in entry else _number(entry["weight"], f"{where}.weight")
+    if weight <= 0:
+        raise GoalError(f"{where}.weight: must be > 0, got {weight:g}")
+    return weight
+
+
+def _own_goal(entry: dict, kinds: list[str], where: str) -> Goal:
+    """A pole, aim or com goal (`kinds`: which of those key fields the entry has)."""
+    if len(kinds) > 1:
+        raise GoalError(f"{where}: one goal is one kind; it has both {kinds[0]!r} and "
+                        f"{kinds[1]!r}")
+    kind = kinds[0]
+    allowed = {*_OWN_FIELDS[kind], "weight"}
+    extra = sorted(set(entry) - allowed)
+    if extra:
+        raise GoalError(f"{where}.{extra[0]}: a {kind} goal takes only "
+                        f"{', '.join(sorted(allowed))}")
+    weight = _weight(entry, where)
+    point = _vector(entry[kind], f"{where}.{kind}")
+    if kind == "com":
+        axes = None if "axes" not in entry else check_axes(entry["axes"], f"{where}.axes")
+        return ComGoal(point, axes, weight)
+    bone = entry.get("bone")
+    if not isinstance(bone, str) or not bone:
+        raise GoalError(f"{where}.bone: expected a bone name, got {bone!r}")
+    if kind == "pole":
+        return PoleGoal(bone, point, weight)
+    axis = None
+    if "axis" in entry:
+        axis = _vector(entry["axis"], f"{where}.axis")
+        if not any(axis):
+            raise GoalError(f"{where}.axis: the axis must not be zero, got {axis}")
+    return AimGoal(bone, point, axis, weight)
+
+
+def _masses(raw: Any, where: str) -> dict[str, float]:
+    """The problem's masses ({bone: number >= 0}); unknown bones are found by `build`."""
+    if not isinstance(raw, dict):
+        raise GoalError(f"{where}: expected an object {{\"bone\": mass}}, got {raw!r}")
+    out = {}
+    for name, value in raw.items():
+        mass = _number(value, f"{where}.{name}")
+        if mass < 0:
+            raise GoalError(f"{where}.{name}: a mass must be >= 0, got {mass:g}")
+        out[str(name)] = mass
+    return out
 
 
 def parse_problem(data: Any, where: str) -> ProblemSpec:
@@ -228,7 +304,8 @@ def parse_problem(data: Any, where: str) -> ProblemSpec:
     except ValueError:
         raise GoalError(f"{_field(where, 'root')}: must be \"auto\", \"free\" or \"fixed\", "
                         f"got {root!r}") from None
-    return ProblemSpec(parsed, posture, tuple(fixed), root_mode, where)
+    masses = _masses(data["masses"], _field(where, "masses")) if "masses" in data else None
+    return ProblemSpec(parsed, posture, tuple(fixed), root_mode, where, masses)
 
 
 def read_goals_file(path: str | Path) -> tuple[list[ProblemSpec], bool]:

@@ -58,7 +58,8 @@ def check_masses(skeleton: Skeleton, masses: Mapping[str, float] | None, where: 
     out = {}
     for name, value in masses.items():
         if not isinstance(name, str) or not skeleton.has_bone(name):
-            raise GoalError(f"{where}: unknown bone {name!r} in skeleton {skeleton.name!r}")
+            raise GoalError(f"{where}.{name}: unknown bone {name!r} in skeleton "
+                            f"{skeleton.name!r}")
         if isinstance(value, bool) or not isinstance(value, (int, float, np.floating)) or \
                 not math.isfinite(float(value)):
             raise GoalError(f"{where}.{name}: expected a finite number, got {value!r}")

@@ -1,5 +1,6 @@
 """How often a solve without restarts stalls short of a reachable target, with and without the
-limits' release (`GoalParams.release_limits`); prints a table.
+limits' release (`GoalParams.release_limits`) and the straight-limb bend
+(`GoalParams.bend_straight_limbs`); prints a table.
 
 Run from the repository root: ``python benchmarks/bench_release.py [--targets N]``.
 
@@ -8,12 +9,14 @@ reachable target leaves the limb short of the ball. For four chains of the built
 from the first frame of its motion (the viewer's start pose), towards N targets that are
 reachable by construction (the FK of random poses of the chain's DOFs within the limits),
 solved as `IKSolver.solve` with ``restart_on_stall=False`` (the compiled path when numba is
-there), the table gives the stalled solves with the release off (the path before it) and on
-(the default), how many of the stalls left with it on end at a constrained stationary
+there), the table gives the stalled solves with the release and the bend off (the path before
+both), the release on and the bend off (the path before the bend), and both on (the
+default), how many of the stalls left with both on end at a constrained stationary
 point (every DOF's gradient of the error either ~0 or pushing against the limit it sits on,
 within 1e-3 of the error), and how many of them reach when the same solve goes on without a
-stall rule for 3000 iterations (measured: 6 of the leg's 104; 90 of those 104 stop with the
-knee on its straight limit, where bending it first raises the error).
+stall rule for 3000 iterations. Before the bend the leg stalled on 104 of 400 (90 of them with
+the knee on its straight limit, where bending it first raises the error); see the README for
+the figures after it.
 This is a script, not a test: the figures are counts, the same on every machine.
 """
 
@@ -62,9 +65,10 @@ def main(argv: list[str] | None = None) -> int:
     skeleton = read_asf(default_skeleton_path())
     start = read_amc(default_motion_path(), skeleton).frames[0]
     limits = np.clip(skeleton.limits(), -np.pi, np.pi)
-    print("\n| chain | targets | stalled, release off | stalled, release on | of those, "
-          "at a stationary point | of those, reached in 3000 more iterations |")
-    print("|---|---|---|---|---|---|")
+    print("\n| chain | targets | stalled, release off, bend off | release on, bend off | "
+          "release on, bend on | of those, at a stationary point | of those, reached in 3000 "
+          "more iterations |")
+    print("|---|---|---|---|---|---|---|")
     for first, last in CHAINS:
         chain = build_chain(skeleton, first, last)
         rng = np.random.default_rng(args.seed)
@@ -75,18 +79,19 @@ def main(argv: list[str] | None = None) -> int:
             pose[dofs] = rng.uniform(limits[dofs, 0], limits[dofs, 1])
             targets.append(forward_kinematics(skeleton, pose).end_world[chain.end].copy())
         counts = []
-        for release in (False, True):
+        for release, bend in ((False, False), (True, False), (True, True)):
             solver = IKSolver(chain, SolverParams(restart_on_stall=False,
-                                                  release_limits=release))
+                                                  release_limits=release,
+                                                  bend_straight_limbs=bend))
             stalls = [(t, r) for t in targets
                       if (r := solver.solve(start, t)).state.value == "unreachable"]
             counts.append(stalls)
-        at_rest = sum(stationary(skeleton, chain, t, r.values) for t, r in counts[1])
+        at_rest = sum(stationary(skeleton, chain, t, r.values) for t, r in counts[2])
         endless = IKSolver(chain, SolverParams(restart_on_stall=False, stall_window=10**6,
                                                max_iterations=3000))
-        later = sum(endless.solve(r.values, t).reached for t, r in counts[1])
+        later = sum(endless.solve(r.values, t).reached for t, r in counts[2])
         print(f"| {first} -> {last} ({chain.n_dofs} DOFs) | {args.targets} | "
-              f"{len(counts[0])} | {len(counts[1])} | {at_rest} | {later} |")
+              f"{len(counts[0])} | {len(counts[1])} | {len(counts[2])} | {at_rest} | {later} |")
     compiled.enable(False)
     print(f"\ncommand: python benchmarks/bench_release.py   "
           f"({time.perf_counter() - began:.0f} s)")

@@ -856,11 +856,13 @@ def test_a_restart_after_a_stall_hands_back_the_restarted_pose():
     skeleton = _default()
     chain = build_chain(skeleton, "rfemur", "rtoes")
     target = np.array([-4.003162936307443, -11.590902992054332, -8.385627387806561])
-    params = SolverParams(adaptive_damping=False, release_limits=False)
+    params = SolverParams(adaptive_damping=False, release_limits=False,
+                          bend_straight_limbs=False)
     rest = np.zeros(skeleton.n_dofs)
     plain, fast = _both(lambda: IKSolver(chain, params).solve(rest, target))
     stalled = Stepper(chain_problem(chain, target), GoalParams(
-        adaptive_damping=False, release_limits=False)).iterate(rest, 200)
+        adaptive_damping=False, release_limits=False, bend_straight_limbs=False)
+    ).iterate(rest, 200)
     assert stalled.state is IKState.UNREACHABLE  # (so the solve needed its restart)
     for result in (plain, fast):
         assert result.state is IKState.CONVERGED

@@ -454,7 +454,7 @@ def test_problems_of_one_structure_share_a_read_only_model_and_solve_as_alone():
 def test_a_stall_on_the_limits_short_of_a_reachable_target_goes_on_released():
     """rfemur -> rtoes of the built-in skeleton towards a target its legs reach: pinning
     each DOF on a limit by the sign of the update alone stalls 6.5 units away (the path
-    with `release_limits=False`); released by their multipliers, the limits let the frame
+    with `release_limits=False` and no bend of a straight knee); released by their multipliers, the limits let the frame
     go on, and a Stepper (which never restarts) reaches the target within the limits, by
     FK."""
     skeleton = load(DEFAULT_ASF).skeleton
@@ -462,8 +462,8 @@ def test_a_stall_on_the_limits_short_of_a_reachable_target_goes_on_released():
     target = np.array([-4.003162936307443, -11.590902992054332, -8.385627387806561])
     problem = chain_problem(chain, target)
     rest = np.zeros(skeleton.n_dofs)
-    old = Stepper(problem, GoalParams(adaptive_damping=False, release_limits=False)
-                  ).iterate(rest, 200)
+    old = Stepper(problem, GoalParams(adaptive_damping=False, release_limits=False,
+                                      bend_straight_limbs=False)).iterate(rest, 200)
     assert old.state is IKState.UNREACHABLE and old.goals[0].position_error > 6.0
     new = Stepper(problem, GoalParams(adaptive_damping=False)).iterate(rest, 200)
     assert new.state is IKState.CONVERGED and new.iterations < 50

@@ -331,8 +331,9 @@ def test_new_pose_resets_history():
 
 
 def test_restart_escapes_the_limit_trap_on_cmu_arm():
-    """CMU 02 right arm from its straight rest pose: without the restart some targets end in
-    a limit-made local minimum; with it (the default) they are reached."""
+    """CMU 02 right arm from its straight rest pose: without the restart (and without the
+    straight-elbow bend) some targets end in a limit-made local minimum; with it (the
+    default) they are reached, and with the bend they are reached without a restart too."""
     from ikviewer.formats.asf import read_asf
 
     skeleton = read_asf(mocap_file("02.asf"))
@@ -349,9 +350,11 @@ def test_restart_escapes_the_limit_trap_on_cmu_arm():
         ik = IKSolver(chain, SolverParams(**overrides))
         return sum(ik.solve(np.zeros(skeleton.n_dofs), t).reached for t in targets)
 
-    with_restart, without = reached(), reached(restart_on_stall=False)
+    with_restart = reached()
+    without = reached(restart_on_stall=False, bend_straight_limbs=False)
     assert with_restart == len(targets)
     assert without < with_restart
+    assert reached(restart_on_stall=False) == len(targets)
 
 
 def test_batched_euler_decomposition_is_exact_near_gimbal_lock():

@@ -77,10 +77,12 @@ def test_dls_and_pinv_values_stay_near_the_recorded_ones():
 
 
 def test_dls_and_pinv_values_are_the_recorded_ones_without_the_limits_release():
-    """Without the limits' release (`release_limits=False`) DLS and pinv take the old
+    """Without the limits' release and the straight-limb bend (`release_limits=False`,
+    `bend_straight_limbs=False`) DLS and pinv take the old
     solver's path: every record's values within 0.03 rad of the recorded ones (measured
     2.5e-14; 0.022 when the driver always re-solved after clamping, as the old solver did)."""
-    assert _value_differences(("dls", "pinv"), release_limits=False).max() <= 0.03
+    assert _value_differences(("dls", "pinv"), release_limits=False,
+                              bend_straight_limbs=False).max() <= 0.03
 
 
 def test_records_the_release_changes_are_those_the_old_path_stalled_on():
@@ -98,6 +100,7 @@ def test_records_the_release_changes_are_those_the_old_path_stalled_on():
         chain = build_chain(skeleton, record["start"], record["end"])
         start, target = np.zeros(skeleton.n_dofs), np.array(record["target"])
         old_path = IKSolver(chain, SolverParams(solver=record["solver"], release_limits=False,
+                                                bend_straight_limbs=False,
                                                 restart_on_stall=False)).solve(start, target)
         assert old_path.state is IKState.UNREACHABLE, record
         released = IKSolver(chain, SolverParams(solver=record["solver"],

@@ -34,6 +34,7 @@ import numpy as np
 
 from ikviewer.errors import GoalError, PoseError, UsageError
 from ikviewer.ik import compiled as compiled_path
+from ikviewer.ik.bend import MAX_BENDS
 from ikviewer.ik.engine import Engine, Eval, Live
 from ikviewer.ik.goals import PinGoal, PinMode
 from ikviewer.ik.goals.base import HUGE, check_point, check_rotation
@@ -277,6 +278,8 @@ class _Run:
                 self.errors.append(log)
             done = engine.done(live)
             stalled &= ~live.ev.reached
+            if np.logical_or.reduce(stalled):  # a straight limb bent off its limit goes on
+                stalled &= ~engine.bend_live(live, stalled)
             finished = done | stalled
             if np.logical_or.reduce(finished):
                 self.state[live.frame_index[done]] = IKState.CONVERGED
@@ -292,6 +295,15 @@ class _Run:
         new, status, log = kernel.run(live, n_iterations, self._fresh)
         self._fresh = False
         live.ev = new
+        again = 0
+        if (status == 2).any():  # a straight limb bent off its limit goes on (`Engine.bend`)
+            bent = self.engine.bend_live(live, status == 2)
+            if bent.any():
+                status = np.where(bent, 0, status)
+                done = np.isfinite(log).sum(axis=1)
+                # (only when every other frame has stopped: none runs past its budget)
+                if not ((status == 0) & ~bent).any():
+                    again = n_iterations - int(done[bent].max())
         stopped = status != 0
         steps = n_iterations if not stopped.all() else \
             int(np.isfinite(log).sum(axis=1).max(initial=0))
@@ -305,6 +317,9 @@ class _Run:
             self.state[live.frame_index[status == 1]] = IKState.CONVERGED
             self.state[live.frame_index[status == 2]] = IKState.UNREACHABLE
             self._retire(stopped)
+        if again > 0 and self.live.frame_index.size:
+            self._run_compiled(kernel, again)
+            return
         self.flush()
 
     def flush(self) -> None:
@@ -339,9 +354,31 @@ class _FrameRun:
         self.angle = frame.angle[None]
         self._value_index = engine.model.value_index
         self.finished = False
+        self._bends = 0  # straight limbs bent in this run (`_bend`)
+        # (the compiled path has no row goals: pole, aim and com goals run on numpy)
+        self.row_measure = np.zeros((1, 0))
+        self.row_reached = np.zeros((1, 0), dtype=bool)
+
+    def _bend(self) -> bool:
+        """`Engine.bend` on the frame's values; when bent, its history restarts there."""
+        frame, targets = self.frame, self.targets
+        if not self.engine.params.bend_straight_limbs:
+            return False
+        engine = self.engine
+        x_sub = frame.x_sub.copy()
+        if not engine.bend(x_sub, targets.position, targets.point, frame.lower,
+                           frame.upper)[0]:
+            return False
+        if engine.anchor is not None:  # (the root re-derived: the anchor holds, as numpy's)
+            engine.evaluate(x_sub, targets.position, targets.rotation, targets.weights)
+        frame.x_sub[...] = x_sub
+        frame.restart_history()
+        self.values_changed()
+        return True
 
     def start(self, x_sub: np.ndarray, reference: np.ndarray) -> _FrameRun:
         """Start afresh at (1, n_sub) values with a (1, n) posture reference."""
+        self._bends = 0
         engine = self.engine
         lower, upper = engine.bounds(x_sub[:, engine.moving])
         self.frame.start(x_sub[0], lower[0], upper[0], reference[0])
@@ -356,6 +393,15 @@ class _FrameRun:
     def advance(self, n_iterations: int) -> np.ndarray:
         """Up to `n_iterations` iterations; the weighted total after each."""
         status, errors = self.frame.run(n_iterations)
+        while status == 2 and self._bends < MAX_BENDS and self._bend():
+            # a straight limb bent off its limit: the solve goes on (`Engine.bend`)
+            self._bends += 1
+            left = n_iterations - errors.size
+            if left <= 0:
+                status = 0
+                break
+            status, more = self.frame.run(left)
+            errors = np.concatenate((errors, more))
         if status:
             self.state[0] = IKState.CONVERGED if status == 1 else IKState.UNREACHABLE
             self.finished = True
@@ -383,6 +429,10 @@ class _FrameRun:
         plain floats (what a call's reports read)."""
         frame = self.frame
         return frame.distance.tolist(), frame.angle.tolist()
+
+    def report_rows(self) -> tuple[list[float], list[bool]]:
+        """No row goals on the compiled path."""
+        return [], []
 
     def rescore(self, moved_far: bool) -> None:
         """The targets moved (written into `targets` in place) while the frame is live:

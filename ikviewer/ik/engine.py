@@ -15,6 +15,7 @@ import numpy as np
 from ikviewer.errors import UsageError
 from ikviewer.ik import compiled as compiled_path
 from ikviewer.ik import rules
+from ikviewer.ik.bend import MAX_BENDS, LimbBender
 from ikviewer.ik.evaluation import Eval, RowParts
 from ikviewer.ik.goals import ROW_GOALS, PinGoal, PinMode
 from ikviewer.ik.goals.base import TermContext
@@ -95,6 +96,7 @@ class Live:
         self.reference = reference
         self.window = window
         self.iterations = np.zeros(frame_index.size, dtype=int)
+        self.bends = np.zeros(frame_index.size, dtype=int)  # straight limbs bent (`bend`)
         self.restart_history()
 
     def restart_history(self) -> None:
@@ -108,6 +110,18 @@ class Live:
         self.settled = np.zeros(count, dtype=bool)
         self.approach_pull = np.ones(count, dtype=bool)  # posture pull on the way (advance)
         self.release = np.zeros(count, dtype=bool)  # limits released by the multiplier
+
+    def restart_rows(self, rows: np.ndarray) -> None:
+        """`restart_history` for the frames at `rows` only (their stall ring emptied: it
+        fills again before they can stall)."""
+        trust = self.trust.copy()
+        trust[rows] = 1.0
+        self.trust = trust
+        self.recent[rows] = np.inf
+        self.best_before[rows] = np.inf
+        self.settled[rows] = False
+        self.approach_pull[rows] = True
+        self.release[rows] = False
 
     @property
     def trust(self) -> np.ndarray:
@@ -137,7 +151,7 @@ class Live:
         self.ev = Eval(ev.x_sub[mask], frames, ev.position_error[mask],
                         ev.rotation_error[mask], ev.total[mask], ev.reached[mask], rows)
         for name in ("frame_index", "position_target", "rotation_target", "point_target",
-                     "weights", "lower",
+                     "weights", "bends", "lower",
                      "upper", "reference", "trust", "recent", "best_before",
                      "iterations", "settled", "approach_pull", "release"):
             setattr(self, name, getattr(self, name)[mask])
@@ -241,6 +255,7 @@ class Engine:
         self._no_rotations = np.zeros((1, 0, 3))
         self._ccd_order: list | None = None  # (built when CCD first asks)
         self._compiled = None  # (bound when the compiled path is first on, see `compiled`)
+        self._bender: LimbBender | None = None
         self._bind_row_goals()
 
     def _bind_row_goals(self) -> None:
@@ -301,6 +316,53 @@ class Engine:
             np.ones(self.moving.size) if self.column_scale is None else self.column_scale,
             self.posture_gain if has_posture else None,
             self.posture_full if has_posture else None, anchor)
+
+    @property
+    def bender(self) -> LimbBender:
+        """The problem's limbs that can stall straight (`ikviewer.ik.bend`)."""
+        if self._bender is None:
+            self._bender = LimbBender(self)
+        return self._bender
+
+    def bend(self, x_sub: np.ndarray, position_target: np.ndarray,
+             point_target: np.ndarray | None, lower: np.ndarray, upper: np.ndarray
+             ) -> np.ndarray:
+        """Bend stalled frames' straight limbs off their straight limit, in place in the
+        (L, n_sub) values; (L,) bool, the frames bent (see `ikviewer.ik.bend`)."""
+        if not self.bender.limbs:
+            return np.zeros(x_sub.shape[0], dtype=bool)
+        frames = self.model.frames(x_sub)
+        axes = self.model.axes(x_sub, frames)
+        if self.anchor is not None:
+            axes = axes[:, self.variables]
+        points = point_target if point_target is not None else \
+            np.zeros((x_sub.shape[0], 0, 3))
+        return self.bender.bend(x_sub, frames, axes, position_target, points, lower, upper)
+
+    def bend_live(self, live: Live, stalled: np.ndarray) -> np.ndarray:
+        """`bend` for the stalled live frames that have bends left; the bent ones are
+        evaluated afresh and their history restarted. Returns (L,) bool, the frames bent."""
+        rows = np.nonzero(stalled & (live.bends < MAX_BENDS))[0]
+        bent = np.zeros(stalled.shape[0], dtype=bool)
+        if not rows.size or not self.params.bend_straight_limbs or not self.bender.limbs:
+            return bent
+        x_sub = live.ev.x_sub[rows].copy()
+        done = self.bend(x_sub, live.position_target[rows], live.point_target[rows],
+                         live.lower[rows], live.upper[rows])
+        if not done.any():
+            return bent
+        rows, x_sub = rows[done], x_sub[done]
+        new = self.evaluate(x_sub, live.position_target[rows], live.rotation_target[rows],
+                            live.weights[rows], point_target=live.point_target[rows])
+        bent[rows] = True
+        live.ev = _with_rows(live.ev, rows, new)
+        live.bends[rows] += 1
+        if rows.size == stalled.shape[0]:  # every live frame: as a fresh start from here
+            live.restart_history()
+            self.stalled(live)
+        else:
+            live.restart_rows(rows)
+        return bent
 
     def frames(self, x_sub: np.ndarray) -> Frames:
         """The reduced model's frames at (L, n_sub) values (compiled when bound)."""
@@ -803,6 +865,23 @@ class Engine:
         if self.posture is None:
             return live.ev.reached
         return live.ev.reached & live.settled
+
+
+def _with_rows(ev: Eval, rows: np.ndarray, new: Eval) -> Eval:
+    """`ev` with the frames at `rows` replaced by `new`'s (a new Eval; `ev` unchanged)."""
+    def put(old: np.ndarray | None, value: np.ndarray | None) -> np.ndarray | None:
+        if old is None:
+            return None
+        out = old.copy()
+        out[rows] = value
+        return out
+
+    frames = Frames(*(put(a, b) for a, b in zip(ev.frames, new.frames, strict=True)))
+    parts = None if ev.rows is None else RowParts(*(
+        put(a, b) for a, b in zip(ev.rows, new.rows, strict=True)))
+    return Eval(put(ev.x_sub, new.x_sub), frames, put(ev.position_error, new.position_error),
+                put(ev.rotation_error, new.rotation_error), put(ev.total, new.total),
+                put(ev.reached, new.reached), parts)
 
 
 def _rows(mask: np.ndarray) -> np.ndarray | None:

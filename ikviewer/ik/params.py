@@ -19,7 +19,8 @@ from ikviewer.ik.methods import METHODS, MethodName
 _POSITIVE = ("step", "epsilon", "max_angle_step_deg", "angle_epsilon_deg")
 _NON_NEGATIVE = ("damping", "pinv_tolerance", "stall_progress")
 _INTEGERS = (("max_iterations", 1), ("stall_window", 2))
-_FLAGS = ("use_limits", "restart_on_stall", "adaptive_damping", "release_limits")
+_FLAGS = ("use_limits", "restart_on_stall", "adaptive_damping", "release_limits",
+          "bend_straight_limbs")
 
 
 def _method(value: object) -> Enum:
@@ -83,6 +84,9 @@ class GoalParams:
             those limits released by their multipliers before it is stalled (`Engine.stalled`,
             `Engine._release`): pinning a DOF by the sign of the update alone can stop the
             pose short of a reachable target. Off: the path of the solver before it.
+        bend_straight_limbs: a frame that stalls with a (nearly) straight limb short of its
+            end goal has the knee bent off its straight limit and goes on (`ikviewer.ik.bend`;
+            no restart, no jump). Off: the path of the solver before it.
     """
 
     method: MethodName = MethodName.DLS  # type: ignore[attr-defined]
@@ -99,6 +103,7 @@ class GoalParams:
     restart_on_stall: bool = True
     adaptive_damping: bool = True
     release_limits: bool = True
+    bend_straight_limbs: bool = True
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "method", _method(self.method))
@@ -133,6 +138,7 @@ class SolverParams:
     restart_on_stall: bool = GoalParams.restart_on_stall
     adaptive_damping: bool = False  # the chain results stay those of the fixed lambda
     release_limits: bool = GoalParams.release_limits
+    bend_straight_limbs: bool = GoalParams.bend_straight_limbs
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "solver", _method(self.solver))

@@ -157,3 +157,21 @@ def test_key_goals_read_as_goals_json_problems() -> None:
     data["keys"][0]["goals"][0]["weight"] = 0
     with pytest.raises(UsageError, match=r"key 0\.goals\[0\]\.weight: must be > 0"):
         edit_from_json(data)
+
+
+def test_pole_aim_and_com_key_goals_round_trip() -> None:
+    """EDITS.json keys take pole, aim (with an axis) and com (with axes, no bone) goals as
+    GOALS.json does, and edit_to_json writes them back the same."""
+    from ikviewer.edit.data import edit_from_json, edit_to_json
+
+    data = {"keys": [{"frame": 5, "before": 3, "after": 3, "goals": [
+        {"bone": "rtibia", "pole": [1.0, 2.0, 3.0]},
+        {"bone": "head", "aim": [4.0, 5.0, 6.0], "axis": [0.0, 0.0, 1.0], "weight": 2.0},
+        {"com": [7.0, 0.0, 8.0], "axes": "xz"}]}], "plants": []}
+    edit = edit_from_json(data)
+    pole, aim, com = edit.keys[0].goals
+    assert (pole.kind, aim.kind, com.kind) == ("pole", "aim", "com")
+    assert pole.pole == (1.0, 2.0, 3.0) and aim.axis == (0.0, 0.0, 1.0) and aim.weight == 2.0
+    assert com.com == (7.0, 0.0, 8.0) and com.axes == "xz" and com.bone == ""
+    assert edit_from_json(edit_to_json(edit)) == edit
+    assert edit_to_json(edit)["keys"][0]["goals"][2] == {"com": [7.0, 0.0, 8.0], "axes": "xz"}

@@ -325,3 +325,34 @@ def test_keys_never_move_a_joint_translation() -> None:
     assert np.array_equal(derived.values[:, inner_translation],
                           clip.original[:, inner_translation])
     assert not np.array_equal(derived.values[k, root], clip.original[k, root])  # root moved
+
+
+def test_pole_aim_and_com_keys_reach_at_the_key_and_fade_out() -> None:
+    """A key with a foot reach, a knee pole, a head aim and a com goal on the walk: at the
+    key every goal is reached (reported as pole/aim/com, com without a bone), the edit
+    fades in and out (rows outside the window keep the original values), and the key's
+    com by FK (length masses, midpoints) lies at its target along x and z."""
+    from ikviewer.ik.goals.com import bone_masses, centre_of_mass
+    from ikviewer.kinematics.fk import forward_kinematics
+
+    clip = _walk()
+    skeleton = clip.skeleton
+    row = 60
+    frame = int(clip.frame_numbers[row])
+    fk = forward_kinematics(skeleton, clip.original[row])
+    knee, foot = fk.start_world[skeleton.index("rtibia")], fk.end_world[skeleton.index("rfoot")]
+    com = centre_of_mass(fk.start_world, fk.end_world, bone_masses(skeleton)) + [1.0, 0.0, 0.5]
+    goals = (KeyGoal("rfoot", tuple(foot)), KeyGoal("rtibia", pole=tuple(knee + [3.0, 0, 3.0])),
+             KeyGoal("head", aim=tuple(fk.end_world[skeleton.index("head")] + [5.0, 0, 5.0])),
+             KeyGoal("", com=tuple(com), axes="xz"))
+    derived = derive(clip, Edit((Key(frame, 8, 8, goals),), ()))
+    reports = derived.keys[0].goals
+    assert [g.kind for g in reports] == ["position", "pole", "aim", "com"]
+    assert all(g.reached for g in reports), reports
+    assert reports[3].bone is None and reports[3].position_error <= 1e-3
+    now = forward_kinematics(skeleton, derived.values[row])
+    reached = centre_of_mass(now.start_world, now.end_world, bone_masses(skeleton))
+    assert np.linalg.norm((reached - com)[[0, 2]]) <= 1e-3
+    outside = np.r_[: row - 8, row + 9: clip.original.shape[0]]
+    np.testing.assert_array_equal(derived.values[outside], clip.original[outside])
+    assert not np.array_equal(derived.values[row - 4], clip.original[row - 4])

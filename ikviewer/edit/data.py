@@ -52,6 +52,11 @@ class KeyGoal:
         orientation: target world rotation G of the bone, row-major, or None.
         pin: "position" or "pose" to hold the bone where the original clip has it, or None.
         weight: > 0.
+        pole: a pole goal's point (the bone a limb's middle), or None.
+        aim: an aim goal's point, or None; axis: its axis in the bone's frame (None: the
+            bone's direction).
+        com: a centre-of-mass goal's point (bone ""), or None; axes: its axes (None: the
+            horizontal ones). These three fade in and out by weight (their targets stay).
     """
 
     bone: str
@@ -59,10 +64,19 @@ class KeyGoal:
     orientation: Mat3 | None = None
     pin: str | None = None
     weight: float = 1.0
+    pole: Vec3 | None = None
+    aim: Vec3 | None = None
+    axis: Vec3 | None = None
+    com: Vec3 | None = None
+    axes: str | None = None
 
     @property
     def kind(self) -> str:
-        """"position" | "orientation" | "pose" | "pin" (as the goals solver reports it)."""
+        """"position" | "orientation" | "pose" | "pin" | "pole" | "aim" | "com" (as the
+        goals solver reports it)."""
+        for name in ("pole", "aim", "com"):
+            if getattr(self, name) is not None:
+                return name
         if self.pin is not None:
             return "pin"
         if self.position is not None and self.orientation is not None:
@@ -186,6 +200,13 @@ def _key_goal(goal: Any) -> KeyGoal:
     def matrix(m: Any) -> Mat3:
         return tuple(point(row) for row in m)  # type: ignore[return-value]
 
+    kind = getattr(getattr(goal, "kind", None), "value", None)
+    if kind in ("pole", "aim", "com"):
+        axis = getattr(goal, "axis", None)
+        return KeyGoal(goal.bone or "", weight=float(goal.weight),
+                       **{kind: point(goal.target_world)},
+                       axis=None if axis is None else point(axis),
+                       axes=getattr(goal, "axes", None))
     position = getattr(goal, "target_world", None)
     rotation = getattr(goal, "rotation_world", None)
     mode = getattr(goal, "mode", None)
@@ -268,7 +289,12 @@ def read_edit(path: str) -> Edit:
 
 
 def _goal_to_json(goal: KeyGoal) -> dict:
-    out: dict[str, Any] = {"bone": goal.bone}
+    out: dict[str, Any] = {} if goal.kind == "com" else {"bone": goal.bone}
+    for name in ("pole", "aim", "axis", "com"):
+        if getattr(goal, name) is not None:
+            out[name] = list(getattr(goal, name))
+    if goal.axes is not None:
+        out["axes"] = goal.axes
     if goal.position is not None:
         out["position"] = list(goal.position)
     if goal.orientation is not None:

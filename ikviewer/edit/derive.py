@@ -143,8 +143,23 @@ class _Slot(NamedTuple):
     kind: str
 
 
+_ROW_KINDS = ("pole", "aim", "com")  # goals whose weight fades instead of their target
+
+
 def _goal_kind(goal: KeyGoal) -> str:
+    """The slot's kind: the goal's, with what else makes its structure (a pin's mode, an
+    aim's axis, a com's axes)."""
+    if goal.kind == "aim":
+        return "aim" if goal.axis is None else "aim:" + ",".join(repr(v) for v in goal.axis)
+    if goal.kind == "com":
+        return "com" if goal.axes is None else f"com:{goal.axes}"
     return f"pin-{goal.pin}" if goal.pin is not None else goal.kind
+
+
+def _row_kind(slot_kind: str) -> str | None:
+    """"pole", "aim" or "com" for those slots' kinds, else None."""
+    name = slot_kind.split(":")[0]
+    return name if name in _ROW_KINDS else None
 
 
 def _ik():
@@ -158,6 +173,15 @@ def _make_goal(ik, slot: _Slot, weight: float, position=None, rotation=None):
     if slot.kind.startswith("pin-"):
         mode = ik.PinMode.POSE if slot.kind == "pin-pose" else ik.PinMode.POSITION
         return ik.PinGoal(bone=slot.bone, mode=mode, weight=weight)
+    row_kind = _row_kind(slot.kind)
+    if row_kind is not None:
+        extra = slot.kind.partition(":")[2] or None
+        if row_kind == "pole":
+            return ik.PoleGoal(slot.bone, position, weight)
+        if row_kind == "aim":
+            axis = None if extra is None else [float(v) for v in extra.split(",")]
+            return ik.AimGoal(slot.bone, position, axis, weight)
+        return ik.ComGoal(position, extra, weight)
     if slot.kind == "position":
         return ik.PositionGoal(bone=slot.bone, target_world=position, weight=weight)
     if slot.kind == "orientation":
@@ -272,18 +296,28 @@ class _Targets:
         self.key: dict[tuple[int, int], tuple] = {}
         for i, (key, act) in enumerate(zip(resolved.edit.keys, resolved.keys, strict=True)):
             for g, goal in enumerate(key.goals):
-                position, rotation = key_targets(goal, act, fk, skeleton.index(goal.bone))
+                bone = 0 if goal.kind == "com" else skeleton.index(goal.bone)
+                position, rotation = key_targets(goal, act, fk, bone)
                 self.key[(i, g)] = (act, position, rotation)
         self.plant: dict[int, tuple] = {}
         for j, (plant, act) in enumerate(zip(resolved.edit.plants, resolved.plants,
                                              strict=True)):
             self.plant[j] = (act, plant_targets(act, fk, skeleton.index(plant.bone)), None)
 
+    def fade(self, source: tuple[str, int, int] | None, row: int) -> float:
+        """The key's weight at `row` (0 outside its window, 1 at the key)."""
+        if source is None or source[0] != "key":
+            return 0.0 if source is None else 1.0
+        act = self.key[(source[1], source[2])][0]
+        return float(act.weight[row - int(act.rows[0])])
+
     def at(self, source: tuple[str, int, int] | None, row: int, slot: _Slot,
            bone: int) -> tuple:
         """(position (3,) or None, rotation (3, 3) or None) of a source at `row`; for no
         source (the slot inactive there) the original tip and rotation of `bone`."""
         if source is None:
+            if _row_kind(slot.kind) is not None:  # (weight 0 there: any point will do)
+                return self.fk.end_world[row, bone], None
             return (None if slot.kind == "orientation" else self.fk.end_world[row, bone],
                     None if slot.kind == "position" else self.fk.rotation_bone_to_world[row, bone])
         kind, index, goal = source
@@ -314,9 +348,12 @@ def _solve_structure(ik, clip: Clip, signature: tuple, rows: np.ndarray, plan: d
     per_slot = []
     active = np.ones((rows.size, len(slots)))
     for j, slot in enumerate(slots):
-        bone = clip.skeleton.index(slot.bone)
+        bone = 0 if _row_kind(slot.kind) == "com" else clip.skeleton.index(slot.bone)
         sources = [plan[r].sources.get(slot) for r in rows.tolist()]
         active[:, j] = [source is not None for source in sources]
+        if _row_kind(slot.kind) is not None:  # (their weight fades with the key's)
+            active[:, j] *= [targets.fade(source, r) for source, r in
+                             zip(sources, rows.tolist(), strict=True)]
         pairs = [targets.at(source, r, slot, bone)
                  for source, r in zip(sources, rows.tolist(), strict=True)]
         position = None if pairs[0][0] is None else np.array([p for p, _ in pairs])
@@ -349,6 +386,8 @@ def _solve_structure(ik, clip: Clip, signature: tuple, rows: np.ndarray, plan: d
             batch_targets.append(None)
         elif slot.kind == "pose":
             batch_targets.append((p, q))
+        elif _row_kind(slot.kind) is not None:
+            batch_targets.append(p)
         else:
             batch_targets.append(p if p is not None else q)
     weights_f = None if active.all() else active
@@ -432,6 +471,19 @@ def derive(clip: Clip, edit: Edit, params: DeriveParams = DeriveParams(),
     return _report(clip, resolved, values, solved, fk, base_fk, params, seconds, len(groups))
 
 
+def _row_goal_report(skeleton, goal: KeyGoal, values: np.ndarray, params: DeriveParams
+                     ) -> GoalError:
+    """A pole's, aim's or com's error at the key (the goals engine's own evaluation, no
+    iteration): angle for pole and aim, distance for com."""
+    ik = _ik()
+    slot = _Slot(goal.bone, _goal_kind(goal))
+    point = np.asarray(goal.pole or goal.aim or goal.com, dtype=float)
+    problem = ik.build_problem(skeleton, [_make_goal(ik, slot, 1.0, point)], use_limits=False)
+    report = ik.Stepper(problem, goal_params(params)).iterate(values, 0).goals[0]
+    return GoalError(goal.bone or None, goal.kind, report.position_error,
+                     report.orientation_error_deg, report.reached)
+
+
 def _report(clip: Clip, resolved: Resolved, values: np.ndarray, solved: np.ndarray,
             fk: FKResult, base_fk: FKResult, params: DeriveParams, seconds: float,
             structures: int) -> Derived:
@@ -449,6 +501,9 @@ def _report(clip: Clip, resolved: Resolved, values: np.ndarray, solved: np.ndarr
     for key, act in zip(resolved.edit.keys, resolved.keys, strict=True):
         reports = []
         for goal in key.goals:
+            if goal.kind in _ROW_KINDS:
+                reports.append(_row_goal_report(skeleton, goal, values[act.hold_row], params))
+                continue
             b = skeleton.index(goal.bone)
             end, rot = tip(act.hold_row, b)
             pos_err = rot_err = None

@@ -111,10 +111,11 @@ def _key_activity(clip: Clip, key: Key, i: int, notes: list[str]) -> Activity:
     label = f"key {i}"
     row = _frame_row(clip, key.frame, f"{label}.frame")
     for j, goal in enumerate(key.goals):
-        _check_bone(clip, goal.bone, f"{label}.goals[{j}].bone")
+        if goal.kind != "com":  # (the body's centre of mass has no bone)
+            _check_bone(clip, goal.bone, f"{label}.goals[{j}].bone")
     for j, name in enumerate(key.fixed):
         _check_bone(clip, name, f"{label}.fixed[{j}]")
-    bones = [g.bone for g in key.goals]
+    bones = [g.bone for g in key.goals if g.kind != "com"]
     for j, name in enumerate(bones):
         if name in bones[:j]:
             raise UsageError(f"{label}.goals[{j}]: a second goal on bone {name!r} (give "
@@ -161,7 +162,8 @@ def _constrained(edit: Edit, resolved_keys: list, resolved_plants: list) -> list
     out = []
     for i, (key, act) in enumerate(zip(edit.keys, resolved_keys, strict=True)):
         for j, goal in enumerate(key.goals):
-            out.append((f"key {i}.goals[{j}]", goal.bone, "goal", act.rows))
+            if goal.kind != "com":
+                out.append((f"key {i}.goals[{j}]", goal.bone, "goal", act.rows))
         for j, name in enumerate(key.fixed):
             out.append((f"key {i}.fixed[{j}]", name, "fixed", act.rows))
     for i, (plant, act) in enumerate(zip(edit.plants, resolved_plants, strict=True)):
@@ -209,6 +211,10 @@ def key_targets(goal: KeyGoal, act: Activity, fk: FKResult, bone: int) -> tuple:
     """
     w = act.weight
     position = rotation = None
+    point = goal.pole if goal.pole is not None else goal.aim if goal.aim is not None else \
+        goal.com
+    if point is not None:  # (a pole, aim or com: the target stays, its weight fades)
+        return np.repeat(np.asarray(point, dtype=float)[None], act.rows.size, axis=0), None
     if goal.position is not None:
         offset = np.asarray(goal.position) - fk.end_world[act.hold_row, bone]
         position = fk.end_world[act.rows, bone] + w[:, None] * offset

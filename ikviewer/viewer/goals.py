@@ -1,5 +1,9 @@
-"""The viewer's goals (no GL): what the context menu adds (reach, orient, pin, fix) and the
-goals problem they make for the core's warm `Stepper`.
+"""The viewer's goals (no GL): what the context menu adds (reach, orient, pin, fix, pole
+target, aim at, balance) and the goals problem they make for the core's warm `Stepper`.
+
+Balance is a centre-of-mass goal across the floor that follows the centroid of the pinned
+feet's tips (`follow_pins`, applied whenever the goals change: the pins hold still while
+anything is dragged); `support_polygon` is the convex hull of those tips on the floor.
 
 The simple mode (no goals here) is the chain: one position goal, plus a pin on the start
 bone for a chain through a common ancestor. The first goal added turns those into goals of
@@ -17,8 +21,11 @@ import numpy as np
 
 from ikviewer.edit.data import KeyGoal
 from ikviewer.ik import (
+    AimGoal,
+    ComGoal,
     GoalParams,
     OrientationGoal,
+    PoleGoal,
     PoseGoal,
     PositionGoal,
     Posture,
@@ -41,12 +48,21 @@ class ViewerGoalKind(str, Enum):
     PIN_POSITION = "pin position"  # the tip held where it was pinned
     PIN_POSE = "pin pose"  # the tip and the rotation held where they were pinned
     POSE = "pose"  # the tip and the rotation to a target (a ball; the rotation typed)
+    POLE = "pole"  # a limb's knee or elbow bent towards a point (a small handle)
+    AIM = "aim"  # the bone's axis pointing at a point (a handle along it)
+    BALANCE = "balance"  # the centre of mass over the pinned feet (a floor marker)
 
     @property
     def trace_kind(self) -> str:
         """The kind as the trace and the solver reports name it."""
-        return {"reach": "position", "orient": "orientation", "pose": "pose"}.get(
-            self.value, "pin")
+        return {"reach": "position", "orient": "orientation", "pose": "pose", "pole": "pole",
+                "aim": "aim", "balance": "com"}.get(self.value, "pin")
+
+    @property
+    def is_point(self) -> bool:
+        """True for the goals whose target is a point that is not the bone's tip (pole,
+        aim, balance): their errors come from the solver's reports."""
+        return self in (ViewerGoalKind.POLE, ViewerGoalKind.AIM, ViewerGoalKind.BALANCE)
 
     @property
     def is_pin(self) -> bool:
@@ -72,8 +88,15 @@ class ViewerGoal:
     rotation_world: np.ndarray | None = None
     weight: float = 1.0
 
-    def core_goal(self) -> PositionGoal | OrientationGoal | PoseGoal:
+    def core_goal(self) -> PositionGoal | OrientationGoal | PoseGoal | PoleGoal | AimGoal \
+            | ComGoal:
         """The core goal object."""
+        if self.kind is ViewerGoalKind.POLE:
+            return PoleGoal(self.bone, self.target_world, self.weight)
+        if self.kind is ViewerGoalKind.AIM:
+            return AimGoal(self.bone, self.target_world, None, self.weight)
+        if self.kind is ViewerGoalKind.BALANCE:
+            return ComGoal(self.target_world, None, self.weight)
         if self.kind is ViewerGoalKind.ORIENT:
             return OrientationGoal(self.bone, self.rotation_world, self.weight)
         if self.kind in (ViewerGoalKind.PIN_POSE, ViewerGoalKind.POSE):
@@ -92,7 +115,17 @@ class ViewerGoal:
 def goal_at(kind: ViewerGoalKind, skeleton: Skeleton, fk: FKResult, bone: str,
             weight: float = 1.0) -> ViewerGoal:
     """A goal of `kind` on `bone` that the pose `fk` already meets (nothing jumps)."""
+    if kind is ViewerGoalKind.BALANCE:
+        return ViewerGoal(kind, "", centre_of_mass_world(skeleton, fk), None, weight)
     index = skeleton.index(bone)
+    if kind is ViewerGoalKind.POLE:
+        return ViewerGoal(kind, bone, pole_point(skeleton, fk, index), None, weight)
+    if kind is ViewerGoalKind.AIM:
+        bone_data = skeleton.bones[index]
+        direction = bone_data.direction if bone_data.length > 0 else np.array([0.0, 0.0, 1.0])
+        reach = 3.0 * max(bone_data.length, 0.1 * _size(fk))
+        point = fk.start_world[index] + fk.rotation_bone_to_world[index] @ direction * reach
+        return ViewerGoal(kind, bone, np.array(point, dtype=float), None, weight)
     if kind.is_pin and weight == 1.0:
         weight = PIN_WEIGHT
     tip = np.array(fk.end_world[index], dtype=float)
@@ -102,6 +135,79 @@ def goal_at(kind: ViewerGoalKind, skeleton: Skeleton, fk: FKResult, bone: str,
     if kind is ViewerGoalKind.PIN_POSE:
         return ViewerGoal(kind, bone, tip, rotation, weight)
     return ViewerGoal(kind, bone, tip, None, weight)
+
+
+def _size(fk: FKResult) -> float:
+    points = np.r_[fk.start_world, fk.end_world]
+    return float(np.ptp(points, axis=0).max()) or 1.0
+
+
+def is_limb_middle(skeleton: Skeleton, bone: str) -> bool:
+    """True when a pole goal can take `bone`: its parent is not the root and both have a
+    length (a knee or an elbow)."""
+    b = skeleton.bone(bone)
+    return b.length > 0 and b.parent > 0 and skeleton.bones[b.parent].length > 0
+
+
+def pole_point(skeleton: Skeleton, fk: FKResult, index: int) -> np.ndarray:
+    """(3,) a pole point in front of the knee or elbow `index`, along the limb's current bend
+    direction (half the upper bone's length out; a straight limb: across it, sideways)."""
+    parent = skeleton.bones[index].parent
+    hip, knee, end = fk.start_world[parent], fk.start_world[index], fk.end_world[index]
+    line = (end - hip) / max(float(np.linalg.norm(end - hip)), 1e-12)
+    bend = (knee - hip) - np.dot(knee - hip, line) * line
+    if np.linalg.norm(bend) < 1e-6 * np.linalg.norm(knee - hip):
+        bend = np.cross(line, [0.0, 1.0, 0.0] if abs(line[1]) < 0.9 else [1.0, 0.0, 0.0])
+    bend = bend / np.linalg.norm(bend)
+    return np.array(knee + 0.5 * np.linalg.norm(knee - hip) * bend, dtype=float)
+
+
+def centre_of_mass_world(skeleton: Skeleton, fk: FKResult) -> np.ndarray:
+    """(3,) the pose's centre of mass (the length mass model, `ikviewer.ik.goals.com`)."""
+    from ikviewer.ik.goals.com import bone_masses, centre_of_mass
+
+    return centre_of_mass(np.asarray(fk.start_world), np.asarray(fk.end_world),
+                          bone_masses(skeleton))
+
+
+def pinned_tips(goals: Sequence[ViewerGoal]) -> np.ndarray:
+    """(k, 3) where the pins hold their bones' tips."""
+    return np.array([g.target_world for g in goals if g.kind.is_pin]).reshape(-1, 3)
+
+
+def follow_pins(goals: Sequence[ViewerGoal]) -> tuple[ViewerGoal, ...]:
+    """`goals` with a Balance goal's target on the centroid of the pinned tips (unchanged
+    without pins: it holds the centre of mass where it was)."""
+    tips = pinned_tips(goals)
+    if not tips.size:
+        return tuple(goals)
+    centroid = tips.mean(axis=0)
+    return tuple(g.moved(centroid) if g.kind is ViewerGoalKind.BALANCE else g for g in goals)
+
+
+def support_polygon(goals: Sequence[ViewerGoal], floor_y: float) -> np.ndarray:
+    """(k, 3) the convex hull of the pinned tips on the floor (y = `floor_y`), in order
+    around it (a segment for two tips, a point for one; empty without pins)."""
+    tips = pinned_tips(goals)
+    if not tips.size:
+        return np.zeros((0, 3))
+    points = sorted({(float(x), float(z)) for x, _, z in tips})
+
+    def turn(o, a, b) -> float:
+        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+
+    lower: list = []
+    upper: list = []
+    for p in points:  # (Andrew's monotone chain)
+        while len(lower) >= 2 and turn(lower[-2], lower[-1], p) <= 0:
+            lower.pop()
+        lower.append(p)
+    for p in reversed(points):
+        while len(upper) >= 2 and turn(upper[-2], upper[-1], p) <= 0:
+            upper.pop()
+        upper.append(p)
+    hull = lower[:-1] + upper[:-1] if len(points) > 2 else points
+    return np.array([[x, floor_y, z] for x, z in hull], dtype=float)
 
 
 def build_goal_problem(skeleton: Skeleton, goals: Sequence[ViewerGoal], fixed: Iterable[str],
@@ -134,7 +240,12 @@ def goals_from_spec(spec: object, skeleton: Skeleton, fk: FKResult) -> tuple[Vie
 
     out = []
     for goal in spec.goals:  # type: ignore[attr-defined]
-        if isinstance(goal, PinGoal):
+        if isinstance(goal, (PoleGoal, AimGoal, ComGoal)):
+            kind = {PoleGoal: ViewerGoalKind.POLE, AimGoal: ViewerGoalKind.AIM,
+                    ComGoal: ViewerGoalKind.BALANCE}[type(goal)]
+            out.append(ViewerGoal(kind, goal.bone or "", np.array(goal.target_world), None,
+                                  goal.weight))
+        elif isinstance(goal, PinGoal):
             kind = (ViewerGoalKind.PIN_POSE if PinMode(goal.mode) is PinMode.POSE
                     else ViewerGoalKind.PIN_POSITION)
             out.append(goal_at(kind, skeleton, fk, goal.bone, goal.weight))
@@ -163,6 +274,11 @@ def key_goals(goals: Sequence[ViewerGoal]) -> tuple[KeyGoal, ...]:
 
     out: list[KeyGoal] = []
     for goal in goals:
+        if goal.kind.is_point:
+            name = {"balance": "com"}.get(goal.kind.value, goal.kind.value)
+            out.append(KeyGoal(goal.bone, weight=float(goal.weight),
+                               **{name: point(goal.target_world)}))
+            continue
         if goal.kind.is_pin:
             pin = "pose" if goal.kind is ViewerGoalKind.PIN_POSE else "position"
             out.append(KeyGoal(goal.bone, pin=pin, weight=float(goal.weight)))

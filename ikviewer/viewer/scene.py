@@ -110,7 +110,8 @@ class SceneArrays:
             chain, then every handle in order (the last `handle_count` rows).
         marker_radius: (k,) radii.
         marker_colour: (k, 4) RGBA.
-        line_vertices: (2k, 7) xyz + RGBA, pairs of line ends (effector -> target).
+        line_vertices: (2k, 7) xyz + RGBA, pairs of line ends (effector -> target, then the
+            caller's extra lines: Balance's support polygon).
         grid_vertices: (2g, 7) xyz + RGBA, pairs: the ground grid and the world axes on it.
         grid_centre: (3,) where the grid fades from (its middle, at floor height).
         grid_fade_radius: distance over which the grid fades out.
@@ -424,6 +425,7 @@ def build_scene(
     options: DisplayOptions | None = None,
     floor_y: float | None = None,
     ghosts: GhostBones | None = None,
+    extra_lines: np.ndarray | None = None,
 ) -> SceneArrays:
     """The instance arrays for one frame.
 
@@ -438,6 +440,7 @@ def build_scene(
         floor_y: height of the ground (grid and shadows), file units; None: the lowest
             point of this pose.
         ghosts: onion-skin ghosts to draw (None: none).
+        extra_lines: (2k, 7) more line ends (xyz + RGBA pairs) to draw, or None.
 
     Raises:
         ValueError: a handle with an unknown colour state.
@@ -487,6 +490,9 @@ def build_scene(
         if options.show_target_line and handles:
             line_colour = np.array([*marker_colour[2][:3], 0.9])
             line_vertices = np.array([[*effector, *line_colour], [*target, *line_colour]])
+    if extra_lines is not None and len(extra_lines):
+        line_vertices = np.concatenate([line_vertices, np.asarray(extra_lines, dtype=float)
+                                        .reshape(-1, 7)])
     points = np.r_[starts, ends]
     finite = points[np.all(np.isfinite(points), axis=1)]
     if floor_y is None:

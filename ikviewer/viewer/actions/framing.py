@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from ikviewer.viewer.actions.goals import _goal_mode_reports
-from ikviewer.viewer.goals import ViewerGoalKind
+from ikviewer.viewer.goals import ViewerGoalKind, support_polygon
 from ikviewer.viewer.handles import Handle, HandleKind
 from ikviewer.viewer.layout import panel_layout
 from ikviewer.viewer.state import AppState
@@ -71,9 +71,41 @@ def handles(state: AppState) -> list[Handle]:
         elif goal.kind.is_pin:
             out.append(Handle(HandleKind.PIN, goal.target_world, radius * 0.7, colour, i,
                               draggable=False))
+        elif goal.kind is ViewerGoalKind.BALANCE:  # (a marker on the floor; it follows)
+            marker = np.array(goal.target_world, dtype=float)
+            marker[1] = _floor(state)
+            out.append(Handle(HandleKind.PIN, marker, radius * 0.9, colour, i,
+                              draggable=False))
+        elif goal.kind in (ViewerGoalKind.POLE, ViewerGoalKind.AIM):
+            out.append(Handle(HandleKind.BALL, goal.target_world, radius * 0.7, colour, i))
         else:
             out.append(Handle(HandleKind.BALL, goal.target_world, radius, colour, i))
     return out
+
+
+def _floor(state: AppState) -> float:
+    """The floor's height (the document's, else the pose's lowest point)."""
+    floor = state.session.document.floor_y
+    if floor is not None:
+        return float(floor)
+    fk = state.session.fk
+    return float(min(np.min(fk.start_world[:, 1]), np.min(fk.end_world[:, 1])))
+
+
+def balance_lines(state: AppState) -> np.ndarray | None:
+    """(2k, 7) the support polygon's edges on the floor (Balance on, some pins), or None."""
+    goals = state.session.goals
+    if not any(g.kind is ViewerGoalKind.BALANCE for g in goals):
+        return None
+    hull = support_polygon(goals, _floor(state))
+    if len(hull) < 2:
+        return None
+    colour = np.array([0.95, 0.75, 0.25, 0.9])
+    ends = np.stack([hull, np.roll(hull, -1, axis=0)], axis=1)  # (k, 2, 3)
+    if len(hull) == 2:
+        ends = ends[:1]
+    return np.concatenate([ends, np.broadcast_to(colour, (*ends.shape[:2], 4))],
+                          axis=2).reshape(-1, 7)
 
 
 def update_scene(state: AppState) -> None:
@@ -90,6 +122,7 @@ def update_scene(state: AppState) -> None:
         options=state.view.display,
         floor_y=document.floor_y,
         ghosts=_ghosts(state),
+        extra_lines=balance_lines(state),
     )
 
 

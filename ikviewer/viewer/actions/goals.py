@@ -50,6 +50,13 @@ def _goal_mode_reports(state: AppState) -> list[GoalReport]:
     out = []
     for i, goal in enumerate(session.goals):
         core = reports[i] if i < len(reports) else None
+        if goal.kind.is_point:  # (pole, aim, balance: the solver's own measure)
+            target = tuple(float(v) for v in goal.target_world)
+            out.append(GoalReport(goal.bone or None, goal.kind.trace_kind, target,
+                                  None if core is None else core.position_error,
+                                  None if core is None else core.orientation_error_deg,
+                                  bool(core is not None and core.reached)))
+            continue
         if goal.target_world is not None:
             target = tuple(float(v) for v in goal.target_world)
             error = float(np.linalg.norm(fk.end_world[skeleton.index(goal.bone)]
@@ -96,11 +103,15 @@ def _anchor_goals(state: AppState) -> None:
 
 @_undoable("add goal")
 def add_goal(state: AppState, kind: ViewerGoalKind | str, bone: str) -> bool:
-    """Context menu: reach with / orient / pin `bone` (a pin replaces a goal on that bone)."""
+    """Context menu: reach with / orient / pin / pole target / aim at `bone` (a pin replaces a
+    goal on that bone), or Balance (the bone ignored)."""
     kind = ViewerGoalKind(kind)
     session = state.session
     goals = session.goals or _chain_goals(state)
     new = goal_at(kind, session.document.skeleton, session.fk, bone)
+    if kind is ViewerGoalKind.BALANCE:
+        goals = tuple(g for g in goals if g.kind is not ViewerGoalKind.BALANCE)
+        return _set_goals(state, (*goals, new))
     same_bone = [i for i, g in enumerate(goals) if g.bone == bone]
     if kind.is_pin or any(goals[i].kind is kind for i in same_bone):
         goals = tuple(g for g in goals if g.bone != bone or (not kind.is_pin and g.kind != kind))
@@ -119,6 +130,19 @@ def apply_goal_spec(state: AppState, spec: object) -> bool:
     return _set_goals(state, goals, frozenset(getattr(spec, "fixed", ())))
 
 
+@_undoable("balance")
+def set_balance(state: AppState, on: bool) -> bool:
+    """Background menu: Balance on (a centre-of-mass goal over the pinned feet) or off."""
+    goals = state.session.goals
+    has = any(g.kind is ViewerGoalKind.BALANCE for g in goals)
+    if on == has:
+        return True
+    if on:
+        return add_goal.__wrapped__(state, ViewerGoalKind.BALANCE, "")
+    rest = tuple(g for g in goals if g.kind is not ViewerGoalKind.BALANCE)
+    return _set_goals(state, rest if any(not g.kind.is_pin for g in rest) else ())
+
+
 @_undoable("unpin")
 def unpin(state: AppState, bone: str) -> bool:
     """Context menu: drop the pins of `bone`."""
@@ -134,7 +158,7 @@ def delete_goal(state: AppState, index: int) -> bool:
     if not 0 <= index < len(goals):
         return False
     rest = goals[:index] + goals[index + 1:]
-    if not any(g.kind in (ViewerGoalKind.REACH, ViewerGoalKind.ORIENT) for g in rest):
+    if not any(not g.kind.is_pin for g in rest):
         rest = ()  # pins alone have nothing to do
     end = state.session.document.skeleton.bones[state.session.document.chain.end].name
     if (len(rest) == 1 and rest[0].kind is ViewerGoalKind.REACH and rest[0].bone == end

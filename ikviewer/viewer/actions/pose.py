@@ -40,7 +40,8 @@ def move_handle(state: AppState, handle: int, centre_world: np.ndarray) -> None:
     if not 0 <= handle < len(session.goals) or not np.all(np.isfinite(point)):
         return
     goal = session.goals[handle]
-    if goal.kind not in (ViewerGoalKind.REACH, ViewerGoalKind.POSE) or np.array_equal(
+    if goal.kind not in (ViewerGoalKind.REACH, ViewerGoalKind.POSE, ViewerGoalKind.POLE,
+                         ViewerGoalKind.AIM) or np.array_equal(
             point, goal.target_world):
         return
     _ensure_stepper(state)

@@ -6,7 +6,13 @@ import numpy as np
 
 from ikviewer.errors import IKViewerError
 from ikviewer.ik import IKSolver, Stepper
-from ikviewer.viewer.goals import ViewerGoal, ViewerGoalKind, build_goal_problem, goal_params
+from ikviewer.viewer.goals import (
+    ViewerGoal,
+    ViewerGoalKind,
+    build_goal_problem,
+    follow_pins,
+    goal_params,
+)
 from ikviewer.viewer.state import AppState
 
 
@@ -57,6 +63,7 @@ def _set_goals(state: AppState, goals: tuple[ViewerGoal, ...],
         _rebuild_solver(state)
         return True
     use_limits = bool(session.params.use_limits) and _has_limits(session.document.skeleton)
+    goals = follow_pins(goals)  # (Balance: over the pinned feet)
     try:
         problem = build_goal_problem(session.document.skeleton, goals, fixed,
                                      session.posture_weight, use_limits, session.stiffness)

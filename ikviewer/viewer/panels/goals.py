@@ -10,7 +10,7 @@ from imgui_bundle import imgui
 
 from ikviewer.kinematics.rotations import euler_to_matrix, matrix_to_euler
 from ikviewer.viewer import actions
-from ikviewer.viewer.goals import ViewerGoalKind
+from ikviewer.viewer.goals import ViewerGoalKind, is_limb_middle
 from ikviewer.viewer.panels.pose_menu import draw_pose_menu_items
 from ikviewer.viewer.panels.widgets import GREY, format_length, tip
 from ikviewer.viewer.picking import HitKind
@@ -30,7 +30,7 @@ def draw_goals_section(state: AppState) -> None:
     for i, (goal, report) in enumerate(zip(session.goals, reports, strict=False)):
         imgui.push_id(i)
         colour = GREY if report.reached else imgui.ImVec4(1.0, 0.8, 0.3, 1.0)
-        imgui.text(f"{i}  {goal.bone}")
+        imgui.text(f"{i}  {goal.bone or 'body'}")
         imgui.same_line()
         imgui.text_colored(GREY, goal.kind.value)
         imgui.same_line(imgui.get_window_width() - imgui.get_frame_height()
@@ -110,6 +110,14 @@ def draw_context_menu(state: AppState) -> None:
             if imgui.menu_item_simple(label):
                 post(state, actions.add_goal, kind, bone)
             tip(help_text)
+        limb = is_limb_middle(session.document.skeleton, bone)
+        if imgui.menu_item_simple("Pole target", enabled=limb):
+            post(state, actions.add_goal, ViewerGoalKind.POLE, bone)
+        tip("Bend this knee or elbow towards a handle (placed in front of it, where it bends "
+            "now)." if limb else "Needs a limb's middle bone (a knee or elbow).")
+        if imgui.menu_item_simple("Aim at"):
+            post(state, actions.add_goal, ViewerGoalKind.AIM, bone)
+        tip("Point this bone at a handle placed along it (a head that looks at something).")
         pinned = any(g.bone == bone and g.kind.is_pin for g in session.goals)
         if imgui.menu_item_simple("Unpin", enabled=pinned):
             post(state, actions.unpin, bone)
@@ -127,6 +135,11 @@ def draw_context_menu(state: AppState) -> None:
             post(state, actions.delete_goal, hit.id)
     else:
         imgui.text_colored(GREY, "right-click a bone to add goals")
+        balanced = any(g.kind is ViewerGoalKind.BALANCE for g in session.goals)
+        if imgui.menu_item_simple("Balance", selected=balanced):
+            post(state, actions.set_balance, not balanced)
+        tip("Keep the centre of mass over the pinned feet (shown on the floor, with the "
+            "support polygon): pin the feet, then drag a hand.")
     imgui.end_popup()
 
 

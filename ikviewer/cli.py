@@ -1,5 +1,5 @@
-"""Command line: argparse subcommands (view, render, fk, solve, convert, edit, info) that call
-the core and viewer."""
+"""Command line: argparse subcommands (view, render, fk, solve, convert, edit, info, retarget)
+that call the core and viewer."""
 
 from __future__ import annotations
 
@@ -146,6 +146,9 @@ def build_parser() -> argparse.ArgumentParser:
     from ikviewer.commands.info import add_parser as add_info_parser
 
     add_info_parser(sub)
+    from ikviewer.commands.retarget import add_parser as add_retarget_parser
+
+    add_retarget_parser(sub, SOLVER_NAMES)
     for each in (parser, *sub.choices.values()):
         each._negative_number_matcher = _NEGATIVE_NUMBER  # argparse's private hook, 3.10-3.13
     return parser

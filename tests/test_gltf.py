@@ -206,13 +206,17 @@ def run_cli(*args) -> subprocess.CompletedProcess[str]:
 
 
 def expected_points(loaded) -> np.ndarray:
+    from ikviewer.formats.gltf import gltf_metres_per_unit
+
     fk = forward_kinematics_batch(loaded.skeleton, loaded.motion.frames)
-    return gltf_frame(1, loaded.skeleton.units.metres_per_unit).points(fk.start_world)
+    metres = gltf_metres_per_unit(loaded.skeleton, loaded.motion.frames)
+    return gltf_frame(1, metres).points(fk.start_world)
 
 
 def test_real_files_animate_as_the_fk(exported) -> None:
     """Both files, animated from their keys, put every joint of every frame where ikviewer's
-    FK does (scaled to metres for ASF), within float32 rounding."""
+    FK does (scaled to metres: the ASF's unit; test_mocapbank.bvh's centimetres), within
+    float32 rounding."""
     loaded, glb, gltf = exported
     expected = expected_points(loaded)
     tolerance = 2e-6 * max(1.0, float(np.abs(expected).max()))
@@ -332,3 +336,20 @@ def test_a_z_up_copy_of_a_walk_comes_out_as_the_y_up_original(tmp_path: Path) ->
     _, world = gltf_world_positions(tmp_path / "z.glb")
     original = forward_kinematics_batch(clip.skeleton, clip.original).start_world * metres
     assert np.abs(world - original).max() < 2e-6
+
+
+def test_bvh_units_from_a_plain_height(tmp_path: Path) -> None:
+    """A BVH humanoid 1.7 m tall written in centimetres is exported in metres (x 0.01); the
+    same in CMU units (1/0.45 inch, not plain) keeps its file units and says so."""
+    from retarget_skeletons import humanoid_bvh
+
+    from ikviewer.formats.gltf import gltf_metres_per_unit
+
+    path = tmp_path / "cm.bvh"
+    path.write_text(humanoid_bvh("mixamo"))  # centimetres
+    skeleton = load(path).skeleton
+    assert gltf_metres_per_unit(skeleton) == 0.01
+    done = run_cli("convert", path, "--out", tmp_path / "cm.glb")
+    assert "lengths in metres (a BVH in centimetres, from its height)" in done.stdout
+    cmu = load(mocap_file("131_01.bvh"))
+    assert gltf_metres_per_unit(cmu.skeleton, cmu.motion.frames) is None

@@ -1,7 +1,8 @@
 """`ikviewer convert IN [--motion IN.amc] --out OUT.bvh|OUT.glb|OUT.gltf`, or many files.
 
 glTF (`ikviewer.formats.gltf`): from an ASF/AMC clip or a BVH file; Y-up, in metres when the
-file says its unit (ASF ``:units length``), else in the file's units (the line says which).
+file says its unit (ASF ``:units length``) or is a BVH whose height reads plainly as m, cm or mm
+(`ikviewer info`'s guess), else in the file's units (the line says which).
 With ``--out-dir DIR`` instead of ``--out``: any number of BVH or AMC inputs, one output each
 (``--format glb`` by default), see `ikviewer.commands._batch`; `convert_file` is the per-file
 work.
@@ -142,11 +143,12 @@ def _to_bvh(loaded: Loaded, motion: Motion, out: Path, options: ConvertOptions,
 
 def _to_gltf(loaded: Loaded, motion: Motion, out: Path, options: ConvertOptions,
              protect: tuple[Path, ...]) -> dict:
-    metres = gltf_metres_per_unit(loaded.skeleton)
+    metres = gltf_metres_per_unit(loaded.skeleton, motion.frames)
     up = figure_up_axis(motion, options.up)
     written = write_gltf(out, motion, up_axis=up, metres_per_unit=metres, protect=protect,
                          animate=loaded.motion is not None)
-    return {"format": out.suffix.lower()[1:], "joints": written.n_joints,
+    return {"format": out.suffix.lower()[1:], "source_format": loaded.skeleton.source_format,
+            "joints": written.n_joints,
             "frames": written.n_frames, "fps": written.fps,
             "units": "file units" if metres is None else "metres", "metres_per_unit": metres,
             "up": "xyz"[up], "rotation_channels": written.n_rotation_channels,
@@ -187,8 +189,12 @@ def _summary(report: dict, out: str) -> str:
                 f"{frames} frame{plural} at {report['fps']:.6g} fps, lengths in {unit}; read "
                 f"back, every joint within {report['max_difference']:.2g} {unit} of the "
                 "ASF/AMC forward kinematics")
-    units = ("metres" if report["metres_per_unit"] is not None else
-             "file units (the file does not say its length unit)")
+    per = report["metres_per_unit"]
+    guessed = {1.0: " (a BVH in metres, from its height)",
+               0.01: " (a BVH in centimetres, from its height)",
+               0.001: " (a BVH in millimetres, from its height)"}
+    units = ("file units (the file does not say its length unit)" if per is None else
+             "metres" + (guessed.get(per, "") if report["source_format"] == "bvh" else ""))
     animation = (f"{frames} frame{plural} at {report['fps']:.6g} fps "
                  f"({report['rotation_channels']} rotation and "
                  f"{report['translation_channels']} translation channels)"

@@ -107,7 +107,8 @@ def _save(clip: Clip, out: Path, target_kind: str, up_index: int,
     suffix = out.suffix.lower()
     if suffix in GLTF_EXTENSIONS:
         write_gltf(out, clip.motion(), up_axis=up_index,
-                   metres_per_unit=gltf_metres_per_unit(clip.skeleton), protect=protect)
+                   metres_per_unit=gltf_metres_per_unit(clip.skeleton, clip.values),
+                   protect=protect)
         return
     wants = (".amc", ".bvh") if target_kind == "asf" else (".bvh",)
     if suffix not in wants:

@@ -13,7 +13,8 @@ What the file holds, for a `Motion` of any skeleton (ASF or BVH):
   ``C M C^T``, and a translation channel (``offset + t``) per bone with translation DOFs.
 
 glTF is Y-up and in metres. The export bakes both into the numbers: every length times
-`metres_per_unit` (None keeps the file's units: `GLTFReport.metres_per_unit` says so), and a
+`metres_per_unit` (`gltf_metres_per_unit`: the ASF's unit, or a BVH's when its height reads
+plainly as m, cm or mm; None keeps the file's units: `GLTFReport.metres_per_unit` says so), and a
 skeleton whose up axis is x or z is turned so that it becomes +y (z-up: x y z -> x z -y; x-up:
 x y z -> -y x z). A client's world joint positions then equal ``to_gltf(fk.start_world)``.
 """
@@ -66,9 +67,27 @@ def gltf_frame(up_axis: int = 1, metres_per_unit: float | None = None) -> GLTFFr
     return GLTFFrame(_UP_TO_Y[up_axis], 1.0 if metres_per_unit is None else metres_per_unit)
 
 
-def gltf_metres_per_unit(skeleton: Skeleton) -> float | None:
-    """Metres per file length unit when the file says (ASF ``:units length``), else None."""
-    return skeleton.units.metres_per_unit
+# BVH units a file is taken to be in when `ikviewer info` guesses them from the figure's height
+# (a person 1.0-2.4 m tall): metres, centimetres and millimetres are plain; inches and CMU units
+# are too close to each other to be sure, so they stay file units.
+CONFIDENT_BVH_UNITS = (1.0, 0.01, 0.001)
+
+
+def gltf_metres_per_unit(skeleton: Skeleton, values: np.ndarray | None = None) -> float | None:
+    """Metres per file length unit: the file's own (ASF ``:units length``), or for a BVH
+    humanoid whose height reads plainly as metres, centimetres or millimetres
+    (`ikviewer.formats.report.metres_of` over the figure of `values`), else None."""
+    if skeleton.units.metres_per_unit is not None or skeleton.source_format != "bvh":
+        return skeleton.units.metres_per_unit
+    from ikviewer.formats.report import metres_of
+    from ikviewer.kinematics.figure import measure_figure
+    from ikviewer.model.humanoid import humanoid_of
+
+    height = measure_figure(skeleton, values).height_units
+    metres = metres_of(skeleton, height, humanoid_of(skeleton).is_humanoid)
+    if metres.source == "guess" and metres.metres_per_unit in CONFIDENT_BVH_UNITS:
+        return metres.metres_per_unit
+    return None
 
 
 def figure_up_axis(motion: Motion, up: str | None = None) -> int:

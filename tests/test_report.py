@@ -117,3 +117,21 @@ def test_real_files_load_without_warnings(path: Path) -> None:
     assert report.warnings == ()
     assert report.positions_evidence and report.figure.evidence and report.metres.how
     assert report.to_json()["positions"]["convention"] in ("add", "replace")
+
+
+def test_family_unit_comes_first() -> None:
+    """A Second Life pose (in the repo) is read in inches, the unit of Second Life files,
+    even where its height alone would say another unit."""
+    report = file_report(load(WILD_IN_REPO / "opencollar_bend_1.bvh"))
+    assert report.family == "Second Life"
+    assert report.metres.how.startswith("guess: inches, as Second Life files are written")
+    assert report.metres.metres_per_unit == 0.0254
+    kneeling = metres_of(load(WILD_IN_REPO / "opencollar_bend_1.bvh").skeleton, 39.2,
+                         family=report_family("Second Life"))
+    assert kneeling.height_m == pytest.approx(0.996, abs=1e-3)  # CMU units would say 2.2 m
+
+
+def report_family(value: str):
+    from ikviewer.model.bone_names import NameFamily
+
+    return NameFamily(value)

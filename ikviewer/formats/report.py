@@ -18,6 +18,7 @@ import numpy as np
 
 from ikviewer.formats import Loaded
 from ikviewer.kinematics.figure import Figure, measure_figure
+from ikviewer.model.bone_names import NameFamily
 from ikviewer.model.humanoid import Humanoid, humanoid_of
 from ikviewer.model.skeleton import Skeleton
 
@@ -28,6 +29,13 @@ UNIT_GUESSES = (("metres", 1.0), ("centimetres", 0.01), ("millimetres", 0.001),
                 ("inches", 0.0254), ("CMU BVH units (1/0.45 inch)", 0.0254 / 0.45))
 HUMAN_HEIGHT_M = (1.0, 2.4)
 TYPICAL_HEIGHT_M = 1.7
+# The unit a naming family's files are written in, taken first when it makes the figure
+# 0.5-2.5 m tall (a kneeling or crouching clip included).
+FAMILY_UNITS = {NameFamily.SECOND_LIFE: "inches", NameFamily.LTHIGH: "inches",
+                NameFamily.CMU_BVH: "CMU BVH units (1/0.45 inch)",
+                NameFamily.LAFAN1: "centimetres", NameFamily.BANDAI_NAMCO: "centimetres",
+                NameFamily.MIXAMO: "centimetres"}
+FAMILY_HEIGHT_M = (0.5, 2.5)
 
 
 class Metres(NamedTuple):
@@ -149,9 +157,11 @@ def _rounded(value: float) -> float:
     return float(f"{value:.6g}")
 
 
-def metres_of(skeleton: Skeleton, height_units: float, humanoid: bool = True) -> Metres:
+def metres_of(skeleton: Skeleton, height_units: float, humanoid: bool = True,
+              family: NameFamily = NameFamily.OTHER) -> Metres:
     """The height in metres: from the file's units when it says (ASF), else for a humanoid a
-    plain guess from the height itself (`UNIT_GUESSES`), else none."""
+    guess: the unit its naming family writes (`FAMILY_UNITS`) when that gives a 0.5-2.5 m
+    figure, else the plain unit of its height (`UNIT_GUESSES`), else none."""
     scale = skeleton.units.metres_per_unit
     if scale is not None:
         return Metres(height_units * scale, scale, "file",
@@ -162,6 +172,14 @@ def metres_of(skeleton: Skeleton, height_units: float, humanoid: bool = True) ->
     if not humanoid:
         return Metres(None, None, "none", "no guess: not a humanoid, so its height says "
                       "nothing of the unit")
+    per_unit = dict(UNIT_GUESSES)
+    if family in FAMILY_UNITS:
+        name = FAMILY_UNITS[family]
+        metres = height_units * per_unit[name]
+        if FAMILY_HEIGHT_M[0] <= metres <= FAMILY_HEIGHT_M[1]:
+            return Metres(metres, per_unit[name], "guess",
+                          f"guess: {name}, as {family.value} files are written (a "
+                          f"{height_units:.4g}-unit figure is {metres:.3g} m)")
     low, high = HUMAN_HEIGHT_M
     fits = [(abs(math.log(height_units * per / TYPICAL_HEIGHT_M)), name, per)
             for name, per in UNIT_GUESSES if low <= height_units * per <= high]
@@ -236,7 +254,7 @@ def file_report(loaded: Loaded, up: str | None = None) -> FileReport:
     if "assumed" in figure.evidence:
         assumed.append(f"up axis {figure.up_axis}: neither the extents nor the floor decide")
     human = humanoid_of(skeleton)
-    metres = metres_of(skeleton, figure.height_units, human.is_humanoid)
+    metres = metres_of(skeleton, figure.height_units, human.is_humanoid, human.family)
     if metres.source == "guess":
         assumed.append(f"metres: {metres.how}")
     meta = skeleton.metadata

@@ -353,3 +353,32 @@ def test_bvh_units_from_a_plain_height(tmp_path: Path) -> None:
     assert "lengths in metres (a BVH in centimetres, from its height)" in done.stdout
     cmu = load(mocap_file("131_01.bvh"))
     assert gltf_metres_per_unit(cmu.skeleton, cmu.motion.frames) is None
+
+
+def test_a_clip_saves_as_glb(tmp_path: Path) -> None:
+    """Clip.save(X.glb) writes the clip's frames as glTF (the joints as its FK, in metres)."""
+    from ikviewer.formats.clips import Clip
+
+    clip = Clip.open(mocap_file("07-walk.asf"), mocap_file("07_05-walk.amc"))
+    clip.values[:, 0] += 1.0  # an edit: the root moves 1 unit along x
+    clip.save(tmp_path / "walk.glb")
+    _, world = gltf_world_positions(tmp_path / "walk.glb")
+    metres = clip.skeleton.units.metres_per_unit
+    expected = forward_kinematics_batch(clip.skeleton, clip.values).start_world * metres
+    assert np.abs(world - expected).max() < 2e-6
+
+
+def test_the_viewers_save_clip_accepts_glb(tmp_path: Path) -> None:
+    """The viewer's Save clip with a .glb name writes glTF of the edited clip; .obj is refused
+    with the viewer's message."""
+    from test_actions import make_state
+
+    from ikviewer.viewer import actions
+    from ikviewer.viewer.document import Document
+
+    document = Document.open(mocap_file("07-walk.asf"), motion=mocap_file("07_05-walk.amc"))
+    state = make_state(document)
+    assert actions.save_clip(state, tmp_path / "clip.glb"), state.ui.error_message
+    assert (tmp_path / "clip.glb").read_bytes()[:4] == b"glTF"
+    assert not actions.save_clip(state, tmp_path / "clip.obj")
+    assert "must end in .amc" in state.ui.error_message

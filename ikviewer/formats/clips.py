@@ -154,7 +154,8 @@ class Clip:
                       self.frame_time_s)
 
     def save(self, path: str | Path, protect: tuple[str | Path, ...] = ()) -> Path:
-        """Write the whole edited clip atomically: ``.amc`` (ASF) or ``.bvh``.
+        """Write the whole edited clip atomically: ``.amc`` (ASF), ``.bvh``, or glTF
+        (``.glb``/``.gltf``, as ``ikviewer convert`` writes it: `ikviewer.formats.gltf`).
 
         An ASF clip written as ``.bvh`` is exported as ``ikviewer convert`` does
         (`ikviewer.formats.asf_to_bvh`: same world positions, rows numbered from 1).
@@ -174,8 +175,16 @@ class Clip:
         guarded = tuple(protect) + (self.source.inputs if self.source else ())
         suffix = path.suffix.lower()
         kind = self.skeleton.source_format
+        if suffix in (".glb", ".gltf"):
+            from ikviewer.formats.gltf import figure_up_axis, gltf_metres_per_unit, write_gltf
+
+            write_gltf(path, self.motion(), up_axis=figure_up_axis(self.motion()),
+                       metres_per_unit=gltf_metres_per_unit(self.skeleton, self.values),
+                       protect=guarded)
+            return check_destination(path, ())
         if suffix not in (".amc", ".bvh"):
-            raise UsageError(f"{path}: the output must end in .amc or .bvh")
+            raise UsageError(f"{path}: the output must end in .amc or .bvh (.glb or .gltf for "
+                             "glTF)")
         if suffix == ".amc" and kind != "asf":
             raise UsageError(f"{path}: a {kind.upper()} skeleton's clip is saved as .bvh")
         resolved = check_destination(path, guarded)

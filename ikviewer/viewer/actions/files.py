@@ -237,6 +237,8 @@ def _save_destination(state: AppState, path: str | Path, overwrite: bool,
     """
     loaded = state.session.document.loaded
     extension = ".bvh" if loaded.skeleton.source_format == "bvh" else ".amc"
+    if clip and Path(str(path)).suffix.lower() in (".glb", ".gltf"):  # glTF export of the clip
+        extension = Path(str(path)).suffix.lower()
     problem = check_save_path(path, extension)
     if problem:
         state.ui.error_message = problem

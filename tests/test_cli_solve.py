@@ -625,3 +625,18 @@ def test_solve_without_file_uses_the_built_in_skeleton(default_skeleton: Skeleto
     explicit = json.loads(run_cli("solve", default_skeleton_path(), "--motion",
                                   default_motion_path(), *words).stdout)
     assert implicit["pose"] == explicit["pose"]
+
+
+def test_no_restart_gives_the_viewers_solve() -> None:
+    """`solve --no-restart` (both forms) turns the restart from mid-range off, as the
+    viewer's Stepper never restarts; without it the restart stays on."""
+    from ikviewer.commands.solve import _params
+    from ikviewer.commands.solve_goals import goal_params
+
+    parser = build_parser()
+    chain = ["solve", "--start", "rclavicle", "--end", "rhand", "--target", "1", "2", "3"]
+    assert _params(parser.parse_args(chain)).restart_on_stall is True
+    assert _params(parser.parse_args([*chain, "--no-restart"])).restart_on_stall is False
+    goals = ["solve", "--goals", "g.json"]
+    assert goal_params(parser.parse_args(goals)).restart_on_stall is True
+    assert goal_params(parser.parse_args([*goals, "--no-restart"])).restart_on_stall is False

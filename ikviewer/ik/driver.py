@@ -16,11 +16,13 @@ reaching for an unreachable target settles instead of oscillating.
 A frame stops when every goal is reached (and, with a posture, the pose has settled), when it
 stalls (see `GoalParams.stall_progress`: judged against what the step size allows, so a small
 step that still makes steady progress is *moving*, never *unreachable*), or at the iteration
-budget. `solve` then tries a stalled frame once more from mid-range (kept only if better);
-`Stepper` never does, so the viewer's pose never jumps and a frame never runs more iterations
-than it was given. Limits are widened to the start values: a DOF that starts outside its range
-may come back in, never go further out (`ikviewer.ik.limits.clamp_into_limits` moves a pose
-inside when that is wanted).
+budget. A frame that stalls with a knee or elbow nearly straight short of its end goal is
+first bent off it and goes on (`ikviewer.ik.bend`, once per run, no jump). `solve` then
+tries a stalled frame once more from mid-range (kept only if better); `Stepper` never does,
+so the viewer's pose never jumps and a frame never runs more iterations than it was given.
+Limits are widened to the start values: a DOF that starts outside its range may come back
+in, never go further out (`ikviewer.ik.limits.clamp_into_limits` moves a pose inside when
+that is wanted).
 """
 
 from __future__ import annotations

@@ -212,8 +212,9 @@ def support_polygon(goals: Sequence[ViewerGoal], floor_y: float) -> np.ndarray:
 
 def build_goal_problem(skeleton: Skeleton, goals: Sequence[ViewerGoal], fixed: Iterable[str],
                        posture_weight: float, use_limits: bool,
-                       stiffness: dict[str, float] | None = None) -> Problem:
-    """The core problem of the viewer's goals (root free when something is pinned).
+                       stiffness: dict[str, float] | None = None, up_axis: str = "y") -> Problem:
+    """The core problem of the viewer's goals (root free when something is pinned; Balance
+    works across `up_axis`).
 
     Raises:
         GoalError: as `build_problem` (unknown bone, a bone nothing can move, ...).
@@ -224,7 +225,7 @@ def build_goal_problem(skeleton: Skeleton, goals: Sequence[ViewerGoal], fixed: I
     return build_problem(skeleton, [goal.core_goal() for goal in goals], posture=posture,
                          fixed=tuple(sorted(fixed)),
                          root=RootMode.FREE if pinned else RootMode.AUTO,
-                         use_limits=use_limits)
+                         use_limits=use_limits, up_axis=up_axis)
 
 
 def goal_params(params: object, use_limits: bool) -> GoalParams:

@@ -66,7 +66,8 @@ def _set_goals(state: AppState, goals: tuple[ViewerGoal, ...],
     goals = follow_pins(goals)  # (Balance: over the pinned feet)
     try:
         problem = build_goal_problem(session.document.skeleton, goals, fixed,
-                                     session.posture_weight, use_limits, session.stiffness)
+                                     session.posture_weight, use_limits, session.stiffness,
+                                     up_axis=session.document.up or "y")
         stepper = Stepper(problem, goal_params(session.params, use_limits))
     except IKViewerError as error:
         state.ui.error_message = str(error)

@@ -204,3 +204,37 @@ def test_mirror_pose_swaps_the_arms_and_undo_restores() -> None:
                           - (root + reflect @ (old_left - root))) < 1.0
     assert actions.undo(state)
     np.testing.assert_array_equal(document.values, before)
+
+
+def test_mirror_on_a_planted_walk_keys_around_the_plants(tmp_path: Path,
+                                                         monkeypatch: pytest.MonkeyPatch) -> None:
+    """CMU walk with its feet planted, frame 200 (the right foot planted there): Mirror pose
+    keys every changed bone but the planted leg, which the plant keeps (the message says so);
+    the key is reached and its window stops short of the left foot's next plant."""
+    from conftest import mocap_file
+
+    from ikviewer.edit.resolve import resolve
+
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    state = _state(Document.open(mocap_file("07-walk.asf"),
+                                 motion=mocap_file("07_05-walk.amc")))
+    assert actions.detect_foot_plants(state)
+    assert actions.set_motion_frame(state, 200)
+    clip_edit = state.session.clip_edit
+    resolved = resolve(clip_edit.edit, state.session.document.clip)
+    row = state.session.document.row
+    planted = {p.bone for p, a in zip(resolved.edit.plants, resolved.plants, strict=True)
+               if a.rows[0] <= row <= a.rows[-1]}
+    assert planted == {"rfoot"}
+    assert actions.mirror_pose(state)
+    (key,) = clip_edit.edit.keys
+    bones = {g.bone for g in key.goals}
+    assert not bones & {"rfoot", "rtibia", "rfemur"}
+    assert {"lfemur", "ltibia", "lhumerus", "rhumerus"} <= bones
+    assert "rfoot" in state.ui.info_message and "plant" in state.ui.info_message
+    (report,) = clip_edit.report.keys
+    assert report.reached
+    for p, a in zip(resolve(clip_edit.edit, state.session.document.clip).edit.plants,
+                    resolve(clip_edit.edit, state.session.document.clip).plants, strict=True):
+        if p.bone == "lfoot" and a.rows[0] > row:
+            assert row + key.after <= a.rows[0]  # its last row (weight 0) at most there

@@ -160,7 +160,12 @@ def _key_values(state: AppState, old: np.ndarray, new: np.ndarray, label: str,
     assert clip_edit is not None
     skeleton, clip = document.skeleton, document.clip
     changed = _changed_bones(skeleton, old, new)
+    planted, planted_names = _planted_legs(state, document.row)
+    held = [b for b in changed if b in planted]
+    changed = [b for b in changed if b not in planted]
     if not changed:
+        state.ui.error_message = (f"not keyed: at this frame the plants of "
+                                  f"{', '.join(planted_names)} hold what changed")
         return False
     fk_new = forward_kinematics(skeleton, new)
     goals = []
@@ -172,7 +177,8 @@ def _key_values(state: AppState, old: np.ndarray, new: np.ndarray, label: str,
         goals.append(KeyGoal(skeleton.bones[b].name, position, rotation))
     changed_set = set(changed)
     fixed = {skeleton.bones[a].name for b in changed for a in skeleton.ancestors(b)[1:]
-             if a not in changed_set and a != 0 and skeleton.bones[a].dofs}
+             if a not in changed_set and a != 0 and skeleton.bones[a].dofs
+             and a not in planted}
     root = "free" if 0 in changed_set else "fixed"
     row, last = document.row, clip.n_frames - 1
     frame = int(clip.frame_numbers[row])
@@ -203,8 +209,31 @@ def _key_values(state: AppState, old: np.ndarray, new: np.ndarray, label: str,
                     before=snapshot(state) if before is None else before)
     if done:
         _rest_on_key(state)
-        state.ui.info_message = f"{label}: keyed at frame {frame}"
+        state.ui.info_message = f"{label}: keyed at frame {frame}" + (
+            f" (the plants of {', '.join(planted_names)} keep {len(held)} bone"
+            f"{'s' * (len(held) != 1)} of the leg as planted)" if held else "")
     return done
+
+
+def _planted_legs(state: AppState, row: int) -> tuple[set[int], list[str]]:
+    """The bones the plants active at clip row `row` hold (each planted bone and its parents
+    up to, not including, the root: the plant moves them), and the planted bones' names.
+    A pose key leaves them to the plant (two goals on one bone in one frame contradict)."""
+    from ikviewer.edit.resolve import resolve
+
+    clip_edit = state.session.clip_edit
+    skeleton = state.session.document.skeleton
+    if clip_edit is None or not clip_edit.edit.plants:
+        return set(), []
+    resolved = resolve(clip_edit.edit, state.session.document.clip)
+    bones: set[int] = set()
+    names: list[str] = []
+    for plant, act in zip(resolved.edit.plants, resolved.plants, strict=True):
+        if act.rows.size and act.rows[0] <= row <= act.rows[-1]:
+            index = skeleton.index(plant.bone)
+            bones |= set(skeleton.ancestors(index)[:-1])
+            names.append(plant.bone)
+    return bones, sorted(set(names))
 
 
 # ---- the bone menu's pose operations --------------------------------------------------------

@@ -210,3 +210,22 @@ def test_contact_rows_follow_the_speed_and_height_limits() -> None:
     assert detect_plants(clip, ["lfoot"], DetectParams(speed=0.0)) == ()
     with pytest.raises(UsageError, match="no bone named 'lfot'"):
         detect_plants(clip, ["lfot"])
+
+
+def test_bandai_walk_plants_hold_and_keep_every_channel_length() -> None:
+    """Bandai-Namco's 30 fps walk (six channels on every joint): plants found and held, every
+    position channel bit-equal, no bone stretched, no step grown past the bound."""
+    clip = Clip.open(wild_file("bandai/dataset-1_walk_normal_001.bvh"))
+    found = detect(clip, ["Foot_L", "Foot_R"])
+    assert found.figure.up_axis == "y" and 120 < found.figure.height_units < 150
+    assert len(found.plants) >= 10 and not any(found.glitches.values())
+    derived = derive(clip, Edit(plants=found.plants))
+    assert all(p.max_drift <= 1e-3 for p in derived.plants)
+    assert derived.max_step_growth_deg <= 5.0
+    translation = ~clip.skeleton.rotation_mask()
+    assert np.array_equal(derived.values[:, translation], clip.original[:, translation])
+    before = forward_kinematics_batch(clip.skeleton, clip.original)
+    after = forward_kinematics_batch(clip.skeleton, derived.values)
+    np.testing.assert_allclose(np.linalg.norm(after.end_world - after.start_world, axis=-1),
+                               np.linalg.norm(before.end_world - before.start_world, axis=-1),
+                               atol=1e-9)

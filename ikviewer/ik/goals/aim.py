@@ -94,15 +94,26 @@ class AimTerm:
         self.mask = context.masks[bone]
         self.is_rotation = context.is_rotation
         self.angle_epsilon = context.angle_epsilon
+        self._last: tuple | None = None  # (frames, target bytes, parts): the residual's,
+        # which the Jacobian at the same evaluation reuses
 
     def _parts(self, frames, target: np.ndarray):
+        key = target.tobytes()
+        last = self._last
+        if last is not None and last[0] is frames and last[1] == key:
+            return last[2]
+        parts = self._compute(frames, target)
+        self._last = (frames, key, parts)
+        return parts
+
+    def _compute(self, frames, target: np.ndarray):
         start = frames.start[:, self.bone]
         d = frames.rotation[:, self.bone] @ self.axis  # (L, 3)
         to = target - start
         distance = np.sqrt(np.einsum("li,li->l", to, to))
         near = distance <= 1e-12
         u = to / np.where(near, 1.0, distance)[:, None]
-        c = np.cross(d, u)
+        c = cross(d, u)
         sigma = np.sqrt(np.einsum("li,li->l", c, c))
         kappa = np.einsum("li,li->l", d, u)
         opposite = (sigma < 1e-12) & (kappa < 0.0)

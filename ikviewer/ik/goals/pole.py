@@ -34,7 +34,7 @@ from ikviewer.ik.goals.base import (
     check_point,
     check_weight,
 )
-from ikviewer.ik.goals.position import point_motion
+from ikviewer.ik.goals.position import cross, point_motion
 from ikviewer.model.skeleton import Skeleton
 
 _STRAIGHT = 1e-9  # the bend's offset below this fraction of |K - P|: a straight limb
@@ -99,8 +99,18 @@ class PoleTerm:
         self.epsilon = context.epsilon
         self.end_slots = np.array([s for s, _ in end_slots], dtype=int)
         self.end_bones = np.array([b for _, b in end_slots], dtype=int)
+        self._last: tuple | None = None  # (frames, target bytes, parts), as AimTerm's
 
     def _parts(self, frames, target: np.ndarray):
+        key = target.tobytes()
+        last = self._last
+        if last is not None and last[0] is frames and last[1] == key:
+            return last[2]
+        parts = self._compute(frames, target)
+        self._last = (frames, key, parts)
+        return parts
+
+    def _compute(self, frames, target: np.ndarray):
         hip = frames.start[:, self.parent]
         knee = frames.start[:, self.bone]
         end = frames.tip[:, self.bone]
@@ -108,7 +118,7 @@ class PoleTerm:
         reach = np.sqrt(np.einsum("li,li->l", r, r))
         a = r / np.maximum(reach, 1e-300)[:, None]
         ka, ta = np.einsum("li,li->l", k, a), np.einsum("li,li->l", t, a)
-        y = np.einsum("li,li->l", a, np.cross(k, t))
+        y = np.einsum("li,li->l", a, cross(k, t))
         x = np.einsum("li,li->l", k, t) - ka * ta
         bend = np.linalg.norm(k - ka[:, None] * a, axis=1)
         off_line = np.linalg.norm(t - ta[:, None] * a, axis=1)
@@ -149,7 +159,7 @@ class PoleTerm:
         def dot(v: np.ndarray, dv: np.ndarray) -> np.ndarray:
             return np.einsum("li,lin->ln", v, dv)
 
-        dy = dot(np.cross(k, t), da) + dot(np.cross(t, a), dk) + dot(np.cross(a, k), dt)
+        dy = dot(cross(k, t), da) + dot(cross(t, a), dk) + dot(cross(a, k), dt)
         dx = dot(t, dk) + dot(k, dt) - (dot(a, dk) + dot(k, da)) * ta[:, None] \
             - ka[:, None] * (dot(a, dt) + dot(t, da))
         size = np.maximum(x * x + y * y, 1e-300)[:, None]

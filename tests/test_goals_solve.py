@@ -454,9 +454,9 @@ def test_problems_of_one_structure_share_a_read_only_model_and_solve_as_alone():
 def test_a_stall_on_the_limits_short_of_a_reachable_target_goes_on_released():
     """rfemur -> rtoes of the built-in skeleton towards a target its legs reach: pinning
     each DOF on a limit by the sign of the update alone stalls 6.5 units away (the path
-    with `release_limits=False` and no bend of a straight knee); released by their multipliers, the limits let the frame
-    go on, and a Stepper (which never restarts) reaches the target within the limits, by
-    FK."""
+    with `release_limits=False` and no bend of a straight knee); released by their
+    multipliers, the limits let the frame go on, and a Stepper (which never restarts)
+    reaches the target within the limits, by FK."""
     skeleton = load(DEFAULT_ASF).skeleton
     chain = build_chain(skeleton, "rfemur", "rtoes")
     target = np.array([-4.003162936307443, -11.590902992054332, -8.385627387806561])

@@ -113,3 +113,33 @@ def test_limbs_are_knees_and_elbows_not_wrists(leg):
     names = {engine.model.sub.bones[limb.bone].name for limb in engine.bender.limbs}
     assert {"lradius", "rradius", "ltibia", "rtibia"} <= names
     assert not names & {"lwrist", "rwrist", "lhand", "rhand"}
+
+
+@pytest.mark.parametrize("side", [1.0, -1.0])
+def test_a_pole_picks_the_side_a_straight_knee_bends_to(leg, side):
+    """Limits off, a straight leg reaching for a point 85% of its length from the hip, a
+    pole in front of or behind the knee: without the bend the solve stalls straight (bending
+    either way first moves the ankle off the line); with it the knee bends towards the pole
+    (the knee's swivel from the pole, by FK, within the angle epsilon) and the foot reaches."""
+    from test_goals_pole_aim_com import swivel_deg
+
+    from ikviewer.ik import PoleGoal, PositionGoal, build_problem
+
+    skeleton, _, _ = leg
+    rest = np.zeros(skeleton.n_dofs)
+    fk = forward_kinematics(skeleton, rest)
+    b = skeleton.index("rtibia")
+    hip, knee, ankle = fk.start_world[skeleton.bones[b].parent], fk.start_world[b], \
+        fk.end_world[b]
+    target = hip + 0.85 * (ankle - hip)
+    pole = knee + side * np.array([0.0, 0.0, 5.0])
+    problem = build_problem(skeleton, [PositionGoal("rtibia", target),
+                                       PoleGoal("rtibia", pole)], use_limits=False)
+    old = Stepper(problem, GoalParams(bend_straight_limbs=False)).iterate(rest, 300)
+    assert old.state is IKState.UNREACHABLE and _knee_deg(skeleton, old.values) == 0.0
+    new = Stepper(problem, GoalParams()).iterate(rest, 300)
+    assert new.state is IKState.CONVERGED
+    assert abs(swivel_deg(skeleton, new.values, "rtibia", pole)) <= 0.1
+    assert np.sign(_knee_deg(skeleton, new.values)) == side
+    tip = forward_kinematics(skeleton, new.values).end_world[b]
+    assert np.linalg.norm(tip - target) <= 1e-3

@@ -1,6 +1,9 @@
 """Prints the compiled kernels' load time: cold (an empty NUMBA_CACHE_DIR, a fresh process
 that compiles them) and warm (a fresh process that loads them from that cache).
 
+Wall time on the shared 2-core machine depends on the others' load (printed first); the
+child's CPU time (compiling is single-threaded) is the steadier figure to compare.
+
 Usage: python benchmarks/bench_compile.py [--rounds N] [--profile]
   --profile: in the cold round, also print numba's compile time per function (the slowest
   first), from numba's event recorder.
@@ -25,14 +28,28 @@ if profile:
     from numba.core import event
     recording = event.install_recorder("numba:compile")
     recorder = recording.__enter__()
+    llvm_recording = event.install_recorder("numba:llvm_lock")
+    llvm = llvm_recording.__enter__()
 from ikviewer.ik import compiled
 imported = time.perf_counter()
 ok = compiled.load()
 done = time.perf_counter()
 report = {"ok": ok, "status": compiled.status(), "load": done - imported,
-          "in_process": done - began}
+          "in_process": done - began, "cpu": time.process_time()}
 if profile:
     recording.__exit__(None, None, None)
+    llvm_recording.__exit__(None, None, None)
+    held, since, depth = 0.0, 0.0, 0
+    for ts, ev in llvm.buffer:  # (the lock is re-entrant: count the outermost holds)
+        if ev.is_start:
+            depth += 1
+            if depth == 1:
+                since = ts
+        elif depth:
+            depth -= 1
+            if depth == 0:
+                held += ts - since
+    report["llvm_lock"] = held
     per = {}
     starts = {}
     for ts, ev in recorder.buffer:
@@ -76,9 +93,11 @@ def main() -> None:
             print(f"the kernels did not load: {cold['status']}")
             sys.exit(1)
         print(f"round {r + 1}: cold compile {cold['load']:.1f} s (process {cold['process']:.1f}"
-              f" s); warm load from cache {warm['load']:.2f} s (process "
-              f"{warm['process']:.2f} s)")
+              f" s, CPU {cold['cpu']:.1f} s); warm load from cache {warm['load']:.2f} s "
+              f"(process {warm['process']:.2f} s, CPU {warm['cpu']:.2f} s)")
         if args.profile:
+            print(f"  time holding numba's LLVM lock (LLVM's share, wall): "
+                  f"{cold['llvm_lock']:.1f} s of {cold['load']:.1f} s")
             per = sorted(cold["per_function"].items(), key=lambda kv: -kv[1])
             print("  numba compile time per function (inclusive of callees it compiles):")
             for name, seconds in per[:25]:

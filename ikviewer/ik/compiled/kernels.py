@@ -157,19 +157,18 @@ def _right_jacobian_inverse(v, out):
 
 
 @njit(cache=_CACHE)
-def _evaluate(x_sub, position_target, rotation_target, w_pos, w_rot, fk, goals, options,
-              derive, state, scratch):
+def _evaluate(x_sub, position_target, rotation_target, w_pos, w_rot, epsilon, angle_epsilon,
+              pos_bones, rot_bones, fk, anchor_ints, anchor_floats, derive, state, scratch):
     """FK at x_sub and the goals' residuals there, into `state` (`_carve_state`); returns (total,
-    reached). With an anchor (goals.anchor_ints[0] >= 0) and `derive`, the root's values in
-    x_sub are first re-derived in place so the anchor's frame is its target's
-    (Engine._derive_root). scratch: (8, 3, 3) work space."""
+    reached). With an anchor (anchor_ints[0] >= 0) and `derive`, the root's values in x_sub
+    are first re-derived in place so the anchor's frame is its target's
+    (Engine._derive_root). scratch: (8, 3, 3) work space. (The small kernels take plain
+    arrays, not the named tuples: passing a tuple of 16 arrays costs compile time.)"""
     world, tips, dof_axes, position_error, rotation_error = state
-    pos_bones, rot_bones = goals.pos_bones, goals.rot_bones
-    epsilon, angle_epsilon = options.epsilon, options.angle_epsilon
     _fk(x_sub, fk, world, tips, dof_axes)
-    if derive and goals.anchor_ints[0] >= 0:
-        _derive_root(x_sub, position_target, rotation_target, goals.anchor_ints,
-                     goals.anchor_floats, world, tips, dof_axes, scratch)
+    if derive and anchor_ints[0] >= 0:
+        _derive_root(x_sub, position_target, rotation_target, anchor_ints, anchor_floats,
+                     world, tips, dof_axes, scratch)
     total_sq = 0.0
     reached = True
     for p in range(pos_bones.shape[0]):
@@ -305,15 +304,12 @@ def _derive_root(x_sub, position_target, rotation_target, anchor_ints, anchor_fl
 
 
 @njit(cache=_CACHE)
-def _system(goals, state, w_pos, w_rot, jacobian, error, axes, jr):
+def _system(moving, state, w_pos, w_rot, dof_bone, is_rotation, pos_bones, pos_depends, row_p,
+            rot_depends, row_o, jacobian, error, axes, jr):
     """The weighted stacked system (positions, then orientations) at the evaluated values
     (their `state`: FK's world, tips and DOF axes, the residuals); rows for the goal parts
-    goals.row_p / row_o (all but an anchor's, held exactly). axes (n, 3), jr (3, 3): work
-    space."""
+    row_p / row_o (all but an anchor's, held exactly). axes (n, 3), jr (3, 3): work space."""
     world, tips, dof_axes, position_error, rotation_error = state
-    moving, dof_bone, is_rotation = goals.moving, goals.dof_bone, goals.is_rotation
-    pos_bones, pos_depends, row_p = goals.pos_bones, goals.pos_depends, goals.row_p
-    rot_depends, row_o = goals.rot_depends, goals.row_o
     n = moving.shape[0]
     for j in range(n):
         v = moving[j]
@@ -571,16 +567,13 @@ def _residual(jacobian, error, scale, vector, out):
 
 
 @njit(cache=_CACHE)
-def _propose(x, jacobian, error, lower, upper, goals, options, pull, pulling, release, moved,
-             ws):
+def _propose(x, jacobian, error, lower, upper, use_limits, is_rotation, column_scale, damping,
+             adaptive, step, cap, pull, pulling, null_damping_sq, release, moved, ws):
     """moved (n,) = Engine.propose for dls: the update, DOFs on a limit they push against
     pinned (with `release`, those whose multiplier points inwards back: Engine._release),
     the posture's `pull` (when `pulling`) in the goals' null space with the DOFs it
     would push past a limit sitting out, the cap, and the overshoot re-solve. ws:
     `workspace(k, n)`."""
-    is_rotation, column_scale = goals.is_rotation, goals.column_scale
-    use_limits, damping, adaptive = options.use_limits, options.damping, options.adaptive
-    step, cap, null_damping_sq = options.step, options.cap, options.null_damping_sq
     k, n = jacobian.shape
     free, update, shaped, delta, still, goal, again = ws[7], ws[8], ws[9], ws[10], ws[11], \
         ws[12], ws[13]
@@ -698,7 +691,7 @@ def work_dims(n_sub, nb, goals):
             n_sub, goals.pos_bones.shape[0], goals.rot_bones.shape[0])
 
 
-@njit(cache=_CACHE)
+@njit(cache=_CACHE, inline="always")
 def _run_frames(frame, outputs, fk, goals, options, n_iterations, fresh, work, kept):
     """Up to `n_iterations` iterations of each frame (`frame`'s arrays (L, ...), updated in
     place): Engine.advance, Engine.stalled and Engine.done, frame by frame. outputs.status[f] on
@@ -728,11 +721,20 @@ def _run_frames(frame, outputs, fk, goals, options, n_iterations, fresh, work, k
     use_limits, needed_progress = options.use_limits, options.needed_progress
     release_limits, trust_grow, trust_shrink = options.release_limits, options.trust_grow, \
         options.trust_shrink
+    pos_bones, rot_bones, pos_depends, row_p = goals.pos_bones, goals.rot_bones, \
+        goals.pos_depends, goals.row_p
+    rot_depends, row_o, dof_bone, is_rotation = goals.rot_depends, goals.row_o, \
+        goals.dof_bone, goals.is_rotation
+    anchor_ints, anchor_floats, column_scale = goals.anchor_ints, goals.anchor_floats, \
+        goals.column_scale
+    epsilon, angle_epsilon, damping, adaptive = options.epsilon, options.angle_epsilon, \
+        options.damping, options.adaptive
+    step, cap, null_damping_sq = options.step, options.cap, options.null_damping_sq
     frames = x_sub.shape[0]
     n = moving.shape[0]
-    mp, mo = goals.pos_bones.shape[0], goals.rot_bones.shape[0]
+    mp, mo = pos_bones.shape[0], rot_bones.shape[0]
     window = recent.shape[1]
-    far = options.pull_far * options.epsilon
+    far = options.pull_far * epsilon
     # the accepted values' evaluation is cur, the candidate's new, a correction's alt
     # (swapped, not copied)
     jacobian, error, x, xc, moved, pull, w_pos, w_rot, ws, axes, jr, scratch, cur, new, alt, \
@@ -753,8 +755,8 @@ def _run_frames(frame, outputs, fk, goals, options, n_iterations, fresh, work, k
         if not kept or fresh:
             _copy1(entry, here)
             entry_total, entry_reached = _evaluate(
-                entry, targets_p, targets_o, w_pos, w_rot, fk, goals, options, True, cur,
-                scratch)
+                entry, targets_p, targets_o, w_pos, w_rot, epsilon, angle_epsilon, pos_bones,
+                rot_bones, fk, anchor_ints, anchor_floats, True, cur, scratch)
         total_f, reached_f = total[f], reached[f]  # (the run's own score of these values)
         trust_f = trust[f]
         settled_f, pull_f, release_f = settled[f], approach_pull[f], release[f]
@@ -770,13 +772,15 @@ def _run_frames(frame, outputs, fk, goals, options, n_iterations, fresh, work, k
             # --- Engine.advance
             for j in range(n):
                 x[j] = here[moving[j]]
-            _system(goals, cur, w_pos, w_rot, jacobian, error, axes, jr)
+            _system(moving, cur, w_pos, w_rot, dof_bone, is_rotation, pos_bones, pos_depends,
+                    row_p, rot_depends, row_o, jacobian, error, axes, jr)
             pulling = has_posture and ((total_f > far and pull_f) or reached_f)
             if pulling:
                 for j in range(n):
                     gain = posture_full[j] if reached_f else posture_gain[j]
                     pull[j] = gain * (ref[j] - x[j])
-            _propose(x, jacobian, error, low, high, goals, options, pull, pulling, release_f,
+            _propose(x, jacobian, error, low, high, use_limits, is_rotation, column_scale,
+                     damping, adaptive, step, cap, pull, pulling, null_damping_sq, release_f,
                      moved, ws)
             _copy1(candidate, here)
             for j in range(n):
@@ -785,8 +789,8 @@ def _run_frames(frame, outputs, fk, goals, options, n_iterations, fresh, work, k
                 else:
                     candidate[moving[j]] = x[j] + trust_f * (moved[j] - x[j])
             new_total, new_reached = _evaluate(
-                candidate, targets_p, targets_o, w_pos, w_rot, fk, goals, options, True, new,
-                scratch)
+                candidate, targets_p, targets_o, w_pos, w_rot, epsilon, angle_epsilon,
+                pos_bones, rot_bones, fk, anchor_ints, anchor_floats, True, new, scratch)
             accept = new_total <= total_f * (1.0 + options.accept_slack)
             if has_posture and reached_f:
                 # a posture move in the goals' null space, up to two goal-only corrections,
@@ -796,15 +800,18 @@ def _run_frames(frame, outputs, fk, goals, options, n_iterations, fresh, work, k
                         break
                     for j in range(n):
                         xc[j] = candidate[moving[j]]
-                    _system(goals, new, w_pos, w_rot, jacobian, error, axes, jr)
-                    _propose(xc, jacobian, error, low, high, goals, options, pull, False,
-                             release_f, moved, ws)
+                    _system(moving, new, w_pos, w_rot, dof_bone, is_rotation, pos_bones,
+                            pos_depends, row_p, rot_depends, row_o, jacobian, error, axes, jr)
+                    _propose(xc, jacobian, error, low, high, use_limits, is_rotation,
+                             column_scale, damping, adaptive, step, cap, pull, False,
+                             null_damping_sq, release_f, moved, ws)
                     _copy1(corrected, candidate)
                     for j in range(n):
                         corrected[moving[j]] = moved[j]
                     again_total, again_reached = _evaluate(
-                        corrected, targets_p, targets_o, w_pos, w_rot, fk, goals, options, True,
-                        alt, scratch)
+                        corrected, targets_p, targets_o, w_pos, w_rot, epsilon, angle_epsilon,
+                        pos_bones, rot_bones, fk, anchor_ints, anchor_floats, True, alt,
+                        scratch)
                     if again_total <= new_total:
                         candidate, corrected = corrected, candidate
                         new, alt = alt, new
@@ -918,8 +925,10 @@ def evaluate_frames(x_sub, position_target, rotation_target, weights, outputs, f
         for o in range(mo):
             w_rot[o] = weights[f, rot_goals[o]] * options.orientation_scale
         total[f], reached[f] = _evaluate(
-            x_sub[f], position_target[f], rotation_target[f], w_pos, w_rot, fk, goals, options,
-            derive, (world, tips, dof_axes, outputs.position_error[f], outputs.rotation_error[f]),
+            x_sub[f], position_target[f], rotation_target[f], w_pos, w_rot, options.epsilon,
+            options.angle_epsilon, goals.pos_bones, goals.rot_bones, fk, goals.anchor_ints,
+            goals.anchor_floats, derive,
+            (world, tips, dof_axes, outputs.position_error[f], outputs.rotation_error[f]),
             scratch)
         _frames_out(world, tips, f, outputs.rotation, outputs.start, outputs.tip)
 
@@ -1027,7 +1036,7 @@ def work_size(k, n, nb, n_sub, mp, mo):
     return _carve_work(np.int64(0), k, n, nb, n_sub, mp, mo, np.int64(0))[1]
 
 
-@njit(cache=_CACHE)
+@njit(cache=_CACHE, inline="always")
 def run_packed(p, frame, outputs, fk, goals, options, call, entry, slots):
     """The iterations (`_run_frames`) with the arguments the entry read from pack p; returns
     1 + the status + 4 * the iterations done (of frame 0), or 0 when the work memory is too

@@ -11,7 +11,7 @@ import sys
 from collections.abc import Sequence
 
 from ikviewer import __version__
-from ikviewer.commands._options import add_bvh_positions_option, add_up_option
+from ikviewer.commands._options import add_bvh_positions_option, add_engine_option, add_up_option
 from ikviewer.errors import IKViewerError, SkeletonFormatError
 
 SOLVER_NAMES = ("pinv", "dls", "sdls", "transpose", "ccd")
@@ -79,6 +79,7 @@ def _add_scene_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--target", type=float, nargs=3, metavar=("X", "Y", "Z"))
     _add_solver_options(parser)
     parser.add_argument("--size", type=_size, default=(1280, 720), metavar="WxH")
+    add_engine_option(parser)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -130,6 +131,7 @@ def build_parser() -> argparse.ArgumentParser:
     solve.add_argument("--no-limits", action="store_true", help="ignore joint limits")
     solve.add_argument("--no-restart", action="store_true",
                        help="no second try from mid-range after a stall (the viewer's way)")
+    add_engine_option(solve)
     saves = solve.add_mutually_exclusive_group()
     saves.add_argument("--save-amc", metavar="OUT.amc", help="write the solved poses as AMC")
     saves.add_argument("--save-bvh", metavar="OUT.bvh", help="write the solved poses as BVH")

@@ -16,7 +16,7 @@ from ikviewer.cli import main
 from ikviewer.formats.clips import Clip
 from ikviewer.kinematics.fk import forward_kinematics_batch
 
-TOP_KEYS = ["frames", "changed_frames", "seconds", "keys", "plants", "out"]
+TOP_KEYS = ["frames", "changed_frames", "seconds", "engine", "keys", "plants", "out"]
 GOAL_KEYS = ["bone", "kind", "position_error", "orientation_error_deg", "reached"]
 
 
@@ -59,6 +59,7 @@ def test_edit_prints_the_exact_json_and_saves_the_whole_clip(tmp_path: Path, cap
     assert result["frames"] == 517 and result["out"] == str(out)
     assert 0 < result["changed_frames"] < 517
     assert isinstance(result["seconds"], float) and result["seconds"] > 0
+    assert result["engine"] == "numpy"  # (the suite runs with IKVIEWER_COMPILED=0)
     key = result["keys"][0]
     assert key["frame"] == 200 and [list(g) for g in key["goals"]] == [GOAL_KEYS, GOAL_KEYS]
     assert [g["kind"] for g in key["goals"]] == ["position", "pin"]

@@ -22,8 +22,8 @@ from ikviewer.model import Pose, Skeleton
 DEFAULT_ASF = REPO_ROOT / "assets" / "default.asf"
 DEFAULT_AMC = REPO_ROOT / "assets" / "default.amc"
 EPSILON = SolverParams().epsilon
-RESULT_KEYS = {"reached", "distance", "iterations", "seconds", "target", "end_position",
-               "chain", "pose"}
+RESULT_KEYS = {"reached", "distance", "iterations", "seconds", "engine", "target",
+               "end_position", "chain", "pose"}
 
 SMALL_BVH = """HIERARCHY
 ROOT Hips
@@ -134,6 +134,7 @@ def test_json_has_exactly_the_documented_keys_and_types(
     assert isinstance(result["distance"], float)
     assert isinstance(result["iterations"], int) and result["iterations"] >= 1
     assert isinstance(result["seconds"], float) and result["seconds"] >= 0
+    assert result["engine"] == "numpy"  # (the suite runs with IKVIEWER_COMPILED=0)
     for key in ("target", "end_position"):
         assert len(result[key]) == 3 and all(isinstance(v, float) for v in result[key])
     assert result["chain"] == ["thorax", "rclavicle", "rhumerus", "rradius", "rwrist", "rhand"]

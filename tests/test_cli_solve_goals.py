@@ -17,7 +17,8 @@ from ikviewer.kinematics.rotations import rotation_log
 from ikviewer.model import Pose
 
 DEFAULT_ASF = REPO_ROOT / "assets" / "default.asf"
-PROBLEM_KEYS = {"reached", "iterations", "seconds", "moving_bones", "goals", "pose"}
+PROBLEM_KEYS = {"reached", "iterations", "seconds", "engine", "moving_bones", "goals",
+                "pose"}
 GOAL_KEYS = {"bone", "kind", "position_error", "orientation_error_deg", "reached"}
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 
 from ikviewer.formats import Loaded, load
 from ikviewer.formats.bvh_positions import BVHPositions
@@ -47,3 +48,24 @@ def load_from_args(args: argparse.Namespace) -> Loaded:
         if motion is None:
             motion = default_motion_path()
     return load(file, motion, bvh_positions=args.bvh_positions)
+
+
+def add_engine_option(parser: argparse.ArgumentParser) -> None:
+    """Add ``--engine auto|compiled|numpy`` (default auto) as ``args.engine``; pass it to
+    `prepare_engine` before the IK runs."""
+    parser.add_argument(
+        "--engine", choices=("auto", "compiled", "numpy"), default="auto",
+        help="IK engine: compiled (numba kernels; compiled once, then loaded from the cache), "
+        "numpy (the reference), or auto: compiled when its kernels are cached, else numpy "
+        "for a small job while they compile in the background (default)")
+
+
+def prepare_engine(args: argparse.Namespace, numpy_seconds: float) -> str:
+    """Switch the engine `args.engine` asks for on, for a job the numpy engine would take
+    about `numpy_seconds` for (notes on stderr); returns "compiled" or "numpy"."""
+    from ikviewer.ik.compiled import choice
+
+    def note(text: str) -> None:
+        print(f"ikviewer: note: {text}", file=sys.stderr, flush=True)
+
+    return choice.decide(getattr(args, "engine", "auto"), numpy_seconds, note)

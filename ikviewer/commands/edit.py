@@ -8,7 +8,7 @@ At least one of ``--edits`` (keys and plants, see `ikviewer.edit.data`) and
 ``--detect-plants`` (foot plants found in the clip, see `ikviewer.edit.plants`; added to the
 file's plants). Output, one line::
 
-    {"frames": int, "changed_frames": int, "seconds": float,
+    {"frames": int, "changed_frames": int, "seconds": float, "engine": "compiled"|"numpy",
      "keys": [{"frame": int, "goals": [{"bone", "kind", "position_error",
                                         "orientation_error_deg", "reached"}]}],
      "plants": [{"bone": str, "frames": [a, b], "max_drift": float}], "out": path}
@@ -47,7 +47,12 @@ from ikviewer.commands._batch import (
     plan_jobs,
     run_batch,
 )
-from ikviewer.commands._options import add_bvh_positions_option, add_up_option
+from ikviewer.commands._options import (
+    add_bvh_positions_option,
+    add_engine_option,
+    add_up_option,
+    prepare_engine,
+)
 from ikviewer.edit.data import Edit, read_edit
 from ikviewer.edit.derive import SMOOTHNESS_BOUND_DEG, Derived, DeriveParams, derive
 from ikviewer.edit.plants import Detection, DetectParams, detect
@@ -55,6 +60,8 @@ from ikviewer.errors import UsageError
 from ikviewer.fileio import check_destination, print_line
 from ikviewer.formats.clips import Clip
 from ikviewer.kinematics.figure import Figure, measure_figure
+
+NUMPY_SECONDS_PER_FILE = 0.1  # an edit on the numpy engine (the 517-frame walk: 17 ms solve)
 
 
 def add_parser(sub: argparse._SubParsersAction, solver_names: tuple[str, ...],
@@ -77,6 +84,7 @@ def add_parser(sub: argparse._SubParsersAction, solver_names: tuple[str, ...],
     edit.add_argument("--json", action="store_true", required=True, help="print JSON (required)")
     add_up_option(edit)
     add_bvh_positions_option(edit)
+    add_engine_option(edit)
 
 
 def default_epsilon(figure: Figure) -> float:
@@ -92,11 +100,12 @@ def _bones(text: str) -> list[str]:
     return names
 
 
-def _output(clip: Clip, derived: Derived, out: str) -> dict:
+def _output(clip: Clip, derived: Derived, out: str, engine: str) -> dict:
     return {
         "frames": clip.n_frames,
         "changed_frames": int(clip.changed_rows().sum()),
         "seconds": float(derived.seconds),
+        "engine": engine,
         "keys": [{"frame": k.frame, "goals": [g._asdict() for g in k.goals]}
                  for k in derived.keys],
         "plants": [{"bone": p.bone, "frames": list(p.frames), "max_drift": p.max_drift}
@@ -141,6 +150,7 @@ class EditOptions:
         sequential: solve frame by frame instead of in one batch.
         bvh_positions: how BVH inputs' position channels are read.
         up: "y" or "z" to override the up axis measured from each clip's motion.
+        engine: the engine switched on ("compiled" or "numpy"), for the report.
     """
 
     edits: str | None = None
@@ -150,6 +160,18 @@ class EditOptions:
     sequential: bool = False
     bvh_positions: str = "auto"
     up: str | None = None
+    engine: str = "numpy"  # what `prepare_engine` switched on for this process
+
+
+def _switch_engine(engine: str) -> None:
+    """The engine `options.engine` names, on in this process (a worker of --jobs may not
+    have it yet: the kernels load from the cache its parent filled)."""
+    from ikviewer.ik import compiled
+
+    if (engine == "compiled") != compiled.is_enabled():
+        from ikviewer.ik.compiled import choice
+
+        choice.decide(engine, 0.0, lambda text: None)
 
 
 def edit_file(job: FileJob, options: EditOptions) -> dict:
@@ -159,6 +181,7 @@ def edit_file(job: FileJob, options: EditOptions) -> dict:
         The JSON output of the module docstring, plus ``"ok"`` (every key reached, every
         plant within epsilon) and ``"notes"`` (what a single run prints to stderr).
     """
+    _switch_engine(options.engine)
     skeleton, motion = check_job(job)
     out = str(job.out)
     inputs = [p for p in (skeleton, motion, options.edits) if p is not None]
@@ -179,9 +202,12 @@ def edit_file(job: FileJob, options: EditOptions) -> dict:
     epsilon = options.epsilon if options.epsilon is not None else default_epsilon(figure)
     params = DeriveParams(method=options.solver, epsilon=epsilon,
                           sequential=options.sequential)
+    engine = options.engine
+    if engine == "compiled" and options.solver != "dls":
+        engine = "numpy"  # (the compiled kernels run dls: `compiled.supports`)
     derived = derive(clip, edit, params)
     clip.values[:] = derived.values
-    report = _output(clip, derived, out)
+    report = _output(clip, derived, out, engine)
     json.dumps(report, allow_nan=False)  # refuse NaN before anything is written
     clip.save(out, protect=tuple(inputs))
     ok = all(k.reached for k in derived.keys) and all(
@@ -196,9 +222,10 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError("give --edits EDITS.json, --detect-plants BONE[,BONE...], or both")
     check_single(args, args.inputs)
     bones = _bones(args.detect_plants) if args.detect_plants is not None else []
+    engine = prepare_engine(args, NUMPY_SECONDS_PER_FILE * len(args.inputs))
     options = EditOptions(edits=args.edits, detect=tuple(bones), solver=args.solver or "dls",
                           epsilon=args.epsilon, sequential=args.sequential,
-                          bvh_positions=args.bvh_positions, up=args.up)
+                          bvh_positions=args.bvh_positions, up=args.up, engine=engine)
     if args.out_dir is not None:
         if args.motion is not None:
             raise UsageError("--motion names one AMC; with --out-dir give the AMC files as "

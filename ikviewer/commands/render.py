@@ -21,8 +21,10 @@ def run(args: argparse.Namespace) -> int:
     )
     params = solver_params_from_args(args)
     if args.solve:
+        from ikviewer.commands._options import prepare_engine
         from ikviewer.ik import IKSolver
 
+        prepare_engine(args, 1e-3)
         result = IKSolver(document.chain, params).solve(document.values, document.target_world)
         document.values = np.array(result.values, dtype=float)
         state = str(result.state.value)

@@ -6,8 +6,11 @@ Two forms: the chain form (``--start --end --target|--targets``, below) and the 
 Output of the chain form (one object for ``--target``, a list of them for ``--targets``)::
 
     {"reached": bool, "distance": float, "iterations": int, "seconds": float,
-     "target": [x, y, z], "end_position": [x, y, z], "chain": [start, ..., end],
-     "pose": {"root": [...], "BONE": [...], ...}}
+     "engine": "compiled"|"numpy", "target": [x, y, z], "end_position": [x, y, z],
+     "chain": [start, ..., end], "pose": {"root": [...], "BONE": [...], ...}}
+
+``engine`` says which engine solved it (``--engine auto|compiled|numpy``, see
+`ikviewer.ik.compiled.choice`).
 
 ``pose`` holds every bone that has DOFs, in tree order, as an AMC frame lists it: angles in
 degrees (also for an ASF that says ``angle rad``: the JSON carries no unit), lengths in the
@@ -35,7 +38,7 @@ from typing import Any
 
 import numpy as np
 
-from ikviewer.commands._options import load_from_args
+from ikviewer.commands._options import load_from_args, prepare_engine
 from ikviewer.commands._summary import solve_summary
 from ikviewer.commands.fk import MAX_COORDINATE, checked_fk
 from ikviewer.errors import PoseError, UsageError
@@ -43,6 +46,8 @@ from ikviewer.fileio import check_destination, print_line, read_json_file
 from ikviewer.formats import Loaded, pose_for_frame
 from ikviewer.ik import IKResult, IKSolver, IKState, SolverName, SolverParams, build_chain
 from ikviewer.model import Motion, Pose, Skeleton
+
+NUMPY_SECONDS_PER_TARGET = 1e-3  # a chain solve on the numpy engine (0.6 ms measured)
 
 
 def _check_point(value: Any, where: str) -> np.ndarray:
@@ -118,6 +123,7 @@ def _record(result: IKResult, target: np.ndarray, skeleton: Skeleton, names: lis
         "distance": float(result.distance),
         "iterations": int(result.iterations),
         "seconds": float(result.seconds),
+        "engine": result.engine,
         "target": [float(v) for v in target],
         "end_position": [float(v) for v in result.end_world],
         "chain": names,
@@ -180,6 +186,7 @@ def run(args: argparse.Namespace) -> int:
     chain = build_chain(skeleton, start=args.start, end=args.end)
     params = _params(args)
     _check_output(args, skeleton, inputs)
+    prepare_engine(args, NUMPY_SECONDS_PER_TARGET * len(targets))
 
     solver = IKSolver(chain, params)
     names = list(chain.names)

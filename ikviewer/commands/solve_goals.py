@@ -3,7 +3,8 @@
 Each problem (see `ikviewer.formats.goals_json`) is solved independently from the start pose
 (the same as the chain form's). Output, one object per problem (a list for a list)::
 
-    {"reached": bool, "iterations": int, "seconds": float, "moving_bones": [names],
+    {"reached": bool, "iterations": int, "seconds": float, "engine": "compiled"|"numpy",
+     "moving_bones": [names],
      "goals": [{"bone": str or null (com), "kind": "position"|"orientation"|"pose"|"pin"|
                 "pole"|"aim"|"com",
                 "position_error": float or null, "orientation_error_deg": float or null,
@@ -27,7 +28,7 @@ from typing import Any
 
 import numpy as np
 
-from ikviewer.commands._options import load_from_args
+from ikviewer.commands._options import load_from_args, prepare_engine
 from ikviewer.commands.fk import checked_fk
 from ikviewer.errors import PoseError, UsageError
 from ikviewer.fileio import print_line
@@ -36,6 +37,8 @@ from ikviewer.formats.goals_json import read_goals_file
 from ikviewer.ik import ComGoal, GoalParams, SolveResult, solve
 from ikviewer.kinematics.figure import measure_figure
 from ikviewer.model import Pose, Skeleton
+
+NUMPY_SECONDS_PER_PROBLEM = 0.01  # a full-body problem on the numpy engine (7.9 ms measured)
 
 
 def goal_params(args: argparse.Namespace) -> GoalParams:
@@ -62,6 +65,7 @@ def goals_record(result: SolveResult, moving_bones: tuple[str, ...],
         "reached": bool(result.reached),
         "iterations": int(result.iterations),
         "seconds": float(result.seconds),
+        "engine": result.engine,
         "moving_bones": list(moving_bones),
         "goals": [{"bone": g.bone, "kind": g.kind.value, "position_error": g.position_error,
                    "orientation_error_deg": g.orientation_error_deg, "reached": g.reached}
@@ -114,6 +118,7 @@ def run_goals(args: argparse.Namespace) -> int:
     up_axis = _up_axis(loaded, specs)
     problems = [spec.build(skeleton, params.use_limits, up_axis) for spec in specs]
     _check_output(args, skeleton, inputs)
+    prepare_engine(args, NUMPY_SECONDS_PER_PROBLEM * len(problems))
     records, frames = [], np.empty((len(problems), skeleton.n_dofs))
     for k, problem in enumerate(problems):
         with np.errstate(all="ignore"):

@@ -43,6 +43,14 @@ def run(args: argparse.Namespace) -> int:
     )
     document.up = getattr(args, "up", None)
     params = solver_params_from_args(args)
+    if getattr(args, "engine", "auto") == "auto":
+        from ikviewer.ik.compiled import choice
+
+        choice.defer_to_background()  # (numpy till the kernels are in: the first frame)
+    else:
+        from ikviewer.commands._options import prepare_engine
+
+        prepare_engine(args, 0.0)  # (compiled: compiled or loaded before the window opens)
     goal_spec = None
     if getattr(args, "goals", None):
         from ikviewer.formats.goals_json import read_goals_file

@@ -154,6 +154,7 @@ class _Run:
         count = x_sub.shape[0]
         # compiled: the kernel scores the start itself in the run's first call (see `run`)
         self._fresh = engine.compiled() is not None
+        self.engine_name = "compiled" if self._fresh else "numpy"
         if self._fresh:
             ev = Eval(x_sub.copy(), None, None, None, np.full(count, np.nan),
                       np.zeros(count, dtype=bool))
@@ -338,6 +339,7 @@ class _FrameRun:
     call instead of tens. A `Stepper` reuses one for all its runs (`start`)."""
 
     final_frames = None  # (a compiled run scores its start itself: no frames to hand on)
+    engine_name = "compiled"
 
     def __init__(self, engine: Engine, kernel, targets: _Targets) -> None:
         self.engine = engine
@@ -536,8 +538,9 @@ def solve_batch(problem: Problem, values: np.ndarray, params: GoalParams | None 
     """
     began = time.perf_counter()
     params = params if params is not None else GoalParams()
-    engine = Engine(problem, params)
     full = _check_values(values, problem.skeleton.n_dofs)
+    compiled_path.choice.prepare(_NUMPY_SECONDS_PER_FRAME * full.shape[0])
+    engine = Engine(problem, params)
     x_sub = engine.model.sub_values(full)
     start = engine.frames(x_sub) if engine.has_pins else None  # (pins hold the start)
     resolved = _resolve_targets(engine, start, x_sub.shape[0], targets, weights)
@@ -551,7 +554,7 @@ def solve_batch(problem: Problem, values: np.ndarray, params: GoalParams | None 
         values=_full_values(engine, full, run.x_sub), reached=run.reached.copy(),
         states=np.array([s.value for s in run.state]), iterations=run.iterations.copy(),
         position_error=position, orientation_error_deg=angle,
-        seconds=time.perf_counter() - began)
+        seconds=time.perf_counter() - began, engine=run.engine_name)
 
 
 def solve(problem: Problem, values: np.ndarray, params: GoalParams | None = None
@@ -581,6 +584,7 @@ class Stepper:
     def __init__(self, problem: Problem, params: GoalParams | None = None) -> None:
         self.problem = problem
         self.params = params if params is not None else GoalParams()
+        compiled_path.choice.prepare(_NUMPY_SECONDS_PER_FRAME * 20)
         self._engine = Engine(problem, self.params)
         self._targets: list = [None] * len(problem.goals)
         self._run: _Run | _FrameRun | None = None
@@ -825,7 +829,7 @@ class Stepper:
                                         math.degrees(value) if angular else None,
                                         not active or verdict[slot])
         return _new_tuple(SolveResult, (self._pose(base), run.state[0], iterations, seconds,
-                                        errors, tuple(reports)))
+                                        errors, tuple(reports), run.engine_name))
 
     def _pose(self, base: np.ndarray) -> np.ndarray:
         """(n_dofs,) a new array: `base` with the run's values in, remembered (as bytes)
@@ -838,6 +842,9 @@ class Stepper:
 
 _FLOAT = np.dtype(np.float64)
 _clock = time.perf_counter
+# what a frame costs the numpy engine, for the first job's choice of engine (auto: see
+# `compiled.choice`): a full-body frame's solve takes 8 ms, a batch's frame 0.03-0.5 ms
+_NUMPY_SECONDS_PER_FRAME = 5e-4
 _new_tuple = tuple.__new__  # (a named tuple from all its fields, without its Python __new__)
 _NO_ERRORS = np.zeros(0)
 _NO_ERRORS.flags.writeable = False

@@ -48,6 +48,7 @@ class SolveResult(NamedTuple):
         errors: (iterations,) weighted total error after each iteration (never increasing,
             but at an accepted restart).
         goals: one report per goal, in the problem's order.
+        engine: which engine iterated: "compiled" or "numpy".
     """
 
     values: np.ndarray
@@ -56,6 +57,7 @@ class SolveResult(NamedTuple):
     seconds: float
     errors: np.ndarray
     goals: tuple[GoalReport, ...]
+    engine: str = "numpy"
 
     @property
     def reached(self) -> bool:
@@ -75,6 +77,7 @@ class BatchResult:
         position_error: (F, m) per goal, file units; nan where a goal has no position part.
         orientation_error_deg: (F, m) per goal, degrees; nan where it has no orientation.
         seconds: wall time of the call.
+        engine: which engine iterated: "compiled" or "numpy".
     """
 
     values: np.ndarray
@@ -84,3 +87,4 @@ class BatchResult:
     position_error: np.ndarray
     orientation_error_deg: np.ndarray
     seconds: float
+    engine: str = "numpy"

@@ -40,6 +40,7 @@ class IKResult(NamedTuple):
         end_world: (3,) the effector at return.
         state: converged, moving, or unreachable (stalled).
         seconds: wall time of the call.
+        engine: which engine iterated: "compiled" or "numpy".
     """
 
     values: np.ndarray
@@ -49,6 +50,7 @@ class IKResult(NamedTuple):
     end_world: np.ndarray
     state: IKState
     seconds: float
+    engine: str = "numpy"
 
     @property
     def reached(self) -> bool:
@@ -181,7 +183,7 @@ class _ChainStepper(Stepper):
         slot = self._position_slot[0]
         return _new_tuple(IKResult, (self._pose(base), errors, iterations,
                                      run.report_errors()[0][slot], run.tip(slot), run.state[0],
-                                     seconds))
+                                     seconds, run.engine_name))
 
 
 __all__ = ["IKResult", "IKSolver", "chain_problem"]

@@ -12,6 +12,7 @@ import numpy as np
 
 from ikviewer.errors import IKViewerError
 from ikviewer.ik import compiled
+from ikviewer.ik.compiled import choice
 from ikviewer.viewer import actions, input
 from ikviewer.viewer.requests import apply_requests
 from ikviewer.viewer.state import AppState
@@ -254,8 +255,8 @@ def run_loop(
                 trace.write(_trace_record(state, frame, state.view.time_s))
             frame += 1
             state.view.frame = frame
-            if frame == 1:  # the first frame is up: load the compiled IK (numpy till then)
-                compiled.enable_in_background()
+            if frame == 1 and choice.loads_in_background():  # the first frame is up: load
+                compiled.enable_in_background()  # the compiled IK (numpy till then)
             if frames is not None and frame >= frames:
                 break
     finally:

@@ -38,7 +38,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ikviewer.ik import rules
-from ikviewer.ik.compiled import abi
+from ikviewer.ik.compiled import abi, choice
 from ikviewer.ik.evaluation import Eval
 from ikviewer.ik.reduced import Frames
 from ikviewer.kinematics.fk import FKPlan
@@ -82,7 +82,18 @@ def load() -> bool:
             _failure = f"the compiled kernels failed to load ({type(exc).__name__}: {exc})"
             return False
         _load_seconds = time.perf_counter() - began
+        choice.mark_cache_warm()
         return True
+
+
+def loaded() -> bool:
+    """The kernels are loaded in this process."""
+    return _kernels is not None
+
+
+def switched_off() -> bool:
+    """``IKVIEWER_COMPILED=0`` (or false, no, off) keeps the numpy engine everywhere."""
+    return _switched_off()
 
 
 def _switched_off() -> bool:
@@ -92,8 +103,9 @@ def _switched_off() -> bool:
 
 def enable(on: bool = True) -> bool:
     """Switch the compiled path on (loading it first) or off for this process; returns
-    whether it is on."""
+    whether it is on. An explicit choice: `choice.prepare` (auto) leaves it as it is."""
     global _enabled
+    choice.mark_decided()
     if not on:
         _enabled = False
         return False
@@ -123,13 +135,9 @@ def _fill_cache() -> None:
     """Load the kernels in a child Python, compiling them into numba's cache if it has none
     (failures are left to the in-process load, which reports them)."""
     code = "from ikviewer.ik import compiled; compiled.load()"
-    import ikviewer  # noqa: PLC0415 (where this process found the package: the child too)
-
-    package_parent = os.path.dirname(os.path.dirname(os.path.abspath(ikviewer.__file__)))
-    path = os.environ.get("PYTHONPATH")
-    env = {**os.environ, "PYTHONPATH": package_parent + (os.pathsep + path if path else "")}
     with contextlib.suppress(OSError, subprocess.SubprocessError):
-        subprocess.run([sys.executable, "-c", code], check=False, timeout=600, env=env,
+        subprocess.run([sys.executable, "-c", code], check=False, timeout=600,
+                       env=choice.child_env(),
                        stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
                        stderr=subprocess.DEVNULL)
 
@@ -257,7 +265,7 @@ class CompiledEngine:
         self.value_index = _ints(model.value_index)
         self.n_dofs = engine.problem.skeleton.n_dofs
 
-    def pack(self, frame: abi.Frame, out: abi.Out, n_iterations: int, fresh: bool,
+    def pack(self, frame: abi.Frame, out: abi.Outputs, n_iterations: int, fresh: bool,
              entry: abi.Entry | None = None) -> abi.Pack:
         """The kernel's whole argument pack: these frames and outputs, this engine's tables
         and options, the call's and the kept frame's (None: a batch's, empty)."""

@@ -14,6 +14,7 @@ from conftest import mocap_file
 from test_actions import make_state
 
 from ikviewer.ik import IKSolver, SolverName, SolverParams
+from ikviewer.kinematics.fk import forward_kinematics
 from ikviewer.model import Skeleton
 from ikviewer.resources import default_skeleton_path
 from ikviewer.viewer import actions, panels
@@ -312,6 +313,30 @@ def test_ctrl_click_types_an_exact_log_slider_value(ui: HeadlessUi, label: str, 
     _ctrl_click_and_type(ui, state, label, text)
     assert getattr(state.session.params, field) == pytest.approx(expected, rel=1e-12)
     assert getattr(state.session.params, field) != before
+
+
+def test_solver_settings_reach_the_goals_solve(ui: HeadlessUi) -> None:
+    """In goals mode the Solver section's epsilon (typed into its slider) and step reach the
+    goals Stepper that runs: a hand's drag stops as soon as it is within the new epsilon
+    (0.05, well short of the default 0.001), and "reached" is judged with it."""
+    state = make_state(solver="dls")
+    assert actions.add_goal(state, "reach", "lhand")
+    hand = len(state.session.goals) - 1
+    _ctrl_click_and_type(ui, state, "Epsilon", "0.05")
+    assert state.session.params.epsilon == pytest.approx(0.05)
+    assert actions.set_params(state, step=0.5)
+    stepper = state.session.stepper
+    assert stepper.params.epsilon == pytest.approx(0.05) and stepper.params.step == 0.5
+    target = state.session.goals[hand].target_world + np.array([-3.0, 2.0, 4.0])
+    actions.move_handle(state, hand, target)
+    for _ in range(200):
+        actions.run_ik_frame(state)
+    report = actions.goal_reports(state)[hand]
+    assert report.reached and 1e-3 < report.position_error <= 0.05
+    skeleton = state.session.document.skeleton
+    tip = forward_kinematics(skeleton, state.session.document.values).end_world[
+        skeleton.index("lhand")]
+    assert 1e-3 < np.linalg.norm(tip - target) <= 0.05
 
 
 def test_ctrl_click_refuses_a_non_positive_value(ui: HeadlessUi) -> None:

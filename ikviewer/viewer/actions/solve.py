@@ -39,7 +39,14 @@ def _unsettle(state: AppState, reset_history: bool = True) -> None:
 
 
 def _rebuild_solver(state: AppState) -> None:
-    state.session.solver = IKSolver(state.session.document.chain, state.session.params)
+    """The one rebuild after a change of chain or settings: the chain solver and, in goals
+    mode, the goals `Stepper`, both from the current settings (a Solver slider moved in
+    goals mode must reach the solve that runs)."""
+    session = state.session
+    session.solver = IKSolver(session.document.chain, session.params)
+    if session.goals and session.stepper is not None:
+        _set_goals(state, session.goals)  # (a new Stepper with these settings; unsettles)
+        return
     _unsettle(state)
 
 

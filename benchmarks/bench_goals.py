@@ -72,7 +72,8 @@ RANDOM_BONES = ("lowerback", "upperback", "thorax", "lclavicle", "lhumerus", "lr
                 "lwrist", "lhand", "rclavicle", "rhumerus", "rradius", "rwrist", "rhand")
 POSITION_HAND, POSE_HAND, FEET = "rhand", "lhand", ("lfoot", "rfoot")
 POSTURE_WEIGHT = 0.1
-TARGET_SPEEDUP = 1.5
+TARGET_SPEEDUP = 2.5  # issue 19: the default path at least 2.5x faster than mink
+AGREE_EPSILONS = 10.0  # issue 19: numpy and compiled tips within 10 x epsilon
 COMPILED = "dls compiled"  # the rows of the default solver with the numba kernels on
 
 
@@ -97,6 +98,7 @@ class Stats:
     seconds: np.ndarray
     change_deg: np.ndarray  # (n,) mean |DOF change| from the reference, degrees
     says_reached: np.ndarray  # (n,) what the solver says
+    tips: np.ndarray | None = None  # (n, 4, 3) both hands' and feet's tips by FK (ours)
 
     def row(self) -> str:
         its = self.iterations
@@ -169,7 +171,7 @@ def run_ours(skeleton: Skeleton, cases: list[GoalCase], method: MethodName, post
     """ikviewer's goals core on every case; also the median build_problem ms and the moving
     rotation DOFs. `label`: the row's name (default: the method's)."""
     params = GoalParams(method=method)
-    reached, iterations, seconds, change, says = [], [], [], [], []
+    reached, iterations, seconds, change, says, tips = [], [], [], [], [], []
     build_seconds = []
     moving = np.zeros(0, dtype=int)
     for case in cases:
@@ -191,8 +193,11 @@ def run_ours(skeleton: Skeleton, cases: list[GoalCase], method: MethodName, post
                              params.angle_epsilon_deg))
         says.append(bool(result.reached))
         change.append(change_from(result.values, case.start, moving))
+        end = forward_kinematics(skeleton, result.values).end_world
+        tips.append(end[[skeleton.index(b) for b in (POSITION_HAND, POSE_HAND, *FEET)]])
     stats = Stats(label or method.value, "on" if posture else "off", np.array(reached),
-                  np.array(iterations), np.array(seconds), np.array(change), np.array(says))
+                  np.array(iterations), np.array(seconds), np.array(change), np.array(says),
+                  np.array(tips))
     return stats, float(np.median(build_seconds) * 1e3), moving
 
 
@@ -331,6 +336,16 @@ def main(argv: list[str] | None = None) -> int:
         if disagree:
             print(f"note: {stats.method} (posture {stats.posture}) said reached/not reached "
                   f"differently from the FK check on {disagree} problems")
+    if have_compiled:  # numpy and compiled on the same problems, by FK
+        epsilon = GoalParams().epsilon
+        for posture in ("on", "off"):
+            plain, fast = results[(MethodName.DLS.value, posture)], results[(COMPILED, posture)]
+            gap = float(np.max(np.linalg.norm(plain.tips - fast.tips, axis=-1)))
+            same = int(np.sum(plain.reached == fast.reached))
+            print(f"numpy vs compiled (posture {posture}): largest tip gap {gap:.2e} units "
+                  f"over {plain.tips.shape[0]} problems x 4 goals, same verdict on {same}: "
+                  f"{'ok' if gap <= AGREE_EPSILONS * epsilon else 'MISSED'} (<= "
+                  f"{AGREE_EPSILONS:g} x epsilon = {AGREE_EPSILONS * epsilon:g})")
     ours = results[(ours_label, "on")]
     if mink_rows:
         best = min(mink_rows, key=lambda s: float(np.median(s.seconds)))

@@ -59,6 +59,7 @@ from ikviewer.edit.plants import Detection, DetectParams, detect
 from ikviewer.errors import UsageError
 from ikviewer.fileio import check_destination, print_line
 from ikviewer.formats.clips import Clip
+from ikviewer.ik.goals import ROW_GOALS
 from ikviewer.kinematics.figure import Figure, measure_figure
 
 NUMPY_SECONDS_PER_FILE = 0.1  # an edit on the numpy engine (the 517-frame walk: 17 ms solve)
@@ -203,8 +204,9 @@ def edit_file(job: FileJob, options: EditOptions) -> dict:
     params = DeriveParams(method=options.solver, epsilon=epsilon,
                           sequential=options.sequential)
     engine = options.engine
-    if engine == "compiled" and options.solver != "dls":
-        engine = "numpy"  # (the compiled kernels run dls: `compiled.supports`)
+    if engine == "compiled" and (options.solver != "dls" or any(
+            isinstance(goal, ROW_GOALS) for key in edit.keys for goal in key.goals)):
+        engine = "numpy"  # (what `compiled.supports` refuses: other methods, pole/aim/com)
     derived = derive(clip, edit, params)
     clip.values[:] = derived.values
     report = _output(clip, derived, out, engine)

@@ -143,3 +143,24 @@ def test_a_pole_picks_the_side_a_straight_knee_bends_to(leg, side):
     assert np.sign(_knee_deg(skeleton, new.values)) == side
     tip = forward_kinematics(skeleton, new.values).end_world[b]
     assert np.linalg.norm(tip - target) <= 1e-3
+
+
+def test_a_pole_alone_bends_a_straight_knee_towards_it(leg):
+    """A pole goal alone on a straight knee (the viewer's Pole target on a standing leg, no
+    foot goal): straight, the pole has no bend direction to turn; the stall bends the knee
+    towards it, and the pole is then reached (swivel by FK within the angle epsilon)."""
+    from test_goals_pole_aim_com import swivel_deg
+
+    from ikviewer.ik import PoleGoal, build_problem
+
+    skeleton, _, _ = leg
+    rest = np.zeros(skeleton.n_dofs)
+    fk = forward_kinematics(skeleton, rest)
+    b = skeleton.index("rtibia")
+    pole = fk.start_world[b] + np.array([1.0, 0.0, 5.0])
+    problem = build_problem(skeleton, [PoleGoal("rtibia", pole)])
+    old = Stepper(problem, GoalParams(bend_straight_limbs=False)).iterate(rest, 100)
+    assert old.state is IKState.UNREACHABLE and _knee_deg(skeleton, old.values) == 0.0
+    new = Stepper(problem, GoalParams()).iterate(rest, 100)
+    assert new.state is IKState.CONVERGED, new.goals
+    assert abs(swivel_deg(skeleton, new.values, "rtibia", pole)) <= 0.1

@@ -13,7 +13,9 @@ the same run, its progress history restarted for that frame (no restart from mid
 the viewer's pose does not jump; once per run: `MAX_BENDS`).
 
 A limb counts as straight when the angle between P-K and K-E is at most `STRAIGHT_DEG`
-(the built-in skeleton's knees stop at 5 degrees past straight).
+(the built-in skeleton's knees stop at 5 degrees past straight). A limb with a pole goal and
+no end goal (nothing to reach) that stalls within a degree of straight, where the pole has
+no bend direction to turn, is bent `FREE_BEND_DEG` towards the pole.
 """
 
 from __future__ import annotations
@@ -27,6 +29,7 @@ from ikviewer.ik.goals import PoleGoal
 from ikviewer.ik.reduced import Frames
 
 STRAIGHT_DEG = 30.0
+FREE_BEND_DEG = 15.0  # a straight limb with a pole and no end goal: bent this far to it
 MAX_BENDS = 1
 
 
@@ -63,13 +66,15 @@ class LimbBender:
             ends = [(slot, int(engine.position_bones[slot]))
                     for slot in range(engine.position_bones.size)
                     if model.ancestor[int(engine.position_bones[slot]), b]]
-            if not ends:
-                continue
             full = int(model.bones[b])
-            limbs.append(_Limb(b, parent, dofs, ends[0][0], ends[0][1],
-                               pole_slots.get(full, -1)))
+            pole = pole_slots.get(full, -1)
+            if not ends and pole < 0:
+                continue
+            end_slot, end_bone = ends[0] if ends else (-1, b)
+            limbs.append(_Limb(b, parent, dofs, end_slot, end_bone, pole))
         self.limbs = limbs
         self.cos_straight = math.cos(math.radians(STRAIGHT_DEG))
+        self.cos_free = math.cos(math.radians(1.0))
 
     def bend(self, x_sub: np.ndarray, frames: Frames, axes: np.ndarray,
              position_target: np.ndarray, point_target: np.ndarray, lower: np.ndarray,
@@ -87,9 +92,14 @@ class LimbBender:
             cos_bend = np.einsum("li,li->l", thigh, shin) / np.maximum(
                 np.linalg.norm(thigh, axis=1) * np.linalg.norm(shin, axis=1), 1e-300)
             tip = frames.tip[:, limb.end_bone]
-            goal = position_target[:, limb.end_slot]
-            for f in np.nonzero(cos_bend >= self.cos_straight)[0]:
-                now, wanted = self._angles(hip[f], knee[f], tip[f], goal[f])
+            free = limb.end_slot < 0  # (a pole and no end goal: the limb is free to bend)
+            goal = tip if free else position_target[:, limb.end_slot]
+            straight = cos_bend >= (self.cos_free if free else self.cos_straight)
+            for f in np.nonzero(straight)[0]:
+                if free:
+                    now, wanted = math.pi, math.pi - math.radians(FREE_BEND_DEG)
+                else:
+                    now, wanted = self._angles(hip[f], knee[f], tip[f], goal[f])
                 if wanted is None:
                     continue  # the end goal lies at full stretch: straight is right
                 x = x_sub[f, engine.moving]

@@ -735,6 +735,8 @@ def _run_frames(frame, outputs, fk, goals, options, n_iterations, fresh, work, k
     mp, mo = pos_bones.shape[0], rot_bones.shape[0]
     window = recent.shape[1]
     far = options.pull_far * epsilon
+    # (runtime bools, not literals: a literal True/False argument compiles its callee again)
+    derive, no_pull = frames >= 0, frames < 0
     # the accepted values' evaluation is cur, the candidate's new, a correction's alt
     # (swapped, not copied)
     jacobian, error, x, xc, moved, pull, w_pos, w_rot, ws, axes, jr, scratch, cur, new, alt, \
@@ -756,7 +758,7 @@ def _run_frames(frame, outputs, fk, goals, options, n_iterations, fresh, work, k
             _copy1(entry, here)
             entry_total, entry_reached = _evaluate(
                 entry, targets_p, targets_o, w_pos, w_rot, epsilon, angle_epsilon, pos_bones,
-                rot_bones, fk, anchor_ints, anchor_floats, True, cur, scratch)
+                rot_bones, fk, anchor_ints, anchor_floats, derive, cur, scratch)
         total_f, reached_f = total[f], reached[f]  # (the run's own score of these values)
         trust_f = trust[f]
         settled_f, pull_f, release_f = settled[f], approach_pull[f], release[f]
@@ -790,7 +792,7 @@ def _run_frames(frame, outputs, fk, goals, options, n_iterations, fresh, work, k
                     candidate[moving[j]] = x[j] + trust_f * (moved[j] - x[j])
             new_total, new_reached = _evaluate(
                 candidate, targets_p, targets_o, w_pos, w_rot, epsilon, angle_epsilon,
-                pos_bones, rot_bones, fk, anchor_ints, anchor_floats, True, new, scratch)
+                pos_bones, rot_bones, fk, anchor_ints, anchor_floats, derive, new, scratch)
             accept = new_total <= total_f * (1.0 + options.accept_slack)
             if has_posture and reached_f:
                 # a posture move in the goals' null space, up to two goal-only corrections,
@@ -803,14 +805,14 @@ def _run_frames(frame, outputs, fk, goals, options, n_iterations, fresh, work, k
                     _system(moving, new, w_pos, w_rot, dof_bone, is_rotation, pos_bones,
                             pos_depends, row_p, rot_depends, row_o, jacobian, error, axes, jr)
                     _propose(xc, jacobian, error, low, high, use_limits, is_rotation,
-                             column_scale, damping, adaptive, step, cap, pull, False,
+                             column_scale, damping, adaptive, step, cap, pull, no_pull,
                              null_damping_sq, release_f, moved, ws)
                     _copy1(corrected, candidate)
                     for j in range(n):
                         corrected[moving[j]] = moved[j]
                     again_total, again_reached = _evaluate(
                         corrected, targets_p, targets_o, w_pos, w_rot, epsilon, angle_epsilon,
-                        pos_bones, rot_bones, fk, anchor_ints, anchor_floats, True, alt,
+                        pos_bones, rot_bones, fk, anchor_ints, anchor_floats, derive, alt,
                         scratch)
                     if again_total <= new_total:
                         candidate, corrected = corrected, candidate
@@ -972,15 +974,15 @@ def _take(base, used, shape):
 
 
 @njit(cache=_CACHE)
-def _carve_state(base, used, nb, n_sub, mp, mo):
+def _carve_state(base, used, nb, n_sub, mp, mo, three, four):
     """An evaluation's state at float64 slot `used` from `base`: world (nb + 1, 4, 4), tips
     (nb, 3), DOF axes (n_sub, 3), position and rotation residuals (mp, 3), (mo, 3); the next
     slot."""
-    world, used = _take(base, used, (nb + 1, 4, 4))
-    tips, used = _take(base, used, (nb, 3))
-    dof_axes, used = _take(base, used, (n_sub, 3))
-    position_error, used = _take(base, used, (mp, 3))
-    rotation_error, used = _take(base, used, (mo, 3))
+    world, used = _take(base, used, (nb + 1, four, four))
+    tips, used = _take(base, used, (nb, three))
+    dof_axes, used = _take(base, used, (n_sub, three))
+    position_error, used = _take(base, used, (mp, three))
+    rotation_error, used = _take(base, used, (mo, three))
     return (world, tips, dof_axes, position_error, rotation_error), used
 
 
@@ -991,7 +993,9 @@ def _carve_work(base, k, n, nb, n_sub, mp, mo, first):
     are carved in a fixed order; `first` (0-2) says which of them is `cur` (the next two
     are new and alt): a call ends with its final evaluation in any of them, and the next
     call starts from it without a copy."""
-    jacobian, used = _take(base, 0, (k, n))
+    # (every extent an int64 at run time: a literal 3 would make another `_take`)
+    three, four, eight, used = np.int64(3), np.int64(4), np.int64(8), np.int64(0)
+    jacobian, used = _take(base, used, (k, n))
     error, used = _take(base, used, (k,))
     x, used = _take(base, used, (n,))
     xc, used = _take(base, used, (n,))
@@ -1013,12 +1017,12 @@ def _carve_work(base, k, n, nb, n_sub, mp, mo, first):
     w11, used = _take(base, used, (n,))
     w12, used = _take(base, used, (k,))
     w13, used = _take(base, used, (n,))
-    axes, used = _take(base, used, (n, 3))
-    jr, used = _take(base, used, (3, 3))
-    scratch, used = _take(base, used, (8, 3, 3))
-    s0, used = _carve_state(base, used, nb, n_sub, mp, mo)
-    s1, used = _carve_state(base, used, nb, n_sub, mp, mo)
-    s2, used = _carve_state(base, used, nb, n_sub, mp, mo)
+    axes, used = _take(base, used, (n, three))
+    jr, used = _take(base, used, (three, three))
+    scratch, used = _take(base, used, (eight, three, three))
+    s0, used = _carve_state(base, used, nb, n_sub, mp, mo, three, four)
+    s1, used = _carve_state(base, used, nb, n_sub, mp, mo, three, four)
+    s2, used = _carve_state(base, used, nb, n_sub, mp, mo, three, four)
     states = (s0, s1, s2)
     cur, new, alt = states[first % 3], states[(first + 1) % 3], states[(first + 2) % 3]
     entry, used = _take(base, used, (n_sub,))

@@ -1,5 +1,5 @@
 """Window test of the bone menu's pose operations under Xvfb with real X input: drag the
-right hand away, right-click the left upper arm, "Mirror pose": the right hand goes to the
+right hand away, right-click the left shin, "Mirror pose": the right hand goes to the
 mirror image of the left one (which did not move), one undo step; Ctrl+Z brings the drag's
 pose back. Checked on what `--trace` recorded."""
 
@@ -16,8 +16,10 @@ from xvfb import drag
 
 pytestmark = pytest.mark.gui
 
-MENU_ITEM_PX = 19.0  # the context menu's row height at the default font (16 px)
-MIRROR_ROW = 13.6  # "Mirror pose": rows below the click (title, separators, 11 items)
+# "Mirror pose" is the context menu's last item. Opened low in the window, the menu is moved
+# up to fit, so its last item sits just above the window's bottom edge whatever other items
+# (goal kinds) the menu gains above it.
+LAST_ITEM_ABOVE_BOTTOM_PX = 19
 
 
 @pytest.fixture
@@ -55,14 +57,15 @@ def test_mirror_pose_from_the_bone_menu_then_undo(viewer: Viewer, xdotool) -> No
     assert np.linalg.norm(np.array(dragged["end"]) - mirrored_left) > 2.0
     depth = dragged["undo_depth"]
 
-    arm = skeleton.index("lhumerus")
-    middle = (fk.start_world[arm] + fk.end_world[arm]) / 2.0
+    shin = skeleton.index("ltibia")
+    middle = (fk.start_world[shin] + fk.end_world[shin]) / 2.0
     x, y = state.view.camera.project(middle[None], SIZE).screen_px[0]
+    assert y > SIZE[1] * 0.6  # low enough for the menu to be moved up
     xdotool("mousemove", round(x), round(y))
-    time.sleep(0.3)
+    time.sleep(0.5)
     xdotool("click", 3)
-    time.sleep(0.6)
-    xdotool("mousemove", round(x + 40), round(y + MIRROR_ROW * MENU_ITEM_PX))
+    time.sleep(0.8)
+    xdotool("mousemove", round(x + 40), SIZE[1] - LAST_ITEM_ABOVE_BOTTOM_PX)
     time.sleep(0.3)
     xdotool("click", 1)
     records = viewer.wait_for(

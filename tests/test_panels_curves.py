@@ -155,3 +155,14 @@ def test_dragging_an_angle_value_edits_the_joint_as_one_step(ui: HeadlessUi) -> 
     assert not state.session.undo.open
     assert actions.undo(state)
     np.testing.assert_array_equal(state.session.document.values, before)
+
+
+def test_a_bone_picked_for_editing_joins_the_angles_table() -> None:
+    """A bone off the chain (the left femur) picked ("Edit its angles") is listed in the
+    Angles section's rows, so its values can be dragged and typed."""
+    from ikviewer.viewer.panels.angles import angle_rows
+
+    state = make_state()
+    assert "lfemur" not in {row[0] for row in angle_rows(state)}
+    state.ui.curve_bone = state.session.document.skeleton.index("lfemur")
+    assert {"rx", "ry", "rz"} <= {row[1] for row in angle_rows(state) if row[0] == "lfemur"}

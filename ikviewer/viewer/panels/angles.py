@@ -20,14 +20,19 @@ LIMIT_TOLERANCE_DEG = 1e-3
 
 
 def moving_bones(state: AppState) -> list[int]:
-    """Bone indices whose angles the IK moves now, and the fixed ones (tree order)."""
+    """Bone indices whose angles the IK moves now, and the fixed ones, plus the bone picked
+    for editing (the bone menu's "Edit its angles", the Curves' pick) and the one last edited
+    (tree order)."""
     session = state.session
     skeleton = session.document.skeleton
     if session.goals_mode and session.stepper is not None:
         moving = {skeleton.index(name) for name in session.stepper.problem.moving_bones}
         moving |= {skeleton.index(name) for name in session.fixed if skeleton.has_bone(name)}
-        return sorted(b for b in moving if skeleton.bones[b].dofs)
-    return [int(b) for b in session.document.chain.bone_indices if skeleton.bones[b].dofs]
+    else:
+        moving = {int(b) for b in session.document.chain.bone_indices}
+    moving |= {b for b in (state.ui.curve_bone, state.ui.edited_bone)
+               if b is not None and 0 <= b < skeleton.n_bones}
+    return sorted(b for b in moving if skeleton.bones[b].dofs)
 
 
 def angle_rows(state: AppState) -> list[tuple[str, str, float, float, float, str]]:

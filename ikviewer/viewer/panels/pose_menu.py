@@ -16,6 +16,10 @@ def draw_pose_menu_items(state: AppState, bone: str) -> None:
     on_clip = state.session.clip_edit is not None
     keyed = " (a key at this frame)" if on_clip else ""
     imgui.separator()
+    if imgui.menu_item_simple("Edit its angles"):
+        state.ui.curve_bone = state.session.document.skeleton.index(bone)
+    tip("Show this bone's joint angles in the Angles section (drag or type them) and its "
+        "curves in the Curves section.")
     if imgui.menu_item_simple(f"Reset {bone} to rest"):
         post(state, actions.reset_bone_to_rest, bone)
     tip(f"Set this bone's joint angles to zero, its rest{keyed}.")

@@ -161,6 +161,8 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.compiled and not compiled.enable():
         parser.error(f"--compiled: {compiled.status()}")
+    if not args.compiled:
+        compiled.enable(False)  # (numpy, chosen: the engine's auto choice would not be it)
     began = time.perf_counter()
     command = "python benchmarks/bench_batch.py" + "".join(f" {a}" for a in (argv or sys.argv[1:]))
 

@@ -270,6 +270,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{path.name}: {skeleton.n_dofs} DOFs; {args.problems} problems (seed {args.seed}); "
           f"{GoalParams()}")
     have_compiled = not args.no_compiled and compiled.load()
+    compiled.enable(False)  # (the numpy rows, chosen: the engine's auto choice would not be it)
     if not args.no_compiled:
         print(f"compiled kernels: {compiled.status()}")
     equivalent = None

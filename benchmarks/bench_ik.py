@@ -449,6 +449,7 @@ def main(argv: list[str] | None = None) -> int:
                         help="skip the row of the default solver with ikviewer.ik.compiled on")
     args = parser.parse_args(argv)
     have_compiled = not args.no_compiled and compiled.load()
+    compiled.enable(False)  # (the numpy rows, chosen: the engine's auto choice would not be it)
     if not args.no_compiled:
         print(f"compiled kernels: {compiled.status()}")
 

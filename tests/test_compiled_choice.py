@@ -163,11 +163,15 @@ def warm_kernels():
     """The kernels in numba's cache (test_compiled loaded them in this process: skip
     without numba)."""
     pytest.importorskip("numba")
+    before = os.environ.get("IKVIEWER_COMPILED")
     os.environ["IKVIEWER_COMPILED"] = "1"
     try:
         assert compiled.load(), compiled.status()
     finally:
-        os.environ["IKVIEWER_COMPILED"] = "0"
+        if before is None:
+            del os.environ["IKVIEWER_COMPILED"]
+        else:
+            os.environ["IKVIEWER_COMPILED"] = before
     assert choice.cache_is_warm()
 
 

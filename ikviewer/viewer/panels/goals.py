@@ -110,14 +110,6 @@ def draw_context_menu(state: AppState) -> None:
             if imgui.menu_item_simple(label):
                 post(state, actions.add_goal, kind, bone)
             tip(help_text)
-        limb = is_limb_middle(session.document.skeleton, bone)
-        if imgui.menu_item_simple("Pole target", enabled=limb):
-            post(state, actions.add_goal, ViewerGoalKind.POLE, bone)
-        tip("Bend this knee or elbow towards a handle (placed in front of it, where it bends "
-            "now)." if limb else "Needs a limb's middle bone (a knee or elbow).")
-        if imgui.menu_item_simple("Aim at"):
-            post(state, actions.add_goal, ViewerGoalKind.AIM, bone)
-        tip("Point this bone at a handle placed along it (a head that looks at something).")
         pinned = any(g.bone == bone and g.kind.is_pin for g in session.goals)
         if imgui.menu_item_simple("Unpin", enabled=pinned):
             post(state, actions.unpin, bone)
@@ -126,6 +118,15 @@ def draw_context_menu(state: AppState) -> None:
             post(state, actions.set_fixed, bone, not fixed)
         tip("A fixed bone's joints never move.")
         draw_pose_menu_items(state, bone)
+        imgui.separator()  # (after the pose items, so their rows stay where they were)
+        limb = is_limb_middle(session.document.skeleton, bone)
+        if imgui.menu_item_simple("Pole target", enabled=limb):
+            post(state, actions.add_goal, ViewerGoalKind.POLE, bone)
+        tip("Bend this knee or elbow towards a handle (placed in front of it, where it bends "
+            "now)." if limb else "Needs a limb's middle bone (a knee or elbow).")
+        if imgui.menu_item_simple("Aim at"):
+            post(state, actions.add_goal, ViewerGoalKind.AIM, bone)
+        tip("Point this bone at a handle placed along it (a head that looks at something).")
     elif hit is not None and hit.kind is HitKind.HANDLE:
         goals = session.goals
         label = f"goal {hit.id}: {goals[hit.id].bone}" if hit.id < len(goals) else "target"

@@ -110,13 +110,19 @@ def _posed(family: dict) -> dict[str, np.ndarray]:
     return points
 
 
-def humanoid_bvh(family_name: str) -> str:
-    """The family's character as BVH text (one frame of zeros)."""
+# +90 degrees about x: a Y-up world's (x, y, z) becomes (x, -z, y), so up is +z.
+Y_TO_Z = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])
+
+
+def humanoid_bvh(family_name: str, z_up: bool = False) -> str:
+    """The family's character as BVH text (one frame of zeros); `z_up` stands it along +z."""
     family = FAMILIES[family_name]
     points = _posed(family)
     lying = family["rest"] == "x"
     # (x, y, z) -> (y, -x, z): up along +X for a rest lying as LaFAN1's does
     turn = np.array([[0.0, 1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 0.0, 1.0]]) if lying else np.eye(3)
+    if z_up:
+        turn = Y_TO_Z @ turn
     scale = family["units"]
     kept = [j for j in BODY if _name(family, j) is not None]
 

@@ -304,3 +304,24 @@ def test_retarget_to_glb_and_many_files(characters, tmp_path: Path) -> None:
     records = [json.loads(line) for line in many.stdout.splitlines()]
     assert records[-1]["summary"]["files"] == 2
     assert {Path(r["out"]).name for r in records[:-1]} == {"131_01.bvh", "test_mocapbank.bvh"}
+
+
+def test_a_z_up_target_gets_the_motion_standing_along_z(walk, tmp_path: Path) -> None:
+    """The Mixamo character standing along +z: the output's up axis is z, and each limb
+    points where the Y-up source's does turned by +90 degrees about x."""
+    from retarget_skeletons import Y_TO_Z
+
+    path = tmp_path / "mixamo_z.bvh"
+    path.write_text(humanoid_bvh("mixamo", z_up=True))
+    target = load(path).skeleton
+    done = retarget(walk, target)
+    assert measure_figure(target, done.clip.values).up_axis == "z"
+    assert done.angle_p95_deg <= 10.0
+    t_names, s_names = {j: b for b, j in truth("mixamo").items()}, {
+        j: b for b, j in CMU_ASF.items()}
+    out_fk = forward_kinematics_batch(target, done.clip.values)
+    src_fk = forward_kinematics_batch(walk.skeleton, walk.original)
+    a = _directions(out_fk, target, [(t_names[x], t_names[y]) for x, y in LIMBS])
+    b = _directions(src_fk, walk.skeleton, [(s_names[x], s_names[y]) for x, y in LIMBS])
+    angles = np.degrees(np.arccos(np.clip(np.einsum("fbi,fbi->fb", a, b @ Y_TO_Z.T), -1, 1)))
+    assert angles.mean() <= 3.0 and np.percentile(angles, 95) <= 10.0

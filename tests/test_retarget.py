@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import REPO_ROOT, mocap_file
+from conftest import REPO_ROOT, WILD_DIR, mocap_file
 from retarget_skeletons import FAMILIES, humanoid_bvh, truth
 
 from ikviewer.edit.plants import contact_rows
@@ -69,6 +69,11 @@ def _skeletons(characters: dict[str, Path]) -> dict[str, tuple[object, dict[str,
     out = {name: (load(path).skeleton, truth(name)) for name, path in characters.items()}
     out["cmu_asf"] = (load(mocap_file("07-walk.asf")).skeleton, CMU_ASF)
     out["cmu_bvh"] = (load(mocap_file("131_01.bvh")).skeleton, CMU_BVH)
+    for name, relpath in (("bandai", "bandai/dataset-1_walk_normal_001.bvh"),
+                          ("lafan1", "lafan1/walk1_subject1_first18.bvh")):
+        path = WILD_DIR / relpath  # the real skeletons, named as the generated ones
+        if path.is_file():
+            out[f"{name} (real)"] = (load(path).skeleton, truth(name))
     return out
 
 
@@ -88,8 +93,9 @@ def _score(bone_map, source_truth: dict[str, str], target_truth: dict[str, str])
 
 
 def test_auto_map_pairs_the_true_roles_across_families(characters) -> None:
-    """Between every two of CMU ASF, CMU BVH, Mixamo, LaFAN1 and Bandai-Namco names, the
-    automatic map pairs at least 95% of the roles both have as the ground truth does."""
+    """Between every two of CMU ASF, CMU BVH, Mixamo, LaFAN1 and Bandai-Namco names (the
+    generated characters, and the real Bandai-Namco and LaFAN1 skeletons when the corpus is
+    there), the automatic map pairs at least 95% of the roles both have as the truth does."""
     skeletons = _skeletons(characters)
     scores = {}
     for s_name, (source, s_truth) in skeletons.items():

@@ -36,11 +36,15 @@ from ikviewer.commands._batch import (
     run_batch,
 )
 from ikviewer.commands._options import add_bvh_positions_option
+from ikviewer.edit.retarget import RetargetParams, auto_map, read_map, retarget, write_map
+from ikviewer.edit.retarget.transfer import rest_values
 from ikviewer.errors import UsageError
 from ikviewer.fileio import check_destination, print_line
 from ikviewer.formats import load
 from ikviewer.formats.clips import Clip
 from ikviewer.formats.gltf import GLTF_EXTENSIONS, gltf_metres_per_unit, write_gltf
+from ikviewer.kinematics.figure import measure_figure
+from ikviewer.model.humanoid import humanoid_of
 
 ENGINES = ("auto", "compiled", "numpy")
 
@@ -119,9 +123,6 @@ def _save(clip: Clip, out: Path, target_kind: str, up_index: int,
 
 def retarget_file(job: FileJob, options: RetargetOptions) -> dict:
     """Retarget one clip and save it (the per-file work of `retarget`); its JSON report."""
-    from ikviewer.edit.retarget import RetargetParams, auto_map, read_map, retarget, write_map
-    from ikviewer.kinematics.figure import measure_figure
-
     skeleton_path, motion_path = check_job(job)
     protect = tuple(Path(p) for p in (skeleton_path, motion_path, options.target,
                                       options.map_path) if p is not None)
@@ -140,14 +141,10 @@ def retarget_file(job: FileJob, options: RetargetOptions) -> dict:
         raise UsageError(f"no bone of {options.target} maps onto {job.input}: give --map")
     done = retarget(source, target, bone_map,
                     RetargetParams(plants=options.plants, method=options.solver))
-    from ikviewer.edit.retarget.transfer import rest_values
-
     up = measure_figure(target, rest_values(target)[None]).up_index
     _save(done.clip, job.out, target.source_format, up, protect)
     if options.save_map is not None:
         write_map(options.save_map, bone_map, protect + (job.out,))
-    from ikviewer.model.humanoid import humanoid_of
-
     return {
         "source": str(job.input), "target": str(options.target), "out": str(job.out),
         "frames": done.clip.n_frames, "fps": 1.0 / done.clip.frame_time_s,

@@ -37,7 +37,7 @@ def limb_angles_deg(source: Skeleton, source_fk: FKResult, target: Skeleton,
     (NaN where either direction has no length)."""
     columns = []
     for seg in plan:
-        a = direction_vectors(target_fk, target, seg.target, seg.target_next, seg.target_tip)
+        a = direction_vectors(target_fk, target, seg.target, seg.target_next)
         b = direction_vectors(source_fk, source, seg.source, seg.source_next,
                               seg.source_tip) @ turn.T
         norms = np.linalg.norm(a, axis=-1) * np.linalg.norm(b, axis=-1)

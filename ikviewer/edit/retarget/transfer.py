@@ -99,10 +99,9 @@ class Segment(NamedTuple):
     Attributes:
         target: the target bone.
         source: its source bone.
-        target_next: the target bone its direction ends at (None: along its own tail).
+        target_next: the target bone its direction ends at (None: along its own tail; also
+            when that bone starts where this one does: nothing to point with there).
         source_next: the source bone for that end (None: along the source bone's tail).
-        target_tip: always False: a target bone whose next mapped bone starts where it
-            starts has no direction to point with, and keeps the twist transfer alone.
         source_tip: True when the source direction ends at `source_next`'s tip, not its
             start (which coincides with the bone's own: CMU's root and lowerback).
     """
@@ -111,7 +110,6 @@ class Segment(NamedTuple):
     source: str
     target_next: str | None
     source_next: str | None
-    target_tip: bool
     source_tip: bool
 
 
@@ -149,7 +147,7 @@ def segments(source: Skeleton, target: Skeleton, bone_map: BoneMap,
         if t_next is not None and _short(target_rest, target, t, t_next, size_t):
             t_next = s_next = None  # nothing to point with (zero length): the tails, if any
         s_tip = s_next is not None and _short(source_rest, source, s, s_next, size_s)
-        out.append(Segment(t, s, t_next, s_next, False, bool(s_tip)))
+        out.append(Segment(t, s, t_next, s_next, bool(s_tip)))
     return out
 
 
@@ -164,7 +162,7 @@ def _short(fk: FKResult, skeleton: Skeleton, bone: str, follower: str, size: flo
 
 
 def direction_vectors(fk: FKResult, skeleton: Skeleton, bone: str, follower: str | None,
-                      tip: bool) -> np.ndarray:
+                      tip: bool = False) -> np.ndarray:
     """(F, 3) the world vector a bone points along (to `follower`, else its own tail)."""
     index = skeleton.index(bone)
     start = fk.start_world[:, index]
@@ -257,8 +255,7 @@ def _wanted_rotation(seg: Segment, source: Skeleton, target: Skeleton, src: FKRe
                      src_rest: FKResult, tgt_rest: FKResult, turn: np.ndarray,
                      align: np.ndarray) -> np.ndarray:
     """(F, 3, 3) the world rotation the target bone should have (steps 1-2)."""
-    d_t = _unit(direction_vectors(tgt_rest, target, seg.target, seg.target_next,
-                                  seg.target_tip)[0])
+    d_t = _unit(direction_vectors(tgt_rest, target, seg.target, seg.target_next)[0])
     d_s = _unit(direction_vectors(src_rest, source, seg.source, seg.source_next,
                                   seg.source_tip)[0])
     g_source = src.rotation_bone_to_world[:, source.index(seg.source)]

@@ -275,6 +275,7 @@ def blender_environment() -> dict[str, str]:
     return {**os.environ, "PATH": os.pathsep.join(keep)}
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(shutil.which("blender") is None, reason="Blender is not installed")
 def test_blender_import_equals_the_fk(tmp_path: Path) -> None:
     """Blender 3.4's glTF importer poses every joint of every frame where ikviewer's FK does
@@ -295,6 +296,8 @@ def test_blender_import_equals_the_fk(tmp_path: Path) -> None:
                            "--", str(tmp_path / "jobs.json")],
                           capture_output=True, text=True, timeout=600, check=False,
                           env=blender_environment())
+    if "No module named 'numpy'" in done.stdout + done.stderr:
+        pytest.skip("Blender's Python has no numpy (Debian: apt-get install python3-numpy)")
     assert done.returncode == 0, done.stdout[-2000:] + done.stderr[-2000:]
     for (loaded, _), job in zip(cases, jobs, strict=True):
         heads = json.loads(Path(job["json"]).read_text())["heads"]

@@ -256,6 +256,7 @@ def test_target_joint_limits_hold(walk, tmp_path: Path) -> None:
     assert json.loads(done.stdout)["limit_breaks"] == 0
 
 
+@pytest.mark.slow
 def test_saved_map_reads_back_and_gives_the_same_clip(characters, tmp_path: Path) -> None:
     """--save-map writes {"map", "unmapped"}; --map with it reproduces the output; a map
     naming a bone the target lacks is refused (exit 2)."""
@@ -295,6 +296,7 @@ def test_map_round_trip_in_python(characters, tmp_path: Path) -> None:
         read_map(tmp_path / "bad.json", source, target)
 
 
+@pytest.mark.slow
 def test_retarget_to_glb_and_many_files(characters, tmp_path: Path) -> None:
     """--out X.glb writes glTF of the target; --out-dir retargets several sources."""
     out = tmp_path / "walk.glb"

@@ -333,3 +333,17 @@ def test_a_z_up_target_gets_the_motion_standing_along_z(walk, tmp_path: Path) ->
     b = _directions(src_fk, walk.skeleton, [(s_names[x], s_names[y]) for x, y in LIMBS])
     angles = np.degrees(np.arccos(np.clip(np.einsum("fbi,fbi->fb", a, b @ Y_TO_Z.T), -1, 1)))
     assert angles.mean() <= 3.0 and np.percentile(angles, 95) <= 10.0
+
+
+def test_the_source_up_override_reaches_the_plant_detector(walk, characters) -> None:
+    """RetargetParams.source_up is the up axis the source's contacts are detected along."""
+    from ikviewer.edit.plants import DetectParams, detect_plants
+
+    target = load(characters["mixamo"]).skeleton
+    feet = ["lfoot", "rfoot"]
+    for up in ("y", "z"):
+        done = retarget(walk, target, params=RetargetParams(source_up=up))
+        expected = detect_plants(walk, feet, DetectParams(up=up))
+        assert [(p.first, p.last) for p in done.plants] == [(p.first, p.last) for p in expected]
+    assert [(p.first, p.last) for p in detect_plants(walk, feet, DetectParams(up="y"))] != [
+        (p.first, p.last) for p in detect_plants(walk, feet, DetectParams(up="z"))]

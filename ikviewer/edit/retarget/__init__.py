@@ -93,7 +93,7 @@ def retarget(source: Clip, target: Skeleton, bone_map: BoneMap | None = None,
     """`source`'s motion on `target` (see the package docstring and `transfer`)."""
     began = time.perf_counter()
     from ikviewer.edit.derive import DeriveParams, derive
-    from ikviewer.edit.plants import contact_rows, detect_plants
+    from ikviewer.edit.plants import DetectParams, contact_rows, detect_plants
 
     bone_map = bone_map or auto_map(source.skeleton, target)
     frames = source.original
@@ -113,10 +113,11 @@ def retarget(source: Clip, target: Skeleton, bone_map: BoneMap | None = None,
         mapped = [foot for foot in source_feet if foot in inverse]
         if len(mapped) < len(source_feet) or not source_feet:
             notes.append("a source foot has no target bone: its contacts are not planted")
-        found = detect_plants(source, mapped)
+        detect_params = DetectParams(up=params.source_up)
+        found = detect_plants(source, mapped, detect_params)
         plants = tuple(Plant(inverse[p.bone], p.first, p.last, p.blend) for p in found)
         for foot in mapped:
-            runs = contact_rows(source, foot, fk=source_fk)
+            runs = contact_rows(source, foot, detect_params, fk=source_fk)
             rows = [np.arange(a, b + 1) for a, b in runs]
             contacts[inverse[foot]] = np.concatenate(rows) if rows else np.zeros(0, int)
     if plants:

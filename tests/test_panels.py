@@ -919,3 +919,21 @@ def test_file_section_facts_are_info_lines() -> None:
     assert facts == file_report(loaded).lines()
     assert file_facts(loaded) is facts
     assert any(line.startswith("bone names: CMU ASF") for line in facts)
+
+
+def test_right_click_the_background_offers_balance(ui: HeadlessUi) -> None:
+    """A right-click on empty space opens the background menu; "Balance" there adds the
+    centre-of-mass goal (listed as the body's balance), and again takes it away."""
+    from ikviewer.viewer import input as viewer_input
+    from ikviewer.viewer.picking import Hit, HitKind
+
+    state = make_state()
+    width, height = state.view.viewport_px
+    for on in (True, False):
+        viewer_input.on_cursor_pos(state, float(width * 0.65), float(height * 0.2))
+        viewer_input.on_mouse_button(state, viewer_input.MOUSE_RIGHT, True, 0, False)
+        viewer_input.on_mouse_button(state, viewer_input.MOUSE_RIGHT, False, 0, False)
+        assert state.ui.context == Hit(HitKind.BACKGROUND, -1)
+        ui.click(state, "Balance")
+        kinds = [g.kind.value for g in state.session.goals]
+        assert ("balance" in kinds) is on

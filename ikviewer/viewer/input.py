@@ -70,9 +70,11 @@ def on_mouse_button(
     hit = hit_at(state, x, y, bones_only=through_handles) if button in (
         MOUSE_LEFT, MOUSE_RIGHT) else None
     if button == MOUSE_RIGHT:
-        # A right-click (no drag) opens the context menu of what is under the cursor.
+        # A right-click (no drag) opens the context menu of what is under the cursor (on
+        # nothing: the background's, with Balance).
         state.ui.drag = Drag(mode=DragMode.PENDING, button=button, press_px=(x, y),
-                             last_px=(x, y), context=hit)
+                             last_px=(x, y),
+                             context=hit if hit is not None else Hit(HitKind.BACKGROUND, -1))
         return
     if hit is not None and hit.kind is HitKind.HANDLE and not shift:
         _begin_handle_drag(state, hit.id, x, y)

@@ -21,6 +21,7 @@ class HitKind(str, Enum):
 
     HANDLE = "handle"
     BONE = "bone"
+    BACKGROUND = "background"  # (nothing: a right-click there opens the background menu)
 
 
 class Hit(NamedTuple):

@@ -110,15 +110,6 @@ def draw_context_menu(state: AppState) -> None:
             if imgui.menu_item_simple(label):
                 post(state, actions.add_goal, kind, bone)
             tip(help_text)
-        pinned = any(g.bone == bone and g.kind.is_pin for g in session.goals)
-        if imgui.menu_item_simple("Unpin", enabled=pinned):
-            post(state, actions.unpin, bone)
-        fixed = bone in session.fixed
-        if imgui.menu_item_simple("Unfix" if fixed else "Fix"):
-            post(state, actions.set_fixed, bone, not fixed)
-        tip("A fixed bone's joints never move.")
-        draw_pose_menu_items(state, bone)
-        imgui.separator()  # (after the pose items, so their rows stay where they were)
         limb = is_limb_middle(session.document.skeleton, bone)
         if imgui.menu_item_simple("Pole target", enabled=limb):
             post(state, actions.add_goal, ViewerGoalKind.POLE, bone)
@@ -127,6 +118,14 @@ def draw_context_menu(state: AppState) -> None:
         if imgui.menu_item_simple("Aim at"):
             post(state, actions.add_goal, ViewerGoalKind.AIM, bone)
         tip("Point this bone at a handle placed along it (a head that looks at something).")
+        pinned = any(g.bone == bone and g.kind.is_pin for g in session.goals)
+        if imgui.menu_item_simple("Unpin", enabled=pinned):
+            post(state, actions.unpin, bone)
+        fixed = bone in session.fixed
+        if imgui.menu_item_simple("Unfix" if fixed else "Fix"):
+            post(state, actions.set_fixed, bone, not fixed)
+        tip("A fixed bone's joints never move.")
+        draw_pose_menu_items(state, bone)
     elif hit is not None and hit.kind is HitKind.HANDLE:
         goals = session.goals
         label = f"goal {hit.id}: {goals[hit.id].bone}" if hit.id < len(goals) else "target"

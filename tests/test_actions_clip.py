@@ -248,3 +248,68 @@ def test_detecting_plants_on_the_cmu_walk_with_a_key_pinning_the_feet(
         assert plant.bone in ("lfoot", "rfoot")
         assert not set(act.rows.tolist()) & key_rows
     assert "planted around the key at frame 100" in state.ui.plants_note
+
+
+def _raise_the_left_hand_on_the_walk(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+                                     frame: int) -> AppState:
+    """07_05 walk at `frame`: both feet pinned, the left hand's ball raised 5.4 units (the
+    issue's edit) and let go: a key there."""
+    from conftest import mocap_file
+
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
+    state = make_state(Document.open(mocap_file("07-walk.asf"),
+                                     motion=mocap_file("07_05-walk.amc")))
+    assert actions.set_motion_frame(state, frame)
+    for foot in ("lfoot", "rfoot"):
+        assert actions.add_goal(state, ViewerGoalKind.PIN_POSE, foot)
+    assert actions.add_goal(state, ViewerGoalKind.REACH, "lhand")
+    hand = next(i for i, g in enumerate(state.session.goals) if g.bone == "lhand")
+    actions.begin_edit(state, "drag")
+    start = state.session.goals[hand].target_world.copy()
+    for step in range(1, 6):
+        actions.move_handle(state, hand, start + np.array([0.0, 5.4 * step / 5, 0.0]))
+        actions.run_ik_frame(state)
+    assert actions.key_this_frame(state), state.ui.error_message
+    return state
+
+
+def _root_turn_and_pop_deg(state: AppState, frame: int) -> tuple[float, float]:
+    """(the root's turn at `frame` against the original, the largest distance of a rotation
+    DOF's change from the mean of its neighbours' inside the key's window), degrees."""
+    from ikviewer.edit.resolve import resolve
+    from ikviewer.kinematics.fk import forward_kinematics_batch
+    from ikviewer.kinematics.rotations import rotation_log
+
+    clip = state.session.document.clip
+    row = clip.index(frame)
+    fk = forward_kinematics_batch(clip.skeleton, np.stack([clip.original[row],
+                                                           clip.values[row]]))
+    turn = rotation_log(fk.rotation_bone_to_world[1, 0] @ fk.rotation_bone_to_world[0, 0].T)
+    rows = resolve(state.session.clip_edit.edit, clip).keys[0].rows
+    window = np.arange(rows[0] - 1, rows[-1] + 2)
+    rotation = clip.skeleton.rotation_mask()
+    delta = clip.values[window][:, rotation] - clip.original[window][:, rotation]
+    pop = np.abs(delta[1:-1] - 0.5 * (delta[:-2] + delta[2:]))
+    return float(np.degrees(np.linalg.norm(turn))), float(np.degrees(pop.max()))
+
+
+def test_a_hand_key_with_the_feet_pinned_does_not_tilt_the_body(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The issue's edit at frame 100: the root turns under 2 degrees (it pitched 7.8, placed
+    by the pinned feet) and every goal of the key is reached."""
+    state = _raise_the_left_hand_on_the_walk(tmp_path, monkeypatch, 100)
+    turn, _ = _root_turn_and_pop_deg(state, 100)
+    assert turn < 2.0
+    assert all(r.reached for r in state.session.clip_edit.report.keys)
+
+
+def test_a_hand_key_window_has_no_frame_off_its_neighbours(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The same edit at frame 400 (where every row solved from its own original values
+    left a clavicle 7.7 degrees off its neighbours): no rotation DOF's change is more than
+    1 degree off the mean of its neighbours' inside the window, and the root turns under
+    6 degrees (19 before)."""
+    state = _raise_the_left_hand_on_the_walk(tmp_path, monkeypatch, 400)
+    turn, pop = _root_turn_and_pop_deg(state, 400)
+    assert pop < 1.0 and turn < 6.0
+    assert all(r.reached for r in state.session.clip_edit.report.keys)

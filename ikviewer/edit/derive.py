@@ -12,6 +12,12 @@
    resting leg stays as captured. On the benchmark's walk, six calls of one exact structure
    each took 2.5x as long as the two merged calls. Rows where nothing acts are never
    touched: bit-equal to the original.
+   With ``from_key`` (the default) a key's rows are solved from its key frame outward: the
+   key frame from its original values, then ring by ring each row from its solved
+   neighbour's change faded by the blend weight, with pins as goals on the original's FK
+   (a pin otherwise holds the start). Neighbouring frames then land on neighbouring
+   solutions: the issue's hand key on the walk had a clavicle 7.7 degrees off its
+   neighbours started from the originals, 0.3 this way (benchmarks/bench_key_smoothness.py).
 4. Reports come from FK of the result, independent of the solver: each key goal's error at
    its key frame, each plant's largest drift from its point over its frames (before and
    after), the largest change of a DOF's frame-to-frame step against the original's
@@ -50,6 +56,7 @@ from ikviewer.kinematics.rotations import rotation_log
 
 SMOOTHNESS_BOUND_DEG = 5.0
 MERGE_PLANTS = True  # False: one call per exact structure (kept to measure the difference)
+RING_ROWS = 1  # rows per side solved together from the last solved ring (see from_key)
 
 
 @dataclass(frozen=True)
@@ -63,6 +70,10 @@ class DeriveParams:
         max_iterations: per frame.
         use_limits: keep joint limits.
         sequential: solve frame by frame instead of one batch per structure.
+        from_key: rows inside a key's window start from the key frame's solution faded by
+            the blend weight (``original + w (solved_key - original_key)``), with pins held
+            at the original clip's FK, so neighbouring frames land on neighbouring
+            solutions (no pop); False: every row starts from its original values.
     """
 
     method: str = "dls"
@@ -71,6 +82,7 @@ class DeriveParams:
     max_iterations: int = 500
     use_limits: bool = True
     sequential: bool = False
+    from_key: bool = True
 
 
 class GoalError(NamedTuple):
@@ -339,14 +351,23 @@ def _merge(rows: list[int], plan: dict) -> tuple:
     return (tuple(sorted(dofs)), slots, tuple(slot_weight[s] for s in slots), posture, fixed)
 
 
+def _explicit_pins(slots: tuple) -> tuple:
+    """`slots` with each pin as the goal it stands for, with targets (a pin holds the bone
+    where the original clip has it: its start, which a row started elsewhere does not have)."""
+    return tuple(_Slot(s.bone, "pose" if s.kind == "pin-pose" else "position")
+                 if s.kind.startswith("pin-") else s for s in slots)
+
+
 def _solve_structure(ik, clip: Clip, signature: tuple, rows: np.ndarray, plan: dict,
                      targets: _Targets, goal_params, sequential: bool,
-                     cache: dict) -> np.ndarray:
+                     cache: dict, start: np.ndarray | None = None) -> np.ndarray:
     """Solved values (len(rows), n_dofs) of rows sharing one structure (a slot that does
-    not act in a row has weight 0 there)."""
+    not act in a row has weight 0 there). `start`: (len(rows), n_dofs) start values other
+    than the original (then the pins are solved as goals on the original's FK)."""
     dofs, slots, weights, posture, fixed = signature
     per_slot = []
     active = np.ones((rows.size, len(slots)))
+    explicit = start is not None
     for j, slot in enumerate(slots):
         bone = 0 if _row_kind(slot.kind) == "com" else clip.skeleton.index(slot.bone)
         sources = [plan[r].sources.get(slot) for r in rows.tolist()]
@@ -354,20 +375,27 @@ def _solve_structure(ik, clip: Clip, signature: tuple, rows: np.ndarray, plan: d
         if _row_kind(slot.kind) is not None:  # (their weight fades with the key's)
             active[:, j] *= [targets.fade(source, r) for source, r in
                              zip(sources, rows.tolist(), strict=True)]
-        pairs = [targets.at(source, r, slot, bone)
-                 for source, r in zip(sources, rows.tolist(), strict=True)]
-        position = None if pairs[0][0] is None else np.array([p for p, _ in pairs])
-        rotation = None if pairs[0][1] is None else np.array([q for _, q in pairs])
+        if explicit and slot.kind.startswith("pin-"):
+            position = targets.fk.end_world[rows, bone]
+            rotation = (targets.fk.rotation_bone_to_world[rows, bone]
+                        if slot.kind == "pin-pose" else None)
+        else:
+            pairs = [targets.at(source, r, slot, bone)
+                     for source, r in zip(sources, rows.tolist(), strict=True)]
+            position = None if pairs[0][0] is None else np.array([p for p, _ in pairs])
+            rotation = None if pairs[0][1] is None else np.array([q for _, q in pairs])
         per_slot.append((position, rotation))
+    if explicit:
+        slots = _explicit_pins(slots)
     ik_posture = _ik_posture(ik, posture)
-    start = clip.original[rows]
+    start = clip.original[rows] if start is None else start
 
     def goals_at(k: int) -> list:
         return [_make_goal(ik, slot, w, None if p is None else p[k], None if q is None else q[k])
                 for slot, w, (p, q) in zip(slots, weights, per_slot, strict=True)]
 
     # The structure's problem is built once and cached (its targets come per row).
-    key = ("problem", signature, goal_params.use_limits)
+    key = ("problem", signature, goal_params.use_limits, explicit)
     if key not in cache:
         cache[key] = ik.build_problem(clip.skeleton, goals_at(0), posture=ik_posture,
                                       fixed=fixed, root=ik.RootMode.AUTO,
@@ -394,6 +422,58 @@ def _solve_structure(ik, clip: Clip, signature: tuple, rows: np.ndarray, plan: d
     result = ik.solve_batch(problem, start, goal_params, targets=batch_targets,
                             weights=weights_f)
     return np.asarray(result.values)
+
+
+def _key_weights(resolved: Resolved, n_rows: int) -> tuple[np.ndarray, np.ndarray]:
+    """((F,) the largest key blend weight at each row (0: no key), (k,) the key rows)."""
+    weight = np.zeros(n_rows)
+    for act in resolved.keys:
+        weight[act.rows] = np.maximum(weight[act.rows], act.weight)
+    holds = np.array(sorted({act.hold_row for act in resolved.keys}), dtype=int)
+    return weight, holds
+
+
+def _solve_from_keys(ik, clip: Clip, signature: tuple, group: np.ndarray, plan: dict,
+                     targets: _Targets, settings, sequential: bool, cache: dict,
+                     values: np.ndarray, weight: np.ndarray, holds: np.ndarray,
+                     solved_rows: set[int]) -> None:
+    """Solve `group` into `values`: its key frames from the original values, then the other
+    rows in rings of `RING_ROWS` away from the nearest solved key frame, each row from the
+    change of the last solved row before it faded by the blend weights (``original +
+    w / w_n (solved_n - original_n)``), so each solve is a small correction and the solution
+    moves smoothly through the window (one call per ring: a 121-row window
+    takes about 3x the solve time of starting every row from the original)."""
+    original = clip.original
+    at_key = weight[group] == 1.0
+    if at_key.any():
+        rows = group[at_key]
+        values[rows] = _solve_structure(ik, clip, signature, rows, plan, targets, settings,
+                                        sequential, cache, start=original[rows].copy())
+        solved_rows.update(rows.tolist())
+    rest = group[~at_key]
+    if not rest.size:
+        return
+    known = np.array([h for h in holds.tolist() if h in solved_rows], dtype=int)
+    if not known.size:  # no key frame solved: the rows start from the original
+        values[rest] = _solve_structure(ik, clip, signature, rest, plan, targets, settings,
+                                        sequential, cache, start=original[rest].copy())
+        return
+    distance = np.abs(rest[:, None] - known[None, :])
+    side = np.sign(rest - known[distance.argmin(axis=1)])
+    ring = distance.min(axis=1)
+    limits = clip.skeleton.limits() if settings.use_limits else None
+    chunk = (ring - 1) // RING_ROWS  # rings of RING_ROWS rows per side, one solve each
+    for c in np.unique(chunk).tolist():
+        inside = chunk == c
+        rows = rest[inside]
+        neighbour = rows - side[inside] * (ring[inside] - c * RING_ROWS)
+        scale = (weight[rows] / np.maximum(weight[neighbour], 1e-12))[:, None]
+        start = original[rows] + scale * (values[neighbour] - original[neighbour])
+        if limits is not None:  # inside the limits (or no further out than the original)
+            start = np.clip(start, np.minimum(limits[:, 0], original[rows]),
+                            np.maximum(limits[:, 1], original[rows]))
+        values[rows] = _solve_structure(ik, clip, signature, rows, plan, targets, settings,
+                                        sequential, cache, start=start)
 
 
 def goal_params(params: DeriveParams):
@@ -449,14 +529,27 @@ def derive(clip: Clip, edit: Edit, params: DeriveParams = DeriveParams(),
     targets = _Targets(clip, resolved, fk)
     values = np.array(clip.original if base is None else base, dtype=float)
     settings = goal_params(params)
+    weight, holds = _key_weights(resolved, clip.n_frames)
+    from_key = params.from_key
+    if from_key:  # the key frames first: the rows around them start from their solutions
+        order = sorted(groups, key=lambda g: not any(weight[r] == 1.0 for r in groups[g]))
+        groups = {g: groups[g] for g in order}
     started = time.perf_counter()
+    solved_rows: set[int] = set()
     with np.errstate(all="ignore"):
         for group_rows in groups.values():
             group = np.array(group_rows, dtype=int)
             signature = _merge(group_rows, plan)
             try:
-                values[group] = _solve_structure(ik, clip, signature, group, plan, targets,
-                                                 settings, params.sequential, cache)
+                if from_key and weight[group].max() > 0.0:
+                    _solve_from_keys(ik, clip, signature, group, plan, targets, settings,
+                                     params.sequential, cache, values, weight, holds,
+                                     solved_rows)
+                else:
+                    values[group] = _solve_structure(ik, clip, signature, group, plan,
+                                                     targets, settings, params.sequential,
+                                                     cache)
+                solved_rows.update(group_rows)
             except IKViewerError as exc:
                 labels = sorted({f"{s[0]} {s[1]}" for r in group_rows[:1]
                                  for s in plan[r].sources.values()})

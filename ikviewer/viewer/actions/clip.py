@@ -239,7 +239,7 @@ def _key_of_goals(state: AppState, before: int, after: int) -> object:
     """A clip key at the current frame holding the current goals (the chain's in simple
     mode, where the bones off the chain are held fixed, as the chain solver holds them)."""
     from ikviewer.edit.data import Key, Posture
-    from ikviewer.viewer.goals import key_goals
+    from ikviewer.viewer.goals import key_goals, posture_stiffness
 
     session = state.session
     document = session.document
@@ -256,8 +256,9 @@ def _key_of_goals(state: AppState, before: int, after: int) -> object:
         fixed = tuple(sorted(skeleton.bones[b].name for b in off))
     posture = None
     if session.goals_mode and session.posture_weight > 0:
+        stiffness = posture_stiffness(document.skeleton, session.stiffness)
         posture = Posture(float(session.posture_weight), "start",
-                          tuple(sorted((k, float(v)) for k, v in session.stiffness.items())))
+                          tuple(sorted((k, float(v)) for k, v in stiffness.items())))
     return Key(frame, before, after, key_goals(goals), posture, fixed)
 
 

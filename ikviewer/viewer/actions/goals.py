@@ -9,7 +9,13 @@ import numpy as np
 
 from ikviewer.viewer.actions.history import _undoable
 from ikviewer.viewer.actions.solve import _ensure_stepper, _set_goals, _unsettle
-from ikviewer.viewer.goals import ViewerGoal, ViewerGoalKind, goal_at
+from ikviewer.viewer.goals import (
+    ROOT_STIFFNESS_RANGE,
+    STIFFNESS_RANGE,
+    ViewerGoal,
+    ViewerGoalKind,
+    goal_at,
+)
 from ikviewer.viewer.state import AppState
 
 
@@ -202,8 +208,10 @@ def set_posture_weight(state: AppState, weight: float) -> bool:
 
 @_undoable("stiffness", merge=True)
 def set_stiffness(state: AppState, bone: str, stiffness: float) -> bool:
-    """A bone's posture stiffness (0.1..10; goals mode)."""
-    state.session.stiffness[bone] = float(np.clip(stiffness, 0.1, 10.0))
+    """A bone's posture stiffness (0.1..10; the root's 1..1000; goals mode)."""
+    root = state.session.document.skeleton.bones[0].name
+    low, high = ROOT_STIFFNESS_RANGE if bone == root else STIFFNESS_RANGE
+    state.session.stiffness[bone] = float(np.clip(stiffness, low, high))
     return _set_goals(state, state.session.goals) if state.session.goals else True
 
 

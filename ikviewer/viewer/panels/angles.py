@@ -10,6 +10,7 @@ import numpy as np
 from imgui_bundle import imgui
 
 from ikviewer.viewer import actions
+from ikviewer.viewer.goals import ROOT_STIFFNESS, ROOT_STIFFNESS_RANGE
 from ikviewer.viewer.panels.widgets import GREY, clamp_typed, show_clamp_note, tip
 from ikviewer.viewer.requests import post
 from ikviewer.viewer.scene import skeleton_size
@@ -117,7 +118,21 @@ def draw_angles_section(state: AppState) -> None:
     if not session.goals_mode:
         return
     imgui.text_colored(GREY, "posture stiffness (higher: the bone moves less)")
-    for name in dict.fromkeys(row[0] for row in rows):
+    root = state.session.document.skeleton.bones[0].name
+    imgui.push_id("root stiffness")
+    imgui.set_next_item_width(imgui.get_content_region_avail().x * 0.5)
+    low, high = ROOT_STIFFNESS_RANGE
+    value = float(session.stiffness.get(root, ROOT_STIFFNESS))
+    changed, value = imgui.slider_float(f"{root} (root)", value, low, high, "%.0f",
+                                        imgui.SliderFlags_.logarithmic
+                                        | imgui.SliderFlags_.always_clamp)
+    tip("How much the root (the whole body's place and tilt) resists moving: it moves only "
+        "as much as the goals need. Lower lets a reach lean the body; a key made here keeps "
+        "this value.")
+    if changed:
+        post(state, actions.set_stiffness, root, value)
+    imgui.pop_id()
+    for name in dict.fromkeys(row[0] for row in rows if row[0] != root):
         imgui.push_id(name)
         imgui.set_next_item_width(imgui.get_content_region_avail().x * 0.5)
         value = float(session.stiffness.get(name, 1.0))

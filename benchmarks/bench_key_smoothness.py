@@ -1,0 +1,140 @@
+"""How a hand key made in the viewer moves the body and how smooth its window is; prints a
+table.
+
+Run: ``python benchmarks/bench_key_smoothness.py [--frames 100 250 400] [--lift 5.4]``.
+The viewer's own actions on 07_05-walk (517 frames): goals mode, both feet pinned (pose
+pins), the left hand's ball raised `--lift` units (world Y) at a frame and let go, so the
+drag becomes a key (30 frames each side) that the clip core derives. Per key frame:
+
+- root turn: the angle of the root's rotation at the key frame against the original's
+  (degrees), and how far the root moved (file units);
+- head: how far the head's tip moved at the key frame (cm: the ASF's unit is 0.45 in);
+- step change: the largest |edited step - original step| of a rotation DOF between two
+  consecutive frames inside the key's window (degrees), and the DOF. A DOF that changes by
+  A degrees over the 30-frame smoothstep fade changes by at least 1.5 A / 30 degrees a
+  frame, so this is bounded below by the edit itself (29 degrees of elbow: 1.45);
+- pop: the largest distance of a rotation DOF's change (edited - original) from the mean
+  of its two neighbours' (degrees): a frame "off its neighbours";
+- reached: every goal of the key reached at its frame.
+
+Two ways, each on a fresh viewer state: "before", every row of the window solved from its
+original values (`DeriveParams(from_key=False)`; the root is then placed by the pinned
+feet, so its posture stiffness does nothing), and "after", the defaults: the window's rows
+start from the key frame's solution faded by the blend weight, pins held on the original's
+FK, and the root's posture stiffness (`ROOT_STIFFNESS`) holds the body.
+
+Needs ``../shared/mocap`` beside the repository. A script, not a test: nothing asserts.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from pathlib import Path
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO))  # run from a checkout without installing
+os.environ.setdefault("IKVIEWER_COMPILED", "0")
+
+from ikviewer.edit.derive import DeriveParams  # noqa: E402
+from ikviewer.edit.resolve import resolve  # noqa: E402
+from ikviewer.ik import SolverParams  # noqa: E402
+from ikviewer.kinematics.fk import forward_kinematics_batch  # noqa: E402
+from ikviewer.kinematics.rotations import rotation_log  # noqa: E402
+from ikviewer.viewer import actions  # noqa: E402
+from ikviewer.viewer.camera import OrbitCamera  # noqa: E402
+from ikviewer.viewer.document import Document  # noqa: E402
+from ikviewer.viewer.goals import ViewerGoalKind  # noqa: E402
+from ikviewer.viewer.scene import DisplayOptions  # noqa: E402
+
+MOCAP = REPO.parent / "shared" / "mocap"
+
+
+def key_the_left_hand(state, frame: int, lift: float) -> None:
+    """What a user does: pin both feet, reach with the left hand, drag it up, let go."""
+    assert actions.set_motion_frame(state, frame)
+    for foot in ("lfoot", "rfoot"):
+        assert actions.add_goal(state, ViewerGoalKind.PIN_POSE, foot), state.ui.error_message
+    assert actions.add_goal(state, ViewerGoalKind.REACH, "lhand"), state.ui.error_message
+    hand = next(i for i, g in enumerate(state.session.goals) if g.bone == "lhand")
+    actions.begin_edit(state, "drag")
+    start = state.session.goals[hand].target_world.copy()
+    for step in range(1, 11):
+        actions.move_handle(state, hand, start + np.array([0.0, lift * step / 10, 0.0]))
+        for _ in range(3):
+            actions.run_ik_frame(state)
+    if not actions.key_this_frame(state):
+        raise SystemExit(f"not keyed: {state.ui.error_message}")
+
+
+def measure(state, frame: int) -> dict:
+    """The key's effect on the root and head, and its window's smoothness."""
+    clip = state.session.document.clip
+    skeleton = clip.skeleton
+    row = clip.index(frame)
+    before = forward_kinematics_batch(skeleton, clip.original[row:row + 1])
+    after = forward_kinematics_batch(skeleton, clip.values[row:row + 1])
+    root, head = 0, skeleton.index("head")
+    turn = rotation_log(after.rotation_bone_to_world[0, root]
+                        @ before.rotation_bone_to_world[0, root].T)
+    resolved = resolve(state.session.clip_edit.edit, clip)
+    rows = resolved.keys[-1].rows
+    window = np.arange(max(rows[0] - 1, 0), min(rows[-1] + 2, clip.n_frames))
+    rotation = skeleton.rotation_mask()
+    delta = clip.values[window][:, rotation] - clip.original[window][:, rotation]
+    change = np.abs(np.diff(delta, axis=0))
+    pop = np.abs(delta[1:-1] - 0.5 * (delta[:-2] + delta[2:]))
+    worst = np.unravel_index(int(np.argmax(change)), change.shape)
+    dof = int(np.nonzero(rotation)[0][worst[1]])
+    bone = int(np.searchsorted(skeleton.dof_start, dof, side="right") - 1)
+    channel = skeleton.bones[bone].dofs[dof - int(skeleton.dof_start[bone])]
+    report = state.session.clip_edit.report
+    reached = all(r.reached for r in report.keys)
+    metres = skeleton.units.metres_per_unit or 0.0
+    return {
+        "frame": frame,
+        "root_deg": float(np.degrees(np.linalg.norm(turn))),
+        "root_moved": float(np.linalg.norm(after.start_world[0, root]
+                                           - before.start_world[0, root])),
+        "head_cm": float(np.linalg.norm(after.end_world[0, head] - before.end_world[0, head])
+                         * metres * 100),
+        "step_deg": float(np.degrees(change.max())),
+        "pop_deg": float(np.degrees(pop.max())),
+        "dof": f"{skeleton.bones[bone].name} {channel.value}, frame "
+               f"{clip.frame_numbers[window[worst[0]]]}",
+        "reached": reached,
+    }
+
+
+def main() -> int:
+    """Run the measurements and print the table."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--frames", type=int, nargs="+", default=[100, 250, 400])
+    parser.add_argument("--lift", type=float, default=5.4)
+    args = parser.parse_args()
+    asf, amc = MOCAP / "07-walk.asf", MOCAP / "07_05-walk.amc"
+    if not amc.is_file():
+        print(f"needs {amc}")
+        return 1
+    print("| key frame | way | root turn | root moved | head moved | largest step change (DOF) "
+          "| pop | reached |")
+    print("|---|---|---|---|---|---|---|---|")
+    for frame in args.frames:
+        for way, params in (("before", DeriveParams(from_key=False)), ("after", DeriveParams())):
+            state = actions.create_state(Document.open(asf, motion=amc), SolverParams(),
+                                         OrbitCamera(), DisplayOptions())
+            state.session.clip_edit.params = params
+            key_the_left_hand(state, frame, args.lift)
+            m = measure(state, frame)
+            print(f"| {m['frame']} | {way} | {m['root_deg']:.2f} deg "
+                  f"| {m['root_moved']:.2f} units | {m['head_cm']:.1f} cm "
+                  f"| {m['step_deg']:.2f} deg ({m['dof']}) | {m['pop_deg']:.2f} deg "
+                  f"| {m['reached']} |")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

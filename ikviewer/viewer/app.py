@@ -11,9 +11,9 @@ from typing import Any
 import numpy as np
 
 from ikviewer.errors import IKViewerError
-from ikviewer.ik import compiled
 from ikviewer.ik.compiled import choice
 from ikviewer.viewer import actions, input
+from ikviewer.viewer.compiled_switch import CompiledSwitch
 from ikviewer.viewer.requests import apply_requests
 from ikviewer.viewer.state import AppState
 from ikviewer.viewer.trace import FpsCounter, GoalTrace, TraceRecord, TraceWriter
@@ -158,6 +158,12 @@ def _goal_traces(state: AppState) -> tuple[GoalTrace, ...]:
     return tuple(traced)
 
 
+def _idle(state: AppState) -> bool:
+    """Nothing moves: no drag, no playback, the IK settled (the compiled engine may load)."""
+    playing = actions.has_timeline(state) and state.session.clock.playing
+    return state.ui.drag is None and not playing and state.session.status.settled
+
+
 def _ik_step_guarded(state: AppState) -> None:
     try:
         actions.run_ik_frame(state)
@@ -190,6 +196,7 @@ def run_loop(
     state.view.framebuffer_px = window.framebuffer_size()
     actions.frame_scene(state)
     fps = FpsCounter()
+    switch = CompiledSwitch()
     titled = state.session.document.loaded.path
     first_frame_s: float | None = None
     frame = 0
@@ -219,6 +226,8 @@ def run_loop(
             input.update_hover(state, imgui.get_io().want_capture_mouse,
                                bones_only=imgui.get_io().key_alt)
             actions.update_playback(state)
+            switch.poll(_idle(state))  # between frames: the compiled engine swaps in
+            state.ui.engine_progress = switch.progress()
             _ik_step_guarded(state)
             actions.record_history(state)
             actions.update_scene(state)
@@ -255,8 +264,8 @@ def run_loop(
                 trace.write(_trace_record(state, frame, state.view.time_s))
             frame += 1
             state.view.frame = frame
-            if frame == 1 and choice.loads_in_background():  # the first frame is up: load
-                compiled.enable_in_background()  # the compiled IK (numpy till then)
+            if frame == 1 and choice.loads_in_background():  # the first frame is up:
+                switch.start()  # prepare the compiled IK (numpy till then)
             if frames is not None and frame >= frames:
                 break
     finally:

@@ -138,6 +138,8 @@ class UiState:
         hover_cache: the last hover pick and what it depended on (`input.update_hover`).
         error_message: the last error to show in the UI ('' = none), e.g. "path:line: msg".
         info_message: the last informative message ('' = none), e.g. "saved x.amc".
+        engine_progress: the compiled engine's preparation, as a status line ('' when none),
+            e.g. "compiling the IK kernels: 12 s of about 35 (numpy meanwhile)".
         truncated: a file cut short that the "open the complete frames?" prompt offers.
         plants_note: what the last plant detection left out, in plain words ('' = nothing),
             e.g. "lfoot is planted around the key at frame 100 (not in frames 71..129)".
@@ -187,6 +189,7 @@ class UiState:
     info_message: str = ""
     plants_note: str = ""
     truncated: TruncatedOffer | None = None
+    engine_progress: str = ""
     file_ui: FileUi = field(default_factory=FileUi)
     start_filter: str = ""
     end_filter: str = ""

@@ -46,6 +46,12 @@ def draw_status_section(state: AppState) -> None:
         imgui.same_line(90)
         imgui.text(value)
         tip(row_tip)
+    if state.ui.engine_progress:  # wrapped: never clipped by the column's width
+        imgui.push_text_wrap_pos(0.0)
+        imgui.text_colored(colour((0.75, 0.75, 0.75)), state.ui.engine_progress)
+        imgui.pop_text_wrap_pos()
+        tip("The compiled (numba) IK engine is being prepared beside the viewer; the numpy "
+            "engine runs until it is ready, then it takes over between two frames.")
 
 
 def _engine_label(state: AppState) -> str:

@@ -1,0 +1,172 @@
+"""The compiled IK engine switched in without blocking a frame: prepared off the loop, swapped
+in by the loop between two frames.
+
+`ikviewer.ik.compiled` loads the numba kernels in two steps: a child process compiles them
+into numba's cache (or finds them there), then this process imports numba and loads them
+(`compiled.load`: 2-8 s on the shared 2-core machine). That import runs in a thread, but it
+holds the interpreter lock in long stretches, and the loop, which needs the lock after every
+call that releases it, waited: the first drag after a warm start froze for 0.4-0.8 s under
+load (1.2-1.6 s in a window). Here the loading thread yields the lock every
+`YIELD_EVERY_S` of its own work for `YIELD_FOR_S`, it starts only once the loop has been
+idle (no drag, no playback, the IK settled) for `IDLE_S`, and it waits whenever the loop is
+busy again, so a drag runs on numpy instead of stuttering. The switch itself
+(`compiled.enable`, cheap once loaded) is made by the loop in `CompiledSwitch.poll`,
+between frames, so no engine changes under a running iteration.
+Measured with ``benchmarks/bench_first_drag.py``.
+
+Usage (the loop does this)::
+
+    switch = CompiledSwitch()
+    switch.start()                      # after the first frame is up
+    while running:
+        switch.poll(idle)               # once per frame: swaps when the kernels are ready
+        status_line = switch.progress() # "compiling the IK kernels: 12 s of about 35"
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import subprocess
+import sys
+import threading
+import time
+from collections.abc import Callable
+from enum import Enum
+
+from ikviewer.ik import compiled
+from ikviewer.ik.compiled import choice
+
+YIELD_EVERY_S = 0.002  # the loading thread runs this long, then sleeps
+YIELD_FOR_S = 0.004
+IDLE_S = 0.5  # the in-process load waits until the loop has been idle this long
+COMPILE_ESTIMATE_S = 35.0  # a first compile on the 2-core machine (README: about 34 s)
+
+
+class Phase(str, Enum):
+    """Where the switch is."""
+
+    IDLE = "idle"  # not started
+    CACHING = "caching"  # the child compiles the kernels or finds them cached
+    LOADING = "loading"  # this process imports numba and loads them
+    READY = "ready"  # loaded: the loop swaps at its next poll
+    ON = "on"  # the compiled engine runs
+    OFF = "off"  # switched off (IKVIEWER_COMPILED=0) or failed: numpy runs
+
+
+class CompiledSwitch:
+    """Loads the compiled engine in a background thread and switches it on in `poll`.
+
+    Args:
+        now: the time source in seconds (tests pass a fake).
+        fill_cache: runs the child that fills numba's cache (tests pass a stand-in).
+        load: loads the kernels in this process (default `compiled.load`).
+    """
+
+    def __init__(self, now: Callable[[], float] = time.monotonic,
+                 fill_cache: Callable[[], None] | None = None,
+                 load: Callable[[], bool] | None = None) -> None:
+        self._now = now
+        self._fill_cache = fill_cache or _fill_cache
+        self._load = load or compiled.load
+        self.phase = Phase.IDLE
+        self._began: float | None = None
+        self._thread: threading.Thread | None = None
+        self.swapped_at: float | None = None
+        self._idle = threading.Event()  # set while the loop has been idle for IDLE_S
+        self._idle_since: float | None = None
+
+    def start(self) -> None:
+        """Begin preparing the kernels in a daemon thread (once)."""
+        if self._thread is not None:
+            return
+        if compiled.is_enabled():
+            self.phase = Phase.ON
+            return
+        if _switched_off():
+            self.phase = Phase.OFF
+            return
+        self._began = self._now()
+        self.phase = Phase.CACHING
+        self._thread = threading.Thread(target=self._work, name="ikviewer-compile",
+                                        daemon=True)
+        self._thread.start()
+
+    def _work(self) -> None:
+        self._fill_cache()
+        self._idle.wait()  # not in the middle of a drag or a playback
+        self.phase = Phase.LOADING
+        previous = sys.getprofile()
+        sys.setprofile(_yielding_profile(self._idle))  # (this thread only)
+        try:
+            loaded = self._load()
+        finally:
+            sys.setprofile(previous)
+        self.phase = Phase.READY if loaded else Phase.OFF
+
+    def poll(self, idle: bool = True) -> bool:
+        """Once per loop frame, between frames: switch the compiled engine on when it is
+        ready. `idle`: nothing moves this frame (no drag, no playback, the IK settled); the
+        in-process load starts only after `IDLE_S` of that. True in the frame it switched."""
+        now = self._now()
+        if not idle:
+            self._idle_since = None
+            self._idle.clear()
+        elif self._idle_since is None:
+            self._idle_since = now
+        elif now - self._idle_since >= IDLE_S:
+            self._idle.set()
+        if self.phase is not Phase.READY:
+            return False
+        compiled.enable()
+        self.phase = Phase.ON if compiled.is_enabled() else Phase.OFF
+        self.swapped_at = now
+        return self.phase is Phase.ON
+
+    def progress(self) -> str:
+        """A status line while the kernels are prepared ('' before and after), e.g.
+        "compiling the IK kernels: 12 s of about 35 (numpy meanwhile)"."""
+        if self.phase not in (Phase.CACHING, Phase.LOADING, Phase.READY) or \
+                self._began is None:
+            return ""
+        elapsed = self._now() - self._began
+        if self.phase is Phase.CACHING and not self._idle.is_set() and elapsed > \
+                COMPILE_ESTIMATE_S:
+            return "the IK kernels are ready: they load when nothing moves (numpy meanwhile)"
+        if self.phase is Phase.CACHING:
+            return (f"compiling the IK kernels: {elapsed:.0f} s of about "
+                    f"{COMPILE_ESTIMATE_S:.0f} (numpy meanwhile)")
+        return f"loading the IK kernels: {elapsed:.0f} s (numpy meanwhile)"
+
+
+def _yielding_profile(idle: threading.Event) -> Callable:
+    """A profile hook that makes its thread sleep `YIELD_FOR_S` after every `YIELD_EVERY_S`
+    of running, and wait while `idle` is clear (the loop busy again: a drag, a playback),
+    releasing the interpreter lock to the loop."""
+    last = [time.perf_counter()]
+
+    def hook(_frame: object, event: str, _arg: object) -> None:
+        if event in ("call", "c_call"):
+            now = time.perf_counter()
+            if now - last[0] > YIELD_EVERY_S:
+                time.sleep(YIELD_FOR_S)
+                idle.wait()
+                last[0] = time.perf_counter()
+
+    return hook
+
+
+def _switched_off() -> bool:
+    return os.environ.get("IKVIEWER_COMPILED", "1").strip().lower() in ("0", "false", "no",
+                                                                         "off")
+
+
+def _fill_cache() -> None:
+    """Load the kernels in a child Python, compiling them into numba's cache if it has none
+    (its failures are left to the in-process load, which reports them)."""
+    with contextlib.suppress(OSError, subprocess.SubprocessError):
+        subprocess.run([sys.executable, "-c",
+                        "from ikviewer.ik import compiled; compiled.load()"],
+                       check=False, timeout=600, env=choice.child_env(),
+                       stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+                       stderr=subprocess.DEVNULL)

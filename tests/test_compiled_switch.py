@@ -1,0 +1,115 @@
+"""Tests of viewer/compiled_switch.py: the compiled engine loads only while the loop is idle
+and is switched on by the loop's own poll, between frames."""
+
+from __future__ import annotations
+
+import threading
+import time
+
+import pytest
+
+from ikviewer.ik import compiled
+from ikviewer.viewer import compiled_switch
+from ikviewer.viewer.compiled_switch import CompiledSwitch, Phase
+
+
+class Clock:
+    """A time source moved by hand (seconds)."""
+
+    def __init__(self) -> None:
+        self.now = 0.0
+
+    def __call__(self) -> float:
+        return self.now
+
+
+@pytest.fixture
+def fake_engine(monkeypatch: pytest.MonkeyPatch) -> dict:
+    """`compiled.enable`/`is_enabled` recorded instead of loading numba."""
+    seen: dict = {"enabled": False, "enable_thread": None}
+    monkeypatch.setenv("IKVIEWER_COMPILED", "1")
+
+    def enable(on: bool = True) -> bool:
+        seen["enabled"] = on
+        seen["enable_thread"] = threading.current_thread()
+        return on
+
+    monkeypatch.setattr(compiled, "enable", enable)
+    monkeypatch.setattr(compiled, "is_enabled", lambda: seen["enabled"])
+    return seen
+
+
+def _wait(predicate, timeout_s: float = 5.0) -> bool:
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if predicate():
+            return True
+        time.sleep(0.005)
+    return predicate()
+
+
+def test_the_load_waits_for_an_idle_loop_and_the_loop_swaps(fake_engine: dict) -> None:
+    """While the loop is busy (a drag) the kernels are not loaded, whatever the time; after
+    IDLE_S of idle frames they load in the background, and the next poll, on the loop's
+    thread, switches the engine on (not the loading thread)."""
+    clock = Clock()
+    loads: list[str] = []
+    switch = CompiledSwitch(now=clock, fill_cache=lambda: None,
+                            load=lambda: loads.append(threading.current_thread().name) or True)
+    switch.start()
+    for _ in range(50):  # a long drag
+        clock.now += 0.1
+        assert not switch.poll(idle=False)
+    time.sleep(0.1)
+    assert loads == [] and not fake_engine["enabled"]
+    assert switch.progress().startswith("compiling the IK kernels: 5 s of about 35")
+    switch.poll(idle=True)
+    clock.now += compiled_switch.IDLE_S
+    switch.poll(idle=True)
+    assert _wait(lambda: switch.phase is Phase.READY)
+    assert loads == ["ikviewer-compile"] and not fake_engine["enabled"]
+    assert switch.poll(idle=False)  # the swap itself happens in any frame, between frames
+    assert fake_engine["enabled"] and fake_engine["enable_thread"] is threading.main_thread()
+    assert switch.phase is Phase.ON and switch.progress() == ""
+
+
+def test_a_busy_loop_pauses_a_load_under_way(fake_engine: dict) -> None:
+    """A load started while idle stops making progress while the loop is busy again, and
+    goes on when it is idle again."""
+    clock = Clock()
+    steps: list[int] = []
+    go_on = threading.Event()
+
+    def load() -> bool:
+        for i in range(100):  # Python calls: the yielding hook runs between them
+            steps.append(i)
+            time.sleep(0.001)
+            if i == 5:
+                go_on.set()
+        return True
+
+    switch = CompiledSwitch(now=clock, fill_cache=lambda: None, load=load)
+    switch.start()
+    switch.poll(idle=True)
+    clock.now += compiled_switch.IDLE_S
+    switch.poll(idle=True)
+    assert go_on.wait(5.0)
+    switch.poll(idle=False)  # a drag begins
+    time.sleep(0.2)
+    paused_at = len(steps)
+    time.sleep(0.3)
+    assert len(steps) <= paused_at + 1 and switch.phase is Phase.LOADING
+    switch.poll(idle=True)
+    clock.now += compiled_switch.IDLE_S
+    switch.poll(idle=True)
+    assert _wait(lambda: switch.phase is Phase.READY)
+    assert len(steps) == 100
+
+
+def test_switched_off_never_starts(monkeypatch: pytest.MonkeyPatch) -> None:
+    """IKVIEWER_COMPILED=0: the switch stays off and nothing loads."""
+    monkeypatch.setenv("IKVIEWER_COMPILED", "0")
+    called: list[bool] = []
+    switch = CompiledSwitch(fill_cache=lambda: called.append(True), load=lambda: True)
+    switch.start()
+    assert switch.phase is Phase.OFF and switch.progress() == "" and called == []

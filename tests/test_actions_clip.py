@@ -313,3 +313,4 @@ def test_a_hand_key_window_has_no_frame_off_its_neighbours(
     turn, pop = _root_turn_and_pop_deg(state, 400)
     assert pop < 1.0 and turn < 6.0
     assert all(r.reached for r in state.session.clip_edit.report.keys)
+

@@ -192,3 +192,31 @@ def test_a_cut_amc_applied_to_the_open_skeleton_is_offered_too(tmp_path: Path) -
     assert actions.answer_truncated(state, True)
     assert state.session.document.clip.n_frames == 12
     assert actions.chain_names(state)[1] == "rradius"
+
+
+@pytest.mark.parametrize(("stem", "expected"), [
+    ("07_05-walk", "07_05-walk_edited.amc"), ("07_05-walk_edited", "07_05-walk_edited2.amc"),
+    ("walk_edited2", "walk_edited3.amc"), ("walk_edited_x", "walk_edited_x_edited.amc")])
+def test_save_names_do_not_snowball(stem: str, expected: str) -> None:
+    """An opened "<stem>_edited" proposes "<stem>_edited2", never "_edited_edited"."""
+    assert actions.edited_name(stem, ".amc") == expected
+
+
+def test_a_reopened_edit_proposes_the_next_name(tmp_path: Path) -> None:
+    """Open five_edited.amc: Save proposes five_edited2.amc beside it."""
+    document = five_frame_document(tmp_path)
+    edited = tmp_path / "five_edited.amc"
+    edited.write_bytes(Path(document.loaded.motion_path).read_bytes())
+    state = make_state(Document.open(default_skeleton_path(), motion=edited))
+    assert state.ui.file_ui.save_path == str(tmp_path / "five_edited2.amc")
+
+
+def test_tiny_errors_show_as_zero() -> None:
+    """An error below a thousandth of epsilon reads "0 units"; one above it keeps its value."""
+    pytest.importorskip("imgui_bundle")
+    from ikviewer.viewer.panels.widgets import format_length
+
+    skeleton = Document.open().skeleton
+    assert format_length(5.958e-15, skeleton, 1e-3) == "0 units"
+    assert format_length(2e-6, skeleton, 1e-3).startswith("2e-06 units")
+    assert format_length(5.958e-15, skeleton).startswith("5.958e-15 units")

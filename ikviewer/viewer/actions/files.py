@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -68,10 +69,19 @@ def default_save_path(document: Document) -> str:
     loaded = document.loaded
     extension = ".bvh" if loaded.skeleton.source_format == "bvh" else ".amc"
     source = Path(loaded.motion_path or loaded.path)
-    name = source.stem + "_edited" + extension
-    if source.resolve().parent == resource_dir("assets").resolve():
-        return str(Path.cwd() / name)
-    return str(source.with_name(name))
+    folder = Path.cwd() if source.resolve().parent == resource_dir("assets").resolve() \
+        else source.parent
+    return str(folder / edited_name(source.stem, extension))
+
+
+def edited_name(stem: str, extension: str) -> str:
+    """``<stem>_edited<extension>``, without snowballing: an opened ``walk_edited`` (or
+    ``walk_edited2``) proposes ``walk_edited2`` (``walk_edited3``), not ``walk_edited_edited``."""
+    match = re.fullmatch(r"(.*)_edited(\d*)", stem)
+    if match is None:
+        return f"{stem}_edited{extension}"
+    number = int(match.group(2) or 1) + 1
+    return f"{match.group(1)}_edited{number}{extension}"
 
 
 def browser_start(state: AppState, current: str | Path | None) -> Path:

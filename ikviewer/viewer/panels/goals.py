@@ -12,7 +12,7 @@ from ikviewer.kinematics.rotations import euler_to_matrix, matrix_to_euler
 from ikviewer.viewer import actions
 from ikviewer.viewer.goals import ViewerGoalKind, is_limb_middle
 from ikviewer.viewer.panels.pose_menu import draw_pose_menu_items
-from ikviewer.viewer.panels.widgets import GREY, format_length, tip
+from ikviewer.viewer.panels.widgets import GREY, format_length, shown_error, tip
 from ikviewer.viewer.picking import HitKind
 from ikviewer.viewer.requests import post
 from ikviewer.viewer.state import AppState
@@ -24,6 +24,7 @@ def draw_goals_section(state: AppState) -> None:
     """The goals list (goals mode), the posture weight and the fixed bones."""
     session = state.session
     skeleton = session.document.skeleton
+    epsilon = float(session.params.epsilon)
     if not session.goals_mode:
         imgui.text_wrapped("Right-click a bone to reach with it, orient it, pin it or fix it.")
     reports = actions.goal_reports(state)
@@ -47,13 +48,14 @@ def draw_goals_section(state: AppState) -> None:
             post(state, actions.set_goal_weight, i, weight)
         errors = []
         if report.position_error is not None:
-            errors.append(short_error(report.position_error, skeleton))
+            errors.append(short_error(shown_error(report.position_error, epsilon), skeleton))
         if report.orientation_error_deg is not None:
             errors.append(f"{report.orientation_error_deg:.2g} deg")
         imgui.same_line()
         imgui.text_colored(colour, "  ".join(errors))
         tip("The goal's error: the tip's distance from its target (file units: "
-            f"{format_length(report.position_error or 0.0, skeleton)}) and the angle from "
+            f"{format_length(report.position_error or 0.0, skeleton, epsilon)}) and the "
+            "angle from "
             "its target rotation.")
         if goal.rotation_world is not None and goal.kind is ViewerGoalKind.ORIENT:
             _rotation_entry(state, i, goal.rotation_world)
@@ -146,6 +148,8 @@ def draw_context_menu(state: AppState) -> None:
 def short_error(value: float, skeleton: object) -> str:
     """A small distance, short: metres (um, mm, cm) where the file says, else file units."""
     metres_per_unit = skeleton.units.metres_per_unit  # type: ignore[attr-defined]
+    if value == 0.0:
+        return "0"
     if not metres_per_unit:
         return f"{value:.2g} u"
     metres = value * metres_per_unit

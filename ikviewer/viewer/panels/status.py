@@ -26,7 +26,8 @@ def draw_status_section(state: AppState) -> None:
     tip("converged: within epsilon; moving: iterating; unreachable: the solver stopped "
          "making progress; paused: Space to resume.")
     rows = (
-        ("Distance", format_length(status.distance, skeleton),
+        ("Distance", format_length(status.distance, skeleton,
+                                   float(state.session.params.epsilon)),
          "Distance from the end effector to the target."),
         ("Iterations", f"{status.iterations_total}  ({status.frame_iterations} this frame)",
          "IK iterations since the target, chain or settings last changed."),

@@ -76,11 +76,14 @@ def _draw_transport(state: AppState) -> None:
     tip("Playback speed: 1x is the file's frame rate.")
     if changed:
         post(state, actions.set_speed, speed)
-    imgui.same_line()
     clip = document.clip
     rate = 1.0 / clip.frame_time_s
-    imgui.text_colored(GREY, f"{document.row + 1}/{clip.n_frames}  "
-                             f"{document.row * clip.frame_time_s:.2f} s  {rate:.0f} fps")
+    where = (f"{document.row + 1}/{clip.n_frames}  {document.row * clip.frame_time_s:.2f} s  "
+             f"{rate:.0f} fps")
+    imgui.same_line()
+    if imgui.get_content_region_avail().x < imgui.calc_text_size(where).x:
+        imgui.new_line()  # a narrow window: on its own line rather than cut off
+    imgui.text_colored(GREY, where)
     tip("Row in the clip, time from the first frame, the file's frame rate.")
 
 

@@ -55,10 +55,21 @@ def bone_items(skeleton: Skeleton, filter_text: str = "") -> list[BoneItem]:
     ]
 
 
-def format_length(value: float, skeleton: Skeleton) -> str:
-    """A length in file units, with metres (mm/cm/m) when the file says how long a unit is."""
+def shown_error(value: float, epsilon: float) -> float:
+    """An error as shown: 0 below a thousandth of `epsilon` (rounding, not a distance:
+    "5.958e-15 units" said nothing a converged chain does not)."""
+    return 0.0 if math.isfinite(value) and abs(value) < epsilon * 1e-3 else value
+
+
+def format_length(value: float, skeleton: Skeleton, epsilon: float | None = None) -> str:
+    """A length in file units, with metres (mm/cm/m) when the file says how long a unit is;
+    with `epsilon`, an error: 0 below a thousandth of it (`shown_error`)."""
     if not math.isfinite(value):
         return "-"
+    if epsilon is not None:
+        value = shown_error(value, epsilon)
+    if value == 0.0:
+        return "0 units"
     text = f"{value:.4g} units"
     metres_per_unit = skeleton.units.metres_per_unit
     if metres_per_unit:

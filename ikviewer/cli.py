@@ -108,6 +108,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_scene_options(render)
     render.add_argument("--out", required=True, metavar="FILE.png", help="PNG to write")
     render.add_argument("--solve", action="store_true", help="run the IK to convergence first")
+    add_up_option(render)
 
     fk = sub.add_parser("fk", help="print world positions of a pose (JSON with --json)")
     fk.add_argument("file", nargs="?", metavar="FILE", help="ASF or BVH (default: built-in)")

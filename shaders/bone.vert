@@ -14,8 +14,9 @@ in vec4 in_colour;      // per instance: RGBA
 uniform mat4 u_view;
 uniform mat4 u_proj;
 uniform float u_flatten;       // 1: squash onto the floor along u_light_dir (shadow pass)
-uniform vec3 u_light_dir;      // direction the shadow light travels (y < 0)
-uniform float u_floor_y;
+uniform vec3 u_light_dir;      // direction the shadow light travels (down: dot with u_up < 0)
+uniform vec3 u_up;             // the world's unit up vector (+y or +z)
+uniform float u_floor_height;  // the floor's coordinate along u_up
 
 out vec3 v_normal;      // view space
 out vec3 v_view_pos;    // view space
@@ -33,7 +34,7 @@ void main() {
     vec3 normal = side * (in_normal.x / in_radius) + axis * (in_normal.y / len)
                 + other * (in_normal.z / in_radius);
     if (u_flatten > 0.5) {
-        world -= u_light_dir * ((world.y - u_floor_y) / u_light_dir.y);
+        world -= u_light_dir * ((dot(world, u_up) - u_floor_height) / dot(u_light_dir, u_up));
     }
     vec4 view_pos = u_view * vec4(world, 1.0);
     v_view_pos = view_pos.xyz;

@@ -6,7 +6,7 @@ in vec3 v_normal;
 in vec3 v_view_pos;
 in vec4 v_colour;
 
-uniform vec3 u_up_view;     // world +y in view space (for the sky/ground ambient)
+uniform vec3 u_up_view;     // the world's up (+y or +z) in view space (for the sky/ground ambient)
 uniform vec3 u_key_view;    // unit direction toward the key light, view space
 uniform float u_alpha;      // opacity factor (1; less for the see-through marker pass)
 

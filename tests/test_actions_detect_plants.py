@@ -18,8 +18,8 @@ pytest.importorskip("imgui_bundle")
 
 def _state(tmp_path: Path, monkeypatch: pytest.MonkeyPatch, up: str | None = None):
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
-    document = Document.open(mocap_file("07-walk.asf"), motion=mocap_file("07_05-walk.amc"))
-    document.up = up
+    document = Document.open(mocap_file("07-walk.asf"), motion=mocap_file("07_05-walk.amc"),
+                             up=up)
     return make_state(document)
 
 

@@ -214,3 +214,71 @@ def test_zoom_stops_at_its_limits() -> None:
         camera.zoom(-1.0)
     assert camera.distance == pytest.approx(MAX_ZOOM_RADII * radius)
     assert MIN_ZOOM_RADII >= 0.1 and MAX_ZOOM_RADII <= 20.0
+
+
+# +90 degrees about x: a Y-up world's (x, y, z) is (x, -z, y) in the Z-up world (written out
+# here, not taken from the camera, as in tests/clip_variants.py).
+_Y_TO_Z = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])
+
+
+def _drive(camera: OrbitCamera) -> None:
+    """The same mouse input on any camera: an orbit, a pan, a zoom toward a pixel."""
+    camera.orbit(-140.0, 55.0)
+    camera.pan(31.0, -17.0, VIEWPORT)
+    camera.zoom(1.7, (900.0, 200.0), VIEWPORT)
+
+
+def test_z_up_camera_sees_a_turned_world_as_the_y_up_camera_sees_the_original() -> None:
+    """Points turned from Y-up to Z-up, framed and driven by the same input, land on the
+    same pixels at the same depths (and rays through a pixel are the turned rays)."""
+    rng = np.random.default_rng(11)
+    points_y = rng.normal(size=(40, 3)) * [4.0, 15.0, 3.0] + [1.0, 15.0, -2.0]
+    points_z = points_y @ _Y_TO_Z.T
+    y_camera, z_camera = OrbitCamera(), OrbitCamera(up_axis="z")
+    for camera, points in ((y_camera, points_y), (z_camera, points_z)):
+        camera.frame_points(points, aspect=16 / 9)
+        _drive(camera)
+    seen_y, seen_z = y_camera.project(points_y, VIEWPORT), z_camera.project(points_z, VIEWPORT)
+    np.testing.assert_allclose(seen_z.screen_px, seen_y.screen_px, atol=1e-7)
+    np.testing.assert_allclose(seen_z.depth, seen_y.depth, rtol=1e-12)
+    ray_y, ray_z = y_camera.ray((300.0, 500.0), VIEWPORT), z_camera.ray((300.0, 500.0), VIEWPORT)
+    np.testing.assert_allclose(ray_z.origin, _Y_TO_Z @ ray_y.origin, atol=1e-9)
+    np.testing.assert_allclose(ray_z.direction, _Y_TO_Z @ ray_y.direction, atol=1e-12)
+
+
+def test_z_up_camera_orbits_about_z_and_keeps_z_up_on_screen() -> None:
+    """With Z up a horizontal drag turns the eye about the vertical line through the target
+    (its height above the target unchanged), and a point above the target shows above it."""
+    camera = OrbitCamera(up_axis="z")
+    camera.frame_points(np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 30.0], [5.0, 3.0, 15.0]]))
+    np.testing.assert_allclose(camera.up, [0.0, 0.0, 1.0])
+    height = camera.eye[2] - camera.target[2]
+    assert height > 0  # a positive pitch looks down on the target from above
+    camera.orbit(250.0, 0.0)
+    assert camera.eye[2] - camera.target[2] == pytest.approx(height)
+    centre = camera.project(camera.target, VIEWPORT).screen_px
+    above = camera.project(camera.target + [0.0, 0.0, 1.0], VIEWPORT).screen_px
+    assert above[1] < centre[1] - 1.0
+    assert abs(above[0] - centre[0]) < 1e-6  # straight up on screen: no roll
+
+
+def test_z_up_front_view_looks_along_plus_y_with_x_to_the_right() -> None:
+    """Yaw 0, pitch 0 with Z up is Blender's front view: the eye on -y, +x to the right."""
+    camera = OrbitCamera(distance=10.0, yaw_deg=0.0, pitch_deg=0.0, up_axis="z")
+    np.testing.assert_allclose(camera.eye, [0.0, -10.0, 0.0], atol=1e-12)
+    right = camera.project(np.array([1.0, 0.0, 0.0]), VIEWPORT).screen_px
+    assert right[0] > 640.0 and right[1] == pytest.approx(360.0)
+
+
+def test_set_up_axis_switches_and_rejects_other_axes() -> None:
+    """set_up_axis("z") makes +z the view's up; "x" (or a typo) is refused with the choices."""
+    camera = OrbitCamera()
+    np.testing.assert_allclose(camera.up, [0.0, 1.0, 0.0])
+    camera.set_up_axis("z")
+    np.testing.assert_allclose(camera.view_matrix()[1, :3] @ [0.0, 0.0, 1.0],
+                               math.cos(math.radians(camera.pitch_deg)), atol=1e-12)
+    with pytest.raises(ValueError, match="'y', 'z'"):
+        camera.set_up_axis("x")
+    with pytest.raises(ValueError):
+        OrbitCamera(up_axis="Z ")
+    assert camera.up_axis == "z"

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from ikviewer.ik.chain import build_chain
-from ikviewer.kinematics.fk import forward_kinematics
+from ikviewer.kinematics.fk import FKResult, forward_kinematics
 from ikviewer.model import Bone, Skeleton
 from ikviewer.viewer.handles import Handle, HandleKind
 from ikviewer.viewer.picking import Hit, HitKind
@@ -201,6 +201,53 @@ def test_axes_drawn_in_rgb() -> None:
     assert len(blue) == 2 and np.allclose(blue[:, 0], 0.0)
     _, _, _, no_axes = _scene(options=DisplayOptions(show_axes=False, show_grid=False))
     assert len(no_axes.grid_vertices) == 0 and not no_axes.show_axes_gizmo
+
+
+# +90 degrees about x: the Y-up world's (x, y, z) is the Z-up world's (x, -z, y).
+_Y_TO_Z = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])
+
+
+def _z_up_scene(**kwargs: object):  # noqa: ANN202
+    """The test skeleton's pose and ball turned to Z-up, drawn with up_axis="z"."""
+    skeleton, fk, chain, _ = _scene()
+    turned = FKResult(_Y_TO_Z @ fk.rotation_bone_to_world, fk.start_world @ _Y_TO_Z.T,
+                      fk.end_world @ _Y_TO_Z.T)
+    target = _Y_TO_Z @ np.array([8.0, 12.0, 1.0])
+    return build_scene(skeleton, turned, chain, [target_handle(skeleton, target)],
+                       up_axis="z", **kwargs)
+
+
+def test_z_up_grid_lies_across_z_at_the_feet() -> None:
+    """With Z up the grid lies in the x-y plane at the lowest point along z (the leg tip,
+    z = -8), its lines on the grid spacing across x and y, with a red x and a green y axis."""
+    scene = _z_up_scene()
+    grid = scene.grid_vertices
+    assert scene.floor_y == pytest.approx(-8.0) and scene.up_axis == "z"
+    np.testing.assert_allclose(grid[:, 2], -8.0)
+    np.testing.assert_allclose(scene.grid_centre[2], -8.0)
+    assert np.ptp(grid[:, 0]) > 20 and np.ptp(grid[:, 1]) > 20
+    multiples = grid[:, [0, 1]] / scene.grid_spacing
+    np.testing.assert_allclose(multiples, np.round(multiples), atol=1e-9)
+    colours = DisplayOptions().axis_colours
+    red = grid[np.all(np.isclose(grid[:, 3:6], colours[0]), axis=1)]
+    green = grid[np.all(np.isclose(grid[:, 3:6], colours[1]), axis=1)]
+    assert len(red) == 2 and np.allclose(red[:, 1], 0.0) and np.ptp(red[:, 0]) > 20
+    assert len(green) == 2 and np.allclose(green[:, 0], 0.0) and np.ptp(green[:, 1]) > 20
+
+
+def test_z_up_scene_is_the_y_up_scene_turned() -> None:
+    """Turning the pose to Z-up turns every drawn point, the grid and its centre with it."""
+    _, _, _, y_scene = _scene()
+    z_scene = _z_up_scene()
+    assert y_scene.up_axis == "y"
+    for name in ("bone_start", "bone_end", "joint_centre", "marker_centre", "grid_centre"):
+        np.testing.assert_allclose(getattr(z_scene, name), getattr(y_scene, name) @ _Y_TO_Z.T,
+                                   atol=1e-9, err_msg=name)
+    y_grid, z_grid = y_scene.grid_vertices, z_scene.grid_vertices
+    turned = {tuple(np.round(row, 9)) for row in y_grid[:, :3] @ _Y_TO_Z.T}
+    assert turned == {tuple(np.round(row, 9)) for row in z_grid[:, :3]}
+    given = _z_up_scene(floor_y=-3.0)
+    np.testing.assert_allclose(given.grid_vertices[:, 2], -3.0)
 
 
 def test_pick_radius_covers_every_bone() -> None:

@@ -17,7 +17,7 @@ def run(args: argparse.Namespace) -> int:
 
     document = Document.open(
         args.file, args.motion, args.frame, args.start, args.end, args.target,
-        bvh_positions=args.bvh_positions,
+        bvh_positions=args.bvh_positions, up=getattr(args, "up", None),
     )
     params = solver_params_from_args(args)
     if args.solve:

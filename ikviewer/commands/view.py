@@ -39,9 +39,8 @@ def run(args: argparse.Namespace) -> int:
 
     document = Document.open(
         args.file, motion=args.motion, frame=args.frame, start=args.start, end=args.end,
-        target=args.target, bvh_positions=args.bvh_positions,
+        target=args.target, bvh_positions=args.bvh_positions, up=getattr(args, "up", None),
     )
-    document.up = getattr(args, "up", None)
     params = solver_params_from_args(args)
     if getattr(args, "engine", "auto") == "auto":
         from ikviewer.ik.compiled import choice

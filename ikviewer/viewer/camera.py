@@ -1,10 +1,14 @@
 """Orbit camera (pure numpy): orbit, pan, zoom toward the cursor, frame points, project, rays.
 
-Conventions: y is up; the camera orbits `target` at `distance`, `yaw_deg` turns about +y
-(0 looks from +z toward -z), `pitch_deg` raises the eye above the target (positive looks
-down). Matrices are (4, 4) float64 for column vectors (``clip = proj @ view @ [p, 1]``);
-upload them to GLSL transposed. Screen positions are WINDOW pixels from the top-left, the
-same coordinates the mouse uses; `viewport_px` is the window size (width, height).
+Conventions: the world's up axis is `up_axis` ("y", the default, or "z": the document's
+measured or given up, `ikviewer.kinematics.figure`); the camera orbits `target` at `distance`,
+`yaw_deg` turns about the up axis, `pitch_deg` raises the eye above the target (positive looks
+down). With Y up, yaw 0 looks from +z toward -z with +x to the right; with Z up the same view
+is turned by +90 degrees about x (yaw 0 looks from -y toward +y, +x to the right, +z up:
+Blender's front view). Matrices are (4, 4) float64 for column vectors
+(``clip = proj @ view @ [p, 1]``); upload them to GLSL transposed. Screen positions are
+WINDOW pixels from the top-left, the same coordinates the mouse uses; `viewport_px` is the
+window size (width, height).
 """
 
 from __future__ import annotations
@@ -24,6 +28,28 @@ MIN_ZOOM_RADII = 0.15  # the closest the wheel brings the eye: 0.15 x the framed
 MAX_ZOOM_RADII = 12.0  # and the farthest (the skeleton then spans a few percent of the view)
 MAX_PITCH_DEG = 89.0
 FRAME_FILL = 0.86
+UP_AXES = ("y", "z")
+
+
+def orbit_to_world(up_axis: str) -> np.ndarray:
+    """(3, 3) rotation from the orbit's Y-up frame to the world whose up is `up_axis`.
+
+    Identity for "y"; for "z", +90 degrees about x: an orbit-frame vector (x, y, z) is the
+    world's (x, -z, y), so orbit +y is world +z and orbit +z is world -y.
+
+    Raises:
+        ValueError: an axis other than "y" or "z".
+    """
+    if up_axis == "y":
+        return np.eye(3)
+    if up_axis == "z":
+        return np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])
+    raise ValueError(f"up axis must be one of {UP_AXES}, got {up_axis!r}")
+
+
+def up_vector(up_axis: str) -> np.ndarray:
+    """(3,) the world's unit up vector for `up_axis` ("y" or "z")."""
+    return orbit_to_world(up_axis)[:, 1].copy()
 
 
 class Ray(NamedTuple):
@@ -82,15 +108,17 @@ def _aspect(viewport_px: tuple[float, float]) -> float:
 
 @dataclass
 class OrbitCamera:
-    """A y-up orbit camera; every change is an explicit method call with abstract input.
+    """An orbit camera about the world's up axis; every change is an explicit method call
+    with abstract input.
 
     Attributes:
         target: (3,) the point orbited and looked at, world units.
         distance: eye-to-target distance, world units.
-        yaw_deg: turn about +y, degrees.
+        yaw_deg: turn about the up axis, degrees.
         pitch_deg: eye elevation, degrees in [-89, 89].
         fov_deg: vertical field of view, degrees.
         scene_radius: size of what was last framed; sets near/far and zoom limits.
+        up_axis: the world's up axis, "y" or "z" (`set_up_axis` changes it).
     """
 
     target: np.ndarray = field(default_factory=lambda: np.zeros(3))
@@ -99,20 +127,37 @@ class OrbitCamera:
     pitch_deg: float = DEFAULT_PITCH_DEG
     fov_deg: float = DEFAULT_FOV_DEG
     scene_radius: float = 1.0
+    up_axis: str = "y"
     _home: tuple[np.ndarray, float, float, float] | None = field(
         default=None, init=False, repr=False
     )
 
     def __post_init__(self) -> None:
         self.target = np.array(self.target, dtype=float).reshape(3)
+        orbit_to_world(self.up_axis)  # an unknown axis fails here
+
+    def set_up_axis(self, up_axis: str) -> None:
+        """Orbit about `up_axis` ("y" or "z") from now on (yaw, pitch and target kept).
+
+        Raises:
+            ValueError: an axis other than "y" or "z".
+        """
+        orbit_to_world(up_axis)
+        self.up_axis = up_axis
+
+    @property
+    def up(self) -> np.ndarray:
+        """(3,) the world's unit up vector (the orbit axis)."""
+        return up_vector(self.up_axis)
 
     # ---- orientation -------------------------------------------------------------------
     def _offset_direction(self) -> np.ndarray:
         """(3,) unit vector from the target to the eye."""
         yaw, pitch = math.radians(self.yaw_deg), math.radians(self.pitch_deg)
-        return np.array(
+        in_orbit_frame = np.array(
             [math.cos(pitch) * math.sin(yaw), math.sin(pitch), math.cos(pitch) * math.cos(yaw)]
         )
+        return orbit_to_world(self.up_axis) @ in_orbit_frame
 
     @property
     def eye(self) -> np.ndarray:
@@ -142,7 +187,7 @@ class OrbitCamera:
 
     def view_matrix(self) -> np.ndarray:
         """(4, 4) world-to-view matrix."""
-        return look_at(self.eye, self.target, np.array([0.0, 1.0, 0.0]))
+        return look_at(self.eye, self.target, self.up)
 
     def projection_matrix(self, aspect: float) -> np.ndarray:
         """(4, 4) perspective projection for a viewport of width/height `aspect`."""

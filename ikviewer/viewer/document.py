@@ -13,6 +13,7 @@ from ikviewer.errors import PoseError
 from ikviewer.formats import Loaded, load, pose_for_frame
 from ikviewer.formats.clips import Clip
 from ikviewer.ik.chain import Chain, build_chain
+from ikviewer.kinematics.figure import Figure, UpAxis, measure_figure
 from ikviewer.kinematics.fk import FKResult, forward_kinematics, forward_kinematics_batch
 from ikviewer.model.skeleton import Skeleton
 from ikviewer.resources import default_motion_path, default_skeleton_path
@@ -84,17 +85,26 @@ def length_unit_label(skeleton: Skeleton) -> str:
     return f"file units (1 unit = {metres:.4g} m)"
 
 
-def ground_height(loaded: Loaded, values: np.ndarray) -> float:
-    """The floor's height (file units): the lowest bone point over every frame of the loaded
-    motion (the ground the subject moves on), or of the pose `values` without a motion."""
-    skeleton = loaded.skeleton
+def _clip_fk(loaded: Loaded, values: np.ndarray) -> FKResult:
+    """FK of every frame of the loaded motion, or of the pose `values` as one frame (F, n, 3)."""
     if loaded.motion is not None and loaded.motion.n_frames:
-        fk = forward_kinematics_batch(skeleton, loaded.motion.frames)
-    else:
-        fk = forward_kinematics(skeleton, values)
-    heights = np.r_[fk.start_world[..., 1].ravel(), fk.end_world[..., 1].ravel()]
+        return forward_kinematics_batch(loaded.skeleton, loaded.motion.frames)
+    return forward_kinematics_batch(loaded.skeleton, np.asarray(values, dtype=float)[None, :])
+
+
+def _lowest(fk: FKResult, up_axis: str) -> float:
+    """The lowest bone point of `fk` along `up_axis` (file units; 0 without finite points)."""
+    k = UpAxis.parse(up_axis).index
+    heights = np.r_[fk.start_world[..., k].ravel(), fk.end_world[..., k].ravel()]
     heights = heights[np.isfinite(heights)]
     return float(heights.min()) if heights.size else 0.0
+
+
+def ground_height(loaded: Loaded, values: np.ndarray, up_axis: str = "y") -> float:
+    """The floor's height along `up_axis` ("y" or "z"), file units: the lowest bone point over
+    every frame of the loaded motion (the ground the subject moves on), or of the pose
+    `values` without a motion."""
+    return _lowest(_clip_fk(loaded, values), up_axis)
 
 
 def _check_point(values: object, what: str) -> np.ndarray:
@@ -123,11 +133,15 @@ class Document:
         frame: the motion frame the pose came from (AMC frame number or BVH row), or None.
         chain: the IK chain.
         target_world: (3,) the target, world coordinates, file length units.
-        floor_y: the ground's height, file units (None: `ground_height` of the loaded file);
-            it stays put while the pose is edited.
+        floor_y: the ground's height ALONG THE UP AXIS (`up_axis`: y or z), file units
+            (None: `ground_height` of the loaded file along it); it stays put while the pose
+            is edited.
         clip: the opened motion as a clip (None without one).
         up: "y" or "z" as given by ``view --up``, or None: measured from the motion
-            (`ikviewer.kinematics.figure`); plant detection and floors use it.
+            (`ikviewer.kinematics.figure`); plant detection and floors use it. Set it when
+            the document is made (`Document.open(up=...)`): `figure` is measured then.
+        figure: the figure measured at opening (its `up_axis` is the viewer's world up:
+            camera orbit, grid, shadows, floor markers).
     """
 
     loaded: Loaded
@@ -138,6 +152,7 @@ class Document:
     floor_y: float | None = None
     clip: Clip | None = None
     up: str | None = None
+    figure: Figure = field(init=False)
     _initial_values: np.ndarray = field(init=False, repr=False)
     _fk_cache: tuple[bytes, FKResult] | None = field(default=None, init=False, repr=False)
 
@@ -145,8 +160,10 @@ class Document:
         self.values = np.array(self.values, dtype=float)
         self.target_world = _check_point(self.target_world, "the target")
         self._initial_values = self.values.copy()
+        fk = _clip_fk(self.loaded, self.values)
+        self.figure = measure_figure(self.skeleton, up=self.up, fk=fk)
         if self.floor_y is None:
-            self.floor_y = ground_height(self.loaded, self.values)
+            self.floor_y = _lowest(fk, self.figure.up_axis)
         if self.clip is None:
             self.clip = clip_of(self.loaded, self.values)
         if self.frame is not None and self.clip.has_frame(self.frame):
@@ -175,6 +192,11 @@ class Document:
         self.clip.values[self.row] = self.values
 
     @property
+    def up_axis(self) -> str:
+        """The world's up axis, "y" or "z": ``--up`` when given, else measured (`figure`)."""
+        return self.figure.up_axis
+
+    @property
     def skeleton(self) -> Skeleton:
         """The loaded skeleton."""
         return self.loaded.skeleton
@@ -189,6 +211,7 @@ class Document:
         target: object | None = None,
         bvh_positions: str = "auto",
         keep_complete_frames: bool = False,
+        up: str | None = None,
     ) -> Document:
         """Load a file (None: the built-in skeleton and its rest-pose AMC) and set it up.
 
@@ -204,6 +227,7 @@ class Document:
                 used is ``skeleton.metadata["bvh_positions"]``.
             keep_complete_frames: a motion cut short opens with its complete frames (see
                 `load`; ``loaded.warning`` says which) instead of raising.
+            up: "y" or "z" (``--up``), or None to measure the up axis from the motion.
 
         Raises:
             IKViewerError: SkeletonFormatError, PoseError, ChainError, UsageError.
@@ -226,7 +250,8 @@ class Document:
             target_world = forward_kinematics(skeleton, pose.values).end_world[chain.end].copy()
         else:
             target_world = _check_point(target, "--target")
-        return Document(loaded, pose.values.copy(), frame, chain, target_world)
+        up = None if up is None else UpAxis.parse(up).value
+        return Document(loaded, pose.values.copy(), frame, chain, target_world, up=up)
 
     def fk(self) -> FKResult:
         """Forward kinematics of `values` (recomputed only when the values change)."""

@@ -33,6 +33,7 @@ from ikviewer.ik import (
     RootMode,
     build_problem,
 )
+from ikviewer.kinematics.figure import UpAxis
 from ikviewer.kinematics.fk import FKResult
 from ikviewer.model.skeleton import Skeleton
 
@@ -197,13 +198,17 @@ def follow_pins(goals: Sequence[ViewerGoal]) -> tuple[ViewerGoal, ...]:
     return tuple(g.moved(centroid) if g.kind is ViewerGoalKind.BALANCE else g for g in goals)
 
 
-def support_polygon(goals: Sequence[ViewerGoal], floor_y: float) -> np.ndarray:
-    """(k, 3) the convex hull of the pinned tips on the floor (y = `floor_y`), in order
-    around it (a segment for two tips, a point for one; empty without pins)."""
+def support_polygon(goals: Sequence[ViewerGoal], floor_y: float,
+                    up_axis: str = "y") -> np.ndarray:
+    """(k, 3) the convex hull of the pinned tips on the floor (the coordinate along `up_axis`,
+    "y" or "z", set to `floor_y`), in order around it (a segment for two tips, a point for
+    one; empty without pins)."""
     tips = pinned_tips(goals)
     if not tips.size:
         return np.zeros((0, 3))
-    points = sorted({(float(x), float(z)) for x, _, z in tips})
+    up = UpAxis.parse(up_axis).index
+    across = [k for k in range(3) if k != up]  # the floor's two axes
+    points = sorted({(float(a), float(b)) for a, b in tips[:, across]})
 
     def turn(o, a, b) -> float:
         return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
@@ -219,7 +224,9 @@ def support_polygon(goals: Sequence[ViewerGoal], floor_y: float) -> np.ndarray:
             upper.pop()
         upper.append(p)
     hull = lower[:-1] + upper[:-1] if len(points) > 2 else points
-    return np.array([[x, floor_y, z] for x, z in hull], dtype=float)
+    out = np.full((len(hull), 3), float(floor_y))
+    out[:, across] = np.array(hull, dtype=float).reshape(-1, 2)
+    return out
 
 
 def build_goal_problem(skeleton: Skeleton, goals: Sequence[ViewerGoal], fixed: Iterable[str],

@@ -152,10 +152,10 @@ def render_document(
     scene = build_scene(
         document.skeleton, document.fk(), document.chain,
         [target_handle(document.skeleton, document.target_world, target_state, options)],
-        options=options, floor_y=document.floor_y,
+        options=options, floor_y=document.floor_y, up_axis=document.up_axis,
     )
     if camera is None:
-        camera = OrbitCamera()
+        camera = OrbitCamera(up_axis=document.up_axis)
         camera.frame_points(scene.framing_points, aspect=size_px[0] / size_px[1])
     own_renderer = renderer is None
     renderer = renderer or Renderer(ctx)

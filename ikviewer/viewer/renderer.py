@@ -18,7 +18,7 @@ import numpy as np
 
 from ikviewer.errors import ResourceError
 from ikviewer.resources import shader_path
-from ikviewer.viewer.camera import OrbitCamera, look_at, perspective
+from ikviewer.viewer.camera import OrbitCamera, look_at, orbit_to_world, perspective, up_vector
 from ikviewer.viewer.scene import SceneArrays
 
 # Icosphere levels: llvmpipe's cost grows with triangles, so the many small joints get 80
@@ -26,7 +26,9 @@ from ikviewer.viewer.scene import SceneArrays
 JOINT_SUBDIVISIONS = 1
 MARKER_SUBDIVISIONS = 2
 KEY_LIGHT_VIEW = np.array([-0.45, 0.75, 0.50]) / np.linalg.norm([-0.45, 0.75, 0.50])
-SHADOW_LIGHT_WORLD = np.array([0.12, -1.0, -0.08]) / np.linalg.norm([0.12, -1.0, -0.08])
+# The shadow light's direction in the orbit frame (y up; `camera.orbit_to_world` turns it
+# into the world of the scene's up axis).
+SHADOW_LIGHT_ORBIT = np.array([0.12, -1.0, -0.08]) / np.linalg.norm([0.12, -1.0, -0.08])
 SHADOW_ALPHA = 0.36
 HIDDEN_MARKER_ALPHA = 0.45  # the ball, effector and anchor where something hides them
 GIZMO_SIZE_PX = 84
@@ -173,7 +175,8 @@ class _SphereDraw(NamedTuple):
 def shadows_visible(scene: SceneArrays, camera: OrbitCamera) -> bool:
     """Shadows are drawn only when asked for and seen from above the floor: from below, the
     floor's far side would show them printed over the body."""
-    return bool(scene.show_shadows) and float(camera.eye[1]) > float(scene.floor_y)
+    up = up_vector(scene.up_axis)
+    return bool(scene.show_shadows) and float(camera.eye @ up) > float(scene.floor_y)
 
 class Renderer:
     """Draws a scene with one instanced call per kind; owns the programs, meshes and buffers.
@@ -329,15 +332,18 @@ class Renderer:
 
         view = camera.view_matrix()
         proj = camera.projection_matrix(aspect)
-        up_view = tuple(view[:3, :3] @ np.array([0.0, 1.0, 0.0]))
+        up_world = up_vector(scene.up_axis)
+        up_view = tuple(view[:3, :3] @ up_world)
         shapes = (self._lit_bone, self._lit_sphere, self._shadow_bone, self._shadow_sphere)
         for program in (*shapes, self._line):
             program["u_view"].write(_mat(view))
             program["u_proj"].write(_mat(proj))
         for program in shapes:
             program["u_flatten"].value = 1.0 if program in shapes[2:] else 0.0
-            program["u_light_dir"].value = tuple(SHADOW_LIGHT_WORLD)
-            program["u_floor_y"].value = float(scene.floor_y)
+            program["u_light_dir"].value = tuple(orbit_to_world(scene.up_axis)
+                                                 @ SHADOW_LIGHT_ORBIT)
+            program["u_up"].value = tuple(up_world)
+            program["u_floor_height"].value = float(scene.floor_y)
         for program in shapes[:2]:
             program["u_up_view"].value = up_view
             program["u_key_view"].value = tuple(KEY_LIGHT_VIEW)
@@ -429,7 +435,7 @@ class Renderer:
         x0 = int(round(self.gizmo_margin_px[0] * pixel_scale))
         y0 = int(round(self.gizmo_margin_px[1] * pixel_scale))
         offset = -camera.forward * 3.4
-        view = look_at(offset, np.zeros(3), np.array([0.0, 1.0, 0.0]))
+        view = look_at(offset, np.zeros(3), camera.up)
         self.ctx.disable(moderngl.DEPTH_TEST)
         self.ctx.viewport = (x0, y0, size, size)
         self._line["u_view"].write(_mat(view))

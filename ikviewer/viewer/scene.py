@@ -4,7 +4,8 @@
 numpy arrays (bones, joint spheres, the target ball, lines, the ground grid); the renderer
 uploads them once per frame and draws each kind with one instanced call. Sizes scale with
 the skeleton (file units vary: CMU ~30 units tall, BVH often ~170 cm). Colours are RGBA in
-[0, 1]; `DisplayOptions` holds them and the show/hide switches.
+[0, 1]; `DisplayOptions` holds them and the show/hide switches. The ground lies across the
+world's up axis (`up_axis`: y or z, the document's), at the floor's height along it.
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ import numpy as np
 
 from ikviewer.kinematics.fk import FKResult, forward_kinematics
 from ikviewer.model.skeleton import Skeleton
+from ikviewer.viewer.camera import orbit_to_world
 from ikviewer.viewer.handles import Handle, HandleKind
 from ikviewer.viewer.onion import GhostBones
 from ikviewer.viewer.picking import Hit, HitKind
@@ -116,7 +118,8 @@ class SceneArrays:
         grid_centre: (3,) where the grid fades from (its middle, at floor height).
         grid_fade_radius: distance over which the grid fades out.
         grid_spacing: grid cell size, file units.
-        floor_y: the grid's height (the ground the shadows fall on), file units.
+        floor_y: the grid's height along `up_axis` (the ground the shadows fall on), file
+            units.
         size: the skeleton's size used for every proportion (file units).
         pick_radius: (n_bones,) capsule radius per skeleton bone for `pick_bone`.
         effector_world: (3,) the end effector (tip of the chain's end bone), or NaN.
@@ -131,6 +134,8 @@ class SceneArrays:
         show_shadows: draw the shadows on the floor.
         handle_count: how many handles the markers end with.
         ghosts: onion-skin ghost bones (`ikviewer.viewer.onion`), drawn see-through.
+        up_axis: the world's up axis, "y" or "z" (the grid lies across it, shadows fall
+            along it).
     """
 
     bone_index: np.ndarray
@@ -165,6 +170,7 @@ class SceneArrays:
     background_gradient: bool = False
     handle_count: int = 0
     ghosts: GhostBones = field(default_factory=GhostBones.empty)
+    up_axis: str = "y"
 
 
 def skeleton_size(skeleton: Skeleton) -> float:
@@ -204,9 +210,15 @@ def _lighten(rgba: np.ndarray, amount: float) -> np.ndarray:
 
 
 def _grid(
-    centre_xz: np.ndarray, floor_y: float, size: float, options: DisplayOptions
+    centre_xz: np.ndarray, floor_y: float, size: float, options: DisplayOptions,
+    up_axis: str = "y",
 ) -> tuple[np.ndarray, np.ndarray, float, float]:
-    """Grid and floor-axis line vertices (2g, 7), the grid centre, fade radius and spacing."""
+    """Grid and floor-axis line vertices (2g, 7), the grid centre, fade radius and spacing.
+
+    Built in the orbit frame (`camera.orbit_to_world`: y up, the floor across x and z;
+    `centre_xz` and `floor_y` are in it), then turned into the world of `up_axis`.
+    """
+    to_world = orbit_to_world(up_axis)
     spacing = nice_grid_spacing(size)
     cells = int(math.ceil(GRID_HALF_EXTENT * size / spacing))
     ix0 = int(round(centre_xz[0] / spacing))
@@ -240,14 +252,18 @@ def _grid(
     along_z[:, 1] = np.c_[xs * spacing, np.full(len(xs), floor_y), np.full(len(xs), z_max)]
     add(along_z, np.where((xs % 5 == 0)[:, None], major, minor))
     if options.show_axes:
-        # x red and z blue across the floor (y is shown by the corner gizmo).
-        red, blue = _rgba(options.axis_colours[0], 0.9), _rgba(options.axis_colours[2], 0.9)
+        # The two world axes across the floor in their colours (x red, and z blue when y is
+        # up, y green when z is; up is shown by the corner gizmo).
+        across = int(np.flatnonzero(np.abs(to_world[:, 2]) > 0.5)[0])  # orbit z's world axis
+        red, other = (_rgba(options.axis_colours[0], 0.9),
+                      _rgba(options.axis_colours[across], 0.9))
         if skip_x_axis:
             add(np.array([[[x_min, floor_y, 0.0], [x_max, floor_y, 0.0]]]), red[None])
         if skip_z_axis:
-            add(np.array([[[0.0, floor_y, z_min], [0.0, floor_y, z_max]]]), blue[None])
+            add(np.array([[[0.0, floor_y, z_min], [0.0, floor_y, z_max]]]), other[None])
     vertices = np.concatenate(rows) if rows else np.zeros((0, 7))
-    return vertices, centre, cells * spacing, spacing
+    vertices[:, :3] = vertices[:, :3] @ to_world.T
+    return vertices, to_world @ centre, cells * spacing, spacing
 
 
 class _SkeletonTables(NamedTuple):
@@ -426,6 +442,7 @@ def build_scene(
     floor_y: float | None = None,
     ghosts: GhostBones | None = None,
     extra_lines: np.ndarray | None = None,
+    up_axis: str = "y",
 ) -> SceneArrays:
     """The instance arrays for one frame.
 
@@ -437,10 +454,11 @@ def build_scene(
             target" the line from the effector goes to.
         hovered: what the mouse is over (a bone or a handle, lightened), or None.
         options: colours, sizes and switches (defaults when None).
-        floor_y: height of the ground (grid and shadows), file units; None: the lowest
-            point of this pose.
+        floor_y: height of the ground (grid and shadows) along `up_axis`, file units; None:
+            the lowest point of this pose along it.
         ghosts: onion-skin ghosts to draw (None: none).
         extra_lines: (2k, 7) more line ends (xyz + RGBA pairs) to draw, or None.
+        up_axis: the world's up axis, "y" or "z" (the document's `up_axis`).
 
     Raises:
         ValueError: a handle with an unknown colour state.
@@ -495,15 +513,19 @@ def build_scene(
                                         .reshape(-1, 7)])
     points = np.r_[starts, ends]
     finite = points[np.all(np.isfinite(points), axis=1)]
+    to_world = orbit_to_world(up_axis)
+    finite_orbit = finite @ to_world  # the points in the orbit frame: y up
     if floor_y is None:
-        floor_y = float(finite[:, 1].min()) if len(finite) else 0.0
+        floor_y = float(finite_orbit[:, 1].min()) if len(finite) else 0.0
     floor_y = float(floor_y)
-    centre_xz = finite[:, [0, 2]].mean(axis=0) if len(finite) else np.zeros(2)
+    centre_xz = finite_orbit[:, [0, 2]].mean(axis=0) if len(finite) else np.zeros(2)
     if options.show_grid:
-        grid_vertices, grid_centre, fade, spacing = _grid(centre_xz, floor_y, size, options)
+        grid_vertices, grid_centre, fade, spacing = _grid(centre_xz, floor_y, size, options,
+                                                          up_axis)
     else:
         grid_vertices, spacing = np.zeros((0, 7)), nice_grid_spacing(size)
-        grid_centre, fade = np.array([centre_xz[0], floor_y, centre_xz[1]]), 1.0
+        grid_centre = to_world @ np.array([centre_xz[0], floor_y, centre_xz[1]])
+        fade = 1.0
 
     return SceneArrays(
         bone_index=drawn,
@@ -538,4 +560,5 @@ def build_scene(
         background_flat=np.array(options.background_flat, dtype=float),
         background_gradient=options.background_gradient,
         ghosts=ghosts if ghosts is not None else GhostBones.empty(),
+        up_axis=up_axis,
     )

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ikviewer.kinematics.figure import UpAxis
 from ikviewer.viewer.actions.goals import _goal_mode_reports
 from ikviewer.viewer.goals import ViewerGoalKind, support_polygon
 from ikviewer.viewer.handles import Handle, HandleKind
@@ -12,7 +13,9 @@ from ikviewer.viewer.state import AppState
 
 
 def frame_scene(state: AppState) -> None:
-    """F: frame the skeleton and the ball in the part of the window the panels leave free."""
+    """F: frame the skeleton and the ball in the part of the window the panels leave free,
+    orbiting about the document's up axis (``--up``, else measured from the motion)."""
+    state.view.camera.set_up_axis(state.session.document.up_axis)
     fk = state.session.fk
     points = np.vstack([fk.start_world, fk.end_world,
                         *(h.centre_world[None, :] for h in handles(state))])
@@ -73,7 +76,7 @@ def handles(state: AppState) -> list[Handle]:
                               draggable=False))
         elif goal.kind is ViewerGoalKind.BALANCE:  # (a marker on the floor; it follows)
             marker = np.array(goal.target_world, dtype=float)
-            marker[1] = _floor(state)
+            marker[UpAxis.parse(state.session.document.up_axis).index] = _floor(state)
             out.append(Handle(HandleKind.PIN, marker, radius * 0.9, colour, i,
                               draggable=False))
         elif goal.kind in (ViewerGoalKind.POLE, ViewerGoalKind.AIM):
@@ -84,12 +87,13 @@ def handles(state: AppState) -> list[Handle]:
 
 
 def _floor(state: AppState) -> float:
-    """The floor's height (the document's, else the pose's lowest point)."""
-    floor = state.session.document.floor_y
-    if floor is not None:
-        return float(floor)
+    """The floor's height along the up axis (the document's, else the pose's lowest point)."""
+    document = state.session.document
+    if document.floor_y is not None:
+        return float(document.floor_y)
+    k = UpAxis.parse(document.up_axis).index
     fk = state.session.fk
-    return float(min(np.min(fk.start_world[:, 1]), np.min(fk.end_world[:, 1])))
+    return float(min(np.min(fk.start_world[:, k]), np.min(fk.end_world[:, k])))
 
 
 def balance_lines(state: AppState) -> np.ndarray | None:
@@ -97,7 +101,7 @@ def balance_lines(state: AppState) -> np.ndarray | None:
     goals = state.session.goals
     if not any(g.kind is ViewerGoalKind.BALANCE for g in goals):
         return None
-    hull = support_polygon(goals, _floor(state))
+    hull = support_polygon(goals, _floor(state), state.session.document.up_axis)
     if len(hull) < 2:
         return None
     colour = np.array([0.95, 0.75, 0.25, 0.9])
@@ -123,6 +127,7 @@ def update_scene(state: AppState) -> None:
         floor_y=document.floor_y,
         ghosts=_ghosts(state),
         extra_lines=balance_lines(state),
+        up_axis=document.up_axis,
     )
 
 

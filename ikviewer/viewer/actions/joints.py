@@ -337,12 +337,8 @@ def mirror_pose(state: AppState) -> bool:
 
 
 def _up_world(state: AppState) -> np.ndarray:
-    """The world's up direction for this clip (`ikviewer.kinematics.figure`, measured from
-    the motion: Y or Z)."""
-    from ikviewer.kinematics.figure import measure_figure
+    """The world's up direction for this clip (the document's: ``--up`` or measured from the
+    motion, `ikviewer.kinematics.figure`: Y or Z)."""
+    from ikviewer.viewer.camera import up_vector
 
-    clip = state.session.document.clip
-    figure = measure_figure(clip.skeleton, clip.original, up=state.session.document.up)
-    up = np.zeros(3)
-    up[figure.up_index] = 1.0
-    return up
+    return up_vector(state.session.document.up_axis)

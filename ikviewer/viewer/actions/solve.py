@@ -74,7 +74,7 @@ def _set_goals(state: AppState, goals: tuple[ViewerGoal, ...],
     try:
         problem = build_goal_problem(session.document.skeleton, goals, fixed,
                                      session.posture_weight, use_limits, session.stiffness,
-                                     up_axis=session.document.up or "y")
+                                     up_axis=session.document.up_axis)
         stepper = Stepper(problem, goal_params(session.params, use_limits))
     except IKViewerError as error:
         state.ui.error_message = str(error)

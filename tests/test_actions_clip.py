@@ -314,3 +314,34 @@ def test_a_hand_key_window_has_no_frame_off_its_neighbours(
     assert pop < 1.0 and turn < 6.0
     assert all(r.reached for r in state.session.clip_edit.report.keys)
 
+
+
+def test_goals_mode_does_not_highlight_the_chain() -> None:
+    """With goals placed, no bone wears the chain's colour (the chain no longer drives the
+    IK); back in the simple mode the chain's bones do again."""
+    state = make_state()
+    chain_colour = np.array([*state.view.display.chain_colour, 1.0])
+
+    def chain_coloured() -> int:
+        actions.update_scene(state)
+        return int(np.sum(np.all(np.isclose(state.view.scene.bone_colour, chain_colour),
+                                 axis=1)))
+
+    assert chain_coloured() > 0
+    assert actions.add_goal(state, ViewerGoalKind.PIN_POSE, "lfoot")
+    assert state.session.goals_mode and chain_coloured() == 0
+    assert actions.clear_goals(state)
+    assert chain_coloured() > 0
+
+
+def test_a_right_click_on_the_ball_offers_the_hand_under_it(ui) -> None:
+    """The chain's ball sits on the hand: its menu offers the hand's items too (not only
+    "Delete goal"), and "Pin pose" there pins the hand."""
+    from ikviewer.viewer.picking import Hit, HitKind
+
+    state = make_state()
+    state.ui.context = Hit(HitKind.HANDLE, 0)
+    ui.frame(state, 2)
+    assert "Delete goal" in ui.rects and "Reach with this bone" in ui.rects
+    ui.click(state, "Pin pose")
+    assert ("rhand", "pin pose") in [(g.bone, g.kind.value) for g in state.session.goals]

@@ -120,7 +120,7 @@ def update_scene(state: AppState) -> None:
     state.view.scene = build_scene(
         document.loaded.skeleton,
         state.session.fk,
-        document.chain,
+        None if state.session.goals_mode else document.chain,  # goals: no chain to show
         handles(state),
         hovered=state.ui.hover,
         options=state.view.display,

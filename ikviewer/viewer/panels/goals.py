@@ -102,32 +102,7 @@ def draw_context_menu(state: AppState) -> None:
         bone = session.document.skeleton.bones[hit.id].name
         imgui.text_colored(GREY, bone)
         imgui.separator()
-        for label, kind, help_text in (
-            ("Reach with this bone", ViewerGoalKind.REACH, "Add a ball at the bone's tip."),
-            ("Orient this bone", ViewerGoalKind.ORIENT,
-             "Hold the bone's rotation; set it in the Goals section."),
-            ("Pin position", ViewerGoalKind.PIN_POSITION, "Hold the bone's tip where it is."),
-            ("Pin pose", ViewerGoalKind.PIN_POSE, "Hold the bone's tip and rotation."),
-        ):
-            if imgui.menu_item_simple(label):
-                post(state, actions.add_goal, kind, bone)
-            tip(help_text)
-        limb = is_limb_middle(session.document.skeleton, bone)
-        if imgui.menu_item_simple("Pole target", enabled=limb):
-            post(state, actions.add_goal, ViewerGoalKind.POLE, bone)
-        tip("Bend this knee or elbow towards a handle (placed in front of it, where it bends "
-            "now)." if limb else "Needs a limb's middle bone (a knee or elbow).")
-        if imgui.menu_item_simple("Aim at"):
-            post(state, actions.add_goal, ViewerGoalKind.AIM, bone)
-        tip("Point this bone at a handle placed along it (a head that looks at something).")
-        pinned = any(g.bone == bone and g.kind.is_pin for g in session.goals)
-        if imgui.menu_item_simple("Unpin", enabled=pinned):
-            post(state, actions.unpin, bone)
-        fixed = bone in session.fixed
-        if imgui.menu_item_simple("Unfix" if fixed else "Fix"):
-            post(state, actions.set_fixed, bone, not fixed)
-        tip("A fixed bone's joints never move.")
-        draw_pose_menu_items(state, bone)
+        _draw_bone_items(state, bone)
     elif hit is not None and hit.kind is HitKind.HANDLE:
         goals = session.goals
         label = f"goal {hit.id}: {goals[hit.id].bone}" if hit.id < len(goals) else "target"
@@ -135,6 +110,14 @@ def draw_context_menu(state: AppState) -> None:
         imgui.separator()
         if imgui.menu_item_simple("Delete goal", enabled=hit.id < len(goals)):
             post(state, actions.delete_goal, hit.id)
+        # The ball sits on its bone's tip (the chain's on the hand) and hides it: the bone's
+        # own items are here too, so a right-click there is not a dead end.
+        bone = goals[hit.id].bone if hit.id < len(goals) else \
+            session.document.skeleton.bones[session.document.chain.end].name
+        if bone and session.document.skeleton.has_bone(bone):
+            imgui.separator()
+            imgui.text_colored(GREY, bone)
+            _draw_bone_items(state, bone)
     else:
         imgui.text_colored(GREY, "right-click a bone to add goals")
         balanced = any(g.kind is ViewerGoalKind.BALANCE for g in session.goals)
@@ -143,6 +126,37 @@ def draw_context_menu(state: AppState) -> None:
         tip("Keep the centre of mass over the pinned feet (shown on the floor, with the "
             "support polygon): pin the feet, then drag a hand.")
     imgui.end_popup()
+
+
+def _draw_bone_items(state: AppState, bone: str) -> None:
+    """The context menu's items for `bone`: goals, pins, fix, and the pose items."""
+    session = state.session
+    for label, kind, help_text in (
+        ("Reach with this bone", ViewerGoalKind.REACH, "Add a ball at the bone's tip."),
+        ("Orient this bone", ViewerGoalKind.ORIENT,
+         "Hold the bone's rotation; set it in the Goals section."),
+        ("Pin position", ViewerGoalKind.PIN_POSITION, "Hold the bone's tip where it is."),
+        ("Pin pose", ViewerGoalKind.PIN_POSE, "Hold the bone's tip and rotation."),
+    ):
+        if imgui.menu_item_simple(label):
+            post(state, actions.add_goal, kind, bone)
+        tip(help_text)
+    limb = is_limb_middle(session.document.skeleton, bone)
+    if imgui.menu_item_simple("Pole target", enabled=limb):
+        post(state, actions.add_goal, ViewerGoalKind.POLE, bone)
+    tip("Bend this knee or elbow towards a handle (placed in front of it, where it bends "
+        "now)." if limb else "Needs a limb's middle bone (a knee or elbow).")
+    if imgui.menu_item_simple("Aim at"):
+        post(state, actions.add_goal, ViewerGoalKind.AIM, bone)
+    tip("Point this bone at a handle placed along it (a head that looks at something).")
+    pinned = any(g.bone == bone and g.kind.is_pin for g in session.goals)
+    if imgui.menu_item_simple("Unpin", enabled=pinned):
+        post(state, actions.unpin, bone)
+    fixed = bone in session.fixed
+    if imgui.menu_item_simple("Unfix" if fixed else "Fix"):
+        post(state, actions.set_fixed, bone, not fixed)
+    tip("A fixed bone's joints never move.")
+    draw_pose_menu_items(state, bone)
 
 
 def short_error(value: float, skeleton: object) -> str:

@@ -7,8 +7,11 @@ reaching, both feet pinned), then, at random and without pause for ``--minutes``
 kind of handle (the four goals' balls), clicks bones (end bone picks), right-clicks bones
 (the context menu, closed with Esc), turns the wheel, plays and pauses (Space), steps and
 jumps frames (Left/Right, Shift+Left/Right), undoes and redoes (Ctrl+Z, Ctrl+Shift+Z, Ctrl+Y),
-pauses the IK (P), resets (R) and frames (F). It samples the viewer's resident memory
-(/proc/PID/status VmRSS) every 5 seconds and reads the ``--trace`` afterwards.
+pauses the IK (P), resets (R), frames (F) and saves (Ctrl+S; the files are copies in a
+temporary folder, so the saves go there; a save onto the first one is asked about and
+cancelled with Esc). Each drag released at a frame of the walk makes a key. It samples the
+viewer's resident memory (/proc/PID/status VmRSS) every 5 seconds and reads the ``--trace``
+afterwards.
 
 Prints: resident memory after the first minute (warm-up) and its growth to the end (target
 < 50 MB), non-finite numbers in the trace (target none), frame times from the trace's
@@ -60,10 +63,14 @@ def last_record(trace: Path) -> dict | None:
         return None
 
 
-def files() -> list[str]:
+def files(folder: Path) -> list[str]:
+    """The walk, copied into `folder` (saves then go beside the copies, never into the shared
+    folder), or [] for the built-in skeleton."""
+    import shutil
+
     asf, amc = MOCAP / "07-walk.asf", MOCAP / "07_05-walk.amc"
     if asf.is_file() and amc.is_file():
-        return [str(asf), "--motion", str(amc)]
+        return [shutil.copy(asf, folder), "--motion", shutil.copy(amc, folder)]
     return []
 
 
@@ -96,7 +103,7 @@ def main() -> None:
     env["PYTHONPATH"] = str(REPO) + os.pathsep + env.get("PYTHONPATH", "")
     folder = Path(tempfile.mkdtemp(prefix="ikviewer-soak-"))
     trace = folder / "trace.jsonl"
-    opened = files()
+    opened = files(folder)
     command = [sys.executable, "-m", "ikviewer", "view", *opened, "--size",
                f"{SIZE[0]}x{SIZE[1]}", "--no-vsync", "--trace", str(trace), "--goals",
                str(goals_file(folder, opened))]
@@ -124,7 +131,7 @@ def main() -> None:
             record = last_record(trace) or {}
             action = rng.choice(["drag"] * 6 + ["click", "menu", "wheel", "space", "step",
                                                 "jump", "undo", "redo", "pause", "reset",
-                                                "frame"])
+                                                "frame", "save"])
             counts[action] = counts.get(action, 0) + 1
             scene_x = (320, SIZE[0] - 300)
             if action == "drag":
@@ -157,6 +164,10 @@ def main() -> None:
                 xdo("key", "p")
             elif action == "reset":
                 xdo("key", "r")
+            elif action == "save":  # Ctrl+S: the clip (and its edit); a second one asks
+                xdo("key", "ctrl+s")
+                time.sleep(0.2)
+                xdo("key", "Escape")  # "Replace file?": keep the first save
             else:
                 xdo("key", "f")
             time.sleep(rng.uniform(0.05, 0.4))

@@ -220,3 +220,18 @@ def test_tiny_errors_show_as_zero() -> None:
     assert format_length(5.958e-15, skeleton, 1e-3) == "0 units"
     assert format_length(2e-6, skeleton, 1e-3).startswith("2e-06 units")
     assert format_length(5.958e-15, skeleton).startswith("5.958e-15 units")
+
+
+def test_ctrl_s_saves_the_clip_and_asks_before_replacing(tmp_path: Path) -> None:
+    """Ctrl+S writes the whole clip to the save path; a second Ctrl+S onto the now existing
+    file asks ("Replace file?") instead of writing."""
+    state = make_state(five_frame_document(tmp_path))
+    out = tmp_path / "keys.amc"
+    state.ui.file_ui.save_path = str(out)
+    _edit_a_frame(state)
+    viewer_input.on_key(state, viewer_input.KEY_S, True, False, mods=viewer_input.MOD_CONTROL)
+    assert out.read_text().startswith("# AMC") and not actions.unsaved(state)
+    written = out.read_bytes()
+    _edit_a_frame(state)
+    viewer_input.on_key(state, viewer_input.KEY_S, True, False, mods=viewer_input.MOD_CONTROL)
+    assert state.ui.file_ui.confirm_overwrite and out.read_bytes() == written

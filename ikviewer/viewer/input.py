@@ -20,7 +20,7 @@ from ikviewer.viewer.ui import Drag, DragMode, HoverCache
 MOUSE_LEFT, MOUSE_RIGHT, MOUSE_MIDDLE = 0, 1, 2
 MOD_SHIFT, MOD_CONTROL, MOD_ALT, MOD_SUPER = 0x1, 0x2, 0x4, 0x8
 KEY_SPACE, KEY_ESCAPE, KEY_F, KEY_Q, KEY_R, KEY_P = 32, 256, 70, 81, 82, 80
-KEY_RIGHT, KEY_LEFT, KEY_F1, KEY_Y, KEY_Z = 262, 263, 290, 89, 90
+KEY_RIGHT, KEY_LEFT, KEY_F1, KEY_Y, KEY_Z, KEY_S = 262, 263, 290, 89, 90, 83
 DEPTH_FACTOR_PER_WHEEL_STEP = 1.08
 
 
@@ -256,7 +256,7 @@ def on_key(
     """The keys (as in Blender where it has one): Space plays/pauses the motion, Left/Right
     step a frame (held: repeat), Shift+Left/Right go to the first/last frame, P pauses the
     IK, R resets the pose, F frames, F1 shows the help, Esc cancels a drag (or closes the
-    help), Ctrl+Q quits."""
+    help), Ctrl+S saves the clip (as "Save clip": asks before replacing), Ctrl+Q quits."""
     if not pressed:
         return
     if repeat and key not in (KEY_LEFT, KEY_RIGHT, KEY_Z, KEY_Y):
@@ -268,6 +268,9 @@ def on_key(
         return
     if key == KEY_Q and mods & MOD_CONTROL:
         actions.request_quit(state)
+        return
+    if key == KEY_S and mods & MOD_CONTROL:  # as the File section's Save clip (asks first)
+        actions.save_clip(state, state.ui.file_ui.save_path)
         return
     if key == KEY_F1:
         state.ui.show_help = not state.ui.show_help

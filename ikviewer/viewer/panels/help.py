@@ -26,7 +26,7 @@ KEY_ROWS = (
     ("Pause the IK", "P"),
     ("Reset pose, frame view", "R, F"),
     ("Cancel a drag", "Esc"),
-    ("Help, quit", "F1, Ctrl+Q"),
+    ("Save clip, help, quit", "Ctrl+S, F1, Ctrl+Q"),
 )
 
 

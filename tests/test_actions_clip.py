@@ -345,3 +345,15 @@ def test_a_right_click_on_the_ball_offers_the_hand_under_it(ui) -> None:
     assert "Delete goal" in ui.rects and "Reach with this bone" in ui.rects
     ui.click(state, "Pin pose")
     assert ("rhand", "pin pose") in [(g.bone, g.kind.value) for g in state.session.goals]
+
+
+def test_the_error_banner_sits_above_the_timeline(ui, tmp_path: Path) -> None:
+    """On a clip, an error message's banner ends above the timeline's top edge (it covered
+    the timeline's frame slider)."""
+    state = clip_state(tmp_path)
+    state.view.viewport_px = (1280, 720)
+    state.ui.error_message = "a long message " * 8
+    ui.frame(state, 3)
+    assert state.ui.timeline_height_px > 0
+    x0, y0, x1, y1 = ui.rects["Dismiss"]
+    assert y1 < 720 - state.ui.timeline_height_px

@@ -21,7 +21,8 @@ def draw_error_overlay(state: AppState) -> None:
     if not state.ui.error_message:
         return
     width, height = state.view.viewport_px
-    imgui.set_next_window_pos(imgui.ImVec2(width / 2.0, height - 12.0), imgui.Cond_.always,
+    bottom = height - state.ui.timeline_height_px - 12.0  # above the timeline, not over it
+    imgui.set_next_window_pos(imgui.ImVec2(width / 2.0, bottom), imgui.Cond_.always,
                               imgui.ImVec2(0.5, 1.0))
     imgui.set_next_window_size_constraints(imgui.ImVec2(200, 0), imgui.ImVec2(width * 0.5, 400))
     flags = (imgui.WindowFlags_.no_title_bar | imgui.WindowFlags_.always_auto_resize

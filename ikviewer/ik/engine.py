@@ -22,7 +22,7 @@ from ikviewer.ik.goals.base import TermContext
 from ikviewer.ik.goals.orientation import orientation_jacobian, orientation_residual
 from ikviewer.ik.goals.position import position_jacobian
 from ikviewer.ik.methods import make_method
-from ikviewer.ik.methods.base import Geometry, StackedSystem, solve_each
+from ikviewer.ik.methods.base import Geometry, StackedSystem, gram, solve_each
 from ikviewer.ik.params import GoalParams
 from ikviewer.ik.problem import Problem
 from ikviewer.ik.reduced import Frames
@@ -646,7 +646,7 @@ class Engine:
         if free is not None:
             jacobian = jacobian * free[:, None, :]
             vector = vector * free
-        normal = np.matmul(jacobian, jacobian.swapaxes(-1, -2))
+        normal = gram(jacobian)
         k = normal.shape[-1]
         normal[:, np.arange(k), np.arange(k)] += rules.null_damping_sq(self.problem.length_scale)
         moved = np.matmul(jacobian, vector[..., None])[..., 0]

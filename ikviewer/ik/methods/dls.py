@@ -6,7 +6,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ikviewer.ik.methods.base import MethodInfo, StackedSystem, solve_each
+from ikviewer.ik.methods.base import MethodInfo, StackedSystem, gram, solve_each
 from ikviewer.kinematics.rotations import stack_last
 
 if TYPE_CHECKING:
@@ -61,7 +61,7 @@ def damped_solve(jacobian: np.ndarray, error: np.ndarray, damping: float | np.nd
                  ) -> np.ndarray:
     """(F, n) ``J^T (J J^T + damping^2 I)^-1 e``, `damping` one value or (F,); the
     minimum-norm answer if singular. Every frame's answer is the same whatever the batch."""
-    normal = np.matmul(jacobian, jacobian.swapaxes(-1, -2))
+    normal = gram(jacobian)
     damping_sq = damping * damping
     per_frame = isinstance(damping_sq, np.ndarray) and damping_sq.ndim == 1
     k = normal.shape[-1]

@@ -28,6 +28,7 @@ from __future__ import annotations
 
 from collections.abc import Hashable
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
@@ -41,6 +42,16 @@ from ikviewer.kinematics.fk import FKResult, forward_kinematics_batch
 
 _NO_EDIT = Edit()
 _DEFAULTS = DeriveParams()
+
+
+class Prepared(NamedTuple):
+    """A command solved by `EditSession.prepare`, for `EditSession.commit`."""
+
+    command: Command
+    edit_before: Edit  # the session's edit it was solved against
+    edit: Edit  # the edit after it
+    rows: np.ndarray  # the rows it re-solved
+    report: Derived  # the derivation (its values at `rows`; `fk` of every row)
 
 
 class EditSession:
@@ -94,12 +105,41 @@ class EditSession:
         Raises:
             UsageError: the new edit does not fit the clip (nothing changes then).
         """
+        self.commit(self.prepare(command), merge)
+
+    def prepare(self, command: Command) -> Prepared:
+        """Solve what `command` changes without changing the session: `commit` then applies
+        it. Reads the session only, so it may run on another thread while the session is
+        drawn, as long as nothing changes the session meanwhile (`commit` checks).
+
+        Raises:
+            UsageError: the new edit does not fit the clip.
+        """
         new_edit = command.apply(self.edit)
         old_resolved = resolve(self.edit, self.clip)
         new_resolved = resolve(new_edit, self.clip)  # raises before anything changes
         rows = _changed_rows(command, old_resolved, new_resolved)
+        base = self.clip.values.copy()
+        base[rows] = self.clip.original[rows]
+        base_fk = FKResult(*(np.array(part) for part in self.values_fk))
+        for mine, original in zip(base_fk, self.original_fk, strict=True):
+            mine[rows] = original[rows]
+        report = derive(self.clip, new_edit, self.params, rows=rows,
+                        original_fk=self.original_fk, base=base, cache=self._cache,
+                        base_fk=base_fk)
+        return Prepared(command, self.edit, new_edit, rows, report)
+
+    def commit(self, prepared: Prepared, merge: Hashable | None = None) -> None:
+        """Apply a `prepare`d command (one undo entry, or the `merge` id's).
+
+        Raises:
+            ValueError: the edit changed since it was prepared.
+        """
+        if prepared.edit_before is not self.edit:
+            raise ValueError("the edit changed after the command was prepared")
+        rows = prepared.rows
         before = self.clip.values[rows].copy()
-        self.history.do(command, self.edit, merge)
+        self.history.do(prepared.command, self.edit, merge)
         entry = self.history.last
         assert entry is not None
         if "rows" in entry.payload:  # coalesced: keep the values from the entry's start
@@ -112,8 +152,10 @@ class EditSession:
                                                       before[fresh]])[order]
         else:
             entry.payload["rows"], entry.payload["before"] = rows, before
-        self.edit = new_edit
-        self._rederive(rows)
+        self.edit = prepared.edit
+        self.report = prepared.report
+        self.clip.values[rows] = prepared.report.values[rows]
+        self.values_fk = prepared.report.fk
         entry.payload["after"] = self.clip.values[entry.payload["rows"]].copy()
         self._changed()
 
@@ -155,17 +197,6 @@ class EditSession:
         self.clip.values[:] = self.report.values
         self.values_fk = self.report.fk
         return self.report
-
-    def _rederive(self, rows: np.ndarray) -> None:
-        base = self.clip.values.copy()
-        base[rows] = self.clip.original[rows]
-        for mine, original in zip(self.values_fk, self.original_fk, strict=True):
-            mine[rows] = original[rows]
-        self.report = derive(self.clip, self.edit, self.params, rows=rows,
-                             original_fk=self.original_fk, base=base, cache=self._cache,
-                             base_fk=self.values_fk)
-        self.clip.values[rows] = self.report.values[rows]
-        self.values_fk = self.report.fk
 
     def _restore_rows(self, rows: np.ndarray, values: np.ndarray) -> None:
         """Put back stored rows (undo/redo) and their FK."""

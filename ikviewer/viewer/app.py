@@ -192,6 +192,7 @@ def run_loop(
     samples = 0 if window.software_gl else _msaa_samples(ctx)
     msaa: _Msaa | None = None
     install_callbacks(window, state)
+    state.session.background_keys = True  # whole-pose keys solve off this thread
     state.view.viewport_px = window.window_size()
     state.view.framebuffer_px = window.framebuffer_size()
     actions.frame_scene(state)
@@ -212,6 +213,7 @@ def run_loop(
                 first_frame_s = frame_start_s
             state.view.time_s = frame_start_s - first_frame_s
             glfw.poll_events()
+            actions.poll_keying(state)  # a key solved off this thread swaps in
             viewport_px = window.window_size()
             resized = viewport_px != state.view.viewport_px
             state.view.viewport_px = viewport_px
@@ -267,6 +269,7 @@ def run_loop(
             if frame == 1 and choice.loads_in_background():  # the first frame is up:
                 switch.start()  # prepare the compiled IK (numpy till then)
             if frames is not None and frame >= frames:
+                actions.finish_keying(state)
                 break
     finally:
         if msaa is not None:

@@ -131,6 +131,8 @@ class ViewerSession:
     convergence: list[float] = field(default_factory=list)
     undo: PoseHistory = field(default_factory=PoseHistory)
     clip_edit: EditSession | None = None
+    background_keys: bool = False  # the window solves whole-pose keys off its thread
+    keying: object | None = None  # the key being solved there (`viewer.actions.keying`)
 
     @property
     def goals_mode(self) -> bool:

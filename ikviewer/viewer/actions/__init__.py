@@ -3,7 +3,8 @@
 One module per role: `history` (undo/redo), `solve` (the IK's state after a change, the one
 rebuild), `ik` (the per-frame IK), `settings`, `pose` (pose and target), `goals`, `framing`
 (camera, handles, scene), `playback`, `clip` (keys and plants), `joints` (joint values and
-pose operations), `plants` (shaping plants), `saved_edit`, `files` (open, save, quit).
+pose operations), `keying` (keys solved off the render thread), `plants` (shaping
+plants), `saved_edit`, `files` (open, save, quit).
 Callers use `actions.NAME`; the names below are what they call.
 """
 
@@ -89,6 +90,8 @@ from ikviewer.viewer.actions.joints import (
     reset_pose_to_rest,
     set_joint_value,
 )
+from ikviewer.viewer.actions.keying import finish as finish_keying
+from ikviewer.viewer.actions.keying import poll as poll_keying
 from ikviewer.viewer.actions.plants import (
     PlantFoot,
     plant_feet,
@@ -132,6 +135,8 @@ from ikviewer.viewer.actions.settings import (
 )
 
 __all__ = [
+    "finish_keying",
+    "poll_keying",
     "toe_pivot_bone",
     "set_plant_toe_pivot",
     "set_plant_range",

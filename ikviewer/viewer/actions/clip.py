@@ -69,6 +69,9 @@ def _clip_do(state: AppState, command: object, label: str,
     session = state.session
     if session.clip_edit is None:
         return False
+    if session.keying is not None:  # (`viewer.actions.keying`)
+        state.ui.info_message = f"{label}: wait, {session.keying.label} is still being solved"
+        return False
     session.document.store()
     session.undo.seal()
     session.undo.begin(label, snapshot(state) if before is None else before, clip_op=True)

@@ -306,6 +306,9 @@ def save_pose(state: AppState, path: str | Path, overwrite: bool = False) -> boo
 def save_clip(state: AppState, path: str | Path, overwrite: bool = False) -> bool:
     """Save the whole edited clip (every frame; AMC with the opened header and frame numbers,
     or BVH), with the same checks and confirmation as `save_pose`. Clears "unsaved"."""
+    from ikviewer.viewer.actions.keying import finish
+
+    finish(state)  # a key still being solved is part of what is saved
     document = state.session.document
     checked = _save_destination(state, path, overwrite, clip=True)
     if checked is None:
@@ -350,6 +353,9 @@ def unsaved(state: AppState) -> bool:
 def guarded(state: AppState, action: Callable[..., object], *args: object) -> None:
     """Run `action(state, *args)` (open another file, quit) now, or, with unsaved changes,
     after the user answers the "unsaved changes" prompt."""
+    from ikviewer.viewer.actions.keying import finish
+
+    finish(state)  # a key still being solved counts as a change
     if unsaved(state):
         state.ui.pending = (action, args)
     else:

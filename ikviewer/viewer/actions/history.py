@@ -61,6 +61,9 @@ def undo_depth(state: AppState) -> int:
 def undo(state: AppState) -> bool:
     """Ctrl+Z: put back the frame, pose, ball and goals from before the last step (and the
     clip rows of a key or plant change)."""
+    if state.session.keying is not None:  # (`viewer.actions.keying`)
+        state.ui.info_message = f"undo: wait, {state.session.keying.label} is still being solved"
+        return False
     step = state.session.undo.undo()
     if step is None:
         return False
@@ -73,6 +76,9 @@ def undo(state: AppState) -> bool:
 
 def redo(state: AppState) -> bool:
     """Ctrl+Shift+Z or Ctrl+Y: apply the last undone step again."""
+    if state.session.keying is not None:  # (`viewer.actions.keying`)
+        state.ui.info_message = f"redo: wait, {state.session.keying.label} is still being solved"
+        return False
     step = state.session.undo.redo()
     if step is None:
         return False

@@ -21,12 +21,12 @@ from ikviewer.kinematics.fk import forward_kinematics
 from ikviewer.viewer.actions.clip import (
     KEY_WINDOW_FRAMES,
     _clear_of_others,
-    _clip_do,
     _rest_on_key,
     key_index_at,
 )
 from ikviewer.viewer.actions.goals import _anchor_goals
 from ikviewer.viewer.actions.history import _track_edit, begin_edit, snapshot
+from ikviewer.viewer.actions.keying import key_in_background
 from ikviewer.viewer.actions.pose import ball_to_effector
 from ikviewer.viewer.actions.solve import _refresh_fk, _unsettle
 from ikviewer.viewer.state import AppState
@@ -205,14 +205,15 @@ def _key_values(state: AppState, old: np.ndarray, new: np.ndarray, label: str,
     except IKViewerError as error:
         state.ui.error_message = f"not keyed: {error}"
         return False
-    done = _clip_do(state, command, f"key {label} at frame {frame}",
-                    before=snapshot(state) if before is None else before)
-    if done:
+
+    def keyed(state: AppState) -> None:
         _rest_on_key(state)
         state.ui.info_message = f"{label}: keyed at frame {frame}" + (
             f" (the plants of {', '.join(planted_names)} keep {len(held)} bone"
             f"{'s' * (len(held) != 1)} of the leg as planted)" if held else "")
-    return done
+
+    return key_in_background(state, command, f"key {label} at frame {frame}",
+                             snapshot(state) if before is None else before, then=keyed)
 
 
 def _planted_legs(state: AppState, row: int) -> tuple[set[int], list[str]]:

@@ -9,9 +9,16 @@ over N runs, the best in brackets:
 - mirror key: "Mirror pose" (`kinematics.mirror` and the key of every changed bone's world
   rotation; the bones a plant holds at that frame are part of the key too);
 - paste key: "Paste pose" of frame 100's pose;
+- mirror key, window: the same with `background_keys` on (as in the window): the longest
+  the render thread is held, by the call that starts the worker or by one `poll_keying`
+  (the swap), and the time until the key is in;
 - mirror alone: `mirror_pose` of one frame (core, no key);
 - save + sidecar: "Save clip" of the whole clip and its NAME.ikedit.json;
 - onion ghosts: the scene's ghost bones per frame (2 ghosts each side, every 5 frames).
+
+``--engine compiled`` loads the numba kernels first (the window loads them in the background
+after its first frame, so that is what an animator gets once they are in); the default
+``numpy`` is the reference engine.
 
 Needs ``../shared/mocap`` beside the repository. A script, not a test: nothing asserts.
 """
@@ -67,7 +74,15 @@ def _time(run: Callable[[object], object], repeats: int, folder: Path) -> list[f
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--engine", choices=("numpy", "compiled"), default="numpy")
     args = parser.parse_args()
+    from ikviewer.ik import compiled
+
+    if args.engine == "compiled" and not compiled.enable():
+        print("the compiled kernels do not load here", file=sys.stderr)
+        return 2
+    if args.engine == "numpy":
+        compiled.enable(False)
     if not (MOCAP / "07_05-walk.amc").is_file():
         print(f"needs {MOCAP}", file=sys.stderr)
         return 2
@@ -81,6 +96,25 @@ def main() -> int:
 
         def mirror_key(state: object) -> None:
             assert actions.mirror_pose(state)
+
+        held: list[float] = []
+        until: list[float] = []
+
+        def mirror_window(state: object) -> None:
+            state.session.background_keys = True
+            start = time.perf_counter()
+            assert actions.mirror_pose(state)
+            longest = time.perf_counter() - start
+            while True:
+                poll_start = time.perf_counter()
+                done = actions.poll_keying(state)
+                longest = max(longest, time.perf_counter() - poll_start)
+                if done:
+                    break
+                time.sleep(0.016)  # a frame
+            held.append(longest)
+            until.append(time.perf_counter() - start)
+            assert state.session.clip_edit.edit.keys
 
         def paste_key(state: object) -> None:
             clip = state.session.document.clip
@@ -96,6 +130,9 @@ def main() -> int:
 
         rows.append(("joint key (61 frames)", _time(joint_key, args.repeats, folder)))
         rows.append(("mirror key", _time(mirror_key, args.repeats, folder)))
+        _time(mirror_window, args.repeats, folder)
+        rows.append(("mirror key, window: held", held))
+        rows.append(("mirror key, window: keyed", until))
         rows.append(("paste key (copy at 100)", _time(paste_key, args.repeats, folder)))
         rows.append(("save clip + sidecar", _time(save, args.repeats, folder)))
         state = _state(folder)
@@ -117,7 +154,8 @@ def main() -> int:
             ghost_times.append(time.perf_counter() - start)
         rows.append(("onion ghosts per frame (4)", ghost_times))
     load = os.getloadavg()[0]
-    print(f"07_05-walk, 517 frames, both feet planted, frame 200; load average {load:.1f}")
+    print(f"07_05-walk, 517 frames, both feet planted, frame 200; {args.engine} engine; "
+          f"load average {load:.1f}")
     print(f"{'operation':30s} {'median ms':>10s} {'best ms':>9s}")
     for name, times in rows:
         print(f"{name:30s} {statistics.median(times) * 1e3:10.1f} {min(times) * 1e3:9.1f}")

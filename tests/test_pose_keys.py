@@ -95,10 +95,9 @@ def test_in_the_window_a_pose_key_is_solved_off_the_render_thread(
     clip = state.session.document.clip
     before = clip.values.copy()
     depth = actions.undo_depth(state)
-    started = time.perf_counter()
-    assert actions.mirror_pose(state)
-    assert time.perf_counter() - started < 0.5  # (returns once the worker is started)
+    assert actions.mirror_pose(state)  # (returns once the worker is started)
     assert state.session.keying is not None and "solving" in state.ui.info_message
+    assert state.session.keying.thread.name == "ikviewer-key"
     assert not actions.undo(state) and "wait" in state.ui.info_message
     assert not actions.reset_pose_to_rest(state) and "wait" in state.ui.info_message
     np.testing.assert_array_equal(clip.values, before)  # nothing swapped in yet
@@ -132,3 +131,32 @@ def test_saving_waits_for_a_key_being_solved(tmp_path: Path,
     assert len(state.session.clip_edit.edit.keys) == 1
     assert not state.session.clip_edit.dirty
     assert out.is_file()
+
+
+def test_a_joint_key_refused_by_the_background_solve_keeps_the_frame_edit(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """When the worker's solve refuses the key, the error shows, no key is made, and the
+    typed value stays on the frame as its own undo step (as a key refused at once does)."""
+    from ikviewer.edit.session import EditSession
+    from ikviewer.errors import UsageError
+
+    state = _walk(tmp_path, monkeypatch)
+    state.session.background_keys = True
+    document = state.session.document
+    column = int(document.skeleton.dof_start[document.skeleton.index("rradius")])
+    before = document.values.copy()
+
+    def refuse(self: EditSession, command: object) -> None:
+        raise UsageError("key 0: the solver refuses it")
+
+    monkeypatch.setattr(EditSession, "prepare", refuse)
+    depth = actions.undo_depth(state)
+    assert actions.set_joint_value(state, "rradius", 0, 60.0)
+    assert actions.end_joint_edit(state)  # started
+    assert not actions.finish_keying(state)
+    assert "not keyed: key 0: the solver refuses it" in state.ui.error_message
+    assert not state.session.clip_edit.edit.keys
+    assert document.values[column] == pytest.approx(math.radians(60.0))
+    assert actions.undo_depth(state) == depth + 1
+    assert actions.undo(state)
+    np.testing.assert_array_equal(document.values, before)

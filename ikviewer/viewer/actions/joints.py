@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Callable
 
 import numpy as np
 
@@ -112,13 +113,18 @@ def end_joint_edit(state: AppState) -> bool:
     new_values = state.session.document.values.copy()
     state.session.document.values = step.before.values.copy()
     state.session.document.store()
-    done = _key_values(state, step.before.values, new_values, step.label.split(" ", 2)[-1],
-                       before=step.before)
-    if not done:  # the key was refused (the reason shown): the frame's own edit stays
+
+    def keep_frame_edit(state: AppState) -> None:
+        """The key was refused (the reason shown): the frame's own edit stays."""
         _show_values(state, new_values)
         history.begin(step.label, step.before)
         history.update(snapshot(state))
         history.seal()
+
+    done = _key_values(state, step.before.values, new_values, step.label.split(" ", 2)[-1],
+                       before=step.before, refused=keep_frame_edit)
+    if not done:
+        keep_frame_edit(state)
     return done
 
 
@@ -149,8 +155,10 @@ def _changed_bones(skeleton: object, old: np.ndarray, new: np.ndarray) -> list[i
 
 
 def _key_values(state: AppState, old: np.ndarray, new: np.ndarray, label: str,
-                before: object | None = None) -> bool:
-    """Key the current clip frame so that it shows `new` (see the module docstring)."""
+                before: object | None = None,
+                refused: Callable[[AppState], None] | None = None) -> bool:
+    """Key the current clip frame so that it shows `new` (see the module docstring);
+    `refused` runs when a key solved in the background is refused (False says the rest)."""
     from ikviewer.edit.commands import add_key, replace_key
     from ikviewer.edit.data import Key, KeyGoal
     from ikviewer.edit.resolve import resolve
@@ -213,7 +221,8 @@ def _key_values(state: AppState, old: np.ndarray, new: np.ndarray, label: str,
             f"{'s' * (len(held) != 1)} of the leg as planted)" if held else "")
 
     return key_in_background(state, command, f"key {label} at frame {frame}",
-                             snapshot(state) if before is None else before, then=keyed)
+                             snapshot(state) if before is None else before, then=keyed,
+                             refused=refused)
 
 
 def _planted_legs(state: AppState, row: int) -> tuple[set[int], list[str]]:

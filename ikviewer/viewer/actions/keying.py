@@ -31,6 +31,7 @@ class Keying:
     label: str
     before: Snapshot
     then: Callable[[AppState], None] | None
+    refused: Callable[[AppState], None] | None
     clip_edit: object  # the EditSession it was started on
     started_s: float = field(default_factory=time.perf_counter)
     thread: threading.Thread | None = None
@@ -39,10 +40,12 @@ class Keying:
 
 
 def key_in_background(state: AppState, command: object, label: str, before: Snapshot,
-                      then: Callable[[AppState], None] | None = None) -> bool:
+                      then: Callable[[AppState], None] | None = None,
+                      refused: Callable[[AppState], None] | None = None) -> bool:
     """Apply a key command as one undo step (undo puts back `before`), then run `then`. In
-    the window it is solved on a worker thread (True: started; `poll` finishes it);
-    otherwise at once (True: done). False (said) when refused."""
+    the window it is solved on a worker thread (True: started; `poll` finishes it, or runs
+    `refused` when the solve refuses it); otherwise at once (True: done). False (said) when
+    refused at once."""
     session = state.session
     clip_edit = session.clip_edit
     if clip_edit is None:
@@ -56,7 +59,7 @@ def key_in_background(state: AppState, command: object, label: str, before: Snap
         return done
     session.document.store()
     session.undo.seal()
-    job = Keying(label, before, then, clip_edit)
+    job = Keying(label, before, then, refused, clip_edit)
 
     def work() -> None:
         try:
@@ -100,6 +103,8 @@ def poll(state: AppState, wait_s: float | None = 0.0) -> bool:
     if job.error is not None:
         state.ui.error_message = f"not keyed: {job.error}"
         state.ui.info_message = ""
+        if job.refused is not None:
+            job.refused(state)
         return False
     session.document.store()
     session.undo.seal()

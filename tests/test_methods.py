@@ -349,3 +349,20 @@ def test_sdls_vectorised_equals_the_per_direction_loop():
                               step=float(rng.uniform(0.3, 1.0)))
         np.testing.assert_allclose(_update("sdls", jacobian, error, params),
                                    _sdls_loop(jacobian, error, params), atol=1e-12)
+
+
+def test_gram_is_j_jt_frame_by_frame_whatever_the_batch() -> None:
+    """`gram` (J J^T through a contiguous copy of the transpose) against each frame's own
+    2-D product, and each frame's bits do not depend on the batch around it."""
+    from ikviewer.ik.methods.base import gram
+
+    rng = np.random.default_rng(7)
+    for frames, rows, columns in ((1, 3, 5), (9, 84, 62), (40, 6, 30)):
+        jacobian = rng.standard_normal((frames, rows, columns))
+        normal = gram(jacobian)
+        assert normal.shape == (frames, rows, rows)
+        for f in range(frames):
+            np.testing.assert_allclose(normal[f], jacobian[f] @ jacobian[f].T,
+                                       rtol=1e-12, atol=1e-12)
+            np.testing.assert_array_equal(normal[f], gram(jacobian[f:f + 1])[0])
+        np.testing.assert_allclose(normal, normal.swapaxes(-1, -2), rtol=1e-12, atol=1e-12)

@@ -110,7 +110,7 @@ class MethodInfo:
 def gram(jacobian: np.ndarray) -> np.ndarray:
     """(F, k, k) ``J J^T`` of (F, k, n) Jacobians. The transpose is copied to contiguous
     memory first: numpy's stacked matmul with a transposed operand falls back to a plain loop
-    that is ~20x slower at the sizes of a whole-pose key (k = 84, n = 62: 0.5 s against 25
+    that is ~15-20x slower at the sizes of a whole-pose key (k = 84, n = 62: 0.5 s against 37
     ms for 121 frames). Each frame's answer still does not depend on the batch."""
     return np.matmul(jacobian, np.ascontiguousarray(jacobian.swapaxes(-1, -2)))
 

@@ -104,6 +104,7 @@ def test_in_the_window_a_pose_key_is_solved_off_the_render_thread(
     _wait(state)
     assert state.session.keying is None
     assert "keyed at frame 200" in state.ui.info_message
+    assert "clamped into the joint limits" in state.ui.info_message  # (said once it is in)
     np.testing.assert_array_equal(clip.values, wanted)
     row = state.session.document.row
     np.testing.assert_array_equal(state.session.document.values, wanted[row])

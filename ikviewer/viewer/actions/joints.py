@@ -128,8 +128,9 @@ def end_joint_edit(state: AppState) -> bool:
     return done
 
 
-def apply_pose(state: AppState, values: np.ndarray, label: str) -> bool:
-    """Put the pose `values` on the current frame as one undo step (a key on a clip)."""
+def apply_pose(state: AppState, values: np.ndarray, label: str, note: str = "") -> bool:
+    """Put the pose `values` on the current frame as one undo step (a key on a clip); `note`
+    ends the message once it is done."""
     document = state.session.document
     values = np.asarray(values, dtype=float)
     if values.shape != document.values.shape or not np.all(np.isfinite(values)):
@@ -139,12 +140,12 @@ def apply_pose(state: AppState, values: np.ndarray, label: str) -> bool:
         state.ui.info_message = f"{label}: the pose is already so"
         return False
     if _on_clip(state):
-        return _key_values(state, document.values.copy(), values, label)
+        return _key_values(state, document.values.copy(), values, label, note=note)
     begin_edit(state, label)
     _show_values(state, values)
     _track_edit(state)
     state.session.undo.seal()
-    state.ui.info_message = label
+    state.ui.info_message = label + note
     return True
 
 
@@ -156,7 +157,7 @@ def _changed_bones(skeleton: object, old: np.ndarray, new: np.ndarray) -> list[i
 
 def _key_values(state: AppState, old: np.ndarray, new: np.ndarray, label: str,
                 before: object | None = None,
-                refused: Callable[[AppState], None] | None = None) -> bool:
+                refused: Callable[[AppState], None] | None = None, note: str = "") -> bool:
     """Key the current clip frame so that it shows `new` (see the module docstring);
     `refused` runs when a key solved in the background is refused (False says the rest)."""
     from ikviewer.edit.commands import add_key, replace_key
@@ -218,7 +219,7 @@ def _key_values(state: AppState, old: np.ndarray, new: np.ndarray, label: str,
         _rest_on_key(state)
         state.ui.info_message = f"{label}: keyed at frame {frame}" + (
             f" (the plants of {', '.join(planted_names)} keep {len(held)} bone"
-            f"{'s' * (len(held) != 1)} of the leg as planted)" if held else "")
+            f"{'s' * (len(held) != 1)} of the leg as planted)" if held else "") + note
 
     return key_in_background(state, command, f"key {label} at frame {frame}",
                              snapshot(state) if before is None else before, then=keyed,
@@ -339,11 +340,9 @@ def mirror_pose(state: AppState) -> bool:
     result = mirrored(skeleton, document.values, partners, _up_world(state))
     values = np.clip(result.values, *skeleton.limits().T)
     outside = int(np.count_nonzero(values != result.values))
-    done = apply_pose(state, values, "mirror pose")
-    if done and outside:
-        state.ui.info_message += (f" ({outside} value{'s' * (outside != 1)} clamped into "
-                                  "the joint limits)")
-    return done
+    note = (f" ({outside} value{'s' * (outside != 1)} clamped into the joint limits)"
+            if outside else "")
+    return apply_pose(state, values, "mirror pose", note=note)
 
 
 def _up_world(state: AppState) -> np.ndarray:

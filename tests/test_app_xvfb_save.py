@@ -1,0 +1,99 @@
+"""Window test of issue 22 defects 2 and 5 under Xvfb with real X input, on a clip: a ball
+drag at a clip frame becomes a key (one undo step, in the recovery file a few seconds later,
+and in the saved clip over the key's fade window, not on one frame only); Ctrl+S saves the
+clip and removes the recovery file; after kill -9 and a restart nothing is offered again and
+the clip opens as saved on disk left it (the original pose, no undo step)."""
+
+from __future__ import annotations
+
+import json
+import signal
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from test_app_xvfb import SIZE, Viewer, _long_clip, display, xdotool  # noqa: F401 (fixtures)
+from xvfb import drag
+
+pytestmark = pytest.mark.gui
+
+
+def _wait_until(condition, timeout_s: float) -> bool:
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if condition():
+            return True
+        time.sleep(0.05)
+    return bool(condition())
+
+
+def _recovery_files(cache: Path) -> list[Path]:
+    folder = cache / "ikviewer" / "recovery"
+    return sorted(folder.glob("*.json")) if folder.is_dir() else []
+
+
+def test_a_drag_on_a_clip_is_a_key_in_the_recovery_file_and_a_save_removes_it(
+        display: str, tmp_path: Path, xdotool, monkeypatch) -> None:  # noqa: F811
+    from ikviewer.formats.amc import read_amc
+    from ikviewer.resources import default_skeleton_path
+    from ikviewer.viewer.document import Document
+
+    cache = tmp_path / "cache"
+    monkeypatch.setenv("XDG_CACHE_HOME", str(cache))  # the viewer's environment copies ours
+    amc = _long_clip(tmp_path)
+    asf = default_skeleton_path()
+    saved = tmp_path / "long_edited.amc"  # the File section's default save path
+    skeleton = Document.open().skeleton
+    original = read_amc(amc, skeleton).frames
+
+    run = Viewer(display, tmp_path / "t.jsonl", str(asf), "--motion", str(amc))
+    try:
+        start = run.wait_frames(10)[-1]
+        assert start["clip_frame"] == 1 and start["undo_depth"] == 0
+        assert _recovery_files(cache) == []
+        x0, y0 = start["target_screen"]
+        drag(xdotool, (x0, y0), (x0 + 45, y0 + 60))
+        records = run.wait_for(lambda r: not r["dragging"] and r["undo_depth"] >= 1
+                               and r["state"] != "moving", after=len(run.records()) - 1)
+        keyed = records[-1]
+        assert keyed["undo_depth"] == 1, "the released drag is one undo step"
+        assert np.linalg.norm(np.array(keyed["end"]) - np.array(start["end"])) > 2.0
+        # The key reaches the recovery file within its write interval (2 s), frame 1 in it.
+        assert _wait_until(lambda: len(_recovery_files(cache)) == 1, 8.0), \
+            "no recovery file after the drag"
+        record = json.loads(_recovery_files(cache)[0].read_text())
+        keys = record["edit"]["keys"]
+        assert len(keys) == 1 and keys[0]["frame"] == keyed["clip_frame"] == 1, keys
+
+        assert not saved.exists()
+        xdotool("mousemove", SIZE[0] - 420, SIZE[1] - 200)  # over the scene, off the panels
+        time.sleep(0.2)
+        xdotool("key", "ctrl+s")
+        assert _wait_until(saved.is_file, 15.0), "Ctrl+S wrote no clip"
+        assert _wait_until(lambda: _recovery_files(cache) == [], 5.0), \
+            "the recovery file outlived a successful save"
+        values = read_amc(saved, skeleton).frames
+        assert values.shape == original.shape
+        changed = np.flatnonzero(np.abs(values - original).max(axis=1) > 1e-6)
+        assert 0 in changed, "the keyed frame was not saved"
+        assert len(changed) > 1, "the key changed one frame only (no fade window)"
+        assert np.all(np.diff(changed) == 1), f"the changed frames are not one window: {changed}"
+        assert original == pytest.approx(read_amc(amc, skeleton).frames, abs=0)  # untouched
+    finally:
+        if run.process.poll() is None:
+            run.process.send_signal(signal.SIGKILL)  # a crash: nothing runs on the way out
+            run.process.wait(timeout=10)
+
+    assert _recovery_files(cache) == []
+    again = Viewer(display, tmp_path / "t2.jsonl", str(asf), "--motion", str(amc))
+    try:
+        records = again.wait_frames(30)
+        time.sleep(0.5)
+        records = again.records()
+        # Nothing to recover: no undo step, the clip's own first frame, and still no file.
+        assert all(r["undo_depth"] == 0 for r in records)
+        assert records[-1]["end"] == pytest.approx(start["end"], abs=1e-6)
+        assert _recovery_files(cache) == []
+    finally:
+        again.stop()

@@ -8,6 +8,8 @@ import time
 from collections.abc import Callable
 from typing import NamedTuple
 
+import numpy as np
+
 
 class XvfbServer(NamedTuple):
     """A running Xvfb: its process and the DISPLAY string (e.g. ":7")."""
@@ -78,3 +80,66 @@ def drag(xdotool: Callable[..., None], start: tuple[float, float], end: tuple[fl
     time.sleep(hold_s)
     xdotool("mouseup", 1)
     return x1, y1
+
+
+def screenshot(display: str) -> np.ndarray:
+    """The whole screen of `display` as an (height, width, 3) uint8 array (ImageMagick's
+    `import -window root`, as a binary PPM)."""
+    env = {k: v for k, v in os.environ.items() if k != "WAYLAND_DISPLAY"}
+    env["DISPLAY"] = display
+    raw = subprocess.run(["import", "-window", "root", "-depth", "8", "ppm:-"], env=env,
+                         check=True, capture_output=True, timeout=20).stdout
+    fields, start = [], 0
+    while len(fields) < 4:  # "P6", width, height, maxval, separated by whitespace
+        while raw[start:start + 1].isspace():
+            start += 1
+        end = start
+        while not raw[end:end + 1].isspace():
+            end += 1
+        fields.append(raw[start:end])
+        start = end
+    width, height = int(fields[1]), int(fields[2])
+    pixels = np.frombuffer(raw[start + 1:start + 1 + width * height * 3], dtype=np.uint8)
+    return pixels.reshape(height, width, 3)
+
+
+def modal_buttons(image: np.ndarray, scene_px: tuple[int, int, int, int],
+                  dark_max: int = 30, min_button_px: int = 90) -> list[tuple[int, int]]:
+    """The centres of the buttons of the modal dialog shown over the scene, left to right.
+
+    A modal (Dear ImGui's popup, centred on the window) is the only near-black area over the
+    grey scene: its rows are those holding pixels darker than `dark_max` inside `scene_px`
+    (left, top, right, bottom), its columns the run around the window's centre of columns at
+    least a quarter dark over those rows (it may be wider than the scene). Its buttons are
+    its lowest row holding two or more runs of non-dark pixels at least `min_button_px`
+    wide. Empty when no modal shows.
+    """
+    left, top, right, bottom = scene_px
+    dark_all = image.astype(int).max(axis=2) <= dark_max
+    rows = np.flatnonzero(dark_all[top:bottom, left:right].any(axis=1))
+    if rows.size == 0:
+        return []
+    y0, y1 = top + rows[0], top + rows[-1]
+    mostly = dark_all[y0:y1 + 1].mean(axis=0) >= 0.25
+    centre = image.shape[1] // 2
+    if y1 - y0 < 30 or not mostly[centre]:
+        return []
+    x0, x1 = centre, centre
+    while x0 > 0 and mostly[x0 - 1]:
+        x0 -= 1
+    while x1 < mostly.size - 1 and mostly[x1 + 1]:
+        x1 += 1
+    if x1 - x0 < 2 * min_button_px:
+        return []
+    for y in range(y1, y0, -1):
+        line = ~dark_all[y, x0:x1 + 1]
+        edges = np.flatnonzero(np.diff(np.concatenate(([0], line.astype(int), [0]))))
+        runs = [(a, b) for a, b in zip(edges[::2], edges[1::2], strict=True)
+                if b - a >= min_button_px and a > 0 and b < line.size]
+        if len(runs) >= 2:
+            column = x0 + runs[0][0] + 2  # inside the first button, left of its label
+            y_top = y
+            while y_top > y0 and not dark_all[y_top - 1, column]:
+                y_top -= 1
+            return [(int(x0 + (a + b - 1) / 2), int((y_top + y) // 2)) for a, b in runs]
+    return []

@@ -2,19 +2,38 @@
 mass) against the numpy terms (`PoleTerm`, `AimTerm`, `ComTerm`): the same residual rows,
 measures, reached verdicts and Jacobian rows, on random poses (and the rest pose, where the
 limbs are straight) of random, built-in and CMU skeletons; and the compiled Jacobian rows
-against central finite differences of the compiled rows themselves."""
+against central finite differences of the compiled rows themselves. Then whole solves: the
+compiled engine (which runs them since the kernels call these) and the numpy one agree on
+random problems of every row kind (with pins and the anchor), on bench_goal_kinds' feasible
+CMU 02 problems, and frame to frame on a warm `Stepper` following a turning pole."""
 
 from __future__ import annotations
 
+import importlib.util
+import math
+import os
+from pathlib import Path
+
 import numpy as np
 import pytest
+from conftest import mocap_file
 from test_goal_jacobians import _random_problem, _random_values, _skeleton
 
-from ikviewer.ik import GoalParams, RootMode
+from ikviewer.formats import load
+from ikviewer.ik import (
+    GoalParams,
+    PoleGoal,
+    PositionGoal,
+    RootMode,
+    Stepper,
+    build_problem,
+    solve,
+)
 from ikviewer.ik.engine import Engine
 from ikviewer.ik.goals.aim import AimTerm
 from ikviewer.ik.goals.com import ComTerm
 from ikviewer.ik.goals.pole import PoleTerm
+from ikviewer.kinematics.fk import forward_kinematics
 
 pytest.importorskip("numba")
 kernels = pytest.importorskip("ikviewer.ik.compiled.kernels")
@@ -55,7 +74,8 @@ class _Kernel:
             row, measure, reached = goal_rows.pole_rows(
                 self.world, self.tips, axes, g.dof_bone, g.is_rotation, term.bone,
                 term.parent, _c(term.mask_hip), _c(term.mask_limb), _c(target),
-                _c(term.end_bones, np.int64), _c(position_target[term.end_slots].reshape(-1, 3)),
+                _c(term.end_slots if term.end_slots.size else [-1], np.int64), g.pos_bones,
+                _c(position_target),
                 term.epsilon, term.angle_epsilon, jac)
             return np.array([row]), measure, reached, jac[None]
         rows = np.zeros(term.n_rows)
@@ -150,3 +170,123 @@ def test_compiled_jacobian_rows_are_minus_the_finite_differences(source, kinds, 
                 continue
             assert np.abs(jac[:, j] - numeric).max() <= 1e-5 * max(1.0, np.abs(numeric).max()), \
                 (type(term).__name__, j)
+
+
+@pytest.fixture
+def compiled_on():
+    """The compiled engine loaded (the suite runs with IKVIEWER_COMPILED=0), off after."""
+    before = os.environ.get("IKVIEWER_COMPILED")
+    was_on = compiled.is_enabled()
+    os.environ["IKVIEWER_COMPILED"] = "1"
+    assert compiled.load(), compiled.status()
+    yield
+    compiled.enable(was_on)
+    if before is None:
+        del os.environ["IKVIEWER_COMPILED"]
+    else:
+        os.environ["IKVIEWER_COMPILED"] = before
+
+
+def _solve_both(problem, start, params):
+    out = []
+    for on in (False, True):
+        compiled.enable(on)
+        try:
+            out.append(solve(problem, start, params))
+        finally:
+            compiled.enable(False)
+    return out
+
+
+def _agree(plain, fast, epsilon: float) -> None:
+    assert plain.engine == "numpy" and fast.engine == "compiled"
+    assert fast.reached == plain.reached
+    assert np.abs(fast.values - plain.values).max() <= 10.0 * epsilon
+    for a, b in zip(plain.goals, fast.goals, strict=True):
+        assert a.kind == b.kind and a.reached == b.reached
+        for field in ("position_error", "orientation_error_deg"):
+            x, y = getattr(a, field), getattr(b, field)
+            assert (x is None) == (y is None)
+            if x is not None and not (np.isnan(x) and np.isnan(y)):
+                assert abs(x - y) <= 10.0 * epsilon
+
+
+@pytest.mark.parametrize("source", ["default", "random", "random_translations", "02.asf"])
+@pytest.mark.parametrize(("kinds", "root"), [("pl", RootMode.AUTO), ("m", RootMode.AUTO),
+                                             ("c", RootMode.FREE), ("plm", RootMode.FREE),
+                                             ("almc", RootMode.AUTO), ("nmc", RootMode.AUTO)])
+@pytest.mark.parametrize("seed", range(1, 3))
+def test_both_engines_solve_row_goals_alike(compiled_on, source, kinds, root, seed):
+    """Random problems of every row kind (with position goals, pins and the anchor) from a
+    random start: the same verdicts, values within 10 x epsilon, the same goal reports."""
+    rng = np.random.default_rng(seed)
+    skeleton = _skeleton(source)
+    values = _random_values(rng, skeleton)
+    problem = _random_problem(rng, skeleton, kinds, root, values)
+    params = GoalParams(max_iterations=60)
+    plain, fast = _solve_both(problem, values, params)
+    _agree(plain, fast, params.epsilon)
+
+
+@pytest.mark.parametrize("kind", ["pole", "aim", "com"])
+def test_both_engines_agree_on_the_benchmarks_feasible_problems(compiled_on, kind):
+    """bench_goal_kinds' feasible problems on CMU 02 (limits on, from rest): every one the
+    same on both engines, and nearly all reached."""
+    path = mocap_file("02.asf")
+    bench = _bench()
+    skeleton = load(path).skeleton
+    cases = bench.problems(skeleton, kind, 12, 20)
+    reached = 0
+    for problem in cases:
+        plain, fast = _solve_both(problem, np.zeros(skeleton.n_dofs), GoalParams())
+        _agree(plain, fast, GoalParams().epsilon)
+        reached += fast.reached
+    assert reached >= len(cases) - 1
+
+
+def test_a_warm_stepper_follows_a_turning_pole_alike(compiled_on):
+    """The viewer's path (a warm `Stepper`, the compiled one on `CompiledFrame`): a foot goal
+    and a pole point turned frame to frame, a few iterations a frame, give the same values
+    and row reports on both engines."""
+    skeleton = load(mocap_file("02.asf")).skeleton
+    values0 = np.zeros(skeleton.n_dofs)
+    values0[skeleton.dof_start[skeleton.index("rtibia")]] = math.radians(50.0)
+    fk = forward_kinematics(skeleton, values0)
+    b = skeleton.index("rtibia")
+    hip = fk.start_world[skeleton.bones[b].parent]
+    knee, ankle = fk.start_world[b], fk.end_world[b]
+    line = (ankle - hip) / np.linalg.norm(ankle - hip)
+    offset = (knee - hip) - np.dot(knee - hip, line) * line
+    middle = hip + np.dot(knee - hip, line) * line
+    side = np.cross(line, offset)
+    problem = build_problem(skeleton, [PositionGoal("rtibia", ankle),
+                                       PoleGoal("rtibia", middle + 2.0 * offset)],
+                            use_limits=False)
+    params = GoalParams(restart_on_stall=False, use_limits=False)
+    runs = []
+    for on in (False, True):
+        compiled.enable(on)
+        try:
+            stepper = Stepper(problem, params)
+            values, trace = values0.copy(), []
+            for degrees in range(0, 60, 6):
+                turn = math.radians(degrees)
+                stepper.retarget(1, middle + 2.0 * (math.cos(turn) * offset
+                                                    + math.sin(turn) * side))
+                step = stepper.iterate(values, 5)
+                values = step.values
+                trace.append(values.copy())
+            runs.append((np.array(trace), stepper.engine_label()))
+        finally:
+            compiled.enable(False)
+    (plain, plain_label), (fast, fast_label) = runs
+    assert fast_label.startswith("compiled") and plain_label.startswith("numpy")
+    assert np.abs(fast - plain).max() <= 10.0 * params.epsilon
+
+
+def _bench():
+    path = Path(__file__).resolve().parents[1] / "benchmarks" / "bench_goal_kinds.py"
+    spec = importlib.util.spec_from_file_location("bench_goal_kinds", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module

@@ -345,7 +345,7 @@ class _FrameRun:
         self.engine = engine
         self.targets = targets
         self.frame = kernel.frame(targets.position, targets.rotation, targets.weights,
-                                  engine.params.stall_window)
+                                  engine.params.stall_window, targets.point)
         frame = self.frame
         self.x_sub, self.total, self.reached = frame.x_sub, frame.total, frame.reached
         self.x_row = frame.x_sub[0]  # (n_sub,) the values, a view
@@ -359,9 +359,8 @@ class _FrameRun:
         self._value_index = engine.model.value_index
         self.finished = False
         self._bends = 0  # straight limbs bent in this run (`_bend`)
-        # (the compiled path has no row goals: pole, aim and com goals run on numpy)
-        self.row_measure = np.zeros((1, 0))
-        self.row_reached = np.zeros((1, 0), dtype=bool)
+        # the row goals' (pole, aim, com) measures and verdicts, as the kernel writes them
+        self.row_measure, self.row_reached = frame.row_measure, frame.row_reached
 
     def _bend(self) -> bool:
         """`Engine.bend` on the frame's values; when bent, its history restarts there."""
@@ -435,8 +434,8 @@ class _FrameRun:
         return frame.distance.tolist(), frame.angle.tolist()
 
     def report_rows(self) -> tuple[list[float], list[bool]]:
-        """No row goals on the compiled path."""
-        return [], []
+        """The row goals' measures (radians or file units) and verdicts."""
+        return self.row_measure[0].tolist(), self.row_reached[0].tolist()
 
     def rescore(self, moved_far: bool) -> None:
         """The targets moved (written into `targets` in place) while the frame is live:
@@ -448,8 +447,12 @@ class _FrameRun:
             frame.restart_history()
             return
         ev = engine.evaluate(frame.x_sub.copy(), targets.position, targets.rotation,
-                             targets.weights, derive=False)
+                             targets.weights, derive=False, point_target=targets.point)
         frame.touched()
+        if ev.rows is not None:
+            frame.row_error[...] = ev.rows.error
+            frame.row_measure[...] = ev.rows.measure
+            frame.row_reached[...] = ev.rows.reached
         frame.total[0], frame.reached[0] = ev.total[0], ev.reached[0]
         frame.position_error[...] = ev.position_error
         frame.rotation_error[...] = ev.rotation_error

@@ -465,7 +465,8 @@ class Engine:
         3) the row goals' targets (needed when the problem has row goals)."""
         if self._compiled:
             return self._compiled.evaluate(x_sub, position_target, rotation_target, weights,
-                                           derive and frames is None and self.anchor is not None)
+                                           derive and frames is None and self.anchor is not None,
+                                           point_target)
         if frames is not None:
             pass
         elif self.anchor is not None and derive:

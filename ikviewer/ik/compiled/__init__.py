@@ -6,7 +6,8 @@ iterations (same formulas, same acceptance, trust, limits, cap and stall rule, t
 constants from `ikviewer.ik.rules`) as compiled scalar loops, 30-40x faster, for the
 problems `supports` accepts: every problem solved with the dls method (chains, several
 position/orientation goals, pins, the anchor whose root is re-derived each iteration, the
-posture and its settling, the clip editor's batches). The other methods run on numpy.
+posture and its settling, the clip editor's batches, the pole, aim and centre-of-mass goals:
+`goal_rows`). The other methods run on numpy.
 Results agree with numpy's to rounding (tests compare). Every call goes through one entry,
 `entry.run_frame_entry`, which reads its arguments from one packed int64 array (`abi.Pack`;
 the arguments are declared once in `abi.ARGS`, which also says how to add a goal kind): a
@@ -39,7 +40,7 @@ import numpy as np
 
 from ikviewer.ik import rules
 from ikviewer.ik.compiled import abi, choice
-from ikviewer.ik.evaluation import Eval
+from ikviewer.ik.evaluation import Eval, RowParts
 from ikviewer.ik.reduced import Frames
 from ikviewer.kinematics.fk import FKPlan
 from ikviewer.kinematics.rotations import AXIS_INDEX
@@ -164,8 +165,6 @@ def supports(engine: Engine) -> str | None:
     """None when `engine`'s problem and params can run compiled, else why not."""
     if engine.params.method.value != "dls":
         return f"method {engine.params.method.value}"
-    if engine.row_goals.size:
-        return "pole, aim or com goals"
     return None
 
 
@@ -243,7 +242,8 @@ class CompiledEngine:
             rot_depends=_floats(tables.rotation_depends).reshape(-1, n),
             row_o=_ints(tables.rotation_rows), column_scale=_floats(tables.column_scale),
             posture_gain=_floats(tables.posture_gain) if has_posture else np.zeros(n),
-            posture_full=_floats(tables.posture_full) if has_posture else np.zeros(n))
+            posture_full=_floats(tables.posture_full) if has_posture else np.zeros(n),
+            **_row_tables(engine, n))
         params, problem = engine.params, engine.problem
         self.options = abi.Options(
             has_posture=has_posture, orientation_scale=float(problem.orientation_scale),
@@ -264,6 +264,9 @@ class CompiledEngine:
         self.n_values = model.value_index.size
         self.value_index = _ints(model.value_index)
         self.n_dofs = engine.problem.skeleton.n_dofs
+        self.n_row_terms = int(self.goals.row_kind.size)
+        self.n_rows = int(self.goals.row_count.sum())
+        self._no_points = np.zeros((1, 0, 3))
 
     def pack(self, frame: abi.Frame, out: abi.Outputs, n_iterations: int, fresh: bool,
              entry: abi.Entry | None = None) -> abi.Pack:
@@ -286,7 +289,24 @@ class CompiledEngine:
             position_error=np.zeros((count, goals.pos_bones.size, 3)),
             rotation_error=np.zeros((count, goals.rot_bones.size, 3)),
             status=np.zeros(count, dtype=np.int8),
-            log=np.empty((count, 0)) if log is None else log)
+            log=np.empty((count, 0)) if log is None else log,
+            row_error=np.zeros((count, self.n_rows)),
+            row_measure=np.zeros((count, self.n_row_terms)),
+            row_reached=np.zeros((count, self.n_row_terms), dtype=np.bool_))
+
+    def _points(self, point_target: np.ndarray | None, count: int) -> np.ndarray:
+        """(L, R, 3) the row goals' points as the kernel reads them."""
+        if point_target is None:
+            if self.n_row_terms:
+                raise ValueError("the row goals' (pole, aim, com) targets are missing")
+            return self._no_points if count == 1 else np.zeros((count, 0, 3))
+        return _c(point_target)
+
+    def _rows(self, out: abi.Outputs) -> RowParts | None:
+        """The row goals' parts of a call's outputs (None without row goals, as numpy's)."""
+        if not self.n_row_terms:
+            return None
+        return RowParts(out.row_error, out.row_measure, out.row_reached)
 
     def frames(self, x_sub: np.ndarray) -> Frames:
         """`ReducedModel.frames` at (L, n_sub) values."""
@@ -301,10 +321,10 @@ class CompiledEngine:
         return Frames(out.rotation, out.start, out.tip), axes
 
     def evaluate(self, x_sub: np.ndarray, position_target: np.ndarray,
-                 rotation_target: np.ndarray, weights: np.ndarray, derive: bool = False
-                 ) -> Eval:
+                 rotation_target: np.ndarray, weights: np.ndarray, derive: bool = False,
+                 point_target: np.ndarray | None = None) -> Eval:
         """`Engine.evaluate` at (L, n_sub) values (with an anchor and `derive`, the root's
-        values re-derived in place)."""
+        values re-derived in place); `point_target` (L, R, 3): the row goals' points."""
         count = x_sub.shape[0]
         out = self._out(count)
         total = np.empty(count)
@@ -312,11 +332,11 @@ class CompiledEngine:
         values = _c(x_sub)
         _kernels.evaluate_frames(values, _c(position_target), _c(rotation_target),
                                  _c(weights), out, self.fk, self.goals, self.options,
-                                 bool(derive), total, reached)
+                                 bool(derive), total, reached, self._points(point_target, count))
         if derive and values is not x_sub:
             x_sub[...] = values
         return Eval(x_sub, Frames(out.rotation, out.start, out.tip), out.position_error,
-                    out.rotation_error, total, reached)
+                    out.rotation_error, total, reached, self._rows(out))
 
     def run(self, live: Live, n_iterations: int, fresh: bool = False
             ) -> tuple[Eval, np.ndarray, np.ndarray]:
@@ -338,7 +358,8 @@ class CompiledEngine:
             iterations=_own(live.iterations, np.int64), total=_own(ev.total, float),
             reached=_own(ev.reached, np.bool_), settled=_own(live.settled, np.bool_),
             approach_pull=_own(live.approach_pull, np.bool_),
-            release=_own(live.release, np.bool_))
+            release=_own(live.release, np.bool_),
+            point_target=self._points(live.point_target, count))
         out = self._out(count, np.full((count, n_iterations), np.nan))
         pack = self.pack(frame, out, n_iterations, fresh)
         if _entry(pack.address) == 0:
@@ -350,13 +371,17 @@ class CompiledEngine:
         live.set_trust_unchecked(frame.trust)
         live.count += n_iterations + (1 if fresh else 0)  # (what every live frame has done)
         return Eval(frame.x_sub, Frames(out.rotation, out.start, out.tip), out.position_error,
-                    out.rotation_error, frame.total, frame.reached), out.status, out.log
+                    out.rotation_error, frame.total, frame.reached, self._rows(out)), \
+            out.status, out.log
 
     def frame(self, position_target: np.ndarray, rotation_target: np.ndarray,
-              weights: np.ndarray, window: int) -> CompiledFrame:
-        """A one-frame live state for these targets and (1, m) weights (read in place, so a
-        retarget that writes into them is seen by the next call)."""
-        return CompiledFrame(self, position_target, rotation_target, weights, window)
+              weights: np.ndarray, window: int, point_target: np.ndarray | None = None
+              ) -> CompiledFrame:
+        """A one-frame live state for these targets, (1, m) weights and (1, R, 3) row goals'
+        points (read in place, so a retarget that writes into them is seen by the next
+        call)."""
+        return CompiledFrame(self, position_target, rotation_target, weights, window,
+                             point_target)
 
 
 class CompiledFrame:
@@ -378,13 +403,16 @@ class CompiledFrame:
     (mo,) their norms."""
 
     def __init__(self, compiled: CompiledEngine, position_target: np.ndarray,
-                 rotation_target: np.ndarray, weights: np.ndarray, window: int) -> None:
+                 rotation_target: np.ndarray, weights: np.ndarray, window: int,
+                 point_target: np.ndarray | None = None) -> None:
         goals = compiled.goals
         n = goals.moving.size
         mp, mo = goals.pos_bones.size, goals.rot_bones.size
         self.compiled = compiled
+        point_target = compiled._points(point_target, 1)
         for name, array in (("position_target", position_target),
-                            ("rotation_target", rotation_target), ("weights", weights)):
+                            ("rotation_target", rotation_target), ("weights", weights),
+                            ("point_target", point_target)):
             if _c(array) is not array:
                 raise ValueError(f"CompiledFrame reads its targets in place: pass {name} as "
                                  "a C-contiguous float64 array")
@@ -402,6 +430,9 @@ class CompiledFrame:
         self.rotation, self.start_world, self.tip = out.rotation, out.start, out.tip
         self.position_error, self.rotation_error = out.position_error, out.rotation_error
         self.status = out.status
+        # the row goals' rows, measures (radians or file units) and verdicts after a call
+        self.row_error, self.row_measure = out.row_error, out.row_measure
+        self.row_reached = out.row_reached
         # the kernel's work arrays, carved from this memory (no allocation in a call)
         self._work = np.zeros(compiled.work_size())
         # the goals' distances and angles (radians) after a call, as the kernel computes them
@@ -416,7 +447,8 @@ class CompiledFrame:
             weights=weights, lower=self.lower, upper=self.upper, reference=self.reference,
             trust=self.trust, recent=self.recent, best_before=self.best_before, count=0,
             iterations=self.iterations, total=self.total, reached=self.reached,
-            settled=self.settled, approach_pull=self.approach_pull, release=self.release)
+            settled=self.settled, approach_pull=self.approach_pull, release=self.release,
+            point_target=point_target)
         # kept: the work memory's first state is the evaluation at x_sub (the pack holds the
         # frame's count of stall-history entries, fresh, kept and first: the kernel updates
         # them)
@@ -512,6 +544,43 @@ def _anchor_tables(anchor: AnchorTables | None) -> tuple[np.ndarray, np.ndarray]
         floats[3] = anchor.root_offset
         floats[4] = anchor.tail
     return ints, floats
+
+
+def _row_tables(engine: Engine, n: int) -> dict[str, np.ndarray]:
+    """The row goals' (pole, aim, com) tables (`abi`'s goals group) from the engine's terms
+    (`PoleTerm`, `AimTerm`, `ComTerm`), as `goal_rows` reads them."""
+    from ikviewer.ik.goals.aim import AimTerm  # noqa: PLC0415
+    from ikviewer.ik.goals.pole import PoleTerm  # noqa: PLC0415
+
+    terms = engine.terms
+    count = len(terms)
+    kind, goal = np.zeros(count, np.int64), _ints(engine.row_goals).reshape(count)
+    start, rows = np.zeros(count, np.int64), np.zeros(count, np.int64)
+    bones = np.full((count, 2), -1, np.int64)
+    masks, axis = np.zeros((count, 2, n)), np.zeros((count, 3))
+    select = np.full((count, 3), -1, np.int64)
+    width = max([1] + [t.end_slots.size for t in terms if isinstance(t, PoleTerm)])
+    ends = np.full((count, width), -1, np.int64)
+    masses, carried = np.zeros(0), np.zeros((0, n))
+    for r, term in enumerate(terms):
+        start[r] = engine.row_slices[r].start
+        rows[r] = term.n_rows
+        if isinstance(term, PoleTerm):
+            bones[r] = term.bone, term.parent
+            masks[r, 0], masks[r, 1] = term.mask_hip, term.mask_limb
+            ends[r, :term.end_slots.size] = term.end_slots
+        elif isinstance(term, AimTerm):
+            kind[r] = 1
+            bones[r, 0] = term.bone
+            masks[r, 0] = term.mask
+            axis[r] = term.axis
+        else:
+            kind[r] = 2
+            select[r, :term.n_rows] = term.select
+            masses, carried = _floats(term.masses), _floats(term.carried)
+    return {"row_kind": kind, "row_goal": goal, "row_start": start, "row_count": rows,
+            "row_bones": bones, "row_masks": masks, "row_axis": axis, "row_select": select,
+            "row_ends": ends, "masses": masses, "carried": carried}
 
 
 def _own(array: np.ndarray, dtype) -> np.ndarray:

@@ -16,9 +16,9 @@ shape), an int or a bool one slot, a float none (it is in the float array).
 Adding a goal kind to the compiled path (the numpy engine first: one file in ik/goals/):
 1. its tables here: one `Arg` per array, in group "goals" when fixed for the problem (its
    bones, which DOFs move it, ...) or "frame" when per frame (its targets, (L, ...));
-2. one kernel function in kernels.py for its residual and Jacobian rows, called from
-   `_evaluate` and `_system`, reading its tables by name (``goals.pole_bones``); its rows
-   counted in `_work_dims`;
+2. one kernel function for its residual and Jacobian rows (the row goals': goal_rows.py,
+   called from `kernels._row_terms` in `_evaluate`; `_system` copies the rows), reading
+   its tables by name (``goals.row_bones``); its rows counted in `work_dims`;
 3. its tables filled in `compiled.CompiledEngine` from the engine's `Engine.tables()`;
 4. ``python -m ikviewer.ik.compiled.generate`` to regenerate entry.py.
 """
@@ -63,6 +63,7 @@ ARGS: tuple[Arg, ...] = (
     Arg("settled", "b1", "frame"),
     Arg("approach_pull", "b1", "frame"),  # the posture pulls on the way
     Arg("release", "b1", "frame"),  # the limits are released by their multipliers
+    Arg("point_target", "f3", "frame"),  # (L, R, 3) the row goals' (pole, aim, com) points
     # outputs: what a call leaves for the caller
     Arg("rotation", "f4", "outputs"),  # (L, nb + 1, 3, 3) the frames at x_sub
     Arg("start", "f3", "outputs"),  # (L, nb, 3)
@@ -71,6 +72,9 @@ ARGS: tuple[Arg, ...] = (
     Arg("rotation_error", "f3", "outputs"),  # (L, mo, 3)
     Arg("status", "s1", "outputs"),  # (L,) 0 live, 1 reached, 2 stalled
     Arg("log", "f2", "outputs"),  # (L, n_iterations) the total after each iteration
+    Arg("row_error", "f2", "outputs"),  # (L, kx) the row goals' unweighted rows
+    Arg("row_measure", "f2", "outputs"),  # (L, R) their angles (radians) or distances
+    Arg("row_reached", "b2", "outputs"),  # (L, R)
     # fk: the skeleton as `kernels._fk` reads it (`compiled.fk_tables`)
     Arg("rot_value", "i2", "fk"),
     Arg("rot_axis", "i2", "fk"),
@@ -97,6 +101,18 @@ ARGS: tuple[Arg, ...] = (
     Arg("column_scale", "f1", "goals"),  # (n,)
     Arg("posture_gain", "f1", "goals"),  # (n,) zeros without a posture
     Arg("posture_full", "f1", "goals"),
+    # the row goals (R terms, kx rows; `compiled._row_tables`, `goal_rows`)
+    Arg("row_kind", "i1", "goals"),  # (R,) 0 pole, 1 aim, 2 com
+    Arg("row_goal", "i1", "goals"),  # (R,) goal index (its weight)
+    Arg("row_start", "i1", "goals"),  # (R,) its first row
+    Arg("row_count", "i1", "goals"),  # (R,) its rows
+    Arg("row_bones", "i2", "goals"),  # (R, 2) pole: bone, parent; aim: bone, -1
+    Arg("row_masks", "f3", "goals"),  # (R, 2, n) pole: hip, limb; aim: the bone's
+    Arg("row_axis", "f2", "goals"),  # (R, 3) aim: the axis in the bone's frame
+    Arg("row_select", "i2", "goals"),  # (R, 3) com: its axes (row_count of them)
+    Arg("row_ends", "i2", "goals"),  # (R, S) pole: its end's position slots, -1 padded
+    Arg("masses", "f1", "goals"),  # (nb,) the mass model's, per reduced bone
+    Arg("carried", "f2", "goals"),  # (nb, n) masses[b] * mask[b, j]
     # options: the params and the rules (`ikviewer.ik.rules`)
     Arg("has_posture", "bool", "options"),
     Arg("orientation_scale", "float", "options"),

@@ -41,57 +41,72 @@ def run_frame_entry(p):
         carray(_pointer(p[40]), (p[41],), np.bool_),  # settled
         carray(_pointer(p[42]), (p[43],), np.bool_),  # approach_pull
         carray(_pointer(p[44]), (p[45],), np.bool_),  # release
+        carray(_pointer(p[46]), (p[47], p[48], p[49]), np.float64),  # point_target
     )
     outputs = Outputs(
-        carray(_pointer(p[46]), (p[47], p[48], p[49], p[50]), np.float64),  # rotation
-        carray(_pointer(p[51]), (p[52], p[53], p[54]), np.float64),  # start
-        carray(_pointer(p[55]), (p[56], p[57], p[58]), np.float64),  # tip
-        carray(_pointer(p[59]), (p[60], p[61], p[62]), np.float64),  # position_error
-        carray(_pointer(p[63]), (p[64], p[65], p[66]), np.float64),  # rotation_error
-        carray(_pointer(p[67]), (p[68],), np.int8),  # status
-        carray(_pointer(p[69]), (p[70], p[71]), np.float64),  # log
+        carray(_pointer(p[50]), (p[51], p[52], p[53], p[54]), np.float64),  # rotation
+        carray(_pointer(p[55]), (p[56], p[57], p[58]), np.float64),  # start
+        carray(_pointer(p[59]), (p[60], p[61], p[62]), np.float64),  # tip
+        carray(_pointer(p[63]), (p[64], p[65], p[66]), np.float64),  # position_error
+        carray(_pointer(p[67]), (p[68], p[69], p[70]), np.float64),  # rotation_error
+        carray(_pointer(p[71]), (p[72],), np.int8),  # status
+        carray(_pointer(p[73]), (p[74], p[75]), np.float64),  # log
+        carray(_pointer(p[76]), (p[77], p[78]), np.float64),  # row_error
+        carray(_pointer(p[79]), (p[80], p[81]), np.float64),  # row_measure
+        carray(_pointer(p[82]), (p[83], p[84]), np.bool_),  # row_reached
     )
     fk = FK(
-        carray(_pointer(p[72]), (p[73], p[74]), np.int64),  # rot_value
-        carray(_pointer(p[75]), (p[76], p[77]), np.int64),  # rot_axis
-        carray(_pointer(p[78]), (p[79], p[80], p[81]), np.float64),  # axis_frame
-        carray(_pointer(p[82]), (p[83],), np.int64),  # plain
-        carray(_pointer(p[84]), (p[85], p[86]), np.float64),  # offset
-        carray(_pointer(p[87]), (p[88], p[89]), np.int64),  # trans_value
-        carray(_pointer(p[90]), (p[91],), np.int64),  # parents
-        carray(_pointer(p[92]), (p[93], p[94]), np.float64),  # tail_axis
+        carray(_pointer(p[85]), (p[86], p[87]), np.int64),  # rot_value
+        carray(_pointer(p[88]), (p[89], p[90]), np.int64),  # rot_axis
+        carray(_pointer(p[91]), (p[92], p[93], p[94]), np.float64),  # axis_frame
+        carray(_pointer(p[95]), (p[96],), np.int64),  # plain
+        carray(_pointer(p[97]), (p[98], p[99]), np.float64),  # offset
+        carray(_pointer(p[100]), (p[101], p[102]), np.int64),  # trans_value
+        carray(_pointer(p[103]), (p[104],), np.int64),  # parents
+        carray(_pointer(p[105]), (p[106], p[107]), np.float64),  # tail_axis
     )
     goals = Goals(
-        carray(_pointer(p[95]), (p[96],), np.int64),  # dof_bone
-        carray(_pointer(p[97]), (p[98],), np.bool_),  # is_rotation
-        carray(_pointer(p[99]), (p[100],), np.int64),  # anchor_ints
-        carray(_pointer(p[101]), (p[102], p[103]), np.float64),  # anchor_floats
-        carray(_pointer(p[104]), (p[105],), np.int64),  # moving
-        carray(_pointer(p[106]), (p[107],), np.int64),  # pos_goals
-        carray(_pointer(p[108]), (p[109],), np.int64),  # pos_bones
-        carray(_pointer(p[110]), (p[111], p[112]), np.float64),  # pos_depends
-        carray(_pointer(p[113]), (p[114],), np.int64),  # row_p
-        carray(_pointer(p[115]), (p[116],), np.int64),  # rot_goals
-        carray(_pointer(p[117]), (p[118],), np.int64),  # rot_bones
-        carray(_pointer(p[119]), (p[120], p[121]), np.float64),  # rot_depends
-        carray(_pointer(p[122]), (p[123],), np.int64),  # row_o
-        carray(_pointer(p[124]), (p[125],), np.float64),  # column_scale
-        carray(_pointer(p[126]), (p[127],), np.float64),  # posture_gain
-        carray(_pointer(p[128]), (p[129],), np.float64),  # posture_full
+        carray(_pointer(p[108]), (p[109],), np.int64),  # dof_bone
+        carray(_pointer(p[110]), (p[111],), np.bool_),  # is_rotation
+        carray(_pointer(p[112]), (p[113],), np.int64),  # anchor_ints
+        carray(_pointer(p[114]), (p[115], p[116]), np.float64),  # anchor_floats
+        carray(_pointer(p[117]), (p[118],), np.int64),  # moving
+        carray(_pointer(p[119]), (p[120],), np.int64),  # pos_goals
+        carray(_pointer(p[121]), (p[122],), np.int64),  # pos_bones
+        carray(_pointer(p[123]), (p[124], p[125]), np.float64),  # pos_depends
+        carray(_pointer(p[126]), (p[127],), np.int64),  # row_p
+        carray(_pointer(p[128]), (p[129],), np.int64),  # rot_goals
+        carray(_pointer(p[130]), (p[131],), np.int64),  # rot_bones
+        carray(_pointer(p[132]), (p[133], p[134]), np.float64),  # rot_depends
+        carray(_pointer(p[135]), (p[136],), np.int64),  # row_o
+        carray(_pointer(p[137]), (p[138],), np.float64),  # column_scale
+        carray(_pointer(p[139]), (p[140],), np.float64),  # posture_gain
+        carray(_pointer(p[141]), (p[142],), np.float64),  # posture_full
+        carray(_pointer(p[143]), (p[144],), np.int64),  # row_kind
+        carray(_pointer(p[145]), (p[146],), np.int64),  # row_goal
+        carray(_pointer(p[147]), (p[148],), np.int64),  # row_start
+        carray(_pointer(p[149]), (p[150],), np.int64),  # row_count
+        carray(_pointer(p[151]), (p[152], p[153]), np.int64),  # row_bones
+        carray(_pointer(p[154]), (p[155], p[156], p[157]), np.float64),  # row_masks
+        carray(_pointer(p[158]), (p[159], p[160]), np.float64),  # row_axis
+        carray(_pointer(p[161]), (p[162], p[163]), np.int64),  # row_select
+        carray(_pointer(p[164]), (p[165], p[166]), np.int64),  # row_ends
+        carray(_pointer(p[167]), (p[168],), np.float64),  # masses
+        carray(_pointer(p[169]), (p[170], p[171]), np.float64),  # carried
     )
     options = Options(
-        p[130] != 0,  # has_posture
+        p[172] != 0,  # has_posture
         floats[0],  # orientation_scale
         floats[1],  # epsilon
         floats[2],  # angle_epsilon
         floats[3],  # damping
-        p[131] != 0,  # adaptive
+        p[173] != 0,  # adaptive
         floats[4],  # step
         floats[5],  # cap
-        p[132] != 0,  # use_limits
+        p[174] != 0,  # use_limits
         floats[6],  # needed_progress
         floats[7],  # null_damping_sq
-        p[133] != 0,  # release_limits
+        p[175] != 0,  # release_limits
         floats[8],  # accept_slack
         floats[9],  # trust_grow
         floats[10],  # trust_shrink
@@ -103,17 +118,17 @@ def run_frame_entry(p):
         floats[16],  # spoiled_restart_trust
     )
     call = Call(
-        p[134],  # n_iterations
-        p[135] != 0,  # fresh
+        p[176],  # n_iterations
+        p[177] != 0,  # fresh
     )
     entry = Entry(
-        carray(_pointer(p[136]), (p[137],), np.float64),  # work
-        p[138] != 0,  # kept
-        carray(_pointer(p[139]), (p[140],), np.float64),  # distance
-        carray(_pointer(p[141]), (p[142],), np.float64),  # angle
-        p[143],  # first
-        carray(_pointer(p[144]), (p[145],), np.float64),  # full
-        carray(_pointer(p[146]), (p[147],), np.int64),  # value_index
-        carray(_pointer(p[148]), (p[149], p[150]), np.float64),  # goal_tips
+        carray(_pointer(p[178]), (p[179],), np.float64),  # work
+        p[180] != 0,  # kept
+        carray(_pointer(p[181]), (p[182],), np.float64),  # distance
+        carray(_pointer(p[183]), (p[184],), np.float64),  # angle
+        p[185],  # first
+        carray(_pointer(p[186]), (p[187],), np.float64),  # full
+        carray(_pointer(p[188]), (p[189],), np.int64),  # value_index
+        carray(_pointer(p[190]), (p[191], p[192]), np.float64),  # goal_tips
     )
-    return run_packed(p, frame, outputs, fk, goals, options, call, entry, Slots(33, 135, 138, 143))
+    return run_packed(p, frame, outputs, fk, goals, options, call, entry, Slots(33, 177, 180, 185))

@@ -5,9 +5,9 @@ One frame per call, in the kernels' state (`kernels._fk`: world (nb + 1, 4, 4), 
 ``dof_bone[j]``), with the goal's fixed tables as the numpy terms hold them (`PoleTerm`,
 `AimTerm`, `ComTerm` in `ikviewer.ik.goals`): the same formulas, the same guards and the same
 sign (``J = -d rows / d q``), written out as scalar loops. The module docstrings of
-`ikviewer.ik.goals.pole`, `.aim` and `.com` derive them. The solver's loop does not call
-these yet (`compiled.supports` still hands problems with row goals to numpy): the tests
-compare them to the numpy terms, row for row, on random poses (tests/test_compiled_goal_rows.py).
+`ikviewer.ik.goals.pole`, `.aim` and `.com` derive them. `kernels._row_terms` calls them
+in every evaluation; the tests compare them to the numpy terms, row for row, on random poses
+(tests/test_compiled_goal_rows.py).
 
 Imported only where numba is (as `kernels`).
 """
@@ -49,11 +49,12 @@ def _cross(a0, a1, a2, b0, b1, b2):
 
 @njit(cache=_CACHE)
 def pole_rows(world, tips, axes, dof_bone, is_rotation, bone, parent, mask_hip, mask_limb,
-              target, end_bones, end_targets, epsilon, angle_epsilon, jacobian):
+              target, end_slots, pos_bones, position_target, epsilon, angle_epsilon, jacobian):
     """A pole goal's one row: returns (row, measure, reached) and writes its (n,) Jacobian
     row. `bone`, `parent`: reduced bone indices; `mask_hip`, `mask_limb` (n,): how the DOFs
-    move the hip and the limb (`PoleTerm.mask_hip`, `.mask_limb`); `end_bones` (s,), and
-    `end_targets` (s, 3): the position goals on the limb's end (a straight limb's test)."""
+    move the hip and the limb (`PoleTerm.mask_hip`, `.mask_limb`); `end_slots` (S,): the
+    position goals' slots on the limb's end, -1 padded (a straight limb's test), their bones
+    `pos_bones` (mp,) and targets `position_target` (mp, 3)."""
     h0, h1, h2 = world[parent, 0, 3], world[parent, 1, 3], world[parent, 2, 3]
     n0, n1, n2 = world[bone, 0, 3], world[bone, 1, 3], world[bone, 2, 3]
     e0, e1, e2 = tips[bone, 0], tips[bone, 1], tips[bone, 2]
@@ -78,10 +79,15 @@ def pole_rows(world, tips, axes, dof_bone, is_rotation, bone, parent, mask_hip, 
     flat = straight or on_line
     reached = abs(phi) <= angle_epsilon
     if straight:
-        stretched = end_bones.shape[0] > 0
-        for s in range(end_bones.shape[0]):
-            q = end_bones[s]
-            g0, g1, g2 = end_targets[s, 0] - h0, end_targets[s, 1] - h1, end_targets[s, 2] - h2
+        stretched = end_slots.shape[0] > 0 and end_slots[0] >= 0
+        for s in range(end_slots.shape[0]):
+            slot = end_slots[s]
+            if slot < 0:
+                break
+            q = pos_bones[slot]
+            g0 = position_target[slot, 0] - h0
+            g1 = position_target[slot, 1] - h1
+            g2 = position_target[slot, 2] - h2
             p0, p1, p2 = tips[q, 0] - h0, tips[q, 1] - h1, tips[q, 2] - h2
             if not (math.sqrt(_dot(g0, g1, g2, g0, g1, g2))
                     >= math.sqrt(_dot(p0, p1, p2, p0, p1, p2)) - epsilon):

@@ -4,7 +4,8 @@
 `Engine.stalled` and `Engine.done` do for each live frame, in a loop of up to
 `n_iterations` per frame, for the problems `compiled.supports` accepts (the dls method:
 chains, several goals, pins, the anchor's re-derived root, the posture and its settling,
-batches of these): the same formulas in the same order, written out
+the pole, aim and centre-of-mass goals' rows (`goal_rows`, through `_row_terms`), batches of
+these): the same formulas in the same order, written out
 per frame as scalar loops instead of ~200 small numpy operations per iteration. Frames are
 independent (a frame's result never depends on its batch). The arguments are declared once,
 in `abi.ARGS`, and read through its named tuples (``goals.pos_bones``, ``options.epsilon``);
@@ -21,6 +22,8 @@ import numpy as np
 from numba import carray, njit, types
 from numba.core import cgutils
 from numba.extending import intrinsic
+
+from ikviewer.ik.compiled.goal_rows import aim_rows, com_rows, pole_rows
 
 _CACHE = True
 
@@ -158,13 +161,15 @@ def _right_jacobian_inverse(v, out):
 
 @njit(cache=_CACHE)
 def _evaluate(x_sub, position_target, rotation_target, w_pos, w_rot, epsilon, angle_epsilon,
-              pos_bones, rot_bones, fk, anchor_ints, anchor_floats, derive, state, scratch):
+              pos_bones, rot_bones, fk, anchor_ints, anchor_floats, derive, state, scratch,
+              goals, point_target, w_x):
     """FK at x_sub and the goals' residuals there, into `state` (`_carve_state`); returns (total,
     reached). With an anchor (anchor_ints[0] >= 0) and `derive`, the root's values in x_sub
     are first re-derived in place so the anchor's frame is its target's
     (Engine._derive_root). scratch: (8, 3, 3) work space. (The small kernels take plain
-    arrays, not the named tuples: passing a tuple of 16 arrays costs compile time.)"""
-    world, tips, dof_axes, position_error, rotation_error = state
+    arrays, not the named tuples: passing a tuple of 16 arrays costs compile time.) The row
+    goals (`_row_terms`): their (R, 3) points and (kx,) weights per row `w_x`."""
+    world, tips, dof_axes, position_error, rotation_error = state[:5]
     _fk(x_sub, fk, world, tips, dof_axes)
     if derive and anchor_ints[0] >= 0:
         _derive_root(x_sub, position_target, rotation_target, anchor_ints, anchor_floats,
@@ -198,7 +203,54 @@ def _evaluate(x_sub, position_target, rotation_target, w_pos, w_rot, epsilon, an
             if not (a_sq <= angle_epsilon * angle_epsilon or w_rot[o] <= 0.0):
                 reached = False
         total_sq += rot_sq
+    if goals.row_kind.shape[0]:
+        rows_sq, rows_reached = _row_terms(state, goals, point_target, position_target, w_x,
+                                           epsilon, angle_epsilon)
+        total_sq += rows_sq
+        reached = reached and rows_reached
     return math.sqrt(total_sq), reached
+
+
+@njit(cache=_CACHE)
+def _row_terms(state, goals, point_target, position_target, w_x, epsilon, angle_epsilon):
+    """The row goals' (pole, aim, com; `goal_rows`) rows, Jacobians, measures and verdicts
+    into `state` at its FK; returns (their weighted sum of squares, all reached or off)."""
+    world, tips, dof_axes, row_error, row_jac, row_measure, row_reached, axes = \
+        state[0], state[1], state[2], state[5], state[6], state[7], state[8], state[9]
+    moving, dof_bone, is_rotation = goals.moving, goals.dof_bone, goals.is_rotation
+    for j in range(moving.shape[0]):
+        v = moving[j]
+        axes[j, 0], axes[j, 1], axes[j, 2] = dof_axes[v, 0], dof_axes[v, 1], dof_axes[v, 2]
+    total_sq = 0.0
+    reached = True
+    for r in range(goals.row_kind.shape[0]):
+        kind, first, count = goals.row_kind[r], goals.row_start[r], goals.row_count[r]
+        if kind == 0:
+            row, measure, hit = pole_rows(
+                world, tips, axes, dof_bone, is_rotation, goals.row_bones[r, 0],
+                goals.row_bones[r, 1], goals.row_masks[r, 0], goals.row_masks[r, 1],
+                point_target[r], goals.row_ends[r], goals.pos_bones, position_target, epsilon,
+                angle_epsilon, row_jac[first])
+            row_error[first] = row
+        elif kind == 1:
+            measure, hit = aim_rows(
+                world, axes, dof_bone, is_rotation, goals.row_bones[r, 0], goals.row_axis[r],
+                goals.row_masks[r, 0], point_target[r], angle_epsilon,
+                row_error[first:first + count], row_jac[first:first + count])
+        else:
+            measure, hit = com_rows(
+                world, tips, axes, dof_bone, is_rotation, goals.masses, goals.carried,
+                goals.row_select[r, :count], point_target[r], epsilon,
+                row_error[first:first + count], row_jac[first:first + count])
+        row_measure[r] = measure
+        row_reached[r] = 1.0 if hit else 0.0
+        w = w_x[first]
+        for i in range(count):
+            e = w * row_error[first + i]
+            total_sq += e * e
+        if not (hit or w <= 0.0):
+            reached = False
+    return total_sq, reached
 
 
 @njit(cache=_CACHE)
@@ -305,11 +357,14 @@ def _derive_root(x_sub, position_target, rotation_target, anchor_ints, anchor_fl
 
 @njit(cache=_CACHE)
 def _system(moving, state, w_pos, w_rot, dof_bone, is_rotation, pos_bones, pos_depends, row_p,
-            rot_depends, row_o, jacobian, error, axes, jr):
+            rot_depends, row_o, jacobian, error, axes, jr, w_x):
     """The weighted stacked system (positions, then orientations) at the evaluated values
     (their `state`: FK's world, tips and DOF axes, the residuals); rows for the goal parts
-    row_p / row_o (all but an anchor's, held exactly). axes (n, 3), jr (3, 3): work space."""
-    world, tips, dof_axes, position_error, rotation_error = state
+    row_p / row_o (all but an anchor's, held exactly), then the row goals' (their rows and
+    Jacobians as the evaluation left them, times `w_x`). axes (n, 3), jr (3, 3): work
+    space."""
+    world, tips, dof_axes, position_error, rotation_error = state[:5]
+    row_error, row_jac = state[5], state[6]
     n = moving.shape[0]
     for j in range(n):
         v = moving[j]
@@ -348,6 +403,12 @@ def _system(moving, state, w_pos, w_rot, dof_bone, is_rotation, pos_bones, pos_d
                                         + jr[i, 2] * (axes[j, 2] * d)) * w
         for i in range(3):
             error[row + i] = rotation_error[o, i] * w
+    base = 3 * (mp + row_o.shape[0])
+    for q in range(w_x.shape[0]):
+        w = w_x[q]
+        for j in range(n):
+            jacobian[base + q, j] = row_jac[q, j] * w
+        error[base + q] = row_error[q] * w
 
 
 @njit(cache=_CACHE)
@@ -685,10 +746,14 @@ def _posture_cost(reference, x, full):
 
 @njit(cache=_CACHE)
 def work_dims(n_sub, nb, goals):
-    """(k, n, nb, n_sub, mp, mo): the sizes of the work arrays for `goals` (`abi.Goals`),
-    n_sub values and nb bones."""
-    return (3 * (goals.row_p.shape[0] + goals.row_o.shape[0]), goals.moving.shape[0], nb,
-            n_sub, goals.pos_bones.shape[0], goals.rot_bones.shape[0])
+    """(k, n, nb, n_sub, mp, mo, kx, nr): the sizes of the work arrays for `goals`
+    (`abi.Goals`), n_sub values and nb bones (kx rows of nr row goals)."""
+    kx = 0
+    for r in range(goals.row_count.shape[0]):
+        kx += goals.row_count[r]
+    return (3 * (goals.row_p.shape[0] + goals.row_o.shape[0]) + kx, goals.moving.shape[0],
+            nb, n_sub, goals.pos_bones.shape[0], goals.rot_bones.shape[0], np.int64(kx),
+            goals.row_count.shape[0])
 
 
 @njit(cache=_CACHE, inline="always")
@@ -740,7 +805,9 @@ def _run_frames(frame, outputs, fk, goals, options, n_iterations, fresh, work, k
     # the accepted values' evaluation is cur, the candidate's new, a correction's alt
     # (swapped, not copied)
     jacobian, error, x, xc, moved, pull, w_pos, w_rot, ws, axes, jr, scratch, cur, new, alt, \
-        entry, candidate, corrected = work
+        entry, candidate, corrected, w_x = work
+    row_kind, row_goal, row_start, row_count = goals.row_kind, goals.row_goal, \
+        goals.row_start, goals.row_count
     for j in range(n):
         pull[j] = 0.0
     for f in range(frames):
@@ -748,6 +815,11 @@ def _run_frames(frame, outputs, fk, goals, options, n_iterations, fresh, work, k
             w_pos[p] = weights[f, pos_goals[p]]
         for o in range(mo):
             w_rot[o] = weights[f, rot_goals[o]] * orientation_scale
+        for r in range(row_kind.shape[0]):  # (angular rows scaled as orientation rows)
+            w_r = weights[f, row_goal[r]] * (orientation_scale if row_kind[r] != 2 else 1.0)
+            for i in range(row_count[r]):
+                w_x[row_start[r] + i] = w_r
+        targets_x = frame.point_target[f]
         here = x_sub[f]
         targets_p, targets_o = frame.position_target[f], frame.rotation_target[f]
         low, high, ref = lower[f], upper[f], frame.reference[f]
@@ -758,7 +830,8 @@ def _run_frames(frame, outputs, fk, goals, options, n_iterations, fresh, work, k
             _copy1(entry, here)
             entry_total, entry_reached = _evaluate(
                 entry, targets_p, targets_o, w_pos, w_rot, epsilon, angle_epsilon, pos_bones,
-                rot_bones, fk, anchor_ints, anchor_floats, derive, cur, scratch)
+                rot_bones, fk, anchor_ints, anchor_floats, derive, cur, scratch, goals, targets_x,
+                w_x)
         total_f, reached_f = total[f], reached[f]  # (the run's own score of these values)
         trust_f = trust[f]
         settled_f, pull_f, release_f = settled[f], approach_pull[f], release[f]
@@ -775,7 +848,7 @@ def _run_frames(frame, outputs, fk, goals, options, n_iterations, fresh, work, k
             for j in range(n):
                 x[j] = here[moving[j]]
             _system(moving, cur, w_pos, w_rot, dof_bone, is_rotation, pos_bones, pos_depends,
-                    row_p, rot_depends, row_o, jacobian, error, axes, jr)
+                    row_p, rot_depends, row_o, jacobian, error, axes, jr, w_x)
             pulling = has_posture and ((total_f > far and pull_f) or reached_f)
             if pulling:
                 for j in range(n):
@@ -792,7 +865,8 @@ def _run_frames(frame, outputs, fk, goals, options, n_iterations, fresh, work, k
                     candidate[moving[j]] = x[j] + trust_f * (moved[j] - x[j])
             new_total, new_reached = _evaluate(
                 candidate, targets_p, targets_o, w_pos, w_rot, epsilon, angle_epsilon,
-                pos_bones, rot_bones, fk, anchor_ints, anchor_floats, derive, new, scratch)
+                pos_bones, rot_bones, fk, anchor_ints, anchor_floats, derive, new, scratch, goals,
+                targets_x, w_x)
             accept = new_total <= total_f * (1.0 + options.accept_slack)
             if has_posture and reached_f:
                 # a posture move in the goals' null space, up to two goal-only corrections,
@@ -803,7 +877,8 @@ def _run_frames(frame, outputs, fk, goals, options, n_iterations, fresh, work, k
                     for j in range(n):
                         xc[j] = candidate[moving[j]]
                     _system(moving, new, w_pos, w_rot, dof_bone, is_rotation, pos_bones,
-                            pos_depends, row_p, rot_depends, row_o, jacobian, error, axes, jr)
+                            pos_depends, row_p, rot_depends, row_o, jacobian, error, axes, jr,
+                            w_x)
                     _propose(xc, jacobian, error, low, high, use_limits, is_rotation,
                              column_scale, damping, adaptive, step, cap, pull, no_pull,
                              null_damping_sq, release_f, moved, ws)
@@ -813,7 +888,7 @@ def _run_frames(frame, outputs, fk, goals, options, n_iterations, fresh, work, k
                     again_total, again_reached = _evaluate(
                         corrected, targets_p, targets_o, w_pos, w_rot, epsilon, angle_epsilon,
                         pos_bones, rot_bones, fk, anchor_ints, anchor_floats, derive, alt,
-                        scratch)
+                        scratch, goals, targets_x, w_x)
                     if again_total <= new_total:
                         candidate, corrected = corrected, candidate
                         new, alt = alt, new
@@ -888,8 +963,21 @@ def _run_frames(frame, outputs, fk, goals, options, n_iterations, fresh, work, k
         release[f] = release_f
         _copy2(position_error[f], cur[3])
         _copy2(outputs.rotation_error[f], cur[4])
+        _rows_out(cur, f, outputs)
         _frames_out(cur[0], cur[1], f, outputs.rotation, outputs.start, outputs.tip)
     return cur
+
+
+@njit(cache=_CACHE)
+def _rows_out(state, f, outputs):
+    """The row goals' rows, measures and verdicts of an evaluation `state` into frame f's
+    outputs."""
+    row_error, row_measure, row_reached = state[5], state[7], state[8]
+    for q in range(row_error.shape[0]):
+        outputs.row_error[f, q] = row_error[q]
+    for r in range(row_measure.shape[0]):
+        outputs.row_measure[f, r] = row_measure[r]
+        outputs.row_reached[f, r] = row_reached[r] > 0.5
 
 
 @njit(cache=_CACHE)
@@ -907,7 +995,7 @@ def _frames_out(world, tips, f, rotation_out, start_out, tip_out):
 
 @njit(cache=_CACHE)
 def evaluate_frames(x_sub, position_target, rotation_target, weights, outputs, fk, goals, options,
-                    derive, total, reached):
+                    derive, total, reached, point_target):
     """FK of each frame and the goals' residuals, totals and reached flags into `out`'s
     frames and errors (Engine.evaluate; with an anchor and `derive`, the root's values in
     x_sub re-derived in place)."""
@@ -921,17 +1009,27 @@ def evaluate_frames(x_sub, position_target, rotation_target, weights, outputs, f
     w_rot = np.empty(mo)
     scratch = np.empty((8, 3, 3))
     dof_axes = np.empty((x_sub.shape[1], 3))
+    k, n, _, _, _, _, kx, nr = work_dims(x_sub.shape[1], nb, goals)
+    row_error, row_jac = np.empty(kx), np.empty((kx, n))
+    row_measure, row_reached = np.empty(nr), np.empty(nr)
+    axes, w_x = np.empty((n, 3)), np.empty(kx)
     for f in range(frames):
         for p in range(mp):
             w_pos[p] = weights[f, pos_goals[p]]
         for o in range(mo):
             w_rot[o] = weights[f, rot_goals[o]] * options.orientation_scale
+        for r in range(nr):
+            w_r = weights[f, goals.row_goal[r]] * (
+                options.orientation_scale if goals.row_kind[r] != 2 else 1.0)
+            for i in range(goals.row_count[r]):
+                w_x[goals.row_start[r] + i] = w_r
+        state = (world, tips, dof_axes, outputs.position_error[f], outputs.rotation_error[f],
+                 row_error, row_jac, row_measure, row_reached, axes)
         total[f], reached[f] = _evaluate(
             x_sub[f], position_target[f], rotation_target[f], w_pos, w_rot, options.epsilon,
             options.angle_epsilon, goals.pos_bones, goals.rot_bones, fk, goals.anchor_ints,
-            goals.anchor_floats, derive,
-            (world, tips, dof_axes, outputs.position_error[f], outputs.rotation_error[f]),
-            scratch)
+            goals.anchor_floats, derive, state, scratch, goals, point_target[f], w_x)
+        _rows_out(state, f, outputs)
         _frames_out(world, tips, f, outputs.rotation, outputs.start, outputs.tip)
 
 
@@ -974,20 +1072,27 @@ def _take(base, used, shape):
 
 
 @njit(cache=_CACHE)
-def _carve_state(base, used, nb, n_sub, mp, mo, three, four):
+def _carve_state(base, used, nb, n_sub, mp, mo, kx, n, nr, three, four):
     """An evaluation's state at float64 slot `used` from `base`: world (nb + 1, 4, 4), tips
-    (nb, 3), DOF axes (n_sub, 3), position and rotation residuals (mp, 3), (mo, 3); the next
-    slot."""
+    (nb, 3), DOF axes (n_sub, 3), position and rotation residuals (mp, 3), (mo, 3); the row
+    goals' rows (kx,), Jacobian (kx, n), measures and verdicts (nr,), the moving DOFs' axes
+    (n, 3); the next slot."""
     world, used = _take(base, used, (nb + 1, four, four))
     tips, used = _take(base, used, (nb, three))
     dof_axes, used = _take(base, used, (n_sub, three))
     position_error, used = _take(base, used, (mp, three))
     rotation_error, used = _take(base, used, (mo, three))
-    return (world, tips, dof_axes, position_error, rotation_error), used
+    row_error, used = _take(base, used, (kx,))
+    row_jac, used = _take(base, used, (kx, n))
+    row_measure, used = _take(base, used, (nr,))
+    row_reached, used = _take(base, used, (nr,))
+    axes, used = _take(base, used, (n, three))
+    return (world, tips, dof_axes, position_error, rotation_error, row_error, row_jac,
+            row_measure, row_reached, axes), used
 
 
 @njit(cache=_CACHE)
-def _carve_work(base, k, n, nb, n_sub, mp, mo, first):
+def _carve_work(base, k, n, nb, n_sub, mp, mo, kx, nr, first):
     """`_run_frames`' work arrays carved from float64 memory at address `base` (kept alive
     by the caller), and how many float64 they take (`work_size`). The three evaluation states
     are carved in a fixed order; `first` (0-2) says which of them is `cur` (the next two
@@ -1020,24 +1125,25 @@ def _carve_work(base, k, n, nb, n_sub, mp, mo, first):
     axes, used = _take(base, used, (n, three))
     jr, used = _take(base, used, (three, three))
     scratch, used = _take(base, used, (eight, three, three))
-    s0, used = _carve_state(base, used, nb, n_sub, mp, mo, three, four)
-    s1, used = _carve_state(base, used, nb, n_sub, mp, mo, three, four)
-    s2, used = _carve_state(base, used, nb, n_sub, mp, mo, three, four)
+    s0, used = _carve_state(base, used, nb, n_sub, mp, mo, kx, n, nr, three, four)
+    s1, used = _carve_state(base, used, nb, n_sub, mp, mo, kx, n, nr, three, four)
+    s2, used = _carve_state(base, used, nb, n_sub, mp, mo, kx, n, nr, three, four)
     states = (s0, s1, s2)
     cur, new, alt = states[first % 3], states[(first + 1) % 3], states[(first + 2) % 3]
     entry, used = _take(base, used, (n_sub,))
     candidate, used = _take(base, used, (n_sub,))
     corrected, used = _take(base, used, (n_sub,))
+    w_x, used = _take(base, used, (kx,))
     ws = (w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13)
     return (jacobian, error, x, xc, moved, pull, w_pos, w_rot, ws, axes, jr, scratch, cur, new,
-            alt, entry, candidate, corrected), used
+            alt, entry, candidate, corrected, w_x), used
 
 
 @njit(cache=_CACHE)
-def work_size(k, n, nb, n_sub, mp, mo):
+def work_size(k, n, nb, n_sub, mp, mo, kx, nr):
     """How many float64 `_carve_work` takes for these sizes (what a kept frame allocates;
     nothing is read or written at address 0)."""
-    return _carve_work(np.int64(0), k, n, nb, n_sub, mp, mo, np.int64(0))[1]
+    return _carve_work(np.int64(0), k, n, nb, n_sub, mp, mo, kx, nr, np.int64(0))[1]
 
 
 @njit(cache=_CACHE, inline="always")
@@ -1050,8 +1156,8 @@ def run_packed(p, frame, outputs, fk, goals, options, call, entry, slots):
     tips and the whole pose written. A batch passes empty entry arrays: its work memory is
     allocated here."""
     x_sub = frame.x_sub
-    k, n, nb, n_sub, mp, mo = work_dims(x_sub.shape[1], outputs.tip.shape[1], goals)
-    needed = work_size(k, n, nb, n_sub, mp, mo)
+    k, n, nb, n_sub, mp, mo, kx, nr = work_dims(x_sub.shape[1], outputs.tip.shape[1], goals)
+    needed = work_size(k, n, nb, n_sub, mp, mo, kx, nr)
     memory = entry.work
     if memory.shape[0] == 0:
         memory = np.empty(needed)
@@ -1059,7 +1165,8 @@ def run_packed(p, frame, outputs, fk, goals, options, call, entry, slots):
         p[slots.kept] = 0
         return 0
     first = entry.first
-    work, _ = _carve_work(np.int64(memory.ctypes.data), k, n, nb, n_sub, mp, mo, first)
+    work, _ = _carve_work(np.int64(memory.ctypes.data), k, n, nb, n_sub, mp, mo, kx, nr,
+                          first)
     kept = entry.kept and x_sub.shape[0] == 1
     p[slots.kept] = 0  # (until the kernel returned: a failure leaves it so)
     before = frame.iterations[0] if x_sub.shape[0] else 0

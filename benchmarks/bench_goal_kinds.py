@@ -12,7 +12,8 @@ and solved from the rest pose with `solve` (defaults, a restart after a stall):
   pose of the spine and arms (legs and root as at rest) puts it.
 
 Each is solved with the numpy engine and with the compiled one asked for (the engine column
-says which ran; the compiled kernels have the three kinds, `ik/compiled/goal_rows.py`). Then the **sweep**: a foot goal and
+says which ran; the compiled kernels have the three kinds, `ik/compiled/goal_rows.py`).
+Then the **sweep**: a foot goal and
 a pole point turned 180 degrees about the hip-ankle line in 1-degree steps, solved frame to
 frame with a warm `Stepper` (10 iterations a frame, no restart, as the viewer does), limits off
 (the swivel free to follow) and on (CMU 02's hip stops it short of 180); it prints the largest

@@ -2,7 +2,8 @@
 drag at a clip frame becomes a key (one undo step, in the recovery file a few seconds later,
 and in the saved clip over the key's fade window, not on one frame only); Ctrl+S saves the
 clip and removes the recovery file; after kill -9 and a restart nothing is offered again and
-the clip opens as saved on disk left it (the original pose, no undo step)."""
+the clip opens as saved on disk left it (the original pose, no undo step). Without the save, the
+recovery dialog after kill -9 brings the key back ("Restore", found on screen)."""
 
 from __future__ import annotations
 
@@ -14,6 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from test_app_xvfb import SIZE, Viewer, _long_clip, display, xdotool  # noqa: F401 (fixtures)
+from test_app_xvfb_dialogs import _scene_px, _wait_buttons
 from xvfb import drag
 
 pytestmark = pytest.mark.gui
@@ -95,5 +97,49 @@ def test_a_drag_on_a_clip_is_a_key_in_the_recovery_file_and_a_save_removes_it(
         assert all(r["undo_depth"] == 0 for r in records)
         assert records[-1]["end"] == pytest.approx(start["end"], abs=1e-6)
         assert _recovery_files(cache) == []
+    finally:
+        again.stop()
+
+
+def test_a_drag_on_a_clip_comes_back_from_the_recovery_file_after_kill_9(
+        display: str, tmp_path: Path, xdotool, monkeypatch) -> None:  # noqa: F811
+    """Drag at a clip frame, kill -9 once the recovery file holds the key, restart: the
+    recovery dialog shows; its "Restore" (found on screen) brings the key back as one undo
+    step, the hand where the drag left it."""
+    from ikviewer.resources import default_skeleton_path
+
+    cache = tmp_path / "cache"
+    monkeypatch.setenv("XDG_CACHE_HOME", str(cache))
+    amc = _long_clip(tmp_path)
+    args = (str(default_skeleton_path()), "--motion", str(amc))
+    run = Viewer(display, tmp_path / "t.jsonl", *args)
+    try:
+        start = run.wait_frames(10)[-1]
+        x0, y0 = start["target_screen"]
+        drag(xdotool, (x0, y0), (x0 + 45, y0 + 60))
+        keyed = run.wait_for(lambda r: not r["dragging"] and r["undo_depth"] >= 1
+                             and r["state"] != "moving", after=len(run.records()) - 1)[-1]
+        assert keyed["undo_depth"] == 1
+        assert _wait_until(lambda: len(_recovery_files(cache)) == 1, 8.0)
+    finally:
+        if run.process.poll() is None:
+            run.process.send_signal(signal.SIGKILL)
+            run.process.wait(timeout=10)
+
+    again = Viewer(display, tmp_path / "t2.jsonl", *args)
+    try:
+        opened = again.wait_frames(10)[-1]
+        assert opened["undo_depth"] == 0
+        assert opened["end"] == pytest.approx(start["end"], abs=1e-6)  # the file as it is
+        buttons = _wait_buttons(display, 2)  # Restore, Discard
+        assert len(buttons) == 2, f"no recovery dialog: {buttons} (scene {_scene_px()})"
+        xdotool("mousemove", *buttons[0])
+        time.sleep(0.3)
+        xdotool("click", 1)
+        records = again.wait_for(lambda r: r["undo_depth"] == 1, after=len(again.records()) - 1)
+        restored = records[-1]
+        assert restored["undo_depth"] == 1, "Restore made no undo step"
+        assert restored["clip_frame"] == 1
+        assert restored["end"] == pytest.approx(keyed["end"], abs=1e-3)
     finally:
         again.stop()

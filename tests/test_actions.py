@@ -230,6 +230,40 @@ def test_frame_scene_puts_the_skeleton_between_the_panels() -> None:
     assert screen[:, 1].min() > 0 and screen[:, 1].max() < state.view.viewport_px[1]
 
 
+@pytest.mark.parametrize("viewport", [(800, 600), (1280, 720)])
+@pytest.mark.parametrize("which", ["cmu", "bvh"])
+def test_frame_scene_keeps_the_feet_above_the_timeline(which: str, viewport, wild) -> None:  # noqa: ANN001
+    """Issue 22 defect 10: on a clip, framing fits every joint into the rectangle the panels
+    and the timeline strip leave visible (the feet used to sit under the timeline)."""
+    if which == "cmu":
+        document = Document.open(mocap_file("07-walk.asf"), motion=mocap_file("07_05-walk.amc"),
+                                 frame=80)
+    else:
+        document = Document.open(wild.file("video2bvh/cxk.bvh"))
+    state = make_state(document)
+    state.view.viewport_px = viewport
+    assert actions.has_timeline(state)
+    actions.frame_scene(state)
+    left, top, right, bottom = actions.free_rect_px(state)
+    assert bottom < viewport[1]  # the timeline's strip is left out
+    fk = state.session.fk
+    points = np.vstack([fk.start_world, fk.end_world])
+    screen = state.view.camera.project(points, viewport).screen_px
+    assert screen[:, 0].min() > left and screen[:, 0].max() < right
+    assert screen[:, 1].min() > top and screen[:, 1].max() < bottom
+    # The timeline drawn taller than estimated (it wraps at 800 wide): framed again.
+    assert not actions.framing_is_stale(state)
+    state.ui.timeline_height_px = 110.0
+    assert actions.framing_is_stale(state)
+    actions.frame_scene(state)
+    assert not actions.framing_is_stale(state)
+    screen = state.view.camera.project(points, viewport).screen_px
+    assert screen[:, 1].max() < viewport[1] - 110.0
+    state.ui.timeline_height_px = 130.0
+    state.view.camera_moved_by_user = True  # a view the user chose is kept
+    assert not actions.framing_is_stale(state)
+
+
 # ---- files ---------------------------------------------------------------------------------
 def test_a_broken_file_shows_its_error_and_keeps_the_skeleton(tmp_path) -> None:
     """Opening a bad ASF reports "path:line: message" and changes nothing."""
@@ -610,14 +644,25 @@ def _long_clip_state(tmp_path: Path, monkeypatch, n_frames: int = 90) -> AppStat
     return make_state(Document.open(default_skeleton_path(), motion=amc))
 
 
-def _drag_handle(state: AppState, handle: int, by_px: tuple[float, float],
+def _drag_handle(state: AppState, handle: int, by_units: tuple[float, float],
                  ik_frames: int = 5) -> None:
-    """Press on handle `handle`, move the cursor by `by_px` in steps with IK frames between
-    (as the loop runs them), release."""
+    """Press on handle `handle`, move the cursor by `by_units` (right, down on the screen, in
+    world units at the handle's depth: the pixels come from the current projection, so the
+    drag does not depend on how the view was framed) in steps with IK frames between (as the
+    loop runs them), release. The view is framed first (F, as a user does to see the pose of
+    this frame), and the press and the release must fall inside the visible rectangle."""
     from ikviewer.viewer import input as viewer_input
 
+    actions.frame_scene(state)
+    camera, viewport = state.view.camera, state.view.viewport_px
     centre = actions.handles(state)[handle].centre_world
-    x, y = state.view.camera.project(centre[None], state.view.viewport_px).screen_px[0]
+    right, up = camera.view_matrix()[0, :3], camera.view_matrix()[1, :3]
+    end = centre + right * by_units[0] - up * by_units[1]
+    (x, y), (end_x, end_y) = camera.project(np.stack([centre, end]), viewport).screen_px
+    by_px = (end_x - x, end_y - y)
+    left, top, right, bottom = actions.free_rect_px(state)
+    for px, py in ((x, y), (end_x, end_y)):
+        assert left < px < right and top < py < bottom, (px, py)
     viewer_input.on_cursor_pos(state, x, y)
     viewer_input.on_mouse_button(state, viewer_input.MOUSE_LEFT, True, 0, False)
     assert state.ui.dragging_handle
@@ -647,7 +692,7 @@ def test_a_ball_drag_at_a_frame_makes_a_key_undo_removes_it(tmp_path: Path,
     row = document.row
     before = document.clip.values.copy()
     depth = actions.undo_depth(state)
-    _drag_handle(state, 0, (40.0, -30.0))
+    _drag_handle(state, 0, (2.3, 0.7))
     keys = clip_edit.edit.keys
     assert len(keys) == 1
     key = keys[0]
@@ -686,9 +731,9 @@ def test_a_second_drag_at_the_frame_updates_its_key(tmp_path: Path,
     assert actions.set_motion_frame(state, 45)
     document, clip_edit = state.session.document, state.session.clip_edit
     row = document.row
-    _drag_handle(state, 0, (40.0, -30.0))
+    _drag_handle(state, 0, (2.3, 0.7))
     first_key, first_clip = clip_edit.edit.keys[0], document.clip.values.copy()
-    _drag_handle(state, 0, (-20.0, -25.0))
+    _drag_handle(state, 0, (-1.15, -1.4))
     assert len(clip_edit.edit.keys) == 1
     second = clip_edit.edit.keys[0]
     assert second.frame == 45 and second != first_key
@@ -699,11 +744,11 @@ def test_a_second_drag_at_the_frame_updates_its_key(tmp_path: Path,
     assert clip_edit.edit.keys == (first_key,)
     np.testing.assert_array_equal(document.clip.values, first_clip)
     assert actions.set_motion_frame(state, 3)
-    _drag_handle(state, 0, (30.0, 20.0))
+    _drag_handle(state, 0, (1.7, 1.15))
     assert [(k.frame, k.before, k.after) for k in clip_edit.edit.keys] == [(45, 30, 30),
                                                                           (3, 2, 13)]
     assert actions.set_motion_frame(state, 50)
-    _drag_handle(state, 0, (30.0, 20.0))
+    _drag_handle(state, 0, (1.7, 1.15))
     assert len(clip_edit.edit.keys) == 2
     assert "not keyed" in state.ui.error_message and "key 0" in state.ui.error_message
     keys, clip_before = clip_edit.edit.keys, document.clip.values.copy()
@@ -727,7 +772,7 @@ def test_a_goal_drag_at_a_frame_keys_every_goal(tmp_path: Path,
     assert actions.add_goal(state, "reach", "lhand")
     document, clip_edit = state.session.document, state.session.clip_edit
     row = document.row
-    _drag_handle(state, 2, (-30.0, -30.0))
+    _drag_handle(state, 2, (-1.7, -1.7))
     (key,) = clip_edit.edit.keys
     assert [(g.bone, g.kind, g.pin) for g in key.goals] == [
         ("rhand", "position", None), ("lfoot", "pin", "pose"), ("lhand", "position", None)]

@@ -12,6 +12,7 @@ from hypothesis import strategies as st
 from ikviewer.viewer.camera import (
     DEFAULT_PITCH_DEG,
     DEFAULT_YAW_DEG,
+    FRAME_FILL,
     OrbitCamera,
     look_at,
     perspective,
@@ -282,3 +283,23 @@ def test_set_up_axis_switches_and_rejects_other_axes() -> None:
     with pytest.raises(ValueError):
         OrbitCamera(up_axis="Z ")
     assert camera.up_axis == "z"
+
+
+@pytest.mark.parametrize("rect", [(310.0, 0.0, 990.0, 656.0), (320.0, 0.0, 800.0, 536.0),
+                                  (0.0, 100.0, 400.0, 300.0)])
+def test_frame_points_in_rect_fits_and_centres_in_the_rectangle(rect) -> None:  # noqa: ANN001
+    """Every point projects inside the rectangle, the box is centred in it, and its tighter
+    direction spans about FRAME_FILL of the rectangle (checked with `project`)."""
+    rng = np.random.default_rng(7)
+    points = rng.normal(size=(40, 3)) * [0.3, 1.0, 0.2] + [2.0, 1.0, -3.0]  # a tall figure
+    viewport = (1280.0, 720.0) if rect[2] > 800 else (800.0, 600.0)
+    camera = OrbitCamera(yaw_deg=30.0, pitch_deg=-15.0)
+    camera.frame_points_in_rect(points, viewport, rect)
+    screen = camera.project(points, viewport).screen_px
+    left, top, right, bottom = rect
+    assert screen[:, 0].min() > left and screen[:, 0].max() < right
+    assert screen[:, 1].min() > top and screen[:, 1].max() < bottom
+    low, high = screen.min(axis=0), screen.max(axis=0)
+    assert np.allclose((low + high) / 2.0, [(left + right) / 2.0, (top + bottom) / 2.0], atol=3.0)
+    used = max((high[0] - low[0]) / (right - left), (high[1] - low[1]) / (bottom - top))
+    assert abs(used - FRAME_FILL) < 0.03

@@ -252,6 +252,8 @@ def run_loop(
                 ctx.screen.use()
 
             draw_panels(state)
+            if actions.framing_is_stale(state):  # the timeline drawn taller than estimated
+                actions.frame_scene(state)
             apply_requests(state)
             if state.session.document.loaded.path != titled:  # another file was opened
                 titled = state.session.document.loaded.path

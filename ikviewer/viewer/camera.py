@@ -279,6 +279,41 @@ class OrbitCamera:
         self.distance = max(self.distance, radius * 1.05)
         self._home = (centre.copy(), self.distance, DEFAULT_YAW_DEG, DEFAULT_PITCH_DEG)
 
+    def frame_points_in_rect(
+        self,
+        points_world: np.ndarray,
+        viewport_px: tuple[float, float],
+        rect_px: tuple[float, float, float, float],
+        fill: float = FRAME_FILL,
+    ) -> None:
+        """Like `frame_points`, but fit the points into the window rectangle `rect_px`
+        (left, top, right, bottom in window pixels, top-left origin) of a window of
+        `viewport_px`, e.g. the part the panels and the timeline leave visible.
+
+        The projection keeps the whole window (the fov spans its height); the distance is
+        scaled until the points' projected box spans `fill` of the rectangle's tighter
+        direction, then the view is panned so the box is centred in the rectangle.
+        """
+        points = np.asarray(points_world, dtype=float).reshape(-1, 3)
+        points = points[np.all(np.isfinite(points), axis=1)]
+        if points.size == 0:
+            return
+        left, top, right, bottom = (float(v) for v in rect_px)
+        rect_w, rect_h = max(right - left, 1.0), max(bottom - top, 1.0)
+        self.frame_points(points, aspect=rect_w / rect_h, fill=fill)
+        centre_px = np.array([(left + right) / 2.0, (top + bottom) / 2.0])
+        for _ in range(4):
+            screen = self.project(points, viewport_px).screen_px
+            low, high = screen.min(axis=0), screen.max(axis=0)
+            used = float(max((high[0] - low[0]) / rect_w, (high[1] - low[1]) / rect_h))
+            self.distance = max(self.distance * max(used, 1e-9) / fill,
+                                self.scene_radius * 1.05)
+            screen = self.project(points, viewport_px).screen_px
+            box_centre = (screen.min(axis=0) + screen.max(axis=0)) / 2.0
+            shift = centre_px - box_centre
+            self.pan(float(shift[0]), float(shift[1]), viewport_px)
+        self._home = (self.target.copy(), self.distance, DEFAULT_YAW_DEG, DEFAULT_PITCH_DEG)
+
     def reset(self) -> None:
         """Back to the default orientation on what `frame_points` last framed."""
         if self._home is None:

@@ -14,6 +14,7 @@ RIGHT_PANEL_WIDTH_PX = 290.0
 SINGLE_COLUMN_WIDTH_PX = 320.0
 MAX_PANEL_FRACTION = 0.5  # two columns only while they take at most half the width
 MAX_SINGLE_FRACTION = 0.4  # the one column is foldable (its title bar) where that is tight
+TIMELINE_HEIGHT_PX = 64.0  # at UI scale 1: the transport row and the frame slider
 
 
 @dataclass(frozen=True)
@@ -39,3 +40,8 @@ def panel_layout(viewport_px: tuple[int, int], ui_scale: float = 1.0) -> Layout:
     if left + right <= MAX_PANEL_FRACTION * width:
         return Layout(2, left, right)
     return Layout(1, min(SINGLE_COLUMN_WIDTH_PX * scale, MAX_SINGLE_FRACTION * width), 0.0)
+
+
+def timeline_height_px(ui_scale: float = 1.0) -> float:
+    """The timeline strip's height before it was first drawn (its two rows of widgets)."""
+    return TIMELINE_HEIGHT_PX * max(float(ui_scale), 1.0)

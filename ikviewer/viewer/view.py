@@ -26,6 +26,9 @@ class ViewState:
         ui_scale: the UI's enlargement for the monitor's DPI (panel widths scale with it).
         camera_moved_by_user: the user orbited, panned or zoomed since the last framing (a
             window resize then keeps the view instead of framing again).
+        framed_rect_px: the visible rectangle (left, top, right, bottom) the last framing
+            fitted into (None: never framed); the loop frames again when the drawn panels
+            and timeline leave a different one and the user has not moved the camera.
         time_s: seconds since the first frame.
         fps: frames per second over the last second.
         frame: frames drawn so far.
@@ -39,6 +42,7 @@ class ViewState:
     framebuffer_px: tuple[int, int] = (1280, 720)
     ui_scale: float = 1.0
     camera_moved_by_user: bool = False
+    framed_rect_px: tuple[float, float, float, float] | None = None
     time_s: float = 0.0
     fps: float = 0.0
     frame: int = 0

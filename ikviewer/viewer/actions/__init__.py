@@ -47,6 +47,8 @@ from ikviewer.viewer.actions.files import (
 )
 from ikviewer.viewer.actions.framing import (
     frame_scene,
+    framing_is_stale,
+    free_rect_px,
     free_region_px,
     handles,
     panel_width_px,
@@ -178,6 +180,8 @@ __all__ = [
     "detect_foot_plants",
     "foot_bones",
     "frame_scene",
+    "framing_is_stale",
+    "free_rect_px",
     "free_region_px",
     "go_to_end",
     "goal_reports",

@@ -8,7 +8,7 @@ from ikviewer.kinematics.figure import UpAxis
 from ikviewer.viewer.actions.goals import _goal_mode_reports
 from ikviewer.viewer.goals import ViewerGoalKind, support_polygon
 from ikviewer.viewer.handles import Handle, HandleKind
-from ikviewer.viewer.layout import panel_layout
+from ikviewer.viewer.layout import panel_layout, timeline_height_px
 from ikviewer.viewer.state import AppState
 
 
@@ -19,13 +19,38 @@ def frame_scene(state: AppState) -> None:
     fk = state.session.fk
     points = np.vstack([fk.start_world, fk.end_world,
                         *(h.centre_world[None, :] for h in handles(state))])
-    width, height = state.view.viewport_px
-    left, right = free_region_px(state)
-    free_width = max(right - left, 1.0)
-    state.view.camera.frame_points(points, aspect=free_width / max(height, 1))
-    # Centre the framed skeleton in the free region, not in the whole window.
-    state.view.camera.pan((left + right) / 2.0 - width / 2.0, 0.0, state.view.viewport_px)
+    # Fit and centre in the part the side panels and the timeline leave visible.
+    rect = free_rect_px(state)
+    state.view.camera.frame_points_in_rect(points, state.view.viewport_px, rect)
+    state.view.framed_rect_px = rect
     state.view.camera_moved_by_user = False
+
+
+def framing_is_stale(state: AppState, tolerance_px: float = 2.0) -> bool:
+    """True when the visible rectangle differs from the one last framed (e.g. the timeline
+    drawn taller than its estimate on the first frame) and the user has not moved the
+    camera since: the loop then frames again."""
+    framed = state.view.framed_rect_px
+    if framed is None or state.view.camera_moved_by_user:
+        return False
+    return bool(np.max(np.abs(np.subtract(free_rect_px(state), framed))) > tolerance_px)
+
+
+def free_rect_px(state: AppState) -> tuple[float, float, float, float]:
+    """(left, top, right, bottom) window rectangle left visible by the side panels and the
+    timeline strip (its drawn height, else `layout.timeline_height_px` before the first
+    draw)."""
+    from ikviewer.viewer.actions.playback import has_timeline
+
+    left, right = free_region_px(state)
+    height = float(state.view.viewport_px[1])
+    timeline = 0.0
+    if has_timeline(state):
+        timeline = max(state.ui.timeline_height_px, timeline_height_px(state.view.ui_scale))
+    bottom = height - timeline
+    if bottom < height * 0.5:  # a tiny window: use it all
+        bottom = height
+    return left, 0.0, right, bottom
 
 
 def free_region_px(state: AppState) -> tuple[float, float]:

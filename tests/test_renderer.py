@@ -13,6 +13,7 @@ from ikviewer.errors import ResourceError
 from ikviewer.viewer import renderer as renderer_module
 from ikviewer.viewer.camera import OrbitCamera
 from ikviewer.viewer.document import Document
+from ikviewer.viewer.handles import Handle, HandleKind
 from ikviewer.viewer.renderer import (
     Renderer,
     _compile_error,
@@ -20,6 +21,7 @@ from ikviewer.viewer.renderer import (
     icosphere,
     load_program,
     octahedron_mesh,
+    pin_cube,
 )
 from ikviewer.viewer.scene import DisplayOptions, SceneArrays, build_scene, target_handle
 
@@ -407,3 +409,46 @@ def test_onion_ghosts_tint_the_background_and_hide_behind_the_figure(
     fk = document.fk()
     mid = camera.project((fk.start_world[hand] + fk.end_world[hand]) / 2, SIZE).screen_px
     np.testing.assert_array_equal(_patch(after, mid), _patch(before, mid))
+
+
+def test_the_pin_cube_is_closed_and_outward() -> None:
+    """12 outward triangles over 8 corners on the unit sphere, every edge shared twice."""
+    vertices, faces = pin_cube()
+    assert vertices.shape == (8, 3) and faces.shape == (12, 3)
+    np.testing.assert_allclose(np.linalg.norm(vertices, axis=1), 1.0, atol=1e-6)
+    v = vertices[faces]
+    outward = np.einsum("ij,ij->i", np.cross(v[:, 1] - v[:, 0], v[:, 2] - v[:, 0]),
+                        v.mean(axis=1))
+    assert np.all(outward > 0)
+    edges = np.sort(np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]]), 1)
+    _, counts = np.unique(edges, axis=0, return_counts=True)
+    assert np.all(counts == 2)
+
+
+def test_a_pin_is_drawn_as_a_cube_not_a_ball(ctx: object, renderer: Renderer,
+                                             document: Document) -> None:
+    """Issue 22 defect 10: a pin of the same radius, place and state as a ball covers its
+    colour at the centre but clearly fewer pixels (a cube inside the ball's sphere: at most
+    sqrt(3) (2/sqrt(3))^2 = 2.31 r^2 against pi r^2)."""
+    centre = np.asarray(document.target_world, dtype=float)
+    radius = target_handle(document.skeleton, centre, "moving").radius
+
+    def covered(kind: HandleKind) -> tuple[int, np.ndarray]:
+        handle = Handle(kind, centre, radius, "moving", 0, kind is HandleKind.BALL)
+        scene = _without_bones(build_scene(document.skeleton, document.fk(), None, [handle]))
+        camera = OrbitCamera()
+        camera.frame_points(np.array([centre - 4 * radius, centre + 4 * radius]),
+                            aspect=SIZE[0] / SIZE[1])
+        image = _draw(ctx, renderer, scene, camera)
+        background = _draw(ctx, renderer, dataclasses.replace(
+            scene, marker_centre=scene.marker_centre[:0], marker_radius=scene.marker_radius[:0],
+            marker_colour=scene.marker_colour[:0], marker_pin=scene.marker_pin[:0]), camera)
+        mask = np.abs(image - background).sum(axis=2) > 30
+        return int(mask.sum()), _pixel(image, camera.project(centre, SIZE).screen_px)
+
+    ball_px, ball_centre = covered(HandleKind.BALL)
+    pin_px, pin_centre = covered(HandleKind.PIN)
+    assert ball_px > 200
+    assert pin_px < 0.85 * ball_px and pin_px > 0.4 * ball_px, (pin_px, ball_px)
+    r, g, b = pin_centre
+    assert r > 150 and g > 110 and b < 110, (r, g, b)  # the moving colour, lit

@@ -152,11 +152,29 @@ class _InstanceBuffer:
         self.count = len(data)
 
 
-class _SphereMesh:
-    """An icosphere in GL buffers (vertices double as normals), drawn indexed."""
+def pin_cube() -> tuple[np.ndarray, np.ndarray]:
+    """The pins' shape: a cube with its corners on the unit sphere (vertices double as
+    normals, as the sphere shader expects: rounded shading, a square outline), (8, 3)
+    float32 vertices and (12, 3) int32 triangles, CCW seen from outside."""
+    corners = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)],
+                       dtype=np.float32) / np.float32(np.sqrt(3.0))
+    quads = [(0, 1, 3, 2), (4, 6, 7, 5), (0, 4, 5, 1), (2, 3, 7, 6), (0, 2, 6, 4), (1, 5, 7, 3)]
+    faces = []
+    for a, b, c, d in quads:
+        for tri in ((a, b, c), (a, c, d)):
+            p0, p1, p2 = corners[list(tri)]
+            outward = np.dot(np.cross(p1 - p0, p2 - p0), p0 + p1 + p2) > 0
+            faces.append(tri if outward else tri[::-1])
+    return corners, np.array(faces, dtype=np.int32)
 
-    def __init__(self, ctx: moderngl.Context, subdivisions: int) -> None:
-        vertices, faces = icosphere(subdivisions)
+
+class _SphereMesh:
+    """An icosphere (or `shape`'s mesh) in GL buffers (vertices double as normals), drawn
+    indexed."""
+
+    def __init__(self, ctx: moderngl.Context, subdivisions: int,
+                 shape: tuple[np.ndarray, np.ndarray] | None = None) -> None:
+        vertices, faces = icosphere(subdivisions) if shape is None else shape
         self.vertices = ctx.buffer(vertices.tobytes())
         self.indices = ctx.buffer(faces.tobytes())
         self.index_count = faces.size
@@ -201,11 +219,13 @@ class Renderer:
         self._bone_mesh_vertices = 24
         self._joint_mesh = _SphereMesh(ctx, JOINT_SUBDIVISIONS)
         self._marker_mesh = _SphereMesh(ctx, MARKER_SUBDIVISIONS)
+        self._pin_mesh = _SphereMesh(ctx, 0, shape=pin_cube())
 
         self._bones = _InstanceBuffer(ctx, 14)
         self._ghosts = _InstanceBuffer(ctx, 14)
         self._joints = _InstanceBuffer(ctx, 8)
         self._markers = _InstanceBuffer(ctx, 8, rows=4)
+        self._pins = _InstanceBuffer(ctx, 8, rows=4)
         self._grid = _InstanceBuffer(ctx, 7, rows=512)
         self._lines = _InstanceBuffer(ctx, 7, rows=16)
         self._gizmo = ctx.buffer(self._gizmo_vertices().tobytes())
@@ -218,7 +238,8 @@ class Renderer:
             self._sphere_vertex_array(program, mesh, instances, shaded)
             for program, shaded in ((self._lit_sphere, True), (self._shadow_sphere, False))
             for mesh, instances in ((self._joint_mesh, self._joints),
-                                    (self._marker_mesh, self._markers))
+                                    (self._marker_mesh, self._markers),
+                                    (self._pin_mesh, self._pins))
         ]
         self._grid_vao = ctx.vertex_array(
             self._line, [(self._grid.buffer, "3f 4f", "in_position", "in_colour")]
@@ -283,9 +304,14 @@ class Renderer:
                 axis=1,
             ).reshape(-1, 14)
         )
+        pin = np.zeros(len(scene.marker_centre), dtype=bool)
+        pin[len(pin) - len(scene.marker_pin):] = scene.marker_pin  # pins: cubes, not balls
         for buffer, centre, radius, colour in (
             (self._joints, scene.joint_centre, scene.joint_radius, scene.joint_colour),
-            (self._markers, scene.marker_centre, scene.marker_radius, scene.marker_colour),
+            (self._markers, scene.marker_centre[~pin], scene.marker_radius[~pin],
+             scene.marker_colour[~pin]),
+            (self._pins, scene.marker_centre[pin], scene.marker_radius[pin],
+             scene.marker_colour[pin]),
         ):
             buffer.write(np.concatenate([centre, radius[:, None], colour], axis=1).reshape(-1, 8))
         ghosts = scene.ghosts
@@ -418,7 +444,8 @@ class Renderer:
         ctx.depth_func = ">"
         self._lit_sphere["u_alpha"].value = HIDDEN_MARKER_ALPHA
         for draw in self._sphere_vaos:
-            if draw.shaded and draw.mesh is self._marker_mesh and draw.instances.count:
+            if (draw.shaded and draw.mesh in (self._marker_mesh, self._pin_mesh)
+                    and draw.instances.count):
                 draw.vao.render(moderngl.TRIANGLES, vertices=draw.mesh.index_count,
                                 instances=draw.instances.count)
         self._lit_sphere["u_alpha"].value = 1.0
@@ -451,6 +478,7 @@ class Renderer:
             self._gizmo_vao, self._background_vao,
             self._bone_mesh, self._joint_mesh.vertices, self._joint_mesh.indices,
             self._marker_mesh.vertices, self._marker_mesh.indices, self._gizmo,
+            self._pin_mesh.vertices, self._pin_mesh.indices, self._pins.buffer,
             self._bones.buffer, self._joints.buffer, self._markers.buffer, self._grid.buffer,
             self._lines.buffer, self._ghosts.buffer, self._lit_bone, self._lit_sphere,
             self._shadow_bone, self._shadow_sphere, self._line, self._background,

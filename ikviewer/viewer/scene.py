@@ -133,6 +133,8 @@ class SceneArrays:
         show_axes_gizmo: draw the corner axes gizmo.
         show_shadows: draw the shadows on the floor.
         handle_count: how many handles the markers end with.
+        marker_pin: (handle_count,) True for the handles that are pins (drawn as cubes, not
+            balls; picked as the others).
         ghosts: onion-skin ghost bones (`ikviewer.viewer.onion`), drawn see-through.
         up_axis: the world's up axis, "y" or "z" (the grid lies across it, shadows fall
             along it).
@@ -169,6 +171,7 @@ class SceneArrays:
     background_flat: np.ndarray = field(default_factory=lambda: np.array([0.14, 0.15, 0.18]))
     background_gradient: bool = False
     handle_count: int = 0
+    marker_pin: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
     ghosts: GhostBones = field(default_factory=GhostBones.empty)
     up_axis: str = "y"
 
@@ -553,6 +556,7 @@ def build_scene(
         target_radius=target_radius,
         framing_points=np.vstack([finite, *(np.reshape(h.centre_world, (1, 3)) for h in handles)]),
         handle_count=len(handles),
+        marker_pin=np.array([h.kind is HandleKind.PIN for h in handles], dtype=bool),
         background_top=np.array(options.background_top, dtype=float),
         background_bottom=np.array(options.background_bottom, dtype=float),
         show_axes_gizmo=options.show_axes,

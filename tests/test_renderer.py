@@ -21,7 +21,7 @@ from ikviewer.viewer.renderer import (
     icosphere,
     load_program,
     octahedron_mesh,
-    pin_cube,
+    pin_diamond,
 )
 from ikviewer.viewer.scene import DisplayOptions, SceneArrays, build_scene, target_handle
 
@@ -411,10 +411,10 @@ def test_onion_ghosts_tint_the_background_and_hide_behind_the_figure(
     np.testing.assert_array_equal(_patch(after, mid), _patch(before, mid))
 
 
-def test_the_pin_cube_is_closed_and_outward() -> None:
-    """12 outward triangles over 8 corners on the unit sphere, every edge shared twice."""
-    vertices, faces = pin_cube()
-    assert vertices.shape == (8, 3) and faces.shape == (12, 3)
+def test_the_pin_diamond_is_closed_and_outward() -> None:
+    """8 outward triangles over 6 tips on the unit sphere, every edge shared twice."""
+    vertices, faces = pin_diamond()
+    assert vertices.shape == (6, 3) and faces.shape == (8, 3)
     np.testing.assert_allclose(np.linalg.norm(vertices, axis=1), 1.0, atol=1e-6)
     v = vertices[faces]
     outward = np.einsum("ij,ij->i", np.cross(v[:, 1] - v[:, 0], v[:, 2] - v[:, 0]),
@@ -425,11 +425,11 @@ def test_the_pin_cube_is_closed_and_outward() -> None:
     assert np.all(counts == 2)
 
 
-def test_a_pin_is_drawn_as_a_cube_not_a_ball(ctx: object, renderer: Renderer,
+def test_a_pin_is_drawn_as_a_diamond_not_a_ball(ctx: object, renderer: Renderer,
                                              document: Document) -> None:
     """Issue 22 defect 10: a pin of the same radius, place and state as a ball covers its
-    colour at the centre but clearly fewer pixels (a cube inside the ball's sphere: at most
-    sqrt(3) (2/sqrt(3))^2 = 2.31 r^2 against pi r^2)."""
+    colour at the centre but clearly fewer pixels (an octahedron inside the ball's sphere:
+    from 2 r^2 to about 2.6 r^2 projected, against pi r^2)."""
     centre = np.asarray(document.target_world, dtype=float)
     radius = target_handle(document.skeleton, centre, "moving").radius
 

@@ -282,7 +282,7 @@ def test_any_number_of_handles_drawn_in_order() -> None:
     scene = build_scene(skeleton, fk, chain, handles, hovered=Hit(HitKind.HANDLE, 1))
     colours = DisplayOptions().target_colours
     assert scene.handle_count == 3 and len(scene.marker_centre) == 5
-    assert scene.marker_pin.tolist() == [False, False, True]  # the pin is drawn as a cube
+    assert scene.marker_pin.tolist() == [False, False, True]  # the pin is drawn as a diamond
     np.testing.assert_allclose(scene.marker_centre[-3:], [h.centre_world for h in handles])
     np.testing.assert_allclose(scene.marker_radius[-3:], [0.5, 0.4, 0.3])
     np.testing.assert_allclose(scene.marker_colour[-3, :3], colours["moving"])

@@ -152,20 +152,21 @@ class _InstanceBuffer:
         self.count = len(data)
 
 
-def pin_cube() -> tuple[np.ndarray, np.ndarray]:
-    """The pins' shape: a cube with its corners on the unit sphere (vertices double as
-    normals, as the sphere shader expects: rounded shading, a square outline), (8, 3)
-    float32 vertices and (12, 3) int32 triangles, CCW seen from outside."""
-    corners = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)],
-                       dtype=np.float32) / np.float32(np.sqrt(3.0))
-    quads = [(0, 1, 3, 2), (4, 6, 7, 5), (0, 4, 5, 1), (2, 3, 7, 6), (0, 2, 6, 4), (1, 5, 7, 3)]
+def pin_diamond() -> tuple[np.ndarray, np.ndarray]:
+    """The pins' shape: an octahedron (a diamond) with its 6 tips on the unit sphere
+    (vertices double as normals, as the sphere shader expects; its pointed outline tells it
+    from a ball), (6, 3) float32 vertices and (8, 3) int32 triangles, CCW seen from outside."""
+    vertices = np.array([[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1]],
+                        dtype=np.float32)
     faces = []
-    for a, b, c, d in quads:
-        for tri in ((a, b, c), (a, c, d)):
-            p0, p1, p2 = corners[list(tri)]
-            outward = np.dot(np.cross(p1 - p0, p2 - p0), p0 + p1 + p2) > 0
-            faces.append(tri if outward else tri[::-1])
-    return corners, np.array(faces, dtype=np.int32)
+    for x in (0, 1):
+        for y in (2, 3):
+            for z in (4, 5):
+                tri = (x, y, z)
+                p0, p1, p2 = vertices[list(tri)]
+                outward = np.dot(np.cross(p1 - p0, p2 - p0), p0 + p1 + p2) > 0
+                faces.append(tri if outward else tri[::-1])
+    return vertices, np.array(faces, dtype=np.int32)
 
 
 class _SphereMesh:
@@ -219,7 +220,7 @@ class Renderer:
         self._bone_mesh_vertices = 24
         self._joint_mesh = _SphereMesh(ctx, JOINT_SUBDIVISIONS)
         self._marker_mesh = _SphereMesh(ctx, MARKER_SUBDIVISIONS)
-        self._pin_mesh = _SphereMesh(ctx, 0, shape=pin_cube())
+        self._pin_mesh = _SphereMesh(ctx, 0, shape=pin_diamond())
 
         self._bones = _InstanceBuffer(ctx, 14)
         self._ghosts = _InstanceBuffer(ctx, 14)
@@ -305,7 +306,7 @@ class Renderer:
             ).reshape(-1, 14)
         )
         pin = np.zeros(len(scene.marker_centre), dtype=bool)
-        pin[len(pin) - len(scene.marker_pin):] = scene.marker_pin  # pins: cubes, not balls
+        pin[len(pin) - len(scene.marker_pin):] = scene.marker_pin  # pins: diamonds, not balls
         for buffer, centre, radius, colour in (
             (self._joints, scene.joint_centre, scene.joint_radius, scene.joint_colour),
             (self._markers, scene.marker_centre[~pin], scene.marker_radius[~pin],

@@ -133,8 +133,8 @@ class SceneArrays:
         show_axes_gizmo: draw the corner axes gizmo.
         show_shadows: draw the shadows on the floor.
         handle_count: how many handles the markers end with.
-        marker_pin: (handle_count,) True for the handles that are pins (drawn as cubes, not
-            balls; picked as the others).
+        marker_pin: (handle_count,) True for the handles that are pins (drawn as diamonds,
+            not balls; picked as the others).
         ghosts: onion-skin ghost bones (`ikviewer.viewer.onion`), drawn see-through.
         up_axis: the world's up axis, "y" or "z" (the grid lies across it, shadows fall
             along it).

@@ -11,7 +11,12 @@ import sys
 from collections.abc import Sequence
 
 from ikviewer import __version__
-from ikviewer.commands._options import add_bvh_positions_option, add_engine_option, add_up_option
+from ikviewer.commands._options import (
+    add_bvh_positions_option,
+    add_engine_option,
+    add_up_option,
+    positive_int,
+)
 from ikviewer.errors import IKViewerError, SkeletonFormatError
 
 SOLVER_NAMES = ("pinv", "dls", "sdls", "transpose", "ccd")
@@ -41,16 +46,6 @@ def _positive_float(text: str) -> float:
         raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
     if not value > 0 or value != value or value == float("inf"):
         raise argparse.ArgumentTypeError(f"must be a positive finite number: {text!r}")
-    return value
-
-
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be at least 1: {text!r}")
     return value
 
 
@@ -95,7 +90,7 @@ def build_parser() -> argparse.ArgumentParser:
     view = sub.add_parser("view", help="open the interactive viewer (the default)")
     _add_scene_options(view)
     view.add_argument("--no-vsync", action="store_true", help="render as fast as possible")
-    view.add_argument("--frames", type=_positive_int, metavar="N", help="exit after N frames")
+    view.add_argument("--frames", type=positive_int, metavar="N", help="exit after N frames")
     view.add_argument("--trace", metavar="OUT.jsonl", help="write one JSON object per frame")
     view.add_argument("--play", action="store_true", help="start playing the motion")
     view.add_argument("--edits", metavar="EDITS.json",
@@ -128,7 +123,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_solver_options(solve)
     solve.add_argument("--angle-epsilon", type=_positive_float, metavar="DEG",
                        help="angle at which an orientation counts as reached (default 0.1)")
-    solve.add_argument("--max-iterations", type=_positive_int, metavar="N")
+    solve.add_argument("--max-iterations", type=positive_int, metavar="N")
     solve.add_argument("--no-limits", action="store_true", help="ignore joint limits")
     solve.add_argument("--no-restart", action="store_true",
                        help="no second try from mid-range after a stall (the viewer's way)")

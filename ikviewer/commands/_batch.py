@@ -35,6 +35,7 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 from typing import NamedTuple
 
+from ikviewer.commands._options import positive_int
 from ikviewer.errors import IKViewerError, UsageError
 from ikviewer.fileio import print_line
 
@@ -68,20 +69,10 @@ def add_batch_arguments(parser: argparse.ArgumentParser, out_help: str) -> None:
     parser.add_argument("--format", dest="out_format", metavar="EXT",
                         help="with --out-dir: the outputs' type (bvh, amc, glb, gltf; default: "
                         "see the command's help)")
-    parser.add_argument("--jobs", type=_jobs, default=None, metavar="N",
+    parser.add_argument("--jobs", type=positive_int, default=None, metavar="N",
                         help="with --out-dir: processes (default: the machine's cores)")
     parser.add_argument("--force", action="store_true",
                         help="with --out-dir: redo outputs that exist (default: skip them)")
-
-
-def _jobs(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be at least 1: {text!r}")
-    return value
 
 
 def check_single(args: argparse.Namespace, inputs: Sequence[str]) -> None:

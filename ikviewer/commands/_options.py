@@ -10,6 +10,17 @@ from ikviewer.formats.bvh_positions import BVHPositions
 from ikviewer.resources import default_motion_path, default_skeleton_path
 
 
+def positive_int(text: str) -> int:
+    """argparse type: an integer of at least 1 (``--frames``, ``--max-iterations``, ``--jobs``)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be at least 1: {text!r}")
+    return value
+
+
 def add_bvh_positions_option(parser: argparse.ArgumentParser) -> None:
     """Add ``--bvh-positions add|replace|auto`` (default auto) as ``args.bvh_positions``.
 

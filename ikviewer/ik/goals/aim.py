@@ -26,6 +26,7 @@ import numpy as np
 from ikviewer.errors import GoalError
 from ikviewer.ik.goals.base import (
     GoalKind,
+    LastParts,
     Residual,
     TermContext,
     check_axis,
@@ -82,7 +83,7 @@ class AimGoal:
         return AimTerm(context.reduced_index[b], self.local_axis(skeleton, "aim"), context)
 
 
-class AimTerm:
+class AimTerm(LastParts):
     """An aim goal's rows (see the module docstring)."""
 
     n_rows = 3
@@ -94,17 +95,7 @@ class AimTerm:
         self.mask = context.masks[bone]
         self.is_rotation = context.is_rotation
         self.angle_epsilon = context.angle_epsilon
-        self._last: tuple | None = None  # (frames, target bytes, parts): the residual's,
-        # which the Jacobian at the same evaluation reuses
-
-    def _parts(self, frames, target: np.ndarray):
-        key = target.tobytes()
-        last = self._last
-        if last is not None and last[0] is frames and last[1] == key:
-            return last[2]
-        parts = self._compute(frames, target)
-        self._last = (frames, key, parts)
-        return parts
+        self._last = None
 
     def _compute(self, frames, target: np.ndarray):
         start = frames.start[:, self.bone]

@@ -164,3 +164,25 @@ class RowTerm(Protocol):
         """(L, n_rows, n) at the frames, with the variables' (L, n, 3) world axes and
         pivots."""
         ...
+
+
+class LastParts:
+    """The parts a row term's residual computed, kept for its Jacobian at the same evaluation.
+
+    A term's `residual` and `jacobian` are called on the same `frames` object and target; the
+    subclass's `_compute(frames, target)` runs once for both. Call `_parts` from each.
+    """
+
+    _last: tuple | None = None  # (frames, target bytes, parts)
+
+    def _compute(self, frames, target: np.ndarray):
+        raise NotImplementedError
+
+    def _parts(self, frames, target: np.ndarray):
+        key = target.tobytes()
+        last = self._last
+        if last is not None and last[0] is frames and last[1] == key:
+            return last[2]
+        parts = self._compute(frames, target)
+        self._last = (frames, key, parts)
+        return parts

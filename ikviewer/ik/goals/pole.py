@@ -28,6 +28,7 @@ import numpy as np
 from ikviewer.errors import GoalError
 from ikviewer.ik.goals.base import (
     GoalKind,
+    LastParts,
     Residual,
     TermContext,
     check_bone,
@@ -83,7 +84,7 @@ class PoleGoal:
                         context.end_slots.get(b, ()))
 
 
-class PoleTerm:
+class PoleTerm(LastParts):
     """A pole goal's row (see the module docstring)."""
 
     n_rows = 1
@@ -99,16 +100,7 @@ class PoleTerm:
         self.epsilon = context.epsilon
         self.end_slots = np.array([s for s, _ in end_slots], dtype=int)
         self.end_bones = np.array([b for _, b in end_slots], dtype=int)
-        self._last: tuple | None = None  # (frames, target bytes, parts), as AimTerm's
-
-    def _parts(self, frames, target: np.ndarray):
-        key = target.tobytes()
-        last = self._last
-        if last is not None and last[0] is frames and last[1] == key:
-            return last[2]
-        parts = self._compute(frames, target)
-        self._last = (frames, key, parts)
-        return parts
+        self._last = None
 
     def _compute(self, frames, target: np.ndarray):
         hip = frames.start[:, self.parent]

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from test_actions import make_state
+from test_actions import make_state, run_frames
 
 from ikviewer.edit.recovery import Recovery
 from ikviewer.ik import GoalParams
@@ -168,6 +168,75 @@ def test_a_typed_target_on_a_clip_becomes_a_key(ui, tmp_path: Path,
     assert actions.undo_depth(state) == depth + 1
     clip = state.session.document.clip
     assert np.abs(clip.values[MIDDLE - 2] - clip.original[MIDDLE - 2]).max() > 1e-4
+
+
+def _drag_out_of_reach(state: AppState, hand: int, start: np.ndarray) -> None:
+    """Drag handle `hand` from `start` 40 units up (out of the arm's reach) in 10 moves, the
+    IK running between, and let go: the drag becomes a key at the frame shown."""
+    actions.begin_edit(state, "drag")
+    for step in range(1, 11):
+        actions.move_handle(state, hand, start + np.array([0.0, 4.0 * step, 0.0]))
+        run_frames(state, 3)
+    assert state.session.status.state == "unreachable"
+    assert actions.key_this_frame(state), state.ui.error_message
+
+
+def _tip_errors(state: AppState) -> dict[str, float]:
+    """Each reach or pin goal's tip distance from its target at the pose shown (by FK)."""
+    from ikviewer.kinematics.fk import forward_kinematics
+
+    document = state.session.document
+    ends = forward_kinematics(document.skeleton, document.values).end_world
+    return {g.bone: float(np.linalg.norm(ends[document.skeleton.index(g.bone)] - g.target_world))
+            for g in state.session.goals if g.target_world is not None}
+
+
+def test_letting_go_of_an_unreachable_chain_drag_says_what_the_ball_shows(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The chain's ball dragged out of reach and let go: the key holds what was reached and
+    the ball goes back onto the hand, so the State reads converged beside a distance of 0
+    (it read unreachable), the IK rests, and the note says the key's goal was not reached."""
+    from ikviewer.kinematics.fk import forward_kinematics
+
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
+    state = clip_state(tmp_path)
+    _drag_out_of_reach(state, 0, state.session.document.target_world.copy())
+    document, status = state.session.document, state.session.status
+    hand = forward_kinematics(document.skeleton, document.values).end_world[document.chain.end]
+    assert np.linalg.norm(hand - document.target_world) <= 1e-9  # the ball on the hand
+    assert status.distance <= 1e-9
+    assert (status.state, status.settled, state.session.target_state) == (
+        "converged", True, "converged")
+    assert "not reached" in state.ui.info_message and "rhand" in state.ui.info_message
+    run_frames(state, 3)
+    assert status.state == "converged" and status.frame_iterations == 0
+
+
+def test_letting_go_of_an_unreachable_goal_drag_reports_how_far(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Goals mode, feet pinned, the hand's reach goal dragged out of reach and let go: its
+    ball stays where it was dragged, the State reads unreachable and the distance is the
+    hand's from that ball at the key's pose (it read 0), as the Goals rows say."""
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
+    state = clip_state(tmp_path)
+    for foot in ("lfoot", "rfoot"):
+        assert actions.add_goal(state, ViewerGoalKind.PIN_POSE, foot)
+    assert actions.add_goal(state, ViewerGoalKind.REACH, "rhand")
+    hand = next(i for i, g in enumerate(state.session.goals) if g.bone == "rhand")
+    start = state.session.goals[hand].target_world.copy()
+    _drag_out_of_reach(state, hand, start)
+    status = state.session.status
+    np.testing.assert_allclose(state.session.goals[hand].target_world, start + [0, 40.0, 0])
+    error = _tip_errors(state)["rhand"]
+    assert error > 10.0
+    assert status.distance == pytest.approx(error, rel=1e-9)
+    assert (status.state, status.settled) == ("unreachable", True)
+    shown = {r.bone: r for r in actions.goal_reports(state)}
+    assert shown["rhand"].position_error == pytest.approx(error, rel=1e-9)
+    assert not shown["rhand"].reached
+    assert actions.undo(state)  # back to before the drag: the goals on their bones
+    assert max(_tip_errors(state).values()) <= state.session.params.epsilon
+    assert (status.state, status.distance) == ("converged", pytest.approx(0.0, abs=1e-9))
 
 
 def _pin_feet_and_key_the_hand(state: AppState, lift: np.ndarray) -> None:

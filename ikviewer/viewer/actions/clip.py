@@ -14,7 +14,12 @@ from ikviewer.viewer.actions.goals import _chain_goals
 from ikviewer.viewer.actions.history import _track_edit, snapshot
 from ikviewer.viewer.actions.playback import has_timeline
 from ikviewer.viewer.actions.pose import ball_to_effector
-from ikviewer.viewer.actions.solve import _refresh_fk, _settle_if_reached, clip_derive_params
+from ikviewer.viewer.actions.solve import (
+    _refresh_fk,
+    _settle_if_reached,
+    clip_derive_params,
+    rest_on_pose,
+)
 from ikviewer.viewer.history import Snapshot
 from ikviewer.viewer.state import AppState
 
@@ -324,8 +329,8 @@ def key_this_frame(state: AppState) -> bool:
     document.store()
     done = _clip_do(state, command, label, before=drag_step.before)
     if done:
-        _rest_on_key(state)
-        note = "; ".join(n for n in (note, _window_check(state, key)) if n)
+        missed = _rest_on_key(state)
+        note = "; ".join(n for n in (missed, note, _window_check(state, key)) if n)
         if note:
             state.ui.info_message = f"{label}: {note}"
     return done
@@ -431,20 +436,23 @@ def _clear_of_others(key: object, row: int, edit: object, clip: object) -> objec
     return dataclasses.replace(key, before=before, after=after)  # type: ignore[type-var]
 
 
-def _rest_on_key(state: AppState) -> None:
-    """After a key: the frame shows the derived values, the goals keep their targets, and the
-    viewer's IK settles with the state the clip core's solve reached."""
+def _rest_on_key(state: AppState) -> str:
+    """After a key: the frame shows the derived values, the goals keep their targets (the
+    chain's ball goes onto the hand), and the viewer's IK rests with the Status describing
+    the goals as they are now (`rest_on_pose`). Returns a note naming the key's goals that
+    its solve did not reach ('' when it reached them all): the key holds what was reached."""
     session = state.session
     clip_edit = session.clip_edit
     frame = int(session.document.clip.frame_numbers[session.document.row])
     reports = [] if clip_edit is None or clip_edit.report is None else [
         r for r in clip_edit.report.keys if r.frame == frame]
-    reached = all(g.reached for r in reports for g in r.goals)
-    session.goal_reports = ()
-    if session.stepper is not None:
-        session.stepper.reset()
-    session.status.state = "converged" if reached else "unreachable"
-    session.status.settled = True
+    missed = [g for r in reports for g in r.goals if not g.reached]
+    rest_on_pose(state)
+    if not missed:
+        return ""
+    return "not reached, the key holds the closest pose: " + ", ".join(
+        f"{g.bone} {g.position_error:.3g} units short" if g.position_error else
+        f"{g.bone} ({g.orientation_error_deg or 0.0:.3g} degrees off)" for g in missed)
 
 
 def answer_recovery(state: AppState, restore: bool) -> None:

@@ -6,7 +6,7 @@ import functools
 from collections.abc import Callable
 from typing import TypeVar
 
-from ikviewer.viewer.actions.solve import _refresh_fk, _set_goals
+from ikviewer.viewer.actions.solve import _set_goals, rest_on_pose
 from ikviewer.viewer.history import Snapshot
 from ikviewer.viewer.state import AppState
 
@@ -96,9 +96,4 @@ def _restore(state: AppState, shot: Snapshot) -> None:
     document.store()
     document.target_world = shot.target.copy()
     _set_goals(state, shot.goals, shot.fixed)
-    _refresh_fk(state)
-    if session.stepper is not None:
-        session.stepper.reset()
-    reached = session.status.distance <= float(session.params.epsilon)
-    session.status.state = "converged" if reached else "unreachable"
-    session.status.settled = True
+    rest_on_pose(state)

@@ -226,11 +226,12 @@ def _key_values(state: AppState, old: np.ndarray, new: np.ndarray, label: str,
         return False
 
     def keyed(state: AppState) -> None:
-        _rest_on_key(state)
+        missed = _rest_on_key(state)
         state.ui.info_message = f"{label}: keyed at frame {frame}" + (
             f" (the plants of {', '.join(planted_names)} keep {len(held)} bone"
             f"{'s' * (len(held) != 1)} of the leg as planted)" if held else "") + note + (
-            f"; {fitted.note()}" if fitted.frames_needed > KEY_WINDOW_FRAMES else "")
+            f"; {fitted.note()}" if fitted.frames_needed > KEY_WINDOW_FRAMES else "") + (
+            f"; {missed}" if missed else "")
 
     return key_in_background(state, command, f"key {label} at frame {frame}",
                              snapshot(state) if before is None else before, then=keyed,

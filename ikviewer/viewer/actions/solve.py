@@ -85,6 +85,31 @@ def _settle_if_reached(state: AppState) -> None:
         status.state, status.settled = "converged", True
 
 
+def rest_on_pose(state: AppState) -> None:
+    """The IK rests on the pose shown (a key's solve swapped in, an undone step): the Status
+    describes the goals as they are at that pose, with no iteration. Converged when every
+    goal is reached there (the chain: its tip within epsilon of the ball), else unreachable;
+    the distance is the chain's tip's (or the first reach goal's) from its target."""
+    session = state.session
+    status = session.status
+    _refresh_fk(state)
+    session.goal_reports = ()
+    if session.goals_mode:
+        _ensure_stepper(state)
+    if session.stepper is not None:
+        session.stepper.reset()
+    reached = status.distance <= float(session.params.epsilon)
+    if session.goals_mode and session.stepper is not None:
+        result = session.stepper.iterate(session.document.values, 0)  # (reports, no step)
+        session.goal_reports = result.goals
+        first = _first_reach(session.goals)
+        if first is not None and result.goals[first].position_error is not None:
+            status.distance = float(result.goals[first].position_error)
+        reached = all(report.reached for report in result.goals)
+    status.state = "converged" if reached else "unreachable"
+    status.settled = True
+
+
 def _first_reach(goals: tuple[ViewerGoal, ...]) -> int | None:
     return next((i for i, g in enumerate(goals) if g.kind is ViewerGoalKind.REACH), None)
 

@@ -181,6 +181,37 @@ def body_points(fk: FKResult) -> np.ndarray:
                           axis=-2)
 
 
+_STILL_FRACTION = 1e-6  # a root moving less than this fraction of the body's size stays put
+_TRAVEL_FRACTION = 0.01  # a child moving more than this fraction of it travels
+
+
+def followed_bone(skeleton: Skeleton, fk: FKResult) -> int:
+    """The bone whose start a view follows through a clip: the root, or, when the root stays
+    put over the clip while a child of it travels (Bandai-Namco's joint_Root at the world
+    origin under Hips that walk 4 m), the child that travels furthest.
+
+    Args:
+        skeleton: the skeleton.
+        fk: FK of the clip's frames, (F, n_bones, 3) starts and tips (world, file units).
+
+    Returns:
+        A bone index (0, the root, for a single frame or a root that moves).
+    """
+    starts = np.asarray(fk.start_world, dtype=float)
+    children = skeleton.bones[0].children
+    if starts.ndim != 3 or starts.shape[0] < 2 or not children:
+        return 0
+    points = body_points(fk).reshape(-1, 3)
+    points = points[np.isfinite(points).all(axis=1)]
+    size = float(np.ptp(points, axis=0).max()) if len(points) else 0.0
+    with np.errstate(invalid="ignore"):
+        travel = np.nan_to_num(np.linalg.norm(starts - starts[:1], axis=-1)).max(axis=0)
+    if not size > 0.0 or travel[0] > _STILL_FRACTION * size:
+        return 0
+    furthest = max(children, key=lambda child: float(travel[child]))
+    return int(furthest) if travel[furthest] > _TRAVEL_FRACTION * size else 0
+
+
 def measure_figure(skeleton: Skeleton, values: np.ndarray | None = None,
                    up: str | UpAxis | None = None, fk: FKResult | None = None) -> Figure:
     """The figure of a clip: `skeleton` posed by each row of `values` (see the module doc).

@@ -13,7 +13,13 @@ from ikviewer.errors import PoseError
 from ikviewer.formats import Loaded, load, pose_for_frame
 from ikviewer.formats.clips import Clip
 from ikviewer.ik.chain import Chain, build_chain
-from ikviewer.kinematics.figure import Figure, UpAxis, measure_figure
+from ikviewer.kinematics.figure import (
+    Figure,
+    UpAxis,
+    body_points,
+    followed_bone,
+    measure_figure,
+)
 from ikviewer.kinematics.fk import FKResult, forward_kinematics, forward_kinematics_batch
 from ikviewer.model.skeleton import Skeleton
 from ikviewer.resources import default_motion_path, default_skeleton_path
@@ -93,9 +99,10 @@ def _clip_fk(loaded: Loaded, values: np.ndarray) -> FKResult:
 
 
 def _lowest(fk: FKResult, up_axis: str) -> float:
-    """The lowest bone point of `fk` along `up_axis` (file units; 0 without finite points)."""
+    """The lowest point of the body (`body_points`: a root left at the origin under walking
+    hips is no floor) of `fk` along `up_axis` (file units; 0 without finite points)."""
     k = UpAxis.parse(up_axis).index
-    heights = np.r_[fk.start_world[..., k].ravel(), fk.end_world[..., k].ravel()]
+    heights = body_points(fk)[..., k].ravel()
     heights = heights[np.isfinite(heights)]
     return float(heights.min()) if heights.size else 0.0
 
@@ -142,6 +149,8 @@ class Document:
             the document is made (`Document.open(up=...)`): `figure` is measured then.
         figure: the figure measured at opening (its `up_axis` is the viewer's world up:
             camera orbit, grid, shadows, floor markers).
+        followed_bone: the bone whose start the camera follows from frame to frame (the
+            root, or the hips a root left at the origin carries: `followed_bone`).
     """
 
     loaded: Loaded
@@ -153,6 +162,7 @@ class Document:
     clip: Clip | None = None
     up: str | None = None
     figure: Figure = field(init=False)
+    followed_bone: int = field(init=False)
     _initial_values: np.ndarray = field(init=False, repr=False)
     _fk_cache: tuple[bytes, FKResult] | None = field(default=None, init=False, repr=False)
 
@@ -162,6 +172,7 @@ class Document:
         self._initial_values = self.values.copy()
         fk = _clip_fk(self.loaded, self.values)
         self.figure = measure_figure(self.skeleton, up=self.up, fk=fk)
+        self.followed_bone = followed_bone(self.skeleton, fk)
         if self.floor_y is None:
             self.floor_y = _lowest(fk, self.figure.up_axis)
         if self.clip is None:

@@ -17,6 +17,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from ikviewer.kinematics.figure import body_points
 from ikviewer.kinematics.fk import FKResult, forward_kinematics
 from ikviewer.model.skeleton import Skeleton
 from ikviewer.viewer.camera import orbit_to_world
@@ -125,7 +126,8 @@ class SceneArrays:
         effector_world: (3,) the end effector (tip of the chain's end bone), or NaN.
         target_world: (3,) the first handle's centre (NaN without handles).
         target_radius: the first handle's radius.
-        framing_points: (p, 3) points the camera should fit (bones and target).
+        framing_points: (p, 3) points the camera should fit (the body, `body_points`, and
+            the handles).
         background_top: (3,) RGB of the top of the background gradient.
         background_bottom: (3,) RGB of its bottom.
         background_flat: (3,) RGB of the flat background (when there is no gradient).
@@ -514,7 +516,7 @@ def build_scene(
     if extra_lines is not None and len(extra_lines):
         line_vertices = np.concatenate([line_vertices, np.asarray(extra_lines, dtype=float)
                                         .reshape(-1, 7)])
-    points = np.r_[starts, ends]
+    points = body_points(fk)  # (a root left at the origin under walking hips: not framed)
     finite = points[np.all(np.isfinite(points), axis=1)]
     to_world = orbit_to_world(up_axis)
     finite_orbit = finite @ to_world  # the points in the orbit frame: y up

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ikviewer.kinematics.figure import UpAxis
+from ikviewer.kinematics.figure import UpAxis, body_points
 from ikviewer.viewer.actions.goals import _goal_mode_reports
 from ikviewer.viewer.goals import ViewerGoalKind, support_polygon
 from ikviewer.viewer.handles import Handle, HandleKind
@@ -13,11 +13,11 @@ from ikviewer.viewer.state import AppState
 
 
 def frame_scene(state: AppState) -> None:
-    """F: frame the skeleton and the ball in the part of the window the panels leave free,
-    orbiting about the document's up axis (``--up``, else measured from the motion)."""
+    """F: frame the body of the frame shown (`body_points`: not a root left at the origin
+    while the hips walk away) and the handles in the part of the window the panels leave
+    free, orbiting about the document's up axis (``--up``, else measured from the motion)."""
     state.view.camera.set_up_axis(state.session.document.up_axis)
-    fk = state.session.fk
-    points = np.vstack([fk.start_world, fk.end_world,
+    points = np.vstack([body_points(state.session.fk),
                         *(h.centre_world[None, :] for h in handles(state))])
     # Fit and centre in the part the side panels and the timeline leave visible.
     rect = free_rect_px(state)

@@ -89,7 +89,8 @@ def set_motion_frame(state: AppState, frame_number: int) -> bool:
 
     The pose shown before is kept in the clip (edits are never lost by choosing another
     frame); the new frame shows its edited values with the ball on its end effector, and the
-    camera moves with the root, so a subject walking across the room stays in view.
+    camera moves with the root (or the hips a root left at the origin carries), so a subject
+    walking across the room stays in view.
     """
     clip = state.session.document.clip
     if state.session.document.loaded.motion is None or not clip.has_frame(frame_number):
@@ -107,7 +108,8 @@ def show_row(state: AppState, row: int) -> None:
     document = state.session.document
     if row == document.row and document.frame is not None:
         return
-    root_before = state.session.fk.start_world[0].copy()
+    followed = document.followed_bone
+    root_before = state.session.fk.start_world[followed].copy()
     document.go_to_row(row)
     _unsettle(state)
     _refresh_fk(state)
@@ -115,4 +117,4 @@ def show_row(state: AppState, row: int) -> None:
     if state.session.goals_mode:
         _anchor_goals(state)
     _settle_if_reached(state)
-    state.view.camera.translate(state.session.fk.start_world[0] - root_before)
+    state.view.camera.translate(state.session.fk.start_world[followed] - root_before)

@@ -297,26 +297,25 @@ class _Run:
         """`run` with the compiled kernel (`ikviewer.ik.compiled`): the same iterations."""
         live = self.live
         count = self.x_sub.shape[0]
-        new, status, log = kernel.run(live, n_iterations, self._fresh)
+        outcome = kernel.run(live, n_iterations, self._fresh)
         self._fresh = False
-        live.ev = new
+        live.ev = outcome.ev
+        status, totals, done = outcome.status, outcome.totals, outcome.done
         again = 0
         if (status == 2).any():  # a straight limb bent off its limit goes on (`Engine.bend`)
             bent = self.engine.bend_live(live, status == 2)
             if bent.any():
                 status = np.where(bent, 0, status)
-                done = np.isfinite(log).sum(axis=1)
                 # (only when every other frame has stopped: none runs past its budget)
                 if not ((status == 0) & ~bent).any():
                     again = n_iterations - int(done[bent].max())
         stopped = status != 0
-        steps = n_iterations if not stopped.all() else \
-            int(np.isfinite(log).sum(axis=1).max(initial=0))
-        if live.frame_index.size == count:
-            self.errors.extend(log[:, :steps].T)  # (rows of a fresh array: no copies needed)
-        else:
+        steps = n_iterations if not stopped.all() else int(done.max(initial=0))
+        if live.frame_index.size == count and steps == totals.shape[0]:
+            self.errors.extend(totals)  # (rows of a fresh array: no copies needed)
+        else:  # (a bent frame goes on: its budget's entries, nan after the last iteration)
             entries = np.full((steps, count), np.nan)
-            entries[:, live.frame_index] = log[:, :steps].T
+            entries[:totals.shape[0], live.frame_index] = totals
             self.errors.extend(entries)
         if stopped.any():
             self.state[live.frame_index[status == 1]] = IKState.CONVERGED

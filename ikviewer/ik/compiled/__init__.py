@@ -36,7 +36,7 @@ import subprocess
 import sys
 import threading
 import time
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
@@ -221,6 +221,23 @@ def _batch_entry(work: np.ndarray) -> abi.Entry:
                      goal_tips=np.empty((0, 3)))
 
 
+class BatchOutcome(NamedTuple):
+    """What `CompiledEngine.run` leaves: the live frames' new evaluation and progress.
+
+    Attributes:
+        ev: the new `Eval` of the live frames.
+        status: (L,) int8, 0 still live, 1 reached, 2 stalled.
+        totals: (steps, L) the weighted total after each iteration of this call (steps: the
+            most any frame did), nan after a frame stopped.
+        done: (L,) int64, the iterations each frame did in this call.
+    """
+
+    ev: Eval
+    status: np.ndarray
+    totals: np.ndarray
+    done: np.ndarray
+
+
 class CompiledEngine:
     """An engine's tables as the kernel reads them (`abi.FK`, `abi.Goals`, `abi.Options`,
     from `Engine.tables()` and its params), and the calls that run live frames."""
@@ -351,15 +368,14 @@ class CompiledEngine:
         return Eval(x_sub, Frames(out.rotation, out.start, out.tip), out.position_error,
                     out.rotation_error, total, reached, self._rows(out))
 
-    def run(self, live: Live, n_iterations: int, fresh: bool = False
-            ) -> tuple[Eval, np.ndarray, np.ndarray]:
+    def run(self, live: Live, n_iterations: int, fresh: bool = False) -> BatchOutcome:
         """Up to `n_iterations` iterations of every live frame; updates `live`'s progress
-        history in place and returns (the new Eval, (L,) status 0 live / 1 reached / 2
-        stalled, (L, n_iterations) totals after each iteration, nan once stopped). `fresh`:
-        the run's first call; the kernel scores the start (live.ev's total and reached are
-        placeholders then) and a frame reached there stops with status 1."""
+        history in place and returns the `BatchOutcome`. `fresh`: the run's first call; the
+        kernel scores the start (live.ev's total and reached are placeholders then) and a
+        frame reached there stops with status 1."""
         ev = live.ev
         count = ev.x_sub.shape[0]
+        iterations_before = np.array(live.iterations, dtype=np.int64)
         # the live state's own arrays, updated in place (the old Eval's total and reached
         # too: it is replaced by the new one); x_sub a copy: the old Eval stays as it was
         frame = abi.Frame(
@@ -373,7 +389,9 @@ class CompiledEngine:
             approach_pull=_own(live.approach_pull, np.bool_),
             release=_own(live.release, np.bool_),
             point_target=self._points(live.point_target, count))
-        out = self._out(count, np.full((count, n_iterations), np.nan))
+        # (iteration-major and not prefilled: the kernel writes each frame's iterations, so
+        # only the rows of the iterations done are touched, not L x n_iterations of memory)
+        out = self._out(count, np.empty((n_iterations, count)))
         pack = self.pack(frame, out, n_iterations, fresh)
         if _entry(pack.address) == 0:
             raise RuntimeError("the compiled IK kernel failed (its error is printed above)")
@@ -383,9 +401,14 @@ class CompiledEngine:
         live.iterations = frame.iterations
         live.set_trust_unchecked(frame.trust)
         live.count += n_iterations + (1 if fresh else 0)  # (what every live frame has done)
-        return Eval(frame.x_sub, Frames(out.rotation, out.start, out.tip), out.position_error,
-                    out.rotation_error, frame.total, frame.reached, self._rows(out)), \
-            out.status, out.log
+        done = frame.iterations - iterations_before
+        steps = int(done.max(initial=0))
+        totals = out.log[:steps]
+        totals[np.arange(steps)[:, None] >= done] = np.nan  # (after a frame stopped)
+        return BatchOutcome(
+            Eval(frame.x_sub, Frames(out.rotation, out.start, out.tip), out.position_error,
+                 out.rotation_error, frame.total, frame.reached, self._rows(out)),
+            out.status, totals, done)
 
     def frame(self, position_target: np.ndarray, rotation_target: np.ndarray,
               weights: np.ndarray, window: int, point_target: np.ndarray | None = None
@@ -471,7 +494,7 @@ class CompiledFrame:
         self._pack = compiled.pack(frame, out, 0, True, entry)
         self._pack_address = self._pack.address
         self._n_at = abi.SLOT["n_iterations"]
-        self._log_row, self._log_size = self._log[0], 1
+        self._log_row, self._log_size = self._log[:, 0], 1
 
     def start(self, x_sub: np.ndarray, lower: np.ndarray, upper: np.ndarray,
               reference: np.ndarray | None) -> None:
@@ -524,7 +547,7 @@ class CompiledFrame:
         (status: 0 live, 1 reached, 2 stalled; the weighted total after each iteration)."""
         log = self._log_row
         if n_iterations > self._log_size:  # (a long solve's log is not kept: 8 bytes each)
-            log = self._set_log(np.empty((1, n_iterations)), n_iterations <= _KEPT_LOG)
+            log = self._set_log(np.empty((n_iterations, 1)), n_iterations <= _KEPT_LOG)
         self._pack.ints[self._n_at] = n_iterations
         code = _entry(self._pack_address) - 1  # (status + 4 * iterations done)
         if code < 0:
@@ -534,12 +557,12 @@ class CompiledFrame:
         return code & 3, log[:code >> 2].copy()
 
     def _set_log(self, log: np.ndarray, keep: bool) -> np.ndarray:
-        """Make (1, L) `log` the one the kernel writes (kept for later calls or not);
-        returns its row."""
+        """Make (N, 1) `log` the one the kernel writes (kept for later calls or not);
+        returns its column (N,)."""
         self._pack.set_array("log", log)
         if keep:
-            self._log, self._log_row, self._log_size = log, log[0], log.shape[1]
-        return log[0]
+            self._log, self._log_row, self._log_size = log, log[:, 0], log.shape[0]
+        return log[:, 0]
 
 
 def _anchor_tables(anchor: AnchorTables | None) -> tuple[np.ndarray, np.ndarray]:

@@ -71,7 +71,7 @@ ARGS: tuple[Arg, ...] = (
     Arg("position_error", "f3", "outputs"),  # (L, mp, 3)
     Arg("rotation_error", "f3", "outputs"),  # (L, mo, 3)
     Arg("status", "s1", "outputs"),  # (L,) 0 live, 1 reached, 2 stalled
-    Arg("log", "f2", "outputs"),  # (L, n_iterations) the total after each iteration
+    Arg("log", "f2", "outputs"),  # (n_iterations, L) the total after each iteration
     Arg("row_error", "f2", "outputs"),  # (L, kx) the row goals' unweighted rows
     Arg("row_measure", "f2", "outputs"),  # (L, R) their angles (radians) or distances
     Arg("row_reached", "b2", "outputs"),  # (L, R)

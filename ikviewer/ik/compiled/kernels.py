@@ -793,11 +793,13 @@ def work_dims(n_sub, nb, goals):
 def _run_frames(frame, outputs, fk, goals, options, n_iterations, fresh, work, kept, units):
     """Up to `n_iterations` iterations of each frame (`frame`'s arrays (L, ...), updated in
     place): Engine.advance, Engine.stalled and Engine.done, frame by frame. outputs.status[f] on
-    return: 0 still live, 1 done, 2 stalled; outputs.log[f, i]: the total after iteration i (nan
-    once the frame stopped); outputs' frames and errors: the frame's state at its current
-    values. `fresh`: the run's first call, which scores the start (total, reached), records
-    it as the first entry of the stall history (frame.count then counts it) and stops a
-    frame reached there before any iteration.
+    return: 0 still live, 1 done, 2 stalled; outputs.log[i, f]: the total after iteration i,
+    written for the iterations the frame did (frame.iterations[f] counts them; the rest is
+    left as it was: iteration-major, a batch's log touches only the first rows' memory);
+    outputs' frames and errors: the frame's state at its current values. `fresh`: the run's
+    first call, which scores the start (total, reached), records it as the first entry of the
+    stall history (frame.count then counts it) and stops a frame reached there before any
+    iteration.
 
     The work arrays: (jacobian (k, n), error (k,), x, xc, moved,
     pull (n,), w_pos (mp,), w_rot (mo,), `workspace(k, n)`, axes (n, 3), jr (3, 3), scratch
@@ -993,7 +995,7 @@ def _run_frames(frame, outputs, fk, goals, options, n_iterations, fresh, work, k
                     release_f = True
                     trust_f = 1.0
                     stalled = False
-            log[f, i] = total_f
+            log[i, f] = total_f
             # --- Engine.done
             if reached_f and (settled_f or not has_posture):
                 state = 1

@@ -200,14 +200,8 @@ def main() -> None:
                 at = widget_at(record, f"goal {gizmo.get('goal')} rotation",
                                rng.choice([1 / 6, 1 / 2, 5 / 6]))
                 if at is not None:
-                    xdo("mousemove", *at)
-                    xdo("keydown", "ctrl")
-                    xdo("click", 1)
-                    xdo("keyup", "ctrl")
-                    time.sleep(0.15)
-                    xdo("key", "ctrl+a")
-                    xdo("type", f"{rng.uniform(-60, 60):.1f}")
-                    xdo("key", "Return")
+                    xvfb.ctrl_click_and_type(xdo, at, f"{rng.uniform(-60, 60):.1f}",
+                                             hover_s=0.0, settle_s=0.15)
                 else:
                     why = "no gizmo" if not gizmo else "field not shown"
                     counts[f"type ({why})"] = counts.get(f"type ({why})", 0) + 1

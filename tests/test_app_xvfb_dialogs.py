@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from test_app_xvfb import SIZE, Viewer, _long_clip, display, xdotool  # noqa: F401 (fixtures)
-from xvfb import drag, modal_buttons, screenshot
+from xvfb import click, drag, modal_buttons, screenshot
 
 pytestmark = pytest.mark.gui
 
@@ -38,12 +38,6 @@ def _wait_buttons(display: str, count: int, timeout_s: float = 10.0) -> list[tup
             return buttons
         time.sleep(0.2)
     return buttons
-
-
-def _click(xdotool, at: tuple[int, int]) -> None:  # noqa: F811
-    xdotool("mousemove", *at)
-    time.sleep(0.3)
-    xdotool("click", 1)
 
 
 def test_save_clip_in_the_quit_dialog_asks_before_replacing_a_saved_edit(
@@ -74,7 +68,7 @@ def test_save_clip_in_the_quit_dialog_asks_before_replacing_a_saved_edit(
         xdotool("key", "ctrl+q")
         unsaved = _wait_buttons(display, 3)  # Save clip, Discard, Cancel
         assert len(unsaved) == 3, f"no unsaved-changes dialog: {unsaved}"
-        _click(xdotool, unsaved[0])  # "Save clip"
+        click(xdotool, unsaved[0])  # "Save clip"
 
         replace = _wait_buttons(display, 2)  # Replace, Cancel
         assert len(replace) == 2, f"no 'Replace file?' dialog: {replace}"
@@ -82,7 +76,7 @@ def test_save_clip_in_the_quit_dialog_asks_before_replacing_a_saved_edit(
         assert run.process.poll() is None, "the viewer quit without an answer"
         assert earlier.read_bytes() == before, "the earlier edit was replaced without asking"
 
-        _click(xdotool, replace[0])  # "Replace"
+        click(xdotool, replace[0])  # "Replace"
         _, err = run.process.communicate(timeout=20)
         assert run.process.returncode == 0, err.decode()
     finally:

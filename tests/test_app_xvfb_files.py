@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 from test_app_xvfb import SIZE, Viewer, display, xdotool  # noqa: F401 (fixtures)
-from xvfb import centre, wait_widget, window
+from xvfb import centre, click, replace_text, wait_widget, window
 
 pytestmark = pytest.mark.gui
 
@@ -32,12 +32,6 @@ def _cut_walk(source: Path, folder: Path) -> tuple[Path, int]:
     return cut, complete
 
 
-def _click(xdotool, at: tuple[int, int]) -> None:  # noqa: F811
-    xdotool("mousemove", *at)
-    time.sleep(0.3)
-    xdotool("click", 1)
-
-
 def test_a_cut_amc_opened_from_the_window_offers_its_complete_frames(
         display: str, tmp_path: Path, xdotool, mocap, monkeypatch) -> None:  # noqa: F811
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
@@ -49,19 +43,17 @@ def test_a_cut_amc_opened_from_the_window_offers_its_complete_frames(
     try:
         start = run.wait_frames(10)[-1]
         assert start["clip_frame"] is None  # the skeleton alone
-        _click(xdotool, centre(wait_widget(run, "Open motion...")))
+        click(xdotool, centre(wait_widget(run, "Open motion...")))
         field = wait_widget(run, "browser: path")
-        _click(xdotool, centre(field))
+        click(xdotool, centre(field))
         time.sleep(0.3)
-        xdotool("key", "ctrl+a")
-        xdotool("type", str(cut))
-        xdotool("key", "Return")
+        replace_text(xdotool, str(cut))
         label = f"cut short: Open {complete} complete frames"
         offer = wait_widget(run, label, timeout_s=20.0)
         record = run.records()[-1]
         assert window(record, "File cut short") is not None, record["windows"]
         assert record["clip_frame"] is None, "the cut file opened without asking"
-        _click(xdotool, centre(offer))
+        click(xdotool, centre(offer))
         opened = run.wait_for(lambda r: r["clip_frame"] == 1
                               and window(r, "File cut short") is None,
                               after=len(run.records()) - 1, timeout_s=20.0)[-1]

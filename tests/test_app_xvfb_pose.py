@@ -6,12 +6,10 @@ pose back. Checked on what `--trace` recorded."""
 from __future__ import annotations
 
 import time
-from collections.abc import Iterator
-from pathlib import Path
 
 import numpy as np
 import pytest
-from test_app_xvfb import SIZE, Viewer, display, xdotool  # noqa: F401 (fixtures)
+from test_app_xvfb import SIZE, Viewer, display, viewer, xdotool  # noqa: F401 (fixtures)
 from xvfb import drag
 
 pytestmark = pytest.mark.gui
@@ -20,16 +18,6 @@ pytestmark = pytest.mark.gui
 # up to fit, so its last item sits just above the window's bottom edge whatever other items
 # (goal kinds) the menu gains above it.
 LAST_ITEM_ABOVE_BOTTOM_PX = 19
-
-
-@pytest.fixture
-def viewer(display: str, tmp_path: Path) -> Iterator[Viewer]:  # noqa: F811
-    running = Viewer(display, tmp_path / "trace.jsonl")
-    try:
-        running.wait_frames(10)
-        yield running
-    finally:
-        running.stop()
 
 
 def test_mirror_pose_from_the_bone_menu_then_undo(viewer: Viewer, xdotool) -> None:  # noqa: F811

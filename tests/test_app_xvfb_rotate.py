@@ -19,18 +19,12 @@ import numpy as np
 import pytest
 from test_app_xvfb import SIZE, Viewer, _long_clip, display, xdotool  # noqa: F401 (fixtures)
 from test_app_xvfb_save import _recovery_files, _wait_until
-from xvfb import centre, drag, wait_widget
+from xvfb import centre, click, ctrl_click_and_type, drag, wait_widget
 
 pytestmark = [pytest.mark.gui, pytest.mark.slow]
 
 TYPED_X_DEG = 30.0
 SCENE_PX = (SIZE[0] - 420, SIZE[1] - 200)  # over the scene, off the panels and handles
-
-
-def _click(xdotool, at: tuple[int, int], button: int = 1) -> None:  # noqa: F811
-    xdotool("mousemove", *at)
-    time.sleep(0.3)
-    xdotool("click", button)
 
 
 def _rotation_angle_deg(a: np.ndarray, b: np.ndarray) -> float:
@@ -72,8 +66,8 @@ def test_a_gizmo_turn_and_a_typed_angle_on_a_clip_are_keys_that_survive_kill_9(
         assert start["clip_frame"] == 1 and start["edit"] == {"keys": [], "plants": [],
                                                                "plants_note": ""}
         # Right-click the ball on the hand: its menu holds the hand's own items.
-        _click(xdotool, tuple(round(v) for v in start["target_screen"]), button=3)
-        _click(xdotool, centre(wait_widget(run, "menu: Orient this bone")))
+        click(xdotool, tuple(round(v) for v in start["target_screen"]), button=3)
+        click(xdotool, centre(wait_widget(run, "menu: Orient this bone")))
         records = run.wait_for(lambda r: r["gizmo"] is not None and r["gizmo"]["grab"]["x"],
                                after=len(run.records()) - 1)
         oriented = records[-1]
@@ -107,15 +101,8 @@ def test_a_gizmo_turn_and_a_typed_angle_on_a_clip_are_keys_that_survive_kill_9(
                                   after=len(run.records()) - 1)[-1]
         assert last_frame["clip_frame"] == 240
         field = wait_widget(run, f"goal {goal} rotation")
-        xdotool("mousemove", *centre(field, 1.0 / 6.0))  # the X third of the three fields
-        time.sleep(0.3)
-        xdotool("keydown", "ctrl")
-        xdotool("click", 1)
-        xdotool("keyup", "ctrl")
-        time.sleep(0.3)
-        xdotool("key", "ctrl+a")
-        xdotool("type", f"{TYPED_X_DEG:g}")
-        xdotool("key", "Return")
+        # (the X third of the three fields)
+        ctrl_click_and_type(xdotool, centre(field, 1.0 / 6.0), f"{TYPED_X_DEG:g}")
         typed = _settled(run, depth + 2, 2)
         rotation_2 = np.array(typed["goals"][goal]["rotation"])
         assert math.degrees(matrix_to_euler(rotation_2, "XYZ")[0]) == pytest.approx(
@@ -140,7 +127,7 @@ def test_a_gizmo_turn_and_a_typed_angle_on_a_clip_are_keys_that_survive_kill_9(
     try:
         opened = again.wait_frames(10)[-1]
         assert opened["undo_depth"] == 0 and opened["edit"]["keys"] == []
-        _click(xdotool, centre(wait_widget(again, "recovery: Restore")))
+        click(xdotool, centre(wait_widget(again, "recovery: Restore")))
         restored = again.wait_for(lambda r: r["undo_depth"] == 1,
                                   after=len(again.records()) - 1)[-1]
         assert restored["undo_depth"] == 1, "Restore made no undo step"

@@ -24,7 +24,7 @@ import numpy as np
 import pytest
 from test_app_xvfb import SIZE, Viewer, display, xdotool  # noqa: F401 (fixtures)
 from test_app_xvfb_save import _wait_until
-from xvfb import centre, wait_widget
+from xvfb import centre, click, ctrl_click_and_type, wait_widget
 
 pytestmark = [pytest.mark.gui, pytest.mark.slow]
 
@@ -39,12 +39,6 @@ STEP_CHANGE_MAX_DEG = 1.0
 POP_MAX_DEG = 1.0
 ROOT_TURN_MAX_DEG = 0.5  # the pinned feet and the hand need no turn of the root
 SCENE_PX = (SIZE[0] - 420, SIZE[1] - 200)
-
-
-def _click(xdotool, at: tuple[int, int]) -> None:  # noqa: F811
-    xdotool("mousemove", *at)
-    time.sleep(0.3)
-    xdotool("click", 1)
 
 
 def _drag_up_until_lifted(run: Viewer, xdotool, start: tuple[float, float],  # noqa: F811
@@ -92,15 +86,7 @@ def _open_walk_and_key_the_left_hand(display: str, tmp_path: Path, xdotool, moca
                  str(goals))
     run.wait_frames(10)
     slider = wait_widget(run, "timeline: frame")
-    xdotool("mousemove", *centre(slider))
-    time.sleep(0.3)
-    xdotool("keydown", "ctrl")
-    xdotool("click", 1)
-    xdotool("keyup", "ctrl")
-    time.sleep(0.3)
-    xdotool("key", "ctrl+a")
-    xdotool("type", str(KEY_FRAME))
-    xdotool("key", "Return")
+    ctrl_click_and_type(xdotool, centre(slider), str(KEY_FRAME))
     at_frame = run.wait_for(lambda r: r["clip_frame"] == KEY_FRAME and r["state"] != "moving",
                             after=len(run.records()) - 1)[-1]
     assert at_frame["clip_frame"] == KEY_FRAME, "typing the frame did not go there"
@@ -126,8 +112,8 @@ def test_plants_detected_around_a_key_that_pins_the_feet(
     try:
         key = keyed["edit"]["keys"][0]
         window = (key["frame"] - key["before"], key["frame"] + key["after"])
-        _click(xdotool, centre(wait_widget(run, "section: Plants")))
-        _click(xdotool, centre(wait_widget(run, "Detect foot plants")))
+        click(xdotool, centre(wait_widget(run, "section: Plants")))
+        click(xdotool, centre(wait_widget(run, "Detect foot plants")))
         records = run.wait_for(lambda r: r["edit"]["plants"] and r["state"] != "moving",
                                after=len(run.records()) - 1, timeout_s=60.0)
         time.sleep(0.5)

@@ -82,6 +82,43 @@ def drag(xdotool: Callable[..., None], start: tuple[float, float], end: tuple[fl
     return x1, y1
 
 
+def click(xdotool: Callable[..., None], at: tuple[int, int], button: int = 1,
+          hover_s: float = 0.3) -> None:
+    """Move the cursor to `at` (window pixels), wait `hover_s` (Dear ImGui sees the hover on
+    a frame before the press), click `button`."""
+    xdotool("mousemove", *at)
+    time.sleep(hover_s)
+    xdotool("click", button)
+
+
+def replace_text(xdotool: Callable[..., None], text: str) -> None:
+    """In the text field that has the keyboard: select all (Ctrl+A), type `text`, Enter."""
+    xdotool("key", "ctrl+a")
+    xdotool("type", text)
+    xdotool("key", "Return")
+
+
+def ctrl_click_and_type(xdotool: Callable[..., None], at: tuple[int, int], text: str, *,
+                        hover_s: float = 0.3, settle_s: float = 0.3) -> None:
+    """Type `text` into the Dear ImGui number field (a drag or slider) at `at`: Ctrl+click it
+    (it turns into a text input) after `hover_s` over it, wait `settle_s` for the input to
+    take the keyboard, then `replace_text`.
+
+    Args:
+        xdotool: runs one xdotool command on the right display.
+        at: window pixels inside the field (e.g. `centre` of its trace rect).
+        text: what to type (e.g. "100", "30").
+        hover_s, settle_s: pauses before the click and before the typing.
+    """
+    xdotool("mousemove", *at)
+    time.sleep(hover_s)
+    xdotool("keydown", "ctrl")
+    xdotool("click", 1)
+    xdotool("keyup", "ctrl")
+    time.sleep(settle_s)
+    replace_text(xdotool, text)
+
+
 def screenshot(display: str) -> np.ndarray:
     """The whole screen of `display` as an (height, width, 3) uint8 array (ImageMagick's
     `import -window root`, as a binary PPM)."""

@@ -56,8 +56,10 @@ class _Targets(NamedTuple):
     point: np.ndarray  # (F, mx, 3) the row goals' (pole, aim, com) target points
 
 
-def _check_values(values: np.ndarray, n_dofs: int) -> np.ndarray:
-    out = np.array(values, dtype=float)
+def _check_values(values: np.ndarray, n_dofs: int, copy: bool = True) -> np.ndarray:
+    """(F, n_dofs) float values, checked (PoseError otherwise); a copy, or with ``copy=False``
+    `values` itself when it already is a float array (the caller then never writes to it)."""
+    out = np.array(values, dtype=float) if copy else np.asarray(values, dtype=float)
     if out.ndim == 1:
         out = out[None]
     if out.ndim != 2 or out.shape[1] != n_dofs:
@@ -598,7 +600,7 @@ def solve_batch(problem: Problem, values: np.ndarray, params: GoalParams | None 
     """
     began = time.perf_counter()
     params = params if params is not None else GoalParams()
-    full = _check_values(values, problem.skeleton.n_dofs)
+    full = _check_values(values, problem.skeleton.n_dofs, copy=False)  # (only read)
     compiled_path.choice.prepare(_NUMPY_SECONDS_PER_FRAME * full.shape[0])
     engine = Engine(problem, params)
     x_sub = engine.model.sub_values(full)

@@ -24,6 +24,7 @@ agree with the textbook recursion to rounding (~1e-15 relative), not bit for bit
 
 from __future__ import annotations
 
+import functools
 from typing import NamedTuple
 
 import numpy as np
@@ -66,7 +67,9 @@ class FKPlan:
         trans_value_index: (n_bones + 1, 3) int; the value index of tx, ty, tz, same rules.
         local_basis: (n_bones + 1, 27, 16) coefficients mapping the 27 trilinear terms
             u0[p] * u1[q] * u2[r], u_k = (1, cos, sin) of slot k, to the flattened 4x4 local
-            transform without its translation DOFs.
+            transform without its translation DOFs; built on first use (the numpy FK
+            needs it, the compiled kernels' tables do not: a clip edit's reduced model on the
+            compiled engine never builds it).
         jump_ancestors: per pointer-jumping step, (n_bones + 1,) int: which bone's current
             transform is composed in front (n_bones = the world sentinel).
         levels: (bone indices, parent indices) per tree depth 1, 2, ...
@@ -94,7 +97,7 @@ class FKPlan:
         self.offset = np.array([b.offset for b in skeleton.bones]).reshape(n, 3)
         self.tail = np.array([b.tail for b in skeleton.bones]).reshape(n, 3)
         self.axis = np.array([b.axis_rotation for b in skeleton.bones]).reshape(n, 3, 3)
-        self.local_basis = self._local_basis(slot_axes)
+        self._slot_axes = slot_axes
         present = self.rot_value_index < zero_slot
         self._sin_value_index = np.repeat(np.where(present, self.rot_value_index, 0)[:, :, None],
                                           3, axis=2)
@@ -122,10 +125,11 @@ class FKPlan:
             ancestor = ancestor[ancestor]
             reach *= 2
 
-    def _local_basis(self, slot_axes: np.ndarray) -> np.ndarray:
+    @functools.cached_property
+    def local_basis(self) -> np.ndarray:
         """(n + 1, 27, 16) basis: flattened local transform (no translation DOFs) = terms @ it."""
         n = self.n_bones
-        parts = [_rotation_parts(slot_axes[:, k]) for k in range(3)]  # (n, 3, 3, 3) each
+        parts = [_rotation_parts(self._slot_axes[:, k]) for k in range(3)]  # (n, 3, 3, 3) each
         # R = sum_pqr u0[p] u1[q] u2[r] P0[p] @ P1[q] @ P2[r]; then conjugate by C.
         terms = np.einsum("npij,nqjk,nrkl->npqril", *parts).reshape(n, _N_TERMS, 3, 3)
         terms = self.axis[:, None] @ terms @ np.swapaxes(self.axis, -1, -2)[:, None]

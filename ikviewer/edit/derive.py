@@ -336,55 +336,28 @@ class _Targets:
                                              strict=True)):
             self.plant[j] = (act, plant_targets(act, fk, skeleton.index(plant.bone)), None)
 
-    def fade(self, source: tuple[str, int, int] | None, row: int) -> float:
-        """The key's weight at `row` (0 outside its window, 1 at the key)."""
-        if source is None or source[0] != "key":
-            return 0.0 if source is None else 1.0
+    def fade_rows(self, source: tuple[str, int, int], index: np.ndarray) -> np.ndarray | float:
+        """The weight of a key source at the rows `index` (k,) (0 outside its window, 1 at
+        the key); a plant's: 1."""
+        if source[0] != "key":
+            return 1.0
         act = self.key[(source[1], source[2])][0]
-        return float(act.weight[row - int(act.rows[0])])
+        return act.weight[index - int(act.rows[0])]
 
-    def at(self, source: tuple[str, int, int] | None, row: int, slot: _Slot,
-           bone: int) -> tuple:
-        """(position (3,) or None, rotation (3, 3) or None) of a source at `row`; for no
-        source (the slot inactive there) the original tip and rotation of `bone`."""
-        if source is None:
-            if _row_kind(slot.kind) is not None:  # (weight 0 there: any point will do)
-                return self.fk.end_world[row, bone], None
-            return (None if slot.kind == "orientation" else self.fk.end_world[row, bone],
-                    None if slot.kind == "position" else self.fk.rotation_bone_to_world[row, bone])
-        kind, index, goal = source
-        act, position, rotation = self.key[(index, goal)] if kind == "key" else self.plant[index]
-        k = row - int(act.rows[0])
-        return (None if position is None else position[k],
-                None if rotation is None else rotation[k])
-
-
-    def at_rows(self, sources: list, rows: np.ndarray, slot: _Slot, bone: int) -> tuple:
-        """`at` for every row of `rows` (R,) and its source, stacked: ((R, 3) or None,
-        (R, 3, 3) or None), gathered by source (a few array takes instead of R calls)."""
-        first = self.at(sources[0], int(rows[0]), slot, bone)
-        position = None if first[0] is None else np.empty((rows.size, 3))
-        rotation = None if first[1] is None else np.empty((rows.size, 3, 3))
+    def at_rows(self, parts: list, rows: np.ndarray, slot: _Slot, bone: int) -> tuple:
+        """`at` for every row of `rows` (R,): ((R, 3) or None, (R, 3, 3) or None), given
+        `parts`, (source, (k,) positions in `rows`) pairs covering every row (`_row_groups`),
+        and gathered by source (a few array takes instead of R calls)."""
         groups: dict = {}
-        for k, source in enumerate(sources):
-            groups.setdefault(source, []).append(k)
-        for source, members in groups.items():
-            where = np.array(members)
-            if source is None:
-                index, at = rows[where], bone
-                p = self.fk.end_world[index, at]
-                q = self.fk.rotation_bone_to_world[index, at]
-                if _row_kind(slot.kind) is not None:
-                    q = None
-                elif slot.kind == "orientation":
-                    p = None
-                elif slot.kind == "position":
-                    q = None
-            else:
-                kind, index, goal = source
-                act, p, q = self.key[(index, goal)] if kind == "key" else self.plant[index]
-                k = rows[where] - int(act.rows[0])
-                p, q = (None if p is None else p[k]), (None if q is None else q[k])
+        for source, where in parts:
+            groups.setdefault(source, []).append(where)
+        position = rotation = None
+        for k, (source, wheres) in enumerate(groups.items()):
+            where = wheres[0] if len(wheres) == 1 else np.concatenate(wheres)
+            p, q = self._take(source, rows[where], slot, bone)
+            if k == 0:
+                position = None if p is None else np.empty((rows.size, 3))
+                rotation = None if q is None else np.empty((rows.size, 3, 3))
             if (p is None) != (position is None) or (q is None) != (rotation is None):
                 raise ValueError(f"slot {slot}: its sources give different kinds of targets")
             if position is not None:
@@ -393,12 +366,47 @@ class _Targets:
                 rotation[where] = q
         return position, rotation
 
+    def _take(self, source: tuple[str, int, int] | None, index: np.ndarray, slot: _Slot,
+              bone: int) -> tuple:
+        """`at` of one source at the rows `index` (k,): ((k, 3) or None, (k, 3, 3) or None)."""
+        if source is None:
+            p = self.fk.end_world[index, bone]
+            q = self.fk.rotation_bone_to_world[index, bone]
+            if _row_kind(slot.kind) is not None:
+                q = None
+            elif slot.kind == "orientation":
+                p = None
+            elif slot.kind == "position":
+                q = None
+            return p, q
+        kind, item, goal = source
+        act, p, q = self.key[(item, goal)] if kind == "key" else self.plant[item]
+        k = index - int(act.rows[0])
+        return (None if p is None else p[k]), (None if q is None else q[k])
+
+
+def _row_groups(rows: np.ndarray, plan: dict) -> list[tuple[_Row, np.ndarray]]:
+    """The distinct `_Row`s of `rows` (rows acted on by the same items share one), each
+    with its (k,) positions in `rows`, in order of first appearance: what acts where, read
+    once per batch instead of once per row and slot."""
+    positions: dict[int, list[int]] = {}
+    shared: dict[int, _Row] = {}
+    for k, r in enumerate(rows.tolist()):
+        row = plan[r]
+        key = id(row)
+        if key not in shared:
+            shared[key] = row
+            positions[key] = []
+        positions[key].append(k)
+    return [(shared[key], np.array(where, dtype=int)) for key, where in positions.items()]
+
 
 def _merge(rows: list[int], plan: dict) -> tuple:
     """The structure of a batch of rows: the union of their DOFs and slots."""
     dofs: set[int] = set()
     slot_weight: dict[_Slot, float] = {}
-    for signature in {plan[r].signature for r in rows}:
+    distinct = {id(plan[r]): plan[r] for r in rows}  # (rows share their _Row objects)
+    for signature in {row.signature for row in distinct.values()}:
         row_dofs, slots, weights, posture, fixed = signature
         dofs.update(row_dofs)
         slot_weight.update(zip(slots, weights, strict=True))
@@ -423,19 +431,21 @@ def _solve_structure(ik, clip: Clip, signature: tuple, rows: np.ndarray, plan: d
     per_slot = []
     active = np.ones((rows.size, len(slots)))
     explicit = start is not None
+    by_row = _row_groups(rows, plan)
     for j, slot in enumerate(slots):
         bone = 0 if _row_kind(slot.kind) == "com" else clip.skeleton.index(slot.bone)
-        sources = [plan[r].sources.get(slot) for r in rows.tolist()]
-        active[:, j] = [source is not None for source in sources]
-        if _row_kind(slot.kind) is not None:  # (their weight fades with the key's)
-            active[:, j] *= [targets.fade(source, r) for source, r in
-                             zip(sources, rows.tolist(), strict=True)]
+        parts = [(row.sources.get(slot), where) for row, where in by_row]
+        for source, where in parts:
+            if source is None:
+                active[where, j] = 0.0
+            elif _row_kind(slot.kind) is not None:  # (their weight fades with the key's)
+                active[where, j] *= targets.fade_rows(source, rows[where])
         if explicit and slot.kind.startswith("pin-"):
             position = targets.fk.end_world[rows, bone]
             rotation = (targets.fk.rotation_bone_to_world[rows, bone]
                         if slot.kind == "pin-pose" else None)
         else:
-            position, rotation = targets.at_rows(sources, rows, slot, bone)
+            position, rotation = targets.at_rows(parts, rows, slot, bone)
         per_slot.append((position, rotation))
     if explicit:
         slots = _explicit_pins(slots)
@@ -666,11 +676,11 @@ def derive(clip: Clip, edit: Edit, params: DeriveParams = DeriveParams(),
     solved_rows: set[int] = set()
     # Key frames not solved here (outside `rows`) keep their values from `base`.
     solved_rows.update(act.hold_row for act in resolved.keys if act.hold_row not in plan)
+    batches = [(rows_, np.array(rows_, dtype=int), _merge(rows_, plan))
+               for rows_ in groups.values()]
     with np.errstate(all="ignore"):
         for phase in ("keys", "window") if from_key else ("all",):
-            for group_rows in groups.values():
-                group = np.array(group_rows, dtype=int)
-                signature = _merge(group_rows, plan)
+            for group_rows, group, signature in batches:
                 try:
                     if from_key and weight[group].max() > 0.0:
                         _solve_from_keys(ik, clip, signature, group, plan, targets, settings,

@@ -282,11 +282,17 @@ class Skeleton:
         return path
 
     def limits(self) -> np.ndarray:
-        """(n_dofs, 2) lower/upper limits of every value (radians for rotations)."""
+        """(n_dofs, 2) lower/upper limits of every value (radians for rotations); a new
+        array each call (built once: the clip editor asks for it per plant and batch)."""
+        return self.cached("limits", self._limits).copy()
+
+    def _limits(self) -> np.ndarray:
         if self.n_dofs == 0:
             return np.zeros((0, 2))
         return np.concatenate([b.limits for b in self.bones if b.dofs], axis=0)
 
     def rotation_mask(self) -> np.ndarray:
-        """(n_dofs,) bool, True where the value is a rotation (radians)."""
-        return np.array([d.is_rotation for b in self.bones for d in b.dofs], dtype=bool)
+        """(n_dofs,) bool, True where the value is a rotation (radians); a new array each
+        call (built once)."""
+        return self.cached("rotation_mask", lambda: np.array(
+            [d.is_rotation for b in self.bones for d in b.dofs], dtype=bool)).copy()

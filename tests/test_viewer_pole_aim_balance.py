@@ -144,3 +144,99 @@ def test_aim_handle_along_the_bone_turns_it_to_look():
                                            / np.linalg.norm(aim), -1.0, 1.0)))
     assert angle <= 0.1
     assert [r.kind for r in actions.goal_reports(state)][-1] == "aim"
+
+
+
+HAND_MASS = 20.0  # the right hand twice as heavy as the length rule makes it, the left
+# a tenth as heavy: the centre of mass moves towards the right hand
+MASSES = {"rhand": HAND_MASS, "lhand": 1.0}
+
+
+def _masses_by_hand(skeleton) -> np.ndarray:
+    """README's mass model for MASSES, written out: the listed bones' masses; every other
+    bone its length times (the listed masses' sum / the listed bones' lengths' sum)."""
+    lengths = np.array([b.length for b in skeleton.bones])
+    listed = [skeleton.index(name) for name in MASSES]
+    out = lengths * (sum(MASSES.values()) / lengths[listed].sum())
+    for name, mass in MASSES.items():
+        out[skeleton.index(name)] = mass
+    return out
+
+
+def _heavy_com(state) -> np.ndarray:
+    """The pose's centre of mass by `_masses_by_hand` (world, file units)."""
+    fk, masses = _fk(state), _masses_by_hand(state.session.document.skeleton)
+    middle = (fk.start_world + fk.end_world) / 2.0
+    return (masses[:, None] * middle).sum(axis=0) / masses.sum()
+
+
+def _spec_with_masses(tmp_path, goals: list[dict]):
+    """The first problem of a GOALS.json with `goals`, MASSES and a 0.1 posture."""
+    import json
+
+    from ikviewer.formats.goals_json import read_goals_file
+
+    path = tmp_path / "goals.json"
+    path.write_text(json.dumps({"goals": goals, "masses": MASSES, "posture": {"weight": 0.1}}))
+    return read_goals_file(path)[0][0]
+
+
+def test_view_goals_balance_uses_the_files_masses(tmp_path):
+    """`view --goals` with "masses" (a heavy right hand, a light left one), both feet
+    pinned and Balance: the solve's problem carries the masses, and the centre of mass held
+    over the feet is the one of that mass model (worked out by hand), not the length rule's
+    (more than 0.1 units off; it was the one held)."""
+    state = make_state()
+    spec = _spec_with_masses(tmp_path, [
+        {"bone": "lfoot", "pin": "pose"}, {"bone": "rfoot", "pin": "pose"},
+        {"com": _com(state).tolist()}])
+    assert np.linalg.norm((_heavy_com(state) - _com(state))[[0, 2]]) > 0.3  # (they differ)
+    assert actions.apply_goal_spec(state, spec), state.ui.error_message
+    assert state.session.masses == MASSES
+    assert state.session.stepper.problem.masses == MASSES
+    run_frames(state, 300)
+    centroid = np.array([g.target_world for g in state.session.goals if g.kind.is_pin]
+                        ).mean(axis=0)
+    assert all(r.reached for r in actions.goal_reports(state)), actions.goal_reports(state)
+    assert np.linalg.norm((_heavy_com(state) - centroid)[[0, 2]]) <= 2e-3
+    assert np.linalg.norm((_com(state) - centroid)[[0, 2]]) > 0.1
+
+
+def test_balance_added_under_the_files_masses_starts_where_the_pose_is(tmp_path):
+    """Balance switched on after a --goals file with masses (the hand held, no pins): its
+    target is the pose's centre of mass by those masses, so nothing moves (at the length
+    rule's the body leaned)."""
+    state = make_state()
+    hand = _fk(state).end_world[state.session.document.skeleton.index("rhand")]
+    spec = _spec_with_masses(tmp_path, [{"bone": "rhand", "position": hand.tolist()}])
+    assert actions.apply_goal_spec(state, spec), state.ui.error_message
+    run_frames(state, 10)
+    values = state.session.document.values.copy()
+    assert actions.set_balance(state, True), state.ui.error_message
+    balance = next(g for g in state.session.goals if g.kind is ViewerGoalKind.BALANCE)
+    np.testing.assert_allclose(balance.target_world, _heavy_com(state), atol=1e-9)
+    run_frames(state, 30)
+    assert np.abs(state.session.document.values - values).max() < 1e-6
+
+
+def test_a_key_made_under_the_files_masses_says_its_balance_uses_the_length_rule(
+        tmp_path, monkeypatch):
+    """On a clip, --goals with masses and Balance, the hand's ball moved and let go: the key
+    is made, and its note says the key's Balance is solved with the length mass model (keys
+    take no masses)."""
+    from test_actions_clip import clip_state
+
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
+    state = clip_state(tmp_path)
+    hand = _fk(state).end_world[state.session.document.skeleton.index("rhand")]
+    spec = _spec_with_masses(tmp_path, [
+        {"bone": "lfoot", "pin": "pose"}, {"bone": "rfoot", "pin": "pose"},
+        {"com": _com(state).tolist()}, {"bone": "rhand", "position": hand.tolist()}])
+    assert actions.apply_goal_spec(state, spec), state.ui.error_message
+    run_frames(state, 100)
+    reach = next(i for i, g in enumerate(state.session.goals) if g.bone == "rhand")
+    actions.begin_edit(state, "drag")
+    actions.move_handle(state, reach, hand + [0.0, 1.0, 0.0])
+    run_frames(state, 20)
+    assert actions.key_this_frame(state), state.ui.error_message
+    assert "length mass model" in state.ui.info_message, state.ui.info_message

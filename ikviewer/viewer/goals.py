@@ -13,7 +13,7 @@ pinned (a position, or a position and rotation target recorded then), so they ne
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, replace
 from enum import Enum
 
@@ -121,10 +121,11 @@ class ViewerGoal:
 
 
 def goal_at(kind: ViewerGoalKind, skeleton: Skeleton, fk: FKResult, bone: str,
-            weight: float = 1.0) -> ViewerGoal:
-    """A goal of `kind` on `bone` that the pose `fk` already meets (nothing jumps)."""
+            weight: float = 1.0, masses: Mapping[str, float] | None = None) -> ViewerGoal:
+    """A goal of `kind` on `bone` that the pose `fk` already meets (nothing jumps; Balance's
+    centre of mass by the mass model of `masses`, as the solve measures it)."""
     if kind is ViewerGoalKind.BALANCE:
-        return ViewerGoal(kind, "", centre_of_mass_world(skeleton, fk), None, weight)
+        return ViewerGoal(kind, "", centre_of_mass_world(skeleton, fk, masses), None, weight)
     index = skeleton.index(bone)
     if kind is ViewerGoalKind.POLE:
         return ViewerGoal(kind, bone, pole_point(skeleton, fk, index), None, weight)
@@ -170,12 +171,14 @@ def pole_point(skeleton: Skeleton, fk: FKResult, index: int) -> np.ndarray:
     return np.array(knee + 0.5 * np.linalg.norm(knee - hip) * bend, dtype=float)
 
 
-def centre_of_mass_world(skeleton: Skeleton, fk: FKResult) -> np.ndarray:
-    """(3,) the pose's centre of mass (the length mass model, `ikviewer.ik.goals.com`)."""
+def centre_of_mass_world(skeleton: Skeleton, fk: FKResult,
+                         masses: Mapping[str, float] | None = None) -> np.ndarray:
+    """(3,) the pose's centre of mass (`ikviewer.ik.goals.com`'s mass model: `masses`
+    ({bone: mass}) for the bones it lists, the length rule for the others)."""
     from ikviewer.ik.goals.com import bone_masses, centre_of_mass
 
     return centre_of_mass(np.asarray(fk.start_world), np.asarray(fk.end_world),
-                          bone_masses(skeleton))
+                          bone_masses(skeleton, masses))
 
 
 def pinned_tips(goals: Sequence[ViewerGoal]) -> np.ndarray:
@@ -226,9 +229,10 @@ def support_polygon(goals: Sequence[ViewerGoal], floor_y: float,
 
 def build_goal_problem(skeleton: Skeleton, goals: Sequence[ViewerGoal], fixed: Iterable[str],
                        posture_weight: float, use_limits: bool,
-                       stiffness: dict[str, float] | None = None, up_axis: str = "y") -> Problem:
+                       stiffness: dict[str, float] | None = None, up_axis: str = "y",
+                       masses: Mapping[str, float] | None = None) -> Problem:
     """The core problem of the viewer's goals (root free when something is pinned; Balance
-    works across `up_axis`).
+    works across `up_axis` with the mass model of `masses`, as `solve`'s problem `masses`).
 
     Raises:
         GoalError: as `build_problem` (unknown bone, a bone nothing can move, ...).
@@ -239,7 +243,7 @@ def build_goal_problem(skeleton: Skeleton, goals: Sequence[ViewerGoal], fixed: I
     return build_problem(skeleton, [goal.core_goal() for goal in goals], posture=posture,
                          fixed=tuple(sorted(fixed)),
                          root=RootMode.FREE if pinned else RootMode.AUTO,
-                         use_limits=use_limits, up_axis=up_axis)
+                         use_limits=use_limits, up_axis=up_axis, masses=masses)
 
 
 def goals_from_spec(spec: object, skeleton: Skeleton, fk: FKResult) -> tuple[ViewerGoal, ...]:

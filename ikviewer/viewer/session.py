@@ -110,6 +110,8 @@ class ViewerSession:
         fixed: bones whose DOFs never move (goals mode).
         posture_weight: the posture term's weight in goals mode (0: none).
         stiffness: per-bone posture stiffness (goals mode; absent: 1).
+        masses: the centre of mass's mass model ({bone: mass}, a ``--goals`` file's
+            ``masses``, checked against the skeleton; empty: the length rule), for Balance.
         stepper: the core's warm `Stepper` that runs, with `params`: on `goals`, or without
             goals on the chain's goals (`ikviewer.ik.chain_problem`); None until rebuilt
             (another frame shown in goals mode).
@@ -133,6 +135,7 @@ class ViewerSession:
     fixed: frozenset[str] = frozenset()
     posture_weight: float = DEFAULT_POSTURE_WEIGHT
     stiffness: dict[str, float] = field(default_factory=dict)
+    masses: dict[str, float] = field(default_factory=dict)
     stepper: Stepper | None = None
     goal_reports: tuple = ()
     convergence: list[float] = field(default_factory=list)

@@ -20,6 +20,7 @@ from ikviewer.viewer.actions.solve import (
     clip_derive_params,
     rest_on_pose,
 )
+from ikviewer.viewer.goals import ViewerGoalKind
 from ikviewer.viewer.history import Snapshot
 from ikviewer.viewer.state import AppState
 
@@ -330,10 +331,22 @@ def key_this_frame(state: AppState) -> bool:
     done = _clip_do(state, command, label, before=drag_step.before)
     if done:
         missed = _rest_on_key(state)
-        note = "; ".join(n for n in (missed, note, _window_check(state, key)) if n)
+        note = "; ".join(n for n in (missed, note, _window_check(state, key),
+                                     _masses_note(state)) if n)
         if note:
             state.ui.info_message = f"{label}: {note}"
     return done
+
+
+def _masses_note(state: AppState) -> str:
+    """A note when the key's Balance is solved with another mass model than the viewer's: the
+    clip core's keys take no ``masses`` (EDITS.json), so their centre of mass is the length
+    rule's, while the viewer's Balance follows the --goals file's masses."""
+    session = state.session
+    if session.masses and any(g.kind is ViewerGoalKind.BALANCE for g in session.goals):
+        return ("its Balance is solved with the length mass model (keys take no masses; the "
+                "viewer's Balance uses the goals file's)")
+    return ""
 
 
 def _window_check(state: AppState, key: object) -> str:

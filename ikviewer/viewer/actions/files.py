@@ -120,6 +120,7 @@ def _replace_document(state: AppState, document: Document) -> None:
     state.session.undo.clear()
     state.session.goals, state.session.fixed, state.session.stepper = (), frozenset(), None
     state.session.stiffness = {}
+    state.session.masses = {}  # (a --goals file's, for its skeleton: the length rule again)
     state.session.saved_values = None
     state.session.clock = _clock(document)
     state.ui.error_message = ""

@@ -94,7 +94,7 @@ def _anchor_goals(state: AppState) -> None:
     session = state.session
     session.goals = tuple(
         dataclasses.replace(goal_at(goal.kind, session.document.skeleton, session.fk,
-                                    goal.bone), weight=goal.weight)
+                                    goal.bone, masses=session.masses), weight=goal.weight)
         for goal in session.goals)
     # The solver is rebuilt when something moves again (not on every frame of a playback).
     session.stepper = None
@@ -109,7 +109,7 @@ def add_goal(state: AppState, kind: ViewerGoalKind | str, bone: str) -> bool:
     kind = ViewerGoalKind(kind)
     session = state.session
     goals = session.goals or _chain_goals(state)
-    new = goal_at(kind, session.document.skeleton, session.fk, bone)
+    new = goal_at(kind, session.document.skeleton, session.fk, bone, masses=session.masses)
     if kind is ViewerGoalKind.BALANCE:
         goals = tuple(g for g in goals if g.kind is not ViewerGoalKind.BALANCE)
         return _set_goals(state, (*goals, new))
@@ -121,14 +121,20 @@ def add_goal(state: AppState, kind: ViewerGoalKind | str, bone: str) -> bool:
 
 
 def apply_goal_spec(state: AppState, spec: object) -> bool:
-    """Use the goals, posture and fixed bones of one `solve --goals` problem (--goals)."""
+    """Use the goals, posture, fixed bones and masses (Balance's mass model) of one `solve
+    --goals` problem (--goals)."""
     from ikviewer.viewer.goals import goals_from_spec
 
     session = state.session
+    before = session.masses, session.posture_weight
+    session.masses = {str(k): float(v) for k, v in (getattr(spec, "masses", None) or {}).items()}
     goals = goals_from_spec(spec, session.document.skeleton, session.fk)
     posture = getattr(spec, "posture", None)
     session.posture_weight = float(posture.weight) if posture is not None else 0.0
-    return _set_goals(state, goals, frozenset(getattr(spec, "fixed", ())))
+    if _set_goals(state, goals, frozenset(getattr(spec, "fixed", ()))):
+        return True
+    session.masses, session.posture_weight = before  # (refused: the error is shown)
+    return False
 
 
 @_undoable("balance")

@@ -54,7 +54,8 @@ def _rebuild(state: AppState) -> bool:
         if session.goals:
             problem = build_goal_problem(document.skeleton, session.goals, session.fixed,
                                          session.posture_weight, session.params.use_limits,
-                                         session.stiffness, up_axis=document.up_axis)
+                                         session.stiffness, up_axis=document.up_axis,
+                                         masses=session.masses)
         else:
             problem = chain_problem(document.chain, document.target_world,
                                     session.params.use_limits)

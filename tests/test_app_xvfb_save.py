@@ -143,3 +143,31 @@ def test_a_drag_on_a_clip_comes_back_from_the_recovery_file_after_kill_9(
         assert restored["end"] == pytest.approx(keyed["end"], abs=1e-3)
     finally:
         again.stop()
+
+
+def test_an_unreachable_drag_let_go_on_a_clip_reads_what_the_ball_shows(
+        display: str, tmp_path: Path, xdotool, monkeypatch) -> None:  # noqa: F811
+    """The ball dragged 300 pixels above the hand (out of the arm's reach: "unreachable"
+    while held) and let go at a clip frame: the key holds what was reached, the ball is back
+    on the hand, and the State the trace records is converged beside a distance of 0 (it
+    stayed "unreachable")."""
+    from ikviewer.resources import default_skeleton_path
+
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
+    run = Viewer(display, tmp_path / "t.jsonl", str(default_skeleton_path()), "--motion",
+                 str(_long_clip(tmp_path)))
+    try:
+        start = run.wait_frames(10)[-1]
+        x0, y0 = start["target_screen"]
+        drag(xdotool, (x0, y0), (x0, max(y0 - 300, 20)), hold_s=1.0)
+        records = run.wait_for(lambda r: not r["dragging"] and r["undo_depth"] >= 1
+                               and r["state"] != "moving", after=len(run.records()) - 1)
+        held = [r for r in run.records() if r["dragging"]]
+        assert held and held[-1]["state"] == "unreachable", "the drag was within reach"
+        keyed = records[-1]
+        assert keyed["edit"]["keys"], "the drag made no key"
+        assert keyed["target"] == pytest.approx(keyed["end"], abs=1e-6)  # ball on the hand
+        assert keyed["distance"] == pytest.approx(0.0, abs=1e-6)
+        assert keyed["state"] == "converged", keyed["state"]
+    finally:
+        run.stop()

@@ -1,12 +1,18 @@
 """Prints the compiled kernels' load time: cold (an empty NUMBA_CACHE_DIR, a fresh process
 that compiles them) and warm (a fresh process that loads them from that cache).
 
-Wall time on the shared 2-core machine depends on the others' load (printed first); the
-child's CPU time (compiling is single-threaded) is the steadier figure to compare.
+The cold load compiles on both cores: the process starts one worker process that compiles
+about half the jobs (`ikviewer.ik.compiled.parallel`). Printed: the child's `compiled.load()`
+wall time (the figure of issue 19's target), the whole process's wall time, and the CPU
+time of the child and of every process it started (the worker), which is the work done
+whatever the others' load. Wall time on the shared 2-core machine depends on the others'
+load (printed first, before each round).
 
-Usage: python benchmarks/bench_compile.py [--rounds N] [--profile]
+Usage: python benchmarks/bench_compile.py [--rounds N] [--profile] [--serial]
   --profile: in the cold round, also print numba's compile time per function (the slowest
-  first), from numba's event recorder.
+  first), from numba's event recorder (of the child process only: with the worker, its
+  jobs show as loads from the cache; use --serial to see every job).
+  --serial: no worker (IKVIEWER_COMPILE_WORKERS=0), the one-process compile.
 """
 
 from __future__ import annotations
@@ -14,6 +20,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import resource
 import subprocess
 import sys
 import tempfile
@@ -64,17 +71,25 @@ print(json.dumps(report))
 """
 
 
-def _round(cache_dir: str, profile: bool) -> dict:
+def _children_cpu() -> float:
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
+
+def _round(cache_dir: str, profile: bool, serial: bool) -> dict:
     repo = Path(__file__).resolve().parents[1]
     env = {**os.environ, "NUMBA_CACHE_DIR": cache_dir, "IKVIEWER_COMPILED": "1",
            "PYTHONPATH": str(repo) + os.pathsep + os.environ.get("PYTHONPATH", "")}
-    began = time.perf_counter()
+    if serial:
+        env["IKVIEWER_COMPILE_WORKERS"] = "0"
+    began, cpu_before = time.perf_counter(), _children_cpu()
     out = subprocess.run([sys.executable, "-c", _CHILD, "1" if profile else "0"], env=env,
                          capture_output=True, text=True, check=False)
     if out.returncode != 0:
         sys.exit(f"the measuring child failed:\n{out.stderr}")
     report = json.loads(out.stdout.strip().splitlines()[-1])
     report["process"] = time.perf_counter() - began
+    report["all_cpu"] = _children_cpu() - cpu_before  # (the child and the worker it reaped)
     return report
 
 
@@ -83,18 +98,23 @@ def main() -> None:
     parser.add_argument("--rounds", type=int, default=1, help="cold/warm pairs (default 1)")
     parser.add_argument("--profile", action="store_true",
                         help="numba's compile time per function in the cold round")
+    parser.add_argument("--serial", action="store_true",
+                        help="compile in one process (no worker: IKVIEWER_COMPILE_WORKERS=0)")
     args = parser.parse_args()
-    print(f"load average {os.getloadavg()[0]:.2f} (2-core machine)")
+    mode = "one process" if args.serial else "this process and one worker"
+    print(f"cold compile on {mode}; 2-core machine")
     for r in range(args.rounds):
+        load = os.getloadavg()
         with tempfile.TemporaryDirectory(prefix="ikviewer-numba-") as cache_dir:
-            cold = _round(cache_dir, args.profile)
-            warm = _round(cache_dir, False)
+            cold = _round(cache_dir, args.profile, args.serial)
+            warm = _round(cache_dir, False, args.serial)
         if not cold["ok"]:
             print(f"the kernels did not load: {cold['status']}")
             sys.exit(1)
-        print(f"round {r + 1}: cold compile {cold['load']:.1f} s (process {cold['process']:.1f}"
-              f" s, CPU {cold['cpu']:.1f} s); warm load from cache {warm['load']:.2f} s "
-              f"(process {warm['process']:.2f} s, CPU {warm['cpu']:.2f} s)")
+        print(f"round {r + 1} (load average {load[0]:.2f} {load[1]:.2f}): cold compile "
+              f"{cold['load']:.1f} s (process {cold['process']:.1f} s; CPU {cold['all_cpu']:.1f}"
+              f" s in all, {cold['cpu']:.1f} s in the process); warm load from cache "
+              f"{warm['load']:.2f} s (process {warm['process']:.2f} s, CPU {warm['cpu']:.2f} s)")
         if args.profile:
             print(f"  time holding numba's LLVM lock (LLVM's share, wall): "
                   f"{cold['llvm_lock']:.1f} s of {cold['load']:.1f} s")

@@ -41,7 +41,7 @@ from typing import TYPE_CHECKING, NamedTuple
 import numpy as np
 
 from ikviewer.ik import rules
-from ikviewer.ik.compiled import abi, choice
+from ikviewer.ik.compiled import abi, choice, parallel
 from ikviewer.ik.evaluation import Eval, RowParts
 from ikviewer.ik.reduced import Frames
 from ikviewer.kinematics.fk import FKPlan
@@ -57,6 +57,7 @@ _units: abi.Units | None = None  # the addresses of the kernels' units (`units.a
 _enabled = False
 _failure: str | None = None  # why loading failed
 _load_seconds: float | None = None
+_compile_report: parallel.Report | None = None  # how the last cold load shared its jobs
 _KEPT_LOG = 4096  # a CompiledFrame keeps its iterations' log up to this many entries
 
 
@@ -70,9 +71,13 @@ def load() -> bool:
         if _switched_off() or _failure is not None:
             return False
         began = time.perf_counter()
-        if not choice.cache_is_warm():  # (numba's entries of other sources: see there)
+        cold = not choice.cache_is_warm()
+        if cold:  # (numba's entries of other sources: see there)
             choice.forget_cached_kernels()
         try:
+            if cold:  # (on both cores: a worker process compiles about half the jobs)
+                global _compile_report
+                _compile_report = parallel.compile_all()
             from ikviewer.ik.compiled import entry, kernels, units  # noqa: PLC0415 (numba)
 
             global _entry, _units
@@ -91,6 +96,12 @@ def load() -> bool:
         _load_seconds = time.perf_counter() - began
         choice.mark_cache_warm()
         return True
+
+
+def compile_report() -> parallel.Report | None:
+    """Which jobs this process and its worker compiled in this process's cold load (None:
+    the kernels were loaded from the cache, or are not loaded)."""
+    return _compile_report
 
 
 def loaded() -> bool:
@@ -302,8 +313,8 @@ class CompiledEngine:
         """The float64 work memory a call carves its arrays from (a batch's frames take turns
         in it)."""
         if self._work_size is None:
-            self._work_size = int(_kernels.work_size(
-                *_kernels.work_dims(self.n_values, self.n_bones, self.goals), _units))
+            self._work_size = int(_kernels.work_memory(self.n_values, self.n_bones,
+                                                       self.goals, _units))
         return self._work_size
 
     def _out(self, count: int, log: np.ndarray | None = None) -> abi.Outputs:

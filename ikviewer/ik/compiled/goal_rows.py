@@ -20,13 +20,13 @@ import math
 
 from numba import njit
 
-from ikviewer.ik.compiled.units import CALLABLE, INNER
+from ikviewer.ik.compiled.units import CALLABLE, HELPER, INNER
 
 _STRAIGHT = 1e-9  # as `goals.pole._STRAIGHT`
 _SERIES = 1e-3  # as `goals.aim._SERIES`
 
 
-@njit(**INNER)
+@njit(**HELPER)
 def _motion(axes, world, dof_bone, is_rotation, j, p0, p1, p2, mask):
     """d point / d q_j of a point the DOF moves as `mask` says (3 floats)."""
     w0, w1, w2 = axes[j, 0], axes[j, 1], axes[j, 2]
@@ -40,12 +40,12 @@ def _motion(axes, world, dof_bone, is_rotation, j, p0, p1, p2, mask):
     return w0 * mask, w1 * mask, w2 * mask
 
 
-@njit(**INNER)
+@njit(**HELPER)
 def _dot(a0, a1, a2, b0, b1, b2):
     return a0 * b0 + a1 * b1 + a2 * b2
 
 
-@njit(**INNER)
+@njit(**HELPER)
 def _cross(a0, a1, a2, b0, b1, b2):
     return a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
 

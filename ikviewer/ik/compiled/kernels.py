@@ -23,6 +23,7 @@ from numba import njit, types
 
 from ikviewer.ik.compiled.goal_rows import row_terms
 from ikviewer.ik.compiled.units import CALLABLE as _CALLABLE
+from ikviewer.ik.compiled.units import HELPER as _HELPER
 from ikviewer.ik.compiled.units import INNER as _INNER
 from ikviewer.ik.compiled.units import Unit, array_at, kinds, tuple_of
 
@@ -236,7 +237,7 @@ _call_row_terms = Unit("row_terms", row_terms, _TOTAL, lambda: kinds(
     _STATE, "goals", "f2", "f2", "f1", "float", "float")).call
 
 
-@njit(**_INNER)
+@njit(**_HELPER)
 def _elementary(axis, angle, out):
     """out (3, 3) = rotations.axis_rotation(axis, angle)."""
     c, s = math.cos(angle), math.sin(angle)
@@ -251,7 +252,7 @@ def _elementary(axis, angle, out):
     out[j, i] = s
 
 
-@njit(**_INNER)
+@njit(**_HELPER)
 def _euler(r, a, b, c, angles, rb, rc):
     """angles (3,) of the rotation r = R_a(t0) R_b(t1) R_c(t2) (rotations.EulerAngles);
     rb, rc: (3, 3) work space."""
@@ -499,7 +500,7 @@ _call_lu_solve = Unit("lu_solve", _lu_solve, types.boolean,
                       lambda: kinds("f2", "f1", "f1", "f2", "f1")).call
 
 
-@njit(**_INNER)
+@njit(**_HELPER)
 def _gram(jf, normal):
     """normal (k, k) = jf jf^T, each entry summed over j in order."""
     k, n = jf.shape
@@ -578,7 +579,7 @@ _call_dls = Unit("dls", _dls, types.none, lambda: kinds(
     "f2", "f1", "f1", "f1", "float", "bool", "float", "f1", _WORKSPACE, "units")).call
 
 
-@njit(**_INNER)
+@njit(**_HELPER)
 def _cap(delta, is_rotation, cap):
     """Scale delta in place so no rotation exceeds the cap; returns the factor (1: none)."""
     largest = 0.0
@@ -627,7 +628,7 @@ _call_null_space = Unit("null_space", _null_space, types.none, lambda: kinds(
     "f2", "f1", "f1", "float", "f1", _WORKSPACE, "units")).call
 
 
-@njit(**_INNER)
+@njit(**_HELPER)
 def _residual(jacobian, error, scale, vector, out):
     """out (k,) = error * scale - jacobian @ vector (what a move by `vector` leaves)."""
     k, n = jacobian.shape
@@ -739,7 +740,7 @@ def workspace(k, n):
             np.empty(n), np.empty(k), np.empty(n), np.empty((k, k)))
 
 
-@njit(**_INNER)
+@njit(**_HELPER)
 def _trusted_move(out, here, moving, n, x, moved, trust):
     """out = here with its n moving DOFs taken from x towards moved by the trust (1: all the
     way): the pose an iteration evaluates (`Engine._try`)."""
@@ -751,7 +752,7 @@ def _trusted_move(out, here, moving, n, x, moved, trust):
             out[moving[j]] = x[j] + trust * (moved[j] - x[j])
 
 
-@njit(**_INNER)
+@njit(**_HELPER)
 def _copy1(out, source):
     """out[:] = source (1-D; a plain loop: numba's slice assignment checks overlap and
     broadcasting first, which costs more than the copy at these sizes)."""
@@ -759,7 +760,7 @@ def _copy1(out, source):
         out[i] = source[i]
 
 
-@njit(**_INNER)
+@njit(**_HELPER)
 def _copy2(out, source):
     """out[:, :] = source (2-D, as `_copy1`)."""
     for i in range(out.shape[0]):
@@ -767,7 +768,7 @@ def _copy2(out, source):
             out[i, j] = source[i, j]
 
 
-@njit(**_INNER)
+@njit(**_HELPER)
 def _posture_cost(reference, x, full):
     """Engine._posture_cost for one frame."""
     cost = 0.0
@@ -777,7 +778,7 @@ def _posture_cost(reference, x, full):
     return cost
 
 
-@njit(**_CALLABLE)
+@njit(**_HELPER)
 def work_dims(n_sub, nb, goals):
     """(k, n, nb, n_sub, mp, mo, kx, nr): the sizes of the work arrays for `goals`
     (`abi.Goals`), n_sub values and nb bones (kx rows of nr row goals)."""
@@ -1021,7 +1022,7 @@ _call_run_frames = Unit("run_frames", _run_frames, _STATE, lambda: kinds(
     "frame", "outputs", "fk", "goals", "options", "int", "bool", _WORK, "bool", "units")).call
 
 
-@njit(**_INNER)
+@njit(**_HELPER)
 def _rows_out(state, f, outputs):
     """The row goals' rows, measures and verdicts of an evaluation `state` into frame f's
     outputs."""
@@ -1033,7 +1034,7 @@ def _rows_out(state, f, outputs):
         outputs.row_reached[f, r] = row_reached[r] > 0.5
 
 
-@njit(**_INNER)
+@njit(**_HELPER)
 def _frames_out(world, tips, f, rotation_out, start_out, tip_out):
     nb = tips.shape[0]
     for b in range(nb + 1):
@@ -1099,7 +1100,7 @@ def fk_frames(x_sub, fk, rotation_out, start_out, tip_out, axes_out, world, tips
 # (~0.3 µs); the entry reads them back into `abi`'s named tuples and calls `run_packed`.
 
 
-@njit(**_INNER)
+@njit(**_HELPER)
 def _take(base, used, shape):
     """A C array of `shape` at float64 slot `used` from address `base`; the next slot."""
     size = 1
@@ -1108,7 +1109,7 @@ def _take(base, used, shape):
     return array_at(base + 8 * used, shape, np.float64), used + size
 
 
-@njit(**_INNER)
+@njit(**_HELPER)
 def _carve_state(base, used, nb, n_sub, mp, mo, kx, n, nr, three, four):
     """An evaluation's state at float64 slot `used` from `base`: world (nb + 1, 4, 4), tips
     (nb, 3), DOF axes (n_sub, 3), position and rotation residuals (mp, 3), (mo, 3); the row
@@ -1181,7 +1182,7 @@ _call_carve_work = Unit("carve_work", _carve_work, types.Tuple((_WORK, types.int
                         lambda: kinds(*["int"] * 10)).call
 
 
-@njit(**_CALLABLE)
+@njit(**_HELPER)
 def work_size(k, n, nb, n_sub, mp, mo, kx, nr, units):
     """How many float64 `_carve_work` takes for these sizes (what a kept frame allocates;
     nothing is read or written at address 0)."""
@@ -1189,7 +1190,25 @@ def work_size(k, n, nb, n_sub, mp, mo, kx, nr, units):
                                     np.int64(0))[1]
 
 
-@njit(**_INNER, inline="always")
+@njit(**_CALLABLE)
+def work_memory(n_sub, nb, goals, units):
+    """`work_size` for `goals` (`abi.Goals`), n_sub values and nb bones: the float64 a call
+    carves its work arrays from (Python's way to it)."""
+    k, n, nb, n_sub, mp, mo, kx, nr = work_dims(n_sub, nb, goals)
+    return work_size(k, n, nb, n_sub, mp, mo, kx, nr, units)
+
+
+def python_calls():
+    """(dispatcher, argument types) of each kernel Python calls (`compiled.CompiledEngine`),
+    compiled for exactly these (`jobs`: a call of other types would compile again)."""
+    frames = ("f2", "f3", "f4", "f2", "outputs", "fk", "goals", "options", "bool", "f1", "b1",
+              "f3", "f1", "units")
+    return ((evaluate_frames, kinds(*frames)),
+            (fk_frames, kinds("f2", "fk", "f4", "f3", "f3", "f3", "f3", "f2", "units")),
+            (work_memory, kinds("int", "int", "goals", "units")))
+
+
+@njit(**_HELPER, inline="always")
 def run_packed(p, frame, outputs, fk, goals, options, call, entry, units, slots):
     """The iterations (`_run_frames`) with the arguments the entry read from pack p; returns
     1 + the status + 4 * the iterations done (of frame 0), or 0 when the work memory is too

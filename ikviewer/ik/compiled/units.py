@@ -35,9 +35,14 @@ from ikviewer.ik.compiled import abi
 # each member, which was three quarters of the iteration kernel's unoptimized code.
 # CALLABLE: a kernel Python calls too (the tests); INNER: one only kernels call, with no
 # CPython or C wrapper (numba makes both for every function by default; the CPython one of a
-# function taking `abi.Goals` unboxes 27 arrays).
+# function taking `abi.Goals` unboxes 27 arrays). Both are cached: a unit, or a function
+# Python calls that one job alone compiles in (`jobs`). HELPER: a small function that
+# several jobs compile in, not cached: the two processes of a cold load (`parallel`) each
+# compile it, and two writers of one cache index at once could pair a signature with the
+# other's code.
 CALLABLE = {"cache": True, "_nrt": False}
 INNER = {**CALLABLE, "no_cpython_wrapper": True, "no_cfunc_wrapper": True}
+HELPER = {**INNER, "cache": False}
 
 _DTYPES = {"f": types.float64, "i": types.int64, "b": types.boolean, "s": types.int8}
 _SCALARS = {"float": types.float64, "int": types.int64, "bool": types.boolean}
@@ -91,6 +96,11 @@ class Unit:
         self.dispatcher.compile(self.signature)
         result = self.dispatcher.overloads[self.signature]
         return result.library.get_pointer_to_function(result.fndesc.llvm_func_name)
+
+
+def unit(name: str) -> Unit:
+    """The unit that is field `name` of `abi.Units`."""
+    return _REGISTRY[name]
 
 
 def addresses() -> abi.Units:

@@ -1,0 +1,193 @@
+"""Tests for `ikviewer.ik.compiled.parallel`: a cold compile shared with one worker process.
+
+* small numba jobs (a module written here): the jobs are shared between the two processes,
+  every job ends in numba's cache (a fresh process loads each from there, compiling
+  nothing), and a worker that is killed (with a job claimed) or never starts only costs
+  time: this process compiles what the cache lacks, and the results are right;
+* the real kernels, cold, with the worker killed after its first job: they load, agree with
+  numpy, and the next process loads them all from the cache.
+
+Each runs in a child Python with its own NUMBA_CACHE_DIR.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+
+_JOBS = '''
+import time
+from numba import float64, njit
+from ikviewer.ik.compiled.parallel import Job
+
+
+@njit(cache=True)
+def square(x):
+    return x * x
+
+
+@njit(cache=True)
+def cube(x):
+    return x * x * x
+
+
+@njit(cache=True)
+def halve(x):
+    return x / 2.0
+
+
+def _job(function):
+    def compile_it():
+        time.sleep(0.3)  # (so that both processes get jobs)
+        function.compile((float64,))
+    return compile_it
+
+
+FUNCTIONS = {"square": square, "cube": cube, "halve": halve}
+
+
+def jobs():
+    return [Job(name, 1.0, _job(function)) for name, function in FUNCTIONS.items()]
+'''
+
+_COMPILE = '''
+import json
+from ikviewer.ik.compiled import parallel
+import fakejobs
+report = parallel.compile_all("fakejobs:jobs", 1)
+values = [fakejobs.square(3.0), fakejobs.cube(2.0), fakejobs.halve(5.0)]
+print(json.dumps({"report": report._asdict(), "values": values}))
+'''
+
+_LOAD = '''
+import json
+import fakejobs
+values = [fakejobs.square(3.0), fakejobs.cube(2.0), fakejobs.halve(5.0)]
+hits = {name: sum(f.stats.cache_hits.values()) for name, f in fakejobs.FUNCTIONS.items()}
+misses = {name: sum(f.stats.cache_misses.values()) for name, f in fakejobs.FUNCTIONS.items()}
+print(json.dumps({"values": values, "hits": hits, "misses": misses}))
+'''
+
+
+def _child(code: str, folder: Path, cache: Path, **env: str) -> dict:
+    environment = {**os.environ, "NUMBA_CACHE_DIR": str(cache),
+                   "PYTHONPATH": os.pathsep.join([str(folder), str(REPO)]), **env}
+    environment.pop("IKVIEWER_COMPILE_WORKERS", None)
+    done = subprocess.run([sys.executable, "-c", code], cwd=folder, env=environment,
+                          capture_output=True, text=True, timeout=600, check=False)
+    assert done.returncode == 0, done.stderr
+    return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+@pytest.fixture
+def fake(tmp_path):
+    folder = tmp_path / "src"
+    folder.mkdir()
+    (folder / "fakejobs.py").write_text(_JOBS)
+    return folder, tmp_path / "cache"
+
+
+def _all_from_the_cache(folder: Path, cache: Path) -> None:
+    loaded = _child(_LOAD, folder, cache)
+    assert loaded["values"] == [9.0, 8.0, 2.5]
+    assert all(hits == 1 for hits in loaded["hits"].values()), loaded
+    assert not any(loaded["misses"].values()), loaded
+
+
+def test_the_jobs_are_shared_and_all_end_in_the_cache(fake):
+    folder, cache = fake
+    result = _child(_COMPILE, folder, cache)
+    report = result["report"]
+    assert result["values"] == [9.0, 8.0, 2.5]
+    assert report["worker_started"] and not report["redone"]
+    assert sorted(report["here"] + report["worker"]) == ["cube", "halve", "square"]
+    assert report["here"] and report["worker"]  # (each took some: 0.3 s per job)
+    _all_from_the_cache(folder, cache)
+
+
+def test_a_killed_worker_costs_only_time(fake):
+    """The worker kills itself with its first job claimed: this process compiles it (and
+    whatever else the worker would have done), the values are right, the cache complete."""
+    folder, cache = fake
+    result = _child(_COMPILE, folder, cache, IKVIEWER_TEST_WORKER_DIES_AFTER="0")
+    report = result["report"]
+    assert result["values"] == [9.0, 8.0, 2.5]
+    assert report["worker"] and report["redone"] == report["worker"]
+    _all_from_the_cache(folder, cache)
+
+
+def test_a_worker_that_does_not_start_costs_only_time(fake):
+    """No worker process can be started: this process compiles everything."""
+    folder, cache = fake
+    code = _COMPILE.replace("report = ", "def refuse(*args, **kwargs):\n"
+                            "    raise OSError('no process')\n"
+                            "parallel.subprocess.Popen = refuse\nreport = ")
+    result = _child(code, folder, cache)
+    assert result["values"] == [9.0, 8.0, 2.5]
+    report = result["report"]
+    assert not report["worker_started"] and sorted(report["here"]) == ["cube", "halve",
+                                                                       "square"]
+    _all_from_the_cache(folder, cache)
+
+
+_KERNELS = '''
+import json
+import numpy as np
+from ikviewer.ik import compiled
+
+assert compiled.load(), compiled.status()
+report = compiled.compile_report()
+compiled.enable()
+from ikviewer.formats.asf import read_asf
+from ikviewer.ik import GoalParams, PositionGoal, build_problem, solve
+from ikviewer.resources import default_skeleton_path
+
+skeleton = read_asf(default_skeleton_path())
+problem = build_problem(skeleton, [PositionGoal("rhand", np.array([-5.0, 15.0, 5.0])),
+                                   PositionGoal("lhand", np.array([8.0, 12.0, 6.0]))])
+start = np.zeros(skeleton.n_dofs)
+fast = solve(problem, start, GoalParams())
+compiled.enable(False)
+slow = solve(problem, start, GoalParams())
+assert (fast.engine, slow.engine) == ("compiled", "numpy")
+gap = float(np.abs(fast.values - slow.values).max())
+print(json.dumps({"report": report._asdict(), "gap": gap}))
+'''
+
+
+@pytest.mark.slow
+def test_the_kernels_compile_with_a_killed_worker_and_then_load_from_the_cache(tmp_path):
+    """A real cold compile whose worker dies after its first job: the kernels load and
+    agree with numpy; a fresh process then finds every job in the cache (none compiled)."""
+    cache = tmp_path / "cache"
+    result = _child(_KERNELS, tmp_path, cache, IKVIEWER_TEST_WORKER_DIES_AFTER="1",
+                    IKVIEWER_COMPILED="1")
+    report = result["report"]
+    assert report["worker_started"] and len(report["worker"]) == 2
+    assert report["redone"] == report["worker"][1:]  # (its first job came from the cache)
+    assert result["gap"] < 1e-6
+    check = '''
+import json
+from ikviewer.ik.compiled import choice, parallel
+assert choice.cache_is_warm()
+import numba.core.dispatcher as d
+missed = []
+for job in parallel._jobs(parallel.KERNEL_JOBS):
+    job.compile()
+from ikviewer.ik.compiled import kernels, goal_rows
+for module in (kernels, goal_rows):
+    for name, f in vars(module).items():
+        if isinstance(f, d.Dispatcher) and f.signatures and sum(f.stats.cache_misses.values()):
+            missed.append(name)
+from ikviewer.ik.compiled import entry
+print(json.dumps({"missed": missed, "entry_hits": entry.run_frame_entry._cache_hits}))
+'''
+    loaded = _child(check, tmp_path, cache, IKVIEWER_COMPILED="1")
+    assert loaded == {"missed": [], "entry_hits": 1}

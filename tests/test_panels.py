@@ -965,3 +965,27 @@ def test_right_click_the_background_offers_balance(ui: HeadlessUi) -> None:
         ui.click(state, "Balance")
         kinds = [g.kind.value for g in state.session.goals]
         assert ("balance" in kinds) is on
+
+
+def test_a_long_info_line_wraps_inside_the_panel(ui: HeadlessUi, monkeypatch) -> None:
+    """The File section's info line (a key's notes run to several hundred characters) wraps
+    at the panel's edge onto several lines instead of running past it (seen at 1280x720:
+    "key frame 1: window 0/32 frames: rradius rx tur" cut at the edge)."""
+    state = make_state()
+    state.ui.info_message = "key frame 1: " + "a note on the key's window; " * 12
+    seen: list[tuple[float, float, float]] = []
+    real = imgui.text_colored
+
+    def spy(colour, text, *args, **kwargs):
+        real(colour, text, *args, **kwargs)
+        if text == state.ui.info_message:
+            low, high = imgui.get_item_rect_min(), imgui.get_item_rect_max()
+            right = imgui.get_window_pos().x + imgui.get_window_size().x
+            seen.append((high.x, right, high.y - low.y))
+
+    monkeypatch.setattr(imgui, "text_colored", spy)
+    ui.frame(state, 3)
+    assert seen, "the info line was not drawn"
+    text_right, panel_right, height = seen[-1]
+    assert text_right <= panel_right
+    assert height > 3 * imgui.get_text_line_height()

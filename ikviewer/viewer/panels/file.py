@@ -81,8 +81,10 @@ def draw_file_section(state: AppState) -> None:
     if actions.unsaved(state):
         imgui.text_colored(AMBER, "unsaved changes")
         tip("Some frames differ from the opened (or last saved) clip.")
-    if state.ui.info_message:
+    if state.ui.info_message:  # wrapped: a key's notes are long, never cut at the edge
+        imgui.push_text_wrap_pos(0.0)
         imgui.text_colored(GREY, state.ui.info_message)
+        imgui.pop_text_wrap_pos()
     imgui.push_style_color(imgui.Col_.text, imgui.get_style().color_(imgui.Col_.text_disabled))
     imgui.text_wrapped("Drop .asf, .amc or .bvh files on the window to open them.")
     imgui.pop_style_color()

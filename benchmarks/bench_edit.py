@@ -16,10 +16,12 @@ the captured hand). Measured in one run:
   plants: the solve under 10 ms by default"): ``python -m ikviewer edit 07-walk.asf --motion
   07_05-walk.amc --detect-plants lfoot,rfoot --out X.amc --json`` run ``--cli-runs`` times,
   its JSON's ``"seconds"`` (the solve: every structure's problem built and solved,
-  `derive`'s loop; not reading, plant detection, FK reports or saving), and the same
-  `derive` call in this process (the default engine, chosen as the command chooses it),
-  repeated: wall time and this thread's CPU time (which the other processes of a busy
-  machine do not inflate).
+  `derive`'s loop; not reading, plant detection, FK reports or saving); the same first
+  `derive` call in ``--fresh-runs`` new processes (what the command's one call pays, its
+  solve's wall and CPU time: `Derived.cpu_seconds`, this thread's CPU over the same span,
+  which the other processes of a busy machine do not inflate); and the same `derive` call in
+  this process (the default engine, chosen as the command chooses it), repeated: wall time
+  and CPU time.
 
 Needs ``../shared/mocap`` beside the repository. A script, not a test: nothing asserts.
 """
@@ -64,13 +66,38 @@ def _hand_key(clip: Clip, fk, offset: np.ndarray) -> Key:
     return Key(200, 60, 60, (KeyGoal("rhand", position=tuple(float(v) for v in tip + offset)),))
 
 
-def issue_command(asf: Path, amc: Path, runs: int, repeats: int) -> None:
-    """The issue's ``ikviewer edit`` of the walk with both feet's plants: the command's own
-    "seconds" over `runs` runs, and its `derive` call in this process (`repeats` times)."""
-    from ikviewer.commands.edit import NUMPY_SECONDS_PER_FILE, default_epsilon  # noqa: PLC0415
+def _issue_edit(asf: Path, amc: Path):
+    """The clip, the edit and the derive params of the issue's command (as it builds them)."""
+    from ikviewer.commands.edit import default_epsilon  # noqa: PLC0415
+
+    clip = Clip.open(asf, amc)
+    figure = measure_figure(clip.skeleton, clip.original)
+    plants = detect(clip, ["lfoot", "rfoot"], DetectParams(), figure=figure).plants
+    params = DeriveParams(GoalParams(epsilon=default_epsilon(figure)))  # (as the command)
+    return clip, Edit((), plants), params
+
+
+def first_call(asf: Path, amc: Path) -> None:
+    """In a new process (``--first-call``): the engine chosen as the command chooses it, then
+    the issue's `derive` once; prints its solve's wall and CPU seconds."""
+    from ikviewer.commands.edit import NUMPY_SECONDS_PER_FILE  # noqa: PLC0415
     from ikviewer.ik.compiled import choice  # noqa: PLC0415
 
-    records = []
+    engine = choice.decide("auto", NUMPY_SECONDS_PER_FILE, lambda text: None)
+    clip, edit, params = _issue_edit(asf, amc)
+    derived = derive(clip, edit, params)
+    print(json.dumps({"seconds": derived.seconds, "cpu_seconds": derived.cpu_seconds,
+                      "engine": engine}))
+
+
+def issue_command(asf: Path, amc: Path, runs: int, repeats: int, fresh_runs: int) -> None:
+    """The issue's ``ikviewer edit`` of the walk with both feet's plants: the command's own
+    "seconds" over `runs` runs, its `derive` call in `fresh_runs` new processes, and in this
+    process (`repeats` times)."""
+    from ikviewer.commands.edit import NUMPY_SECONDS_PER_FILE  # noqa: PLC0415
+    from ikviewer.ik.compiled import choice  # noqa: PLC0415
+
+    records, firsts = [], []
     with tempfile.TemporaryDirectory() as tmp:
         command = [sys.executable, "-m", "ikviewer", "edit", str(asf), "--motion", str(amc),
                    "--detect-plants", "lfoot,rfoot", "--out", str(Path(tmp) / "x.amc"),
@@ -83,19 +110,21 @@ def issue_command(asf: Path, amc: Path, runs: int, repeats: int) -> None:
             if done.returncode not in (0, 1):
                 raise RuntimeError(f"ikviewer edit failed: {done.stderr.strip()}")
             records.append(json.loads(done.stdout))
+        for _ in range(fresh_runs):
+            done = subprocess.run([sys.executable, __file__, "--first-call"], env=env,
+                                  capture_output=True, text=True, check=True)
+            firsts.append(json.loads(done.stdout))
     engine = choice.decide("auto", NUMPY_SECONDS_PER_FILE, lambda text: print(f"note: {text}"))
-    clip = Clip.open(asf, amc)
-    figure = measure_figure(clip.skeleton, clip.original)
-    plants = detect(clip, ["lfoot", "rfoot"], DetectParams(), figure=figure).plants
-    params = DeriveParams(GoalParams(epsilon=default_epsilon(figure)))  # (as the command)
-    edit = Edit((), plants)
-    walls, cpus, solves = [], [], []
+    clip, edit, params = _issue_edit(asf, amc)
+    plants = edit.plants
+    walls, cpus, solves, solve_cpus = [], [], [], []
     for _ in range(repeats + 1):  # (the first: what the command's one call pays)
         wall, cpu = time.perf_counter(), time.thread_time()
         derived = derive(clip, edit, params)
         cpus.append(time.thread_time() - cpu)
         walls.append(time.perf_counter() - wall)
         solves.append(derived.seconds)
+        solve_cpus.append(derived.cpu_seconds)
     drift = max(p.max_drift for p in derived.plants)
     seconds = [r["seconds"] * 1e3 for r in records]
     median = statistics.median
@@ -109,9 +138,16 @@ def issue_command(asf: Path, amc: Path, runs: int, repeats: int) -> None:
     print("|---|---|---|")
     print(f"| the command's \"seconds\" (the solve), {runs} runs | {median(seconds):.1f} "
           f"({min(seconds):.1f}) ms | < 10 ms |")
-    print(f"| the same derive in one process: first call's solve | {solves[0] * 1e3:.1f} ms | |")
-    print(f"| then, {repeats} calls: solve (wall) | {median(solves[1:]) * 1e3:.1f} "
-          f"({min(solves[1:]) * 1e3:.1f}) ms | < 10 ms |")
+    if firsts:
+        first_wall = [r["seconds"] * 1e3 for r in firsts]
+        first_cpu = [r["cpu_seconds"] * 1e3 for r in firsts]
+        print(f"| the same derive's first call in {len(firsts)} new processes: solve, wall / "
+              f"CPU | {median(first_wall):.1f} ({min(first_wall):.1f}) / "
+              f"{median(first_cpu):.1f} ({min(first_cpu):.1f}) ms | |")
+    print(f"| the same derive in this process: first call's solve, wall / CPU | "
+          f"{solves[0] * 1e3:.1f} / {solve_cpus[0] * 1e3:.1f} ms | |")
+    print(f"| then, {repeats} calls: solve, wall / CPU | {median(solves[1:]) * 1e3:.1f} "
+          f"({min(solves[1:]) * 1e3:.1f}) / {median(solve_cpus[1:]) * 1e3:.1f} ms | < 10 ms |")
     print(f"| whole derive, wall / this thread's CPU | {median(walls[1:]) * 1e3:.1f} / "
           f"{median(cpus[1:]) * 1e3:.1f} ms | |")
     print()
@@ -123,15 +159,22 @@ def main() -> int:
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--cli-runs", type=int, default=5,
                         help="runs of the issue's `ikviewer edit` command")
+    parser.add_argument("--fresh-runs", type=int, default=5,
+                        help="new processes that each make the issue's derive call once")
     parser.add_argument("--issue-only", action="store_true",
                         help="only the issue's command (skip the batch/sequential/drag table)")
+    parser.add_argument("--first-call", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args()
     asf, amc = MOCAP / "07-walk.asf", MOCAP / "07_05-walk.amc"
     if not amc.is_file():
         print(f"needs {amc}")
         return 1
+    if args.first_call:  # (a child of --fresh-runs)
+        first_call(asf, amc)
+        return 0
     print(f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
-    issue_command(asf, amc, args.cli_runs, args.repeats)
+    issue_command(asf, amc, args.cli_runs, args.repeats, args.fresh_runs)
+    print(f"load average {os.getloadavg()[0]:.1f} after")
     if args.issue_only:
         return 0
     clip = Clip.open(asf, amc)

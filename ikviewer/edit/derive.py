@@ -153,6 +153,8 @@ class Derived(NamedTuple):
         fk: FK of `values`, every row (None when ``report=False``).
         max_step_growth_deg: largest |edited step| - |original step| of a rotation DOF,
             degrees: a pop when above `SMOOTHNESS_BOUND_DEG` (see `Smoothness`).
+        cpu_seconds: this thread's CPU time over the same span as `seconds` (what the
+            other processes of a busy machine do not inflate; for benchmarks).
     """
 
     values: np.ndarray
@@ -166,6 +168,7 @@ class Derived(NamedTuple):
     limit_breaks: np.ndarray
     fk: FKResult | None = None
     max_step_growth_deg: float = 0.0
+    cpu_seconds: float = 0.0
 
 
 class _Slot(NamedTuple):
@@ -672,7 +675,7 @@ def derive(clip: Clip, edit: Edit, params: DeriveParams = DeriveParams(),
     if from_key:  # the key frames first: the rows around them start from their solutions
         order = sorted(groups, key=lambda g: not any(weight[r] == 1.0 for r in groups[g]))
         groups = {g: groups[g] for g in order}
-    started = time.perf_counter()
+    started, started_cpu = time.perf_counter(), time.thread_time()
     solved_rows: set[int] = set()
     # Key frames not solved here (outside `rows`) keep their values from `base`.
     solved_rows.update(act.hold_row for act in resolved.keys if act.hold_row not in plan)
@@ -695,13 +698,15 @@ def derive(clip: Clip, edit: Edit, params: DeriveParams = DeriveParams(),
                                      for s in plan[r].sources.values()})
                     raise UsageError(f"{', '.join(labels)}: {exc}") from None
     seconds = time.perf_counter() - started
+    cpu_seconds = time.thread_time() - started_cpu
     solved = np.array(sorted(plan), dtype=int)
     if not report:
         return Derived(values, solved, (), (), seconds, len(groups), resolved.notes, 0.0,
-                       np.zeros(0, dtype=int))
+                       np.zeros(0, dtype=int), cpu_seconds=cpu_seconds)
     if base_fk is None:
         base_fk = fk if base is None else forward_kinematics_batch(clip.skeleton, values)
-    return _report(clip, resolved, values, solved, fk, base_fk, params, seconds, len(groups))
+    return _report(clip, resolved, values, solved, fk, base_fk, params, seconds, len(groups),
+                   cpu_seconds)
 
 
 def _row_goal_report(skeleton, goal: KeyGoal, values: np.ndarray, params: DeriveParams
@@ -719,7 +724,7 @@ def _row_goal_report(skeleton, goal: KeyGoal, values: np.ndarray, params: Derive
 
 def _report(clip: Clip, resolved: Resolved, values: np.ndarray, solved: np.ndarray,
             fk: FKResult, base_fk: FKResult, params: DeriveParams, seconds: float,
-            structures: int) -> Derived:
+            structures: int, cpu_seconds: float) -> Derived:
     skeleton = clip.skeleton
     after = FKResult(*(np.array(part) for part in base_fk))
     if solved.size:
@@ -765,7 +770,7 @@ def _report(clip: Clip, resolved: Resolved, values: np.ndarray, solved: np.ndarr
     smooth = smoothness(clip.original, values, skeleton)
     return Derived(values, solved, tuple(keys), tuple(plants), seconds, structures,
                    resolved.notes, smooth.max_step_change_deg, smooth.limit_breaks, after,
-                   smooth.max_step_growth_deg)
+                   smooth.max_step_growth_deg, cpu_seconds)
 
 
 def _angle_deg(rotation: np.ndarray) -> float:

@@ -146,6 +146,9 @@ def main() -> None:
     env["DISPLAY"] = server.display
     env["PYTHONPATH"] = str(REPO) + os.pathsep + env.get("PYTHONPATH", "")
     folder = Path(tempfile.mkdtemp(prefix="ikviewer-soak-"))
+    # the viewer's recovery files (the edit is never saved at the end) stay in the folder,
+    # not in the user's cache, where every soak left one for files that are gone
+    env["XDG_CACHE_HOME"] = str(folder / "cache")
     trace = folder / "trace.jsonl"
     opened = files(folder)
     command = [sys.executable, "-m", "ikviewer", "view", *opened, "--size",

@@ -98,32 +98,72 @@ class FKPlan:
         self.tail = np.array([b.tail for b in skeleton.bones]).reshape(n, 3)
         self.axis = np.array([b.axis_rotation for b in skeleton.bones]).reshape(n, 3, 3)
         self._slot_axes = slot_axes
-        present = self.rot_value_index < zero_slot
-        self._sin_value_index = np.repeat(np.where(present, self.rot_value_index, 0)[:, :, None],
-                                          3, axis=2)
-        self._sin_mask = np.repeat(present[:, :, None], 3, axis=2) * np.array([0.0, 1.0, 1.0])
-        self._sin_bias = np.zeros((n + 1, 3, 3))
-        self._sin_bias[:, :, :2] = np.pi / 2
-        # (bone, its axes with a translation DOF, their value indices) per translated bone
-        self._translations = [(b, np.nonzero(row < zero_slot)[0], row[row < zero_slot])
-                              for b, row in enumerate(self.trans_value_index[:n])
-                              if (row < zero_slot).any()]
-        self._tail_homogeneous = np.concatenate([self.tail, np.ones((n, 1))], axis=1)[..., None]
 
-        depth = np.zeros(n, dtype=int)
+    # The numpy FK's tables below are built on first use: the compiled kernels read only the
+    # index tables, offsets, tails and axes above (`ikviewer.ik.compiled.fk_tables`), so a
+    # reduced model that only the compiled engine evaluates never builds them.
+
+    @functools.cached_property
+    def _sin_value_index(self) -> np.ndarray:
+        """(n + 1, 3, 3) int: the value each (slot, term) of ``u`` gathers (0 when absent)."""
+        present = self.rot_value_index < self.n_dofs
+        return np.repeat(np.where(present, self.rot_value_index, 0)[:, :, None], 3, axis=2)
+
+    @functools.cached_property
+    def _sin_mask(self) -> np.ndarray:
+        """(n + 1, 3, 3): 0 for the constant term and absent slots, else 1."""
+        present = self.rot_value_index < self.n_dofs
+        return np.repeat(present[:, :, None], 3, axis=2) * np.array([0.0, 1.0, 1.0])
+
+    @functools.cached_property
+    def _sin_bias(self) -> np.ndarray:
+        """(n + 1, 3, 3): pi/2 for the (1, cos) terms, 0 for sin."""
+        bias = np.zeros((self.n_bones + 1, 3, 3))
+        bias[:, :, :2] = np.pi / 2
+        return bias
+
+    @functools.cached_property
+    def _translations(self) -> list[tuple[int, np.ndarray, np.ndarray]]:
+        """(bone, its axes with a translation DOF, their value indices) per translated bone."""
+        absent = self.n_dofs
+        return [(b, np.nonzero(row < absent)[0], row[row < absent])
+                for b, row in enumerate(self.trans_value_index[: self.n_bones])
+                if (row < absent).any()]
+
+    @functools.cached_property
+    def _tail_homogeneous(self) -> np.ndarray:
+        """(n, 4, 1) the tails as homogeneous points."""
+        return np.concatenate([self.tail, np.ones((self.n_bones, 1))], axis=1)[..., None]
+
+    @functools.cached_property
+    def _depth_and_parents(self) -> tuple[np.ndarray, np.ndarray]:
+        skeleton = self.skeleton
+        depth = np.zeros(self.n_bones, dtype=int)
         for bone in skeleton.bones[1:]:
             depth[bone.index] = depth[bone.parent] + 1
-        parents = np.array([b.parent for b in skeleton.bones], dtype=np.intp)
-        self.levels = [
-            (np.nonzero(depth == d)[0], parents[depth == d]) for d in range(1, depth.max() + 1)
-        ]
+        return depth, np.array([b.parent for b in skeleton.bones], dtype=np.intp)
+
+    @functools.cached_property
+    def levels(self) -> list[tuple[np.ndarray, np.ndarray]]:
+        """(bone indices, parent indices) per tree depth 1, 2, ..."""
+        depth, parents = self._depth_and_parents
+        return [(np.nonzero(depth == d)[0], parents[depth == d])
+                for d in range(1, depth.max(initial=0) + 1)]
+
+    @functools.cached_property
+    def jump_ancestors(self) -> list[np.ndarray]:
+        """Per pointer-jumping step, (n_bones + 1,) int: which bone's current transform is
+        composed in front (n_bones = the world sentinel)."""
+        depth, parents = self._depth_and_parents
+        n = self.n_bones
         ancestor = np.append(np.where(parents < 0, n, parents), n).astype(np.intp)
-        self.jump_ancestors: list[np.ndarray] = []
+        steps: list[np.ndarray] = []
         reach = 1  # transforms composed so far along every path (bone's own local one)
-        while reach < depth.max() + 1:
-            self.jump_ancestors.append(ancestor)
+        while reach < depth.max(initial=0) + 1:
+            steps.append(ancestor)
             ancestor = ancestor[ancestor]
             reach *= 2
+        return steps
 
     @functools.cached_property
     def local_basis(self) -> np.ndarray:

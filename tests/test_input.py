@@ -106,6 +106,32 @@ def test_escape_cancels_a_drag_restoring_ball_and_pose() -> None:
     assert np.array_equal(state.session.document.values, values_before)
 
 
+def test_escape_cancels_a_goal_drag_putting_the_goal_back() -> None:
+    """Goals mode (feet pinned, the left hand reaching): Esc during a drag of the hand's ball
+    puts that goal's ball and the pose back, and the IK then leaves the pose alone (the goal
+    stayed where it was dragged, and the IK pulled the hand there again)."""
+    state = make_state()
+    for bone, kind in (("lfoot", "pin pose"), ("rfoot", "pin pose"), ("lhand", "reach")):
+        assert actions.add_goal(state, kind, bone), state.ui.error_message
+    actions.run_ik_frame(state)
+    hand = next(i for i, g in enumerate(state.session.goals) if g.bone == "lhand")
+    target_before = state.session.goals[hand].target_world.copy()
+    values_before = state.session.document.values.copy()
+    x, y = screen_of(state, target_before)
+    press(state, x, y)
+    assert state.ui.drag is not None and state.ui.drag.handle == hand
+    input.on_cursor_pos(state, x + 60.0, y - 40.0)
+    actions.run_ik_frame(state)
+    assert not np.array_equal(state.session.goals[hand].target_world, target_before)
+    input.on_key(state, input.KEY_ESCAPE, True, ui_wants_keyboard=True)
+    assert state.ui.drag is None
+    np.testing.assert_array_equal(state.session.goals[hand].target_world, target_before)
+    np.testing.assert_array_equal(state.session.document.values, values_before)
+    for _ in range(10):
+        actions.run_ik_frame(state)
+    assert np.abs(state.session.document.values - values_before).max() < 1e-6
+
+
 def test_left_drag_on_empty_space_orbits_only_past_the_threshold() -> None:
     """A few pixels of jitter do not turn the camera; a real drag does, the target stays."""
     state = make_state()

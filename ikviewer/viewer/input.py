@@ -306,5 +306,5 @@ def cancel_drag(state: AppState) -> None:
         return
     if drag.values_before is not None:
         actions.set_pose_values(state, drag.values_before)
-    if drag.target_before is not None:
-        actions.set_target(state, drag.target_before)
+    if drag.target_before is not None:  # (the dragged handle: the chain's ball or a goal's)
+        actions.move_handle(state, drag.handle, drag.target_before)

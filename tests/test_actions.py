@@ -531,6 +531,33 @@ def test_fix_orient_unpin_and_delete_goals() -> None:
     assert len(actions.handles(state)) == 1
 
 
+def test_in_goals_mode_the_target_fields_are_the_first_reach_goals_ball() -> None:
+    """Goals mode with the left hand's reach first (the chain ends at rhand): the Target
+    fields show that ball, typing them moves it (they moved nothing: the ball stayed and the
+    IK pulled the hand back to it), the Status distance and effector are the left hand's, and
+    "Put ball at end effector" puts that ball on the left hand."""
+    from ikviewer.kinematics.fk import forward_kinematics
+
+    state = make_state()
+    assert actions.add_goal(state, "reach", "lhand")
+    assert actions.delete_goal(state, 0)  # (the chain's rhand reach)
+    assert actions.add_goal(state, "pin pose", "lfoot")
+    assert [g.bone for g in state.session.goals] == ["lhand", "lfoot"]
+    document, status = state.session.document, state.session.status
+    start = state.session.goals[0].target_world.copy()
+    np.testing.assert_array_equal(document.target_world, start)
+    actions.type_target(state, start + [0.0, 1.0, 0.0])
+    np.testing.assert_allclose(state.session.goals[0].target_world, start + [0.0, 1.0, 0.0])
+    run_frames(state, 40)
+    skeleton = document.skeleton
+    hand = forward_kinematics(skeleton, document.values).end_world[skeleton.index("lhand")]
+    assert np.linalg.norm(hand - (start + [0.0, 1.0, 0.0])) <= 1e-3  # the hand went there
+    np.testing.assert_allclose(status.end_world, hand, atol=1e-12)
+    assert status.distance == pytest.approx(np.linalg.norm(hand - document.target_world))
+    actions.ball_to_effector(state)  # (the button: the ball onto the hand)
+    np.testing.assert_allclose(state.session.goals[0].target_world, hand, atol=1e-12)
+
+
 def test_goals_file_starts_the_session_with_its_first_problem(tmp_path: Path) -> None:
     """`view --goals` takes the first problem of a list: its position goal is reached, its
     pin holds (fresh FK), its posture weight and fixed bones are used."""

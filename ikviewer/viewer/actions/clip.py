@@ -61,11 +61,13 @@ def open_clip_edit(state: AppState, edit: object | None = None) -> bool:
 
 
 def _reload_row(state: AppState) -> None:
-    """The current row's values changed in the clip (derived): show them."""
+    """The current row's values changed in the clip (derived): show them (the chain's ball
+    onto the hand; goals keep their targets)."""
     document = state.session.document
     document.values = document.clip.values[document.row].copy()
     _refresh_fk(state)
-    ball_to_effector(state)
+    if not state.session.goals_mode:
+        ball_to_effector(state)
     _settle_if_reached(state)
 
 

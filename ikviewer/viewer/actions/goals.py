@@ -9,7 +9,7 @@ import numpy as np
 
 from ikviewer.ik.stiffness import ROOT_STIFFNESS_RANGE, STIFFNESS_RANGE
 from ikviewer.viewer.actions.history import _undoable
-from ikviewer.viewer.actions.solve import _ensure_stepper, _set_goals, _unsettle
+from ikviewer.viewer.actions.solve import _ensure_stepper, _first_reach, _set_goals, _unsettle
 from ikviewer.viewer.goals import ViewerGoal, ViewerGoalKind, goal_at
 from ikviewer.viewer.state import AppState
 
@@ -96,6 +96,9 @@ def _anchor_goals(state: AppState) -> None:
         dataclasses.replace(goal_at(goal.kind, session.document.skeleton, session.fk,
                                     goal.bone, masses=session.masses), weight=goal.weight)
         for goal in session.goals)
+    first = _first_reach(session.goals)
+    if first is not None:  # (the Target fields show the first reach goal's ball)
+        session.document.target_world = session.goals[first].target_world.copy()
     # The solver is rebuilt when something moves again (not on every frame of a playback).
     session.stepper = None
     session.goal_reports = ()

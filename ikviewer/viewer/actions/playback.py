@@ -113,8 +113,9 @@ def show_row(state: AppState, row: int) -> None:
     document.go_to_row(row)
     _unsettle(state)
     _refresh_fk(state)
-    ball_to_effector(state)
     if state.session.goals_mode:
         _anchor_goals(state)
+    else:
+        ball_to_effector(state)
     _settle_if_reached(state)
     state.view.camera.translate(state.session.fk.start_world[followed] - root_before)

@@ -17,17 +17,25 @@ def type_target(state: AppState, target_world: np.ndarray) -> None:
 
 
 def set_target(state: AppState, target_world: np.ndarray) -> None:
-    """Move the target ball (world, file units); non-finite values are ignored."""
+    """Move the target ball (world, file units): the chain's, or in goals mode the first
+    reach goal's (the ball the Target fields show; none without a reach goal). Non-finite
+    values are ignored."""
     target = np.asarray(target_world, dtype=float).reshape(3)
     if not np.all(np.isfinite(target)):
         return
-    if np.array_equal(target, state.session.document.target_world):
+    session = state.session
+    if session.goals_mode:
+        first = _first_reach(session.goals)
+        if first is not None:
+            _move_goal(state, first, target)
         return
-    state.session.document.target_world = target.copy()
-    if not state.session.goals_mode and state.session.stepper is not None:
-        state.session.stepper.retarget(0, target_world=target)  # (the chain's reach goal)
+    if np.array_equal(target, session.document.target_world):
+        return
+    session.document.target_world = target.copy()
+    if session.stepper is not None:
+        session.stepper.retarget(0, target_world=target)  # (the chain's reach goal)
     _unsettle(state)
-    state.session.status.distance = float(np.linalg.norm(state.session.status.end_world - target))
+    session.status.distance = float(np.linalg.norm(session.status.end_world - target))
 
 
 def move_handle(state: AppState, handle: int, centre_world: np.ndarray) -> None:
@@ -38,14 +46,22 @@ def move_handle(state: AppState, handle: int, centre_world: np.ndarray) -> None:
             set_target(state, centre_world)
             _track_edit(state)
         return
+    if _move_goal(state, handle, centre_world):
+        _track_edit(state)
+
+
+def _move_goal(state: AppState, handle: int, centre_world: np.ndarray) -> bool:
+    """Goals mode: move goal `handle`'s target (a reach, pose, pole or aim ball) to
+    `centre_world`; False when nothing moved (another kind, the same point, not finite)."""
+    session = state.session
     point = np.asarray(centre_world, dtype=float).reshape(3)
     if not 0 <= handle < len(session.goals) or not np.all(np.isfinite(point)):
-        return
+        return False
     goal = session.goals[handle]
     if goal.kind not in (ViewerGoalKind.REACH, ViewerGoalKind.POSE, ViewerGoalKind.POLE,
                          ViewerGoalKind.AIM) or np.array_equal(
             point, goal.target_world):
-        return
+        return False
     _ensure_stepper(state)
     goals = list(session.goals)
     goals[handle] = goal.moved(point)
@@ -54,8 +70,9 @@ def move_handle(state: AppState, handle: int, centre_world: np.ndarray) -> None:
         session.stepper.retarget(handle, target_world=point)
     if handle == _first_reach(session.goals):
         session.document.target_world = point.copy()
+        session.status.distance = float(np.linalg.norm(session.status.end_world - point))
     _unsettle(state, reset_history=False)
-    _track_edit(state)
+    return True
 
 
 @_undoable("reset pose")
@@ -72,7 +89,8 @@ def reset_pose(state: AppState) -> None:
 
 
 def ball_to_effector(state: AppState) -> None:
-    """Put the target ball exactly on the end effector (the chain is then converged)."""
+    """Put the target ball exactly on the end effector (the chain is then converged; in goals
+    mode the first reach goal's ball on its bone's tip)."""
     set_target(state, state.session.status.end_world)
 
 

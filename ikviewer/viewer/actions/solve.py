@@ -16,9 +16,20 @@ if TYPE_CHECKING:
     from ikviewer.edit.derive import DeriveParams
 
 
+def effector_bone(state: AppState) -> int:
+    """The bone whose tip the Target, the Status distance and the trace's ``end`` describe:
+    the chain's end bone, or in goals mode the first reach goal's bone (the chain's end
+    without one)."""
+    session = state.session
+    first = _first_reach(session.goals) if session.goals_mode else None
+    if first is None:
+        return int(session.document.chain.end)
+    return session.document.skeleton.index(session.goals[first].bone)
+
+
 def _refresh_fk(state: AppState) -> None:
     state.session.fk = state.session.document.fk()
-    end_bone = state.session.document.chain.end
+    end_bone = effector_bone(state)
     state.session.status.end_world = np.array(state.session.fk.end_world[end_bone], dtype=float)
     state.session.status.distance = float(
         np.linalg.norm(state.session.status.end_world - state.session.document.target_world)

@@ -588,6 +588,42 @@ def test_goals_file_starts_the_session_with_its_first_problem(tmp_path: Path) ->
     np.testing.assert_allclose(state.session.document.target_world, target)
 
 
+def _root_moves_under(tmp_path: Path, root: str) -> tuple[float, AppState]:
+    """`view --goals` with both feet pinned, the left hand reaching 6 units forward, the
+    file's "root" `root` and the lowerback's posture stiffness 5: how far the root's start
+    moved once solved, and the state."""
+    import json
+
+    from ikviewer.formats.goals_json import read_goals_file
+
+    state = make_state()
+    skeleton = state.session.document.skeleton
+    before = state.session.fk.start_world[0].copy()
+    hand = state.session.fk.end_world[skeleton.index("lhand")] + np.array([0.0, 0.0, 6.0])
+    path = tmp_path / f"goals-{root}.json"
+    path.write_text(json.dumps({"goals": [
+        {"bone": "lhand", "position": hand.tolist()}, {"bone": "lfoot", "pin": "pose"},
+        {"bone": "rfoot", "pin": "pose"}], "root": root,
+        "posture": {"weight": 0.1, "stiffness": {"lowerback": 5.0}}}))
+    assert actions.apply_goal_spec(state, read_goals_file(path)[0][0]), state.ui.error_message
+    run_frames(state, 100)
+    after = forward_kinematics(skeleton, state.session.document.values).start_world[0]
+    return float(np.linalg.norm(after - before)), state
+
+
+def test_a_goals_files_root_mode_and_stiffness_reach_the_viewers_solve(tmp_path: Path) -> None:
+    """`view --goals` honours the file's "root" (fixed: the root stays put although the feet
+    are pinned; auto: the pins free it and it moves, as before) and its posture stiffness
+    (the bones it lists; the viewer's defaults for the others)."""
+    moved_fixed, fixed = _root_moves_under(tmp_path, "fixed")
+    moved_auto, auto = _root_moves_under(tmp_path, "auto")
+    assert moved_fixed == 0.0 and moved_auto > 0.05
+    assert fixed.session.root_mode == "fixed" and auto.session.root_mode == "auto"
+    assert fixed.session.stiffness == {"lowerback": 5.0}
+    stiffness = dict(fixed.session.stepper.problem.posture.stiffness)
+    assert stiffness["lowerback"] == 5.0 and stiffness["root"] == 100.0  # (the default)
+
+
 # ---- keys and plants (the clip edit) -------------------------------------------------------
 def test_foot_plants_detected_applied_undone(tmp_path: Path, monkeypatch) -> None:  # noqa: ANN001
     """On the CMU walk: "Detect foot plants" adds plants for lfoot and rfoot whose drift

@@ -464,3 +464,28 @@ def test_a_key_made_in_the_viewer_is_solved_with_the_solver_sections_settings(
         values = state.session.document.clip.values[state.session.document.row]
         tip = forward_kinematics(skeleton, values).end_world[skeleton.index("rhand")]
         assert np.linalg.norm(tip - goal.position) <= state.session.params.epsilon
+
+
+def test_a_key_made_under_a_goals_files_fixed_root_keeps_it(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """`view --goals` with "root": "fixed" on a clip: a hand drag let go makes a key whose
+    root is fixed (the clip core then holds the root still over the key's window)."""
+    import json
+
+    from ikviewer.formats.goals_json import read_goals_file
+
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
+    state = clip_state(tmp_path)
+    skeleton = state.session.document.skeleton
+    hand = state.session.fk.end_world[skeleton.index("rhand")]
+    path = tmp_path / "goals.json"
+    path.write_text(json.dumps({"goals": [
+        {"bone": "rhand", "position": hand.tolist()}, {"bone": "lfoot", "pin": "pose"}],
+        "root": "fixed"}))
+    assert actions.apply_goal_spec(state, read_goals_file(path)[0][0]), state.ui.error_message
+    _drag_out_of_reach(state, 0, hand.copy())
+    key = state.session.clip_edit.edit.keys[0]
+    assert key.root == "fixed"
+    clip = state.session.document.clip
+    root_dofs = skeleton.dof_slice(0)
+    np.testing.assert_array_equal(clip.values[:, root_dofs], clip.original[:, root_dofs])

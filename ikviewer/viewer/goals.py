@@ -230,19 +230,24 @@ def support_polygon(goals: Sequence[ViewerGoal], floor_y: float,
 def build_goal_problem(skeleton: Skeleton, goals: Sequence[ViewerGoal], fixed: Iterable[str],
                        posture_weight: float, use_limits: bool,
                        stiffness: dict[str, float] | None = None, up_axis: str = "y",
-                       masses: Mapping[str, float] | None = None) -> Problem:
-    """The core problem of the viewer's goals (root free when something is pinned; Balance
-    works across `up_axis` with the mass model of `masses`, as `solve`'s problem `masses`).
+                       masses: Mapping[str, float] | None = None,
+                       root: RootMode | str = RootMode.AUTO) -> Problem:
+    """The core problem of the viewer's goals (`root` "auto": the root free when something
+    is pinned, else fixed; "free" or "fixed" as a goals file's ``root`` says; Balance works
+    across `up_axis` with the mass model of `masses`, as `solve`'s problem `masses`).
 
     Raises:
         GoalError: as `build_problem` (unknown bone, a bone nothing can move, ...).
     """
     pinned = any(goal.kind.is_pin for goal in goals)
+    root = RootMode(root)
+    if root is RootMode.AUTO:  # (the viewer's pins are pose goals: the core's rule sees none)
+        root = RootMode.FREE if pinned else RootMode.AUTO
     posture = (Posture(posture_weight, "start", posture_stiffness(skeleton, stiffness or {}))
                if posture_weight > 0 else None)
     return build_problem(skeleton, [goal.core_goal() for goal in goals], posture=posture,
                          fixed=tuple(sorted(fixed)),
-                         root=RootMode.FREE if pinned else RootMode.AUTO,
+                         root=root,
                          use_limits=use_limits, up_axis=up_axis, masses=masses)
 
 

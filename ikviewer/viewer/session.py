@@ -110,6 +110,8 @@ class ViewerSession:
         fixed: bones whose DOFs never move (goals mode).
         posture_weight: the posture term's weight in goals mode (0: none).
         stiffness: per-bone posture stiffness (goals mode; absent: 1).
+        root_mode: the root in goals mode: "auto" (it moves when something is pinned), or a
+            ``--goals`` file's "free" or "fixed" (keys made then keep it).
         masses: the centre of mass's mass model ({bone: mass}, a ``--goals`` file's
             ``masses``, checked against the skeleton; empty: the length rule), for Balance.
         stepper: the core's warm `Stepper` that runs, with `params`: on `goals`, or without
@@ -136,6 +138,7 @@ class ViewerSession:
     posture_weight: float = DEFAULT_POSTURE_WEIGHT
     stiffness: dict[str, float] = field(default_factory=dict)
     masses: dict[str, float] = field(default_factory=dict)
+    root_mode: str = "auto"
     stepper: Stepper | None = None
     goal_reports: tuple = ()
     convergence: list[float] = field(default_factory=list)

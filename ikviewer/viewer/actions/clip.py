@@ -271,7 +271,8 @@ def _key_of_goals(state: AppState, before: int, after: int) -> object:
         stiffness = posture_stiffness(document.skeleton, session.stiffness)
         posture = Posture(float(session.posture_weight), "start",
                           tuple(sorted((k, float(v)) for k, v in stiffness.items())))
-    return Key(frame, before, after, key_goals(goals), posture, fixed)
+    root = session.root_mode if session.goals_mode else "auto"  # (a --goals file's)
+    return Key(frame, before, after, key_goals(goals), posture, fixed, root)
 
 
 def key_this_frame(state: AppState) -> bool:

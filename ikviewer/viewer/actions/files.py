@@ -121,6 +121,7 @@ def _replace_document(state: AppState, document: Document) -> None:
     state.session.goals, state.session.fixed, state.session.stepper = (), frozenset(), None
     state.session.stiffness = {}
     state.session.masses = {}  # (a --goals file's, for its skeleton: the length rule again)
+    state.session.root_mode = "auto"
     state.session.saved_values = None
     state.session.clock = _clock(document)
     state.ui.error_message = ""

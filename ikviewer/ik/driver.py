@@ -602,7 +602,18 @@ def solve_batch(problem: Problem, values: np.ndarray, params: GoalParams | None 
     params = params if params is not None else GoalParams()
     full = _check_values(values, problem.skeleton.n_dofs, copy=False)  # (only read)
     compiled_path.choice.prepare(_NUMPY_SECONDS_PER_FRAME * full.shape[0])
-    engine = Engine(problem, params)
+    key = _structure_key(problem, params)
+    engine = _take_engine(key, problem, params)
+    try:
+        return _solve_batch(engine, full, params, targets, weights, began)
+    finally:
+        _give_back_engine(key, engine)
+
+
+def _solve_batch(engine: Engine, full: np.ndarray, params: GoalParams,
+                 targets: Sequence | None, weights: np.ndarray | None,
+                 began: float) -> BatchResult:
+    """`solve_batch` with its engine."""
     x_sub = engine.model.sub_values(full)
     start = engine.frames(x_sub) if engine.has_pins else None  # (pins hold the start)
     resolved = _resolve_targets(engine, start, x_sub.shape[0], targets, weights)
@@ -718,10 +729,41 @@ def _give_back(key: tuple | None, stepper: Stepper) -> None:
             del _steppers[next(iter(_steppers))]
 
 
+# `solve_batch` keeps its engine (with its compiled binding: the tables the kernel reads) for
+# the last few problem structures the same way: the clip editor solves a key's window ring
+# by ring, one call of a few rows per ring, 61 calls of one structure for the walk's hand key,
+# where building the engine and binding it took longer than the kernel.
+_batch_engines: dict[tuple, Engine] = {}
+
+
+def _take_engine(key: tuple | None, problem: Problem, params: GoalParams) -> Engine:
+    """The kept engine of `problem`'s structure, taking `problem` (its targets), or a new
+    one; taken out of the cache while it solves (`_give_back_engine`)."""
+    if key is not None:
+        with _steppers_lock:
+            engine = _batch_engines.pop(key, None)
+        if engine is not None and engine.problem.skeleton is problem.skeleton:
+            engine.problem = problem  # (the goals' own targets are read from it)
+            return engine
+    return Engine(problem, params)
+
+
+def _give_back_engine(key: tuple | None, engine: Engine) -> None:
+    if key is None:
+        return
+    with _steppers_lock:
+        _batch_engines.pop(key, None)
+        _batch_engines[key] = engine  # (the newest last)
+        while len(_batch_engines) > _STEPPER_CACHE_SIZE:
+            del _batch_engines[next(iter(_batch_engines))]
+
+
 def clear_solve_cache() -> None:
-    """Forget `solve`'s kept set-ups (tests; a process that wants the memory back)."""
+    """Forget `solve`'s and `solve_batch`'s kept set-ups (tests; a process that wants the
+    memory back)."""
     with _steppers_lock:
         _steppers.clear()
+        _batch_engines.clear()
 
 
 class Stepper:

@@ -94,3 +94,50 @@ def test_the_compiled_runs_history_of_totals_follows_numpys(max_iterations):
                                   starts.shape[0])
     assert np.array_equal(np.isnan(a), np.isnan(b))
     assert np.allclose(a, b, rtol=1e-7, atol=1e-12, equal_nan=True)
+
+
+def test_a_batch_pack_from_the_engines_template_equals_a_whole_pack():
+    """From an engine's second batch call on, its pack is its template's with the call's
+    arguments replaced: the same ints and floats as packing all 106 arguments afresh."""
+    from ikviewer.ik.compiled import abi  # noqa: PLC0415
+
+    problem, starts, targets = _batch()
+    count = starts.shape[0]
+    compiled.enable(True)
+    try:
+        engine = Engine(problem, GoalParams(use_limits=False))
+        kernel = engine.compiled()
+        x_sub = engine.model.sub_values(starts)
+        resolved = _resolve_targets(engine, None, count, [targets], None)
+        live = _Run(engine, x_sub, resolved, _reference(engine, x_sub)).live
+        fresh_copy = compiled._c  # (C-contiguous float64, as CompiledEngine.run makes them)
+        calls = []
+        for n_iterations in (7, 9, 11):
+            frame = abi.Frame(
+                x_sub=live.ev.x_sub.copy(), position_target=fresh_copy(live.position_target),
+                rotation_target=fresh_copy(live.rotation_target),
+                weights=fresh_copy(live.weights), lower=fresh_copy(live.lower),
+                upper=fresh_copy(live.upper), reference=fresh_copy(live.reference),
+                trust=live.trust.copy(), recent=live.recent.copy(),
+                best_before=live.best_before.copy(), count=n_iterations,
+                iterations=live.iterations.copy(), total=live.ev.total.copy(),
+                reached=live.ev.reached.copy(), settled=live.settled.copy(),
+                approach_pull=live.approach_pull.copy(), release=live.release.copy(),
+                point_target=kernel._points(None, count))
+            out = kernel._out(count, np.empty((n_iterations, count)))
+            calls.append((kernel.pack(frame, out, n_iterations, True), frame, out,
+                          n_iterations))
+        assert kernel._batch_template is not None  # (the second and third calls)
+        for pack, frame, out, n_iterations in calls:
+            entry = abi.Entry(**{name: pack._arrays[name] for name in
+                                 ("work", "distance", "angle", "full", "value_index",
+                                  "goal_tips")}, kept=False, first=0)
+            whole = abi.Pack({"frame": frame, "outputs": out, "fk": kernel.fk,
+                              "goals": kernel.goals, "options": kernel.options,
+                              "n_iterations": n_iterations, "fresh": True, "entry": entry,
+                              "units": compiled._units})
+            assert np.array_equal(pack.floats, whole.floats)
+            assert np.array_equal(pack.ints[2:], whole.ints[2:])  # (0-1: the floats' own)
+            assert pack["n_iterations"] == n_iterations and pack["count"] == n_iterations
+    finally:
+        compiled.enable(False)

@@ -297,17 +297,36 @@ class CompiledEngine:
         self.n_rows = int(self.goals.row_count.sum())
         self._no_points = np.zeros((1, 0, 3))
         self._work_size: int | None = None
+        self._batch_calls = 0  # batch calls packed so far (a template from the second on)
+        self._batch_template: abi.Pack | None = None
 
     def pack(self, frame: abi.Frame, out: abi.Outputs, n_iterations: int, fresh: bool,
              entry: abi.Entry | None = None) -> abi.Pack:
         """The kernel's whole argument pack: these frames and outputs, this engine's tables
         and options, the call's and the kept frame's (None: a batch's, with fresh work
-        memory)."""
+        memory). From a batch's second call on, made from a template of this engine's tables
+        (`abi.Pack.replaced`: the 38 arguments of the call instead of all 106; a clip
+        editor's key window makes dozens of calls of one structure)."""
+        call = {"frame": frame, "outputs": out, "n_iterations": int(n_iterations),
+                "fresh": bool(fresh)}
         if entry is None:
-            entry = _batch_entry(np.empty(self.work_size()))
-        return abi.Pack({"frame": frame, "outputs": out, "fk": self.fk, "goals": self.goals,
-                         "options": self.options, "n_iterations": int(n_iterations),
-                         "fresh": bool(fresh), "entry": entry, "units": _units})
+            call["entry"] = _batch_entry(np.empty(self.work_size()))
+            if self._batch_template is not None:
+                return self._batch_template.replaced(call)
+            if self._batch_calls:  # (the second batch call: worth a template)
+                self._batch_template = abi.Pack(self._tables_for_pack(
+                    {name: abi.blank(name) for name in ("frame", "outputs", "entry")}
+                    | {"n_iterations": 0, "fresh": False}))
+                return self._batch_template.replaced(call)
+            self._batch_calls += 1
+        else:
+            call["entry"] = entry
+        return abi.Pack(self._tables_for_pack(call))
+
+    def _tables_for_pack(self, call: dict) -> dict:
+        """`call`'s arguments with this engine's tables and options and the units."""
+        return {**call, "fk": self.fk, "goals": self.goals, "options": self.options,
+                "units": _units}
 
     def work_size(self) -> int:
         """The float64 work memory a call carves its arrays from (a batch's frames take turns

@@ -25,6 +25,7 @@ Adding a goal kind to the compiled path (the numpy engine first: one file in ik/
 
 from __future__ import annotations
 
+import ctypes
 from collections import namedtuple
 from typing import NamedTuple
 
@@ -198,6 +199,24 @@ TUPLES = {"frame": Frame, "outputs": Outputs, "fk": FK, "goals": Goals, "options
           "call": Call, "entry": Entry, "units": Units}
 
 
+def _address(array: np.ndarray) -> int:
+    """The address of a C-contiguous array's first element (ctypes' from_buffer: a sixth of
+    ``array.ctypes.data``'s 2 µs; the latter for empty or read-only arrays, which it refuses)."""
+    try:
+        return ctypes.addressof(ctypes.c_char.from_buffer(array))
+    except (TypeError, ValueError):
+        return array.ctypes.data
+
+
+# (name, slot, float index, dtype, ndim) of every argument, in `ARGS` order: what `Pack` puts
+# where (slot -1 for a float, float index -1 otherwise; dtype None for an int or a bool)
+_SPECS = tuple(
+    (arg.name, SLOT.get(arg.name, -1), FLOAT_INDEX.get(arg.name, -1),
+     None if arg.kind in ("int", "bool", "float") else np.dtype(_DTYPES[arg.kind[0]]),
+     0 if arg.kind in ("int", "bool", "float") else int(arg.kind[1:]))
+    for arg in ARGS)
+
+
 class Pack:
     """The kernel's arguments packed as the entry reads them: `ints` (N_SLOTS,) int64 and
     `floats` (N_FLOATS,) float64. The pack holds addresses: it keeps a reference to every
@@ -211,36 +230,65 @@ class Pack:
         for group, cls in TUPLES.items():
             if group in flat and isinstance(flat[group], cls):
                 flat.update(flat.pop(group)._asdict())
-        missing = [a.name for a in ARGS if a.name not in flat]
-        extra = sorted(set(flat) - set(BY_NAME))
-        if missing or extra:
+        if len(flat) != len(ARGS) or not all(name in flat for name in BY_NAME):
+            missing = [a.name for a in ARGS if a.name not in flat]
+            extra = sorted(set(flat) - set(BY_NAME))
             raise TypeError(f"kernel arguments: missing {missing}, unknown {extra}")
-        self.ints = np.zeros(N_SLOTS, dtype=np.int64)
-        self.floats = np.zeros(max(N_FLOATS, 1))
-        self.ints[0], self.ints[1] = self.floats.ctypes.data, N_FLOATS
-        self._arrays: dict[str, np.ndarray] = {}
-        for arg in ARGS:
-            self._put(arg, flat[arg.name])
+        # (filled as Python lists, then one array each: a numpy item write costs 10x more)
+        ints = [0] * N_SLOTS
+        floats = [0.0] * max(N_FLOATS, 1)
+        arrays: dict[str, np.ndarray] = {}
+        for name, at, float_at, dtype, ndim in _SPECS:
+            value = flat[name]
+            if float_at >= 0:
+                floats[float_at] = float(value)
+            elif dtype is None:
+                ints[at] = int(value)
+            else:
+                _check_array(name, value, dtype, ndim)
+                ints[at] = _address(value)
+                ints[at + 1:at + 1 + ndim] = value.shape
+                arrays[name] = value
+        self.floats = np.array(floats, dtype=np.float64)
+        ints[0], ints[1] = self.floats.ctypes.data, N_FLOATS
+        self.ints = np.array(ints, dtype=np.int64)
+        self._arrays = arrays
         self.address = self.ints.ctypes.data
 
-    def _put(self, arg: Arg, value: object) -> None:
-        if arg.kind == "float":
-            self.floats[FLOAT_INDEX[arg.name]] = float(value)
-        elif arg.kind in ("int", "bool"):
-            self.ints[SLOT[arg.name]] = int(value)
-        else:
-            self.set_array(arg.name, value)
+    def replaced(self, values: dict[str, object]) -> Pack:
+        """A new pack with these arguments (by name, or a group's named tuple) and this
+        pack's others: a batch call's pack from its engine's (`CompiledEngine.pack`), which
+        costs the changed arguments only."""
+        other = Pack.__new__(Pack)
+        other.floats = self.floats.copy()
+        other.ints = self.ints.copy()
+        other.ints[0] = other.floats.ctypes.data
+        other._arrays = dict(self._arrays)
+        other.address = other.ints.ctypes.data
+        flat = dict(values)
+        for group, cls in TUPLES.items():
+            if group in flat and isinstance(flat[group], cls):
+                flat.update(flat.pop(group)._asdict())
+        unknown = sorted(set(flat) - set(BY_NAME))
+        if unknown:
+            raise TypeError(f"kernel arguments: unknown {unknown}")
+        for name, value in flat.items():
+            kind = BY_NAME[name].kind
+            if kind == "float":
+                other.floats[FLOAT_INDEX[name]] = float(value)
+            elif kind in ("int", "bool"):
+                other.ints[SLOT[name]] = int(value)
+            else:
+                other.set_array(name, value)
+        return other
 
     def set_array(self, name: str, array: np.ndarray) -> None:
         """Point argument `name` at `array` (checked against its kind)."""
         kind = BY_NAME[name].kind
-        dtype, ndim = _DTYPES[kind[0]], int(kind[1:])
-        if not isinstance(array, np.ndarray) or array.dtype != dtype or \
-                array.ndim != ndim or not array.flags.c_contiguous:
-            raise TypeError(f"kernel argument {name}: expected a C-contiguous "
-                            f"{np.dtype(dtype).name} array of {ndim} dimensions")
+        dtype, ndim = np.dtype(_DTYPES[kind[0]]), int(kind[1:])
+        _check_array(name, array, dtype, ndim)
         at = SLOT[name]
-        self.ints[at] = array.ctypes.data
+        self.ints[at] = _address(array)
         self.ints[at + 1:at + 1 + ndim] = array.shape
         self._arrays[name] = array
 
@@ -251,3 +299,25 @@ class Pack:
     def __setitem__(self, name: str, value: int) -> None:
         """Set an int or bool argument."""
         self.ints[SLOT[name]] = int(value)
+
+
+def _check_array(name: str, array: object, dtype: np.dtype, ndim: int) -> None:
+    if not isinstance(array, np.ndarray) or array.dtype != dtype or \
+            array.ndim != ndim or not array.flags.c_contiguous:
+        raise TypeError(f"kernel argument {name}: expected a C-contiguous "
+                        f"{dtype.name} array of {ndim} dimensions")
+
+
+def blank(group: str) -> tuple:
+    """`group`'s named tuple with empty arrays and zeros: what a pack kept as a template
+    holds for the arguments every call replaces (`Pack.replaced`)."""
+    values = {}
+    for arg in ARGS:
+        if arg.group != group:
+            continue
+        if arg.kind in ("int", "bool", "float"):
+            values[arg.name] = 0
+        else:
+            ndim = int(arg.kind[1:])
+            values[arg.name] = np.zeros((0,) * ndim, dtype=_DTYPES[arg.kind[0]])
+    return TUPLES[group](**values)

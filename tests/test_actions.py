@@ -886,3 +886,39 @@ def test_a_goal_drag_at_a_frame_keys_every_goal(tmp_path: Path,
     foot = forward_kinematics(skeleton, document.clip.original[row]).end_world[
         skeleton.index("lfoot")]
     assert np.linalg.norm(foot - _tip(state, row, "lfoot")) <= 1e-3
+
+
+def test_goals_mode_with_no_reach_goal_has_no_distance_to_an_old_ball() -> None:
+    """Goals mode with the reach goal deleted (a pin and an orientation left): no ball is
+    drawn, so the Status distance is not the chain end's to the old ball (it was: 0 at once,
+    then whatever the hand's drift from a ball nobody sees). It is NaN, the Status row says
+    there is no reach goal and how many of the goals there are reached, and the trace's
+    distance is null."""
+    import json
+    import math
+
+    from ikviewer.kinematics.rotations import axis_rotation
+    from ikviewer.viewer.app import _trace_record
+    from ikviewer.viewer.panels.status import distance_text
+
+    state = make_state()
+    assert actions.add_goal(state, "pin pose", "lfoot")
+    assert actions.add_goal(state, "orient", "lhand")
+    assert actions.delete_goal(state, 0)  # (the chain's rhand reach: no ball left)
+    assert state.session.goals_mode
+    assert [g.kind.value for g in state.session.goals] == ["pin pose", "orient"]
+    assert math.isnan(state.session.status.distance)
+    assert distance_text(state).startswith("no reach goal; 1 pin, 1 orient")
+    turned = axis_rotation(2, 0.4) @ state.session.goals[1].rotation_world
+    assert actions.set_goal_rotation(state, 1, turned)
+    actions.move_handle(state, 0, np.array([1.0, 2.0, 3.0]))  # (a pin: not a handle that moves)
+    run_frames(state, 80)
+    assert state.session.status.state == "converged"
+    assert math.isnan(state.session.status.distance)
+    assert distance_text(state) == "no reach goal; 1 pin, 1 orient: 2 of 2 reached"
+    record = json.loads(_trace_record(state, 0, 0.0).to_json())
+    assert record["distance"] is None
+    assert actions.add_goal(state, "reach", "rhand")  # a ball again: its distance
+    run_frames(state, 1)
+    assert math.isfinite(state.session.status.distance)
+    assert not distance_text(state).startswith("no reach goal")

@@ -143,7 +143,8 @@ class TraceRecord:
         target_screen: (2,) the ball's projection, window pixels.
         end: (3,) end effector (tip of the end bone), world, file units.
         end_screen: (2,) its projection, window pixels.
-        distance: |end - target| in file units.
+        distance: |end - target| in file units (NaN, null in the JSON, in goals mode with no
+            reach goal: no ball to measure to).
         ik_iterations: IK iterations done this frame.
         ik_ms: IK time this frame, milliseconds.
         state: "converged" | "moving" | "unreachable" | "paused".
@@ -194,7 +195,7 @@ class TraceRecord:
             "target_screen": [_finite(v) for v in self.target_screen],
             "end": [_finite(v) for v in self.end],
             "end_screen": [_finite(v) for v in self.end_screen],
-            "distance": _finite(self.distance),
+            "distance": None if math.isnan(self.distance) else _finite(self.distance),
             "ik_iterations": int(self.ik_iterations),
             "ik_ms": _finite(self.ik_ms),
             "state": self.state,

@@ -9,7 +9,13 @@ import numpy as np
 
 from ikviewer.ik.stiffness import ROOT_STIFFNESS_RANGE, STIFFNESS_RANGE
 from ikviewer.viewer.actions.history import _undoable
-from ikviewer.viewer.actions.solve import _ensure_stepper, _first_reach, _set_goals, _unsettle
+from ikviewer.viewer.actions.solve import (
+    _ensure_stepper,
+    _first_reach,
+    _set_goals,
+    _unsettle,
+    has_reach_goal,
+)
 from ikviewer.viewer.goals import ViewerGoal, ViewerGoalKind, goal_at
 from ikviewer.viewer.state import AppState
 
@@ -102,7 +108,7 @@ def _anchor_goals(state: AppState) -> None:
     # The solver is rebuilt when something moves again (not on every frame of a playback).
     session.stepper = None
     session.goal_reports = ()
-    session.status.distance = 0.0
+    session.status.distance = 0.0 if has_reach_goal(state) else float("nan")
 
 
 @_undoable("add goal")

@@ -27,13 +27,21 @@ def effector_bone(state: AppState) -> int:
     return session.document.skeleton.index(session.goals[first].bone)
 
 
+def has_reach_goal(state: AppState) -> bool:
+    """True when there is a ball the Status distance measures: the chain's, or in goals mode
+    a reach goal's. Goals mode with none (pins, orientations, aims only) has no ball drawn,
+    so no distance either (NaN; the Status says so)."""
+    session = state.session
+    return not session.goals_mode or _first_reach(session.goals) is not None
+
+
 def _refresh_fk(state: AppState) -> None:
     state.session.fk = state.session.document.fk()
     end_bone = effector_bone(state)
     state.session.status.end_world = np.array(state.session.fk.end_world[end_bone], dtype=float)
     state.session.status.distance = float(
         np.linalg.norm(state.session.status.end_world - state.session.document.target_world)
-    )
+    ) if has_reach_goal(state) else float("nan")
 
 
 def _unsettle(state: AppState, reset_history: bool = True) -> None:
@@ -79,6 +87,8 @@ def _rebuild(state: AppState) -> bool:
     first = _first_reach(session.goals)
     if first is not None:
         document.target_world = session.goals[first].target_world.copy()
+    if not has_reach_goal(state):  # (the last reach goal deleted: no ball, no distance)
+        session.status.distance = float("nan")
     _unsettle(state)
     return True
 

@@ -6,6 +6,7 @@ import numpy as np
 from imgui_bundle import imgui, implot
 
 from ikviewer.ik import compiled
+from ikviewer.viewer.actions.solve import has_reach_goal
 from ikviewer.viewer.panels.widgets import (
     colour,
     format_length,
@@ -17,7 +18,6 @@ from ikviewer.viewer.state import HISTORY_SECONDS, AppState
 def draw_status_section(state: AppState) -> None:
     """IK state, distance with units, iterations, IK time, frames per second."""
     status = state.session.status
-    skeleton = state.session.document.loaded.skeleton
     shown = state.session.target_state
     engine = _engine_label(state)
     imgui.text("State")
@@ -26,9 +26,9 @@ def draw_status_section(state: AppState) -> None:
     tip("converged: within epsilon; moving: iterating; unreachable: the solver stopped "
          "making progress; paused: Space to resume.")
     rows = (
-        ("Distance", format_length(status.distance, skeleton,
-                                   float(state.session.params.epsilon)),
-         "Distance from the end effector to the target."),
+        ("Distance", distance_text(state),
+         "Distance from the end effector to the target (in goals mode: the first reach "
+         "goal's bone to its ball; with no reach goal, how many goals are reached)."),
         ("Iterations", f"{status.iterations_total}  ({status.frame_iterations} this frame)",
          "IK iterations since the target, chain or settings last changed."),
         ("IK time", f"{status.frame_ms:.2f} ms/frame" + ("  (settled)" if status.settled else "")
@@ -53,6 +53,26 @@ def draw_status_section(state: AppState) -> None:
         imgui.pop_text_wrap_pos()
         tip("The compiled (numba) IK engine is being prepared beside the viewer; the numpy "
             "engine runs until it is ready, then it takes over between two frames.")
+
+
+def distance_text(state: AppState) -> str:
+    """The Status distance: the chain's tip (or the first reach goal's bone) to its ball, or,
+    in goals mode with no reach goal (no ball drawn), what the goals there are and how many
+    are reached, e.g. "no reach goal; 2 pins, 1 aim: 3 of 3 reached"."""
+    session = state.session
+    if has_reach_goal(state):
+        return format_length(session.status.distance, session.document.loaded.skeleton,
+                             float(session.params.epsilon))
+    counts: dict[str, int] = {}
+    for goal in session.goals:
+        kind = "pin" if goal.kind.is_pin else goal.kind.value
+        counts[kind] = counts.get(kind, 0) + 1
+    kinds = ", ".join(f"{n} {kind}{'s' if n > 1 else ''}" for kind, n in counts.items())
+    reports = session.goal_reports
+    if len(reports) != len(session.goals):  # (not solved since the goals changed)
+        return f"no reach goal; {kinds}"
+    reached = sum(1 for report in reports if report.reached)
+    return f"no reach goal; {kinds}: {reached} of {len(reports)} reached"
 
 
 def _engine_label(state: AppState) -> str:

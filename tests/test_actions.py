@@ -624,6 +624,57 @@ def test_a_goals_files_root_mode_and_stiffness_reach_the_viewers_solve(tmp_path:
     assert stiffness["lowerback"] == 5.0 and stiffness["root"] == 100.0  # (the default)
 
 
+def _posture_solve(tmp_path: Path, reference: str) -> tuple[AppState, np.ndarray, np.ndarray]:
+    """`view --goals` from a bent left arm (30 degrees on each of its DOFs), the left hand
+    reaching 1.5 units up, posture weight 0.5 towards `reference`: the state once solved,
+    the start values and the moving DOFs."""
+    import json
+
+    from ikviewer.formats.goals_json import read_goals_file
+
+    state = make_state()
+    skeleton = state.session.document.skeleton
+    bent = state.session.document.values.copy()
+    arm = [i for b in ("lclavicle", "lhumerus", "lradius", "lwrist", "lhand")
+           for i in range(skeleton.dof_slice(skeleton.index(b)).start,
+                          skeleton.dof_slice(skeleton.index(b)).stop)]  # (rotations only)
+    bent[arm] += np.radians(30.0)
+    assert actions.apply_pose(state, bent, "bend")
+    start = state.session.document.values.copy()
+    hand = state.session.fk.end_world[skeleton.index("lhand")] + np.array([0.0, 1.5, 0.0])
+    path = tmp_path / f"goals-{reference}.json"
+    path.write_text(json.dumps({"goals": [{"bone": "lhand", "position": hand.tolist()}],
+                                "posture": {"weight": 0.5, "reference": reference}}))
+    assert actions.apply_goal_spec(state, read_goals_file(path)[0][0]), state.ui.error_message
+    run_frames(state, 200)
+    assert state.session.status.state == "converged"
+    moving = state.session.stepper.problem.moving_dofs
+    return state, start, moving
+
+
+def test_a_goals_files_posture_reference_reaches_the_viewers_solve(tmp_path: Path) -> None:
+    """`view --goals` honours the file's posture "reference" as `solve` does: "rest" pulls
+    the arm's DOFs towards the rest pose (all zeros), "start" (the viewer's own) towards the
+    pose the solve started from; before, the viewer always pulled towards the start, so the
+    two ended in the same pose. Keys made then keep the reference."""
+    from ikviewer.ik.goals.posture import PostureReference
+
+    rest_state, start, moving = _posture_solve(tmp_path, "rest")
+    start_state, start_again, _ = _posture_solve(tmp_path, "start")
+    np.testing.assert_array_equal(start, start_again)
+    to_rest = rest_state.session.document.values[moving]
+    to_start = start_state.session.document.values[moving]
+    # each ends nearer its own reference than the other does (measured: 0.34 vs 1.51 rad
+    # from the rest pose, 1.47 vs 0.21 from the start)
+    assert np.linalg.norm(to_rest) < np.linalg.norm(to_start) - 0.5
+    assert np.linalg.norm(to_start - start[moving]) < np.linalg.norm(to_rest - start[moving]) - 0.5
+    assert rest_state.session.posture_reference == "rest"
+    assert rest_state.session.stepper.problem.posture.reference is PostureReference.REST
+    assert start_state.session.stepper.problem.posture.reference is PostureReference.START
+    key = actions.clip._key_of_goals(rest_state, 10, 10)  # (no clip here: the key it would make)
+    assert key.posture.reference == "rest"
+
+
 # ---- keys and plants (the clip edit) -------------------------------------------------------
 def test_foot_plants_detected_applied_undone(tmp_path: Path, monkeypatch) -> None:  # noqa: ANN001
     """On the CMU walk: "Detect foot plants" adds plants for lfoot and rfoot whose drift

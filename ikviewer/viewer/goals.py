@@ -231,10 +231,13 @@ def build_goal_problem(skeleton: Skeleton, goals: Sequence[ViewerGoal], fixed: I
                        posture_weight: float, use_limits: bool,
                        stiffness: dict[str, float] | None = None, up_axis: str = "y",
                        masses: Mapping[str, float] | None = None,
-                       root: RootMode | str = RootMode.AUTO) -> Problem:
+                       root: RootMode | str = RootMode.AUTO,
+                       posture_reference: str = "start") -> Problem:
     """The core problem of the viewer's goals (`root` "auto": the root free when something
     is pinned, else fixed; "free" or "fixed" as a goals file's ``root`` says; Balance works
-    across `up_axis` with the mass model of `masses`, as `solve`'s problem `masses`).
+    across `up_axis` with the mass model of `masses`, as `solve`'s problem `masses`; the
+    posture towards `posture_reference`: "start", the pose each solve starts from, or
+    "rest", as a goals file's ``posture.reference`` says).
 
     Raises:
         GoalError: as `build_problem` (unknown bone, a bone nothing can move, ...).
@@ -243,7 +246,8 @@ def build_goal_problem(skeleton: Skeleton, goals: Sequence[ViewerGoal], fixed: I
     root = RootMode(root)
     if root is RootMode.AUTO:  # (the viewer's pins are pose goals: the core's rule sees none)
         root = RootMode.FREE if pinned else RootMode.AUTO
-    posture = (Posture(posture_weight, "start", posture_stiffness(skeleton, stiffness or {}))
+    posture = (Posture(posture_weight, posture_reference,
+                       posture_stiffness(skeleton, stiffness or {}))
                if posture_weight > 0 else None)
     return build_problem(skeleton, [goal.core_goal() for goal in goals], posture=posture,
                          fixed=tuple(sorted(fixed)),

@@ -109,6 +109,9 @@ class ViewerSession:
         goals: the goals placed with the context menu (empty: the simple chain mode).
         fixed: bones whose DOFs never move (goals mode).
         posture_weight: the posture term's weight in goals mode (0: none).
+        posture_reference: the pose the posture pulls towards: "start" (the pose each solve
+            starts from, the viewer's own) or "rest", as a ``--goals`` file's
+            ``posture.reference`` says (keys made then keep it).
         stiffness: per-bone posture stiffness (goals mode; absent: 1).
         root_mode: the root in goals mode: "auto" (it moves when something is pinned), or a
             ``--goals`` file's "free" or "fixed" (keys made then keep it).
@@ -136,6 +139,7 @@ class ViewerSession:
     goals: tuple[ViewerGoal, ...] = ()
     fixed: frozenset[str] = frozenset()
     posture_weight: float = DEFAULT_POSTURE_WEIGHT
+    posture_reference: str = "start"
     stiffness: dict[str, float] = field(default_factory=dict)
     masses: dict[str, float] = field(default_factory=dict)
     root_mode: str = "auto"

@@ -269,7 +269,7 @@ def _key_of_goals(state: AppState, before: int, after: int) -> object:
     posture = None
     if session.goals_mode and session.posture_weight > 0:
         stiffness = posture_stiffness(document.skeleton, session.stiffness)
-        posture = Posture(float(session.posture_weight), "start",
+        posture = Posture(float(session.posture_weight), session.posture_reference,
                           tuple(sorted((k, float(v)) for k, v in stiffness.items())))
     root = session.root_mode if session.goals_mode else "auto"  # (a --goals file's)
     return Key(frame, before, after, key_goals(goals), posture, fixed, root)

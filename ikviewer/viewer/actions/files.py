@@ -122,6 +122,7 @@ def _replace_document(state: AppState, document: Document) -> None:
     state.session.stiffness = {}
     state.session.masses = {}  # (a --goals file's, for its skeleton: the length rule again)
     state.session.root_mode = "auto"
+    state.session.posture_reference = "start"
     state.session.saved_values = None
     state.session.clock = _clock(document)
     state.ui.error_message = ""

@@ -131,25 +131,28 @@ def add_goal(state: AppState, kind: ViewerGoalKind | str, bone: str) -> bool:
 
 def apply_goal_spec(state: AppState, spec: object) -> bool:
     """Use one `solve --goals` problem (--goals): its goals, fixed bones, root mode, masses
-    (Balance's mass model) and posture weight and stiffness (the stiffness of the bones it
-    lists; the others keep the viewer's defaults, and the posture pulls towards the pose at
-    the start of each solve, as always in the viewer)."""
+    (Balance's mass model) and posture: its weight, its reference (towards the rest pose,
+    or the pose each solve starts from, the viewer's own way) and stiffness (of the bones it
+    lists; the others keep the viewer's defaults), as `solve --goals` uses them."""
     from ikviewer.viewer.goals import goals_from_spec
 
     session = state.session
-    before = session.masses, session.posture_weight, session.root_mode, session.stiffness
+    before = (session.masses, session.posture_weight, session.root_mode, session.stiffness,
+              session.posture_reference)
     session.masses = {str(k): float(v) for k, v in (getattr(spec, "masses", None) or {}).items()}
     session.root_mode = str(getattr(getattr(spec, "root", None), "value", "auto"))
     goals = goals_from_spec(spec, session.document.skeleton, session.fk)
     posture = getattr(spec, "posture", None)
     session.posture_weight = float(posture.weight) if posture is not None else 0.0
+    session.posture_reference = (str(getattr(posture.reference, "value", posture.reference))
+                                 if posture is not None else "start")
     if posture is not None and posture.stiffness:
         session.stiffness = {**session.stiffness,
                              **{str(k): float(v) for k, v in dict(posture.stiffness).items()}}
     if _set_goals(state, goals, frozenset(getattr(spec, "fixed", ()))):
         return True
-    (session.masses, session.posture_weight, session.root_mode,
-     session.stiffness) = before  # (refused: the error is shown)
+    (session.masses, session.posture_weight, session.root_mode, session.stiffness,
+     session.posture_reference) = before  # (refused: the error is shown)
     return False
 
 

@@ -74,7 +74,8 @@ def _rebuild(state: AppState) -> bool:
             problem = build_goal_problem(document.skeleton, session.goals, session.fixed,
                                          session.posture_weight, session.params.use_limits,
                                          session.stiffness, up_axis=document.up_axis,
-                                         masses=session.masses, root=session.root_mode)
+                                         masses=session.masses, root=session.root_mode,
+                                         posture_reference=session.posture_reference)
         else:
             problem = chain_problem(document.chain, document.target_world,
                                     session.params.use_limits)

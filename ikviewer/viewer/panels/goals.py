@@ -62,8 +62,9 @@ def draw_goals_section(state: AppState) -> None:
         imgui.pop_id()
     changed, posture = imgui.slider_float("Posture", float(session.posture_weight), 0.0, 1.0,
                                           "%.2f", imgui.SliderFlags_.always_clamp)
-    tip("Pull toward the pose a solve starts from, so long chains stay natural (goals mode; "
-        "0: off).")
+    tip(("Pull toward the rest pose (the --goals file's posture reference)"
+         if session.posture_reference == "rest" else "Pull toward the pose a solve starts from")
+        + ", so long chains stay natural (goals mode; 0: off).")
     if changed:
         post(state, actions.set_posture_weight, posture)
     if session.fixed:

@@ -489,3 +489,28 @@ def test_a_key_made_under_a_goals_files_fixed_root_keeps_it(
     clip = state.session.document.clip
     root_dofs = skeleton.dof_slice(0)
     np.testing.assert_array_equal(clip.values[:, root_dofs], clip.original[:, root_dofs])
+
+
+def test_the_key_note_of_a_goal_not_reached_gives_metres_where_the_file_says(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The note after a key that did not reach its goal says how far short in file units and,
+    as the Status distance does (`format_length`), in metres where the ASF gives its unit
+    (CMU: 1 unit = 0.0564 m); it said only "units"."""
+    import re
+
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
+    state = clip_state(tmp_path)
+    metres_per_unit = state.session.document.skeleton.units.metres_per_unit
+    assert metres_per_unit == pytest.approx(0.0254 / 0.45)
+    for foot in ("lfoot", "rfoot"):
+        assert actions.add_goal(state, ViewerGoalKind.PIN_POSE, foot)
+    assert actions.add_goal(state, ViewerGoalKind.REACH, "rhand")
+    hand = next(i for i, g in enumerate(state.session.goals) if g.bone == "rhand")
+    _drag_out_of_reach(state, hand, state.session.goals[hand].target_world.copy())
+    note = state.ui.info_message
+    found = re.search(r"rhand ([0-9.e+-]+) units \(([0-9.e+-]+) (cm|m)\) short", note)
+    assert found, note
+    units, metres = float(found.group(1)), float(found.group(2)) / (
+        100.0 if found.group(3) == "cm" else 1.0)
+    assert units == pytest.approx(_tip_errors(state)["rhand"], rel=1e-3)
+    assert metres == pytest.approx(units * metres_per_unit, rel=5e-3)  # (3 digits shown)

@@ -22,6 +22,7 @@ from ikviewer.viewer.actions.solve import (
 )
 from ikviewer.viewer.goals import ViewerGoalKind
 from ikviewer.viewer.history import Snapshot
+from ikviewer.viewer.lengths import format_length
 from ikviewer.viewer.state import AppState
 
 
@@ -466,8 +467,9 @@ def _rest_on_key(state: AppState) -> str:
     rest_on_pose(state)
     if not missed:
         return ""
+    skeleton = session.document.loaded.skeleton
     return "not reached, the key holds the closest pose: " + ", ".join(
-        f"{g.bone} {g.position_error:.3g} units short" if g.position_error else
+        f"{g.bone} {format_length(g.position_error, skeleton)} short" if g.position_error else
         f"{g.bone} ({g.orientation_error_deg or 0.0:.3g} degrees off)" for g in missed)
 
 

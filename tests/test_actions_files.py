@@ -235,3 +235,34 @@ def test_ctrl_s_saves_the_clip_and_asks_before_replacing(tmp_path: Path) -> None
     _edit_a_frame(state)
     viewer_input.on_key(state, viewer_input.KEY_S, True, False, mods=viewer_input.MOD_CONTROL)
     assert state.ui.file_ui.confirm_overwrite and out.read_bytes() == written
+
+
+def test_a_bvh_whose_height_reads_as_metres_or_centimetres_shows_metres_too() -> None:
+    """The viewer's lengths (Status, Goals, Plants, the key notes, File's "Lengths in") give
+    metres for a BVH where its height reads plainly as m/cm/mm, by the rule convert's glTF
+    uses, on the opened motion (a Bandai-Namco walk's rest pose alone says nothing: its
+    OFFSETs are zero); inches and CMU BVH units (too close to tell) stay in units. They
+    were in units alone for every BVH."""
+    from conftest import MOCAP_DIR, WILD_DIR, WILD_IN_REPO
+
+    from ikviewer.viewer.document import length_unit_label
+    from ikviewer.viewer.panels.widgets import format_length
+
+    games = Document.open(WILD_IN_REPO / "games105_walk60.bvh")
+    assert format_length(0.05, games.skeleton) == "0.05 units (5 cm)"
+    assert length_unit_label(games.skeleton) == "file units (1 unit = 1 m, from its height)"
+    from ikviewer.viewer.lengths import metres_per_unit
+
+    assert metres_per_unit(games.skeleton) == 1.0
+    pose = Document.open(WILD_IN_REPO / "opencollar_bend_1.bvh")
+    assert metres_per_unit(pose.skeleton) is None  # inches: a guess info states, not shown
+    assert format_length(2.0, pose.skeleton) == "2 units"
+    assert length_unit_label(pose.skeleton) == "file units"
+    if (MOCAP_DIR / "07-walk.asf").is_file():
+        cmu = Document.open(MOCAP_DIR / "07-walk.asf")
+        assert length_unit_label(cmu.skeleton) == "file units (1 unit = 0.05644 m)"
+    walk = WILD_DIR / "bandai" / "dataset-1_walk_normal_001.bvh"
+    if walk.is_file():
+        bandai = Document.open(walk)
+        assert metres_per_unit(bandai.skeleton) == 0.01
+        assert format_length(3.0, bandai.skeleton) == "3 units (3 cm)"

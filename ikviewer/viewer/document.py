@@ -23,6 +23,7 @@ from ikviewer.kinematics.figure import (
 from ikviewer.kinematics.fk import FKResult, forward_kinematics, forward_kinematics_batch
 from ikviewer.model.skeleton import Skeleton
 from ikviewer.resources import default_motion_path, default_skeleton_path
+from ikviewer.viewer.lengths import metres_per_unit, remember_metres_per_unit
 
 log = logging.getLogger(__name__)
 
@@ -84,11 +85,13 @@ def default_chain_names(skeleton: Skeleton) -> tuple[str, str]:
 
 
 def length_unit_label(skeleton: Skeleton) -> str:
-    """How distances are shown, e.g. "file units (1 unit = 0.0564 m)"."""
-    metres = skeleton.units.metres_per_unit
+    """How distances are shown, e.g. "file units (1 unit = 0.0564 m)", or for a BVH whose
+    height reads plainly as centimetres "file units (1 unit = 0.01 m, from its height)"."""
+    metres = metres_per_unit(skeleton)
     if metres is None:
         return "file units"
-    return f"file units (1 unit = {metres:.4g} m)"
+    how = "" if skeleton.units.metres_per_unit is not None else ", from its height"
+    return f"file units (1 unit = {metres:.4g} m{how})"
 
 
 def _clip_fk(loaded: Loaded, values: np.ndarray) -> FKResult:
@@ -172,6 +175,9 @@ class Document:
         self._initial_values = self.values.copy()
         fk = _clip_fk(self.loaded, self.values)
         self.figure = measure_figure(self.skeleton, up=self.up, fk=fk)
+        motion = self.loaded.motion
+        remember_metres_per_unit(self.skeleton, motion.frames if motion is not None
+                                 and motion.n_frames else self.values[None])
         self.followed_bone = followed_bone(self.skeleton, fk)
         if self.floor_y is None:
             self.floor_y = _lowest(fk, self.figure.up_axis)

@@ -29,7 +29,8 @@ def draw_file_section(state: AppState) -> None:
     tip(str(loaded.path))
     imgui.text_disabled(f"Lengths in {length_unit_label(skeleton)}")
     tip("Every distance, target and epsilon is in the file's own length unit; metres are "
-         "shown where the file says how long a unit is (ASF :units length).")
+         "shown where the file says how long a unit is (ASF :units length) or a BVH's "
+         "height reads plainly as metres, centimetres or millimetres (as convert's glTF).")
     if skeleton.source_format == "bvh":
         _draw_bvh_positions(state, str(skeleton.metadata.get("bvh_positions", "add")))
     summary = motion_summary(loaded)

@@ -11,6 +11,7 @@ from imgui_bundle import imgui
 from ikviewer.kinematics.rotations import euler_to_matrix, matrix_to_euler
 from ikviewer.viewer import actions
 from ikviewer.viewer.goals import ViewerGoalKind, is_limb_middle
+from ikviewer.viewer.lengths import metres_per_unit
 from ikviewer.viewer.panels.pose_menu import draw_pose_menu_items
 from ikviewer.viewer.panels.widgets import GREY, format_length, shown_error, tip, traced
 from ikviewer.viewer.picking import HitKind
@@ -165,12 +166,12 @@ def _draw_bone_items(state: AppState, bone: str) -> None:
 
 def short_error(value: float, skeleton: object) -> str:
     """A small distance, short: metres (um, mm, cm) where the file says, else file units."""
-    metres_per_unit = skeleton.units.metres_per_unit  # type: ignore[attr-defined]
+    scale = metres_per_unit(skeleton)  # type: ignore[arg-type]
     if value == 0.0:
         return "0"
-    if not metres_per_unit:
+    if not scale:
         return f"{value:.2g} u"
-    metres = value * metres_per_unit
+    metres = value * scale
     if metres < 1e-3:
         return f"{metres * 1e6:.2g} \u00b5m"
     return f"{metres * 1e3:.2g} mm" if metres < 0.01 else f"{metres * 100:.3g} cm"

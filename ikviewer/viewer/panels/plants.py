@@ -6,6 +6,7 @@ from __future__ import annotations
 from imgui_bundle import imgui
 
 from ikviewer.viewer import actions
+from ikviewer.viewer.lengths import metres_per_unit
 from ikviewer.viewer.panels.widgets import GREY, tip, traced
 from ikviewer.viewer.requests import post
 from ikviewer.viewer.state import AppState
@@ -148,8 +149,8 @@ def _draw_plant_row(state: AppState, index: int, plant: object) -> None:
 
 def short_length(value: float, skeleton: object) -> str:
     """A length in metres (cm/mm) when the file says how long a unit is, else in units."""
-    metres_per_unit = skeleton.units.metres_per_unit  # type: ignore[attr-defined]
-    if not metres_per_unit:
+    scale = metres_per_unit(skeleton)  # type: ignore[arg-type]
+    if not scale:
         return f"{value:.3g} units"
-    metres = value * metres_per_unit
+    metres = value * scale
     return f"{metres * 100:.3g} cm" if metres >= 0.01 else f"{metres * 1000:.3g} mm"

@@ -73,17 +73,20 @@ def gltf_frame(up_axis: int = 1, metres_per_unit: float | None = None) -> GLTFFr
 CONFIDENT_BVH_UNITS = (1.0, 0.01, 0.001)
 
 
-def gltf_metres_per_unit(skeleton: Skeleton, values: np.ndarray | None = None) -> float | None:
+def gltf_metres_per_unit(skeleton: Skeleton, values: np.ndarray | None = None,
+                         height_units: float | None = None) -> float | None:
     """Metres per file length unit: the file's own (ASF ``:units length``), or for a BVH
     humanoid whose height reads plainly as metres, centimetres or millimetres
-    (`ikviewer.formats.report.metres_of` over the figure of `values`), else None."""
+    (`ikviewer.formats.report.metres_of` over the figure of `values`, or the standing
+    height `height_units` when the caller has measured it), else None."""
     if skeleton.units.metres_per_unit is not None or skeleton.source_format != "bvh":
         return skeleton.units.metres_per_unit
     from ikviewer.formats.report import metres_of
     from ikviewer.kinematics.figure import measure_figure
     from ikviewer.model.humanoid import humanoid_of
 
-    height = measure_figure(skeleton, values).height_units
+    height = measure_figure(skeleton, values).height_units if height_units is None \
+        else height_units
     metres = metres_of(skeleton, height, humanoid_of(skeleton).is_humanoid)
     if metres.source == "guess" and metres.metres_per_unit in CONFIDENT_BVH_UNITS:
         return metres.metres_per_unit

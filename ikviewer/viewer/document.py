@@ -175,9 +175,8 @@ class Document:
         self._initial_values = self.values.copy()
         fk = _clip_fk(self.loaded, self.values)
         self.figure = measure_figure(self.skeleton, up=self.up, fk=fk)
-        motion = self.loaded.motion
-        remember_metres_per_unit(self.skeleton, motion.frames if motion is not None
-                                 and motion.n_frames else self.values[None])
+        # (the figure of the whole motion, as convert's glTF measures it)
+        remember_metres_per_unit(self.skeleton, height_units=self.figure.height_units)
         self.followed_bone = followed_bone(self.skeleton, fk)
         if self.floor_y is None:
             self.floor_y = _lowest(fk, self.figure.up_axis)

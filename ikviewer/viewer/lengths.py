@@ -18,17 +18,19 @@ from ikviewer.model import Skeleton
 _KEY = "viewer.metres_per_unit"
 
 
-def remember_metres_per_unit(skeleton: Skeleton, frames: np.ndarray | None) -> float | None:
+def remember_metres_per_unit(skeleton: Skeleton, frames: np.ndarray | None = None,
+                             height_units: float | None = None) -> float | None:
     """Decide `skeleton`'s metres per unit once, from `frames` (its motion; None: the rest
-    pose), as the glTF export does; later calls (and `metres_per_unit`) return that."""
+    pose) or the figure's standing height measured on them, as the glTF export does; later
+    calls (and `metres_per_unit`) return that."""
     from ikviewer.formats.gltf import gltf_metres_per_unit
 
-    return skeleton.cached(_KEY, lambda: gltf_metres_per_unit(skeleton, frames))
+    return skeleton.cached(_KEY, lambda: gltf_metres_per_unit(skeleton, frames, height_units))
 
 
 def metres_per_unit(skeleton: Skeleton) -> float | None:
     """Metres per file length unit as the viewer shows lengths, or None (units alone)."""
-    return remember_metres_per_unit(skeleton, None)
+    return remember_metres_per_unit(skeleton)
 
 
 def shown_error(value: float, epsilon: float) -> float:

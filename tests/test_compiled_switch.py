@@ -62,7 +62,7 @@ def test_the_load_waits_for_an_idle_loop_and_the_loop_swaps(fake_engine: dict) -
         assert not switch.poll(idle=False)
     time.sleep(0.1)
     assert loads == [] and not fake_engine["enabled"]
-    assert switch.progress().startswith("compiling the IK kernels: 5 s of about 35")
+    assert switch.progress().startswith("compiling the IK kernels: 5 s of about 20")
     switch.poll(idle=True)
     clock.now += compiled_switch.IDLE_S
     switch.poll(idle=True)

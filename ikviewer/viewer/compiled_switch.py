@@ -40,7 +40,8 @@ from ikviewer.ik.compiled import choice
 YIELD_EVERY_S = 0.002  # the loading thread runs this long, then sleeps
 YIELD_FOR_S = 0.004
 IDLE_S = 0.5  # the in-process load waits until the loop has been idle this long
-COMPILE_ESTIMATE_S = 35.0  # a first compile on the 2-core machine (README: about 34 s)
+COMPILE_ESTIMATE_S = 20.0  # a first compile on the 2-core machine, on both cores (README:
+# "Compile time"), with the viewer drawing beside it
 
 
 class Phase(str, Enum):
@@ -125,7 +126,7 @@ class CompiledSwitch:
 
     def progress(self) -> str:
         """A status line while the kernels are prepared ('' before and after), e.g.
-        "compiling the IK kernels: 12 s of about 35 (numpy meanwhile)"."""
+        "compiling the IK kernels: 12 s of about 20 (numpy meanwhile)"."""
         if self.phase not in (Phase.CACHING, Phase.LOADING, Phase.READY) or \
                 self._began is None:
             return ""

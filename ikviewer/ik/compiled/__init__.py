@@ -18,8 +18,9 @@ and call each other through their addresses (`units`; `load` compiles or loads t
 puts their addresses in every pack), so each is compiled once.
 
 Loading costs: importing numba and the kernels takes about 0.3-0.5 s from numba's cache; the
-first load after an install compiles them (about 20-30 s of CPU on the 2-core machine, in a
-child process: see `enable_in_background`) and fills that cache. So nothing
+first load after an install compiles them (about 26 s of CPU, on both cores of the 2-core
+machine: this process and a worker process share the compile jobs, `parallel`) and fills
+that cache (the viewer has a child process do it: see `enable_in_background`). So nothing
 here is imported with ``ikviewer.ik``: `enable()` loads and switches the compiled path on
 for the process (the benchmarks do), `enable_in_background()` does it in a thread (the viewer,
 after its first frame; until then, and if numba is missing, the numpy engine runs). Set
@@ -135,7 +136,7 @@ def enable_in_background() -> threading.Thread:
     """`enable()` in a daemon thread (the viewer's first frames run on numpy meanwhile).
 
     The kernels are first compiled, or found in numba's on-disk cache, by a child process
-    (`_fill_cache`): a compile is 20-30 s of work that mostly holds the GIL, and in a thread
+    (`_fill_cache`): a compile is 25-30 s of CPU that mostly holds the GIL, and in a thread
     it cut the viewer's frame rate from 55 to 16-33 fps for that long (measured on the
     2-core machine); in a child it runs beside the viewer, and the thread then only loads
     the cached kernels."""

@@ -35,7 +35,7 @@ from ikviewer.errors import UsageError
 
 logger = logging.getLogger(__name__)
 
-COMPILE_SECONDS = 25.0  # a cold compile (benchmarks/bench_compile.py: 17-29 s CPU)
+COMPILE_SECONDS = 15.0  # a cold compile, on both cores (benchmarks/bench_compile.py)
 _SOURCES = ("abi.py", "entry.py", "goal_rows.py", "kernels.py", "units.py")
 
 
@@ -225,7 +225,8 @@ def decide(choice: EngineChoice | str, numpy_seconds: float,
     compiled.enable(False)
     if fill_cache_detached():
         note("running on the numpy engine; the compiled engine is being compiled in the "
-             "background for the next runs (about 15-30 s; --engine numpy skips it)")
+             f"background for the next runs (about {COMPILE_SECONDS:.0f}-"
+             f"{2 * COMPILE_SECONDS:.0f} s; --engine numpy skips it)")
     return "numpy"
 
 

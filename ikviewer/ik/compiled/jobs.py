@@ -5,7 +5,7 @@ A job is each unit (`units.Unit`: compiled for its declared signature, its calle
 through their addresses), the entry (`entry.run_frame_entry`, compiled when its module is
 imported) and the kernels Python calls, each for its declared argument types
 (`kernels.python_calls`). `seconds`: the job's cold CPU time as measured by
-``benchmarks/bench_compile.py --profile`` (the order jobs are taken in, the longest first).
+one process (the order jobs are taken in, the longest first).
 """
 
 from __future__ import annotations
@@ -15,11 +15,12 @@ import importlib
 from ikviewer.ik.compiled import abi, kernels, units
 from ikviewer.ik.compiled.parallel import Job
 
-# cold CPU seconds per job (bench_compile.py --profile, 2-core machine)
-SECONDS = {"run_frames": 6.5, "entry": 4.0, "row_terms": 3.7, "python_calls": 2.3,
-           "derive_root": 2.1, "propose": 1.9, "dls": 1.5, "evaluate": 1.5, "kinematics": 1.3,
-           "pinv_solve": 1.0, "system": 1.0, "carve_work": 0.95, "null_space": 0.5,
-           "lu_solve": 0.5}
+# cold CPU seconds per job, each compiled after another (the first of a process pays
+# numba's set-up too, about 1.5 s), measured one job at a time on the 2-core machine
+SECONDS = {"run_frames": 5.4, "entry": 2.8, "row_terms": 4.0, "python_calls": 2.5,
+           "derive_root": 1.7, "propose": 1.6, "evaluate": 1.4, "kinematics": 1.3,
+           "carve_work": 1.2, "system": 1.1, "dls": 1.1, "pinv_solve": 0.7, "null_space": 0.5,
+           "lu_solve": 0.45}
 
 
 def _entry() -> None:

@@ -315,7 +315,8 @@ def _derive_root(x_sub, position_target, rotation_target, anchor_ints, anchor_fl
     for k in range(3):
         index = anchor_ints[3 + k]
         angle = angles[k]
-        angle += two_pi * np.round((x_sub[index] - angle) / two_pi)
+        angle += two_pi * round((x_sub[index] - angle) / two_pi)  # (half to even, as
+        # np.round: numba's round is one instruction, np.round's overload a compile of its own)
         x_sub[index] = angle
     for b in range(nb):  # p -> held_start + turn (p - start_anchor), G -> turn G
         p0, p1, p2 = (world[b, 0, 3] - anchor_start[0], world[b, 1, 3] - anchor_start[1],

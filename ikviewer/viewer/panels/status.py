@@ -38,7 +38,7 @@ def draw_status_section(state: AppState) -> None:
          f"Engine: {engine}; {compiled.status()}.\nCompiled (numba) iterations run every "
          "problem solved with damped least squares;\nthe other methods run on numpy. They "
          "load in the background after the first frame\n(the first time after an install "
-         "they compile, in a separate process, for about 35 s)."),
+         "they compile, in two separate processes, for about 20 s)."),
         ("Frame rate", f"{state.view.fps:.0f} fps",
          "Frames drawn per second over the last second."),
     )

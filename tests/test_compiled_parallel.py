@@ -76,6 +76,19 @@ print(json.dumps({"values": values, "hits": hits, "misses": misses}))
 '''
 
 
+def test_one_worker_on_two_cores_none_on_one_or_when_switched_off(monkeypatch):
+    from ikviewer.ik.compiled import parallel
+
+    monkeypatch.delenv("IKVIEWER_COMPILE_WORKERS", raising=False)
+    monkeypatch.setattr(parallel.os, "sched_getaffinity", lambda pid: {0, 1}, raising=False)
+    assert parallel.workers() == 1
+    monkeypatch.setenv("IKVIEWER_COMPILE_WORKERS", "0")
+    assert parallel.workers() == 0
+    monkeypatch.delenv("IKVIEWER_COMPILE_WORKERS")
+    monkeypatch.setattr(parallel.os, "sched_getaffinity", lambda pid: {0}, raising=False)
+    assert parallel.workers() == 0
+
+
 def _child(code: str, folder: Path, cache: Path, **env: str) -> dict:
     environment = {**os.environ, "NUMBA_CACHE_DIR": str(cache),
                    "PYTHONPATH": os.pathsep.join([str(folder), str(REPO)]), **env}

@@ -65,9 +65,14 @@ class Report(NamedTuple):
 
 
 def workers() -> int:
-    """How many worker processes a cold load starts: 1, or 0 with IKVIEWER_COMPILE_WORKERS=0."""
+    """How many worker processes a cold load starts: 1, or 0 with IKVIEWER_COMPILE_WORKERS=0
+    or when this process may run on one core only."""
     value = os.environ.get(WORKERS_ENV, "1").strip()
-    return 0 if value in ("0", "false", "no", "off") else 1
+    if value in ("0", "false", "no", "off"):
+        return 0
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else \
+        os.cpu_count() or 1
+    return 1 if cores >= 2 else 0
 
 
 def compile_all(spec: str = KERNEL_JOBS, n_workers: int | None = None,

@@ -289,3 +289,43 @@ def test_samples_per_second_sets_the_frame_time() -> None:
     assert parse_amc(rated, skeleton).frame_time_s == 1 / 60
     with pytest.raises(SkeletonFormatError, match="SAMPLES-PER-SECOND needs one positive"):
         parse_amc(rated.replace(" 60", " -3"), skeleton)
+
+
+def test_a_motion_at_another_rate_is_written_with_it() -> None:
+    """An AMC written from a 60 fps motion (a BVH retargeted onto an ASF, a solve saved as
+    AMC) says so with :SAMPLES-PER-SECOND and reads back at 60 fps; it was written without
+    and read at the assumed 120 (twice its speed). A 120 fps motion is written as before,
+    and an opened header that gives a rate is kept as it is."""
+    skeleton = parse_asf(TINY_C)
+    motion = parse_amc(TINY_AMC, skeleton)
+    assert ":SAMPLES-PER-SECOND" not in format_amc(motion)  # (CMU's 120: no line, as before)
+    for rate in (60.0, 30.0, 1.0 / 0.016667):  # (GAMES-105's Frame Time 0.016667)
+        moved = Motion(skeleton, motion.frames, motion.frame_numbers, 1.0 / rate)
+        for header in (None, ("# from somewhere", ":FULLY-SPECIFIED", ":DEGREES")):
+            again = parse_amc(format_amc(moved, header), skeleton)
+            assert again.frame_time_s == pytest.approx(1.0 / rate, rel=1e-11)
+            np.testing.assert_allclose(again.frames, motion.frames, rtol=1e-12, atol=1e-12)
+    kept = ("# opened", ":FULLY-SPECIFIED", ":SAMPLES-PER-SECOND 60", ":DEGREES")
+    text = format_amc(Motion(skeleton, motion.frames, motion.frame_numbers, 1 / 60), kept)
+    assert text.count(":SAMPLES-PER-SECOND") == 1
+
+
+def test_retarget_of_a_60_fps_bvh_onto_an_asf_keeps_its_rate_in_the_amc(tmp_path) -> None:
+    """`retarget walk60.bvh --to 07-walk.asf --out X.amc`: the AMC plays at the BVH's 60 fps
+    (`info` on it; it said 120, assumed)."""
+    import json
+
+    from conftest import WILD_IN_REPO
+    from test_wild_commands import run
+
+    asf = mocap_file("07-walk.asf")
+    out = tmp_path / "walk60.amc"
+    code, report, err = run("retarget", str(WILD_IN_REPO / "games105_walk60.bvh"), "--to",
+                            str(asf), "--out", str(out), "--plants", "none", "--json")
+    assert code == 0, err
+    assert json.loads(report)["fps"] == pytest.approx(1 / 0.016667)
+    code, info, err = run("info", str(asf), "--motion", str(out), "--json")
+    assert code == 0, err
+    info = json.loads(info)
+    assert info["frame_rate_hz"] == pytest.approx(1 / 0.016667, rel=1e-9)
+    assert info["frames"] == 182

@@ -227,6 +227,12 @@ def amc_header(text: str) -> tuple[str, ...]:
     return tuple(header)
 
 
+def _header_has_rate(header: list[str]) -> bool:
+    """True when a header line gives the frame rate (``:SAMPLES-PER-SECOND``)."""
+    return any((toks := tokens(raw)) and toks[0].upper() == ":SAMPLES-PER-SECOND"
+               for raw in header)
+
+
 def _header_angle_unit(header: tuple[str, ...]) -> str | None:
     """"deg" or "rad" when a header line says so (``:DEGREES``/``:RADIANS``), else None."""
     unit = None
@@ -248,7 +254,9 @@ def format_amc(motion: Motion, header: tuple[str, ...] | None = None) -> str:
         motion: the frames (radians) and their numbers.
         header: the lines to write before the first frame, e.g. an opened file's `amc_header`
             (its ``:DEGREES``/``:RADIANS`` decides the angle unit); None writes
-            ``:FULLY-SPECIFIED`` and the skeleton's angle unit.
+            ``:FULLY-SPECIFIED`` and the skeleton's angle unit. Either way a motion whose
+            rate is not the 120 fps every reader assumes (CMU's) gets its
+            ``:SAMPLES-PER-SECOND`` line unless the header has one.
 
     Values are written with 15 significant digits, so a read-back differs by < 1e-12 relative.
     """
@@ -260,6 +268,10 @@ def format_amc(motion: Motion, header: tuple[str, ...] | None = None) -> str:
     else:
         unit = _header_angle_unit(header) or ("rad" if skeleton.units.angle == "rad" else "deg")
         out = list(header)
+    if not _header_has_rate(out) and not math.isclose(
+            motion.frame_time_s, DEFAULT_FRAME_TIME_S, rel_tol=1e-9):
+        # (a reader assumes 120 without it: a 60 fps clip would play at twice its speed)
+        out.append(f":SAMPLES-PER-SECOND {format(1.0 / motion.frame_time_s, '.12g')}")
     values = np.array(motion.frames, dtype=float)
     if unit == "deg" and skeleton.n_dofs:
         values[:, skeleton.rotation_mask()] *= 180.0 / math.pi

@@ -245,7 +245,11 @@ def file_report(loaded: Loaded, up: str | None = None) -> FileReport:
         fmt = "ASF/AMC" if motion is not None else "ASF"
         rate = AMC_FRAME_RATE_HZ if motion is not None else None
         rate_source = "assumed: AMC files carry no rate, CMU's is 120" if motion else "no motion"
-        if motion is not None:
+        if motion is not None and not math.isclose(1.0 / motion.frame_time_s,
+                                                    AMC_FRAME_RATE_HZ, rel_tol=1e-9):
+            # (only :SAMPLES-PER-SECOND gives an AMC another rate; it said 120 regardless)
+            rate, rate_source = 1.0 / motion.frame_time_s, "the AMC's :SAMPLES-PER-SECOND"
+        elif motion is not None:
             assumed.append(f"frame rate {AMC_FRAME_RATE_HZ:g} fps (an AMC file has no rate)")
     values = motion.frames if frames else None
     figure = measure_figure(skeleton, values, up)

@@ -443,7 +443,10 @@ def test_dragging_a_second_goal_with_both_feet_pinned_then_undo(display: str, tm
         run.stop()
 
 
-def _long_clip(tmp_path: Path, frames: int = 240) -> Path:
+_LONG_FRAMES = 240
+
+
+def _long_clip(tmp_path: Path, frames: int = _LONG_FRAMES) -> Path:
     """A `frames`-frame AMC on the built-in skeleton (120 fps), the right arm swinging."""
     import numpy as np
 
@@ -479,15 +482,18 @@ def test_a_step_after_a_pause_moves_one_frame_from_the_frame_shown(
             paused = run.records()[-1]
             assert not paused["playing"]
             shown = paused["clip_frame"]
+            # (on the last frame Right wraps to the first when looping: step back first there)
+            keys, moves = (("Left", "Right"), (-1, 0)) if shown == _LONG_FRAMES else (
+                ("Right", "Left"), (1, 0))
             steps = []
-            for key in ("Right", "Left"):
+            for key in keys:
                 count = len(run.records())
                 xdotool("key", key)
                 records = run.wait_for(lambda r, s=shown: r["clip_frame"] != s, after=count)
                 time.sleep(0.2)
                 steps.append(run.records()[-1]["clip_frame"])
                 shown = steps[-1]
-            assert steps == [paused["clip_frame"] + 1, paused["clip_frame"]], steps
+            assert steps == [paused["clip_frame"] + m for m in moves], steps
             assert not any(r["playing"] for r in records[count:])
             xdotool("key", "space")  # play again
             run.wait_for(lambda r: r["playing"], after=len(run.records()) - 1)

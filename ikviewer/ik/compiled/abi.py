@@ -215,6 +215,7 @@ _SPECS = tuple(
      None if arg.kind in ("int", "bool", "float") else np.dtype(_DTYPES[arg.kind[0]]),
      0 if arg.kind in ("int", "bool", "float") else int(arg.kind[1:]))
     for arg in ARGS)
+_SPEC_BY_NAME = {name: (at, float_at, dtype, ndim) for name, at, float_at, dtype, ndim in _SPECS}
 
 
 class Pack:
@@ -254,17 +255,13 @@ class Pack:
         self.ints = np.array(ints, dtype=np.int64)
         self._arrays = arrays
         self.address = self.ints.ctypes.data
+        self._int_list = ints  # (what `replaced` copies: a list's item writes are cheap)
 
     def replaced(self, values: dict[str, object]) -> Pack:
         """A new pack with these arguments (by name, or a group's named tuple) and this
         pack's others: a batch call's pack from its engine's (`CompiledEngine.pack`), which
-        costs the changed arguments only."""
-        other = Pack.__new__(Pack)
-        other.floats = self.floats.copy()
-        other.ints = self.ints.copy()
-        other.ints[0] = other.floats.ctypes.data
-        other._arrays = dict(self._arrays)
-        other.address = other.ints.ctypes.data
+        costs the changed arguments only (written into a copy of this pack's Python list,
+        then one array: a clip editor's key window makes dozens of these calls)."""
         flat = dict(values)
         for group, cls in TUPLES.items():
             if group in flat and isinstance(flat[group], cls):
@@ -272,14 +269,26 @@ class Pack:
         unknown = sorted(set(flat) - set(BY_NAME))
         if unknown:
             raise TypeError(f"kernel arguments: unknown {unknown}")
+        other = Pack.__new__(Pack)
+        other.floats = self.floats.copy()
+        ints = self._int_list.copy()
+        arrays = dict(self._arrays)
         for name, value in flat.items():
-            kind = BY_NAME[name].kind
-            if kind == "float":
-                other.floats[FLOAT_INDEX[name]] = float(value)
-            elif kind in ("int", "bool"):
-                other.ints[SLOT[name]] = int(value)
+            at, float_at, dtype, ndim = _SPEC_BY_NAME[name]
+            if float_at >= 0:
+                other.floats[float_at] = float(value)
+            elif dtype is None:
+                ints[at] = int(value)
             else:
-                other.set_array(name, value)
+                _check_array(name, value, dtype, ndim)
+                ints[at] = _address(value)
+                ints[at + 1:at + 1 + ndim] = value.shape
+                arrays[name] = value
+        ints[0] = other.floats.ctypes.data
+        other.ints = np.array(ints, dtype=np.int64)
+        other._int_list = ints
+        other._arrays = arrays
+        other.address = other.ints.ctypes.data
         return other
 
     def set_array(self, name: str, array: np.ndarray) -> None:
@@ -290,6 +299,7 @@ class Pack:
         at = SLOT[name]
         self.ints[at] = _address(array)
         self.ints[at + 1:at + 1 + ndim] = array.shape
+        self._int_list[at:at + 1 + ndim] = self.ints[at:at + 1 + ndim].tolist()
         self._arrays[name] = array
 
     def __getitem__(self, name: str) -> int:
@@ -299,6 +309,7 @@ class Pack:
     def __setitem__(self, name: str, value: int) -> None:
         """Set an int or bool argument."""
         self.ints[SLOT[name]] = int(value)
+        self._int_list[SLOT[name]] = int(value)
 
 
 def _check_array(name: str, array: object, dtype: np.dtype, ndim: int) -> None:

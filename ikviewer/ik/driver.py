@@ -602,7 +602,7 @@ def solve_batch(problem: Problem, values: np.ndarray, params: GoalParams | None 
     params = params if params is not None else GoalParams()
     full = _check_values(values, problem.skeleton.n_dofs, copy=False)  # (only read)
     compiled_path.choice.prepare(_NUMPY_SECONDS_PER_FRAME * full.shape[0])
-    key = _structure_key(problem, params)
+    key = _batch_structure_key(problem, params)
     engine = _take_engine(key, problem, params)
     try:
         return _solve_batch(engine, full, params, targets, weights, began)
@@ -709,6 +709,24 @@ def _structure_key(problem: Problem, params: GoalParams) -> tuple | None:
     return key
 
 
+# The last batch problem's key: the same problem object again (a key window's rings, one call
+# each) takes it without hashing its arrays' bytes again (a problem is frozen; its arrays are
+# not written after it is built).
+_last_batch_key: tuple = (None, None, None, None)
+
+
+def _batch_structure_key(problem: Problem, params: GoalParams) -> tuple | None:
+    """`_structure_key`, kept for the last problem object `solve_batch` was given."""
+    global _last_batch_key
+    last_problem, last_params, enabled, key = _last_batch_key
+    if last_problem is problem and last_params == params and \
+            enabled == compiled_path.is_enabled():
+        return key
+    key = _structure_key(problem, params)
+    _last_batch_key = (problem, params, compiled_path.is_enabled(), key)
+    return key
+
+
 def _take_stepper(key: tuple | None, problem: Problem) -> Stepper | None:
     if key is None:
         return None
@@ -761,9 +779,11 @@ def _give_back_engine(key: tuple | None, engine: Engine) -> None:
 def clear_solve_cache() -> None:
     """Forget `solve`'s and `solve_batch`'s kept set-ups (tests; a process that wants the
     memory back)."""
+    global _last_batch_key
     with _steppers_lock:
         _steppers.clear()
         _batch_engines.clear()
+        _last_batch_key = (None, None, None, None)
 
 
 class Stepper:

@@ -311,14 +311,17 @@ class CompiledEngine:
         call = {"frame": frame, "outputs": out, "n_iterations": int(n_iterations),
                 "fresh": bool(fresh)}
         if entry is None:
-            call["entry"] = _batch_entry(np.empty(self.work_size()))
             if self._batch_template is not None:
                 return self._batch_template.replaced(call)
-            if self._batch_calls:  # (the second batch call: worth a template)
+            if self._batch_calls:  # (the second batch call: worth a template, which keeps
+                # its batch entry and work memory: an engine runs one call at a time, taken
+                # out of `ik.driver`'s cache while it solves)
                 self._batch_template = abi.Pack(self._tables_for_pack(
-                    {name: abi.blank(name) for name in ("frame", "outputs", "entry")}
-                    | {"n_iterations": 0, "fresh": False}))
+                    {name: abi.blank(name) for name in ("frame", "outputs")}
+                    | {"entry": _batch_entry(np.empty(self.work_size())),
+                       "n_iterations": 0, "fresh": False}))
                 return self._batch_template.replaced(call)
+            call["entry"] = _batch_entry(np.empty(self.work_size()))
             self._batch_calls += 1
         else:
             call["entry"] = entry

@@ -430,10 +430,31 @@ def _solve_structure(ik, clip: Clip, signature: tuple, rows: np.ndarray, plan: d
     """Solved values (len(rows), n_dofs) of rows sharing one structure (a slot that does
     not act in a row has weight 0 there). `start`: (len(rows), n_dofs) start values other
     than the original (then the pins are solved as goals on the original's FK)."""
+    explicit = start is not None
+    problem, goals_at, batch_targets, weights_f = _structure_batch(
+        ik, clip, signature, rows, plan, targets, goal_params, cache, explicit)
+    start = clip.original[rows] if start is None else start
+    if sequential:  # the same problem with one frame's targets, solved frame by frame
+        out = np.empty_like(start)
+        for k in range(rows.size):
+            one = dataclasses.replace(problem, goals=tuple(goals_at(k)))
+            out[k] = ik.solve(one, start[k], goal_params).values
+        return out
+    result = ik.solve_batch(problem, start, goal_params, targets=batch_targets,
+                            weights=weights_f)
+    return np.asarray(result.values)
+
+
+def _structure_batch(ik, clip: Clip, signature: tuple, rows: np.ndarray, plan: dict,
+                     targets: _Targets, goal_params: GoalParams, cache: dict,
+                     explicit: bool) -> tuple:
+    """(problem, goals_at, targets, weights) of rows sharing one structure: its problem
+    (cached), ``goals_at(k)`` row k's goals, and `solve_batch`'s per-row targets and goal
+    weights (None: all 1). `explicit`: the rows start elsewhere than the original (the pins
+    are goals on the original's FK)."""
     dofs, slots, weights, posture, fixed = signature
     per_slot = []
     active = np.ones((rows.size, len(slots)))
-    explicit = start is not None
     by_row = _row_groups(rows, plan)
     for j, slot in enumerate(slots):
         bone = 0 if _row_kind(slot.kind) == "com" else clip.skeleton.index(slot.bone)
@@ -453,7 +474,6 @@ def _solve_structure(ik, clip: Clip, signature: tuple, rows: np.ndarray, plan: d
     if explicit:
         slots = _explicit_pins(slots)
     ik_posture = _ik_posture(ik, posture)
-    start = clip.original[rows] if start is None else start
 
     def goals_at(k: int) -> list:
         return [_make_goal(ik, slot, w, None if p is None else p[k], None if q is None else q[k])
@@ -467,12 +487,6 @@ def _solve_structure(ik, clip: Clip, signature: tuple, rows: np.ndarray, plan: d
                                       use_limits=goal_params.use_limits,
                                       moving_dofs=np.array(dofs, dtype=int))
     problem = cache[key]
-    if sequential:  # the same problem with one frame's targets, solved frame by frame
-        out = np.empty_like(start)
-        for k in range(rows.size):
-            one = dataclasses.replace(problem, goals=tuple(goals_at(k)))
-            out[k] = ik.solve(one, start[k], goal_params).values
-        return out
     batch_targets = []
     for slot, (p, q) in zip(slots, per_slot, strict=True):
         if slot.kind.startswith("pin-"):
@@ -484,9 +498,7 @@ def _solve_structure(ik, clip: Clip, signature: tuple, rows: np.ndarray, plan: d
         else:
             batch_targets.append(p if p is not None else q)
     weights_f = None if active.all() else active
-    result = ik.solve_batch(problem, start, goal_params, targets=batch_targets,
-                            weights=weights_f)
-    return np.asarray(result.values)
+    return problem, goals_at, batch_targets, weights_f
 
 
 def _key_weights(resolved: Resolved, n_rows: int) -> tuple[np.ndarray, np.ndarray]:
@@ -546,17 +558,39 @@ def _solve_from_keys(ik, clip: Clip, signature: tuple, group: np.ndarray, plan: 
             ik, clip, holding, rest, plan, targets, settings, sequential, cache, start=start)
         return
     chunk = (ring - 1) // RING_ROWS  # rings of RING_ROWS rows per side, one solve each
-    for c in np.unique(chunk).tolist():
-        inside = chunk == c
+    order = np.argsort(chunk, kind="stable")  # (the rows ring by ring: each ring a slice)
+    chunks, bounds = np.unique(chunk[order], return_index=True)
+    ends = [*bounds[1:].tolist(), order.size]
+    rings = [slice(a, b) for a, b in zip(bounds.tolist(), ends, strict=True)]
+    ordered = rest[order]
+
+    def start_of(k: int, solved: np.ndarray) -> np.ndarray:
+        """Ring k's start: from its inner neighbours' solved values, faded."""
+        if k:  # (ring k-1 is solved: its rows are the neighbours of ring k's)
+            values[ordered[rings[k - 1]]] = solved[rings[k - 1]]
+        inside = order[rings[k]]
         rows = rest[inside]
-        neighbour = rows - side[inside] * (ring[inside] - c * RING_ROWS)
+        neighbour = rows - side[inside] * (ring[inside] - int(chunks[k]) * RING_ROWS)
         scale = (weight[rows] / np.maximum(weight[neighbour], 1e-12))[:, None]
         start = original[rows] + scale * (values[neighbour] - original[neighbour])
         if limits is not None:  # inside the limits (or no further out than the original)
             start = np.clip(start, np.minimum(limits[:, 0], original[rows]),
                             np.maximum(limits[:, 1], original[rows]))
-        values[rows] = _solve_structure(ik, clip, signature, rows, plan, targets, settings,
-                                        sequential, cache, start=start)
+        return start
+
+    if sequential:  # (frame by frame: each ring's rows one `solve` each)
+        solved = np.empty((order.size, original.shape[1]))
+        for k, where in enumerate(rings):
+            solved[where] = _solve_structure(ik, clip, signature, ordered[where], plan,
+                                             targets, settings, True, cache,
+                                             start=start_of(k, solved))
+        values[ordered] = solved
+        return
+    problem, _, batch_targets, weights_f = _structure_batch(
+        ik, clip, signature, ordered, plan, targets, settings, cache, True)
+    result = ik.solve_batch_in_rings(problem, rings, start_of, settings,
+                                     targets=batch_targets, weights=weights_f)
+    values[ordered] = result.values
 
 
 def _pose_clusters(resolved: Resolved) -> list[tuple[int, ...]]:

@@ -13,7 +13,7 @@ Modules: `goals` (one file per kind), `problem`, `params`, `methods` (one file p
 
 from ikviewer.ik.chain import Chain, build_chain
 from ikviewer.ik.compiled.choice import EngineChoice, use_engine
-from ikviewer.ik.driver import Stepper, solve, solve_batch
+from ikviewer.ik.driver import Stepper, solve, solve_batch, solve_batch_in_rings
 from ikviewer.ik.goals import (
     AimGoal,
     ComGoal,
@@ -40,5 +40,6 @@ __all__ = [
     "MethodName", "OrientationGoal", "PinGoal", "PinMode", "PoleGoal", "PoseGoal", "PositionGoal",
     "Posture", "PostureReference", "Problem", "RootMode", "SolveResult", "SolverParamsError",
     "Stepper", "build_chain", "build_problem", "chain_problem",
-    "clamp_into_limits", "limit_violations", "make_method", "solve", "solve_batch", "use_engine",
+    "clamp_into_limits", "limit_violations", "make_method", "solve", "solve_batch",
+    "solve_batch_in_rings", "use_engine",
 ]

@@ -31,7 +31,7 @@ import dataclasses
 import math
 import threading
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import NamedTuple
 
 import numpy as np
@@ -617,17 +617,83 @@ def _solve_batch(engine: Engine, full: np.ndarray, params: GoalParams,
     x_sub = engine.model.sub_values(full)
     start = engine.frames(x_sub) if engine.has_pins else None  # (pins hold the start)
     resolved = _resolve_targets(engine, start, x_sub.shape[0], targets, weights)
-    run = _Run(engine, x_sub, resolved, _reference(engine, x_sub), frames=start)
-    run.run(params.max_iterations)
-    stalled = np.nonzero(run.state == IKState.UNREACHABLE)[0]
-    if params.restart_on_stall and stalled.size:
-        _restart(engine, run, resolved, stalled)
+    run = _solved_run(engine, x_sub, resolved, params, start)
     position, angle = _reports(engine, run)
     return BatchResult(
         values=_full_values(engine, full, run.x_sub), reached=run.reached.copy(),
         states=_state_values(run.state), iterations=run.iterations.copy(),
         position_error=position, orientation_error_deg=angle,
         seconds=time.perf_counter() - began, engine=run.engine_name)
+
+
+def _solved_run(engine: Engine, x_sub: np.ndarray, resolved: _Targets, params: GoalParams,
+                start: Frames | None) -> _Run:
+    """The run of (F, n_sub) start values to its end (stalled frames restarted once)."""
+    run = _Run(engine, x_sub, resolved, _reference(engine, x_sub), frames=start)
+    run.run(params.max_iterations)
+    stalled = np.nonzero(run.state == IKState.UNREACHABLE)[0]
+    if params.restart_on_stall and stalled.size:
+        _restart(engine, run, resolved, stalled)
+    return run
+
+
+def solve_batch_in_rings(problem: Problem, rings: Sequence[slice],
+                         start_of: Callable[[int, np.ndarray], np.ndarray],
+                         params: GoalParams | None = None, targets: Sequence | None = None,
+                         weights: np.ndarray | None = None) -> BatchResult:
+    """Solve F frames in turns: `rings` (slices of the F rows, in order, covering them) one
+    after another, each ring's start made from the rings solved before it (a clip editor's key
+    window solved from the key frame outward, each frame from its inner neighbour's result).
+    Each ring is solved as `solve_batch` solves its rows, with the same result bit for bit;
+    this call makes the set-up (the engine, the targets, their checks) once for all rings.
+
+    Args:
+        problem: the problem; without pins (a pin holds its start, which a ring does not have
+            before `start_of` gives it: make it a goal with the target it holds).
+        rings: slices of the rows 0..F-1, in the order they are solved.
+        start_of: ``start_of(k, values)`` gives ring k's (len(ring), n_dofs) start values;
+            `values` (F, n_dofs) holds the solved rows of rings 0..k-1 (the others unset).
+        params, targets, weights: as `solve_batch`'s, over the F rows.
+    """
+    began = time.perf_counter()
+    params = params if params is not None else GoalParams()
+    count = sum(ring.stop - ring.start for ring in rings)
+    n_dofs = problem.skeleton.n_dofs
+    if any(isinstance(goal, PinGoal) for goal in problem.goals):
+        raise GoalError("solve_batch_in_rings: the problem has pins (they hold their start): "
+                        "give each the target it holds as a goal")
+    compiled_path.choice.prepare(_NUMPY_SECONDS_PER_FRAME * count)
+    key = _batch_structure_key(problem, params)
+    engine = _take_engine(key, problem, params)
+    try:
+        resolved = _resolve_targets(engine, None, count, targets, weights)
+        values = np.full((count, n_dofs), np.nan)
+        reached = np.zeros(count, dtype=bool)
+        states = np.empty(count, dtype=object)
+        iterations = np.zeros(count, dtype=int)
+        position = np.full((count, len(problem.goals)), np.nan)
+        angle = np.full((count, len(problem.goals)), np.nan)
+        name = "numpy"
+        for k, ring in enumerate(rings):
+            size = ring.stop - ring.start
+            full = _check_values(start_of(k, values), n_dofs, copy=False)
+            if full.shape[0] != size:
+                raise PoseError(f"ring {k}: expected {size} start rows, got {full.shape[0]}")
+            x_sub = engine.model.sub_values(full)
+            run = _solved_run(engine, x_sub, _Targets(*(part[ring] for part in resolved)),
+                              params, None)
+            values[ring] = _full_values(engine, full, run.x_sub)
+            reached[ring] = run.reached
+            states[ring] = run.state
+            iterations[ring] = run.iterations
+            position[ring], angle[ring] = _reports(engine, run)
+            name = run.engine_name
+    finally:
+        _give_back_engine(key, engine)
+    return BatchResult(values=values, reached=reached, states=_state_values(states),
+                       iterations=iterations, position_error=position,
+                       orientation_error_deg=angle, seconds=time.perf_counter() - began,
+                       engine=name)
 
 
 def solve(problem: Problem, values: np.ndarray, params: GoalParams | None = None

@@ -1,0 +1,122 @@
+"""`solve_batch_in_rings` solves rows in turns, each ring's start made from the rings solved
+before it (the clip editor's key window, from the key outward). Each ring must come out bit
+for bit as `solve_batch` of its rows gives it, on both engines; the engines agree on where
+the hand ends; bad calls get a clear error."""
+
+from __future__ import annotations
+
+from contextlib import nullcontext
+
+import numpy as np
+import pytest
+from ik_testing import DEFAULT_ASF, compiled_engine
+
+from ikviewer.errors import GoalError, PoseError
+from ikviewer.formats import load
+from ikviewer.ik import (
+    GoalParams,
+    PinGoal,
+    PositionGoal,
+    build_problem,
+    driver,
+    solve_batch,
+    solve_batch_in_rings,
+)
+from ikviewer.kinematics.fk import forward_kinematics_batch
+
+
+@pytest.fixture(scope="module")
+def skeleton():
+    return load(DEFAULT_ASF).skeleton
+
+
+def _setup(skeleton, count: int = 7):
+    """Start poses near rest, reachable right-hand tips (F, 3), the arm's DOFs."""
+    rng = np.random.default_rng(5)
+    arm = np.concatenate([np.arange(skeleton.dof_start[b], skeleton.dof_start[b + 1])
+                          for b in (skeleton.index(n) for n in ("rhumerus", "rradius"))])
+    starts = np.zeros((count, skeleton.n_dofs))
+    starts[:, arm] = rng.uniform(-0.3, 0.3, (count, arm.size))
+    poses = np.zeros((count, skeleton.n_dofs))
+    poses[:, arm] = rng.uniform(-0.8, 0.8, (count, arm.size))
+    tips = forward_kinematics_batch(skeleton, poses).end_world[:, skeleton.index("rhand")]
+    return starts, tips
+
+
+RINGS = [slice(0, 1), slice(1, 3), slice(3, 5), slice(5, 7)]
+
+
+def _chained_start(starts: np.ndarray, k: int, solved: np.ndarray) -> np.ndarray:
+    """Ring k's start: its own start rows moved by half the last row of ring k-1's change."""
+    rows = starts[RINGS[k]]
+    if k == 0:
+        return rows.copy()
+    inner = RINGS[k - 1].stop - 1
+    return rows + 0.5 * (solved[inner] - starts[inner])
+
+
+@pytest.mark.parametrize("engine", ["numpy", "compiled"])
+def test_each_ring_is_what_solve_batch_gives_its_rows(skeleton, engine):
+    """Rings chained by their starts: every ring's values, reports and states equal
+    `solve_batch` of that ring's rows from the same start, with the same targets and goal
+    weights (a ring with a goal switched off included)."""
+    params = GoalParams(max_iterations=80)
+    starts, tips = _setup(skeleton)
+    problem = build_problem(skeleton, [PositionGoal("rhand", tips[0])])
+    weights = np.ones((7, 1))
+    weights[4, 0] = 0.0  # (no goal there: the row stays at its start)
+    seen = []
+
+    def start_of(k, solved):
+        seen.append(k)
+        return _chained_start(starts, k, solved)
+
+    with compiled_engine(enable=True) if engine == "compiled" else nullcontext():
+        driver.clear_solve_cache()
+        rings = solve_batch_in_rings(problem, RINGS, start_of, params, targets=[tips],
+                                     weights=weights)
+        solved = np.full_like(starts, np.nan)
+        for k, ring in enumerate(RINGS):
+            one = solve_batch(problem, _chained_start(starts, k, solved), params,
+                              targets=[tips[ring]], weights=weights[ring])
+            solved[ring] = one.values
+            assert np.array_equal(rings.values[ring], one.values)
+            assert np.array_equal(rings.reached[ring], one.reached)
+            assert np.array_equal(rings.states[ring], one.states)
+            assert np.array_equal(rings.iterations[ring], one.iterations)
+            assert np.array_equal(rings.position_error[ring], one.position_error,
+                                  equal_nan=True)
+            assert rings.engine == one.engine == engine
+    assert seen == [0, 1, 2, 3]
+    assert rings.reached[[0, 1, 2, 3, 5, 6]].all()
+    assert np.array_equal(rings.values[4], _chained_start(starts, 2, solved)[1])
+
+
+def test_the_engines_put_the_hand_in_the_same_place(skeleton):
+    """numpy (the reference) and compiled: every ring's hand within 10 x epsilon."""
+    params = GoalParams(max_iterations=80)
+    starts, tips = _setup(skeleton)
+    problem = build_problem(skeleton, [PositionGoal("rhand", tips[0])])
+
+    def solve():
+        driver.clear_solve_cache()
+        return solve_batch_in_rings(problem, RINGS, lambda k, s: _chained_start(starts, k, s),
+                                    params, targets=[tips]).values
+
+    reference = solve()
+    with compiled_engine(enable=True):
+        fast = solve()
+    hand = skeleton.index("rhand")
+    gap = np.linalg.norm(forward_kinematics_batch(skeleton, reference).end_world[:, hand]
+                         - forward_kinematics_batch(skeleton, fast).end_world[:, hand], axis=1)
+    assert gap.max() <= 10 * params.epsilon
+
+
+def test_bad_calls_say_what_is_wrong(skeleton):
+    starts, tips = _setup(skeleton)
+    pinned = build_problem(skeleton, [PositionGoal("rhand", tips[0]), PinGoal("lfoot")])
+    with pytest.raises(GoalError, match="pins"):
+        solve_batch_in_rings(pinned, RINGS, lambda k, s: starts[RINGS[k]])
+    problem = build_problem(skeleton, [PositionGoal("rhand", tips[0])])
+    with pytest.raises(PoseError, match="ring 1: expected 2 start rows, got 1"):
+        solve_batch_in_rings(problem, RINGS, lambda k, s: starts[:1])

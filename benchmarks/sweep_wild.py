@@ -126,14 +126,26 @@ def _is_json_lines(text: str) -> bool:
     return True
 
 
-def read_back(label: str, command: str, path: Path) -> Run | None:
-    """`info` on a written file: it must open, with finite figures."""
+def read_back(label: str, command: str, path: Path, skeleton: Path | None = None,
+              rate_hz: float | None = None, frames: int | None = None) -> Run | None:
+    """`info` on a written file (an AMC with its ASF `skeleton`): it must open, with finite
+    figures, and when given the source's frame rate and frame count."""
     if not path.exists():
         return Run(label, command + " (read back)", "FAIL", 0.0, f"{path.name} not written")
     if path.suffix in (".glb", ".gltf"):
         return validate_gltf(label, command, path)
-    result = ikviewer("info", "--json", str(path))
+    args = [str(skeleton), "--motion", str(path)] if path.suffix == ".amc" else [str(path)]
+    result = ikviewer("info", "--json", *args)
     run, parsed = judge(label, command + " (read back)", result)
+    if isinstance(parsed, dict) and run.status == "ok":
+        wrong = []
+        if rate_hz and abs(float(parsed["frame_rate_hz"]) - rate_hz) > 1e-6 * rate_hz:
+            wrong.append(f"plays at {parsed['frame_rate_hz']:.6g} fps, the source at "
+                         f"{rate_hz:.6g}")
+        if frames and int(parsed["frames"]) != frames:
+            wrong.append(f"{parsed['frames']} frames, the source {frames}")
+        if wrong:
+            run.status, run.detail = "FAIL", "; ".join(wrong)
     return run
 
 
@@ -183,6 +195,7 @@ def sweep_file(source: Source, out: Path, render: bool, targets: list[Source]) -
         return runs
     roles = info.get("roles", {})
     frames = int(info.get("frames") or 1)
+    rate = float(info.get("frame_rate_hz") or 0.0) or None
     height = float(info.get("height_units") or 1.0)
     up = 1 if info.get("up_axis", "y") == "y" else 2
     if info.get("warnings"):
@@ -258,15 +271,15 @@ def sweep_file(source: Source, out: Path, render: bool, targets: list[Source]) -
             "edit", *source.args(), "--detect-plants", f"{lfoot},{rfoot}", "--out", str(edited),
             "--json"), ok_codes=(0, 1))
         runs.append(run)
-        if edited.suffix == ".bvh" and run.status != "FAIL" and edited.exists():
-            runs.append(read_back(label, "edit plants", edited))
+        if run.status != "FAIL" and edited.exists():
+            runs.append(read_back(label, "edit plants", edited, source.file, rate, frames))
 
     for target in targets:
         if target.file == source.file or (source.file.suffix.lower() == ".asf"
                                           and source.motion is None):
             continue
         name = f"retarget to {target.file.name}"
-        suffix = ".bvh"
+        suffix = ".amc" if target.file.suffix.lower() == ".asf" else ".bvh"
         result_path = out / f"{stem}.to_{target.file.stem}{suffix}"
         run, report = judge(label, name, ikviewer("retarget", *source.args(), "--to",
                                                   str(target.file), "--out", str(result_path),
@@ -279,8 +292,8 @@ def sweep_file(source: Source, out: Path, render: bool, targets: list[Source]) -
             run.status = "FAIL" if angle > RETARGET_ANGLE_DEG else "ok"
             run.detail = ("limbs turned away: " if run.status == "FAIL" else "") + figures
         runs.append(run)
-        if run.status == "ok":
-            runs.append(read_back(label, name, result_path))
+        if run.status != "FAIL" or "limbs turned away" in run.detail:
+            runs.append(read_back(label, name, result_path, target.file, rate, frames))
 
     if render:
         png = out / f"{stem}.png"

@@ -10,7 +10,9 @@ the captured hand). Measured in one run:
 - sequential: the same edit solved frame by frame with `solve` (``--sequential``);
 - drag: a session with the edit; the key's target moves 20 times as in a viewer drag (one
   undo entry); each move re-solves the key's window (121 frames). Median per move, the
-  re-solve alone and the whole `EditSession.do` (commands, snapshots for undo, reports).
+  re-solve alone (its wall and this thread's CPU time) and the whole `EditSession.do`
+  (commands, snapshots for undo, reports). ``--drag-only``: only these re-solves, on the
+  engine the command would choose.
 
 - the issue's command (issue 19: "``ikviewer edit`` of the 517-frame walk with both feet's
   plants: the solve under 10 ms by default"): ``python -m ikviewer edit 07-walk.asf --motion
@@ -163,6 +165,8 @@ def main() -> int:
                         help="new processes that each make the issue's derive call once")
     parser.add_argument("--issue-only", action="store_true",
                         help="only the issue's command (skip the batch/sequential/drag table)")
+    parser.add_argument("--drag-only", action="store_true",
+                        help="only the drag's re-solves (no command, batch or sequential rows)")
     parser.add_argument("--first-call", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args()
     asf, amc = MOCAP / "07-walk.asf", MOCAP / "07_05-walk.amc"
@@ -173,10 +177,17 @@ def main() -> int:
         first_call(asf, amc)
         return 0
     print(f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
-    issue_command(asf, amc, args.cli_runs, args.repeats, args.fresh_runs)
-    print(f"load average {os.getloadavg()[0]:.1f} after")
+    if not args.drag_only:
+        issue_command(asf, amc, args.cli_runs, args.repeats, args.fresh_runs)
+        print(f"load average {os.getloadavg()[0]:.1f} after")
     if args.issue_only:
         return 0
+    if args.drag_only:
+        from ikviewer.commands.edit import NUMPY_SECONDS_PER_FILE  # noqa: PLC0415
+        from ikviewer.ik.compiled import choice  # noqa: PLC0415
+
+        engine = choice.decide("auto", NUMPY_SECONDS_PER_FILE, lambda text: print(f"note: {text}"))
+        print(f"engine {engine} (chosen as the command chooses it)")
     clip = Clip.open(asf, amc)
     fk = forward_kinematics_batch(clip.skeleton, clip.original)
     started = time.perf_counter()
@@ -186,18 +197,19 @@ def main() -> int:
     derive(clip, edit)  # warm-up (imports, FK plans)
 
     totals, solves = [], []
-    for _ in range(args.repeats):
+    for _ in range(0 if args.drag_only else args.repeats):
         started = time.perf_counter()
         batch = derive(clip, edit)
         totals.append(time.perf_counter() - started)
         solves.append(batch.seconds)
-    started = time.perf_counter()
-    sequential = derive(clip, edit, DeriveParams(sequential=True))
-    sequential_total = time.perf_counter() - started
+    if not args.drag_only:
+        started = time.perf_counter()
+        sequential = derive(clip, edit, DeriveParams(sequential=True))
+        sequential_total = time.perf_counter() - started
 
     session = EditSession(clip, edit, recovery=Recovery(clip.source.inputs, interval_s=1e9,
                                                         cache_dir="/tmp/ikviewer-bench"))
-    moves, resolves = [], []
+    moves, resolves, resolve_cpus = [], [], []
     for step in range(20):
         offset = np.array([2.0, 2.0, 1.0]) + 0.05 * step * np.array([1.0, 0.5, -0.5])
         moved = replace(session.edit.keys[0], goals=_hand_key(clip, fk, offset).goals)
@@ -205,11 +217,19 @@ def main() -> int:
         session.do(replace_key(session.edit, 0, moved), merge="drag")
         moves.append(time.perf_counter() - started)
         resolves.append(session.report.seconds)
+        resolve_cpus.append(session.report.cpu_seconds)
     session.end_drag()
     window_rows = session.report.solved_rows.size
 
-    held = sum(p.max_drift <= 1e-3 for p in batch.plants)
     median = statistics.median
+    if args.drag_only:
+        print(f"load average {os.getloadavg()[0]:.1f}; {session.report.solved_rows.size} rows")
+        print(f"| drag: re-solve of the key's window ({window_rows} frames), 20 moves, wall / "
+              f"CPU | {median(resolves) * 1e3:.1f} ({min(resolves) * 1e3:.1f}) / "
+              f"{median(resolve_cpus) * 1e3:.1f} ({min(resolve_cpus) * 1e3:.1f}) ms | "
+              f"< {TARGET_WINDOW_S * 1e3:.0f} ms |")
+        return 0
+    held = sum(p.max_drift <= 1e-3 for p in batch.plants)
     print(f"07_05-walk: {clip.n_frames} frames, {len(plants)} detected plants "
           f"({sum(p.last - p.first + 1 for p in plants)} planted frames, detection "
           f"{detect_s * 1e3:.0f} ms) + rhand key 200 +-60; {batch.structures} structures, "
@@ -231,8 +251,9 @@ def main() -> int:
           f"{sequential_total * 1e3:.0f} ms | |")
     print(f"| batch speed-up (solve, median) | {sequential.seconds / median(solves):.1f}x | "
           f">= {TARGET_SPEEDUP:.0f}x |")
-    print(f"| drag: re-solve of the key's window ({window_rows} frames), 20 moves | "
-          f"{median(resolves) * 1e3:.1f} ({min(resolves) * 1e3:.1f}) ms | "
+    print(f"| drag: re-solve of the key's window ({window_rows} frames), 20 moves, wall / "
+          f"CPU | {median(resolves) * 1e3:.1f} ({min(resolves) * 1e3:.1f}) / "
+          f"{median(resolve_cpus) * 1e3:.1f} ({min(resolve_cpus) * 1e3:.1f}) ms | "
           f"< {TARGET_WINDOW_S * 1e3:.0f} ms |")
     print(f"| drag: whole EditSession.do per move | {median(moves) * 1e3:.1f} "
           f"({min(moves) * 1e3:.1f}) ms | |")

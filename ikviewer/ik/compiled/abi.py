@@ -199,13 +199,20 @@ TUPLES = {"frame": Frame, "outputs": Outputs, "fk": FK, "goals": Goals, "options
           "call": Call, "entry": Entry, "units": Units}
 
 
+# Where an empty array points: a kernel reads no element of it (a batch's many empty arrays,
+# the goals a structure has none of, cost ``ctypes.data``'s 2-4 µs each otherwise).
+_EMPTY = np.zeros(1)
+_EMPTY_ADDRESS = _EMPTY.ctypes.data
+
+
 def _address(array: np.ndarray) -> int:
     """The address of a C-contiguous array's first element (ctypes' from_buffer: a sixth of
-    ``array.ctypes.data``'s 2 µs; the latter for empty or read-only arrays, which it refuses)."""
+    ``array.ctypes.data``'s 2 µs; the latter for read-only arrays, which it refuses; a shared
+    8-byte buffer's for empty ones)."""
     try:
         return ctypes.addressof(ctypes.c_char.from_buffer(array))
     except (TypeError, ValueError):
-        return array.ctypes.data
+        return _EMPTY_ADDRESS if array.size == 0 else array.ctypes.data
 
 
 # (name, slot, float index, dtype, ndim) of every argument, in `ARGS` order: what `Pack` puts
@@ -216,6 +223,9 @@ _SPECS = tuple(
      0 if arg.kind in ("int", "bool", "float") else int(arg.kind[1:]))
     for arg in ARGS)
 _SPEC_BY_NAME = {name: (at, float_at, dtype, ndim) for name, at, float_at, dtype, ndim in _SPECS}
+# each group's specs in its named tuple's field order (`Pack.replaced` zips them)
+_GROUP_SPECS = {group: tuple((name, *_SPEC_BY_NAME[name]) for name in cls._fields)
+                for group, cls in TUPLES.items()}
 
 
 class Pack:
@@ -262,19 +272,23 @@ class Pack:
         pack's others: a batch call's pack from its engine's (`CompiledEngine.pack`), which
         costs the changed arguments only (written into a copy of this pack's Python list,
         then one array: a clip editor's key window makes dozens of these calls)."""
-        flat = dict(values)
-        for group, cls in TUPLES.items():
-            if group in flat and isinstance(flat[group], cls):
-                flat.update(flat.pop(group)._asdict())
-        unknown = sorted(set(flat) - set(BY_NAME))
+        items = []  # ((name, slot, float index, dtype, ndim), value) of every argument
+        unknown = []
+        for key, value in values.items():
+            group = TUPLES.get(key)
+            if group is not None and isinstance(value, group):
+                items.extend(zip(_GROUP_SPECS[key], value, strict=True))
+            elif key in _SPEC_BY_NAME:
+                items.append(((key, *_SPEC_BY_NAME[key]), value))
+            else:
+                unknown.append(key)
         if unknown:
-            raise TypeError(f"kernel arguments: unknown {unknown}")
+            raise TypeError(f"kernel arguments: unknown {sorted(unknown)}")
         other = Pack.__new__(Pack)
         other.floats = self.floats.copy()
         ints = self._int_list.copy()
         arrays = dict(self._arrays)
-        for name, value in flat.items():
-            at, float_at, dtype, ndim = _SPEC_BY_NAME[name]
+        for (name, at, float_at, dtype, ndim), value in items:
             if float_at >= 0:
                 other.floats[float_at] = float(value)
             elif dtype is None:
@@ -285,7 +299,7 @@ class Pack:
                 ints[at + 1:at + 1 + ndim] = value.shape
                 arrays[name] = value
         ints[0] = other.floats.ctypes.data
-        other.ints = np.array(ints, dtype=np.int64)
+        other.ints = np.fromiter(ints, dtype=np.int64, count=len(ints))
         other._int_list = ints
         other._arrays = arrays
         other.address = other.ints.ctypes.data

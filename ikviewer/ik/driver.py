@@ -556,16 +556,22 @@ def _restart(engine: Engine, run: _Run, targets: _Targets, rows: np.ndarray) -> 
 
 def _reports(engine: Engine, run: _Run) -> tuple[np.ndarray, ...]:
     """(F, m) position errors and (F, m) angle errors (deg), nan where a goal has none."""
-    count, m = run.x_sub.shape[0], len(engine.problem.goals)
+    return _goal_reports(engine, run.distance, run.angle, run.row_measure)
+
+
+def _goal_reports(engine: Engine, distance: np.ndarray, angle_rad: np.ndarray,
+                  row_measure: np.ndarray) -> tuple[np.ndarray, ...]:
+    """`_reports` of (F, mp) distances, (F, mo) angles (rad), (F, R) row goals' measures."""
+    count, m = distance.shape[0], len(engine.problem.goals)
     position = np.full((count, m), np.nan)
     angle = np.full((count, m), np.nan)
-    position[:, engine.position_goals] = run.distance
-    angle[:, engine.rotation_goals] = np.degrees(run.angle)
+    position[:, engine.position_goals] = distance
+    angle[:, engine.rotation_goals] = np.degrees(angle_rad)
     for slot, i in enumerate(engine.row_goals):
         if engine.terms[slot].angular:
-            angle[:, i] = np.degrees(run.row_measure[:, slot])
+            angle[:, i] = np.degrees(row_measure[:, slot])
         else:
-            position[:, i] = run.row_measure[:, slot]
+            position[:, i] = row_measure[:, slot]
     return position, angle
 
 
@@ -671,8 +677,10 @@ def solve_batch_in_rings(problem: Problem, rings: Sequence[slice],
         reached = np.zeros(count, dtype=bool)
         states = np.empty(count, dtype=object)
         iterations = np.zeros(count, dtype=int)
-        position = np.full((count, len(problem.goals)), np.nan)
-        angle = np.full((count, len(problem.goals)), np.nan)
+        distance = np.zeros((count, engine.position_goals.size))
+        angle_rad = np.zeros((count, engine.rotation_goals.size))
+        row_measure = np.zeros((count, engine.row_goals.size))
+        value_index = engine.model.value_index
         name = "numpy"
         for k, ring in enumerate(rings):
             size = ring.stop - ring.start
@@ -682,12 +690,16 @@ def solve_batch_in_rings(problem: Problem, rings: Sequence[slice],
             x_sub = engine.model.sub_values(full)
             run = _solved_run(engine, x_sub, _Targets(*(part[ring] for part in resolved)),
                               params, None)
-            values[ring] = _full_values(engine, full, run.x_sub)
+            solved = values[ring]  # (a view: `_full_values` written in place)
+            solved[...] = full
+            solved[:, value_index] = run.x_sub
             reached[ring] = run.reached
             states[ring] = run.state
             iterations[ring] = run.iterations
-            position[ring], angle[ring] = _reports(engine, run)
+            distance[ring], angle_rad[ring] = run.distance, run.angle
+            row_measure[ring] = run.row_measure
             name = run.engine_name
+        position, angle = _goal_reports(engine, distance, angle_rad, row_measure)
     finally:
         _give_back_engine(key, engine)
     return BatchResult(values=values, reached=reached, states=_state_values(states),

@@ -44,6 +44,8 @@ _NEXT = {Role.HIPS: (Role.SPINE, Role.NECK, Role.HEAD), Role.SPINE: (Role.NECK, 
          Role.UPPER_LEG: (Role.LOWER_LEG,), Role.LOWER_LEG: (Role.FOOT,),
          Role.FOOT: (Role.TOES,)}
 _GN_STEPS = 6  # Gauss-Newton steps for bones with fewer than three rotation DOFs
+# The twist-free rotation replaces the carried one only where it points this much closer.
+_TWIST_MARGIN = np.radians(0.5)
 
 
 def rest_values(skeleton: Skeleton) -> np.ndarray:
@@ -234,18 +236,20 @@ def transfer(source: Skeleton, source_frames: np.ndarray, target: Skeleton,
     turn = up_turn(source_up, target_up)
     align = body_frame(source, src_rest) @ body_frame(target, tgt_rest).T  # Q
     plan = segments(source, target, bone_map, src_rest, tgt_rest)
-    by_target = {seg.target: seg for seg in plan}
+    aims = {seg.target: _wanted_rotation(seg, source, target, src, src_rest, tgt_rest,
+                                         turn, align) for seg in plan}
     values = np.tile(rest_t, (count, 1))
     world = np.zeros((count, target.n_bones, 3, 3))
     for bone in target.bones:
         parent = np.tile(np.eye(3), (count, 1, 1)) if bone.is_root else world[:, bone.parent]
-        seg = by_target.get(bone.name)
-        if seg is None:
-            wanted = parent  # rest local rotation: identity
-        else:
-            wanted = _wanted_rotation(seg, source, target, src, src_rest, tgt_rest, turn, align)
-        local = np.swapaxes(parent, -1, -2) @ wanted
-        world[:, bone.index] = parent @ _set_rotation_dofs(bone, target, local, values)
+        if bone.name not in aims:
+            local = np.broadcast_to(np.eye(3), (count, 3, 3))  # rest local rotation
+            world[:, bone.index] = parent @ _set_rotation_dofs(bone, target, local, values)
+            continue
+        children = [(target.bones[c], aims[target.bones[c].name]) for c in bone.children
+                    if target.bones[c].name in aims]
+        world[:, bone.index] = parent @ _set_twist_held(bone, target, aims[bone.name], parent,
+                                                       children, values)
     notes = []
     scale = _place_root(source, target, src, src_rest, tgt_rest, turn, values, notes)
     return Transfer(values, turn, scale, plan, tuple(notes))
@@ -253,23 +257,78 @@ def transfer(source: Skeleton, source_frames: np.ndarray, target: Skeleton,
 
 def _wanted_rotation(seg: Segment, source: Skeleton, target: Skeleton, src: FKResult,
                      src_rest: FKResult, tgt_rest: FKResult, turn: np.ndarray,
-                     align: np.ndarray) -> np.ndarray:
-    """(F, 3, 3) the world rotation the target bone should have (steps 1-2)."""
+                     align: np.ndarray) -> tuple[np.ndarray, np.ndarray | None,
+                                                 np.ndarray | None]:
+    """(F, 3, 3) the world rotation the target bone should have (steps 1-2), with the
+    bone's rest direction d_t (3,) and the (F, 3) unit world directions it should point
+    along (both None when the bone has no direction: the twist transfer alone)."""
     d_t = _unit(direction_vectors(tgt_rest, target, seg.target, seg.target_next)[0])
     d_s = _unit(direction_vectors(src_rest, source, seg.source, seg.source_next,
                                   seg.source_tip)[0])
     g_source = src.rotation_bone_to_world[:, source.index(seg.source)]
     if not (np.linalg.norm(d_t) > 0 and np.linalg.norm(d_s) > 0):
-        return turn @ g_source @ align  # no direction: the twist transfer alone
+        return turn @ g_source @ align, None, None
     rest_turn = smallest_rotation(align @ d_t, d_s) @ align  # R_t
     carried = turn @ g_source @ rest_turn
     desired = _unit(direction_vectors(src, source, seg.source, seg.source_next,
                                       seg.source_tip) @ turn.T)
     current = carried @ d_t
     moving = np.linalg.norm(desired, axis=-1) > 0
-    swing = np.where(moving[:, None, None], smallest_rotation(current, np.where(
-        moving[:, None], desired, current)), np.eye(3))
-    return swing @ carried
+    aim = np.where(moving[:, None], desired, current)
+    swing = np.where(moving[:, None, None], smallest_rotation(current, aim), np.eye(3))
+    return swing @ carried, d_t, aim
+
+
+def _set_twist_held(bone, skeleton: Skeleton, aim, parent: np.ndarray, children: list,
+                    values: np.ndarray) -> np.ndarray:
+    """Step 3 for a mapped bone: the carried rotation or, on the frames where it points this
+    bone and its mapped children (each at its own best of the two) further from where they
+    should than the twist-free one does within the limits, the twist-free rotation. Writes
+    the DOFs into `values`; returns the realised local rotation."""
+    wanted, rest_dir, desired = aim
+    local = np.swapaxes(parent, -1, -2) @ wanted
+    if rest_dir is None or not _has_limits(bone):
+        return _set_rotation_dofs(bone, skeleton, local, values)
+    options = [(local, values.copy()), (_twist_free(rest_dir, parent, desired), values.copy())]
+    realised, misses = [], []
+    for rotation, scratch in options:
+        held = _set_rotation_dofs(bone, skeleton, rotation, scratch)
+        world = parent @ held
+        miss = _miss(world @ rest_dir, desired)
+        for child, (child_wanted, child_rest, child_desired) in children:
+            if child_rest is None:
+                continue
+            child_miss = []
+            for child_local in (np.swapaxes(world, -1, -2) @ child_wanted,
+                                _twist_free(child_rest, world, child_desired)):
+                child_held = _set_rotation_dofs(child, skeleton, child_local, scratch.copy())
+                child_miss.append(_miss(world @ child_held @ child_rest, child_desired))
+            miss = miss + np.minimum(*child_miss)
+        realised.append(held)
+        misses.append(miss)
+    take_free = misses[1] < misses[0] - _TWIST_MARGIN
+    base = int(skeleton.dof_start[bone.index])
+    span = slice(base, base + len(bone.dofs))
+    values[:, span] = np.where(take_free[:, None], options[1][1][:, span],
+                               options[0][1][:, span])
+    return np.where(take_free[:, None, None], realised[1], realised[0])
+
+
+def _twist_free(rest_dir: np.ndarray, parent: np.ndarray, desired: np.ndarray) -> np.ndarray:
+    """(F, 3, 3) the local rotation turning the rest direction onto `desired` (world) by the
+    smallest rotation in the parent's frame: no twist relative to the target's rest."""
+    return smallest_rotation(rest_dir, np.einsum("fji,fj->fi", parent, desired))
+
+
+def _has_limits(bone) -> bool:
+    return any(d.is_rotation and not (np.isinf(lo) and np.isinf(hi))
+               for d, (lo, hi) in zip(bone.dofs, bone.limits, strict=True))
+
+
+def _miss(pointing: np.ndarray, desired: np.ndarray) -> np.ndarray:
+    """(F,) angle (radians) between the (F, 3) unit directions."""
+    dot = np.einsum("fi,fi->f", _unit(pointing), _unit(desired))
+    return np.arccos(np.clip(dot, -1.0, 1.0))
 
 
 def _set_rotation_dofs(bone, skeleton: Skeleton, local: np.ndarray,

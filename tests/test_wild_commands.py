@@ -126,19 +126,19 @@ def test_convert_to_glb_writes_every_joint_and_frame(source, tmp_path: Path) -> 
         assert gltf.accessors[sampler.input].count == report["frames"]
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "known defect (sweep_wild.py, reported to the lead; ikviewer/edit/retarget is edit's): "
-    "a source whose joint frames are not its bones' rest frames (LaFAN1, Bandai-Namco: rest "
-    "lying along +X, ~90-180 degree rotations in every frame) carries a twist the ASF's "
-    "joint limits cannot hold, the clamp turns whole limbs away: mean 38-42 degrees onto "
-    "07-walk.asf (onto walk60.bvh, a target without limits: 0.03-0.15)"))
+@pytest.mark.parametrize("name", ["lafan1/walk1_subject1_first18.bvh",
+                                  "bandai/dataset-1_walk_normal_001.bvh"])
 def test_retarget_of_lafan1_onto_a_cmu_asf_keeps_the_limb_directions(wild, mocap,  # noqa: ANN001
-                                                                    tmp_path: Path) -> None:
-    source = wild.file("lafan1/walk1_subject1_first18.bvh")
+                                                                    tmp_path: Path,
+                                                                    name: str) -> None:
+    # Rest along +X with 90-180 degree rotations in every frame: the carried twist is one the
+    # ASF's limits cannot hold (38-42 degrees before the twist-free candidate; 3.6-6.9 after).
+    source = wild.file(name)
     target = mocap.file("07-walk.asf")
     code, out, err = run("retarget", str(source), "--to", str(target), "--out",
                          str(tmp_path / "out.bvh"), "--plants", "none", "--json")
     assert code == 0, err
     report = json.loads(out)
     assert report["coverage"] == 1.0
+    assert report["limit_breaks"] == 0
     assert report["angle_mean_deg"] < 10.0, report["angle_mean_deg"]

@@ -17,6 +17,16 @@ With G the world rotation of a bone (identity for every bone in its rest pose, s
    its order; a bone with one or two DOFs gets the closest rotation they can make, by a few
    Gauss-Newton steps on the rotation's log) and clamped into its limits; each child is then
    built on its parent's realised rotation. Unmapped bones keep their rest local rotation.
+   The direction is what must transfer; the twist is the source's only where the target can
+   hold it. A source whose joint frames are not its bones' rest frames (LaFAN1, Bandai-Namco:
+   rest along +X, 90-180 degree rotations in every frame) carries twists a CMU ASF's limits
+   cannot hold (a half turn about the femur's own axis), and clamping such a rotation turns
+   the whole limb. So a bone with limits has a second candidate, the twist-free local
+   rotation: its rest direction turned onto the desired one by the smallest rotation in the
+   parent's realised frame (no twist relative to the target's rest). Both are clamped, and
+   per frame the twist-free one is taken where it points the bone, plus each of its mapped
+   children at the better of its own two candidates, closer (summed angles, by more than
+   half a degree) than the carried one does. Bones without limits keep the carried rotation.
 4. Root path: the hips go where the source's go, scaled by the ratio of leg lengths
    (upper plus lower leg, rest pose), ``W k p_hips``: the translation DOFs of the hips, or of
    their nearest ancestor with three, take it up.

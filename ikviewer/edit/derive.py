@@ -563,6 +563,9 @@ def _solve_from_keys(ik, clip: Clip, signature: tuple, group: np.ndarray, plan: 
     ends = [*bounds[1:].tolist(), order.size]
     rings = [slice(a, b) for a, b in zip(bounds.tolist(), ends, strict=True)]
     ordered = rest[order]
+    if limits is not None:  # inside the limits (or no further out than the original)
+        low = np.minimum(limits[:, 0], original[ordered])
+        high = np.maximum(limits[:, 1], original[ordered])
 
     def start_of(k: int, solved: np.ndarray) -> np.ndarray:
         """Ring k's start: from its inner neighbours' solved values, faded."""
@@ -573,9 +576,8 @@ def _solve_from_keys(ik, clip: Clip, signature: tuple, group: np.ndarray, plan: 
         neighbour = rows - side[inside] * (ring[inside] - int(chunks[k]) * RING_ROWS)
         scale = (weight[rows] / np.maximum(weight[neighbour], 1e-12))[:, None]
         start = original[rows] + scale * (values[neighbour] - original[neighbour])
-        if limits is not None:  # inside the limits (or no further out than the original)
-            start = np.clip(start, np.minimum(limits[:, 0], original[rows]),
-                            np.maximum(limits[:, 1], original[rows]))
+        if limits is not None:
+            start = np.clip(start, low[rings[k]], high[rings[k]])
         return start
 
     if sequential:  # (frame by frame: each ring's rows one `solve` each)

@@ -228,6 +228,21 @@ _GROUP_SPECS = {group: tuple((name, *_SPEC_BY_NAME[name]) for name in cls._field
                 for group, cls in TUPLES.items()}
 
 
+def _put(spec: tuple, value: object, ints: list[int], floats, arrays: dict) -> None:
+    """Write one argument (`spec`: name, int slot, float index, dtype, ndim) into a pack's
+    ints list, floats (list or array) and kept arrays, an array checked against its kind."""
+    name, at, float_at, dtype, ndim = spec
+    if float_at >= 0:
+        floats[float_at] = float(value)
+    elif dtype is None:
+        ints[at] = int(value)
+    else:
+        _check_array(name, value, dtype, ndim)
+        ints[at] = _address(value)
+        ints[at + 1:at + 1 + ndim] = value.shape
+        arrays[name] = value
+
+
 class Pack:
     """The kernel's arguments packed as the entry reads them: `ints` (N_SLOTS,) int64 and
     `floats` (N_FLOATS,) float64. The pack holds addresses: it keeps a reference to every
@@ -249,17 +264,8 @@ class Pack:
         ints = [0] * N_SLOTS
         floats = [0.0] * max(N_FLOATS, 1)
         arrays: dict[str, np.ndarray] = {}
-        for name, at, float_at, dtype, ndim in _SPECS:
-            value = flat[name]
-            if float_at >= 0:
-                floats[float_at] = float(value)
-            elif dtype is None:
-                ints[at] = int(value)
-            else:
-                _check_array(name, value, dtype, ndim)
-                ints[at] = _address(value)
-                ints[at + 1:at + 1 + ndim] = value.shape
-                arrays[name] = value
+        for spec in _SPECS:
+            _put(spec, flat[spec[0]], ints, floats, arrays)
         self.floats = np.array(floats, dtype=np.float64)
         ints[0], ints[1] = self.floats.ctypes.data, N_FLOATS
         self.ints = np.array(ints, dtype=np.int64)
@@ -288,16 +294,8 @@ class Pack:
         other.floats = self.floats.copy()
         ints = self._int_list.copy()
         arrays = dict(self._arrays)
-        for (name, at, float_at, dtype, ndim), value in items:
-            if float_at >= 0:
-                other.floats[float_at] = float(value)
-            elif dtype is None:
-                ints[at] = int(value)
-            else:
-                _check_array(name, value, dtype, ndim)
-                ints[at] = _address(value)
-                ints[at + 1:at + 1 + ndim] = value.shape
-                arrays[name] = value
+        for spec, value in items:
+            _put(spec, value, ints, other.floats, arrays)
         ints[0] = other.floats.ctypes.data
         other.ints = np.fromiter(ints, dtype=np.int64, count=len(ints))
         other._int_list = ints

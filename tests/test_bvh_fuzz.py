@@ -334,3 +334,20 @@ def test_dropping_a_value_from_a_frame_is_always_reported(
         return
     assert f"frame {row + 1} has too few values" in info.value.message
     assert f"expected {len(values)}, found {len(values) - 1}" in info.value.message
+
+
+def test_auto_keeps_its_choice_on_a_near_tie_through_a_write() -> None:
+    """Hypothesis's find: the inner joints' values as near their OFFSET as zero (a tie up to
+    the 17th digit, which a write at 15 significant digits moves) read as add, written, then
+    read back as replace. A near tie is a tie (read as add) both times."""
+    text = "\n".join([
+        "HIERARCHY", "ROOT r", "{", "OFFSET 0 0 0", "CHANNELS 2 Xposition Yposition",
+        "JOINT a", "{", "OFFSET 1 0 0", "CHANNELS 1 Xposition",
+        "JOINT b", "{", "OFFSET -179.393730038142 0 0", "CHANNELS 1 Xposition",
+        "End Site", "{", "OFFSET 0 1 0", "}", "}", "}", "}",
+        "MOTION", "Frames: 2", "Frame Time: 0.1",
+        "0 0 0 332.99999999999994", "0 0 1 -179.564638241333", ""])
+    auto = parse_bvh(text)
+    again = parse_bvh(format_bvh(auto.motion))
+    assert auto.skeleton.metadata["bvh_positions"] == "add"
+    assert again.skeleton.metadata["bvh_positions"] == "add"

@@ -10,7 +10,9 @@ from the file itself, always over every frame (`decide_positions`):
 
 1. Joints below the root that have position channels and a non-zero OFFSET: ``replace`` when
    most of them have channel values closer to their OFFSET than to zero, summed over every
-   frame (a tie: the sums over all of them decide). Blender writes OFFSET + the pose's small
+   frame (a tie: the sums over all of them decide; sums equal to 1e-9 of the larger are a
+   tie, and a tie of the sums is ``add``, so writing a file and reading it back keeps the
+   choice). Blender writes OFFSET + the pose's small
    displacement, Bandai-Namco the OFFSET on every joint; ``add`` files hold displacements.
    (Counting joints, not summing their distances, keeps a travelling hips joint below a
    ground-level root, as in Bandai-Namco's files, from outvoting the others.)
@@ -45,6 +47,8 @@ from ikviewer.model import Bone, Skeleton
 FLOOR_SHIFT = 0.1  # rule 2a applies when |OFFSET along up| > this x the standing height
 ON_FLOOR = 0.25  # ... and one reading's floor is within this x the height of 0
 DECISION_FRAMES = 240  # rule 2a measures at most this many evenly spaced frames
+TIE = 1e-9  # two sums this close (relative) are a tie: a write at 15 significant digits
+# moves the 16th, and a choice must not flip when a file is written and read back
 
 
 class BVHPositions(str, Enum):
@@ -111,6 +115,12 @@ class PositionsChoice(NamedTuple):
     evidence: str
 
 
+def _compare(a: float, b: float) -> int:
+    """1 when a < b, -1 when b < a, 0 when they are equal within `TIE` of the larger."""
+    margin = TIE * max(abs(a), abs(b))
+    return 1 if a < b - margin else -1 if b < a - margin else 0
+
+
 def _closeness(values: np.ndarray, offset: np.ndarray) -> tuple[float, float]:
     """(sum over frames of |values - offset|, of |values|)."""
     return (float(np.linalg.norm(values - offset, axis=1).sum()),
@@ -131,7 +141,8 @@ def _root_floor(skeleton: Skeleton, frames: np.ndarray, root: Bone) -> Positions
     floor_add, floor_replace = figure.floor, figure.floor - shift
     if min(abs(floor_add), abs(floor_replace)) > ON_FLOOR * figure.height_units:
         return None
-    chosen = BVHPositions.REPLACE if abs(floor_replace) < abs(floor_add) else BVHPositions.ADD
+    nearer = _compare(abs(floor_replace), abs(floor_add))
+    chosen = BVHPositions.REPLACE if nearer > 0 else BVHPositions.ADD
     return PositionsChoice(chosen, "root floor", (
         f"root OFFSET {_vector(root.offset)}: read as replace the body's floor is at "
         f"{floor_replace:.4g}, as add at {floor_add:.4g} (standing height "
@@ -160,9 +171,9 @@ def decide_positions(skeleton: Skeleton, frames: np.ndarray) -> PositionsChoice:
         for bone in inner:
             near, far = _closeness(translations(frames, position_columns(skeleton, bone)),
                                    bone.offset)
-            votes += 1 if near < far else -1 if far < near else 0
+            votes += _compare(near, far)
             to_offset, to_zero = to_offset + near, to_zero + far
-        replace = votes > 0 or (votes == 0 and to_offset < to_zero)
+        replace = votes > 0 or (votes == 0 and _compare(to_offset, to_zero) > 0)
         chosen = BVHPositions.REPLACE if replace else BVHPositions.ADD
         nearer = (len(inner) + votes) // 2 if votes >= 0 else (len(inner) - votes) // 2
         return PositionsChoice(chosen, "inner joints", (
@@ -179,7 +190,7 @@ def decide_positions(skeleton: Skeleton, frames: np.ndarray) -> PositionsChoice:
             return by_floor
         near, far = _closeness(translations(frames, position_columns(skeleton, root)),
                                root.offset)
-        chosen = BVHPositions.REPLACE if near < far else BVHPositions.ADD
+        chosen = BVHPositions.REPLACE if _compare(near, far) > 0 else BVHPositions.ADD
         return PositionsChoice(chosen, "root values", (
             f"root OFFSET {_vector(root.offset)}: the root's position values are "
             f"{near / frames.shape[0]:.4g} from it and {far / frames.shape[0]:.4g} from zero "

@@ -8,6 +8,15 @@ skeleton. Each row: role coverage, mean and 95th-percentile limb-direction angle
 of source and output, the share of the source's contact frames where the output's foot is
 still, limit breaks, and the time of `retarget` (median of the repeats, the range in
 brackets; the machine is shared). A script, not a test: nothing asserts.
+
+``--corpus [--to 02.asf ...] [--only TEXT] [--plants]``: instead, every BVH of
+``../shared/wild`` and the CMU BVH onto each ASF of ``../shared/mocap`` named by ``--to``
+(default 02.asf and 07-walk.asf), without plants unless ``--plants``. Each row: frames, mean
+and 95th-percentile limb-direction angle, then the frame-to-frame coherence (`measures.
+rotation_jumps_deg`): the three mapped bones whose local rotation jumps most between two
+frames, each as ``bone max/p99 (source's max/p99)`` in degrees, the source's being its mapped
+bone's; ``flips``, the (frame, bone) jumps over 90 degrees where the source's is under 30, and
+``pops``, those more than 15 degrees over the source's.
 """
 
 from __future__ import annotations
@@ -22,11 +31,14 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))  # run from a checkout without installing
 sys.path.insert(0, str(REPO / "tests"))
 
+import numpy as np  # noqa: E402
 from retarget_skeletons import FAMILIES, humanoid_bvh  # noqa: E402
 
 from ikviewer.edit.retarget import RetargetParams, auto_map, retarget  # noqa: E402
+from ikviewer.edit.retarget.measures import rotation_jumps_deg  # noqa: E402
 from ikviewer.formats import load  # noqa: E402
 from ikviewer.formats.clips import Clip  # noqa: E402
+from ikviewer.kinematics.fk import forward_kinematics_batch  # noqa: E402
 
 SHARED = REPO.parent / "shared"
 
@@ -34,7 +46,15 @@ SHARED = REPO.parent / "shared"
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--corpus", action="store_true",
+                        help="the wild corpus onto CMU ASFs, with the rotation jumps")
+    parser.add_argument("--to", nargs="+", default=["02.asf", "07-walk.asf"])
+    parser.add_argument("--only", default="", help="corpus files whose path contains this")
+    parser.add_argument("--plants", action="store_true", help="--corpus with plants")
     args = parser.parse_args()
+    if args.corpus:
+        corpus(args.to, args.only, args.plants)
+        return
     source = Clip.open(SHARED / "mocap" / "07-walk.asf", SHARED / "mocap" / "07_05-walk.amc")
     with tempfile.TemporaryDirectory() as name:
         targets = {}
@@ -63,6 +83,42 @@ def main() -> None:
                   f"{r.angle_p95_deg:6.2f} {100 * r.skate_source:4.1f}/{100 * r.skate_output:4.1f}%"
                   f" {planted:>8} {r.limit_breaks:>6}  {statistics.median(times):.2f} "
                   f"[{min(times):.2f}-{max(times):.2f}]")
+
+
+def corpus(target_names: list[str], only: str, plants: bool) -> None:
+    """The --corpus table (see the module docstring)."""
+    sources = sorted((SHARED / "wild").glob("*/*.bvh")) + [SHARED / "mocap/131_01.bvh"]
+    sources = [p for p in sources if p.is_file() and only in str(p)]
+    for name in target_names:
+        target = load(SHARED / "mocap" / name).skeleton
+        print(f"onto {name}, plants {'auto' if plants else 'none'}: mean/p95 limb angle, "
+              "the 3 largest jumps bone max/p99 (source max/p99), flips")
+        totals = []
+        for path in sources:
+            clip = Clip.open(path)
+            r = retarget(clip, target, params=RetargetParams(plants=plants))
+            jump_t = rotation_jumps_deg(target, forward_kinematics_batch(target, r.clip.values))
+            jump_s = rotation_jumps_deg(clip.skeleton,
+                                        forward_kinematics_batch(clip.skeleton, clip.original))
+            if jump_t.shape[0] == 0:
+                continue
+            rows, flips, pops = [], 0, 0
+            for t, s in r.bone_map.pairs.items():
+                out, src = jump_t[:, target.index(t)], jump_s[:, clip.skeleton.index(s)]
+                flips += int(np.count_nonzero((out > 90.0) & (src < 30.0)))
+                pops += int(np.count_nonzero(out > src + 15.0))
+                rows.append((out.max(), np.percentile(out, 99), src.max(),
+                             np.percentile(src, 99), t))
+            rows.sort(reverse=True)
+            worst = "  ".join(f"{t} {m:.0f}/{p:.0f} ({sm:.0f}/{sp:.0f})"
+                              for m, p, sm, sp, t in rows[:3])
+            label = f"{path.parent.name}/{path.stem}"[:30]
+            print(f"{label:<30} {clip.n_frames:4d} {r.angle_mean_deg:5.2f} "
+                  f"{r.angle_p95_deg:6.2f} | {worst} | flips {flips} pops {pops}", flush=True)
+            totals.append((r.angle_mean_deg, r.angle_p95_deg, flips, pops))
+        mean, p95, flips, pops = np.array(totals).T
+        print(f"{len(totals)} files: mean of the mean angles {mean.mean():.2f}, of the p95 "
+              f"{p95.mean():.2f}; flips {flips.sum():.0f}, pops {pops.sum():.0f}\n")
 
 
 if __name__ == "__main__":

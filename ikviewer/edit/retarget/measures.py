@@ -8,6 +8,9 @@
   the lower foot's height) moves faster than 0.5 m/s, both scaled to the figure: 5 cm and
   0.5 m/s are taken for a 1.75 m person, so the limits are 0.05/1.75 and 0.5/1.75 of the
   figure's standing height (`kinematics.figure`).
+- **rotation jump**: per bone and pair of consecutive frames, the angle of the bone's local
+  rotation at frame k+1 relative to frame k (``G_parent^T G`` from the FK), degrees: a wrist
+  that flips between frames shows as a jump near 180 where its source's is a few degrees.
 - **planted share**: over the source's foot-contact frames (its detected plants), the share
   where the output's mapped foot moves slower than a quarter of the output figure's height
   per second.
@@ -45,6 +48,19 @@ def limb_angles_deg(source: Skeleton, source_fk: FKResult, target: Skeleton,
         columns.append(np.degrees(np.arccos(np.clip(cosine, -1.0, 1.0))))
     return np.stack(columns, axis=1) if columns else np.zeros((target_fk.start_world.shape[0],
                                                               0))
+
+
+def rotation_jumps_deg(skeleton: Skeleton, fk: FKResult) -> np.ndarray:
+    """(F - 1, n_bones) angle of each bone's local rotation at frame k + 1 relative to frame k,
+    degrees (the angle is the same in any fixed frame of the bone or its parent)."""
+    world = fk.rotation_bone_to_world
+    parents = np.array([b.parent if not b.is_root else -1 for b in skeleton.bones])
+    parent_world = np.where((parents < 0)[None, :, None, None], np.eye(3),
+                            world[:, np.maximum(parents, 0)])
+    local = np.swapaxes(parent_world, -1, -2) @ world
+    step = np.swapaxes(local[:-1], -1, -2) @ local[1:]
+    cosine = (np.trace(step, axis1=-2, axis2=-1) - 1.0) / 2.0
+    return np.degrees(np.arccos(np.clip(cosine, -1.0, 1.0)))
 
 
 def foot_speeds(fk: FKResult, skeleton: Skeleton, feet: Sequence[str],

@@ -39,6 +39,7 @@ from typing import NamedTuple
 import numpy as np
 
 from ikviewer.edit.retarget.bonemap import BoneMap
+from ikviewer.edit.retarget.coherence import into_limits, rotation_steps, steady_path
 from ikviewer.kinematics.fk import FKResult, forward_kinematics_batch
 from ikviewer.kinematics.rotations import euler_to_matrix, matrix_to_euler_batch, rotation_log
 from ikviewer.model.bone_names import Side
@@ -56,9 +57,9 @@ _NEXT = {Role.HIPS: (Role.SPINE, Role.NECK, Role.HEAD), Role.SPINE: (Role.NECK, 
 _GN_STEPS = 6  # Gauss-Newton steps for bones with fewer than three rotation DOFs
 # The twist-free rotation replaces the carried one only where it points this much closer.
 _TWIST_MARGIN = np.radians(0.5)
-# An angle outside its limits goes to the end nearest round the circle; where the two ends are
-# within this of equally near, it stays at the end the last clear frame took.
-_END_MARGIN = np.radians(30.0)
+# The candidates are chosen along the frames at once: one degree of rotation between two frames
+# costs as much as this many degrees of direction miss at one frame.
+_JUMP_WEIGHT = 1.0
 
 
 def rest_values(skeleton: Skeleton) -> np.ndarray:
@@ -319,7 +320,10 @@ def _set_twist_held(bone, skeleton: Skeleton, aim, parent: np.ndarray, children:
             miss = miss + np.minimum(*child_miss)
         realised.append(held)
         misses.append(miss)
-    take_free = misses[1] < misses[0] - _TWIST_MARGIN
+    steps = np.stack([np.stack([rotation_steps(a, b) for b in realised], axis=-1)
+                      for a in realised], axis=-2)  # (F - 1, 2, 2) [k, from, to]
+    costs = np.stack([misses[0], misses[1] + _TWIST_MARGIN], axis=1)
+    take_free = steady_path(costs, steps, _JUMP_WEIGHT) == 1
     base = int(skeleton.dof_start[bone.index])
     span = slice(base, base + len(bone.dofs))
     values[:, span] = np.where(take_free[:, None], options[1][1][:, span],
@@ -371,36 +375,6 @@ def _set_rotation_dofs(bone, skeleton: Skeleton, local: np.ndarray,
             present[:, slot] = into_limits(column, low, high)
         values[:, base + k] = present[:, slot]
     return c @ euler_to_matrix(present, order) @ c.T
-
-
-def into_limits(angles: np.ndarray, low: float, high: float) -> np.ndarray:
-    """(F,) angles (radians, one DOF along the frames) clamped into [low, high] round the
-    circle: each frame's angle at the turn (a multiple of 2 pi away) that is inside the range
-    or, outside it, nearest an end, then clamped. A plain clamp sends an angle just past
-    +180 degrees to the far end of a range like (-180, 0) and one just short to the near end:
-    a half turn between two frames. Where the two ends are nearly equally near (within
-    `_END_MARGIN`, the wanted angle across the range from it), a frame keeps the end of the
-    last frame before it that was clear (the first clear one's at the start), so the angle
-    does not flip back and forth as the wanted one wavers there."""
-    turns = 2.0 * np.pi * np.arange(-2, 3)
-    shifted = np.asarray(angles, float)[:, None] + turns  # (F, 5)
-    gap = np.maximum(low - shifted, 0.0) + np.maximum(shifted - high, 0.0)
-    order = np.argsort(gap, axis=1, kind="stable")
-    best = order[:, 0]
-    rows = np.arange(shifted.shape[0])
-    second_gap = gap[rows, order[:, 1]]
-    clamped = np.clip(shifted, low, high)
-    # a near tie matters only between two turns that clamp to different ends
-    tied = ((second_gap - gap[rows, best] < _END_MARGIN)
-            & (np.abs(clamped[rows, best] - clamped[rows, order[:, 1]]) > 1e-12))
-    if np.any(tied) and not np.all(tied):
-        clear = np.where(~tied, rows, -1)
-        last = np.maximum.accumulate(clear)
-        last[last < 0] = int(np.flatnonzero(~tied)[0])
-        end = clamped[last, best[last]]  # the end (or inside value) that clear frame took
-        choice = np.argmin(np.abs(clamped - end[:, None]), axis=1)
-        best = np.where(tied, choice, best)
-    return clamped[rows, best]
 
 
 def _fit_partial(wanted: np.ndarray, angles: np.ndarray, slots: list[int],

@@ -250,8 +250,17 @@ def transfer(source: Skeleton, source_frames: np.ndarray, target: Skeleton,
     turn = up_turn(source_up, target_up)
     align = body_frame(source, src_rest) @ body_frame(target, tgt_rest).T  # Q
     plan = segments(source, target, bone_map, src_rest, tgt_rest)
-    aims = {seg.target: _wanted_rotation(seg, source, target, src, src_rest, tgt_rest,
-                                         turn, align) for seg in plan}
+    aims, turns, relative, chosen = {}, {}, {}, {}
+    for seg in sorted(plan, key=lambda seg: target.index(seg.target)):  # parents first
+        ancestors = (target.bones[a].name for a in target.ancestors(target.index(seg.target))[1:])
+        held_by = next((a for a in ancestors if a in turns), None)
+        aims[seg.target], own = _wanted_rotation(seg, source, target, src, src_rest, tgt_rest,
+                                                 turn, align)
+        if own is not None:
+            turns[seg.target] = own
+        elif held_by is not None:
+            relative[seg.target] = (held_by, _carried_below(seg, turn, src, source,
+                                                            turns[held_by]))
     values = np.tile(rest_t, (count, 1))
     world = np.zeros((count, target.n_bones, 3, 3))
     for bone in target.bones:
@@ -260,10 +269,16 @@ def transfer(source: Skeleton, source_frames: np.ndarray, target: Skeleton,
             local = np.broadcast_to(np.eye(3), (count, 3, 3))  # rest local rotation
             world[:, bone.index] = parent @ _set_rotation_dofs(bone, target, local, values)
             continue
+        if bone.name in relative:
+            held_by, carried = relative[bone.name]
+            dropped = chosen[held_by] @ np.swapaxes(aims[held_by][0], -1, -2)
+            aims[bone.name] = (dropped @ carried, None, None)
         children = [(target.bones[c], aims[target.bones[c].name]) for c in bone.children
                     if target.bones[c].name in aims]
-        world[:, bone.index] = parent @ _set_twist_held(bone, target, aims[bone.name], parent,
-                                                       children, values)
+        local, chosen_local = _set_twist_held(bone, target, aims[bone.name], parent, children,
+                                              values)
+        world[:, bone.index] = parent @ local
+        chosen[bone.name] = parent @ chosen_local
     notes = []
     scale = _place_root(source, target, src, src_rest, tgt_rest, turn, values, notes)
     return Transfer(values, turn, scale, plan, tuple(notes))
@@ -271,17 +286,21 @@ def transfer(source: Skeleton, source_frames: np.ndarray, target: Skeleton,
 
 def _wanted_rotation(seg: Segment, source: Skeleton, target: Skeleton, src: FKResult,
                      src_rest: FKResult, tgt_rest: FKResult, turn: np.ndarray,
-                     align: np.ndarray) -> tuple[np.ndarray, np.ndarray | None,
-                                                 np.ndarray | None]:
+                     align: np.ndarray
+                     ) -> tuple[tuple[np.ndarray, np.ndarray | None, np.ndarray | None],
+                                np.ndarray | None]:
     """(F, 3, 3) the world rotation the target bone should have (steps 1-2), with the
     bone's rest direction d_t (3,) and the (F, 3) unit world directions it should point
-    along (both None when the bone has no direction: the twist transfer alone)."""
+    along (both None when the bone has no direction: the twist transfer alone, with the
+    body alignment Q for R_t; see `_relative_rotation` for the bones below one with a
+    direction); and the bone's swing S (F, 3, 3) and rest turn R_t (3, 3), None without a
+    direction."""
     d_t = _unit(direction_vectors(tgt_rest, target, seg.target, seg.target_next)[0])
     d_s = _unit(direction_vectors(src_rest, source, seg.source, seg.source_next,
                                   seg.source_tip)[0])
     g_source = src.rotation_bone_to_world[:, source.index(seg.source)]
     if not (np.linalg.norm(d_t) > 0 and np.linalg.norm(d_s) > 0):
-        return turn @ g_source @ align, None, None
+        return (turn @ g_source @ align, None, None), None
     rest_turn = smallest_rotation(align @ d_t, d_s) @ align  # R_t
     carried = turn @ g_source @ rest_turn
     desired = _unit(direction_vectors(src, source, seg.source, seg.source_next,
@@ -290,19 +309,35 @@ def _wanted_rotation(seg: Segment, source: Skeleton, target: Skeleton, src: FKRe
     moving = np.linalg.norm(desired, axis=-1) > 0
     aim = np.where(moving[:, None], desired, current)
     swing = np.where(moving[:, None, None], smallest_rotation(current, aim), np.eye(3))
-    return swing @ carried, d_t, aim
+    return (swing @ carried, d_t, aim), (swing, rest_turn)
+
+
+def _carried_below(seg: Segment, turn: np.ndarray, src: FKResult, source: Skeleton,
+                   held: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
+    """(F, 3, 3) the world rotation wanted for a bone without a direction (an end bone whose
+    source tail has no length: Bandai-Namco's hands, head and toes; the CMU BVH's hands) below
+    a mapped bone with one: its source rotation carried with that bone's swing and rest turn,
+    ``S_a W G_s R_a``, so that it keeps its source's rotation relative to the bone above.
+    Carried with the body alignment Q alone, it kept the offset between the two skeletons' rest
+    frames of the bone above: Bandai-Namco's toes wanted a rotation far outside CMU's rx range
+    and flipped between its ends. Where the bone above took its twist-free candidate, the
+    twist that one dropped is dropped here too (the caller's ``dropped``); the twist its
+    limits could not hold is not: a CMU wrist's ry takes up the forearm's twist."""
+    swing, rest_turn = held
+    return swing @ turn @ src.rotation_bone_to_world[:, source.index(seg.source)] @ rest_turn
 
 
 def _set_twist_held(bone, skeleton: Skeleton, aim, parent: np.ndarray, children: list,
                     values: np.ndarray) -> np.ndarray:
     """Step 3 for a mapped bone: the carried rotation or, on the frames where it points this
     bone and its mapped children (each at its own best of the two) further from where they
-    should than the twist-free one does within the limits, the twist-free rotation. Writes
-    the DOFs into `values`; returns the realised local rotation."""
+    should than the twist-free one does within the limits, the twist-free rotation (chosen
+    along the frames, `coherence.steady_path`). Writes the DOFs into `values`; returns the
+    realised local rotation and the chosen one before the limits, both (F, 3, 3)."""
     wanted, rest_dir, desired = aim
     local = np.swapaxes(parent, -1, -2) @ wanted
     if rest_dir is None or not _has_limits(bone):
-        return _set_rotation_dofs(bone, skeleton, local, values)
+        return _set_rotation_dofs(bone, skeleton, local, values), local
     options = [(local, values.copy()), (_twist_free(rest_dir, parent, desired), values.copy())]
     realised, misses = [], []
     for rotation, scratch in options:
@@ -328,7 +363,8 @@ def _set_twist_held(bone, skeleton: Skeleton, aim, parent: np.ndarray, children:
     span = slice(base, base + len(bone.dofs))
     values[:, span] = np.where(take_free[:, None], options[1][1][:, span],
                                options[0][1][:, span])
-    return np.where(take_free[:, None, None], realised[1], realised[0])
+    return (np.where(take_free[:, None, None], realised[1], realised[0]),
+            np.where(take_free[:, None, None], options[1][0], options[0][0]))
 
 
 def _twist_free(rest_dir: np.ndarray, parent: np.ndarray, desired: np.ndarray) -> np.ndarray:

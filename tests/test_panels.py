@@ -28,21 +28,29 @@ implot = pytest.importorskip("imgui_bundle").implot
 
 RECORDED = ("button", "small_button", "slider_float", "slider_int", "checkbox", "begin_combo",
             "selectable", "input_text", "input_text_with_hint", "drag_float3",
-            "menu_item_simple", "collapsing_header", "invisible_button")
+            "menu_item_simple", "collapsing_header", "invisible_button", "text_disabled")
 
 
 class HeadlessUi:
     """ImGui + ImPlot contexts with no backend; remembers where each labelled widget was."""
 
     def __init__(self, monkeypatch: pytest.MonkeyPatch, size: tuple[int, int]) -> None:
+        from ikviewer.viewer.window import _setup_imgui_style
+
+        # Made current here: ImGui's create_context keeps an earlier context current, and a
+        # test that left one open would otherwise lay out (and style) its panels in it.
         self.context = imgui.create_context()
+        imgui.set_current_context(self.context)
         self.plot_context = implot.create_context()
+        implot.set_current_context(self.plot_context)
         self.io = imgui.get_io()
-        self.io.set_ini_filename(None)
+        _setup_imgui_style(1.0)  # the viewer's font and style: the layout a user sees
         self.io.display_size = imgui.ImVec2(*size)
         self.io.delta_time = 1.0 / 60.0
         self.io.backend_flags |= imgui.BackendFlags_.renderer_has_textures
         self.rects: dict[str, tuple[float, float, float, float]] = {}
+        # Each widget's window's visible area (its clip rect) when it was drawn.
+        self.visible_in: dict[str, tuple[float, float, float, float]] = {}
         for name in RECORDED:
             monkeypatch.setattr(imgui, name, self._recording(getattr(imgui, name)))
 
@@ -51,6 +59,8 @@ class HeadlessUi:
             result = real(label, *args, **kwargs)
             low, high = imgui.get_item_rect_min(), imgui.get_item_rect_max()
             self.rects[label] = (low.x, low.y, high.x, high.y)
+            clip = imgui.internal.get_current_window().clip_rect
+            self.visible_in[label] = (clip.min.x, clip.min.y, clip.max.x, clip.max.y)
             return result
 
         return wrapper
@@ -68,6 +78,7 @@ class HeadlessUi:
         """Move to the widget called `label` (at `fraction_x` of its width) and click."""
         self.frame(state, 3)  # auto-sized windows settle over a couple of frames
         assert label in self.rects, f"no widget {label!r} was drawn"
+        self.scroll_into_view(state, label)
         x0, y0, x1, y1 = self.rects[label]
         self.io.add_mouse_pos_event(x0 + (x1 - x0) * fraction_x, (y0 + y1) / 2.0)
         self.frame(state)
@@ -75,6 +86,23 @@ class HeadlessUi:
         self.frame(state)
         self.io.add_mouse_button_event(0, False)
         self.frame(state, 2)
+
+    def scroll_into_view(self, state: AppState, label: str, max_turns: int = 60) -> None:
+        """Turn the mouse wheel over the window of the widget called `label`, as a user
+        would, until the widget's middle lies inside that window's visible area (a panel
+        taller than the screen scrolls; a click outside it would hit nothing). Fails the test
+        when it cannot be brought into view."""
+        for _ in range(max_turns):
+            x0, y0, x1, y1 = self.rects[label]
+            left, top, right, bottom = self.visible_in[label]
+            middle = (y0 + y1) / 2.0
+            if top <= middle <= bottom and left < x1 and x0 < right:
+                return
+            self.io.add_mouse_pos_event((left + right) / 2.0, (top + bottom) / 2.0)
+            self.io.add_mouse_wheel_event(0.0, -1.0 if middle > bottom else 1.0)
+            self.frame(state)
+        pytest.fail(f"widget {label!r} at {self.rects[label]} stays outside its window's "
+                    f"visible area {self.visible_in[label]}")
 
     def drag(self, state: AppState, label: str, from_x: float, to_x: float) -> None:
         """Press on the widget called `label` at fraction `from_x` of its width, move to
@@ -104,7 +132,7 @@ class HeadlessUi:
 
     def close(self) -> None:
         implot.destroy_context(self.plot_context)
-        imgui.destroy_context(self.context)
+        imgui.destroy_context(self.context)  # (no context is current after this)
 
 
 @pytest.fixture
@@ -451,7 +479,10 @@ def test_panels_post_requests_that_the_loop_applies(monkeypatch: pytest.MonkeyPa
     real_apply = apply_requests
     monkeypatch.setattr(f"{__name__}.apply_requests",
                         lambda s: applied.append(len(s.ui.requests)) or 0)
-    ui.click(state, "Reset pose (R)")
+    try:
+        ui.click(state, "Reset pose (R)")
+    finally:
+        ui.close()  # (left open, later tests' panels were drawn in this context)
     assert sum(applied) >= 1 and state.ui.requests
     assert all(action is actions.reset_pose for action, _, _ in state.ui.requests)
     values = state.session.document.values.copy()
@@ -588,6 +619,45 @@ def test_every_widget_fits_its_column(monkeypatch: pytest.MonkeyPatch, size: tup
         assert x1 - x0 >= needed
     finally:
         headless.close()
+
+
+def test_the_lengths_line_wraps_inside_the_file_section(ui: HeadlessUi, tmp_path: Path) -> None:
+    """A BVH whose height reads as metres says so in a line longer than the right column: it
+    wraps inside the column (it was cut at the edge, "... from its he"), and the buttons
+    below it still take a click (Save pose writes the file)."""
+    bvh = Path(__file__).parent / "data" / "wild" / "games105_walk60.bvh"
+    state = make_state(Document.open(bvh))
+    ui.frame(state, 3)
+    line = next(label for label in ui.rects if label.startswith("Lengths in file units"))
+    assert "from its height" in line
+    _, _, right, _ = ui.visible_in[line]
+    x0, y0, x1, y1 = ui.rects[line]
+    assert x1 <= right + 0.5, f"{line!r} reaches past the column ({x1} > {right})"
+    assert y1 - y0 > 1.5 * imgui.get_text_line_height(), "the line did not wrap"
+    out = tmp_path / "pose.bvh"
+    state.ui.file_ui.save_path = str(out)
+    ui.click(state, "Save pose")
+    assert out.exists(), state.ui.error_message
+
+
+def test_a_click_below_the_panels_edge_scrolls_to_the_widget(monkeypatch: pytest.MonkeyPatch,
+                                                              tmp_path: Path) -> None:
+    """In a window too short for the right column, Save clip lies below the panel's visible
+    area; the headless click turns the wheel over the panel, as a user would, and then the
+    click saves (a click at its recorded place would hit nothing)."""
+    state = make_state(_five_frame_document(tmp_path))
+    state.view.viewport_px = (1280, 420)
+    headless = HeadlessUi(monkeypatch, (1280, 420))
+    try:
+        headless.frame(state, 3)
+        _, top, _, bottom = headless.visible_in["Save clip"]
+        assert headless.rects["Save clip"][1] > bottom, "Save clip is not below the edge"
+        out = tmp_path / "scrolled.amc"
+        state.ui.file_ui.save_path = str(out)
+        headless.click(state, "Save clip")
+    finally:
+        headless.close()
+    assert out.exists(), state.ui.error_message
 
 
 # ---- defect 7: the small ones --------------------------------------------------------------

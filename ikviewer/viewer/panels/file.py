@@ -27,7 +27,9 @@ def draw_file_section(state: AppState) -> None:
     skeleton = loaded.skeleton
     imgui.text_wrapped(f"Skeleton: {Path(loaded.path).name} ({skeleton.n_bones} bones)")
     tip(str(loaded.path))
+    imgui.push_text_wrap_pos(0.0)
     imgui.text_disabled(f"Lengths in {length_unit_label(skeleton)}")
+    imgui.pop_text_wrap_pos()
     tip("Every distance, target and epsilon is in the file's own length unit; metres are "
          "shown where the file says how long a unit is (ASF :units length) or a BVH's "
          "height reads plainly as metres, centimetres or millimetres (as convert's glTF).")

@@ -8,11 +8,13 @@ time of the child and of every process it started (the worker), which is the wor
 whatever the others' load. Wall time on the shared 2-core machine depends on the others'
 load (printed first, before each round).
 
-Usage: python benchmarks/bench_compile.py [--rounds N] [--profile] [--serial]
+Usage: python benchmarks/bench_compile.py [--rounds N] [--profile] [--serial] [--timeline]
   --profile: in the cold round, also print numba's compile time per function (the slowest
   first), from numba's event recorder (of the child process only: with the worker, its
   jobs show as loads from the cache; use --serial to see every job).
   --serial: no worker (IKVIEWER_COMPILE_WORKERS=0), the one-process compile.
+  --timeline: each job's wall span and CPU in the cold round, in both processes (without
+  it, each process's totals: its jobs' CPU, its waits, the worker's start-up and idle end).
 """
 
 from __future__ import annotations
@@ -42,7 +44,11 @@ imported = time.perf_counter()
 ok = compiled.load()
 done = time.perf_counter()
 report = {"ok": ok, "status": compiled.status(), "load": done - imported,
-          "in_process": done - began, "cpu": time.process_time()}
+          "in_process": done - began, "cpu": time.process_time(),
+          "import": imported - began}
+shared = compiled.compile_report()
+if shared is not None:
+    report["spans"] = [span._asdict() for span in shared.spans]
 if profile:
     recording.__exit__(None, None, None)
     llvm_recording.__exit__(None, None, None)
@@ -100,6 +106,8 @@ def main() -> None:
                         help="numba's compile time per function in the cold round")
     parser.add_argument("--serial", action="store_true",
                         help="compile in one process (no worker: IKVIEWER_COMPILE_WORKERS=0)")
+    parser.add_argument("--timeline", action="store_true",
+                        help="print each job's span in the cold round (both processes)")
     args = parser.parse_args()
     mode = "one process" if args.serial else "this process and one worker"
     print(f"cold compile on {mode}; 2-core machine")
@@ -122,6 +130,32 @@ def main() -> None:
             print("  numba compile time per function (inclusive of callees it compiles):")
             for name, seconds in per[:25]:
                 print(f"    {seconds:7.2f} s  {name}")
+        if cold.get("spans"):
+            _print_spans(cold["spans"], cold["load"], args.timeline)
+
+
+def _print_spans(spans: list[dict], load: float, timeline: bool) -> None:
+    """Each process's share of the cold load: its jobs' CPU, its waits and idle time."""
+    for who in ("here", "worker"):
+        own = [s for s in spans if s["who"] == who]
+        if not own:
+            continue
+        jobs = [s for s in own if s["what"] not in ("start", "wait")]
+        cpu = sum(s["cpu"] or 0.0 for s in jobs)
+        waited = sum(s["ended"] - s["began"] for s in own if s["what"] == "wait")
+        last = max(s["ended"] for s in own)
+        line = (f"  {who}: {len(jobs)} jobs, {cpu:.1f} s CPU in them, ended at {last:.1f} s; "
+                f"waited for the worker {waited:.1f} s")
+        start = [s for s in own if s["what"] == "start"]
+        if start:
+            line += (f"; start-up (launch to first claim) {start[0]['ended']:.1f} s "
+                     f"(CPU {start[0]['cpu']:.1f} s); idle at the end "
+                     f"{max(0.0, load - last):.1f} s")
+        print(line)
+    if timeline:
+        for s in spans:
+            cpu = "" if s["cpu"] is None else f" CPU {s['cpu']:.2f} s"
+            print(f"    {s['began']:6.2f}-{s['ended']:6.2f} s  {s['who']:6s} {s['what']}{cpu}")
 
 
 if __name__ == "__main__":

@@ -45,6 +45,7 @@ def halve(x):
 
 def _job(function):
     def compile_it():
+        print("compiling", function.__name__, flush=True)  # (the worker's output: nowhere)
         time.sleep(0.3)  # (so that both processes get jobs)
         function.compile((float64,))
     return compile_it
@@ -58,10 +59,11 @@ def jobs():
 '''
 
 _COMPILE = '''
-import json
+import atexit, json, os
 from ikviewer.ik.compiled import parallel
 import fakejobs
-report = parallel.compile_all("fakejobs:jobs", 1)
+atexit.register(lambda: open("exits.txt", "a").write(f"{os.getpid()}\\n"))
+report = parallel.compile_all("fakejobs:jobs", 1, start=START)
 values = [fakejobs.square(3.0), fakejobs.cube(2.0), fakejobs.halve(5.0)]
 print(json.dumps({"report": report._asdict(), "values": values}))
 '''
@@ -89,14 +91,21 @@ def test_one_worker_on_two_cores_none_on_one_or_when_switched_off(monkeypatch):
     assert parallel.workers() == 0
 
 
+def _compile(start: str) -> str:
+    """The compile child's code with its worker started by `start` (fork or spawn)."""
+    return _COMPILE.replace("START", repr(start))
+
+
 def _child(code: str, folder: Path, cache: Path, **env: str) -> dict:
+    """What the child printed last (JSON), with its lines before that as "printed"."""
     environment = {**os.environ, "NUMBA_CACHE_DIR": str(cache),
                    "PYTHONPATH": os.pathsep.join([str(folder), str(REPO)]), **env}
     environment.pop("IKVIEWER_COMPILE_WORKERS", None)
     done = subprocess.run([sys.executable, "-c", code], cwd=folder, env=environment,
                           capture_output=True, text=True, timeout=600, check=False)
     assert done.returncode == 0, done.stderr
-    return json.loads(done.stdout.strip().splitlines()[-1])
+    lines = done.stdout.strip().splitlines()
+    return {**json.loads(lines[-1]), "printed": lines[:-1]}
 
 
 @pytest.fixture
@@ -114,34 +123,47 @@ def _all_from_the_cache(folder: Path, cache: Path) -> None:
     assert not any(loaded["misses"].values()), loaded
 
 
-def test_the_jobs_are_shared_and_all_end_in_the_cache(fake):
+STARTS = pytest.mark.parametrize("start", ["fork", "spawn"])
+
+
+@STARTS
+def test_the_jobs_are_shared_and_all_end_in_the_cache(fake, start):
     folder, cache = fake
-    result = _child(_COMPILE, folder, cache)
+    result = _child(_compile(start), folder, cache)
     report = result["report"]
     assert result["values"] == [9.0, 8.0, 2.5]
     assert report["worker_started"] and not report["redone"]
     assert sorted(report["here"] + report["worker"]) == ["cube", "halve", "square"]
     assert report["here"] and report["worker"]  # (each took some: 0.3 s per job)
+    # the worker printed nothing into this process's output (which compiles or loads each
+    # job once), and (forked or not) ran none of its exit handlers: one exit, this process's
+    assert sorted(result["printed"]) == ["compiling cube", "compiling halve",
+                                         "compiling square"]
+    assert len((folder / "exits.txt").read_text().split()) == 1
     _all_from_the_cache(folder, cache)
 
 
-def test_a_killed_worker_costs_only_time(fake):
+@STARTS
+def test_a_killed_worker_costs_only_time(fake, start):
     """The worker kills itself with its first job claimed: this process compiles it (and
     whatever else the worker would have done), the values are right, the cache complete."""
     folder, cache = fake
-    result = _child(_COMPILE, folder, cache, IKVIEWER_TEST_WORKER_DIES_AFTER="0")
+    result = _child(_compile(start), folder, cache, IKVIEWER_TEST_WORKER_DIES_AFTER="0")
     report = result["report"]
     assert result["values"] == [9.0, 8.0, 2.5]
     assert report["worker"] and report["redone"] == report["worker"]
     _all_from_the_cache(folder, cache)
 
 
-def test_a_worker_that_does_not_start_costs_only_time(fake):
-    """No worker process can be started: this process compiles everything."""
+@STARTS
+def test_a_worker_that_does_not_start_costs_only_time(fake, start):
+    """No worker process can be started (no fork, no new process): this process compiles
+    everything."""
     folder, cache = fake
-    code = _COMPILE.replace("report = ", "def refuse(*args, **kwargs):\n"
-                            "    raise OSError('no process')\n"
-                            "parallel.subprocess.Popen = refuse\nreport = ")
+    code = _compile(start).replace("report = ", "def refuse(*args, **kwargs):\n"
+                                   "    raise OSError('no process')\n"
+                                   "parallel.subprocess.Popen = refuse\n"
+                                   "parallel.os.fork = refuse\nreport = ")
     result = _child(code, folder, cache)
     assert result["values"] == [9.0, 8.0, 2.5]
     report = result["report"]
@@ -203,4 +225,4 @@ from ikviewer.ik.compiled import entry
 print(json.dumps({"missed": missed, "entry_hits": entry.run_frame_entry._cache_hits}))
 '''
     loaded = _child(check, tmp_path, cache, IKVIEWER_COMPILED="1")
-    assert loaded == {"missed": [], "entry_hits": 1}
+    assert loaded == {"missed": [], "entry_hits": 1, "printed": []}

@@ -12,6 +12,9 @@ from __future__ import annotations
 
 import importlib
 
+import numpy as np
+from numba import njit
+
 from ikviewer.ik.compiled import abi, kernels, units
 from ikviewer.ik.compiled.parallel import Job
 
@@ -30,6 +33,22 @@ def _entry() -> None:
 def _python_calls() -> None:
     for dispatcher, argtypes in kernels.python_calls():
         dispatcher.compile(argtypes)
+
+
+@njit(**units.HELPER)
+def _first(values, weights):
+    """A first compile: what numba sets up once per process (its typing and target contexts,
+    the registries of arrays, math and tuples), about 0.45 s."""
+    total = 0.0
+    for i in range(values.shape[0]):
+        total += abs(values[i, 0]) * weights[i] + np.sqrt(weights[i])
+    return total, values.shape[0] > 1
+
+
+def prepare() -> None:
+    """numba's per-process set-up, done before `parallel` forks its worker (which inherits
+    it instead of doing it again)."""
+    _first.compile(units.kinds("f2", "f1"))
 
 
 def jobs() -> list[Job]:

@@ -33,6 +33,7 @@ import signal
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 from collections.abc import Callable, Sequence
 from typing import NamedTuple
@@ -54,14 +55,29 @@ class Job(NamedTuple):
     compile: Callable[[], object]
 
 
+class Span(NamedTuple):
+    """A stretch of a `compile_all`, in wall seconds from its start: `who` ("here" or
+    "worker") did `what` (a job's name; "start": the worker's imports, from its launch to
+    its first claim; "wait": this process waiting for the worker's jobs); `cpu`: the CPU
+    seconds its process spent in it (None where not measured)."""
+
+    who: str
+    what: str
+    began: float
+    ended: float
+    cpu: float | None
+
+
 class Report(NamedTuple):
     """Who compiled what in a `compile_all`: the jobs this process claimed, the worker's
-    (loaded from the cache, or compiled here when the worker did not finish them)."""
+    (loaded from the cache, or compiled here when the worker did not finish them), and when
+    (`spans`, for benchmarks/bench_compile.py)."""
 
     here: tuple[str, ...]
     worker: tuple[str, ...]
     redone: tuple[str, ...]  # the worker's jobs this process compiled (it failed or died)
     worker_started: bool
+    spans: tuple[Span, ...] = ()
 
 
 def workers() -> int:
@@ -76,10 +92,13 @@ def workers() -> int:
 
 
 def compile_all(spec: str = KERNEL_JOBS, n_workers: int | None = None,
-                env: dict[str, str] | None = None) -> Report:
+                env: dict[str, str] | None = None, start: str | None = None) -> Report:
     """Compile (or load) every job `spec` lists, sharing them with one worker process
-    (`n_workers`: 0 compiles all here; None: `workers()`); `env`: the worker's environment
-    (None: `choice.child_env()`). Raises what a job raises when this process compiles it."""
+    (`n_workers`: 0 compiles all here; None: `workers()`). `start`: how the worker starts,
+    "fork" (a copy of this process once it has listed the jobs and set numba up: nothing to
+    import or set up again) or "spawn" (a fresh Python running this module, with `env`, or
+    `choice.child_env()` when None); None: "fork" where `forks` allows it, else "spawn".
+    Raises what a job raises when this process compiles it."""
     if n_workers is None:
         n_workers = workers()
     if n_workers <= 0:
@@ -87,43 +106,107 @@ def compile_all(spec: str = KERNEL_JOBS, n_workers: int | None = None,
         for job in listed:
             job.compile()
         return Report(tuple(job.name for job in listed), (), (), False)
+    if start is None:
+        start = "fork" if env is None and forks() else "spawn"
     folder = tempfile.mkdtemp(prefix="ikviewer-compile-")
-    worker = _start_worker(spec, folder, env)  # (first: it imports numba while we do)
+    origin = time.time()
+    worker = None
+    if start == "spawn":
+        worker = _spawn_worker(spec, folder, env)  # (first: it imports numba while we do)
     failed = True
+    spans: list[Span] = []
+    theirs: list[Job] = []
     try:
         listed = _jobs(spec)
-        here, theirs = [], []
+        if start == "fork":
+            _prepare(spec)
+            worker = _fork_worker(listed, folder)
+        here = []
         for job in listed:
             if _claim(folder, job.name):
-                job.compile()
+                spans.append(_timed("here", job, origin))
                 _mark_done(folder, job.name)
                 here.append(job.name)
             else:
                 theirs.append(job)
         redone = []
         for job in theirs:
-            if not _wait_for(folder, job, worker):
+            began = time.time()
+            finished = _wait_for(folder, job, worker)
+            spans.append(Span("here", "wait", began - origin, time.time() - origin, None))
+            if not finished:
                 redone.append(job.name)
-            job.compile()  # (from the cache when the worker finished it)
+            spans.append(_timed("here", job, origin))  # (from the cache when the worker
+            # finished it)
         failed = False
     finally:
         _end_worker(worker, at_once=failed)
+        spans.extend(_worker_spans(folder, [job.name for job in theirs], origin))
         shutil.rmtree(folder, ignore_errors=True)
     return Report(tuple(here), tuple(job.name for job in theirs), tuple(redone),
-                  worker is not None)
+                  worker is not None, tuple(sorted(spans, key=lambda span: span.began)))
+
+
+def forks() -> bool:
+    """A worker may be a fork of this process: on Linux (where numba and LLVM carry on in a
+    forked child; not macOS, whose system libraries do not), called from the main thread
+    (the viewer loads in a thread of a process that holds a GL context: a fresh Python is
+    safer there)."""
+    return (hasattr(os, "fork") and sys.platform.startswith("linux")
+            and threading.current_thread() is threading.main_thread())
 
 
 def work(spec: str, folder: str) -> int:
-    """The worker's part: claim and compile jobs until none is left; the exit status."""
+    """The spawned worker's part: list the jobs, then `_work`; the exit status."""
+    return _work(_jobs(spec), folder)
+
+
+def _work(listed: list[Job], folder: str) -> int:
+    """Claim and compile jobs until none is left; the exit status."""
     dies_after = int(os.environ.get(_DIES_AFTER_ENV, "-1"))  # (tests: a worker killed)
-    for job in _jobs(spec):
+    _write(os.path.join(folder, _READY), f"{time.time()!r} {time.process_time()!r}")
+    for job in listed:
         if _claim(folder, job.name):
             if dies_after == 0:
                 os.kill(os.getpid(), signal.SIGKILL)
-            job.compile()
-            _mark_done(folder, job.name)
+            span = _timed("worker", job, 0.0)
+            _write(os.path.join(folder, f"{job.name}.done"),
+                   f"{span.began!r} {span.ended!r} {span.cpu!r}")
             dies_after -= 1
     return 0
+
+
+_READY = "worker.ready"  # the worker's time and CPU seconds when its imports are done
+
+
+def _timed(who: str, job: Job, origin: float) -> Span:
+    """Compile `job`; its span (wall seconds from `origin`)."""
+    began, cpu = time.time(), time.process_time()
+    job.compile()
+    return Span(who, job.name, began - origin, time.time() - origin, time.process_time() - cpu)
+
+
+def _worker_spans(folder: str, names: list[str], origin: float) -> list[Span]:
+    """The worker's spans as its files tell them (what it did not finish is left out)."""
+    spans = []
+    with contextlib.suppress(OSError, ValueError):
+        with open(os.path.join(folder, _READY)) as ready:
+            at, cpu = (float(v) for v in ready.read().split())
+        spans.append(Span("worker", "start", 0.0, at - origin, cpu))
+    for name in names:
+        with contextlib.suppress(OSError, ValueError):
+            with open(os.path.join(folder, f"{name}.done")) as done:
+                began, ended, cpu = (float(v) for v in done.read().split())
+            spans.append(Span("worker", name, began - origin, ended - origin, cpu))
+    return spans
+
+
+def _write(path: str, text: str) -> None:
+    """Write a small file whole: a reader that sees its name sees its content."""
+    with contextlib.suppress(OSError):
+        with open(f"{path}.part", "w") as out:
+            out.write(text)
+        os.replace(f"{path}.part", path)
 
 
 def _jobs(spec: str) -> list[Job]:
@@ -147,7 +230,72 @@ def _mark_done(folder: str, name: str) -> None:
         os.close(os.open(os.path.join(folder, f"{name}.done"), os.O_CREAT | os.O_WRONLY))
 
 
-def _start_worker(spec: str, folder: str,
+def _prepare(spec: str) -> None:
+    """The jobs module's `prepare()`, if it has one (numba's set-up, before a fork)."""
+    prepare = getattr(importlib.import_module(spec.partition(":")[0]), "prepare", None)
+    if prepare is not None:
+        prepare()
+
+
+def _fork_worker(listed: list[Job], folder: str) -> _Forked | None:
+    """A forked worker taking jobs from `listed`; None when it cannot be had."""
+    try:
+        pid = os.fork()
+    except OSError:
+        return None
+    if pid:
+        return _Forked(pid)
+    status = 1  # (the child: it never returns into its parent's code)
+    try:
+        _quiet()
+        status = _work(listed, folder)
+    finally:
+        os._exit(status)
+
+
+def _quiet() -> None:
+    """The forked worker's standard streams on /dev/null (its parent's pipes are not held
+    open by it; fresh stream objects: a lock another thread held at the fork stays held)."""
+    null = os.open(os.devnull, os.O_RDWR)
+    for fd in (0, 1, 2):
+        os.dup2(null, fd)
+    os.close(null)
+    sys.stdin = open(os.devnull)  # noqa: SIM115 (until os._exit)
+    sys.stdout = sys.stderr = open(os.devnull, "w")  # noqa: SIM115
+
+
+class _Forked:
+    """A forked worker, as much of `subprocess.Popen` as `compile_all` uses."""
+
+    def __init__(self, pid: int) -> None:
+        self.pid = pid
+        self.returncode: int | None = None
+
+    def poll(self) -> int | None:
+        if self.returncode is None:
+            try:
+                pid, status = os.waitpid(self.pid, os.WNOHANG)
+            except ChildProcessError:  # (reaped elsewhere)
+                self.returncode = -1
+            else:
+                if pid:
+                    self.returncode = os.waitstatus_to_exitcode(status)
+        return self.returncode
+
+    def wait(self, timeout: float) -> int:
+        deadline = time.monotonic() + timeout
+        while self.poll() is None:
+            if time.monotonic() > deadline:
+                raise subprocess.TimeoutExpired(f"worker {self.pid}", timeout)
+            time.sleep(_POLL_S)
+        return self.returncode
+
+    def kill(self) -> None:
+        with contextlib.suppress(ProcessLookupError):
+            os.kill(self.pid, signal.SIGKILL)
+
+
+def _spawn_worker(spec: str, folder: str,
                   env: dict[str, str] | None) -> subprocess.Popen | None:
     if env is None:
         from ikviewer.ik.compiled import choice  # noqa: PLC0415
@@ -161,7 +309,7 @@ def _start_worker(spec: str, folder: str,
         return None
 
 
-def _wait_for(folder: str, job: Job, worker: subprocess.Popen | None) -> bool:
+def _wait_for(folder: str, job: Job, worker: subprocess.Popen | _Forked | None) -> bool:
     """Wait until the worker has done `job`; False when it will not (it is gone, or it has
     taken far longer than the job takes: then it is stopped, so it writes nothing more)."""
     done = os.path.join(folder, f"{job.name}.done")
@@ -176,7 +324,7 @@ def _wait_for(folder: str, job: Job, worker: subprocess.Popen | None) -> bool:
     return True
 
 
-def _end_worker(worker: subprocess.Popen | None, at_once: bool = False) -> None:
+def _end_worker(worker: subprocess.Popen | _Forked | None, at_once: bool = False) -> None:
     """Reap the worker (it exits once no job is left); killed when `at_once` or when it does
     not exit in time."""
     if worker is None or worker.poll() is not None:
@@ -202,4 +350,6 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    code = main()
+    sys.stdout.flush()
+    os._exit(code)  # (no interpreter teardown: 0.6-0.7 s of CPU after a compile)

@@ -56,12 +56,17 @@ def _chained_start(starts: np.ndarray, k: int, solved: np.ndarray) -> np.ndarray
 
 
 @pytest.mark.parametrize("engine", ["numpy", "compiled"])
-def test_each_ring_is_what_solve_batch_gives_its_rows(skeleton, engine):
+@pytest.mark.parametrize("far", [False, True], ids=["reachable", "one-out-of-reach"])
+def test_each_ring_is_what_solve_batch_gives_its_rows(skeleton, engine, far, monkeypatch):
     """Rings chained by their starts: every ring's values, reports and states equal
     `solve_batch` of that ring's rows from the same start, with the same targets and goal
-    weights (a ring with a goal switched off included)."""
+    weights (a ring with a goal switched off included; with `far`, a row whose target is out
+    of reach, which stalls and is restarted). On the compiled engine a ring runs on its kept
+    call (`compiled.rings`), the general run only for the ring with a stalled row."""
     params = GoalParams(max_iterations=80)
     starts, tips = _setup(skeleton)
+    if far:
+        tips[6] += (40.0, 0.0, 0.0)  # (an arm's length is about 20 units)
     problem = build_problem(skeleton, [PositionGoal("rhand", tips[0])])
     weights = np.ones((7, 1))
     weights[4, 0] = 0.0  # (no goal there: the row stays at its start)
@@ -71,10 +76,19 @@ def test_each_ring_is_what_solve_batch_gives_its_rows(skeleton, engine):
         seen.append(k)
         return _chained_start(starts, k, solved)
 
+    general_runs = []
+    solved_run = driver._solved_run
+
+    def counted(engine_, x_sub, *args):
+        general_runs.append(x_sub.shape[0])
+        return solved_run(engine_, x_sub, *args)
+
     with compiled_engine(enable=True) if engine == "compiled" else nullcontext():
         driver.clear_solve_cache()
+        monkeypatch.setattr(driver, "_solved_run", counted)
         rings = solve_batch_in_rings(problem, RINGS, start_of, params, targets=[tips],
                                      weights=weights)
+        monkeypatch.setattr(driver, "_solved_run", solved_run)
         solved = np.full_like(starts, np.nan)
         for k, ring in enumerate(RINGS):
             one = solve_batch(problem, _chained_start(starts, k, solved), params,
@@ -88,7 +102,10 @@ def test_each_ring_is_what_solve_batch_gives_its_rows(skeleton, engine):
                                   equal_nan=True)
             assert rings.engine == one.engine == engine
     assert seen == [0, 1, 2, 3]
-    assert rings.reached[[0, 1, 2, 3, 5, 6]].all()
+    assert rings.reached[[0, 1, 2, 3, 5]].all()
+    assert rings.reached[6] != far
+    assert (rings.states[6] == "unreachable") == far
+    assert general_runs == ([2] if far else []) if engine == "compiled" else [1, 2, 2, 2]
     assert np.array_equal(rings.values[4], _chained_start(starts, 2, solved)[1])
 
 

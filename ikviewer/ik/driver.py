@@ -679,19 +679,37 @@ def solve_batch_in_rings(problem: Problem, rings: Sequence[slice],
         iterations = np.zeros(count, dtype=int)
         distance = np.zeros((count, engine.position_goals.size))
         angle_rad = np.zeros((count, engine.rotation_goals.size))
+        # the rows solved by a kept ring call: their goals' errors (the norms taken once)
+        on_kernel = np.zeros(count, dtype=bool)
+        position_error = np.zeros((count, engine.position_goals.size, 3))
+        rotation_error = np.zeros((count, engine.rotation_goals.size, 3))
         row_measure = np.zeros((count, engine.row_goals.size))
         value_index = engine.model.value_index
-        name = "numpy"
+        kernel = engine.compiled()
+        name = "numpy" if kernel is None else "compiled"
         for k, ring in enumerate(rings):
             size = ring.stop - ring.start
             full = _check_values(start_of(k, values), n_dofs, copy=False)
             if full.shape[0] != size:
                 raise PoseError(f"ring {k}: expected {size} start rows, got {full.shape[0]}")
             x_sub = engine.model.sub_values(full)
-            run = _solved_run(engine, x_sub, _Targets(*(part[ring] for part in resolved)),
-                              params, None)
+            ring_targets = _Targets(*(part[ring] for part in resolved))
             solved = values[ring]  # (a view: `_full_values` written in place)
             solved[...] = full
+            call = None if kernel is None else _ring_on_kernel(engine, kernel, x_sub,
+                                                                ring_targets, params)
+            if call is not None:
+                frame, out = call.frame, call.out
+                solved[:, value_index] = frame.x_sub
+                reached[ring] = frame.reached
+                states[ring] = _KERNEL_STATES[out.status]
+                iterations[ring] = frame.iterations
+                on_kernel[ring] = True
+                position_error[ring] = out.position_error
+                rotation_error[ring] = out.rotation_error
+                row_measure[ring] = out.row_measure
+                continue
+            run = _solved_run(engine, x_sub, ring_targets, params, None)
             solved[:, value_index] = run.x_sub
             reached[ring] = run.reached
             states[ring] = run.state
@@ -699,6 +717,11 @@ def solve_batch_in_rings(problem: Problem, rings: Sequence[slice],
             distance[ring], angle_rad[ring] = run.distance, run.angle
             row_measure[ring] = run.row_measure
             name = run.engine_name
+        if on_kernel.any():  # (the norms as `_Run._store` takes them)
+            distance[on_kernel] = np.sqrt(np.add.reduce(position_error[on_kernel] ** 2,
+                                                        axis=-1))
+            angle_rad[on_kernel] = np.sqrt(np.add.reduce(rotation_error[on_kernel] ** 2,
+                                                         axis=-1))
         position, angle = _goal_reports(engine, distance, angle_rad, row_measure)
     finally:
         _give_back_engine(key, engine)
@@ -706,6 +729,24 @@ def solve_batch_in_rings(problem: Problem, rings: Sequence[slice],
                        iterations=iterations, position_error=position,
                        orientation_error_deg=angle, seconds=time.perf_counter() - began,
                        engine=name)
+
+
+# a ring's kernel status (0 live at the budget, 1 reached, 2 stalled) as its `IKState`
+_KERNEL_STATES = np.array([IKState.MOVING, IKState.CONVERGED, IKState.UNREACHABLE],
+                          dtype=object)
+
+
+def _ring_on_kernel(engine: Engine, kernel, x_sub: np.ndarray, targets: _Targets,
+                    params: GoalParams):
+    """Run a ring's (L, n_sub) start values as `_solved_run` would on the compiled engine,
+    through the engine's kept ring call (`compiled.rings`: no live state or pack built);
+    the call (its arrays hold the outcome), or None when a row stalled (a straight limb may
+    be bent off, a restart tried: the caller solves the ring as `_solved_run` does, from the
+    same start, with the same result)."""
+    call = kernel.ring_call(targets, params.max_iterations, params.stall_window)
+    lower, upper = engine.bounds(x_sub[:, engine.moving])
+    status = call.run(x_sub, targets, lower, upper, _reference(engine, x_sub))
+    return None if (status == 2).any() else call
 
 
 def solve(problem: Problem, values: np.ndarray, params: GoalParams | None = None

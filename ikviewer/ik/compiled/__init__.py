@@ -42,7 +42,7 @@ from typing import TYPE_CHECKING, NamedTuple
 import numpy as np
 
 from ikviewer.ik import rules
-from ikviewer.ik.compiled import abi, choice, parallel
+from ikviewer.ik.compiled import abi, choice, parallel, rings
 from ikviewer.ik.evaluation import Eval, RowParts
 from ikviewer.ik.reduced import Frames
 from ikviewer.kinematics.fk import FKPlan
@@ -300,6 +300,7 @@ class CompiledEngine:
         self._work_size: int | None = None
         self._batch_calls = 0  # batch calls packed so far (a template from the second on)
         self._batch_template: abi.Pack | None = None
+        self._ring_calls: dict[tuple, rings.RingCall] = {}
 
     def pack(self, frame: abi.Frame, out: abi.Outputs, n_iterations: int, fresh: bool,
              entry: abi.Entry | None = None) -> abi.Pack:
@@ -326,6 +327,23 @@ class CompiledEngine:
         else:
             call["entry"] = entry
         return abi.Pack(self._tables_for_pack(call))
+
+    def ring_call(self, shapes, n_iterations: int, window: int) -> rings.RingCall:
+        """The kept `rings.RingCall` of a ring shaped as `shapes` (one ring's targets,
+        `ik.driver._Targets`: its rows and goals) running `n_iterations` with a stall
+        `window`; made, with its own pack and work memory, at the first ask."""
+        count = shapes.weights.shape[0]
+        key = (count, shapes.weights.shape[1], n_iterations, window)
+        call = self._ring_calls.get(key)
+        if call is None:
+            frame = rings.ring_frame(count, self.n_values, self.goals.moving.size, shapes,
+                                     window)
+            out = self._out(count, np.empty((n_iterations, count)))
+            pack = abi.Pack(self._tables_for_pack(
+                {"frame": frame, "outputs": out, "n_iterations": int(n_iterations),
+                 "fresh": True, "entry": _batch_entry(np.empty(self.work_size()))}))
+            call = self._ring_calls[key] = rings.RingCall(frame, out, pack, _call)
+        return call
 
     def _tables_for_pack(self, call: dict) -> dict:
         """`call`'s arguments with this engine's tables and options and the units."""
@@ -597,6 +615,12 @@ class CompiledFrame:
         if keep:
             self._log, self._log_row, self._log_size = log, log[:, 0], log.shape[0]
         return log[:, 0]
+
+
+def _call(pack: abi.Pack) -> None:
+    """Run the kernel on `pack` (a batch's: its caller reads the arrays)."""
+    if _entry(pack.address) == 0:
+        raise RuntimeError("the compiled IK kernel failed (its error is printed above)")
 
 
 def _anchor_tables(anchor: AnchorTables | None) -> tuple[np.ndarray, np.ndarray]:

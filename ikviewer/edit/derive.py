@@ -559,25 +559,28 @@ def _solve_from_keys(ik, clip: Clip, signature: tuple, group: np.ndarray, plan: 
         return
     chunk = (ring - 1) // RING_ROWS  # rings of RING_ROWS rows per side, one solve each
     order = np.argsort(chunk, kind="stable")  # (the rows ring by ring: each ring a slice)
-    chunks, bounds = np.unique(chunk[order], return_index=True)
+    bounds = np.unique(chunk[order], return_index=True)[1]
     ends = [*bounds[1:].tolist(), order.size]
     rings = [slice(a, b) for a, b in zip(bounds.tolist(), ends, strict=True)]
     ordered = rest[order]
     if limits is not None:  # inside the limits (or no further out than the original)
         low = np.minimum(limits[:, 0], original[ordered])
         high = np.maximum(limits[:, 1], original[ordered])
+    # each ordered row's inner neighbour (a row of an inner ring, or a key frame) and its fade
+    # from there, made once for the window (a ring's start is then a few slices)
+    neighbour = ordered - side[order] * (ring[order] - chunk[order] * RING_ROWS)
+    scale = (weight[ordered] / np.maximum(weight[neighbour], 1e-12))[:, None]
+    original_rows, original_neighbour = original[ordered], original[neighbour]
 
     def start_of(k: int, solved: np.ndarray) -> np.ndarray:
         """Ring k's start: from its inner neighbours' solved values, faded."""
         if k:  # (ring k-1 is solved: its rows are the neighbours of ring k's)
             values[ordered[rings[k - 1]]] = solved[rings[k - 1]]
-        inside = order[rings[k]]
-        rows = rest[inside]
-        neighbour = rows - side[inside] * (ring[inside] - int(chunks[k]) * RING_ROWS)
-        scale = (weight[rows] / np.maximum(weight[neighbour], 1e-12))[:, None]
-        start = original[rows] + scale * (values[neighbour] - original[neighbour])
+        where = rings[k]
+        start = original_rows[where] + scale[where] * (values[neighbour[where]]
+                                                       - original_neighbour[where])
         if limits is not None:
-            start = np.clip(start, low[rings[k]], high[rings[k]])
+            np.clip(start, low[where], high[where], out=start)
         return start
 
     if sequential:  # (frame by frame: each ring's rows one `solve` each)

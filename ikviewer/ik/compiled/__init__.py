@@ -336,13 +336,14 @@ class CompiledEngine:
         key = (count, shapes.weights.shape[1], n_iterations, window)
         call = self._ring_calls.get(key)
         if call is None:
-            frame = rings.ring_frame(count, self.n_values, self.goals.moving.size, shapes,
-                                     window)
+            frame, history, flags = rings.ring_frame(count, self.n_values,
+                                                     self.goals.moving.size, shapes, window)
             out = self._out(count, np.empty((n_iterations, count)))
             pack = abi.Pack(self._tables_for_pack(
                 {"frame": frame, "outputs": out, "n_iterations": int(n_iterations),
                  "fresh": True, "entry": _batch_entry(np.empty(self.work_size()))}))
-            call = self._ring_calls[key] = rings.RingCall(frame, out, pack, _call)
+            call = self._ring_calls[key] = rings.RingCall(frame, history, flags, out, pack,
+                                                          _call)
         return call
 
     def _tables_for_pack(self, call: dict) -> dict:

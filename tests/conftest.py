@@ -1,4 +1,5 @@
-"""Shared fixtures: paths to the real motion-capture files beside the repository."""
+"""Shared fixtures: paths to the real motion-capture files beside the repository, the default
+skeleton, and the solve caches emptied around a test."""
 
 from __future__ import annotations
 
@@ -85,3 +86,24 @@ def wild() -> type:
             return sorted(WILD_IN_REPO.glob(pattern))
 
     return _Wild
+
+
+@pytest.fixture(scope="session")
+def skeleton():
+    """The default ASF's skeleton (assets/default.asf; a Skeleton is immutable: one for the
+    session)."""
+    from ik_testing import DEFAULT_ASF  # noqa: PLC0415 (after the engine switch above)
+
+    from ikviewer.formats import load  # noqa: PLC0415
+
+    return load(DEFAULT_ASF).skeleton
+
+
+@pytest.fixture
+def fresh_cache():
+    """`solve`'s and `solve_batch`'s kept set-ups forgotten before and after the test."""
+    from ikviewer.ik import driver  # noqa: PLC0415
+
+    driver.clear_solve_cache()
+    yield
+    driver.clear_solve_cache()

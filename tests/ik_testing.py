@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from ikviewer.ik import compiled
-from ikviewer.kinematics.fk import forward_kinematics
+from ikviewer.kinematics.fk import forward_kinematics, forward_kinematics_batch
 from ikviewer.model import Bone, Skeleton
 
 ORDERS = ["".join(p) for p in itertools.permutations("xyz")]
@@ -114,6 +114,21 @@ def random_values(rng: np.random.Generator, skeleton: Skeleton, scale: float = 1
     mask = skeleton.rotation_mask()
     return np.where(mask, rng.uniform(-np.pi, np.pi, skeleton.n_dofs) * scale,
                     rng.normal(size=skeleton.n_dofs))
+
+
+def arm_starts_and_tips(skeleton: Skeleton, seed: int, count: int = 6
+                        ) -> tuple[np.ndarray, np.ndarray]:
+    """(count, n_dofs) start poses near rest, the right arm's DOFs random (within 0.3 rad),
+    and (count, 3) the right hand's tip in other random arm poses (reachable targets)."""
+    rng = np.random.default_rng(seed)
+    arm = np.concatenate([np.arange(skeleton.dof_start[b], skeleton.dof_start[b + 1])
+                          for b in (skeleton.index(n) for n in ("rhumerus", "rradius"))])
+    starts = np.zeros((count, skeleton.n_dofs))
+    starts[:, arm] = rng.uniform(-0.3, 0.3, (count, arm.size))
+    poses = np.zeros((count, skeleton.n_dofs))
+    poses[:, arm] = rng.uniform(-0.8, 0.8, (count, arm.size))
+    tips = forward_kinematics_batch(skeleton, poses).end_world[:, skeleton.index("rhand")]
+    return starts, tips
 
 
 @contextlib.contextmanager

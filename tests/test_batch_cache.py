@@ -9,9 +9,8 @@ from contextlib import nullcontext
 
 import numpy as np
 import pytest
-from ik_testing import DEFAULT_ASF, compiled_engine
+from ik_testing import arm_starts_and_tips, compiled_engine
 
-from ikviewer.formats import load
 from ikviewer.ik import (
     GoalParams,
     PinGoal,
@@ -22,31 +21,6 @@ from ikviewer.ik import (
     solve_batch,
 )
 from ikviewer.kinematics.fk import forward_kinematics_batch
-
-
-@pytest.fixture(scope="module")
-def skeleton():
-    return load(DEFAULT_ASF).skeleton
-
-
-@pytest.fixture
-def fresh_cache():
-    driver.clear_solve_cache()
-    yield
-    driver.clear_solve_cache()
-
-
-def _starts_and_tips(skeleton, seed: int, count: int = 6):
-    """Start poses near rest and the right hand's tip in other random poses (reachable)."""
-    rng = np.random.default_rng(seed)
-    arm = np.concatenate([np.arange(skeleton.dof_start[b], skeleton.dof_start[b + 1])
-                          for b in (skeleton.index(n) for n in ("rhumerus", "rradius"))])
-    starts = np.zeros((count, skeleton.n_dofs))
-    starts[:, arm] = rng.uniform(-0.3, 0.3, (count, arm.size))
-    poses = np.zeros((count, skeleton.n_dofs))
-    poses[:, arm] = rng.uniform(-0.8, 0.8, (count, arm.size))
-    tips = forward_kinematics_batch(skeleton, poses).end_world[:, skeleton.index("rhand")]
-    return starts, tips
 
 
 def _problem(skeleton, target, weight: float = 1.0, pin: bool = True):
@@ -71,7 +45,7 @@ def test_a_kept_engine_solves_bit_for_bit_as_a_fresh_one(skeleton, fresh_cache, 
     """Problems of one structure, one after the other (each with its own default target, and
     with per-frame targets): the same results as with the cache emptied before each."""
     params = GoalParams(max_iterations=80)
-    starts, tips = _starts_and_tips(skeleton, 1)
+    starts, tips = arm_starts_and_tips(skeleton, 1)
 
     def runs():
         out = []
@@ -99,7 +73,7 @@ def test_a_kept_engine_solves_bit_for_bit_as_a_fresh_one(skeleton, fresh_cache, 
 def test_the_new_problems_own_target_is_solved(skeleton, fresh_cache):
     """After a problem of the same structure was solved (its engine kept), the next one
     reaches its own target, not the kept problem's."""
-    starts, tips = _starts_and_tips(skeleton, 2, count=1)
+    starts, tips = arm_starts_and_tips(skeleton, 2, count=1)
     first = _problem(skeleton, tips[0] + np.array([3.0, 0.0, 0.0]))
     second = _problem(skeleton, tips[0])
     solve_batch(first, starts)
@@ -112,7 +86,7 @@ def test_the_new_problems_own_target_is_solved(skeleton, fresh_cache):
 
 def test_a_structure_change_never_meets_a_kept_engine(skeleton, fresh_cache):
     """Another weight, params or engine switch: a separate entry, results as fresh."""
-    starts, tips = _starts_and_tips(skeleton, 3)
+    starts, tips = arm_starts_and_tips(skeleton, 3)
     solve_batch(_problem(skeleton, tips[0]), starts)
     heavier = solve_batch(_problem(skeleton, tips[0], weight=2.0), starts)
     looser = solve_batch(_problem(skeleton, tips[0]), starts, GoalParams(epsilon=0.05))

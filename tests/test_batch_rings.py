@@ -9,10 +9,9 @@ from contextlib import nullcontext
 
 import numpy as np
 import pytest
-from ik_testing import DEFAULT_ASF, compiled_engine
+from ik_testing import arm_starts_and_tips, compiled_engine
 
 from ikviewer.errors import GoalError, PoseError
-from ikviewer.formats import load
 from ikviewer.ik import (
     GoalParams,
     PinGoal,
@@ -23,25 +22,6 @@ from ikviewer.ik import (
     solve_batch_in_rings,
 )
 from ikviewer.kinematics.fk import forward_kinematics_batch
-
-
-@pytest.fixture(scope="module")
-def skeleton():
-    return load(DEFAULT_ASF).skeleton
-
-
-def _setup(skeleton, count: int = 7):
-    """Start poses near rest, reachable right-hand tips (F, 3), the arm's DOFs."""
-    rng = np.random.default_rng(5)
-    arm = np.concatenate([np.arange(skeleton.dof_start[b], skeleton.dof_start[b + 1])
-                          for b in (skeleton.index(n) for n in ("rhumerus", "rradius"))])
-    starts = np.zeros((count, skeleton.n_dofs))
-    starts[:, arm] = rng.uniform(-0.3, 0.3, (count, arm.size))
-    poses = np.zeros((count, skeleton.n_dofs))
-    poses[:, arm] = rng.uniform(-0.8, 0.8, (count, arm.size))
-    tips = forward_kinematics_batch(skeleton, poses).end_world[:, skeleton.index("rhand")]
-    return starts, tips
-
 
 RINGS = [slice(0, 1), slice(1, 3), slice(3, 5), slice(5, 7)]
 
@@ -64,7 +44,7 @@ def test_each_ring_is_what_solve_batch_gives_its_rows(skeleton, engine, far, mon
     of reach, which stalls and is restarted). On the compiled engine a ring runs on its kept
     call (`compiled.rings`), the general run only for the ring with a stalled row."""
     params = GoalParams(max_iterations=80)
-    starts, tips = _setup(skeleton)
+    starts, tips = arm_starts_and_tips(skeleton, 5, count=7)
     if far:
         tips[6] += (40.0, 0.0, 0.0)  # (an arm's length is about 20 units)
     problem = build_problem(skeleton, [PositionGoal("rhand", tips[0])])
@@ -112,7 +92,7 @@ def test_each_ring_is_what_solve_batch_gives_its_rows(skeleton, engine, far, mon
 def test_the_engines_put_the_hand_in_the_same_place(skeleton):
     """numpy (the reference) and compiled: every ring's hand within 10 x epsilon."""
     params = GoalParams(max_iterations=80)
-    starts, tips = _setup(skeleton)
+    starts, tips = arm_starts_and_tips(skeleton, 5, count=7)
     problem = build_problem(skeleton, [PositionGoal("rhand", tips[0])])
 
     def solve():
@@ -130,7 +110,7 @@ def test_the_engines_put_the_hand_in_the_same_place(skeleton):
 
 
 def test_bad_calls_say_what_is_wrong(skeleton):
-    starts, tips = _setup(skeleton)
+    starts, tips = arm_starts_and_tips(skeleton, 5, count=7)
     pinned = build_problem(skeleton, [PositionGoal("rhand", tips[0]), PinGoal("lfoot")])
     with pytest.raises(GoalError, match="pins"):
         solve_batch_in_rings(pinned, RINGS, lambda k, s: starts[RINGS[k]])

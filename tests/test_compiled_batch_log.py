@@ -38,13 +38,20 @@ def _batch(count: int = 16, seed: int = 3):
     return problem, starts, targets
 
 
+def _fresh_run(problem, starts, targets, params) -> tuple[Engine, _Run]:
+    """A new engine on the path switched on now, and its batch `_Run` of these starts and
+    (F, 3) targets, not run yet (as `ik.solve_batch` makes it)."""
+    engine = Engine(problem, params)
+    x_sub = engine.model.sub_values(starts)
+    resolved = _resolve_targets(engine, None, x_sub.shape[0], [targets], None)
+    return engine, _Run(engine, x_sub, resolved, _reference(engine, x_sub))
+
+
 def _run(problem, starts, targets, params, on: bool) -> _Run:
+    """`_fresh_run` on the compiled engine (`on`) or numpy's, run to its end."""
     compiled.enable(on)
     try:
-        engine = Engine(problem, params)
-        x_sub = engine.model.sub_values(starts)
-        resolved = _resolve_targets(engine, None, x_sub.shape[0], [targets], None)
-        run = _Run(engine, x_sub, resolved, _reference(engine, x_sub))
+        run = _fresh_run(problem, starts, targets, params)[1]
         run.run(params.max_iterations)
     finally:
         compiled.enable(False)
@@ -58,10 +65,7 @@ def test_a_batch_calls_totals_are_each_frames_iterations_then_nan():
     params = GoalParams(use_limits=False, max_iterations=60)
     compiled.enable(True)
     try:
-        engine = Engine(problem, params)
-        x_sub = engine.model.sub_values(starts)
-        resolved = _resolve_targets(engine, None, x_sub.shape[0], [targets], None)
-        run = _Run(engine, x_sub, resolved, _reference(engine, x_sub))
+        engine, run = _fresh_run(problem, starts, targets, params)
         outcome = engine.compiled().run(run.live, params.max_iterations, fresh=True)
     finally:
         compiled.enable(False)
@@ -105,11 +109,9 @@ def test_a_batch_pack_from_the_engines_template_equals_a_whole_pack():
     count = starts.shape[0]
     compiled.enable(True)
     try:
-        engine = Engine(problem, GoalParams(use_limits=False))
+        engine, run = _fresh_run(problem, starts, targets, GoalParams(use_limits=False))
         kernel = engine.compiled()
-        x_sub = engine.model.sub_values(starts)
-        resolved = _resolve_targets(engine, None, count, [targets], None)
-        live = _Run(engine, x_sub, resolved, _reference(engine, x_sub)).live
+        live = run.live
         fresh_copy = compiled._c  # (C-contiguous float64, as CompiledEngine.run makes them)
         calls = []
         for n_iterations in (7, 9, 11):

@@ -10,10 +10,8 @@ import math
 
 import numpy as np
 import pytest
-from ik_testing import DEFAULT_ASF
 
 from ikviewer.errors import GoalError
-from ikviewer.formats import load
 from ikviewer.ik import (
     AimGoal,
     ComGoal,
@@ -30,11 +28,6 @@ from ikviewer.ik import (
 from ikviewer.ik.goals.com import bone_masses
 from ikviewer.ik.stiffness import default_stiffness
 from ikviewer.kinematics.fk import forward_kinematics
-
-
-@pytest.fixture(scope="module")
-def skeleton():
-    return load(DEFAULT_ASF).skeleton
 
 
 def _bent_pose(skeleton, knee_deg: float = 40.0) -> np.ndarray:

@@ -29,18 +29,6 @@ from ikviewer.kinematics.fk import forward_kinematics
 ARMS = ("lhumerus", "lradius", "lwrist", "rhumerus", "rradius", "rwrist", "thorax")
 
 
-@pytest.fixture(scope="module")
-def skeleton():
-    return load(DEFAULT_ASF).skeleton
-
-
-@pytest.fixture
-def fresh_cache():
-    driver.clear_solve_cache()
-    yield
-    driver.clear_solve_cache()
-
-
 def _targets(skeleton, seed: int):
     """Both hands' tips and the left hand's rotation in a random arm pose within limits."""
     rng = np.random.default_rng(seed)

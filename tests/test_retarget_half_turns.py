@@ -168,14 +168,16 @@ def test_the_half_turn_bvh_is_the_motion_with_its_joints_turned(half_turns) -> N
 
 
 def test_retarget_of_half_turn_joint_frames_keeps_the_limb_directions(half_turns) -> None:
-    """Onto the built-in skeleton (joint limits): the limbs point as the source's, within a
-    few degrees on average (the carried half-turn twists clamped turned whole limbs: 20-40
-    degrees before the twist-free candidate), and no value lies outside a limit."""
+    """Onto the built-in skeleton (joint limits): the limbs point as the source's, within half
+    a degree on average and 2 at the 95th percentile, and no value lies outside a limit. (The
+    carried half-turn twists, clamped, turned whole limbs: 54.7 degrees mean before the
+    twist-free candidate; with it but without the hinge-aligned one, the knees and elbows bent
+    in their twist-free planes: 0.87 mean, 5.8 p95.)"""
     skeleton, _, clip = half_turns
     done = retarget(clip, skeleton, params=RetargetParams(plants=False))
     assert done.limit_breaks == 0
-    assert done.angle_mean_deg < 3.0, done.angle_mean_deg
-    assert done.angle_p95_deg < 10.0, done.angle_p95_deg
+    assert done.angle_mean_deg < 0.5, done.angle_mean_deg
+    assert done.angle_p95_deg < 2.0, done.angle_p95_deg
 
 
 def test_retarget_of_half_turn_joint_frames_is_coherent_between_frames(half_turns) -> None:

@@ -5,39 +5,30 @@ from __future__ import annotations
 
 import numpy as np
 
-# An angle outside its limits goes to the end nearest round the circle; where the two ends are
-# within this of equally near, it stays at the end the last clear frame took.
-_END_MARGIN = np.radians(30.0)
+# Below this step between two frames the clamp's per-frame choice is kept without a search.
+_END_STEP = np.pi / 4
 
 
-def into_limits(angles: np.ndarray, low: float, high: float) -> np.ndarray:
+def into_limits(angles: np.ndarray, low: float, high: float,
+                jump_weight: float = 1.0) -> np.ndarray:
     """(F,) angles (radians, one DOF along the frames) clamped into [low, high] round the
     circle: each frame's angle at the turn (a multiple of 2 pi away) that is inside the range
     or, outside it, nearest an end, then clamped. A plain clamp sends an angle just past
     +180 degrees to the far end of a range like (-180, 0) and one just short to the near end:
-    a half turn between two frames. Where the two ends are nearly equally near (within
-    `_END_MARGIN`, the wanted angle across the range from it), a frame keeps the end of the
-    last frame before it that was clear (the first clear one's at the start), so the angle
-    does not flip back and forth as the wanted one wavers there."""
+    a half turn between two frames. Where the wanted angle wavers across the range from it,
+    where the two ends are about equally near, the per-frame choice flips between the ends;
+    then the ends are chosen along the frames at once (`steady_path`: each frame's distance
+    outside the range, plus `jump_weight` times each step between frames)."""
     turns = 2.0 * np.pi * np.arange(-2, 3)
     shifted = np.asarray(angles, float)[:, None] + turns  # (F, 5)
     gap = np.maximum(low - shifted, 0.0) + np.maximum(shifted - high, 0.0)
-    order = np.argsort(gap, axis=1, kind="stable")
-    best = order[:, 0]
-    rows = np.arange(shifted.shape[0])
-    second_gap = gap[rows, order[:, 1]]
     clamped = np.clip(shifted, low, high)
-    # a near tie matters only between two turns that clamp to different ends
-    tied = ((second_gap - gap[rows, best] < _END_MARGIN)
-            & (np.abs(clamped[rows, best] - clamped[rows, order[:, 1]]) > 1e-12))
-    if np.any(tied) and not np.all(tied):
-        clear = np.where(~tied, rows, -1)
-        last = np.maximum.accumulate(clear)
-        last[last < 0] = int(np.flatnonzero(~tied)[0])
-        end = clamped[last, best[last]]  # the end (or inside value) that clear frame took
-        choice = np.argmin(np.abs(clamped - end[:, None]), axis=1)
-        best = np.where(tied, choice, best)
-    return clamped[rows, best]
+    rows = np.arange(shifted.shape[0])
+    chosen = clamped[rows, np.argmin(gap, axis=1)]
+    if not np.any(np.abs(np.diff(chosen)) > _END_STEP):
+        return chosen
+    steps = np.abs(clamped[:-1, :, None] - clamped[1:, None, :])  # (F - 1, 5, 5)
+    return clamped[rows, steady_path(gap, steps, jump_weight)]
 
 
 def rotation_steps(first: np.ndarray, second: np.ndarray) -> np.ndarray:
@@ -53,10 +44,11 @@ def steady_path(costs: np.ndarray, steps: np.ndarray, jump_weight: float) -> np.
     summed per-frame costs plus `jump_weight` times each step's cost (Viterbi).
 
     Args:
-        costs: (F, S) each option's cost at each frame (radians of direction miss).
+        costs: (F, S) each option's cost at each frame (radians: of direction miss, or of
+            angle outside a range).
         steps: (F - 1, S, S) [k, i, j] the cost of going from option i at frame k to option j
             at frame k + 1 (radians of rotation between the two).
-        jump_weight: direction miss worth one radian of rotation between frames.
+        jump_weight: cost worth one radian of rotation between frames.
     """
     count, options = costs.shape
     if count == 0:

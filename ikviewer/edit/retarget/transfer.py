@@ -21,12 +21,20 @@ With G the world rotation of a bone (identity for every bone in its rest pose, s
    hold it. A source whose joint frames are not its bones' rest frames (LaFAN1, Bandai-Namco:
    rest along +X, 90-180 degree rotations in every frame) carries twists a CMU ASF's limits
    cannot hold (a half turn about the femur's own axis), and clamping such a rotation turns
-   the whole limb. So a bone with limits has a second candidate, the twist-free local
-   rotation: its rest direction turned onto the desired one by the smallest rotation in the
-   parent's realised frame (no twist relative to the target's rest). Both are clamped, and
-   per frame the twist-free one is taken where it points the bone, plus each of its mapped
-   children at the better of its own two candidates, closer (summed angles, by more than
-   half a degree) than the carried one does. Bones without limits keep the carried rotation.
+   the whole limb. So a bone with limits has more candidates: the twist-free local
+   rotation (its rest direction turned onto the desired one by the smallest rotation in the
+   parent's realised frame: no twist relative to the target's rest) and, when a mapped child
+   has a single rotation DOF (a knee, an elbow), the two hinge-aligned ones (pointing the
+   bone the same way, turned about it so that the child's axis can bend the child onto its
+   desired direction; faded into the twist-free one as the child straightens, where the
+   plane of the bend is not defined). All are clamped; the cost of a candidate at a frame
+   is the angle it points the bone off, plus each mapped child's at the better of its own
+   carried and twist-free rotations (the carried one is preferred by half a degree), and the
+   candidates are chosen along the whole clip at once (`coherence.steady_path`), a degree of
+   rotation between two frames costing a degree of that angle, so that a bone does not flip
+   between candidates frame by frame. Bones without limits keep the carried rotation. An end
+   bone without a direction (its source's tail has no length) keeps its source rotation
+   relative to its nearest mapped ancestor (`_carried_below`).
 4. Root path: the hips go where the source's go, scaled by the ratio of leg lengths
    (upper plus lower leg, rest pose), ``W k p_hips``: the translation DOFs of the hips, or of
    their nearest ancestor with three, take it up.
@@ -41,7 +49,12 @@ import numpy as np
 from ikviewer.edit.retarget.bonemap import BoneMap
 from ikviewer.edit.retarget.coherence import into_limits, rotation_steps, steady_path
 from ikviewer.kinematics.fk import FKResult, forward_kinematics_batch
-from ikviewer.kinematics.rotations import euler_to_matrix, matrix_to_euler_batch, rotation_log
+from ikviewer.kinematics.rotations import (
+    euler_to_matrix,
+    matrix_to_euler_batch,
+    rotation_exp,
+    rotation_log,
+)
 from ikviewer.model.bone_names import Side
 from ikviewer.model.humanoid import Humanoid, Role, humanoid_of
 from ikviewer.model.skeleton import Skeleton
@@ -60,6 +73,9 @@ _TWIST_MARGIN = np.radians(0.5)
 # The candidates are chosen along the frames at once: one degree of rotation between two frames
 # costs as much as this many degrees of direction miss at one frame.
 _JUMP_WEIGHT = 1.0
+# The hinge-aligned candidate's twist counts fully from this bend of the child, none below the
+# other (radians).
+_HINGE_FULL, _HINGE_NONE = np.radians(25.0), np.radians(5.0)
 
 
 def rest_values(skeleton: Skeleton) -> np.ndarray:
@@ -338,7 +354,12 @@ def _set_twist_held(bone, skeleton: Skeleton, aim, parent: np.ndarray, children:
     local = np.swapaxes(parent, -1, -2) @ wanted
     if rest_dir is None or not _has_limits(bone):
         return _set_rotation_dofs(bone, skeleton, local, values), local
-    options = [(local, values.copy()), (_twist_free(rest_dir, parent, desired), values.copy())]
+    candidates = [local, _twist_free(rest_dir, parent, desired)]
+    for child, (_, child_rest, child_desired) in children:
+        if child_rest is not None:
+            candidates += _hinge_aligned(rest_dir, parent, desired, child, child_rest,
+                                         child_desired)
+    options = [(rotation, values.copy()) for rotation in candidates]
     realised, misses = [], []
     for rotation, scratch in options:
         held = _set_rotation_dofs(bone, skeleton, rotation, scratch)
@@ -356,15 +377,56 @@ def _set_twist_held(bone, skeleton: Skeleton, aim, parent: np.ndarray, children:
         realised.append(held)
         misses.append(miss)
     steps = np.stack([np.stack([rotation_steps(a, b) for b in realised], axis=-1)
-                      for a in realised], axis=-2)  # (F - 1, 2, 2) [k, from, to]
-    costs = np.stack([misses[0], misses[1] + _TWIST_MARGIN], axis=1)
-    take_free = steady_path(costs, steps, _JUMP_WEIGHT) == 1
+                      for a in realised], axis=-2)  # (F - 1, S, S) [k, from, to]
+    costs = np.stack(misses, axis=1)
+    costs[:, 1:] += _TWIST_MARGIN  # the carried rotation unless another is clearly better
+    path = steady_path(costs, steps, _JUMP_WEIGHT)
+    rows = np.arange(path.size)
     base = int(skeleton.dof_start[bone.index])
     span = slice(base, base + len(bone.dofs))
-    values[:, span] = np.where(take_free[:, None], options[1][1][:, span],
-                               options[0][1][:, span])
-    return (np.where(take_free[:, None, None], realised[1], realised[0]),
-            np.where(take_free[:, None, None], options[1][0], options[0][0]))
+    values[:, span] = np.stack([scratch[:, span] for _, scratch in options], axis=1)[rows, path]
+    return (np.stack(realised, axis=1)[rows, path],
+            np.stack([rotation for rotation, _ in options], axis=1)[rows, path])
+
+
+def _hinge_aligned(rest_dir: np.ndarray, parent: np.ndarray, desired: np.ndarray, child,
+                   child_rest: np.ndarray, child_desired: np.ndarray) -> list[np.ndarray]:
+    """The two (F, 3, 3) local rotations pointing the bone along `desired` (world) and turned
+    about it so that the child's one rotation axis (a knee's, an elbow's) can bend the child
+    onto `child_desired`: the child's rest direction c turns about its axis h on a cone of
+    half-angle angle(h, c), so the bone's twist must put that cone through the wanted
+    direction. Empty unless the child has exactly one rotation DOF, not along c."""
+    rotations = [d for d in child.dofs if d.is_rotation]
+    if len(rotations) != 1:
+        return []
+    h = child.axis_rotation[:, rotations[0].axis]  # in this bone's frame (rest local = I)
+    cos_cone = float(np.dot(h, _unit(child_rest)))
+    if abs(cos_cone) > np.cos(np.radians(45.0)):
+        return []  # a twist axis (a wrist's ry): it cannot bend the child anywhere
+    free_world = parent @ _twist_free(rest_dir, parent, desired)
+    u, v = _unit(desired), _unit(child_desired)
+    h0 = free_world @ h
+    along = np.einsum("fi,fi->f", h0, u)
+    across = h0 - along[:, None] * u
+    size = np.linalg.norm(across, axis=-1)
+    e1 = _unit(across)
+    e2 = np.cross(u, e1)
+    a, b = np.einsum("fi,fi->f", e1, v), np.einsum("fi,fi->f", e2, v)
+    reach = np.hypot(a, b) * size
+    wanted = cos_cone - along * np.einsum("fi,fi->f", u, v)
+    spread = np.arccos(np.clip(np.divide(wanted, reach, out=np.zeros_like(reach),
+                                         where=reach > 1e-9), -1.0, 1.0))
+    centre = np.arctan2(b, a)
+    # Near a straight child the plane of the bend, and so this twist, is not defined: from a
+    # bend of _HINGE_FULL down to _HINGE_NONE it fades into the twist-free rotation's.
+    bend = _miss(u, v)
+    weight = np.clip((bend - _HINGE_NONE) / (_HINGE_FULL - _HINGE_NONE), 0.0, 1.0)
+    out = []
+    for sign in (1.0, -1.0):
+        angle = np.angle(np.exp(1j * (centre + sign * spread)))  # in (-pi, pi]
+        turn = rotation_exp(u * (weight * angle)[:, None])
+        out.append(np.swapaxes(parent, -1, -2) @ turn @ free_world)
+    return out
 
 
 def _twist_free(rest_dir: np.ndarray, parent: np.ndarray, desired: np.ndarray) -> np.ndarray:

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-# Below this step between two frames the clamp's per-frame choice is kept without a search.
+# Two frames in a row outside the range clamped this far apart are at its two ends.
 _END_STEP = np.pi / 4
 
 
@@ -24,8 +24,11 @@ def into_limits(angles: np.ndarray, low: float, high: float,
     gap = np.maximum(low - shifted, 0.0) + np.maximum(shifted - high, 0.0)
     clamped = np.clip(shifted, low, high)
     rows = np.arange(shifted.shape[0])
-    chosen = clamped[rows, np.argmin(gap, axis=1)]
-    if not np.any(np.abs(np.diff(chosen)) > _END_STEP):
+    best = np.argmin(gap, axis=1)
+    chosen = clamped[rows, best]
+    outside = gap[rows, best] > 0.0
+    flips = outside[:-1] & outside[1:] & (np.abs(np.diff(chosen)) > _END_STEP)
+    if not np.any(flips):  # no two frames in a row outside the range at different ends
         return chosen
     steps = np.abs(clamped[:-1, :, None] - clamped[1:, None, :])  # (F - 1, 5, 5)
     return clamped[rows, steady_path(gap, steps, jump_weight)]
@@ -58,8 +61,8 @@ def steady_path(costs: np.ndarray, steps: np.ndarray, jump_weight: float) -> np.
     moves = jump_weight * steps
     for k in range(1, count):
         through = total[:, None] + moves[k - 1]  # [i, j]: from i at k - 1 to j at k
-        back[k] = np.argmin(through, axis=0)
-        total = through[back[k], np.arange(options)] + costs[k]
+        back[k] = through.argmin(axis=0)
+        total = through.min(axis=0) + costs[k]
     path = np.zeros(count, dtype=int)
     path[-1] = int(np.argmin(total))
     for k in range(count - 1, 0, -1):

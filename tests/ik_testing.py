@@ -149,3 +149,16 @@ def compiled_engine(enable: bool = False) -> Iterator[None]:
             del os.environ["IKVIEWER_COMPILED"]
         else:
             os.environ["IKVIEWER_COMPILED"] = before
+
+
+def from_python(kernel):
+    """A compiled caller of numba kernel `kernel` that Python can call: kernels only other
+    kernels call are compiled without a CPython wrapper (`units.INNER`), so a test calls
+    them through this (compiled once per test session, not cached)."""
+    from numba import njit  # noqa: PLC0415 (the compiled tests only)
+
+    @njit
+    def call(*arguments):
+        return kernel(*arguments)
+
+    return call

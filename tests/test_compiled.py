@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from ik_testing import DEFAULT_ASF, compiled_engine, random_skeleton, random_values
+from ik_testing import DEFAULT_ASF, compiled_engine, from_python, random_skeleton, random_values
 
 from ikviewer.formats import load
 from ikviewer.ik import (
@@ -61,6 +61,10 @@ from ikviewer.kinematics.rotations import (
 pytest.importorskip("numba")
 kernels = pytest.importorskip("ikviewer.ik.compiled.kernels")
 units = pytest.importorskip("ikviewer.ik.compiled.units")
+# (kernels only other kernels call: no CPython wrapper of their own)
+_log, _right_jacobian_inverse, _dls = (from_python(kernels._log),
+                                       from_python(kernels._right_jacobian_inverse),
+                                       from_python(kernels._dls))
 DATA_DIR = Path(__file__).parent / "data"
 
 
@@ -284,7 +288,7 @@ def test_kernel_log_equals_rotation_log(angle):
         axis /= np.linalg.norm(axis)
         rotation = rotation_exp(axis * angle)
         out = np.empty(3)
-        kernels._log(np.ascontiguousarray(rotation), out)
+        _log(np.ascontiguousarray(rotation), out)
         assert np.abs(out - rotation_log(rotation)).max() < 1e-9
         assert abs(np.linalg.norm(out) - angle) < 1e-6
 
@@ -295,7 +299,7 @@ def test_kernel_right_jacobian_inverse_equals_numpy(angle):
     axis = rng.normal(size=3)
     v = axis / np.linalg.norm(axis) * angle
     out = np.empty((3, 3))
-    kernels._right_jacobian_inverse(v, out)
+    _right_jacobian_inverse(v, out)
     assert np.abs(out - right_jacobian_inverse(v)).max() < 1e-12
 
 
@@ -309,7 +313,7 @@ def test_kernel_dls_equals_damped_solve_also_when_singular(k, damping):
     error = rng.normal(size=k)
     error[1] = error[0]
     delta = np.empty(n)
-    kernels._dls(jacobian, error, np.ones(n), np.ones(n), damping, False, 1.0, delta,
+    _dls(jacobian, error, np.ones(n), np.ones(n), damping, False, 1.0, delta,
                  kernels.workspace(k, n), units.addresses())
     expected = damped_solve(jacobian[None], error[None], damping)[0]
     assert np.abs(delta - expected).max() < 1e-8 * max(1.0, np.abs(expected).max())

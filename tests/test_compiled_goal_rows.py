@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from conftest import mocap_file
-from ik_testing import compiled_engine
+from ik_testing import compiled_engine, from_python
 from test_goal_jacobians import _random_problem, _random_values, _skeleton
 
 from ikviewer.formats import load
@@ -50,6 +50,13 @@ def _c(a, dtype=np.float64):
     return np.ascontiguousarray(a, dtype=dtype)
 
 
+# (only kernels call these: they have no CPython wrapper of their own)
+_fk = from_python(kernels._fk)
+_pole_rows, _aim_rows, _com_rows = (from_python(goal_rows.pole_rows),
+                                    from_python(goal_rows.aim_rows),
+                                    from_python(goal_rows.com_rows))
+
+
 class _Kernel:
     """One frame's kernel state (`kernels._fk`) and the row kernels for an engine's terms."""
 
@@ -62,7 +69,7 @@ class _Kernel:
         self.dof_axes = np.empty((engine.model.value_index.size, 3))
 
     def state(self, x: np.ndarray) -> np.ndarray:
-        kernels._fk(_c(x), self.fast.fk, self.world, self.tips, self.dof_axes)
+        _fk(_c(x), self.fast.fk, self.world, self.tips, self.dof_axes)
         return _c(self.dof_axes[self.fast.goals.moving])
 
     def rows(self, term, axes, target, position_target):
@@ -71,7 +78,7 @@ class _Kernel:
         n = axes.shape[0]
         if isinstance(term, PoleTerm):
             jac = np.zeros(n)
-            row, measure, reached = goal_rows.pole_rows(
+            row, measure, reached = _pole_rows(
                 self.world, self.tips, axes, g.dof_bone, g.is_rotation, term.bone,
                 term.parent, _c(term.mask_hip), _c(term.mask_limb), _c(target),
                 _c(term.end_slots if term.end_slots.size else [-1], np.int64), g.pos_bones,
@@ -81,12 +88,12 @@ class _Kernel:
         rows = np.zeros(term.n_rows)
         jac = np.zeros((term.n_rows, n))
         if isinstance(term, AimTerm):
-            measure, reached = goal_rows.aim_rows(
+            measure, reached = _aim_rows(
                 self.world, axes, g.dof_bone, g.is_rotation, term.bone, _c(term.axis),
                 _c(term.mask), _c(target), term.angle_epsilon, rows, jac)
         else:
             assert isinstance(term, ComTerm)
-            measure, reached = goal_rows.com_rows(
+            measure, reached = _com_rows(
                 self.world, self.tips, axes, g.dof_bone, g.is_rotation, _c(term.masses),
                 _c(term.carried), _c(term.select, np.int64), _c(target), term.epsilon, rows,
                 jac)

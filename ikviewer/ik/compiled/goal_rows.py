@@ -20,7 +20,7 @@ import math
 
 from numba import njit
 
-from ikviewer.ik.compiled.units import CALLABLE, HELPER, INNER
+from ikviewer.ik.compiled.units import HELPER, INNER
 
 _STRAIGHT = 1e-9  # as `goals.pole._STRAIGHT`
 _SERIES = 1e-3  # as `goals.aim._SERIES`
@@ -50,7 +50,7 @@ def _cross(a0, a1, a2, b0, b1, b2):
     return a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
 
 
-@njit(**CALLABLE)
+@njit(**INNER)
 def pole_rows(world, tips, axes, dof_bone, is_rotation, bone, parent, mask_hip, mask_limb,
               target, end_slots, pos_bones, position_target, epsilon, angle_epsilon, jacobian):
     """A pole goal's one row: returns (row, measure, reached) and writes its (n,) Jacobian
@@ -127,7 +127,7 @@ def pole_rows(world, tips, axes, dof_bone, is_rotation, bone, parent, mask_hip, 
     return phi, abs(phi), reached or on_line
 
 
-@njit(**CALLABLE)
+@njit(**INNER)
 def aim_rows(world, axes, dof_bone, is_rotation, bone, axis, mask, target, angle_epsilon,
              rows, jacobian):
     """An aim goal's three rows into `rows` (3,) and their Jacobian into `jacobian` (3, n);
@@ -197,7 +197,7 @@ def aim_rows(world, axes, dof_bone, is_rotation, bone, axis, mask, target, angle
     return theta, theta <= angle_epsilon
 
 
-@njit(**CALLABLE)
+@njit(**INNER)
 def com_rows(world, tips, axes, dof_bone, is_rotation, masses, carried, select, target,
              epsilon, rows, jacobian):
     """A centre-of-mass goal's rows (k,) along the `select` (k,) axes into `rows` and their

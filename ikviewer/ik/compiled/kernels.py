@@ -37,7 +37,7 @@ _WORK = tuple_of("f2", "f1", "f1", "f1", "f1", "f1", "f1", "f1", _WORKSPACE, "f2
 _TOTAL = types.Tuple((types.float64, types.boolean))  # (a weighted total, reached)
 
 
-@njit(**_CALLABLE)
+@njit(**_INNER)
 def _fk(x, fk, world, tips, dof_axes):
     """World transforms (nb + 1, 4, 4; row nb the identity) and tips (nb, 3) at values x,
     and dof_axes (n_values, 3): the world axis of each value's DOF (a rotation's: the column
@@ -122,7 +122,7 @@ _call_fk = Unit("kinematics", _fk, types.none,
                 lambda: kinds("f1", "fk", "f3", "f2", "f2")).call
 
 
-@njit(**_CALLABLE)
+@njit(**_INNER)
 def _log(r, out):
     """out (3,) = rotation_log(r) for one (3, 3) rotation (see kinematics.rotations)."""
     s0 = 0.5 * (r[2, 1] - r[1, 2])
@@ -150,7 +150,7 @@ def _log(r, out):
         out[0], out[1], out[2] = a0 * sign * angle, a1 * sign * angle, a2 * sign * angle
 
 
-@njit(**_CALLABLE)
+@njit(**_INNER)
 def _right_jacobian_inverse(v, out):
     """out (3, 3) = J_r^-1(v) (see kinematics.rotations.right_jacobian_inverse)."""
     angle_sq = v[0] * v[0] + v[1] * v[1] + v[2] * v[2]
@@ -529,7 +529,7 @@ def _gram(jf, normal):
             normal[c, i] = acc
 
 
-@njit(**_CALLABLE)
+@njit(**_INNER)
 def _dls(jacobian, error, free, column_scale, damping, adaptive, step, delta, ws, units):
     """delta (n,) = the damped least-squares update with only `free` DOFs moving (see
     methods.dls and Engine._solve); ws: `workspace(k, n)`."""

@@ -693,11 +693,12 @@ def solve_batch_in_rings(problem: Problem, rings: Sequence[slice],
             if full.shape[0] != size:
                 raise PoseError(f"ring {k}: expected {size} start rows, got {full.shape[0]}")
             x_sub = engine.model.sub_values(full)
-            ring_targets = _Targets(*(part[ring] for part in resolved))
+            ring_targets = _Targets(resolved.position[ring], resolved.rotation[ring],
+                                    resolved.weights[ring], resolved.point[ring])
             solved = values[ring]  # (a view: `_full_values` written in place)
             solved[...] = full
-            call = None if kernel is None else _ring_on_kernel(engine, kernel, x_sub,
-                                                                ring_targets, params)
+            call = None if kernel is None or not size else _ring_on_kernel(
+                engine, kernel, x_sub, ring_targets, params)
             if call is not None:
                 frame, out = call.frame, call.out
                 solved[:, value_index] = frame.x_sub

@@ -117,3 +117,38 @@ def test_bad_calls_say_what_is_wrong(skeleton):
     problem = build_problem(skeleton, [PositionGoal("rhand", tips[0])])
     with pytest.raises(PoseError, match="ring 1: expected 2 start rows, got 1"):
         solve_batch_in_rings(problem, RINGS, lambda k, s: starts[:1])
+
+
+@pytest.mark.parametrize("count", [1, 2])
+@pytest.mark.parametrize("far", [False, True], ids=["reachable", "one-out-of-reach"])
+def test_a_small_batch_on_the_compiled_engine_runs_as_one_ring(skeleton, count, far,
+                                                               monkeypatch):
+    """`solve_batch` of one or two rows on the compiled engine (a key frame's solve) goes
+    through a kept ring call, pins held: every output bit for bit what the general run gives
+    (`_RING_CALL_ROWS` 0), which it takes only when a row stalls."""
+    starts, tips = arm_starts_and_tips(skeleton, 8, count=count)
+    if far:
+        tips[-1] += (200.0, 0.0, 0.0)  # (out of the body's reach with a foot pinned)
+    problem = build_problem(skeleton, [PositionGoal("rhand", tips[0]), PinGoal("lfoot")])
+    params = GoalParams(max_iterations=80)
+    general_runs = []
+    solved_run = driver._solved_run
+
+    def counted(engine_, x_sub, *args):
+        general_runs.append(x_sub.shape[0])
+        return solved_run(engine_, x_sub, *args)
+
+    with compiled_engine(enable=True):
+        driver.clear_solve_cache()
+        monkeypatch.setattr(driver, "_solved_run", counted)
+        ring = solve_batch(problem, starts, params, targets=[tips, None])
+        monkeypatch.setattr(driver, "_solved_run", solved_run)
+        monkeypatch.setattr(driver, "_RING_CALL_ROWS", 0)
+        general = solve_batch(problem, starts, params, targets=[tips, None])
+    assert general_runs == ([count] if far else [])
+    assert ring.engine == general.engine == "compiled"
+    for name in ("values", "reached", "states", "iterations", "position_error",
+                 "orientation_error_deg"):
+        a, b = getattr(ring, name), getattr(general, name)
+        assert np.array_equal(a, b, equal_nan=a.dtype.kind == "f"), name
+    assert ring.reached[:-1].all() and ring.reached[-1] != far

@@ -623,6 +623,9 @@ def _solve_batch(engine: Engine, full: np.ndarray, params: GoalParams,
     x_sub = engine.model.sub_values(full)
     start = engine.frames(x_sub) if engine.has_pins else None  # (pins hold the start)
     resolved = _resolve_targets(engine, start, x_sub.shape[0], targets, weights)
+    if engine.compiled() is not None and x_sub.shape[0] <= _RING_CALL_ROWS:
+        return _rings_result(engine, [slice(0, x_sub.shape[0])], lambda k, values: full,
+                             resolved, params, began)
     run = _solved_run(engine, x_sub, resolved, params, start)
     position, angle = _reports(engine, run)
     return BatchResult(
@@ -664,7 +667,6 @@ def solve_batch_in_rings(problem: Problem, rings: Sequence[slice],
     began = time.perf_counter()
     params = params if params is not None else GoalParams()
     count = sum(ring.stop - ring.start for ring in rings)
-    n_dofs = problem.skeleton.n_dofs
     if any(isinstance(goal, PinGoal) for goal in problem.goals):
         raise GoalError("solve_batch_in_rings: the problem has pins (they hold their start): "
                         "give each the target it holds as a goal")
@@ -673,59 +675,73 @@ def solve_batch_in_rings(problem: Problem, rings: Sequence[slice],
     engine = _take_engine(key, problem, params)
     try:
         resolved = _resolve_targets(engine, None, count, targets, weights)
-        values = np.full((count, n_dofs), np.nan)
-        reached = np.zeros(count, dtype=bool)
-        states = np.empty(count, dtype=object)
-        iterations = np.zeros(count, dtype=int)
-        distance = np.zeros((count, engine.position_goals.size))
-        angle_rad = np.zeros((count, engine.rotation_goals.size))
-        # the rows solved by a kept ring call: their goals' errors (the norms taken once)
-        on_kernel = np.zeros(count, dtype=bool)
-        position_error = np.zeros((count, engine.position_goals.size, 3))
-        rotation_error = np.zeros((count, engine.rotation_goals.size, 3))
-        row_measure = np.zeros((count, engine.row_goals.size))
-        value_index = engine.model.value_index
-        kernel = engine.compiled()
-        name = "numpy" if kernel is None else "compiled"
-        for k, ring in enumerate(rings):
-            size = ring.stop - ring.start
-            full = _check_values(start_of(k, values), n_dofs, copy=False)
-            if full.shape[0] != size:
-                raise PoseError(f"ring {k}: expected {size} start rows, got {full.shape[0]}")
-            x_sub = engine.model.sub_values(full)
-            ring_targets = _Targets(resolved.position[ring], resolved.rotation[ring],
-                                    resolved.weights[ring], resolved.point[ring])
-            solved = values[ring]  # (a view: `_full_values` written in place)
-            solved[...] = full
-            call = None if kernel is None or not size else _ring_on_kernel(
-                engine, kernel, x_sub, ring_targets, params)
-            if call is not None:
-                frame, out = call.frame, call.out
-                solved[:, value_index] = frame.x_sub
-                reached[ring] = frame.reached
-                states[ring] = _KERNEL_STATES[out.status]
-                iterations[ring] = frame.iterations
-                on_kernel[ring] = True
-                position_error[ring] = out.position_error
-                rotation_error[ring] = out.rotation_error
-                row_measure[ring] = out.row_measure
-                continue
-            run = _solved_run(engine, x_sub, ring_targets, params, None)
-            solved[:, value_index] = run.x_sub
-            reached[ring] = run.reached
-            states[ring] = run.state
-            iterations[ring] = run.iterations
-            distance[ring], angle_rad[ring] = run.distance, run.angle
-            row_measure[ring] = run.row_measure
-            name = run.engine_name
-        if on_kernel.any():  # (the norms as `_Run._store` takes them)
-            distance[on_kernel] = np.sqrt(np.add.reduce(position_error[on_kernel] ** 2,
-                                                        axis=-1))
-            angle_rad[on_kernel] = np.sqrt(np.add.reduce(rotation_error[on_kernel] ** 2,
-                                                         axis=-1))
-        position, angle = _goal_reports(engine, distance, angle_rad, row_measure)
+        return _rings_result(engine, rings, start_of, resolved, params, began)
     finally:
         _give_back_engine(key, engine)
+
+
+# A batch of this many rows at most runs as one ring, through a kept ring call on the compiled
+# engine (a key frame's solve; a call is kept per batch size, so not for every size)
+_RING_CALL_ROWS = 2
+
+
+def _rings_result(engine: Engine, rings: Sequence[slice],
+                  start_of: Callable[[int, np.ndarray], np.ndarray], resolved: _Targets,
+                  params: GoalParams, began: float) -> BatchResult:
+    """`solve_batch_in_rings` with its engine and (F, ...) targets."""
+    count = resolved.weights.shape[0]
+    n_dofs = engine.problem.skeleton.n_dofs
+    values = np.full((count, n_dofs), np.nan)
+    reached = np.zeros(count, dtype=bool)
+    states = np.empty(count, dtype=object)
+    iterations = np.zeros(count, dtype=int)
+    distance = np.zeros((count, engine.position_goals.size))
+    angle_rad = np.zeros((count, engine.rotation_goals.size))
+    # the rows solved by a kept ring call: their goals' errors (the norms taken once)
+    on_kernel = np.zeros(count, dtype=bool)
+    position_error = np.zeros((count, engine.position_goals.size, 3))
+    rotation_error = np.zeros((count, engine.rotation_goals.size, 3))
+    row_measure = np.zeros((count, engine.row_goals.size))
+    value_index = engine.model.value_index
+    kernel = engine.compiled()
+    name = "numpy" if kernel is None else "compiled"
+    for k, ring in enumerate(rings):
+        size = ring.stop - ring.start
+        full = _check_values(start_of(k, values), n_dofs, copy=False)
+        if full.shape[0] != size:
+            raise PoseError(f"ring {k}: expected {size} start rows, got {full.shape[0]}")
+        x_sub = engine.model.sub_values(full)
+        ring_targets = _Targets(resolved.position[ring], resolved.rotation[ring],
+                                resolved.weights[ring], resolved.point[ring])
+        solved = values[ring]  # (a view: `_full_values` written in place)
+        solved[...] = full
+        call = None if kernel is None or not size else _ring_on_kernel(
+            engine, kernel, x_sub, ring_targets, params)
+        if call is not None:
+            frame, out = call.frame, call.out
+            solved[:, value_index] = frame.x_sub
+            reached[ring] = frame.reached
+            states[ring] = _KERNEL_STATES[out.status]
+            iterations[ring] = frame.iterations
+            on_kernel[ring] = True
+            position_error[ring] = out.position_error
+            rotation_error[ring] = out.rotation_error
+            row_measure[ring] = out.row_measure
+            continue
+        run = _solved_run(engine, x_sub, ring_targets, params, None)
+        solved[:, value_index] = run.x_sub
+        reached[ring] = run.reached
+        states[ring] = run.state
+        iterations[ring] = run.iterations
+        distance[ring], angle_rad[ring] = run.distance, run.angle
+        row_measure[ring] = run.row_measure
+        name = run.engine_name
+    if on_kernel.any():  # (the norms as `_Run._store` takes them)
+        distance[on_kernel] = np.sqrt(np.add.reduce(position_error[on_kernel] ** 2,
+                                                    axis=-1))
+        angle_rad[on_kernel] = np.sqrt(np.add.reduce(rotation_error[on_kernel] ** 2,
+                                                     axis=-1))
+    position, angle = _goal_reports(engine, distance, angle_rad, row_measure)
     return BatchResult(values=values, reached=reached, states=_state_values(states),
                        iterations=iterations, position_error=position,
                        orientation_error_deg=angle, seconds=time.perf_counter() - began,

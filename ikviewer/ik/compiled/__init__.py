@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import contextlib
 import ctypes
+import importlib.util
 import math
 import os
 import subprocess
@@ -72,6 +73,7 @@ def load() -> bool:
         if _switched_off() or _failure is not None:
             return False
         began = time.perf_counter()
+        _numba_without_scipy()
         cold = not choice.cache_is_warm()
         if cold:  # (numba's entries of other sources: see there)
             choice.forget_cached_kernels()
@@ -97,6 +99,27 @@ def load() -> bool:
         _load_seconds = time.perf_counter() - began
         choice.mark_cache_warm()
         return True
+
+
+def _numba_without_scipy() -> None:
+    """numba checks once per process whether a BLAS is there by importing scipy.linalg, when
+    it first compiles or loads a function (in `numba.np.arraymath`): 0.25-0.45 s of a warm
+    load, for kernels that call no BLAS. So that module is imported here with the import
+    refused, and its verdict then set to what the check finds where scipy is installed:
+    numba still imports scipy.linalg itself when a function that needs BLAS compiles
+    (`numba.np.linalg.ensure_blas`)."""
+    if "numba.np.arraymath" in sys.modules or "scipy.linalg" in sys.modules:
+        return
+    refused = "scipy.linalg.cython_blas"
+    sys.modules[refused] = None  # (an import of it raises ImportError: numba's check fails)
+    try:
+        from numba.np import arraymath  # noqa: PLC0415 (numba is optional)
+    except ImportError:
+        return  # (no numba: `load` says so)
+    finally:
+        if refused in sys.modules and sys.modules[refused] is None:
+            del sys.modules[refused]
+    arraymath._HAVE_BLAS = importlib.util.find_spec("scipy") is not None
 
 
 def compile_report() -> parallel.Report | None:

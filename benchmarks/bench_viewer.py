@@ -5,10 +5,20 @@ and xdotool (apt-get install xvfb xdotool). It starts a private Xvfb, runs
 ``ikviewer view --no-vsync --trace`` on the built-in skeleton with the default IK settings,
 drives the real mouse with xdotool and reads the figures from the trace:
 
+* the compiled IK kernels: by default (``--cache warm``) a child Python first finds them in
+  numba's cache (or compiles them there) so the viewer loads warm kernels, and the idle window
+  starts once the viewer has switched them on; ``--cache cold`` gives the viewer an empty
+  cache (it compiles them in the background, on both cores, during the run: what a first
+  start costs); ``--cache as-is`` leaves the cache alone. A run whose frame rate is measured
+  while the kernels compile or load says so: every figure is also split by the trace's
+  ``kernels`` phase;
 * start-up: from starting the process to the first trace line appearing on disk (and the
   viewer's CPU time by then, which the other processes of a busy machine do not inflate);
-* frame rate: median of the trace's ``fps`` while idle and while a drag keeps the IK busy;
-* IK time: ``ik_ms`` of the frames in which the IK ran (median, 95th percentile, max);
+* frame rate: median of the trace's ``fps`` while idle and while a drag keeps the IK busy,
+  and the viewer's CPU time per frame in those windows (all its threads: the Python thread
+  and llvmpipe's; the frame's cost, which the others' load inflates less than the rate);
+* IK time: ``ik_ms`` of the frames in which the IK ran (median, 95th percentile, max), on the
+  compiled kernels or on numpy;
 * convergence: trace time from the last dragging frame (the mouse-up) to the first frame
   within epsilon, after drags of the ball towards the body and around the hand. A drag that
   does not reach is left out of the timing when its ball lies beyond the chain at full
@@ -67,6 +77,28 @@ def start_xvfb(size: tuple[int, int]) -> tuple[subprocess.Popen, str]:
     return server.process, server.display
 
 
+def warm_kernel_cache(env: dict[str, str]) -> str:
+    """Find the compiled kernels in numba's cache, compiling them into it when they are not
+    there, in a child Python with the viewer's environment; what happened, for the report."""
+    began = time.perf_counter()
+    done = subprocess.run(
+        [sys.executable, "-c", "from ikviewer.ik import compiled; ok = compiled.load(); "
+         "print(compiled.status())"],
+        env={**env, "IKVIEWER_COMPILED": "1"}, cwd=REPO, capture_output=True, text=True,
+        timeout=900, check=False)
+    status = done.stdout.strip().splitlines()[-1] if done.stdout.strip() else done.stderr[-200:]
+    return f"{status}; {time.perf_counter() - began:.1f} s in a child before the viewer"
+
+
+def split_by_kernels(records: list[dict], value: str, digits: int = 1) -> str:
+    """The median of `value` per `kernels` phase ("on": the IK ran compiled), for the report."""
+    phases: dict[str, list[float]] = {}
+    for r in records:
+        phases.setdefault(r.get("kernels", "?"), []).append(r[value])
+    return ", ".join(f"{phase} {statistics.median(v):.{digits}f} ({len(v)} frames)"
+                     for phase, v in phases.items())
+
+
 def read_trace(path: Path) -> list[dict]:
     if not path.exists():
         return []
@@ -114,6 +146,10 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--drags", type=int, default=6, help="reachable drags to time")
     parser.add_argument("--size", default="1280x720", help="window size WxH")
+    parser.add_argument("--cache", choices=("warm", "cold", "as-is"), default="warm",
+                        help="the compiled kernels: found in (or compiled into) numba's cache "
+                        "before the viewer starts (warm), an empty cache (cold: the viewer "
+                        "compiles them during the run) or the cache as it is")
     args = parser.parse_args()
     width, height = (int(v) for v in args.size.split("x"))
     for tool in ("Xvfb", "xdotool"):
@@ -128,6 +164,12 @@ def main() -> None:
         subprocess.run(["xdotool", *map(str, words)], env=env, check=True, timeout=10)
 
     with tempfile.TemporaryDirectory() as tmp:
+        kernels_note = "the cache as it was"
+        if args.cache == "warm":
+            kernels_note = warm_kernel_cache(env)
+        elif args.cache == "cold":
+            env["NUMBA_CACHE_DIR"] = str(Path(tmp) / "numba-cache")
+            kernels_note = "an empty cache: the viewer compiles them during the run"
         trace = Path(tmp) / "trace.jsonl"
         command = [sys.executable, "-m", "ikviewer", "view", "--size", f"{width}x{height}",
                    "--no-vsync", "--trace", str(trace), "--frames", "1000000"]
@@ -139,8 +181,21 @@ def main() -> None:
             startup_s = time.perf_counter() - began
             startup_cpu_s = process_cpu_s(viewer.pid)
 
-            time.sleep(3.0)  # idle: the IK has converged on the start-up target
-            idle = [r for r in read_trace(trace) if r["time"] > 1.0]
+            # The idle window: 3 s once the IK has converged on the start-up target and,
+            # with a warm cache, the viewer has switched the kernels on (or failed to).
+            kernels_at = None
+            if args.cache == "warm":
+                settled = wait_until(lambda: next(
+                    (r for r in read_trace(trace) if r.get("kernels") in ("on", "off")), None),
+                    60.0, poll_s=0.05)
+                kernels_at = settled["time"] if settled else None
+            idle_from = max(1.0, read_trace(trace)[-1]["time"])
+            cpu_before = process_cpu_s(viewer.pid)
+            frame_before = read_trace(trace)[-1]["frame"]
+            time.sleep(3.0)
+            cpu_idle_ms = 1000.0 * (process_cpu_s(viewer.pid) - cpu_before) / max(
+                1, read_trace(trace)[-1]["frame"] - frame_before)
+            idle = [r for r in read_trace(trace) if r["time"] > idle_from]
 
             # A long drag in circles keeps the IK working every frame.
             records = read_trace(trace)
@@ -149,12 +204,15 @@ def main() -> None:
             time.sleep(0.2)
             xdotool("mousedown", 1)
             busy_from = read_trace(trace)[-1]["frame"]
+            cpu_before = process_cpu_s(viewer.pid)
             for i in range(120):
                 angle = i / 120 * 6.283
                 xdotool("mousemove", round(x0 + 40 + 40 * math.cos(angle)),
                         round(y0 + 40 * math.sin(angle)))
                 time.sleep(0.02)
             busy_to = read_trace(trace)[-1]["frame"]
+            cpu_busy_ms = 1000.0 * (process_cpu_s(viewer.pid) - cpu_before) / max(
+                1, busy_to - busy_from)
             xdotool("mousemove", round(x0), round(y0))
             time.sleep(0.5)
             xdotool("mouseup", 1)
@@ -214,17 +272,33 @@ def main() -> None:
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     print(f"ikviewer view benchmark, {width}x{height}, --no-vsync, default IK settings, "
           f"{len(records)} frames, {os.cpu_count()} CPUs, load average {load:.2f} at the end")
+    print(f"{'compiled kernels':34s} {kernels_note}")
+    on = next((r for r in records if r.get("kernels") == "on"), None)
+    print(f"{'  switched on in the viewer':34s} " + (
+        f"{on['time']:8.2f} s after its first frame (frame {on['frame']})" if on else
+        "never: the IK ran on numpy throughout") + (
+        "" if kernels_at is not None or args.cache != "warm" else
+        " (the idle window did not wait for them: not on within 60 s)"))
     print(f"{'start-up to first frame':34s} {startup_s:8.2f} s    (target < {TARGET_STARTUP_S} s)")
     print(f"{'  its CPU time by then':34s} {startup_cpu_s:8.2f} s    (the viewer's threads: "
           "what a quiet machine's start-up takes at most)")
     print(f"{'median fps, whole run':34s} {all_fps:8.1f}      (target >= {TARGET_FPS:.0f})")
-    print(f"{'median fps, idle':34s} {idle_fps:8.1f}")
-    print(f"{'median fps, dragging (IK busy)':34s} {busy_fps:8.1f}")
+    print(f"{'median fps, idle':34s} {idle_fps:8.1f}      (the viewer's CPU time "
+          f"{cpu_idle_ms:.1f} ms per frame)")
+    print(f"{'median fps, dragging (IK busy)':34s} {busy_fps:8.1f}      (CPU "
+          f"{cpu_busy_ms:.1f} ms per frame)")
+    later = [r for r in records if r["time"] > 1.0]
+    if later:
+        print(f"{'  by kernels phase (fps median)':34s} {split_by_kernels(later, 'fps')}")
     if ik_frames:
         print(f"{'IK ms per frame (frames with IK)':34s} {statistics.median(ik_frames):8.2f} ms "
               f"median, {percentile(ik_frames, 0.95):.2f} p95, {max(ik_frames):.2f} max "
               f"(target < {TARGET_IK_MS} ms); {statistics.median(iterations):.0f} iterations "
               f"median over {len(ik_frames)} frames")
+    with_ik = [r for r in records if r["ik_iterations"] > 0]
+    if with_ik:
+        print(f"{'  by kernels phase (IK ms median)':34s} "
+              f"{split_by_kernels(with_ik, 'ik_ms', 2)}")
     full = [r["ik_ms"] for r in records if r["ik_iterations"] >= DEFAULT_ITERATIONS_PER_FRAME]
     if full:
         print(f"{'IK ms per frame, full frames':34s} {statistics.median(full):8.2f} ms "

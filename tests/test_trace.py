@@ -21,7 +21,7 @@ from ikviewer.viewer.trace import (
 KEYS = [
     "frame", "time", "fps", "target", "target_screen", "end", "end_screen", "distance",
     "ik_iterations", "ik_ms", "state", "dragging", "clip_frame", "playing", "undo_depth",
-    "goals", "windows", "widgets", "gizmo", "edit", "error",
+    "goals", "windows", "widgets", "gizmo", "edit", "error", "kernels",
 ]
 
 

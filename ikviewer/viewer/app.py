@@ -11,6 +11,7 @@ from typing import Any
 import numpy as np
 
 from ikviewer.errors import IKViewerError
+from ikviewer.ik import compiled
 from ikviewer.ik.compiled import choice
 from ikviewer.viewer import actions, input
 from ikviewer.viewer.compiled_switch import CompiledSwitch
@@ -129,7 +130,7 @@ def _msaa_samples(ctx: Any) -> int:
 
 
 def _trace_record(state: AppState, frame: int, time_s: float,
-                  windows: tuple[ScreenItem, ...] = ()) -> TraceRecord:
+                  windows: tuple[ScreenItem, ...] = (), kernels: str = "idle") -> TraceRecord:
     target = state.session.document.target_world
     end = state.session.status.end_world
     view = state.view
@@ -156,6 +157,7 @@ def _trace_record(state: AppState, frame: int, time_s: float,
         gizmo=_gizmo_trace(state),
         edit=_edit_trace(state),
         error=state.ui.error_message,
+        kernels=kernels,
     )
 
 
@@ -323,7 +325,8 @@ def run_loop(
             state.view.fps = fps.tick(time.perf_counter())
             actions.tick_recovery(state)
             if trace is not None:
-                trace.write(_trace_record(state, frame, state.view.time_s, windows))
+                kernels = "on" if compiled.is_enabled() else switch.phase.value
+                trace.write(_trace_record(state, frame, state.view.time_s, windows, kernels))
             frame += 1
             state.view.frame = frame
             if frame == 1 and choice.loads_in_background():  # the first frame is up:

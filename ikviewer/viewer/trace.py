@@ -159,6 +159,10 @@ class TraceRecord:
         gizmo: the rotation gizmo, or None when none shows.
         edit: the clip edit, or None without a clip.
         error: the error shown over the scene ('' = none).
+        kernels: where the compiled IK kernels are (`compiled_switch.Phase`): "idle" (not
+            asked for yet), "caching" (a child compiles them or finds them cached),
+            "loading" (this process loads them), "ready", "on" (the IK runs compiled) or
+            "off" (switched off or failed); numpy runs the IK in all but "on".
     """
 
     frame: int
@@ -182,6 +186,7 @@ class TraceRecord:
     gizmo: GizmoTrace | None = None
     edit: EditTrace | None = None
     error: str = ""
+    kernels: str = "idle"
 
     def to_json(self) -> str:
         """The record as one line of JSON with exactly the documented keys, in order."""
@@ -209,6 +214,7 @@ class TraceRecord:
             "gizmo": None if self.gizmo is None else self.gizmo.to_dict(),
             "edit": None if self.edit is None else self.edit.to_dict(),
             "error": self.error,
+            "kernels": self.kernels,
         }
         return json.dumps(data, separators=(", ", ": "))
 

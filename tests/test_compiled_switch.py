@@ -113,3 +113,36 @@ def test_switched_off_never_starts(monkeypatch: pytest.MonkeyPatch) -> None:
     switch = CompiledSwitch(fill_cache=lambda: called.append(True), load=lambda: True)
     switch.start()
     assert switch.phase is Phase.OFF and switch.progress() == "" and called == []
+
+
+def test_a_warm_cache_needs_no_child(monkeypatch: pytest.MonkeyPatch) -> None:
+    """With the kernels' cache marked warm, filling the cache starts no child Python (it
+    only checked, for 1-1.5 s of CPU, and the switch waited for it); with a cold cache one
+    child runs the niced load."""
+    runs: list[list[str]] = []
+    monkeypatch.setattr(compiled_switch.subprocess, "run",
+                        lambda command, **_: runs.append(command))
+    monkeypatch.setattr(compiled_switch.choice, "cache_is_warm", lambda: True)
+    compiled_switch._fill_cache()
+    assert runs == []
+    monkeypatch.setattr(compiled_switch.choice, "cache_is_warm", lambda: False)
+    compiled_switch._fill_cache()
+    assert len(runs) == 1 and runs[0][-1] == compiled_switch.child_code()
+
+
+def test_the_child_compiles_at_a_lower_priority() -> None:
+    """The child's code lowers its own priority before it imports anything heavy (a cold
+    compile on both cores otherwise halves the viewer's frame rate); run here with the
+    load left out, it reports its raised niceness."""
+    import os
+    import subprocess
+    import sys
+
+    if not hasattr(os, "nice"):
+        pytest.skip("no os.nice on this platform")
+    code = compiled_switch.child_code().replace(
+        "from ikviewer.ik import compiled\ncompiled.load()\n", "print(os.nice(0))\n")
+    assert "compiled" not in code
+    shown = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                           check=True, timeout=60).stdout
+    assert int(shown) >= os.nice(0) + compiled_switch.CHILD_NICENESS or int(shown) == 19

@@ -162,12 +162,34 @@ def _switched_off() -> bool:
                                                                          "off")
 
 
+CHILD_NICENESS = 10  # a compile beside the viewer runs at this lower priority
+
+
+def child_code() -> str:
+    """What the child Python runs: lower its priority (the worker it starts inherits it),
+    then load the kernels, compiling them into numba's cache if they are not there."""
+    return ("import os\n"
+            "if hasattr(os, 'nice'):\n"
+            f"    os.nice({CHILD_NICENESS})\n"
+            "from ikviewer.ik import compiled\n"
+            "compiled.load()\n")
+
+
 def _fill_cache() -> None:
-    """Load the kernels in a child Python, compiling them into numba's cache if it has none
-    (its failures are left to the in-process load, which reports them)."""
+    """Make sure numba's cache holds the kernels before this process loads them: nothing to
+    do when `choice.cache_is_warm` (they were loaded from it before); otherwise a child
+    Python compiles them there (its failures are left to the in-process load, which
+    reports them).
+
+    A cold compile takes both cores for 15-25 s (the child starts a worker,
+    `ikviewer.ik.compiled.parallel`); at the viewer's priority the viewer drew at about half
+    its rate meanwhile (README: "Viewer"). At a lower priority it takes what the viewer
+    leaves (most of both cores with vsync on). With a warm cache the child only checked,
+    for 1-1.5 s of CPU, and the switch waited for it."""
+    if choice.cache_is_warm():
+        return
     with contextlib.suppress(OSError, subprocess.SubprocessError):
-        subprocess.run([sys.executable, "-c",
-                        "from ikviewer.ik import compiled; compiled.load()"],
+        subprocess.run([sys.executable, "-c", child_code()],
                        check=False, timeout=600, env=choice.child_env(),
                        stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
                        stderr=subprocess.DEVNULL)

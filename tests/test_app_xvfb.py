@@ -137,7 +137,9 @@ def test_exits_zero_after_frames_with_a_trace_line_per_frame(display: str, tmp_p
     assert list(records[0]) == ["frame", "time", "fps", "target", "target_screen", "end",
                                 "end_screen", "distance", "ik_iterations", "ik_ms", "state",
                                 "dragging", "clip_frame", "playing", "undo_depth", "goals",
-                                "windows", "widgets", "gizmo", "edit", "error"]
+                                "windows", "widgets", "gizmo", "edit", "error", "kernels"]
+    assert {r["kernels"] for r in records} <= {"idle", "caching", "loading", "ready", "on",
+                                               "off"}
     goal = records[0]["goals"][0]
     assert list(goal) == ["bone", "kind", "target", "screen", "position_error",
                           "orientation_error_deg", "reached", "rotation"]

@@ -12,7 +12,10 @@ the captured hand). Measured in one run:
   undo entry); each move re-solves the key's window (121 frames). Median per move, the
   re-solve alone (its wall and this thread's CPU time) and the whole `EditSession.do`
   (commands, snapshots for undo, reports). ``--drag-only``: only these re-solves, on the
-  engine the command would choose.
+  engine the command would choose. ``--split``: 20 more moves, each re-solve's CPU time split
+  into the compiled kernel's (every call of its entry), the rest of the rings'
+  (`solve_batch_in_rings`: Python per ring) and the rest of the span (the key frame's solve,
+  the structure's problem and targets).
 
 - the issue's command (issue 19: "``ikviewer edit`` of the 517-frame walk with both feet's
   plants: the solve under 10 ms by default"): ``python -m ikviewer edit 07-walk.asf --motion
@@ -155,6 +158,57 @@ def issue_command(asf: Path, amc: Path, runs: int, repeats: int, fresh_runs: int
     print()
 
 
+def drag_split(session: EditSession, clip: Clip, fk, moves: int = 20) -> str:
+    """`moves` more drag moves, each re-solve's thread CPU time split: the rings'
+    (`solve_batch_in_rings`) into the compiled kernel's (its ctypes entry, timed around every
+    call) and the Python around it, and the rest of `derive`'s span (the key frame's solve,
+    the structure's problem and targets); medians, ms."""
+    import ikviewer.ik as ik  # noqa: PLC0415
+    from ikviewer.ik import compiled  # noqa: PLC0415
+
+    spent = {"rings": 0.0, "kernel in rings": 0.0, "calls in rings": 0, "in rings": False}
+    entry, rings = compiled._entry, ik.solve_batch_in_rings
+
+    def timed_entry(address: int) -> int:
+        began = time.thread_time()
+        try:
+            return entry(address)
+        finally:
+            if spent["in rings"]:
+                spent["kernel in rings"] += time.thread_time() - began
+                spent["calls in rings"] += 1
+
+    def timed_rings(*args, **kwargs):
+        began = time.thread_time()
+        spent["in rings"] = True
+        try:
+            return rings(*args, **kwargs)
+        finally:
+            spent["in rings"] = False
+            spent["rings"] += time.thread_time() - began
+
+    split = []
+    compiled._entry, ik.solve_batch_in_rings = (timed_entry if entry else None), timed_rings
+    try:
+        for step in range(moves):
+            offset = np.array([2.0, 2.0, 1.0]) + 0.05 * step * np.array([-1.0, 0.5, 0.5])
+            moved = replace(session.edit.keys[0], goals=_hand_key(clip, fk, offset).goals)
+            spent.update({"rings": 0.0, "kernel in rings": 0.0, "calls in rings": 0})
+            session.do(replace_key(session.edit, 0, moved), merge="drag")
+            kernel = spent["kernel in rings"]
+            split.append((kernel, spent["rings"] - kernel, session.report.cpu_seconds
+                          - spent["rings"], spent["calls in rings"]))
+    finally:
+        compiled._entry, ik.solve_batch_in_rings = entry, rings
+    session.end_drag()
+    kernel, python, rest = (statistics.median(part) * 1e3
+                            for part in list(zip(*split, strict=True))[:3])
+    calls = max(split[-1][3], 1)
+    return (f"| drag split ({moves} moves, CPU medians): the rings' kernel / their Python / "
+            f"the span's rest | {kernel:.2f} / {python:.2f} ({python / calls * 1e3:.0f} us "
+            f"a ring, {calls} kernel calls) / {rest:.2f} ms | |")
+
+
 def main() -> int:
     """Run the measurements and print the table."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -167,6 +221,8 @@ def main() -> int:
                         help="only the issue's command (skip the batch/sequential/drag table)")
     parser.add_argument("--drag-only", action="store_true",
                         help="only the drag's re-solves (no command, batch or sequential rows)")
+    parser.add_argument("--split", action="store_true",
+                        help="with the drag: its re-solve's CPU split (kernel, rings' Python)")
     parser.add_argument("--first-call", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args()
     asf, amc = MOCAP / "07-walk.asf", MOCAP / "07_05-walk.amc"
@@ -228,6 +284,8 @@ def main() -> int:
               f"CPU | {median(resolves) * 1e3:.1f} ({min(resolves) * 1e3:.1f}) / "
               f"{median(resolve_cpus) * 1e3:.1f} ({min(resolve_cpus) * 1e3:.1f}) ms | "
               f"< {TARGET_WINDOW_S * 1e3:.0f} ms |")
+        if args.split:
+            print(drag_split(session, clip, fk))
         return 0
     held = sum(p.max_drift <= 1e-3 for p in batch.plants)
     print(f"07_05-walk: {clip.n_frames} frames, {len(plants)} detected plants "

@@ -152,3 +152,28 @@ def test_a_small_batch_on_the_compiled_engine_runs_as_one_ring(skeleton, count, 
         a, b = getattr(ring, name), getattr(general, name)
         assert np.array_equal(a, b, equal_nan=a.dtype.kind == "f"), name
     assert ring.reached[:-1].all() and ring.reached[-1] != far
+
+
+def test_a_kept_window_call_solves_the_next_window_as_a_fresh_one(skeleton):
+    """A drag solves one window again and again through the engine's kept window call: the
+    second window (other targets) comes out bit for bit as with the caches emptied first."""
+    params = GoalParams(max_iterations=80)
+    starts, tips = arm_starts_and_tips(skeleton, 5, count=7)
+    problem = build_problem(skeleton, [PositionGoal("rhand", tips[0])])
+    moved = tips + (0.5, -0.5, 0.25)
+
+    def window(targets):
+        return solve_batch_in_rings(problem, RINGS, lambda k, s: _chained_start(starts, k, s),
+                                    params, targets=[targets])
+
+    with compiled_engine(enable=True):
+        driver.clear_solve_cache()
+        window(tips)
+        again = window(moved)
+        driver.clear_solve_cache()
+        fresh = window(moved)
+    assert again.engine == "compiled"
+    for name in ("values", "reached", "states", "iterations", "position_error"):
+        a, b = getattr(again, name), getattr(fresh, name)
+        assert np.array_equal(a, b, equal_nan=a.dtype.kind == "f"), name
+    assert not np.array_equal(again.values, window(tips).values)  # (the targets matter)

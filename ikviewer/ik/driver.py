@@ -680,55 +680,60 @@ def solve_batch_in_rings(problem: Problem, rings: Sequence[slice],
         _give_back_engine(key, engine)
 
 
-# A batch of this many rows at most runs as one ring, through a kept ring call on the compiled
-# engine (a key frame's solve; a call is kept per batch size, so not for every size)
+# A batch of this many rows at most runs as one ring, through a kept window call on the
+# compiled engine (a key frame's solve; a call is kept per batch size, so not for every size)
 _RING_CALL_ROWS = 2
 
 
 def _rings_result(engine: Engine, rings: Sequence[slice],
                   start_of: Callable[[int, np.ndarray], np.ndarray], resolved: _Targets,
                   params: GoalParams, began: float) -> BatchResult:
-    """`solve_batch_in_rings` with its engine and (F, ...) targets."""
+    """`solve_batch_in_rings` with its engine and (F, ...) targets. On the compiled engine
+    each ring runs through the engine's kept window call (`compiled.rings`: no live state or
+    pack built per ring); a ring in which a row stalls (a straight limb may be bent off, a
+    restart tried) is solved again as `_solved_run` solves it, from the same start, with the
+    same result."""
     count = resolved.weights.shape[0]
     n_dofs = engine.problem.skeleton.n_dofs
     values = np.full((count, n_dofs), np.nan)
+    # the outcome of the rows solved the general way (`general`: numpy's, a stalled ring's)
+    general = np.zeros(count, dtype=bool)
     reached = np.zeros(count, dtype=bool)
     states = np.empty(count, dtype=object)
     iterations = np.zeros(count, dtype=int)
     distance = np.zeros((count, engine.position_goals.size))
     angle_rad = np.zeros((count, engine.rotation_goals.size))
-    # the rows solved by a kept ring call: their goals' errors (the norms taken once)
-    on_kernel = np.zeros(count, dtype=bool)
-    position_error = np.zeros((count, engine.position_goals.size, 3))
-    rotation_error = np.zeros((count, engine.rotation_goals.size, 3))
     row_measure = np.zeros((count, engine.row_goals.size))
     value_index = engine.model.value_index
     kernel = engine.compiled()
     name = "numpy" if kernel is None else "compiled"
+    call = None if kernel is None or not count else \
+        kernel.window_call(resolved, params.max_iterations, params.stall_window)
+    if call is not None:
+        call.start(resolved, rings)
+        frame, out = call.frame, call.out
     for k, ring in enumerate(rings):
         size = ring.stop - ring.start
         full = _check_values(start_of(k, values), n_dofs, copy=False)
         if full.shape[0] != size:
             raise PoseError(f"ring {k}: expected {size} start rows, got {full.shape[0]}")
         x_sub = engine.model.sub_values(full)
-        ring_targets = _Targets(resolved.position[ring], resolved.rotation[ring],
-                                resolved.weights[ring], resolved.point[ring])
         solved = values[ring]  # (a view: `_full_values` written in place)
         solved[...] = full
-        call = None if kernel is None or not size else _ring_on_kernel(
-            engine, kernel, x_sub, ring_targets, params)
-        if call is not None:
-            frame, out = call.frame, call.out
-            solved[:, value_index] = frame.x_sub
-            reached[ring] = frame.reached
-            states[ring] = _KERNEL_STATES[out.status]
-            iterations[ring] = frame.iterations
-            on_kernel[ring] = True
-            position_error[ring] = out.position_error
-            rotation_error[ring] = out.rotation_error
-            row_measure[ring] = out.row_measure
-            continue
-        run = _solved_run(engine, x_sub, ring_targets, params, None)
+        if call is not None and size:
+            live = frame.x_sub[ring]  # (the ring's rows: the kernel updates them in place)
+            live[...] = x_sub
+            frame.lower[ring], frame.upper[ring] = engine.bounds(x_sub[:, engine.moving])
+            frame.reference[ring] = _reference(engine, x_sub)
+            call.run(k)
+            if not np.logical_or.reduce(out.status[ring] == 2):
+                solved[:, value_index] = live
+                continue
+        run = _solved_run(engine, x_sub, _Targets(resolved.position[ring],
+                                                  resolved.rotation[ring],
+                                                  resolved.weights[ring],
+                                                  resolved.point[ring]), params, None)
+        general[ring] = True
         solved[:, value_index] = run.x_sub
         reached[ring] = run.reached
         states[ring] = run.state
@@ -736,11 +741,14 @@ def _rings_result(engine: Engine, rings: Sequence[slice],
         distance[ring], angle_rad[ring] = run.distance, run.angle
         row_measure[ring] = run.row_measure
         name = run.engine_name
-    if on_kernel.any():  # (the norms as `_Run._store` takes them)
-        distance[on_kernel] = np.sqrt(np.add.reduce(position_error[on_kernel] ** 2,
-                                                    axis=-1))
-        angle_rad[on_kernel] = np.sqrt(np.add.reduce(rotation_error[on_kernel] ** 2,
-                                                     axis=-1))
+    if call is not None and not general.all():  # (the norms as `_Run._store` takes them)
+        kept = ~general
+        reached[kept] = frame.reached[kept]
+        states[kept] = _KERNEL_STATES[out.status[kept]]
+        iterations[kept] = frame.iterations[kept]
+        distance[kept] = np.sqrt(np.add.reduce(out.position_error[kept] ** 2, axis=-1))
+        angle_rad[kept] = np.sqrt(np.add.reduce(out.rotation_error[kept] ** 2, axis=-1))
+        row_measure[kept] = out.row_measure[kept]
     position, angle = _goal_reports(engine, distance, angle_rad, row_measure)
     return BatchResult(values=values, reached=reached, states=_state_values(states),
                        iterations=iterations, position_error=position,
@@ -751,19 +759,6 @@ def _rings_result(engine: Engine, rings: Sequence[slice],
 # a ring's kernel status (0 live at the budget, 1 reached, 2 stalled) as its `IKState`
 _KERNEL_STATES = np.array([IKState.MOVING, IKState.CONVERGED, IKState.UNREACHABLE],
                           dtype=object)
-
-
-def _ring_on_kernel(engine: Engine, kernel, x_sub: np.ndarray, targets: _Targets,
-                    params: GoalParams):
-    """Run a ring's (L, n_sub) start values as `_solved_run` would on the compiled engine,
-    through the engine's kept ring call (`compiled.rings`: no live state or pack built);
-    the call (its arrays hold the outcome), or None when a row stalled (a straight limb may
-    be bent off, a restart tried: the caller solves the ring as `_solved_run` does, from the
-    same start, with the same result)."""
-    call = kernel.ring_call(targets, params.max_iterations, params.stall_window)
-    lower, upper = engine.bounds(x_sub[:, engine.moving])
-    status = call.run(x_sub, targets, lower, upper, _reference(engine, x_sub))
-    return None if (status == 2).any() else call
 
 
 def solve(problem: Problem, values: np.ndarray, params: GoalParams | None = None

@@ -61,6 +61,7 @@ _failure: str | None = None  # why loading failed
 _load_seconds: float | None = None
 _compile_report: parallel.Report | None = None  # how the last cold load shared its jobs
 _KEPT_LOG = 4096  # a CompiledFrame keeps its iterations' log up to this many entries
+_KEPT_WINDOWS = 4  # a CompiledEngine keeps the window calls of this many window sizes
 
 
 def load() -> bool:
@@ -323,7 +324,7 @@ class CompiledEngine:
         self._work_size: int | None = None
         self._batch_calls = 0  # batch calls packed so far (a template from the second on)
         self._batch_template: abi.Pack | None = None
-        self._ring_calls: dict[tuple, rings.RingCall] = {}
+        self._window_calls: dict[tuple, rings.WindowCall] = {}
 
     def pack(self, frame: abi.Frame, out: abi.Outputs, n_iterations: int, fresh: bool,
              entry: abi.Entry | None = None) -> abi.Pack:
@@ -351,22 +352,25 @@ class CompiledEngine:
             call["entry"] = entry
         return abi.Pack(self._tables_for_pack(call))
 
-    def ring_call(self, shapes, n_iterations: int, window: int) -> rings.RingCall:
-        """The kept `rings.RingCall` of a ring shaped as `shapes` (one ring's targets,
-        `ik.driver._Targets`: its rows and goals) running `n_iterations` with a stall
-        `window`; made, with its own pack and work memory, at the first ask."""
+    def window_call(self, shapes, n_iterations: int, window: int) -> rings.WindowCall:
+        """The kept `rings.WindowCall` of a window shaped as `shapes` (its targets,
+        `ik.driver._Targets`: its rows and goals), each ring running `n_iterations` with a
+        stall `window`; made, with its own pack and work memory, at the first ask (the last
+        few sizes kept: a drag solves one window again and again)."""
         count = shapes.weights.shape[0]
         key = (count, shapes.weights.shape[1], n_iterations, window)
-        call = self._ring_calls.get(key)
+        call = self._window_calls.pop(key, None)
         if call is None:
-            frame, history, flags = rings.ring_frame(count, self.n_values,
-                                                     self.goals.moving.size, shapes, window)
+            frame = rings.window_frame(count, self.n_values, self.goals.moving.size, shapes,
+                                       window)
             out = self._out(count, np.empty((n_iterations, count)))
             pack = abi.Pack(self._tables_for_pack(
                 {"frame": frame, "outputs": out, "n_iterations": int(n_iterations),
                  "fresh": True, "entry": _batch_entry(np.empty(self.work_size()))}))
-            call = self._ring_calls[key] = rings.RingCall(frame, history, flags, out, pack,
-                                                          _call)
+            call = rings.WindowCall(frame, out, pack, _call)
+        self._window_calls[key] = call  # (the newest last)
+        while len(self._window_calls) > _KEPT_WINDOWS:
+            del self._window_calls[next(iter(self._window_calls))]
         return call
 
     def _tables_for_pack(self, call: dict) -> dict:
@@ -641,10 +645,9 @@ class CompiledFrame:
         return log[:, 0]
 
 
-def _call(pack: abi.Pack) -> None:
-    """Run the kernel on `pack` (a batch's: its caller reads the arrays)."""
-    if _entry(pack.address) == 0:
-        raise RuntimeError("the compiled IK kernel failed (its error is printed above)")
+def _call(address: int) -> int:
+    """The kernel's entry on the pack of ints at `address` (0: it failed)."""
+    return _entry(address)
 
 
 def _anchor_tables(anchor: AnchorTables | None) -> tuple[np.ndarray, np.ndarray]:

@@ -1,17 +1,21 @@
-"""A key window's rings on the compiled engine: a batch call of a few rows whose argument pack
-is made once per ring size and kept, its arrays refilled in place for every ring.
+"""A key window's rings on the compiled engine: the live state and outputs of the window's F
+rows made once, and each ring's kernel call a pack that points at its rows.
 
 `ik.solve_batch_in_rings` solves a clip editor's key window ring by ring (the drag's re-solve:
-60 rings of one or two rows); a ring's kernel takes about 20 µs, and building its live state,
-outputs and argument pack (`ik.driver._Run`, `CompiledEngine.run`) cost several times that.
-`RingCall.run` makes the same call as a fresh run's first (`CompiledEngine.run` with
-``fresh``): the same arrays, values and work memory kept between calls, so the same result bit
-for bit (tests/test_batch_rings.py).
+60 rings of one or two rows); a ring's kernel takes about 15-20 µs, and building its live
+state, outputs and argument pack per ring (`ik.driver._Run`, `CompiledEngine.run`) cost
+several times that. Here every ring's pack is a row of one (rings, N_SLOTS) int64 array made
+by one numpy expression from the window's pack: the addresses of the frame's and outputs'
+arrays moved to the ring's first row and their row count set to the ring's (the log, which
+is (n_iterations, L), keeps its address and takes the ring's count as its second axis). A
+ring's call is the call a fresh run's first makes (`CompiledEngine.run` with ``fresh``): the
+same values in the kernel's arrays, so the same result bit for bit
+(tests/test_batch_rings.py).
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
@@ -19,85 +23,76 @@ import numpy as np
 from ikviewer.ik.compiled import abi
 
 
-def _history_parts(memory: np.ndarray, count: int) -> tuple[np.ndarray, ...]:
-    """(trust, best_before, total (L,), recent (L, window)) carved from `memory`."""
-    trust, best_before, total = (memory[i * count:(i + 1) * count] for i in range(3))
-    return trust, best_before, total, memory[3 * count:].reshape(count, -1)
-
-
-def _flag_parts(memory: np.ndarray, count: int) -> tuple[np.ndarray, ...]:
-    """(reached, settled, approach_pull, release) (L,) carved from `memory`."""
-    return tuple(memory[i * count:(i + 1) * count] for i in range(4))
-
-
-def ring_frame(count: int, n_values: int, n_moving: int, shapes: Any,
-               window: int) -> tuple[abi.Frame, np.ndarray, np.ndarray]:
-    """A live state of `count` rows for the kernel (its arrays refilled by `RingCall.run`),
-    and the float and bool memory its progress history is carved from (so a run's start is
-    two copies); `shapes`: a ring's targets (`ik.driver._Targets`: position (L, mp, 3),
-    rotation (L, mo, 3, 3), weights (L, m), point (L, R, 3)), whose shapes past the first
-    axis it takes."""
+def window_frame(count: int, n_values: int, n_moving: int, shapes: Any,
+                 window: int) -> abi.Frame:
+    """The live state of a window of `count` rows for the kernel; `shapes`: the window's
+    targets (`ik.driver._Targets`: position (F, mp, 3), rotation (F, mo, 3, 3), weights
+    (F, m), point (F, R, 3)), whose shapes past the first axis it takes."""
     def rows(shape: tuple[int, ...], dtype=np.float64) -> np.ndarray:
         return np.zeros((count, *shape), dtype=dtype)
 
-    history = np.zeros(count * (3 + window))
-    trust, best_before, total, recent = _history_parts(history, count)
-    flags = np.zeros(4 * count, dtype=np.bool_)
-    reached, settled, approach_pull, release = _flag_parts(flags, count)
-    frame = abi.Frame(
+    return abi.Frame(
         x_sub=rows((n_values,)), position_target=rows(shapes.position.shape[1:]),
         rotation_target=rows(shapes.rotation.shape[1:]), weights=rows(shapes.weights.shape[1:]),
         lower=rows((n_moving,)), upper=rows((n_moving,)), reference=rows((n_moving,)),
-        trust=trust, recent=recent, best_before=best_before, count=0,
-        iterations=rows((), np.int64), total=total, reached=reached, settled=settled,
-        approach_pull=approach_pull, release=release,
-        point_target=rows(shapes.point.shape[1:]))
-    return frame, history, flags
+        trust=rows(()), recent=rows((window,)), best_before=rows(()), count=0,
+        iterations=rows((), np.int64), total=rows(()), reached=rows((), np.bool_),
+        settled=rows((), np.bool_), approach_pull=rows((), np.bool_),
+        release=rows((), np.bool_), point_target=rows(shapes.point.shape[1:]))
 
 
-class RingCall:
-    """One ring size's batch call, packed once (`CompiledEngine.ring_call` makes and keeps it).
+class WindowCall:
+    """A window's kernel calls, ring by ring (`CompiledEngine.window_call` makes and keeps
+    one per window size).
 
-    After `run`, the arrays read are `frame.x_sub`, `frame.reached`, `frame.iterations`
-    (L,) and `out.status`, `out.position_error`, `out.rotation_error`, `out.row_measure`:
-    valid until the next `run` (copy what is kept)."""
+    `start(targets)` before a window's rings: its targets in, every row's progress history
+    and outputs as a fresh run starts them; then per ring, its start values and bounds
+    written into `frame`'s rows (`x_sub`, `lower`, `upper`, `reference`) and `run(k)`. The
+    rows' outcome is read from `frame.x_sub`, `frame.reached`, `frame.iterations` and
+    `out.status`, `out.position_error`, `out.rotation_error`, `out.row_measure`."""
 
-    def __init__(self, frame: abi.Frame, history: np.ndarray, flags: np.ndarray,
-                 out: abi.Outputs, pack: abi.Pack, call: Callable[[abi.Pack], None]) -> None:
-        """`frame`, `history`, `flags`: `ring_frame`'s; `out` the outputs and `pack` the
-        arguments packed with them; `call(pack)` runs the kernel."""
-        self.frame, self.out, self._pack, self._call = frame, out, pack, call
-        count = self.count = frame.x_sub.shape[0]
-        self._history, self._flags = history, flags
-        # a run's start, as `Live.restart_history` makes it (total a placeholder: a fresh
-        # call scores the start itself)
-        self._history_start = np.empty_like(history)
-        trust, best_before, total, recent = _history_parts(self._history_start, count)
-        trust.fill(1.0)
-        best_before.fill(np.inf)
-        total.fill(np.nan)
-        recent.fill(np.inf)
-        self._flags_start = np.zeros_like(flags)
-        _flag_parts(self._flags_start, count)[2].fill(True)  # (approach_pull)
+    def __init__(self, frame: abi.Frame, out: abi.Outputs, pack: abi.Pack,
+                 entry: Callable[[int], int]) -> None:
+        """`frame`, `out`: the window's arrays (F rows; the log (n_iterations, F)), packed in
+        `pack` with the engine's tables; `entry(address)` runs the kernel on a pack's ints
+        (0: it failed)."""
+        self.frame, self.out, self._pack, self._entry = frame, out, pack, entry
+        self.count = frame.x_sub.shape[0]
+        step = np.zeros(abi.N_SLOTS, dtype=np.int64)  # bytes per row at an address slot
+        rows = np.zeros(abi.N_SLOTS, dtype=np.int64)  # 1 at a slot holding the row count
+        for arrays in (frame, out):
+            for name, array in zip(arrays._fields, arrays, strict=True):
+                if not isinstance(array, np.ndarray):
+                    continue
+                at = abi.SLOT[name]
+                if name == "log":  # (n_iterations, L): a ring's log in its first entries
+                    rows[at + 2] = 1
+                    continue
+                step[at] = array.strides[0]
+                rows[at + 1] = 1
+        self._base = np.where(rows == 1, 0, pack.ints)
+        self._step, self._rows = step, rows
+        self._packs = self._base[None]  # (rings, N_SLOTS): each ring's pack (`start`)
 
-    def run(self, x_sub: np.ndarray, targets: Any, lower: np.ndarray,
-            upper: np.ndarray, reference: np.ndarray) -> np.ndarray:
-        """A fresh run of (L, n_sub) start values to its end (its budget, or every row
-        reached or stalled) with these targets, (L, n) bounds and posture reference; returns
-        (L,) int8 the rows' status (0 live at the budget, 1 reached, 2 stalled). `targets`:
-        the ring's (`ik.driver._Targets`, the shapes this call was made for)."""
+    def start(self, targets: Any, rings: Sequence[slice]) -> None:
+        """Before a window's rings: its (F, ...) targets (`ik.driver._Targets`) in, every
+        row's progress history and outputs as a fresh run starts them
+        (`Live.restart_history`; total a placeholder, a fresh call scores the start itself),
+        and each ring's pack."""
         frame, out = self.frame, self.out
-        np.copyto(frame.x_sub, x_sub)
         np.copyto(frame.position_target, targets.position)
         np.copyto(frame.rotation_target, targets.rotation)
         np.copyto(frame.weights, targets.weights)
         np.copyto(frame.point_target, targets.point)
-        np.copyto(frame.lower, lower)
-        np.copyto(frame.upper, upper)
-        np.copyto(frame.reference, reference)
-        np.copyto(self._history, self._history_start)
-        np.copyto(self._flags, self._flags_start)
+        frame.trust.fill(1.0)
+        frame.recent.fill(np.inf)
+        frame.best_before.fill(np.inf)
         frame.iterations.fill(0)
+        frame.total.fill(np.nan)
+        frame.reached.fill(False)
+        frame.settled.fill(False)
+        frame.approach_pull.fill(True)
+        frame.release.fill(False)
         # the outputs as `CompiledEngine` makes them (zeros where it starts from zeros)
         out.position_error.fill(0.0)
         out.rotation_error.fill(0.0)
@@ -105,5 +100,13 @@ class RingCall:
         out.row_error.fill(0.0)
         out.row_measure.fill(0.0)
         out.row_reached.fill(False)
-        self._call(self._pack)
-        return out.status
+        first = np.array([ring.start for ring in rings], dtype=np.int64)
+        size = np.array([ring.stop for ring in rings], dtype=np.int64) - first
+        self._packs = self._base + first[:, None] * self._step + size[:, None] * self._rows
+
+    def run(self, k: int) -> None:
+        """Ring k's fresh run to its end (its budget, or every row reached or stalled), from
+        the start values and bounds written into its rows."""
+        packs = self._packs
+        if self._entry(packs.ctypes.data + k * packs.strides[0]) == 0:
+            raise RuntimeError("the compiled IK kernel failed (its error is printed above)")

@@ -104,3 +104,34 @@ def test_rotation_jumps_are_each_bones_own_turn_between_frames() -> None:
     expected[skeleton.index("lfemur")] = 5.0
     expected[skeleton.index("lhumerus")] = 2.0
     assert np.allclose(jumps, expected, atol=1e-5)
+
+
+def test_a_candidate_switch_with_a_pop_is_eased_over_a_few_frames() -> None:
+    """A knee (the built-in ltibia, rx only) held at 10 degrees by one candidate and 50 by the
+    other, the path switching at frame 10: the eased knee turns from 10 to 50 in steps of
+    at most 5 degrees around frame 10, the frames further off untouched; the same switch
+    between two frames that the motion itself turns 60 degrees apart is left alone."""
+    from ikviewer.edit.retarget.candidates import _ease_switches
+
+    skeleton = read_asf(asset_path("default.asf"))
+    bone = skeleton.bone("ltibia")
+    column = int(skeleton.dof_start[bone.index])
+    count = 20
+    held = np.stack([axis_rotation(0, np.full(count, np.radians(a))) for a in (10.0, 50.0)],
+                    axis=1)  # (F, 2, 3, 3); the tibia's axis frame is the identity
+    assert np.allclose(bone.axis_rotation, np.eye(3))
+    path = np.array([0] * 10 + [1] * 10)
+    steps = np.stack([np.stack([rotation_steps(held[:, a], held[:, b]) for b in (0, 1)], -1)
+                      for a in (0, 1)], -2)
+    values = np.tile(rest_values(skeleton), (count, 1))
+    values[:, column] = np.radians(np.where(path == 0, 10.0, 50.0))
+    out, chosen = held[np.arange(count), path].copy(), held[np.arange(count), path].copy()
+    _ease_switches(bone, skeleton, path, held, held, steps, out, chosen, values)
+    knee = np.degrees(values[:, column])
+    assert np.all(np.abs(np.diff(knee)) <= 5.0 + 1e-6), knee.round(1)
+    assert np.allclose(knee[:6], 10.0) and np.allclose(knee[14:], 50.0)
+    assert np.isclose(knee[9] + knee[10], 60.0)  # centred on the switch
+    steps[9, 0, 0] = steps[9, 1, 1] = np.radians(60.0)  # the motion turns as far there
+    values[:, column] = np.radians(np.where(path == 0, 10.0, 50.0))
+    _ease_switches(bone, skeleton, path, held, held, steps, out, chosen, values)
+    assert np.allclose(np.degrees(values[:, column]), np.where(path == 0, 10.0, 50.0))

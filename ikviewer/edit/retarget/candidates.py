@@ -29,6 +29,9 @@ _JUMP_WEIGHT = 1.0
 # The hinge-aligned candidate's twist counts fully from this bend of the child, none below the
 # other (radians).
 _HINGE_FULL, _HINGE_NONE = np.radians(25.0), np.radians(5.0)
+# A switch of candidate that turns the bone this much more than the motion does between the
+# two frames is eased over a few frames, at most _EASE_STEP of the difference a frame.
+_EASE_MIN, _EASE_STEP = np.radians(10.0), np.radians(5.0)
 
 
 def smallest_rotation(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -100,8 +103,46 @@ def hold_local_rotation(bone, skeleton: Skeleton, aim, parent: np.ndarray, child
     base = int(skeleton.dof_start[bone.index])
     span = slice(base, base + len(bone.dofs))
     values[:, span] = np.stack([scratch[:, span] for _, scratch in options], axis=1)[rows, path]
-    return (np.stack(realised, axis=1)[rows, path],
-            np.stack([rotation for rotation, _ in options], axis=1)[rows, path])
+    held = np.stack(realised, axis=1)
+    unclamped = np.stack([rotation for rotation, _ in options], axis=1)
+    out, chosen = held[rows, path], unclamped[rows, path]
+    if path.size > 1:
+        _ease_switches(bone, skeleton, path, held, unclamped, steps, out, chosen, values)
+    return out, chosen
+
+
+def _ease_switches(bone, skeleton: Skeleton, path: np.ndarray, held: np.ndarray,
+                   unclamped: np.ndarray, steps: np.ndarray, out: np.ndarray,
+                   chosen: np.ndarray, values: np.ndarray) -> None:
+    """Where the path switches candidate with a pop (the switch turns the bone `_EASE_MIN`
+    more than either candidate turns between those frames), turn from one to the other over
+    a few frames around it (a slerp of the two held rotations, about `_EASE_STEP` a frame,
+    never past halfway to the next switch), then split into DOFs and clamp again; in place
+    on `out`, `chosen` (the unclamped rotations, eased the same way) and `values`."""
+    switches = np.flatnonzero(path[1:] != path[:-1]) + 1
+    if switches.size == 0:
+        return
+    count = path.size
+    bounds = np.concatenate([[0], (switches[1:] + switches[:-1]) // 2, [count]])
+    for n, at in enumerate(switches):
+        before, after = path[at - 1], path[at]
+        jump = float(steps[at - 1, before, after])
+        natural = max(float(steps[at - 1, before, before]), float(steps[at - 1, after, after]))
+        if jump - natural < _EASE_MIN:
+            continue  # no pop: the motion turns the bone as far between these frames
+        half = int(np.ceil(jump / _EASE_STEP / 2.0 - 1e-9))
+        first, last = max(at - half, bounds[n]), min(at + half, bounds[n + 1])
+        frames = np.arange(first, last)
+        weight = ((frames - (at - half)) + 0.5) / (2.0 * half)
+        pairs = []
+        for table in (held, unclamped):
+            a, b = table[frames, before], table[frames, after]
+            turn = rotation_log(np.swapaxes(a, -1, -2) @ b) * weight[:, None]
+            pairs.append(a @ rotation_exp(turn))
+        scratch = values[frames].copy()
+        out[frames] = set_rotation_dofs(bone, skeleton, pairs[0], scratch)
+        chosen[frames] = pairs[1]
+        values[frames] = scratch
 
 
 def _hinge_aligned(rest_dir: np.ndarray, parent: np.ndarray, desired: np.ndarray, child,

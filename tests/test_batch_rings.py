@@ -16,11 +16,13 @@ from ikviewer.ik import (
     GoalParams,
     PinGoal,
     PositionGoal,
+    Posture,
     build_problem,
     driver,
     solve_batch,
     solve_batch_in_rings,
 )
+from ikviewer.ik.goals.posture import PostureReference
 from ikviewer.kinematics.fk import forward_kinematics_batch
 
 RINGS = [slice(0, 1), slice(1, 3), slice(3, 5), slice(5, 7)]
@@ -42,7 +44,9 @@ def test_each_ring_is_what_solve_batch_gives_its_rows(skeleton, engine, far, mon
     `solve_batch` of that ring's rows from the same start, with the same targets and goal
     weights (a ring with a goal switched off included; with `far`, a row whose target is out
     of reach, which stalls and is restarted). On the compiled engine a ring runs on its kept
-    call (`compiled.rings`), the general run only for the ring with a stalled row."""
+    call (`compiled.rings`), the general run only for the ring with a stalled row; the
+    reference is the general run (`solve_batch` of a ring's few rows would take the window
+    call too)."""
     params = GoalParams(max_iterations=80)
     starts, tips = arm_starts_and_tips(skeleton, 5, count=7)
     if far:
@@ -69,6 +73,7 @@ def test_each_ring_is_what_solve_batch_gives_its_rows(skeleton, engine, far, mon
         rings = solve_batch_in_rings(problem, RINGS, start_of, params, targets=[tips],
                                      weights=weights)
         monkeypatch.setattr(driver, "_solved_run", solved_run)
+        monkeypatch.setattr(driver, "_RING_CALL_ROWS", 0)  # (the general run, not a ring's)
         solved = np.full_like(starts, np.nan)
         for k, ring in enumerate(RINGS):
             one = solve_batch(problem, _chained_start(starts, k, solved), params,
@@ -177,3 +182,33 @@ def test_a_kept_window_call_solves_the_next_window_as_a_fresh_one(skeleton):
         a, b = getattr(again, name), getattr(fresh, name)
         assert np.array_equal(a, b, equal_nan=a.dtype.kind == "f"), name
     assert not np.array_equal(again.values, window(tips).values)  # (the targets matter)
+
+
+@pytest.mark.parametrize("reference", [PostureReference.START, PostureReference.REST])
+@pytest.mark.parametrize("budget", [1, 3, 80])
+def test_the_window_call_follows_the_general_run_with_a_posture(skeleton, reference, budget,
+                                                                monkeypatch):
+    """With a posture (its pull, settling and reference) and budgets that stop rows on the
+    way (state moving), at their end, or at a stall: every ring on the compiled engine's
+    window call equals the general run of its rows."""
+    params = GoalParams(max_iterations=budget)
+    starts, tips = arm_starts_and_tips(skeleton, 5, count=7)
+    tips[6] += (200.0, 0.0, 0.0)  # (out of reach: a stall)
+    problem = build_problem(skeleton, [PositionGoal("rhand", tips[0])],
+                            posture=Posture(weight=0.2, reference=reference))
+
+    def start_of(k, solved):
+        return _chained_start(starts, k, solved)
+
+    with compiled_engine(enable=True):
+        driver.clear_solve_cache()
+        rings = solve_batch_in_rings(problem, RINGS, start_of, params, targets=[tips])
+        monkeypatch.setattr(driver, "_RING_CALL_ROWS", 0)
+        solved = np.full_like(starts, np.nan)
+        for k, ring in enumerate(RINGS):
+            one = solve_batch(problem, start_of(k, solved), params, targets=[tips[ring]])
+            solved[ring] = one.values
+            for name in ("values", "reached", "states", "iterations", "position_error"):
+                a, b = getattr(rings, name)[ring], getattr(one, name)
+                assert np.array_equal(a, b, equal_nan=a.dtype.kind == "f"), (k, name)
+    assert (rings.states == "moving").any() == (budget < 80)

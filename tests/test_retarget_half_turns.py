@@ -7,7 +7,8 @@ all channels zero, is a tangle, and every frame's channels hold rotations of tha
 every joint is where the ASF motion puts it. Retargeted back onto the built-in skeleton, the
 bones must point where they did, and no bone's rotation may jump between two frames by more
 than the motion's own does: the wrist twist, driven past its limit to about 180 degrees and
-back, must not flip between the two ends of its range.
+back, must not flip between the two ends of its range. The last test checks the same
+coherence on three real sources onto CMU 02.asf (skipped without ../shared/wild and mocap).
 """
 
 from __future__ import annotations
@@ -196,3 +197,27 @@ def test_retarget_of_half_turn_joint_frames_is_coherent_between_frames(half_turn
         worst[name] = (float(out[:, index].max()), float(own[:, index].max()))
     over = {name: pair for name, pair in worst.items() if pair[0] > pair[1] + 10.0}
     assert not over, over
+
+
+@pytest.mark.parametrize("name", ["bandai/dataset-1_walk_normal_001.bvh",
+                                  "bandai/dataset-2_run_normal_001.bvh",
+                                  "xia/neutral_01_000.bvh"])
+def test_real_sources_onto_a_cmu_asf_do_not_flip_between_frames(wild, mocap, name: str) -> None:
+    """The corpus's Bandai-Namco walk and run and a Xia walk onto CMU 02.asf: no mapped
+    bone's rotation jumps over 90 degrees between two frames where its source's turns under
+    30 (the Bandai-Namco wrist flipped 15 and 8 times, at c21467c), and at most 2 jumps
+    exceed the source's by 15 degrees (16, 26 and 15 then: the wrists, the head, a femur
+    switching candidate back and forth)."""
+    source = Clip.open(wild.file(name))
+    target = read_asf(mocap.file("02.asf"))
+    done = retarget(source, target, params=RetargetParams(plants=False))
+    out = rotation_jumps_deg(target, forward_kinematics_batch(target, done.clip.values))
+    own = rotation_jumps_deg(source.skeleton,
+                             forward_kinematics_batch(source.skeleton, source.original))
+    flips, pops = [], []
+    for t, s in done.bone_map.pairs.items():
+        a, b = out[:, target.index(t)], own[:, source.skeleton.index(s)]
+        flips += [(t, int(k)) for k in np.flatnonzero((a > 90.0) & (b < 30.0))]
+        pops += [(t, int(k)) for k in np.flatnonzero(a > b + 15.0)]
+    assert not flips, flips
+    assert len(pops) <= 2, pops

@@ -91,6 +91,21 @@ def test_one_worker_on_two_cores_none_on_one_or_when_switched_off(monkeypatch):
     assert parallel.workers() == 0
 
 
+def test_the_worker_is_a_fork_on_linux_from_the_main_thread_only():
+    """Off the main thread (the viewer's load in a thread, beside its GL context) a worker is
+    a fresh Python, never a fork of this process."""
+    import threading
+
+    from ikviewer.ik.compiled import parallel
+
+    in_thread = []
+    thread = threading.Thread(target=lambda: in_thread.append(parallel.forks()))
+    thread.start()
+    thread.join()
+    assert in_thread == [False]
+    assert parallel.forks() == sys.platform.startswith("linux")
+
+
 def _compile(start: str) -> str:
     """The compile child's code with its worker started by `start` (fork or spawn)."""
     return _COMPILE.replace("START", repr(start))

@@ -303,3 +303,29 @@ def test_frame_points_in_rect_fits_and_centres_in_the_rectangle(rect) -> None:  
     assert np.allclose((low + high) / 2.0, [(left + right) / 2.0, (top + bottom) / 2.0], atol=3.0)
     used = max((high[0] - low[0]) / (right - left), (high[1] - low[1]) / (bottom - top))
     assert abs(used - FRAME_FILL) < 0.03
+
+
+def test_the_view_matrix_follows_every_change() -> None:
+    """The view matrix (kept between calls while the camera stays put) is look_at's of the
+    camera as it is after each orbit, pan, zoom, framing, up-axis change and a target moved
+    in place, and nothing can write into it."""
+    from ikviewer.viewer.camera import look_at
+
+    camera = OrbitCamera()
+
+    def check() -> None:
+        view = camera.view_matrix()
+        np.testing.assert_array_equal(view, look_at(camera.eye, camera.target, camera.up))
+        assert camera.view_matrix() is view
+        with pytest.raises(ValueError):
+            view[0, 0] = 2.0
+
+    check()
+    for change in (lambda: camera.orbit(30.0, -12.0), lambda: camera.pan(5.0, 3.0, (800, 600)),
+                   lambda: camera.zoom(2.0), lambda: camera.set_up_axis("z"),
+                   lambda: camera.frame_points(np.array([[0.0, 0.0, 0.0], [1.0, 2.0, 3.0]])),
+                   lambda: camera.target.__setitem__(1, 7.5)):
+        before = camera.view_matrix()
+        change()
+        check()
+        assert not np.array_equal(camera.view_matrix(), before)

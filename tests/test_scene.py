@@ -191,6 +191,37 @@ def test_a_given_floor_height_is_used_whatever_the_pose() -> None:
     np.testing.assert_allclose(scene.grid_vertices[:, 1], -3.0)
 
 
+def test_the_last_frames_grid_is_reused_only_while_it_would_be_the_same() -> None:
+    """Given the last frame's scene, a frame whose grid would be built from the same cell,
+    floor, size and options takes the same arrays; a pose moved a grid cell along, another
+    floor or the axes switched off builds it afresh, equal to a scene built without a
+    previous one."""
+    skeleton, fk, chain, first = _scene()
+    handles = [target_handle(skeleton, np.array([8.0, 12.0, 1.0]), "moving")]
+    again = build_scene(skeleton, fk, chain, handles, previous=first)
+    assert again.grid_vertices is first.grid_vertices
+
+    def fresh_and_reused(values: np.ndarray, **kwargs: object) -> tuple:
+        moved = forward_kinematics(skeleton, values)
+        return (build_scene(skeleton, moved, chain, handles, **kwargs),
+                build_scene(skeleton, moved, chain, handles, previous=first, **kwargs))
+
+    step = np.zeros(skeleton.n_dofs)
+    step[0] = first.grid_spacing * 1.2  # the root's tx: the body's centre a cell along
+    for values, kwargs in ((step, {}), (np.zeros(skeleton.n_dofs), {"floor_y": -3.0}),
+                           (np.zeros(skeleton.n_dofs),
+                            {"options": DisplayOptions(show_axes=False)})):
+        fresh, reused = fresh_and_reused(values, **kwargs)
+        assert reused.grid_vertices is not first.grid_vertices
+        np.testing.assert_array_equal(reused.grid_vertices, fresh.grid_vertices)
+        np.testing.assert_array_equal(reused.grid_centre, fresh.grid_centre)
+    within = np.zeros(skeleton.n_dofs)
+    within[0] = first.grid_spacing * 0.3  # within the cell: the same grid
+    fresh, reused = fresh_and_reused(within)
+    assert reused.grid_vertices is first.grid_vertices
+    np.testing.assert_array_equal(reused.grid_vertices, fresh.grid_vertices)
+
+
 def test_axes_drawn_in_rgb() -> None:
     """With axes on, the floor carries a red x axis (z = 0) and a blue z axis (x = 0)."""
     _, _, _, scene = _scene()

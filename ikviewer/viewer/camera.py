@@ -131,6 +131,11 @@ class OrbitCamera:
     _home: tuple[np.ndarray, float, float, float] | None = field(
         default=None, init=False, repr=False
     )
+    # The last view matrix and what it was made from (a frame asks for it 3-5 times:
+    # picking, the scene, the trace, the gizmo; each look_at took 0.1-0.3 ms).
+    _view_cache: tuple[tuple, np.ndarray] | None = field(
+        default=None, init=False, repr=False, compare=False
+    )
 
     def __post_init__(self) -> None:
         self.target = np.array(self.target, dtype=float).reshape(3)
@@ -186,8 +191,16 @@ class OrbitCamera:
         return self.distance + self.scene_radius * 30.0
 
     def view_matrix(self) -> np.ndarray:
-        """(4, 4) world-to-view matrix."""
-        return look_at(self.eye, self.target, self.up)
+        """(4, 4) world-to-view matrix (read-only: the same array until the camera moves)."""
+        key = (*self.target.tolist(), float(self.distance), float(self.yaw_deg),
+               float(self.pitch_deg), self.up_axis)
+        cached = self._view_cache
+        if cached is not None and cached[0] == key:
+            return cached[1]
+        view = look_at(self.eye, self.target, self.up)
+        view.flags.writeable = False
+        self._view_cache = (key, view)
+        return view
 
     def projection_matrix(self, aspect: float) -> np.ndarray:
         """(4, 4) perspective projection for a viewport of width/height `aspect`."""

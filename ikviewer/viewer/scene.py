@@ -140,6 +140,8 @@ class SceneArrays:
         ghosts: onion-skin ghost bones (`ikviewer.viewer.onion`), drawn see-through.
         up_axis: the world's up axis, "y" or "z" (the grid lies across it, shadows fall
             along it).
+        grid_key: what the grid was built from (`_grid_key`): a frame whose key is the same
+            reuses the last frame's grid arrays.
     """
 
     bone_index: np.ndarray
@@ -176,6 +178,7 @@ class SceneArrays:
     marker_pin: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
     ghosts: GhostBones = field(default_factory=GhostBones.empty)
     up_axis: str = "y"
+    grid_key: tuple = ()
 
 
 def skeleton_size(skeleton: Skeleton) -> float:
@@ -214,6 +217,18 @@ def _lighten(rgba: np.ndarray, amount: float) -> np.ndarray:
     return out
 
 
+def _grid_key(centre_xz: np.ndarray, floor_y: float, size: float, options: DisplayOptions,
+              up_axis: str) -> tuple:
+    """Everything `_grid` reads: the grid cell under `centre_xz` (not the point itself, so a
+    pose that moves within a cell keeps its grid), the floor, the size, the options it
+    draws with and the up axis."""
+    spacing = nice_grid_spacing(size)
+    return (int(round(centre_xz[0] / spacing)), int(round(centre_xz[1] / spacing)),
+            float(floor_y), float(size), up_axis, tuple(options.grid_colour),
+            float(options.grid_alpha), float(options.grid_major_alpha),
+            bool(options.show_axes), tuple(tuple(c) for c in options.axis_colours))
+
+
 def _grid(
     centre_xz: np.ndarray, floor_y: float, size: float, options: DisplayOptions,
     up_axis: str = "y",
@@ -221,13 +236,13 @@ def _grid(
     """Grid and floor-axis line vertices (2g, 7), the grid centre, fade radius and spacing.
 
     Built in the orbit frame (`camera.orbit_to_world`: y up, the floor across x and z;
-    `centre_xz` and `floor_y` are in it), then turned into the world of `up_axis`.
+    `centre_xz` and `floor_y` are in it), then turned into the world of `up_axis`. Reads
+    only what `_grid_key` holds.
     """
     to_world = orbit_to_world(up_axis)
     spacing = nice_grid_spacing(size)
     cells = int(math.ceil(GRID_HALF_EXTENT * size / spacing))
-    ix0 = int(round(centre_xz[0] / spacing))
-    iz0 = int(round(centre_xz[1] / spacing))
+    ix0, iz0 = _grid_key(centre_xz, floor_y, size, options, up_axis)[:2]
     x_index = np.arange(ix0 - cells, ix0 + cells + 1)
     z_index = np.arange(iz0 - cells, iz0 + cells + 1)
     x_min, x_max = x_index[0] * spacing, x_index[-1] * spacing
@@ -448,6 +463,7 @@ def build_scene(
     ghosts: GhostBones | None = None,
     extra_lines: np.ndarray | None = None,
     up_axis: str = "y",
+    previous: SceneArrays | None = None,
 ) -> SceneArrays:
     """The instance arrays for one frame.
 
@@ -464,6 +480,9 @@ def build_scene(
         ghosts: onion-skin ghosts to draw (None: none).
         extra_lines: (2k, 7) more line ends (xyz + RGBA pairs) to draw, or None.
         up_axis: the world's up axis, "y" or "z" (the document's `up_axis`).
+        previous: the last frame's arrays: its grid is reused (the same arrays) when this
+            frame's would be built from the same `_grid_key` (rebuilt every frame, the grid
+            was the largest part of the scene's time).
 
     Raises:
         ValueError: a handle with an unknown colour state.
@@ -524,9 +543,15 @@ def build_scene(
         floor_y = float(finite_orbit[:, 1].min()) if len(finite) else 0.0
     floor_y = float(floor_y)
     centre_xz = finite_orbit[:, [0, 2]].mean(axis=0) if len(finite) else np.zeros(2)
+    grid_key: tuple = ()
     if options.show_grid:
-        grid_vertices, grid_centre, fade, spacing = _grid(centre_xz, floor_y, size, options,
-                                                          up_axis)
+        grid_key = _grid_key(centre_xz, floor_y, size, options, up_axis)
+        if previous is not None and previous.grid_key == grid_key:
+            grid_vertices, grid_centre = previous.grid_vertices, previous.grid_centre
+            fade, spacing = previous.grid_fade_radius, previous.grid_spacing
+        else:
+            grid_vertices, grid_centre, fade, spacing = _grid(centre_xz, floor_y, size,
+                                                              options, up_axis)
     else:
         grid_vertices, spacing = np.zeros((0, 7)), nice_grid_spacing(size)
         grid_centre = to_world @ np.array([centre_xz[0], floor_y, centre_xz[1]])
@@ -567,4 +592,5 @@ def build_scene(
         background_gradient=options.background_gradient,
         ghosts=ghosts if ghosts is not None else GhostBones.empty(),
         up_axis=up_axis,
+        grid_key=grid_key,
     )

@@ -9,8 +9,6 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TextIO
 
-import numpy as np
-
 from ikviewer.errors import UsageError
 
 TRACE_STATES = ("converged", "moving", "unreachable", "paused")
@@ -221,10 +219,11 @@ class TraceRecord:
 
 def _finite(value: float) -> float:
     # JSON has no NaN/inf; a point behind the camera projects to a huge number, clamp it.
+    # (Plain floats: np.clip on one number took ~10 us, and a record has 70-100 of them.)
     number = float(value)
     if math.isnan(number):
         return 0.0
-    return float(np.clip(number, -1e9, 1e9))
+    return -1e9 if number < -1e9 else (1e9 if number > 1e9 else number)
 
 
 class FpsCounter:

@@ -153,6 +153,7 @@ def update_scene(state: AppState) -> None:
         ghosts=_ghosts(state),
         extra_lines=balance_lines(state),
         up_axis=document.up_axis,
+        previous=state.view.scene,
     )
 
 

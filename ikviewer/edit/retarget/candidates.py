@@ -94,8 +94,11 @@ def hold_local_rotation(bone, skeleton: Skeleton, aim, parent: np.ndarray, child
             miss = miss + np.minimum(*child_miss)
         realised.append(held)
         misses.append(miss)
-    steps = np.stack([np.stack([rotation_steps(a, b) for b in realised], axis=-1)
-                      for a in realised], axis=-2)  # (F - 1, S, S) [k, from, to]
+    # [k, from, to]: what a switch turns, held or (what the end bones below without a
+    # direction follow: `transfer._carried_below`'s dropped twist) before the limits
+    steps = np.maximum(*(np.stack([np.stack([rotation_steps(a, b) for b in table], axis=-1)
+                                   for a in table], axis=-2)
+                         for table in (realised, candidates)))  # (F - 1, S, S)
     costs = np.stack(misses, axis=1)
     costs[:, 1:] += _TWIST_MARGIN  # the carried rotation unless another is clearly better
     path = steady_path(costs, steps, _JUMP_WEIGHT)

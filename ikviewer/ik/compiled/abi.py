@@ -1,12 +1,13 @@
 """The compiled kernel's arguments declared once (`ARGS`); everything else derives from it.
 
 `ARGS` names every argument of the kernel's entry in order, with its kind and its group.
-From it come: the named tuples the kernels read their arguments through (one per group,
-e.g. `Goals`: ``goals.pos_bones``), the slot of each argument in the int64 pack (`SLOT`)
-and of each float in the float64 array (`FLOAT_INDEX`), the Python packer (`Pack`, which
-checks every argument's type by name), and the kernel's reader, `entry.py`, which is
-generated from `ARGS` (`generate.render_entry`; ``python -m ikviewer.ik.compiled.generate``
-writes it, and tests/test_compiled_abi.py checks that it is current). numpy only here:
+From it come: the named tuples of the groups (e.g. `Goals`: ``goals.pos_bones``, what a
+kernel that takes a group reads), the slot of each argument in the int64 pack (`SLOT`) and
+of each float in the float64 array (`FLOAT_INDEX`), the Python packer (`Pack`, which checks
+every argument's type by name), and the kernels' reads: ``units.argument(pack, "x_sub")``
+in a kernel is the argument at its slots, ``units.group_at(pack, "goals")`` its group's
+named tuple, both made from `SLOT` and `FLOAT_INDEX` when the kernel compiles (nothing else
+spells a slot out; tests/test_compiled_abi.py reads every argument back). numpy only here:
 importing this module never imports numba.
 
 The pack: slots 0-1 hold the address and length of the float64 array of the float
@@ -19,8 +20,7 @@ Adding a goal kind to the compiled path (the numpy engine first: one file in ik/
 2. one kernel function for its residual and Jacobian rows (the row goals': goal_rows.py,
    called from `goal_rows.row_terms` in `kernels._evaluate`; `_system` copies the rows), reading
    its tables by name (``goals.row_bones``); its rows counted in `work_dims`;
-3. its tables filled in `compiled.CompiledEngine` from the engine's `Engine.tables()`;
-4. ``python -m ikviewer.ik.compiled.generate`` to regenerate entry.py.
+3. its tables filled in `compiled.CompiledEngine` from the engine's `Engine.tables()`.
 """
 
 from __future__ import annotations
@@ -42,7 +42,7 @@ class Arg(NamedTuple):
     written: bool = False  # an int or bool the entry writes back into the pack
 
 
-# The groups, in the order the entry hands them to `kernels.run_packed`.
+# The groups, in `ARGS`' order.
 GROUPS = ("frame", "outputs", "fk", "goals", "options", "call", "entry", "units")
 
 ARGS: tuple[Arg, ...] = (
@@ -184,7 +184,7 @@ def _layout() -> tuple[dict[str, int], dict[str, int], int]:
 SLOT, FLOAT_INDEX, N_SLOTS = _layout()
 N_FLOATS = len(FLOAT_INDEX)
 BY_NAME = {arg.name: arg for arg in ARGS}
-WRITTEN = tuple(arg.name for arg in ARGS if arg.written)
+WRITTEN = tuple(arg.name for arg in ARGS if arg.written)  # (`units.write_argument`'s)
 
 Frame = namedtuple("Frame", [a.name for a in ARGS if a.group == "frame"])
 Outputs = namedtuple("Outputs", [a.name for a in ARGS if a.group == "outputs"])
@@ -194,7 +194,6 @@ Options = namedtuple("Options", [a.name for a in ARGS if a.group == "options"])
 Call = namedtuple("Call", [a.name for a in ARGS if a.group == "call"])
 Entry = namedtuple("Entry", [a.name for a in ARGS if a.group == "entry"])
 Units = namedtuple("Units", [a.name for a in ARGS if a.group == "units"])
-Slots = namedtuple("Slots", WRITTEN)  # where the entry writes the frame's bookkeeping
 TUPLES = {"frame": Frame, "outputs": Outputs, "fk": FK, "goals": Goals, "options": Options,
           "call": Call, "entry": Entry, "units": Units}
 

@@ -1,14 +1,15 @@
 """The goals solver's iterations compiled with numba (imported only by `ikviewer.ik.compiled`).
 
-`run_packed` (called by `entry.run_frame_entry`, the one entry) does what `Engine.advance`,
-`Engine.stalled` and `Engine.done` do for each live frame, in a loop of up to
-`n_iterations` per frame, for the problems `compiled.supports` accepts (the dls method:
-chains, several goals, pins, the anchor's re-derived root, the posture and its settling,
+`run_packed` (called by `entry.run_frame_entry`, the one entry, with the pack's address)
+does what `Engine.advance`, `Engine.stalled` and `Engine.done` do for each live frame, in a
+loop of up to `n_iterations` per frame, for the problems `compiled.supports` accepts (the
+dls method: chains, several goals, pins, the anchor's re-derived root, the posture and its settling,
 the pole, aim and centre-of-mass goals' rows (`goal_rows.row_terms`), batches of these):
 the same formulas in the same order, written out per frame as scalar loops instead of
 ~200 small numpy operations per iteration. Frames are
 independent (a frame's result never depends on its batch). The arguments are declared once,
-in `abi.ARGS`, and read through its named tuples (``goals.pos_bones``, ``options.epsilon``);
+in `abi.ARGS`, and read from the pack by name (``argument(pack, "epsilon")``) or through its
+named tuples (``goals.pos_bones``, in the kernels given a group);
 every argument is a C-contiguous float64/int64/bool array or a scalar, so one compiled
 signature serves every problem (numba's cache keeps it across processes). The constants of
 the iteration come in `options` too (`ikviewer.ik.rules`: nothing here to keep in step).
@@ -25,7 +26,15 @@ from ikviewer.ik.compiled.goal_rows import row_terms
 from ikviewer.ik.compiled.units import CALLABLE as _CALLABLE
 from ikviewer.ik.compiled.units import HELPER as _HELPER
 from ikviewer.ik.compiled.units import INNER as _INNER
-from ikviewer.ik.compiled.units import Unit, array_at, kinds, tuple_of
+from ikviewer.ik.compiled.units import (
+    Unit,
+    argument,
+    array_at,
+    group_at,
+    kinds,
+    tuple_of,
+    write_argument,
+)
 
 _CACHE = True
 # the kernels' own tuples, as units' signatures name them: an evaluation's state
@@ -792,59 +801,89 @@ def work_dims(n_sub, nb, goals):
 
 
 @njit(**_INNER)
-def _run_frames(frame, outputs, fk, goals, options, n_iterations, fresh, work, kept, units):
-    """Up to `n_iterations` iterations of each frame (`frame`'s arrays (L, ...), updated in
-    place): Engine.advance, Engine.stalled and Engine.done, frame by frame. outputs.status[f] on
-    return: 0 still live, 1 done, 2 stalled; outputs.log[i, f]: the total after iteration i,
-    written for the iterations the frame did (frame.iterations[f] counts them; the rest is
-    left as it was: iteration-major, a batch's log touches only the first rows' memory);
-    outputs' frames and errors: the frame's state at its current values. `fresh`: the run's
-    first call, which scores the start (total, reached), records it as the first entry of the
-    stall history (frame.count then counts it) and stops a frame reached there before any
-    iteration.
+def _run_frames(pack, kept):
+    """Up to n_iterations iterations of each frame of the pack at address `pack` (its frame
+    arrays (L, ...), updated in place): Engine.advance, Engine.stalled and Engine.done, frame
+    by frame. status[f] on return: 0 still live, 1 done, 2 stalled; log[i, f]: the total
+    after iteration i, written for the iterations the frame did (iterations[f] counts them;
+    the rest is left as it was: iteration-major, a batch's log touches only the first rows'
+    memory); the outputs' frames and errors: the frame's state at its current values.
+    `fresh`: the run's first call, which scores the start (total, reached), records it as
+    the first entry of the stall history (count then counts it) and stops a frame reached
+    there before any iteration. Every argument is read from the pack by name
+    (`units.argument`), once, at the top.
 
-    The work arrays: (jacobian (k, n), error (k,), x, xc, moved,
-    pull (n,), w_pos (mp,), w_rot (mo,), `workspace(k, n)`, axes (n, 3), jr (3, 3), scratch
-    (8, 3, 3), three evaluation states (`_carve_state`), entry, candidate, corrected
-    (n_sub,)).
+    The work arrays, carved from the entry's work memory (`_carve_work`): (jacobian (k, n),
+    error (k,), x, xc, moved, pull (n,), w_pos (mp,), w_rot (mo,), `workspace(k, n)`, axes
+    (n, 3), jr (3, 3), scratch (8, 3, 3), three evaluation states (`_carve_state`), entry,
+    candidate, corrected (n_sub,)).
 
-    `kept` (one frame, not fresh): work's first state already holds the evaluation of
-    x_sub[0] at these targets (the last call's, see `run_frame_entry`), so it is not redone.
-    Returns the state that holds the final values' evaluation."""
-    x_sub, weights, lower, upper = frame.x_sub, frame.weights, frame.lower, frame.upper
-    trust, recent, best_before = frame.trust, frame.recent, frame.best_before
-    iterations, total, reached, settled = frame.iterations, frame.total, frame.reached, \
-        frame.settled
-    approach_pull, release, count = frame.approach_pull, frame.release, frame.count
-    status, log, position_error = outputs.status, outputs.log, outputs.position_error
-    moving, pos_goals, rot_goals = goals.moving, goals.pos_goals, goals.rot_goals
-    posture_gain, posture_full = goals.posture_gain, goals.posture_full
-    has_posture, orientation_scale = options.has_posture, options.orientation_scale
-    use_limits, needed_progress = options.use_limits, options.needed_progress
-    release_limits, trust_grow, trust_shrink = options.release_limits, options.trust_grow, \
-        options.trust_shrink
-    pos_bones, rot_bones, pos_depends, row_p = goals.pos_bones, goals.rot_bones, \
-        goals.pos_depends, goals.row_p
-    rot_depends, row_o, dof_bone, is_rotation = goals.rot_depends, goals.row_o, \
-        goals.dof_bone, goals.is_rotation
-    anchor_ints, anchor_floats, column_scale = goals.anchor_ints, goals.anchor_floats, \
-        goals.column_scale
-    epsilon, angle_epsilon, damping, adaptive = options.epsilon, options.angle_epsilon, \
-        options.damping, options.adaptive
-    step, cap, null_damping_sq = options.step, options.cap, options.null_damping_sq
-    frames = x_sub.shape[0]
-    n = moving.shape[0]
-    mp, mo = pos_bones.shape[0], rot_bones.shape[0]
-    window = recent.shape[1]
-    far = options.pull_far * epsilon
-    # (runtime bools, not literals: a literal True/False argument compiles its callee again)
-    derive, no_pull, fixed_lambda = frames >= 0, frames < 0, frames < 0
+    `kept` (one frame, not fresh): the current state (the entry's `first`) already holds the
+    evaluation of x_sub[0] at these targets (the last call's, see `run_packed`), so it is
+    not redone. Returns which carved state holds the final values' evaluation (the next
+    call's `first`), or -1 when the work memory is too small."""
+    units, fk, goals = group_at(pack, "units"), group_at(pack, "fk"), group_at(pack, "goals")
+    x_sub, tip = argument(pack, "x_sub"), argument(pack, "tip")
+    k, n, nb, n_sub, mp, mo, kx, nr = work_dims(x_sub.shape[1], tip.shape[1], goals)
+    memory = argument(pack, "work")
+    if work_size(k, n, nb, n_sub, mp, mo, kx, nr, units) > memory.shape[0]:
+        return -1
+    first = argument(pack, "first")
     # the accepted values' evaluation is cur, the candidate's new, a correction's alt
     # (swapped, not copied)
     jacobian, error, x, xc, moved, pull, w_pos, w_rot, ws, axes, jr, scratch, cur, new, alt, \
-        entry, candidate, corrected, w_x = work
-    row_kind, row_goal, row_start, row_count = goals.row_kind, goals.row_goal, \
-        goals.row_start, goals.row_count
+        entry, candidate, corrected, w_x = _call_carve_work(
+            units, np.int64(memory.ctypes.data), k, n, nb, n_sub, mp, mo, kx, nr, first)[0]
+    carved = cur[0].ctypes.data, new[0].ctypes.data
+    n_iterations, fresh = argument(pack, "n_iterations"), argument(pack, "fresh")
+    # (each argument read once, here: ``argument`` reads the pack where it is called)
+    weights, lower, upper = argument(pack, "weights"), argument(pack, "lower"), \
+        argument(pack, "upper")
+    position_target, rotation_target, point_target = argument(pack, "position_target"), \
+        argument(pack, "rotation_target"), argument(pack, "point_target")
+    reference = argument(pack, "reference")
+    trust, recent, best_before = argument(pack, "trust"), argument(pack, "recent"), \
+        argument(pack, "best_before")
+    iterations, total, reached, settled = argument(pack, "iterations"), \
+        argument(pack, "total"), argument(pack, "reached"), argument(pack, "settled")
+    approach_pull, release, count = argument(pack, "approach_pull"), \
+        argument(pack, "release"), argument(pack, "count")
+    status, log, position_error = argument(pack, "status"), argument(pack, "log"), \
+        argument(pack, "position_error")
+    rotation_error, rotation, start = argument(pack, "rotation_error"), \
+        argument(pack, "rotation"), argument(pack, "start")
+    row_error, row_measure, row_reached = argument(pack, "row_error"), \
+        argument(pack, "row_measure"), argument(pack, "row_reached")
+    moving, pos_goals, rot_goals = argument(pack, "moving"), argument(pack, "pos_goals"), \
+        argument(pack, "rot_goals")
+    posture_gain, posture_full = argument(pack, "posture_gain"), argument(pack, "posture_full")
+    pos_bones, rot_bones, pos_depends, row_p = argument(pack, "pos_bones"), \
+        argument(pack, "rot_bones"), argument(pack, "pos_depends"), argument(pack, "row_p")
+    rot_depends, row_o, dof_bone, is_rotation = argument(pack, "rot_depends"), \
+        argument(pack, "row_o"), argument(pack, "dof_bone"), argument(pack, "is_rotation")
+    anchor_ints, anchor_floats, column_scale = argument(pack, "anchor_ints"), \
+        argument(pack, "anchor_floats"), argument(pack, "column_scale")
+    row_kind, row_goal, row_start, row_count = argument(pack, "row_kind"), \
+        argument(pack, "row_goal"), argument(pack, "row_start"), argument(pack, "row_count")
+    has_posture, orientation_scale = argument(pack, "has_posture"), \
+        argument(pack, "orientation_scale")
+    use_limits, needed_progress = argument(pack, "use_limits"), \
+        argument(pack, "needed_progress")
+    release_limits, trust_grow, trust_shrink = argument(pack, "release_limits"), \
+        argument(pack, "trust_grow"), argument(pack, "trust_shrink")
+    epsilon, angle_epsilon, damping, adaptive = argument(pack, "epsilon"), \
+        argument(pack, "angle_epsilon"), argument(pack, "damping"), argument(pack, "adaptive")
+    step, cap, null_damping_sq = argument(pack, "step"), argument(pack, "cap"), \
+        argument(pack, "null_damping_sq")
+    accept_slack, settled_rad, settled_gain = argument(pack, "accept_slack"), \
+        argument(pack, "settled_rad"), argument(pack, "settled_gain")
+    settled_trust, spoiled_trust, spoiled_restart_trust = argument(pack, "settled_trust"), \
+        argument(pack, "spoiled_trust"), argument(pack, "spoiled_restart_trust")
+    frames = x_sub.shape[0]
+    window = recent.shape[1]
+    far = argument(pack, "pull_far") * epsilon
+    # (runtime bools, not literals: a literal True/False argument compiles its callee again)
+    derive, no_pull, fixed_lambda = frames >= 0, frames < 0, frames < 0
     for j in range(n):
         pull[j] = 0.0
     for f in range(frames):
@@ -856,10 +895,10 @@ def _run_frames(frame, outputs, fk, goals, options, n_iterations, fresh, work, k
             w_r = weights[f, row_goal[r]] * (orientation_scale if row_kind[r] != 2 else 1.0)
             for i in range(row_count[r]):
                 w_x[row_start[r] + i] = w_r
-        targets_x = frame.point_target[f]
+        targets_x = point_target[f]
         here = x_sub[f]
-        targets_p, targets_o = frame.position_target[f], frame.rotation_target[f]
-        low, high, ref = lower[f], upper[f], frame.reference[f]
+        targets_p, targets_o = position_target[f], rotation_target[f]
+        low, high, ref = lower[f], upper[f], reference[f]
         # the frames and residuals to go on; with an anchor, those of the re-derived root
         # (as the run's start evaluation), the values kept as they are until a step is taken
         entry_total, entry_reached = np.inf, False
@@ -900,7 +939,7 @@ def _run_frames(frame, outputs, fk, goals, options, n_iterations, fresh, work, k
                 units, candidate, targets_p, targets_o, w_pos, w_rot, epsilon, angle_epsilon,
                 pos_bones, rot_bones, fk, anchor_ints, anchor_floats, derive, new, scratch, goals,
                 targets_x, w_x, units)
-            accept = new_total <= total_f * (1.0 + options.accept_slack)
+            accept = new_total <= total_f * (1.0 + accept_slack)
             if adaptive and not accept and not (has_posture and reached_f):
                 # a refused adaptive step tried again at once with the fixed lambda (see
                 # Engine.advance: the adaptive one can go a long way along directions the
@@ -913,7 +952,7 @@ def _run_frames(frame, outputs, fk, goals, options, n_iterations, fresh, work, k
                     units, corrected, targets_p, targets_o, w_pos, w_rot, epsilon,
                     angle_epsilon, pos_bones, rot_bones, fk, anchor_ints, anchor_floats, derive,
                     alt, scratch, goals, targets_x, w_x, units)
-                if again_total <= total_f * (1.0 + options.accept_slack):
+                if again_total <= total_f * (1.0 + accept_slack):
                     candidate, corrected = corrected, candidate
                     new, alt = alt, new
                     new_total, new_reached = again_total, again_reached
@@ -952,21 +991,21 @@ def _run_frames(frame, outputs, fk, goals, options, n_iterations, fresh, work, k
                 step_size = 0.0
                 for j in range(n):
                     step_size = max(step_size, abs(xc[j] - x[j]))
-                barely = step_size <= options.settled_rad or \
-                    cost_after > options.settled_gain * cost_before
+                barely = step_size <= settled_rad or \
+                    cost_after > settled_gain * cost_before
                 settled_f = (accept and barely) or (
-                    not accept and trust_f < options.settled_trust)
+                    not accept and trust_f < settled_trust)
             total_before, reached_before = total_f, reached_f
             if accept:
                 _copy1(here, candidate)
                 cur, new = new, cur
                 total_f, reached_f = new_total, new_reached
             elif has_posture and not reached_before and pull_f and total_before > far \
-                    and trust_f <= options.spoiled_trust:
+                    and trust_f <= spoiled_trust:
                 # the pull spoiled three steps in a row on the way: off until reached, and
                 # the next step at full length
                 pull_f = False
-                trust_f = options.spoiled_restart_trust
+                trust_f = spoiled_restart_trust
                 accept = True
             trust_f = min(1.0, trust_grow * trust_f) if accept else trust_shrink * trust_f
             iterations[f] += 1
@@ -1013,26 +1052,28 @@ def _run_frames(frame, outputs, fk, goals, options, n_iterations, fresh, work, k
         approach_pull[f] = pull_f
         release[f] = release_f
         _copy2(position_error[f], cur[3])
-        _copy2(outputs.rotation_error[f], cur[4])
-        _rows_out(cur, f, outputs)
-        _frames_out(cur[0], cur[1], f, outputs.rotation, outputs.start, outputs.tip)
-    return cur
+        _copy2(rotation_error[f], cur[4])
+        _rows_out(cur, f, row_error, row_measure, row_reached)
+        _frames_out(cur[0], cur[1], f, rotation, start, tip)
+    address = cur[0].ctypes.data
+    shift = 0 if address == carved[0] else (1 if address == carved[1] else 2)
+    return (first + shift) % 3
 
 
-_call_run_frames = Unit("run_frames", _run_frames, _STATE, lambda: kinds(
-    "frame", "outputs", "fk", "goals", "options", "int", "bool", _WORK, "bool", "units")).call
+_call_run_frames = Unit("run_frames", _run_frames, types.int64, lambda: kinds(
+    "int", "bool")).call
 
 
 @njit(**_HELPER)
-def _rows_out(state, f, outputs):
+def _rows_out(state, f, row_error_out, row_measure_out, row_reached_out):
     """The row goals' rows, measures and verdicts of an evaluation `state` into frame f's
-    outputs."""
+    (the outputs' row_error, row_measure, row_reached)."""
     row_error, row_measure, row_reached = state[5], state[7], state[8]
     for q in range(row_error.shape[0]):
-        outputs.row_error[f, q] = row_error[q]
+        row_error_out[f, q] = row_error[q]
     for r in range(row_measure.shape[0]):
-        outputs.row_measure[f, r] = row_measure[r]
-        outputs.row_reached[f, r] = row_reached[r] > 0.5
+        row_measure_out[f, r] = row_measure[r]
+        row_reached_out[f, r] = row_reached[r] > 0.5
 
 
 @njit(**_HELPER)
@@ -1078,7 +1119,7 @@ def evaluate_frames(x_sub, position_target, rotation_target, weights, outputs, f
             units, x_sub[f], position_target[f], rotation_target[f], w_pos, w_rot, options.epsilon,
             options.angle_epsilon, goals.pos_bones, goals.rot_bones, fk, goals.anchor_ints,
             goals.anchor_floats, derive, state, scratch, goals, point_target[f], w_x, units)
-        _rows_out(state, f, outputs)
+        _rows_out(state, f, outputs.row_error, outputs.row_measure, outputs.row_reached)
         _frames_out(world, tips, f, outputs.rotation, outputs.start, outputs.tip)
 
 
@@ -1097,8 +1138,10 @@ def fk_frames(x_sub, fk, rotation_out, start_out, tip_out, axes_out, world, tips
 # numba's dispatcher checks the types of a call's arguments one by one: ~4 µs for the
 # kernel's 70-odd. So every caller packs them into an int64 array instead (`abi.Pack`: per
 # array its address and shape, per bool or int its value, the floats in a float64 array)
-# and calls the entry, generated from `abi.ARGS`, through ctypes with the pack's address
-# (~0.3 µs); the entry reads them back into `abi`'s named tuples and calls `run_packed`.
+# and calls the entry through ctypes with the pack's address (~0.3 µs); the entry and
+# `_run_frames` take that address and read each argument where they use it
+# (`units.argument`). (The entry once read all of them into `abi`'s named tuples and passed
+# those on: ~1000 LLVM arguments, 2.9 s of the cold compile's CPU for the entry alone.)
 
 
 @njit(**_HELPER)
@@ -1210,50 +1253,47 @@ def python_calls():
 
 
 @njit(**_HELPER, inline="always")
-def run_packed(p, frame, outputs, fk, goals, options, call, entry, units, slots):
-    """The iterations (`_run_frames`) with the arguments the entry read from pack p; returns
-    1 + the status + 4 * the iterations done (of frame 0), or 0 when the work memory is too
-    small. A kept frame (one frame, entry.kept) goes on from the evaluation its work memory
+def run_packed(pack):
+    """The iterations (`_run_frames`) with the arguments of the pack at address `pack`;
+    returns 1 + the status + 4 * the iterations done (of frame 0), or 0 when the work memory
+    is too small. A kept frame (one frame, kept) goes on from the evaluation its work memory
     holds. On return the pack is ready for the next call: its count of stall-history
-    entries advanced, fresh cleared, kept set (at `slots`); the goals' distances, angles and
-    tips and the whole pose written. A batch passes its work memory and empty arrays for the
-    rest of the entry (nothing here allocates: the kernels run without numba's reference
-    counting)."""
-    x_sub = frame.x_sub
-    k, n, nb, n_sub, mp, mo, kx, nr = work_dims(x_sub.shape[1], outputs.tip.shape[1], goals)
-    needed = work_size(k, n, nb, n_sub, mp, mo, kx, nr, units)
-    memory = entry.work
-    if needed > memory.shape[0]:
-        p[slots.kept] = 0
+    entries advanced, fresh cleared, kept set and first (which carved state is current);
+    the goals' distances, angles and tips and the whole pose written. A batch passes its
+    work memory and empty arrays for the rest of the entry (nothing here allocates: the
+    kernels run without numba's reference counting)."""
+    x_sub, iterations = argument(pack, "x_sub"), argument(pack, "iterations")
+    frames = x_sub.shape[0]
+    kept = argument(pack, "kept") and frames == 1
+    write_argument(pack, "kept", False)  # (until the kernel returned: a failure leaves it so)
+    before = iterations[0] if frames else 0
+    first = _call_run_frames(group_at(pack, "units"), pack, kept)
+    if first < 0:
         return 0
-    first = entry.first
-    work, _ = _call_carve_work(units, np.int64(memory.ctypes.data), k, n, nb, n_sub, mp, mo,
-                                       kx, nr, first)
-    kept = entry.kept and x_sub.shape[0] == 1
-    p[slots.kept] = 0  # (until the kernel returned: a failure leaves it so)
-    before = frame.iterations[0] if x_sub.shape[0] else 0
-    final = _call_run_frames(units, frame, outputs, fk, goals, options, call.n_iterations,
-                                     call.fresh, work, kept, units)
-    if entry.value_index.shape[0] == 0 or x_sub.shape[0] != 1:
+    value_index = argument(pack, "value_index")
+    if value_index.shape[0] == 0 or frames != 1:
         return 1  # (a batch, which passes no whole pose: its caller reads the arrays)
-    # which carved state holds the final evaluation (cur, new or alt): the next call's cur
-    address = final[0].ctypes.data
-    shift = 0 if address == work[12][0].ctypes.data else (
-        1 if address == work[13][0].ctypes.data else 2)
-    p[slots.first] = (first + shift) % 3
-    position_error, rotation_error = outputs.position_error, outputs.rotation_error
-    for g in range(entry.distance.shape[0]):  # (as Python's math.sqrt(a * a + b * b + c * c))
+    write_argument(pack, "first", first)  # (the next call's cur)
+    position_error, rotation_error = argument(pack, "position_error"), \
+        argument(pack, "rotation_error")
+    distance, angle = argument(pack, "distance"), argument(pack, "angle")
+    for g in range(distance.shape[0]):  # (as Python's math.sqrt(a * a + b * b + c * c))
         e = position_error[0, g]
-        entry.distance[g] = math.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2])
-    for g in range(entry.angle.shape[0]):
+        distance[g] = math.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2])
+    for g in range(angle.shape[0]):
         e = rotation_error[0, g]
-        entry.angle[g] = math.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2])
-    for j in range(entry.value_index.shape[0]):  # (the whole pose: the values in the caller's)
-        entry.full[entry.value_index[j]] = x_sub[0, j]
-    for g in range(entry.goal_tips.shape[0]):
+        angle[g] = math.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2])
+    full = argument(pack, "full")
+    for j in range(value_index.shape[0]):  # (the whole pose: the values in the caller's)
+        full[value_index[j]] = x_sub[0, j]
+    goal_tips, tip, pos_bones = argument(pack, "goal_tips"), argument(pack, "tip"), \
+        argument(pack, "pos_bones")
+    for g in range(goal_tips.shape[0]):
         for r in range(3):
-            entry.goal_tips[g, r] = outputs.tip[0, goals.pos_bones[g], r]
-    p[slots.count] = frame.count + call.n_iterations + (1 if call.fresh else 0)
-    p[slots.fresh] = 0
-    p[slots.kept] = 1
-    return 1 + outputs.status[0] + 4 * (frame.iterations[0] - before)
+            goal_tips[g, r] = tip[0, pos_bones[g], r]
+    fresh = argument(pack, "fresh")
+    write_argument(pack, "count", argument(pack, "count") + argument(pack, "n_iterations")
+                   + (1 if fresh else 0))
+    write_argument(pack, "fresh", False)
+    write_argument(pack, "kept", True)
+    return 1 + argument(pack, "status")[0] + 4 * (iterations[0] - before)

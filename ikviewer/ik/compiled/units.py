@@ -22,6 +22,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
+from llvmlite import ir
 from numba import types
 from numba.core import cgutils, errors
 from numba.extending import intrinsic
@@ -153,6 +154,21 @@ def _caller(unit: Unit):
     return call
 
 
+def _array(context, builder, array_type, data, extents):
+    """The LLVM value of a C-contiguous array of `array_type` at pointer-sized int `data`
+    with these extents (LLVM int64 values): its strides from them, no meminfo."""
+    array = context.make_array(array_type)(context, builder)
+    itemsize = context.get_constant(types.intp, context.get_abi_sizeof(
+        context.get_data_type(array_type.dtype)))
+    strides, stride = [], itemsize
+    for extent in reversed(extents):
+        strides.insert(0, stride)
+        stride = builder.mul(stride, extent)
+    populate_array(array, data=builder.inttoptr(data, array.data.type), shape=list(extents),
+                   strides=strides, itemsize=itemsize, meminfo=None)
+    return array._getvalue()
+
+
 @intrinsic
 def array_at(typingctx, address, shape, dtype):
     """The C-contiguous array of `shape` (a tuple of int64) and `dtype` (np.float64, ...) at
@@ -165,16 +181,108 @@ def array_at(typingctx, address, shape, dtype):
     array_type = types.Array(dtype.instance_type, shape.count, "C")
 
     def codegen(context, builder, signature, args):
-        array = context.make_array(array_type)(context, builder)
-        itemsize = context.get_constant(types.intp, context.get_abi_sizeof(
-            context.get_data_type(array_type.dtype)))
         extents = cgutils.unpack_tuple(builder, args[1], shape.count)
-        strides, stride = [], itemsize
-        for extent in reversed(extents):
-            strides.insert(0, stride)
-            stride = builder.mul(stride, extent)
-        populate_array(array, data=builder.inttoptr(args[0], array.data.type), shape=extents,
-                       strides=strides, itemsize=itemsize, meminfo=None)
-        return array._getvalue()
+        return _array(context, builder, array_type, args[0], extents)
 
     return array_type(address, shape, dtype), codegen
+
+
+# --- the pack read in place (`abi.Pack`: its slots and float indices, from `abi.ARGS`)
+#
+# The kernels take the pack's address (an int64) and read each argument where they use it,
+# by name: ``argument(pack, "x_sub")`` is the array whose address and shape the pack holds
+# at x_sub's slots, ``group_at(pack, "goals")`` the whole `abi.Goals` (for a callee that
+# takes the group). Nothing else spells a slot out. (Handing the kernels the groups as
+# arguments instead flattened them into ~1000 LLVM arguments, and LLVM's SROA and
+# instruction selection on those were the biggest part of the cold compile.)
+
+
+def _slot(builder, pack, at: int):
+    """The int64 at slot `at` of the pack at int64 address `pack` (an LLVM value)."""
+    base = builder.inttoptr(pack, ir.IntType(64).as_pointer())
+    return builder.load(builder.gep(base, [ir.Constant(ir.IntType(64), at)]))
+
+
+def _read(context, builder, pack, arg: abi.Arg):
+    """The LLVM value of argument `arg` (its kernels' type, `kind`) from the pack."""
+    if arg.kind == "float":
+        floats = builder.inttoptr(_slot(builder, pack, 0), ir.DoubleType().as_pointer())
+        return builder.load(builder.gep(
+            floats, [ir.Constant(ir.IntType(64), abi.FLOAT_INDEX[arg.name])]))
+    at = abi.SLOT[arg.name]
+    if arg.kind == "int":
+        return _slot(builder, pack, at)
+    if arg.kind == "bool":
+        return builder.icmp_unsigned("!=", _slot(builder, pack, at),
+                                     ir.Constant(ir.IntType(64), 0))
+    extents = [_slot(builder, pack, at + 1 + axis) for axis in range(int(arg.kind[1:]))]
+    return _array(context, builder, kind(arg.kind), _slot(builder, pack, at), extents)
+
+
+def _literal_name(name, known, what: str) -> str:
+    if not isinstance(name, types.StringLiteral):
+        raise errors.TypingError(f"{what}: the name must be a literal string")
+    if name.literal_value not in known:
+        raise errors.TypingError(f"{what}: {name.literal_value!r} is not declared in abi.ARGS")
+    return name.literal_value
+
+
+@intrinsic(prefer_literal=True)
+def argument(typingctx, pack, name):
+    """Argument `name` (a literal string: an `abi.ARGS` name) of the pack at int64 address
+    `pack`, of its kind's type (`kind`): an array (no copy: the caller's memory), an int,
+    a bool or a float."""
+    if pack != types.int64:
+        raise errors.TypingError("argument(int64 pack address, name)")
+    arg = abi.BY_NAME[_literal_name(name, abi.BY_NAME, "argument")]
+
+    def codegen(context, builder, signature, args):
+        return _read(context, builder, args[0], arg)
+
+    return kind(arg.kind)(pack, name), codegen
+
+
+@intrinsic(prefer_literal=True)
+def group_at(typingctx, pack, name):
+    """The named tuple of group `name` (a literal string: an `abi.GROUPS` name) with every
+    member read from the pack at int64 address `pack` (`argument` of each)."""
+    if pack != types.int64:
+        raise errors.TypingError("group_at(int64 pack address, name)")
+    which = _literal_name(name, abi.TUPLES, "group_at")
+    members = [arg for arg in abi.ARGS if arg.group == which]
+    tuple_type = group(which)
+
+    def codegen(context, builder, signature, args):
+        values = [_read(context, builder, args[0], arg) for arg in members]
+        return context.make_tuple(builder, tuple_type, values)
+
+    return tuple_type(pack, name), codegen
+
+
+@intrinsic(prefer_literal=True)
+def write_argument(typingctx, pack, name, value):
+    """Write an int or bool argument the entry writes back (`abi.WRITTEN`: the pack's
+    bookkeeping for the next call) into the pack at int64 address `pack`."""
+    if pack != types.int64 or types.unliteral(value) not in (types.int64, types.boolean):
+        raise errors.TypingError("write_argument(int64 pack address, name, int64 or bool)")
+    at = abi.SLOT[_literal_name(name, abi.WRITTEN, "write_argument")]
+
+    def codegen(context, builder, signature, args):
+        number = context.cast(builder, args[2], value, types.int64)
+        base = builder.inttoptr(args[0], ir.IntType(64).as_pointer())
+        builder.store(number, builder.gep(base, [ir.Constant(ir.IntType(64), at)]))
+        return context.get_dummy_value()
+
+    return types.none(pack, name, value), codegen
+
+
+@intrinsic
+def address_of(typingctx, pointer):
+    """The int64 address a C pointer holds (the entry's pack, as the kernels take it)."""
+    if not isinstance(pointer, types.CPointer):
+        raise errors.TypingError("address_of(a C pointer)")
+
+    def codegen(context, builder, signature, args):
+        return builder.ptrtoint(args[0], ir.IntType(64))
+
+    return types.int64(pointer), codegen

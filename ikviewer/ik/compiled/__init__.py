@@ -324,6 +324,7 @@ class CompiledEngine:
         self._work_size: int | None = None
         self._batch_calls = 0  # batch calls packed so far (a template from the second on)
         self._batch_template: abi.Pack | None = None
+        self._evaluate_template: abi.Pack | None = None  # (`evaluate`'s, of blank frames)
         self._window_calls: dict[tuple, rings.WindowCall] = {}
 
     def pack(self, frame: abi.Frame, out: abi.Outputs, n_iterations: int, fresh: bool,
@@ -438,11 +439,17 @@ class CompiledEngine:
         reached = np.empty(count, dtype=np.bool_)
         # (writeable C float64 arrays: the one type the kernels are compiled for)
         values = _own(x_sub, float)
-        _kernels.evaluate_frames(values, _own(position_target, float),
-                                 _own(rotation_target, float), _own(weights, float), out,
-                                 self.fk, self.goals, self.options, bool(derive), total, reached,
-                                 _own(self._points(point_target, count), float),
-                                 np.empty(self.work_size()), _units)
+        if self._evaluate_template is None:  # (its work memory: one call at a time)
+            self._evaluate_template = abi.Pack(self._tables_for_pack(
+                {name: abi.blank(name) for name in ("frame", "outputs")}
+                | {"entry": _batch_entry(np.empty(self.work_size())), "n_iterations": 0,
+                   "fresh": False}))
+        pack = self._evaluate_template.replaced({
+            "x_sub": values, "position_target": _own(position_target, float),
+            "rotation_target": _own(rotation_target, float), "weights": _own(weights, float),
+            "point_target": _own(self._points(point_target, count), float), "total": total,
+            "reached": reached, "outputs": out})
+        _kernels.evaluate_frames(pack.address, bool(derive))
         if derive and values is not x_sub:
             x_sub[...] = values
         return Eval(x_sub, Frames(out.rotation, out.start, out.tip), out.position_error,

@@ -183,15 +183,20 @@ def _right_jacobian_inverse(v, out):
 
 
 @njit(**_INNER)
-def _evaluate(x_sub, position_target, rotation_target, w_pos, w_rot, epsilon, angle_epsilon,
-              pos_bones, rot_bones, fk, anchor_ints, anchor_floats, derive, state, scratch,
-              goals, point_target, w_x, units):
+def _evaluate(pack, x_sub, position_target, rotation_target, w_pos, w_rot, derive, state,
+              scratch, point_target, w_x):
     """FK at x_sub and the goals' residuals there, into `state` (`_carve_state`); returns (total,
     reached). With an anchor (anchor_ints[0] >= 0) and `derive`, the root's values in x_sub
     are first re-derived in place so the anchor's frame is its target's
-    (Engine._derive_root). scratch: (8, 3, 3) work space. (The small kernels take plain
-    arrays, not the named tuples: passing a tuple of 16 arrays costs compile time.) The row
-    goals (`goal_rows.row_terms`): their (R, 3) points and (kx,) weights per row `w_x`."""
+    (Engine._derive_root). scratch: (8, 3, 3) work space. The row goals
+    (`goal_rows.row_terms`): their (R, 3) points and (kx,) weights per row `w_x`. The
+    problem's tables, options and units are read from the pack at address `pack` (passing
+    them as the named tuples flattened ~450 LLVM arguments into every call site: four in
+    `_run_frames`)."""
+    units, fk = group_at(pack, "units"), group_at(pack, "fk")
+    epsilon, angle_epsilon = argument(pack, "epsilon"), argument(pack, "angle_epsilon")
+    pos_bones, rot_bones = argument(pack, "pos_bones"), argument(pack, "rot_bones")
+    anchor_ints, anchor_floats = argument(pack, "anchor_ints"), argument(pack, "anchor_floats")
     world, tips, dof_axes, position_error, rotation_error = state[:5]
     _call_fk(units, x_sub, fk, world, tips, dof_axes)
     if derive and anchor_ints[0] >= 0:
@@ -226,8 +231,9 @@ def _evaluate(x_sub, position_target, rotation_target, w_pos, w_rot, epsilon, an
             if not (a_sq <= angle_epsilon * angle_epsilon or w_rot[o] <= 0.0):
                 reached = False
         total_sq += rot_sq
-    if goals.row_kind.shape[0]:
-        rows_sq, rows_reached = _call_row_terms(units, state, goals, point_target,
+    if argument(pack, "row_kind").shape[0]:
+        rows_sq, rows_reached = _call_row_terms(units, state, group_at(pack, "goals"),
+                                                        point_target,
                                                         position_target, w_x, epsilon,
                                                         angle_epsilon)
         total_sq += rows_sq
@@ -236,8 +242,7 @@ def _evaluate(x_sub, position_target, rotation_target, w_pos, w_rot, epsilon, an
 
 
 _call_evaluate = Unit("evaluate", _evaluate, _TOTAL, lambda: kinds(
-    "f1", "f2", "f3", "f1", "f1", "float", "float", "i1", "i1", "fk", "i1", "f2", "bool",
-    _STATE, "f3", "goals", "f2", "f1", "units")).call
+    "int", "f1", "f2", "f3", "f1", "f1", "bool", _STATE, "f3", "f2", "f1")).call
 
 
 # (in goal_rows.py with the rows it calls: numba keys a cache on its function's file only, so
@@ -822,9 +827,9 @@ def _run_frames(pack, kept):
     evaluation of x_sub[0] at these targets (the last call's, see `run_packed`), so it is
     not redone. Returns which carved state holds the final values' evaluation (the next
     call's `first`), or -1 when the work memory is too small."""
-    units, fk, goals = group_at(pack, "units"), group_at(pack, "fk"), group_at(pack, "goals")
-    x_sub, tip = argument(pack, "x_sub"), argument(pack, "tip")
-    k, n, nb, n_sub, mp, mo, kx, nr = work_dims(x_sub.shape[1], tip.shape[1], goals)
+    units, x_sub, tip = group_at(pack, "units"), argument(pack, "x_sub"), argument(pack, "tip")
+    k, n, nb, n_sub, mp, mo, kx, nr = work_dims(x_sub.shape[1], tip.shape[1],
+                                                group_at(pack, "goals"))
     memory = argument(pack, "work")
     if work_size(k, n, nb, n_sub, mp, mo, kx, nr, units) > memory.shape[0]:
         return -1
@@ -857,12 +862,11 @@ def _run_frames(pack, kept):
     moving, pos_goals, rot_goals = argument(pack, "moving"), argument(pack, "pos_goals"), \
         argument(pack, "rot_goals")
     posture_gain, posture_full = argument(pack, "posture_gain"), argument(pack, "posture_full")
-    pos_bones, rot_bones, pos_depends, row_p = argument(pack, "pos_bones"), \
-        argument(pack, "rot_bones"), argument(pack, "pos_depends"), argument(pack, "row_p")
+    pos_bones, pos_depends, row_p = argument(pack, "pos_bones"), \
+        argument(pack, "pos_depends"), argument(pack, "row_p")
     rot_depends, row_o, dof_bone, is_rotation = argument(pack, "rot_depends"), \
         argument(pack, "row_o"), argument(pack, "dof_bone"), argument(pack, "is_rotation")
-    anchor_ints, anchor_floats, column_scale = argument(pack, "anchor_ints"), \
-        argument(pack, "anchor_floats"), argument(pack, "column_scale")
+    column_scale = argument(pack, "column_scale")
     row_kind, row_goal, row_start, row_count = argument(pack, "row_kind"), \
         argument(pack, "row_goal"), argument(pack, "row_start"), argument(pack, "row_count")
     has_posture, orientation_scale = argument(pack, "has_posture"), \
@@ -871,8 +875,8 @@ def _run_frames(pack, kept):
         argument(pack, "needed_progress")
     release_limits, trust_grow, trust_shrink = argument(pack, "release_limits"), \
         argument(pack, "trust_grow"), argument(pack, "trust_shrink")
-    epsilon, angle_epsilon, damping, adaptive = argument(pack, "epsilon"), \
-        argument(pack, "angle_epsilon"), argument(pack, "damping"), argument(pack, "adaptive")
+    epsilon, damping, adaptive = argument(pack, "epsilon"), argument(pack, "damping"), \
+        argument(pack, "adaptive")
     step, cap, null_damping_sq = argument(pack, "step"), argument(pack, "cap"), \
         argument(pack, "null_damping_sq")
     accept_slack, settled_rad, settled_gain = argument(pack, "accept_slack"), \
@@ -905,9 +909,8 @@ def _run_frames(pack, kept):
         if not kept or fresh:
             _copy1(entry, here)
             entry_total, entry_reached = _call_evaluate(
-                units, entry, targets_p, targets_o, w_pos, w_rot, epsilon, angle_epsilon, pos_bones,
-                rot_bones, fk, anchor_ints, anchor_floats, derive, cur, scratch, goals, targets_x,
-                w_x, units)
+                units, pack, entry, targets_p, targets_o, w_pos, w_rot, derive, cur,
+                scratch, targets_x, w_x)
         total_f, reached_f = total[f], reached[f]  # (the run's own score of these values)
         trust_f = trust[f]
         settled_f, pull_f, release_f = settled[f], approach_pull[f], release[f]
@@ -936,9 +939,8 @@ def _run_frames(pack, kept):
                                   null_damping_sq, release_f, moved, ws, units)
             _trusted_move(candidate, here, moving, n, x, moved, trust_f)
             new_total, new_reached = _call_evaluate(
-                units, candidate, targets_p, targets_o, w_pos, w_rot, epsilon, angle_epsilon,
-                pos_bones, rot_bones, fk, anchor_ints, anchor_floats, derive, new, scratch, goals,
-                targets_x, w_x, units)
+                units, pack, candidate, targets_p, targets_o, w_pos, w_rot, derive, new,
+                scratch, targets_x, w_x)
             accept = new_total <= total_f * (1.0 + accept_slack)
             if adaptive and not accept and not (has_posture and reached_f):
                 # a refused adaptive step tried again at once with the fixed lambda (see
@@ -949,9 +951,8 @@ def _run_frames(pack, kept):
                               null_damping_sq, release_f, moved, ws, units)
                 _trusted_move(corrected, here, moving, n, x, moved, trust_f)
                 again_total, again_reached = _call_evaluate(
-                    units, corrected, targets_p, targets_o, w_pos, w_rot, epsilon,
-                    angle_epsilon, pos_bones, rot_bones, fk, anchor_ints, anchor_floats, derive,
-                    alt, scratch, goals, targets_x, w_x, units)
+                units, pack, corrected, targets_p, targets_o, w_pos, w_rot, derive, alt,
+                scratch, targets_x, w_x)
                 if again_total <= total_f * (1.0 + accept_slack):
                     candidate, corrected = corrected, candidate
                     new, alt = alt, new
@@ -976,9 +977,8 @@ def _run_frames(pack, kept):
                     for j in range(n):
                         corrected[moving[j]] = moved[j]
                     again_total, again_reached = _call_evaluate(
-                        units, corrected, targets_p, targets_o, w_pos, w_rot, epsilon,
-                        angle_epsilon, pos_bones, rot_bones, fk, anchor_ints, anchor_floats,
-                        derive, alt, scratch, goals, targets_x, w_x, units)
+                units, pack, corrected, targets_p, targets_o, w_pos, w_rot, derive, alt,
+                scratch, targets_x, w_x)
                     if again_total <= new_total:
                         candidate, corrected = corrected, candidate
                         new, alt = alt, new
@@ -1090,15 +1090,26 @@ def _frames_out(world, tips, f, rotation_out, start_out, tip_out):
 
 
 @njit(**_CALLABLE)
-def evaluate_frames(x_sub, position_target, rotation_target, weights, outputs, fk, goals, options,
-                    derive, total, reached, point_target, memory, units):
-    """FK of each frame and the goals' residuals, totals and reached flags into `out`'s
-    frames and errors (Engine.evaluate; with an anchor and `derive`, the root's values in
-    x_sub re-derived in place). memory: (`work_size`,) float64, the work arrays are carved
-    from it (nothing here allocates)."""
+def evaluate_frames(pack, derive):
+    """FK of each frame of the pack at address `pack` and the goals' residuals, totals and
+    reached flags into its outputs' frames and errors and its frame's total and reached
+    (Engine.evaluate; with an anchor and `derive`, the root's values in x_sub re-derived in
+    place). The work arrays are carved from the entry's work memory (`work_size`; nothing
+    here allocates)."""
+    units, goals = group_at(pack, "units"), group_at(pack, "goals")
+    x_sub, weights, tip = argument(pack, "x_sub"), argument(pack, "weights"), \
+        argument(pack, "tip")
+    position_target, rotation_target, point_target = argument(pack, "position_target"), \
+        argument(pack, "rotation_target"), argument(pack, "point_target")
+    total, reached = argument(pack, "total"), argument(pack, "reached")
+    position_error, rotation_error = argument(pack, "position_error"), \
+        argument(pack, "rotation_error")
+    pos_goals, rot_goals = argument(pack, "pos_goals"), argument(pack, "rot_goals")
+    row_kind, row_goal, row_start, row_count = argument(pack, "row_kind"), \
+        argument(pack, "row_goal"), argument(pack, "row_start"), argument(pack, "row_count")
+    orientation_scale, memory = argument(pack, "orientation_scale"), argument(pack, "work")
     frames = x_sub.shape[0]
-    pos_goals, rot_goals = goals.pos_goals, goals.rot_goals
-    k, n, nb, n_sub, mp, mo, kx, nr = work_dims(x_sub.shape[1], outputs.tip.shape[1], goals)
+    k, n, nb, n_sub, mp, mo, kx, nr = work_dims(x_sub.shape[1], tip.shape[1], goals)
     work, _ = _call_carve_work(units, np.int64(memory.ctypes.data), k, n, nb, n_sub, mp, mo,
                                kx, nr, np.int64(0))
     w_pos, w_rot, scratch, carved, w_x = work[6], work[7], work[11], work[12], work[18]
@@ -1107,20 +1118,19 @@ def evaluate_frames(x_sub, position_target, rotation_target, weights, outputs, f
         for p in range(mp):
             w_pos[p] = weights[f, pos_goals[p]]
         for o in range(mo):
-            w_rot[o] = weights[f, rot_goals[o]] * options.orientation_scale
+            w_rot[o] = weights[f, rot_goals[o]] * orientation_scale
         for r in range(nr):
-            w_r = weights[f, goals.row_goal[r]] * (
-                options.orientation_scale if goals.row_kind[r] != 2 else 1.0)
-            for i in range(goals.row_count[r]):
-                w_x[goals.row_start[r] + i] = w_r
-        state = (world, tips, carved[2], outputs.position_error[f], outputs.rotation_error[f],
-                 carved[5], carved[6], carved[7], carved[8], carved[9])
+            w_r = weights[f, row_goal[r]] * (orientation_scale if row_kind[r] != 2 else 1.0)
+            for i in range(row_count[r]):
+                w_x[row_start[r] + i] = w_r
+        state = (world, tips, carved[2], position_error[f], rotation_error[f], carved[5],
+                 carved[6], carved[7], carved[8], carved[9])
         total[f], reached[f] = _call_evaluate(
-            units, x_sub[f], position_target[f], rotation_target[f], w_pos, w_rot, options.epsilon,
-            options.angle_epsilon, goals.pos_bones, goals.rot_bones, fk, goals.anchor_ints,
-            goals.anchor_floats, derive, state, scratch, goals, point_target[f], w_x, units)
-        _rows_out(state, f, outputs.row_error, outputs.row_measure, outputs.row_reached)
-        _frames_out(world, tips, f, outputs.rotation, outputs.start, outputs.tip)
+            units, pack, x_sub[f], position_target[f], rotation_target[f], w_pos, w_rot, derive,
+            state, scratch, point_target[f], w_x)
+        _rows_out(state, f, argument(pack, "row_error"), argument(pack, "row_measure"),
+                  argument(pack, "row_reached"))
+        _frames_out(world, tips, f, argument(pack, "rotation"), argument(pack, "start"), tip)
 
 
 @njit(**_CALLABLE)
@@ -1245,9 +1255,7 @@ def work_memory(n_sub, nb, goals, units):
 def python_calls():
     """(dispatcher, argument types) of each kernel Python calls (`compiled.CompiledEngine`),
     compiled for exactly these (`jobs`: a call of other types would compile again)."""
-    frames = ("f2", "f3", "f4", "f2", "outputs", "fk", "goals", "options", "bool", "f1", "b1",
-              "f3", "f1", "units")
-    return ((evaluate_frames, kinds(*frames)),
+    return ((evaluate_frames, kinds("int", "bool")),
             (fk_frames, kinds("f2", "fk", "f4", "f3", "f3", "f3", "f3", "f2", "units")),
             (work_memory, kinds("int", "int", "goals", "units")))
 

@@ -383,8 +383,10 @@ class CompiledEngine:
         """The float64 work memory a call carves its arrays from (a batch's frames take turns
         in it)."""
         if self._work_size is None:
-            self._work_size = int(_kernels.work_memory(self.n_values, self.n_bones,
-                                                       self.goals, _units))
+            goals = self.goals
+            self._work_size = int(_kernels.work_memory(
+                self.n_values, self.n_bones, goals.moving, goals.pos_bones, goals.rot_bones,
+                goals.row_p, goals.row_o, goals.row_count, _units))
         return self._work_size
 
     def _out(self, count: int, log: np.ndarray | None = None) -> abi.Outputs:

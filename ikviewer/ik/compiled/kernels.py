@@ -359,13 +359,17 @@ _call_derive_root = Unit("derive_root", _derive_root, types.none, lambda: kinds(
 
 
 @njit(**_INNER)
-def _system(moving, state, w_pos, w_rot, dof_bone, is_rotation, pos_bones, pos_depends, row_p,
-            rot_depends, row_o, jacobian, error, axes, jr, w_x):
+def _system(pack, state, w_pos, w_rot, jacobian, error, axes, jr, w_x):
     """The weighted stacked system (positions, then orientations) at the evaluated values
     (their `state`: FK's world, tips and DOF axes, the residuals); rows for the goal parts
     row_p / row_o (all but an anchor's, held exactly), then the row goals' (their rows and
     Jacobians as the evaluation left them, times `w_x`). axes (n, 3), jr (3, 3): work
-    space."""
+    space. The problem's tables are read from the pack at address `pack`."""
+    moving, dof_bone, is_rotation = argument(pack, "moving"), argument(pack, "dof_bone"), \
+        argument(pack, "is_rotation")
+    pos_bones, pos_depends, row_p = argument(pack, "pos_bones"), argument(pack, "pos_depends"), \
+        argument(pack, "row_p")
+    rot_depends, row_o = argument(pack, "rot_depends"), argument(pack, "row_o")
     world, tips, dof_axes, position_error, rotation_error = state[:5]
     row_error, row_jac = state[5], state[6]
     n = moving.shape[0]
@@ -415,8 +419,7 @@ def _system(moving, state, w_pos, w_rot, dof_bone, is_rotation, pos_bones, pos_d
 
 
 _call_system = Unit("system", _system, types.none, lambda: kinds(
-    "i1", _STATE, "f1", "f1", "i1", "b1", "i1", "f2", "i1", "f2", "i1", "f2", "f1", "f2", "f2",
-    "f1")).call
+    "int", _STATE, "f1", "f1", "f2", "f1", "f2", "f2", "f1")).call
 
 
 @njit(**_INNER)
@@ -655,13 +658,18 @@ def _residual(jacobian, error, scale, vector, out):
 
 
 @njit(**_INNER)
-def _propose(x, jacobian, error, lower, upper, use_limits, is_rotation, column_scale, damping,
-             adaptive, step, cap, pull, pulling, null_damping_sq, release, moved, ws, units):
+def _propose(pack, x, jacobian, error, lower, upper, adaptive, pull, pulling, release, moved,
+             ws):
     """moved (n,) = Engine.propose for dls: the update, DOFs on a limit they push against
     pinned (with `release`, those whose multiplier points inwards back: Engine._release),
     the posture's `pull` (when `pulling`) in the goals' null space with the DOFs it
     would push past a limit sitting out, the cap, and the overshoot re-solve. ws:
-    `workspace(k, n)`."""
+    `workspace(k, n)`. The options and tables are read from the pack at address `pack`."""
+    units, use_limits, is_rotation = group_at(pack, "units"), argument(pack, "use_limits"), \
+        argument(pack, "is_rotation")
+    column_scale, damping, step = argument(pack, "column_scale"), argument(pack, "damping"), \
+        argument(pack, "step")
+    cap, null_damping_sq = argument(pack, "cap"), argument(pack, "null_damping_sq")
     k, n = jacobian.shape
     free, update, shaped, delta, still, goal, again = ws[7], ws[8], ws[9], ws[10], ws[11], \
         ws[12], ws[13]
@@ -743,8 +751,7 @@ def _propose(x, jacobian, error, lower, upper, use_limits, is_rotation, column_s
 
 
 _call_propose = Unit("propose", _propose, types.none, lambda: kinds(
-    "f1", "f2", "f1", "f1", "f1", "bool", "b1", "f1", "float", "bool", "float", "float", "f1",
-    "bool", "float", "bool", "f1", _WORKSPACE, "units")).call
+    "int", "f1", "f2", "f1", "f1", "f1", "bool", "f1", "bool", "bool", "f1", _WORKSPACE)).call
 
 
 @njit(cache=_CACHE)
@@ -794,15 +801,23 @@ def _posture_cost(reference, x, full):
 
 
 @njit(**_HELPER)
-def work_dims(n_sub, nb, goals):
-    """(k, n, nb, n_sub, mp, mo, kx, nr): the sizes of the work arrays for `goals`
-    (`abi.Goals`), n_sub values and nb bones (kx rows of nr row goals)."""
+def work_dims(n_sub, nb, moving, pos_bones, rot_bones, row_p, row_o, row_count):
+    """(k, n, nb, n_sub, mp, mo, kx, nr): the sizes of the work arrays for these goal tables
+    (`abi.Goals`' of those names), n_sub values and nb bones (kx rows of nr row goals)."""
     kx = 0
-    for r in range(goals.row_count.shape[0]):
-        kx += goals.row_count[r]
-    return (3 * (goals.row_p.shape[0] + goals.row_o.shape[0]) + kx, goals.moving.shape[0],
-            nb, n_sub, goals.pos_bones.shape[0], goals.rot_bones.shape[0], np.int64(kx),
-            goals.row_count.shape[0])
+    for r in range(row_count.shape[0]):
+        kx += row_count[r]
+    return (3 * (row_p.shape[0] + row_o.shape[0]) + kx, moving.shape[0], nb, n_sub,
+            pos_bones.shape[0], rot_bones.shape[0], np.int64(kx), row_count.shape[0])
+
+
+@njit(**_HELPER)
+def _pack_dims(pack):
+    """`work_dims` of the pack at address `pack` (its values and bones from x_sub and tip)."""
+    return work_dims(argument(pack, "x_sub").shape[1], argument(pack, "tip").shape[1],
+                     argument(pack, "moving"), argument(pack, "pos_bones"),
+                     argument(pack, "rot_bones"), argument(pack, "row_p"), argument(pack, "row_o"),
+                     argument(pack, "row_count"))
 
 
 @njit(**_INNER)
@@ -828,8 +843,7 @@ def _run_frames(pack, kept):
     not redone. Returns which carved state holds the final values' evaluation (the next
     call's `first`), or -1 when the work memory is too small."""
     units, x_sub, tip = group_at(pack, "units"), argument(pack, "x_sub"), argument(pack, "tip")
-    k, n, nb, n_sub, mp, mo, kx, nr = work_dims(x_sub.shape[1], tip.shape[1],
-                                                group_at(pack, "goals"))
+    k, n, nb, n_sub, mp, mo, kx, nr = _pack_dims(pack)
     memory = argument(pack, "work")
     if work_size(k, n, nb, n_sub, mp, mo, kx, nr, units) > memory.shape[0]:
         return -1
@@ -862,11 +876,6 @@ def _run_frames(pack, kept):
     moving, pos_goals, rot_goals = argument(pack, "moving"), argument(pack, "pos_goals"), \
         argument(pack, "rot_goals")
     posture_gain, posture_full = argument(pack, "posture_gain"), argument(pack, "posture_full")
-    pos_bones, pos_depends, row_p = argument(pack, "pos_bones"), \
-        argument(pack, "pos_depends"), argument(pack, "row_p")
-    rot_depends, row_o, dof_bone, is_rotation = argument(pack, "rot_depends"), \
-        argument(pack, "row_o"), argument(pack, "dof_bone"), argument(pack, "is_rotation")
-    column_scale = argument(pack, "column_scale")
     row_kind, row_goal, row_start, row_count = argument(pack, "row_kind"), \
         argument(pack, "row_goal"), argument(pack, "row_start"), argument(pack, "row_count")
     has_posture, orientation_scale = argument(pack, "has_posture"), \
@@ -875,10 +884,7 @@ def _run_frames(pack, kept):
         argument(pack, "needed_progress")
     release_limits, trust_grow, trust_shrink = argument(pack, "release_limits"), \
         argument(pack, "trust_grow"), argument(pack, "trust_shrink")
-    epsilon, damping, adaptive = argument(pack, "epsilon"), argument(pack, "damping"), \
-        argument(pack, "adaptive")
-    step, cap, null_damping_sq = argument(pack, "step"), argument(pack, "cap"), \
-        argument(pack, "null_damping_sq")
+    epsilon, adaptive = argument(pack, "epsilon"), argument(pack, "adaptive")
     accept_slack, settled_rad, settled_gain = argument(pack, "accept_slack"), \
         argument(pack, "settled_rad"), argument(pack, "settled_gain")
     settled_trust, spoiled_trust, spoiled_restart_trust = argument(pack, "settled_trust"), \
@@ -926,17 +932,14 @@ def _run_frames(pack, kept):
             # --- Engine.advance
             for j in range(n):
                 x[j] = here[moving[j]]
-            _call_system(units, moving, cur, w_pos, w_rot, dof_bone, is_rotation, pos_bones,
-                                 pos_depends, row_p, rot_depends, row_o, jacobian, error, axes,
-                                 jr, w_x)
+            _call_system(units, pack, cur, w_pos, w_rot, jacobian, error, axes, jr, w_x)
             pulling = has_posture and ((total_f > far and pull_f) or reached_f)
             if pulling:
                 for j in range(n):
                     gain = posture_full[j] if reached_f else posture_gain[j]
                     pull[j] = gain * (ref[j] - x[j])
-            _call_propose(units, x, jacobian, error, low, high, use_limits, is_rotation,
-                                  column_scale, damping, adaptive, step, cap, pull, pulling,
-                                  null_damping_sq, release_f, moved, ws, units)
+            _call_propose(units, pack, x, jacobian, error, low, high, adaptive, pull, pulling,
+                          release_f, moved, ws)
             _trusted_move(candidate, here, moving, n, x, moved, trust_f)
             new_total, new_reached = _call_evaluate(
                 units, pack, candidate, targets_p, targets_o, w_pos, w_rot, derive, new,
@@ -946,9 +949,8 @@ def _run_frames(pack, kept):
                 # a refused adaptive step tried again at once with the fixed lambda (see
                 # Engine.advance: the adaptive one can go a long way along directions the
                 # goals barely move, where the model is poor)
-                _call_propose(units, x, jacobian, error, low, high, use_limits, is_rotation,
-                              column_scale, damping, fixed_lambda, step, cap, pull, pulling,
-                              null_damping_sq, release_f, moved, ws, units)
+                _call_propose(units, pack, x, jacobian, error, low, high, fixed_lambda, pull,
+                              pulling, release_f, moved, ws)
                 _trusted_move(corrected, here, moving, n, x, moved, trust_f)
                 again_total, again_reached = _call_evaluate(
                 units, pack, corrected, targets_p, targets_o, w_pos, w_rot, derive, alt,
@@ -966,13 +968,10 @@ def _run_frames(pack, kept):
                         break
                     for j in range(n):
                         xc[j] = candidate[moving[j]]
-                    _call_system(units, moving, new, w_pos, w_rot, dof_bone, is_rotation,
-                                         pos_bones, pos_depends, row_p, rot_depends, row_o,
-                                         jacobian, error, axes, jr, w_x)
-                    _call_propose(units, xc, jacobian, error, low, high, use_limits,
-                                          is_rotation, column_scale, damping, adaptive, step,
-                                          cap, pull, no_pull, null_damping_sq, release_f, moved,
-                                          ws, units)
+                    _call_system(units, pack, new, w_pos, w_rot, jacobian, error, axes, jr,
+                                 w_x)
+                    _call_propose(units, pack, xc, jacobian, error, low, high, adaptive, pull,
+                                  no_pull, release_f, moved, ws)
                     _copy1(corrected, candidate)
                     for j in range(n):
                         corrected[moving[j]] = moved[j]
@@ -1096,7 +1095,7 @@ def evaluate_frames(pack, derive):
     (Engine.evaluate; with an anchor and `derive`, the root's values in x_sub re-derived in
     place). The work arrays are carved from the entry's work memory (`work_size`; nothing
     here allocates)."""
-    units, goals = group_at(pack, "units"), group_at(pack, "goals")
+    units = group_at(pack, "units")
     x_sub, weights, tip = argument(pack, "x_sub"), argument(pack, "weights"), \
         argument(pack, "tip")
     position_target, rotation_target, point_target = argument(pack, "position_target"), \
@@ -1109,7 +1108,7 @@ def evaluate_frames(pack, derive):
         argument(pack, "row_goal"), argument(pack, "row_start"), argument(pack, "row_count")
     orientation_scale, memory = argument(pack, "orientation_scale"), argument(pack, "work")
     frames = x_sub.shape[0]
-    k, n, nb, n_sub, mp, mo, kx, nr = work_dims(x_sub.shape[1], tip.shape[1], goals)
+    k, n, nb, n_sub, mp, mo, kx, nr = _pack_dims(pack)
     work, _ = _call_carve_work(units, np.int64(memory.ctypes.data), k, n, nb, n_sub, mp, mo,
                                kx, nr, np.int64(0))
     w_pos, w_rot, scratch, carved, w_x = work[6], work[7], work[11], work[12], work[18]
@@ -1245,10 +1244,11 @@ def work_size(k, n, nb, n_sub, mp, mo, kx, nr, units):
 
 
 @njit(**_CALLABLE)
-def work_memory(n_sub, nb, goals, units):
-    """`work_size` for `goals` (`abi.Goals`), n_sub values and nb bones: the float64 a call
-    carves its work arrays from (Python's way to it)."""
-    k, n, nb, n_sub, mp, mo, kx, nr = work_dims(n_sub, nb, goals)
+def work_memory(n_sub, nb, moving, pos_bones, rot_bones, row_p, row_o, row_count, units):
+    """`work_size` for these goal tables (`abi.Goals`' of those names), n_sub values and nb
+    bones: the float64 a call carves its work arrays from (Python's way to it)."""
+    k, n, nb, n_sub, mp, mo, kx, nr = work_dims(n_sub, nb, moving, pos_bones, rot_bones, row_p,
+                                                row_o, row_count)
     return work_size(k, n, nb, n_sub, mp, mo, kx, nr, units)
 
 
@@ -1257,7 +1257,7 @@ def python_calls():
     compiled for exactly these (`jobs`: a call of other types would compile again)."""
     return ((evaluate_frames, kinds("int", "bool")),
             (fk_frames, kinds("f2", "fk", "f4", "f3", "f3", "f3", "f3", "f2", "units")),
-            (work_memory, kinds("int", "int", "goals", "units")))
+            (work_memory, kinds("int", "int", "i1", "i1", "i1", "i1", "i1", "i1", "units")))
 
 
 @njit(**_HELPER, inline="always")

@@ -244,10 +244,12 @@ def run_loop(
 
     from ikviewer.viewer.panels import draw_panels
     from ikviewer.viewer.renderer import Renderer
+    from ikviewer.viewer.ui_renderer import ImguiRenderer
 
     ctx = window.ctx
     renderer = Renderer(ctx)
-    impl = window.imgui_renderer
+    ui_renderer = ImguiRenderer(ctx)  # (the backend's own GL drawing cost 1-1.3 ms a frame)
+    impl = window.imgui_renderer  # input only
     samples = 0 if window.software_gl else _msaa_samples(ctx)
     msaa: _Msaa | None = None
     install_callbacks(window, state)
@@ -319,7 +321,7 @@ def run_loop(
                 titled = state.session.document.loaded.path
                 glfw.set_window_title(window.handle, window_title(state.session.document))
             imgui.render()
-            impl.render(imgui.get_draw_data())
+            ui_renderer.render(imgui.get_draw_data())
             glfw.swap_buffers(window.handle)
 
             state.view.fps = fps.tick(time.perf_counter())
@@ -337,6 +339,7 @@ def run_loop(
     finally:
         if msaa is not None:
             msaa.release()
+        ui_renderer.release()
         renderer.release()
 
 

@@ -26,7 +26,9 @@ class Window:
     Attributes:
         handle: the glfw window.
         ctx: the moderngl context made on the window's OpenGL context.
-        imgui_renderer: the imgui-bundle python backend (draws ImGui with PyOpenGL).
+        imgui_renderer: the imgui-bundle python backend: the loop uses its input handling
+            (`process_inputs`) and draws ImGui with `ui_renderer.ImguiRenderer` (moderngl)
+            instead of its PyOpenGL drawing.
         software_gl: True on Mesa's CPU renderers (llvmpipe...), where MSAA is too slow.
         gl_renderer: the GL_RENDERER string.
         ui_scale: how much the UI is enlarged for the monitor's DPI (1 on ordinary screens).

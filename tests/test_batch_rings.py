@@ -129,7 +129,7 @@ def test_bad_calls_say_what_is_wrong(skeleton):
 def test_a_small_batch_on_the_compiled_engine_runs_as_one_ring(skeleton, count, far,
                                                                monkeypatch):
     """`solve_batch` of one or two rows on the compiled engine (a key frame's solve) goes
-    through a kept ring call, pins held: every output bit for bit what the general run gives
+    through the kept window call, pins held: every output bit for bit what the general run gives
     (`_RING_CALL_ROWS` 0), which it takes only when a row stalls."""
     starts, tips = arm_starts_and_tips(skeleton, 8, count=count)
     if far:

@@ -65,11 +65,13 @@ class WindowCall:
                 if not isinstance(array, np.ndarray):
                     continue
                 at = abi.SLOT[name]
-                if name == "log":  # (n_iterations, L): a ring's log in its first entries
-                    rows[at + 2] = 1
-                    continue
-                step[at] = array.strides[0]
-                rows[at + 1] = 1
+                axis = 1 if name == "log" else 0  # (the log is (n_iterations, L))
+                if array.shape[axis] != self.count or not array.flags.c_contiguous:
+                    raise ValueError(f"a window call's {name} must be C-contiguous with its "
+                                     f"{self.count} rows along axis {axis}")
+                rows[at + 1 + axis] = 1  # (the address, then the shape: `abi.Pack`)
+                if axis == 0:  # (the log stays: a ring's is the first entries of the window's)
+                    step[at] = array.strides[0]
         self._base = np.where(rows == 1, 0, pack.ints)
         self._step, self._rows = step, rows
         self._packs = self._base[None]  # (rings, N_SLOTS): each ring's pack (`start`)

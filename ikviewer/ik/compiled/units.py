@@ -34,10 +34,12 @@ from ikviewer.ik.compiled import abi
 # from its work memory with `array_at`), so they run without numba's reference counting
 # ("_nrt": False): with it, every tuple of arrays bound, passed or dropped increfs or decrefs
 # each member, which was three quarters of the iteration kernel's unoptimized code.
-# CALLABLE: a kernel Python calls too (the tests); INNER: one only kernels call, with no
-# CPython or C wrapper (numba makes both for every function by default; the CPython one of a
-# function taking `abi.Goals` unboxes 27 arrays). Both are cached: a unit, or a function
-# Python calls that one job alone compiles in (`jobs`). HELPER: a small function that
+# CALLABLE: a kernel Python calls (`kernels.python_calls`); INNER: one only kernels call,
+# with no CPython or C wrapper (numba makes both for every function by default; the CPython
+# one of a function taking `abi.Goals` unboxes 27 arrays; a test calls an INNER kernel
+# through a jitted caller of its own, `tests/ik_testing.from_python`). Both are cached: a
+# unit, or a function Python calls that one job alone compiles in (`jobs`). HELPER: a small
+# function that
 # several jobs compile in, not cached: the two processes of a cold load (`parallel`) each
 # compile it, and two writers of one cache index at once could pair a signature with the
 # other's code.

@@ -39,10 +39,9 @@ from ikviewer.ik.compiled import abi
 # one of a function taking `abi.Goals` unboxes 27 arrays; a test calls an INNER kernel
 # through a jitted caller of its own, `tests/ik_testing.from_python`). Both are cached: a
 # unit, or a function Python calls that one job alone compiles in (`jobs`). HELPER: a small
-# function that
-# several jobs compile in, not cached: the two processes of a cold load (`parallel`) each
-# compile it, and two writers of one cache index at once could pair a signature with the
-# other's code.
+# function that several jobs compile in, not cached: the two processes of a cold load
+# (`parallel`) each compile it, and two writers of one cache index at once could pair a
+# signature with the other's code.
 CALLABLE = {"cache": True, "_nrt": False}
 INNER = {**CALLABLE, "no_cpython_wrapper": True, "no_cfunc_wrapper": True}
 HELPER = {**INNER, "cache": False}

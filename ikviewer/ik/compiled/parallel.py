@@ -3,11 +3,16 @@
 numba compiles in one thread, and a cold load is a list of independent jobs (`jobs.jobs`:
 each unit, the entry, the functions Python calls), each compiled into numba's on-disk cache:
 a unit needs only its callees' signatures, never their code (`units`). So `compile_all`
-starts one worker process (the same interpreter and package, `choice.child_env`, the same
-``NUMBA_CACHE_DIR``) and both take jobs from one list, the longest first, each claiming a
-job by creating its claim file (``O_CREAT | O_EXCL``: exactly one of them gets it). This
-process then loads the worker's jobs from the cache once their done files appear. On the
-2-core machine that is about half the wall time of a one-process compile, for the same CPU.
+starts one worker process (the same ``NUMBA_CACHE_DIR``) and both take jobs from one list,
+the longest first, each claiming a job by creating its claim file (``O_CREAT | O_EXCL``:
+exactly one of them gets it). This process then loads the worker's jobs from the cache once
+their done files appear. On the 2-core machine that is about half the wall time of a
+one-process compile, for about the same CPU. The worker is a fork of this process taken once
+the jobs are listed and numba is set up (the jobs module's `prepare`), so it imports and
+sets up nothing again, and it ends with ``os._exit`` (no interpreter teardown, none of this
+process's exit handlers); where a fork is not safe (off Linux, or off the main thread: the
+viewer loads in a thread of a process holding a GL context) it is a fresh Python running
+this module (`choice.child_env`). Each job's span goes into the `Report`.
 
 Robust by construction: a worker that fails, is killed or never starts only costs time
 (this process compiles whatever the cache lacks: loading a job is compiling it, which reads

@@ -18,7 +18,7 @@ and call each other through their addresses (`units`; `load` compiles or loads t
 puts their addresses in every pack), so each is compiled once.
 
 Loading costs: importing numba and the kernels takes about 0.3-0.5 s from numba's cache; the
-first load after an install compiles them (about 26 s of CPU, on both cores of the 2-core
+first load after an install compiles them (about 20-23 s of CPU, on both cores of the 2-core
 machine: this process and a worker process share the compile jobs, `parallel`) and fills
 that cache (the viewer has a child process do it: see `enable_in_background`). So nothing
 here is imported with ``ikviewer.ik``: `enable()` loads and switches the compiled path on

@@ -140,12 +140,19 @@ def _print_spans(spans: list[dict], load: float, timeline: bool) -> None:
         own = [s for s in spans if s["who"] == who]
         if not own:
             continue
-        jobs = [s for s in own if s["what"] not in ("start", "wait")]
+        jobs = [s for s in own if s["what"] not in ("start", "wait")
+                and not s["what"].endswith("(loaded)")]
+        loads = [s for s in own if s["what"].endswith("(loaded)")]
         cpu = sum(s["cpu"] or 0.0 for s in jobs)
         waited = sum(s["ended"] - s["began"] for s in own if s["what"] == "wait")
         last = max(s["ended"] for s in own)
-        line = (f"  {who}: {len(jobs)} jobs, {cpu:.1f} s CPU in them, ended at {last:.1f} s; "
-                f"waited for the worker {waited:.1f} s")
+        line = f"  {who}: {len(jobs)} jobs compiled, {cpu:.1f} s CPU in them, "
+        if loads:
+            line += (f"{len(loads)} of the worker's loaded from the cache in "
+                     f"{sum(s['cpu'] or 0.0 for s in loads):.2f} s CPU, ")
+        line += f"ended at {last:.1f} s"
+        if who == "here":
+            line += f"; waited for the worker {waited:.1f} s"
         start = [s for s in own if s["what"] == "start"]
         if start:
             line += (f"; start-up (launch to first claim) {start[0]['ended']:.1f} s "

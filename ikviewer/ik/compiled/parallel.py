@@ -62,9 +62,11 @@ class Job(NamedTuple):
 
 class Span(NamedTuple):
     """A stretch of a `compile_all`, in wall seconds from its start: `who` ("here" or
-    "worker") did `what` (a job's name; "start": the worker's imports, from its launch to
-    its first claim; "wait": this process waiting for the worker's jobs); `cpu`: the CPU
-    seconds its process spent in it (None where not measured)."""
+    "worker") did `what` (a job's name; "NAME (loaded)": this process loading a job of the
+    worker's from the cache, "(compiled: the worker did not)" compiling it; "start": the
+    worker's start-up, from its launch to its first claim; "wait": this process waiting for
+    the worker's jobs); `cpu`: the CPU seconds its process spent in it (None where not
+    measured)."""
 
     who: str
     what: str
@@ -141,8 +143,9 @@ def compile_all(spec: str = KERNEL_JOBS, n_workers: int | None = None,
             spans.append(Span("here", "wait", began - origin, time.time() - origin, None))
             if not finished:
                 redone.append(job.name)
-            spans.append(_timed("here", job, origin))  # (from the cache when the worker
-            # finished it)
+            loaded = _timed("here", job, origin)  # (from the cache when the worker did it)
+            spans.append(loaded._replace(what=f"{job.name} " + (
+                "(compiled: the worker did not)" if job.name in redone else "(loaded)")))
         failed = False
     finally:
         _end_worker(worker, at_once=failed)

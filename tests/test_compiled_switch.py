@@ -62,7 +62,7 @@ def test_the_load_waits_for_an_idle_loop_and_the_loop_swaps(fake_engine: dict) -
         assert not switch.poll(idle=False)
     time.sleep(0.1)
     assert loads == [] and not fake_engine["enabled"]
-    assert switch.progress().startswith("compiling the IK kernels: 5 s of about 20")
+    assert switch.progress().startswith("the IK kernels are ready: they load when nothing")
     switch.poll(idle=True)
     clock.now += compiled_switch.IDLE_S
     switch.poll(idle=True)
@@ -146,3 +146,26 @@ def test_the_child_compiles_at_a_lower_priority() -> None:
     shown = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                            check=True, timeout=60).stdout
     assert int(shown) >= os.nice(0) + compiled_switch.CHILD_NICENESS or int(shown) == 19
+
+
+def test_the_status_line_says_compiling_only_while_the_child_compiles(
+        fake_engine: dict) -> None:
+    """While the child fills the cache the line counts the seconds against the estimate, and
+    past it says it takes longer (it runs niced, behind the frames), never "ready"; once the
+    child is done and the loop is busy it says the kernels wait for a still moment."""
+    clock = Clock()
+    release = threading.Event()
+    switch = CompiledSwitch(now=clock, fill_cache=lambda: release.wait(5.0),
+                            load=lambda: True)
+    switch.start()
+    clock.now += 5.0
+    assert switch.progress().startswith("compiling the IK kernels: 5 s of about 20")
+    clock.now += compiled_switch.COMPILE_ESTIMATE_S
+    assert switch.progress().startswith("compiling the IK kernels: 25 s, longer than")
+    switch.poll(idle=False)
+    release.set()
+    assert _wait(lambda: switch.progress().startswith("the IK kernels are ready"))
+    switch.poll(idle=True)
+    clock.now += compiled_switch.IDLE_S
+    switch.poll(idle=True)
+    assert _wait(lambda: switch.phase is Phase.READY)

@@ -75,6 +75,7 @@ class CompiledSwitch:
         self._thread: threading.Thread | None = None
         self.swapped_at: float | None = None
         self._idle = threading.Event()  # set while the loop has been idle for IDLE_S
+        self._cache_filled = threading.Event()  # the child is done (or was not needed)
         self._idle_since: float | None = None
 
     def start(self) -> None:
@@ -95,6 +96,7 @@ class CompiledSwitch:
 
     def _work(self) -> None:
         self._fill_cache()
+        self._cache_filled.set()
         self._idle.wait()  # not in the middle of a drag or a playback
         self.phase = Phase.LOADING
         previous = sys.getprofile()
@@ -131,9 +133,12 @@ class CompiledSwitch:
                 self._began is None:
             return ""
         elapsed = self._now() - self._began
-        if self.phase is Phase.CACHING and not self._idle.is_set() and elapsed > \
-                COMPILE_ESTIMATE_S:
+        if self.phase is Phase.CACHING and self._cache_filled.is_set():
             return "the IK kernels are ready: they load when nothing moves (numpy meanwhile)"
+        if self.phase is Phase.CACHING and elapsed > COMPILE_ESTIMATE_S:
+            return (f"compiling the IK kernels: {elapsed:.0f} s, longer than the usual "
+                    f"{COMPILE_ESTIMATE_S:.0f} (the viewer's frames come first; numpy "
+                    "meanwhile)")
         if self.phase is Phase.CACHING:
             return (f"compiling the IK kernels: {elapsed:.0f} s of about "
                     f"{COMPILE_ESTIMATE_S:.0f} (numpy meanwhile)")

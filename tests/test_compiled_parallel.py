@@ -139,6 +139,7 @@ def _all_from_the_cache(folder: Path, cache: Path) -> None:
 
 
 STARTS = pytest.mark.parametrize("start", ["fork", "spawn"])
+FAKE_JOBS = ("cube", "halve", "square")
 
 
 @STARTS
@@ -155,6 +156,21 @@ def test_the_jobs_are_shared_and_all_end_in_the_cache(fake, start):
     assert sorted(result["printed"]) == ["compiling cube", "compiling halve",
                                          "compiling square"]
     assert len((folder / "exits.txt").read_text().split()) == 1
+    # the spans bench_compile prints: each job compiled once, where the report says, each of
+    # the worker's loaded here after it, the worker's start-up before its first job
+    spans = [dict(zip(["who", "what", "began", "ended", "cpu"], span, strict=True))
+             for span in report["spans"]]
+    compiled = sorted((s["who"], s["what"]) for s in spans if s["what"] in FAKE_JOBS)
+    assert compiled == sorted([("here", n) for n in report["here"]]
+                              + [("worker", n) for n in report["worker"]])
+    assert sorted(s["what"] for s in spans if s["what"].endswith("(loaded)")) == sorted(
+        f"{name} (loaded)" for name in report["worker"])
+    start = [s for s in spans if s["what"] == "start"]
+    assert len(start) == 1 and start[0]["who"] == "worker"
+    assert all(s["began"] >= start[0]["ended"] for s in spans if s["who"] == "worker"
+               and s["what"] in FAKE_JOBS)
+    assert all(s["ended"] >= s["began"] and (s["cpu"] is None or s["cpu"] >= 0)
+               for s in spans)
     _all_from_the_cache(folder, cache)
 
 

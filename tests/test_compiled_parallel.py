@@ -103,7 +103,25 @@ def test_the_worker_is_a_fork_on_linux_from_the_main_thread_only():
     thread.start()
     thread.join()
     assert in_thread == [False]
-    assert parallel.forks() == sys.platform.startswith("linux")
+    alone = threading.active_count() == 1
+    assert parallel.forks() == (sys.platform.startswith("linux") and alone)
+
+
+def test_no_fork_while_another_thread_runs():
+    """A thread still running at the fork could hold a lock the child then waits on for
+    ever: with one running, the worker is a fresh Python."""
+    import threading
+
+    from ikviewer.ik.compiled import parallel
+
+    release = threading.Event()
+    other = threading.Thread(target=release.wait)
+    other.start()
+    try:
+        assert parallel.forks() is False
+    finally:
+        release.set()
+        other.join()
 
 
 def _compile(start: str) -> str:

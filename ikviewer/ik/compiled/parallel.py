@@ -159,9 +159,11 @@ def forks() -> bool:
     """A worker may be a fork of this process: on Linux (where numba and LLVM carry on in a
     forked child; not macOS, whose system libraries do not), called from the main thread
     (the viewer loads in a thread of a process that holds a GL context: a fresh Python is
-    safer there)."""
+    safer there), and only while no other thread runs (a lock another thread holds at the
+    fork, a logging handler's or a user's, would stay held in the child for ever)."""
     return (hasattr(os, "fork") and sys.platform.startswith("linux")
-            and threading.current_thread() is threading.main_thread())
+            and threading.current_thread() is threading.main_thread()
+            and threading.active_count() == 1)
 
 
 def work(spec: str, folder: str) -> int:

@@ -103,7 +103,8 @@ def test_the_worker_is_a_fork_on_linux_from_the_main_thread_only():
     thread.start()
     thread.join()
     assert in_thread == [False]
-    alone = threading.active_count() == 1
+    alone = all(thread.name in parallel.FORK_SAFE_THREADS for thread in threading.enumerate()
+                if thread is not threading.current_thread())
     assert parallel.forks() == (sys.platform.startswith("linux") and alone)
 
 
@@ -122,6 +123,14 @@ def test_no_fork_while_another_thread_runs():
     finally:
         release.set()
         other.join()
+    progress = threading.Thread(target=release.wait, name="ikviewer-progress")
+    release.clear()
+    progress.start()  # (the command line's progress ticker: it only prints)
+    try:
+        assert parallel.forks() == sys.platform.startswith("linux")
+    finally:
+        release.set()
+        progress.join()
 
 
 def _compile(start: str) -> str:

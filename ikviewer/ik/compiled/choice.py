@@ -178,7 +178,7 @@ def load_with_progress(note: Callable[[str], None]) -> bool:
                 print(f"\r  compiling... {time.perf_counter() - began:.0f} s", end="",
                       file=sys.stderr, flush=True)
 
-        ticker = threading.Thread(target=tick, daemon=True)
+        ticker = threading.Thread(target=tick, name="ikviewer-progress", daemon=True)
         ticker.start()
     ok = compiled.load()
     done.set()

@@ -155,15 +155,23 @@ def compile_all(spec: str = KERNEL_JOBS, n_workers: int | None = None,
                   worker is not None, tuple(sorted(spans, key=lambda span: span.began)))
 
 
+# Threads that may run at the fork: they only write to the standard streams, which the
+# forked worker replaces with fresh ones at once (`_quiet`).
+FORK_SAFE_THREADS = frozenset({"ikviewer-progress"})
+
+
 def forks() -> bool:
     """A worker may be a fork of this process: on Linux (where numba and LLVM carry on in a
     forked child; not macOS, whose system libraries do not), called from the main thread
     (the viewer loads in a thread of a process that holds a GL context: a fresh Python is
-    safer there), and only while no other thread runs (a lock another thread holds at the
-    fork, a logging handler's or a user's, would stay held in the child for ever)."""
+    safer there), and only while no other thread runs but those named in
+    `FORK_SAFE_THREADS` (a lock another thread holds at the fork, a logging handler's or a
+    user's, would stay held in the child for ever)."""
+    others = [thread for thread in threading.enumerate()
+              if thread is not threading.current_thread()]
     return (hasattr(os, "fork") and sys.platform.startswith("linux")
             and threading.current_thread() is threading.main_thread()
-            and threading.active_count() == 1)
+            and all(thread.name in FORK_SAFE_THREADS for thread in others))
 
 
 def work(spec: str, folder: str) -> int:

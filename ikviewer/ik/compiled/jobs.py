@@ -20,7 +20,7 @@ from ikviewer.ik.compiled.parallel import Job
 
 # cold CPU seconds per job, each compiled after another (the first of a process pays
 # numba's set-up too, about 1.5 s), measured one job at a time on the 2-core machine
-SECONDS = {"run_frames": 5.4, "entry": 2.8, "row_terms": 4.0, "python_calls": 2.5,
+SECONDS = {"run_frames": 4.8, "entry": 0.5, "row_terms": 4.0, "python_calls": 1.5,
            "derive_root": 1.7, "propose": 1.6, "evaluate": 1.4, "kinematics": 1.3,
            "carve_work": 1.2, "system": 1.1, "dls": 1.1, "pinv_solve": 0.7, "null_space": 0.5,
            "lu_solve": 0.45}

@@ -15,6 +15,10 @@ A call site (``_call_evaluate(units, x, ...)`` in a kernel) is checked when it i
 its argument types must be the unit's signature exactly, or the compile fails with both
 listed (a mismatch would otherwise read arguments of the wrong layout).
 
+The kernels read their arguments from the pack by name (`argument`, `group_at`,
+`write_argument`: intrinsics made from `abi`'s slots when a kernel compiles): a unit takes
+the pack's address, an int64, instead of the groups' tuples (see there).
+
 Imported only where numba is (by `kernels` and `goal_rows`).
 """
 

@@ -3,7 +3,10 @@ skeleton, and the solve caches emptied around a test."""
 
 from __future__ import annotations
 
+import atexit
 import os
+import shutil
+import tempfile
 from pathlib import Path
 
 import pytest
@@ -16,6 +19,14 @@ if os.environ.get("IKVIEWER_TEST_COMPILED") == "1":  # the whole suite on the co
     from ikviewer.ik import compiled as _compiled
 
     assert _compiled.enable(), _compiled.status()
+
+# Recovery files (ikviewer/edit/recovery.py) of the viewers and edit sessions the tests start
+# go to a folder of the test run's own, never into the user's ~/.cache, where a test's could
+# take the place of the user's recovery of the same clip. Tests that look at recovery set
+# their own folder as well.
+_TEST_CACHE = tempfile.mkdtemp(prefix="ikviewer-tests-cache-")
+os.environ["XDG_CACHE_HOME"] = _TEST_CACHE
+atexit.register(shutil.rmtree, _TEST_CACHE, True)
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 MOCAP_DIR = REPO_ROOT.parent / "shared" / "mocap"

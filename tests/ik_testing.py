@@ -151,6 +151,31 @@ def compiled_engine(enable: bool = False) -> Iterator[None]:
             os.environ["IKVIEWER_COMPILED"] = before
 
 
+@contextlib.contextmanager
+def numpy_engine() -> Iterator[None]:
+    """The numpy engine inside, whatever the run's mode (``IKVIEWER_TEST_COMPILED=1`` runs
+    the suite with the compiled path on): the switch off and ``IKVIEWER_COMPILED=0``; after,
+    the switch and the variable as they were. For tests of numpy's own behaviour."""
+    before = os.environ.get("IKVIEWER_COMPILED")
+    was_on = compiled.is_enabled()
+    os.environ["IKVIEWER_COMPILED"] = "0"
+    try:
+        compiled.enable(False)
+        yield
+    finally:
+        compiled.enable(was_on)
+        if before is None:
+            del os.environ["IKVIEWER_COMPILED"]
+        else:
+            os.environ["IKVIEWER_COMPILED"] = before
+
+
+def suite_engine() -> str:
+    """The engine the run's mode gives the default (auto) path: "compiled" under
+    ``IKVIEWER_TEST_COMPILED=1`` (tests/conftest.py), else "numpy" (``IKVIEWER_COMPILED=0``)."""
+    return "compiled" if os.environ.get("IKVIEWER_TEST_COMPILED") == "1" else "numpy"
+
+
 def from_python(kernel):
     """A compiled caller of numba kernel `kernel` that Python can call: kernels only other
     kernels call are compiled without a CPython wrapper (`units.INNER`), so a test calls

@@ -5,11 +5,9 @@ the hand ends; bad calls get a clear error."""
 
 from __future__ import annotations
 
-from contextlib import nullcontext
-
 import numpy as np
 import pytest
-from ik_testing import arm_starts_and_tips, compiled_engine
+from ik_testing import arm_starts_and_tips, compiled_engine, numpy_engine
 
 from ikviewer.errors import GoalError, PoseError
 from ikviewer.ik import (
@@ -67,7 +65,7 @@ def test_each_ring_is_what_solve_batch_gives_its_rows(skeleton, engine, far, mon
         general_runs.append(x_sub.shape[0])
         return solved_run(engine_, x_sub, *args)
 
-    with compiled_engine(enable=True) if engine == "compiled" else nullcontext():
+    with compiled_engine(enable=True) if engine == "compiled" else numpy_engine():
         driver.clear_solve_cache()
         monkeypatch.setattr(driver, "_solved_run", counted)
         rings = solve_batch_in_rings(problem, RINGS, start_of, params, targets=[tips],
@@ -105,7 +103,8 @@ def test_the_engines_put_the_hand_in_the_same_place(skeleton):
         return solve_batch_in_rings(problem, RINGS, lambda k, s: _chained_start(starts, k, s),
                                     params, targets=[tips]).values
 
-    reference = solve()
+    with numpy_engine():
+        reference = solve()
     with compiled_engine(enable=True):
         fast = solve()
     hand = skeleton.index("rhand")

@@ -10,7 +10,7 @@ import math
 
 import numpy as np
 import pytest
-from ik_testing import DEFAULT_ASF
+from ik_testing import DEFAULT_ASF, compiled_engine, numpy_engine
 
 from ikviewer.formats import load
 from ikviewer.formats.amc import read_amc
@@ -21,7 +21,6 @@ from ikviewer.ik import (
     Stepper,
     build_chain,
     chain_problem,
-    compiled,
 )
 from ikviewer.ik.engine import Engine
 from ikviewer.kinematics.fk import forward_kinematics
@@ -81,20 +80,15 @@ def test_the_viewer_way_goes_on_without_a_restart(leg):
     assert np.all(moved >= limits[:, 0] - 1e-12) and np.all(moved <= limits[:, 1] + 1e-12)
 
 
-def test_both_engines_bend_the_same_way(leg, monkeypatch):
+def test_both_engines_bend_the_same_way(leg):
     """The compiled frame and the numpy engine: the same state, iterations and values."""
     pytest.importorskip("numba")
     skeleton, chain, start = leg
     solver_params = GoalParams(restart_on_stall=False)
-    plain = IKSolver(chain, solver_params).solve(start, TARGET)
-    monkeypatch.setenv("IKVIEWER_COMPILED", "1")  # (conftest switches it off for the suite)
-    if not compiled.load():
-        pytest.skip(compiled.status())
-    compiled.enable(True)
-    try:
+    with numpy_engine():
+        plain = IKSolver(chain, solver_params).solve(start, TARGET)
+    with compiled_engine(enable=True):
         fast = IKSolver(chain, solver_params).solve(start, TARGET)
-    finally:
-        compiled.enable(False)
     assert fast.state is plain.state is IKState.CONVERGED
     assert fast.iterations == plain.iterations
     assert np.abs(fast.values - plain.values).max() < 1e-6

@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from conftest import REPO_ROOT, mocap_file
+from ik_testing import suite_engine
 
 from ikviewer.cli import main
 from ikviewer.formats.clips import Clip
@@ -59,7 +60,7 @@ def test_edit_prints_the_exact_json_and_saves_the_whole_clip(tmp_path: Path, cap
     assert result["frames"] == 517 and result["out"] == str(out)
     assert 0 < result["changed_frames"] < 517
     assert isinstance(result["seconds"], float) and result["seconds"] > 0
-    assert result["engine"] == "numpy"  # (the suite runs with IKVIEWER_COMPILED=0)
+    assert result["engine"] == suite_engine()  # (auto: numpy, or compiled in that mode)
     key = result["keys"][0]
     assert key["frame"] == 200 and [list(g) for g in key["goals"]] == [GOAL_KEYS, GOAL_KEYS]
     assert [g["kind"] for g in key["goals"]] == ["position", "pin"]

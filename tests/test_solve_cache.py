@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from ik_testing import DEFAULT_ASF, compiled_engine
+from ik_testing import DEFAULT_ASF, compiled_engine, numpy_engine
 
 from ikviewer.formats import load
 from ikviewer.ik import (
@@ -87,8 +87,9 @@ def _abab(skeleton, params, **kinds):
 @pytest.mark.parametrize("pins", [True, False])
 @pytest.mark.parametrize("use_limits", [True, False])
 def test_numpy_cached_solves_equal_fresh(skeleton, fresh_cache, pins, use_limits):
-    assert not compiled.is_enabled()  # (the suite's default)
-    results = _abab(skeleton, GoalParams(), pins=pins, use_limits=use_limits)
+    with numpy_engine():  # (whatever the run's mode: IKVIEWER_TEST_COMPILED=1 runs compiled)
+        assert not compiled.is_enabled()
+        results = _abab(skeleton, GoalParams(), pins=pins, use_limits=use_limits)
     assert results[0].engine == "numpy"
 
 
@@ -131,8 +132,8 @@ def test_structure_changes_never_meet_a_kept_entry(skeleton, fresh_cache):
     assert driver._structure_key(_problem(skeleton, 5), GoalParams()) == \
         driver._structure_key(base, GoalParams())
     # the engine switch is part of the key (an engine binds the compiled path once)
-    compiled.enable(False)
-    off = driver._structure_key(base, GoalParams())
+    with numpy_engine():  # (the switch as it was after: the run's mode may have it on)
+        off = driver._structure_key(base, GoalParams())
     assert off[-1] is False
 
 

@@ -1,5 +1,6 @@
-"""Tests of viewer/compiled_switch.py: the compiled engine loads only while the loop is idle
-and is switched on by the loop's own poll, between frames."""
+"""Tests of viewer/compiled_switch.py: the compiled engine starts loading only while the loop
+is idle (at once at the start, after IDLE_S once something moved) and is switched on by the
+loop's own poll, between frames."""
 
 from __future__ import annotations
 
@@ -73,15 +74,37 @@ def test_the_load_waits_for_an_idle_loop_and_the_loop_swaps(fake_engine: dict) -
     assert switch.phase is Phase.ON and switch.progress() == ""
 
 
-def test_a_busy_loop_pauses_a_load_under_way(fake_engine: dict) -> None:
-    """A load started while idle stops making progress while the loop is busy again, and
-    goes on when it is idle again."""
+def test_a_warm_start_loads_in_the_first_idle_frame(fake_engine: dict) -> None:
+    """Nothing has moved since the start: the load begins in the first idle poll, with no
+    `IDLE_S` wait (the clock never moves here: the old rule never loaded), and the next poll
+    switches the engine on; meanwhile the switch interval is short, and restored after."""
+    clock = Clock()
+    intervals: list[float] = []
+    import sys
+
+    def load() -> bool:
+        intervals.append(sys.getswitchinterval())
+        return True
+
+    before = sys.getswitchinterval()
+    switch = CompiledSwitch(now=clock, fill_cache=lambda: None, load=load)
+    switch.start()
+    assert not switch.poll(idle=True)
+    assert _wait(lambda: switch.phase is Phase.READY)
+    assert switch.poll(idle=True) and fake_engine["enabled"] and switch.swapped_at == 0.0
+    assert intervals == [compiled_switch.SWITCH_INTERVAL_S]
+    assert sys.getswitchinterval() == before
+
+
+def test_a_load_under_way_finishes_when_the_loop_is_busy_again(fake_engine: dict) -> None:
+    """A load started while idle is not paused by a drag (pausing it cost more than the
+    load): it finishes, and the swap happens at the next poll, between frames."""
     clock = Clock()
     steps: list[int] = []
     go_on = threading.Event()
 
     def load() -> bool:
-        for i in range(100):  # Python calls: the yielding hook runs between them
+        for i in range(100):
             steps.append(i)
             time.sleep(0.001)
             if i == 5:
@@ -91,19 +114,10 @@ def test_a_busy_loop_pauses_a_load_under_way(fake_engine: dict) -> None:
     switch = CompiledSwitch(now=clock, fill_cache=lambda: None, load=load)
     switch.start()
     switch.poll(idle=True)
-    clock.now += compiled_switch.IDLE_S
-    switch.poll(idle=True)
     assert go_on.wait(5.0)
-    switch.poll(idle=False)  # a drag begins
-    time.sleep(0.2)
-    paused_at = len(steps)
-    time.sleep(0.3)
-    assert len(steps) <= paused_at + 1 and switch.phase is Phase.LOADING
-    switch.poll(idle=True)
-    clock.now += compiled_switch.IDLE_S
-    switch.poll(idle=True)
-    assert _wait(lambda: switch.phase is Phase.READY)
-    assert len(steps) == 100
+    assert not switch.poll(idle=False)  # a drag begins
+    assert _wait(lambda: switch.phase is Phase.READY) and len(steps) == 100
+    assert switch.poll(idle=False) and switch.phase is Phase.ON
 
 
 def test_switched_off_never_starts(monkeypatch: pytest.MonkeyPatch) -> None:

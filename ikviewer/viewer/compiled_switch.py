@@ -2,17 +2,18 @@
 in by the loop between two frames.
 
 `ikviewer.ik.compiled` loads the numba kernels in two steps: a child process compiles them
-into numba's cache (or finds them there), then this process imports numba and loads them
-(`compiled.load`: 2-8 s on the shared 2-core machine). That import runs in a thread, but it
-holds the interpreter lock in long stretches, and the loop, which needs the lock after every
-call that releases it, waited: the first drag after a warm start froze for 0.4-0.8 s under
-load (1.2-1.6 s in a window). Here the loading thread yields the lock every
-`YIELD_EVERY_S` of its own work for `YIELD_FOR_S`, it starts only once the loop has been
-idle (no drag, no playback, the IK settled) for `IDLE_S`, and it waits whenever the loop is
-busy again, so a drag runs on numpy instead of stuttering. The switch itself
-(`compiled.enable`, cheap once loaded) is made by the loop in `CompiledSwitch.poll`,
-between frames, so no engine changes under a running iteration.
-Measured with ``benchmarks/bench_first_drag.py``.
+into numba's cache (only when the cache is cold), then this process imports numba and loads
+them (`compiled.load`: 0.5-0.8 s of CPU warm). That load runs in a thread, but it holds the
+interpreter lock in long stretches, and the loop, which needs the lock back after every call
+that releases it, waits for it. It starts once the loop is idle (no drag, no playback, the IK
+settled): at once when nothing has moved yet since the start, else after `IDLE_S` of idle
+frames, so it does not begin under a drag. While it runs the interpreter's switch interval
+is `SWITCH_INTERVAL_S` (instead of 5 ms), so the loop waits at most that long for the lock
+after each release; the load is not slowed further (a profile hook that paused it every
+2 ms doubled its CPU time and tripled its wall time: a warm cache switched on 4.7 s after
+the first frame). The switch itself (`compiled.enable`, cheap once loaded) is made by the
+loop in `CompiledSwitch.poll`, between frames, so no engine changes under a running
+iteration. Measured with ``benchmarks/bench_viewer.py`` and ``benchmarks/bench_first_drag.py``.
 
 Usage (the loop does this)::
 
@@ -37,9 +38,8 @@ from enum import Enum
 from ikviewer.ik import compiled
 from ikviewer.ik.compiled import choice
 
-YIELD_EVERY_S = 0.002  # the loading thread runs this long, then sleeps
-YIELD_FOR_S = 0.004
-IDLE_S = 0.5  # the in-process load waits until the loop has been idle this long
+SWITCH_INTERVAL_S = 0.0005  # the interpreter's switch interval while the kernels load
+IDLE_S = 0.5  # once the loop has been busy, the in-process load waits for this much idle
 COMPILE_ESTIMATE_S = 20.0  # a first compile on the 2-core machine, on both cores (README:
 # "Compile time"), with the viewer drawing beside it
 
@@ -77,6 +77,7 @@ class CompiledSwitch:
         self._idle = threading.Event()  # set while the loop has been idle for IDLE_S
         self._cache_filled = threading.Event()  # the child is done (or was not needed)
         self._idle_since: float | None = None
+        self._was_busy = False  # the loop has had a busy frame since the start
 
     def start(self) -> None:
         """Begin preparing the kernels in a daemon thread (once)."""
@@ -99,22 +100,26 @@ class CompiledSwitch:
         self._cache_filled.set()
         self._idle.wait()  # not in the middle of a drag or a playback
         self.phase = Phase.LOADING
-        previous = sys.getprofile()
-        sys.setprofile(_yielding_profile(self._idle))  # (this thread only)
+        previous = sys.getswitchinterval()
+        sys.setswitchinterval(SWITCH_INTERVAL_S)  # (the whole process: the loop's waits)
         try:
             loaded = self._load()
         finally:
-            sys.setprofile(previous)
+            sys.setswitchinterval(previous)
         self.phase = Phase.READY if loaded else Phase.OFF
 
     def poll(self, idle: bool = True) -> bool:
         """Once per loop frame, between frames: switch the compiled engine on when it is
         ready. `idle`: nothing moves this frame (no drag, no playback, the IK settled); the
-        in-process load starts only after `IDLE_S` of that. True in the frame it switched."""
+        in-process load starts in the first idle frame when nothing has moved since the
+        start, else after `IDLE_S` of idle frames. True in the frame it switched."""
         now = self._now()
         if not idle:
+            self._was_busy = True
             self._idle_since = None
             self._idle.clear()
+        elif not self._was_busy:
+            self._idle.set()
         elif self._idle_since is None:
             self._idle_since = now
         elif now - self._idle_since >= IDLE_S:
@@ -143,23 +148,6 @@ class CompiledSwitch:
             return (f"compiling the IK kernels: {elapsed:.0f} s of about "
                     f"{COMPILE_ESTIMATE_S:.0f} (numpy meanwhile)")
         return f"loading the IK kernels: {elapsed:.0f} s (numpy meanwhile)"
-
-
-def _yielding_profile(idle: threading.Event) -> Callable:
-    """A profile hook that makes its thread sleep `YIELD_FOR_S` after every `YIELD_EVERY_S`
-    of running, and wait while `idle` is clear (the loop busy again: a drag, a playback),
-    releasing the interpreter lock to the loop."""
-    last = [time.perf_counter()]
-
-    def hook(_frame: object, event: str, _arg: object) -> None:
-        if event in ("call", "c_call"):
-            now = time.perf_counter()
-            if now - last[0] > YIELD_EVERY_S:
-                time.sleep(YIELD_FOR_S)
-                idle.wait()
-                last[0] = time.perf_counter()
-
-    return hook
 
 
 def _switched_off() -> bool:

@@ -103,6 +103,21 @@ def split_by_kernels(records: list[dict], value: str, digits: int = 1) -> str:
                      for phase, v in phases.items())
 
 
+def intervals_by_kernels(records: list[dict]) -> str:
+    """Frame intervals (trace time to the previous frame, ms) per `kernels` phase over the
+    whole run, the first frames too (a warm load now runs in them): median, max, count and
+    the phase's span, for the report; the stutter a load under way costs."""
+    phases: dict[str, list[float]] = {}
+    spans: dict[str, list[float]] = {}
+    for before, r in zip(records, records[1:], strict=False):
+        phase = r.get("kernels", "?")
+        phases.setdefault(phase, []).append(1000.0 * (r["time"] - before["time"]))
+        spans.setdefault(phase, []).append(r["time"])
+    return ", ".join(
+        f"{phase} {statistics.median(v):.1f} median / {max(v):.0f} max ({len(v)} frames, "
+        f"{spans[phase][0]:.2f}-{spans[phase][-1]:.2f} s)" for phase, v in phases.items())
+
+
 def read_trace(path: Path) -> list[dict]:
     if not path.exists():
         return []
@@ -294,6 +309,7 @@ def main() -> None:
     later = [r for r in records if r["time"] > 1.0]
     if later:
         print(f"{'  by kernels phase (fps median)':34s} {split_by_kernels(later, 'fps')}")
+    print(f"{'  frame interval ms by phase':34s} {intervals_by_kernels(records)}")
     if ik_frames:
         print(f"{'IK ms per frame (frames with IK)':34s} {statistics.median(ik_frames):8.2f} ms "
               f"median, {percentile(ik_frames, 0.95):.2f} p95, {max(ik_frames):.2f} max "

@@ -28,6 +28,21 @@ _TEST_CACHE = tempfile.mkdtemp(prefix="ikviewer-tests-cache-")
 os.environ["XDG_CACHE_HOME"] = _TEST_CACHE
 atexit.register(shutil.rmtree, _TEST_CACHE, True)
 
+
+
+@pytest.fixture(autouse=True)
+def _engine_switch_kept():
+    """Every test starts on the run's engine: a test (or a command it runs in process) that
+    switches the compiled path on or off and leaves it so does not change the engine of the
+    tests after it (with IKVIEWER_TEST_COMPILED=1 they would silently run numpy)."""
+    from ikviewer.ik import compiled  # noqa: PLC0415 (after the engine switch above)
+
+    was_on = compiled.is_enabled()
+    yield
+    if compiled.is_enabled() != was_on:
+        compiled.enable(was_on)
+
+
 REPO_ROOT = Path(__file__).resolve().parents[1]
 MOCAP_DIR = REPO_ROOT.parent / "shared" / "mocap"
 WILD_DIR = REPO_ROOT.parent / "shared" / "wild"  # the real-file corpus (its README.md)

@@ -5,11 +5,9 @@ problem's), and a structure change never meets a kept engine."""
 
 from __future__ import annotations
 
-from contextlib import nullcontext
-
 import numpy as np
 import pytest
-from ik_testing import arm_starts_and_tips, compiled_engine
+from ik_testing import arm_starts_and_tips, compiled_engine, numpy_engine
 
 from ikviewer.ik import (
     GoalParams,
@@ -55,7 +53,7 @@ def test_a_kept_engine_solves_bit_for_bit_as_a_fresh_one(skeleton, fresh_cache, 
             out.append(solve_batch(problem, starts, params, targets=[tips[::-1], None]))
         return out
 
-    with compiled_engine(enable=True) if engine == "compiled" else nullcontext():
+    with compiled_engine(enable=True) if engine == "compiled" else numpy_engine():
         kept = runs()
         assert len(driver._batch_engines) == 1
         fresh = []
@@ -87,17 +85,19 @@ def test_the_new_problems_own_target_is_solved(skeleton, fresh_cache):
 def test_a_structure_change_never_meets_a_kept_engine(skeleton, fresh_cache):
     """Another weight, params or engine switch: a separate entry, results as fresh."""
     starts, tips = arm_starts_and_tips(skeleton, 3)
-    solve_batch(_problem(skeleton, tips[0]), starts)
-    heavier = solve_batch(_problem(skeleton, tips[0], weight=2.0), starts)
-    looser = solve_batch(_problem(skeleton, tips[0]), starts, GoalParams(epsilon=0.05))
-    assert len(driver._batch_engines) == 3
-    driver.clear_solve_cache()
-    _same(heavier, solve_batch(_problem(skeleton, tips[0], weight=2.0), starts))
-    driver.clear_solve_cache()
-    _same(looser, solve_batch(_problem(skeleton, tips[0]), starts, GoalParams(epsilon=0.05)))
-    driver.clear_solve_cache()
-    with compiled_engine(enable=True):
-        fast = solve_batch(_problem(skeleton, tips[0]), starts)
-    assert fast.engine == "compiled" and heavier.engine == "numpy"
-    assert not compiled.is_enabled()
+    with numpy_engine():
+        solve_batch(_problem(skeleton, tips[0]), starts)
+        heavier = solve_batch(_problem(skeleton, tips[0], weight=2.0), starts)
+        looser = solve_batch(_problem(skeleton, tips[0]), starts, GoalParams(epsilon=0.05))
+        assert len(driver._batch_engines) == 3
+        driver.clear_solve_cache()
+        _same(heavier, solve_batch(_problem(skeleton, tips[0], weight=2.0), starts))
+        driver.clear_solve_cache()
+        _same(looser, solve_batch(_problem(skeleton, tips[0]), starts,
+                                  GoalParams(epsilon=0.05)))
+        driver.clear_solve_cache()
+        with compiled_engine(enable=True):
+            fast = solve_batch(_problem(skeleton, tips[0]), starts)
+        assert fast.engine == "compiled" and heavier.engine == "numpy"
+        assert not compiled.is_enabled()
     assert len(driver._batch_engines) == 1

@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from conftest import REPO_ROOT, mocap_file
+from ik_testing import suite_engine
 
 from ikviewer.cli import build_parser, main
 from ikviewer.formats.amc import read_amc
@@ -134,7 +135,7 @@ def test_json_has_exactly_the_documented_keys_and_types(
     assert isinstance(result["distance"], float)
     assert isinstance(result["iterations"], int) and result["iterations"] >= 1
     assert isinstance(result["seconds"], float) and result["seconds"] >= 0
-    assert result["engine"] == "numpy"  # (the suite runs with IKVIEWER_COMPILED=0)
+    assert result["engine"] == suite_engine()  # (auto: numpy, or compiled in that mode)
     for key in ("target", "end_position"):
         assert len(result[key]) == 3 and all(isinstance(v, float) for v in result[key])
     assert result["chain"] == ["thorax", "rclavicle", "rhumerus", "rradius", "rwrist", "rhand"]

@@ -121,8 +121,10 @@ def test_a_load_under_way_finishes_when_the_loop_is_busy_again(fake_engine: dict
 
 
 def test_switched_off_never_starts(monkeypatch: pytest.MonkeyPatch) -> None:
-    """IKVIEWER_COMPILED=0: the switch stays off and nothing loads."""
+    """IKVIEWER_COMPILED=0: the switch stays off and nothing loads (the engine not already
+    on, as it is in an IKVIEWER_TEST_COMPILED=1 run)."""
     monkeypatch.setenv("IKVIEWER_COMPILED", "0")
+    monkeypatch.setattr(compiled, "is_enabled", lambda: False)
     called: list[bool] = []
     switch = CompiledSwitch(fill_cache=lambda: called.append(True), load=lambda: True)
     switch.start()

@@ -135,20 +135,11 @@ def arm_starts_and_tips(skeleton: Skeleton, seed: int, count: int = 6
 def compiled_engine(enable: bool = False) -> Iterator[None]:
     """The compiled kernels loaded inside (``IKVIEWER_COMPILED=1``: the suite runs with 0),
     switched on too with `enable`; after, the switch and the variable as they were."""
-    before = os.environ.get("IKVIEWER_COMPILED")
-    was_on = compiled.is_enabled()
-    os.environ["IKVIEWER_COMPILED"] = "1"
-    try:
+    with _switch_kept("1"):
         assert compiled.load(), compiled.status()
         if enable:
             compiled.enable(True)
         yield
-    finally:
-        compiled.enable(was_on)
-        if before is None:
-            del os.environ["IKVIEWER_COMPILED"]
-        else:
-            os.environ["IKVIEWER_COMPILED"] = before
 
 
 @contextlib.contextmanager
@@ -156,11 +147,19 @@ def numpy_engine() -> Iterator[None]:
     """The numpy engine inside, whatever the run's mode (``IKVIEWER_TEST_COMPILED=1`` runs
     the suite with the compiled path on): the switch off and ``IKVIEWER_COMPILED=0``; after,
     the switch and the variable as they were. For tests of numpy's own behaviour."""
+    with _switch_kept("0"):
+        compiled.enable(False)
+        yield
+
+
+@contextlib.contextmanager
+def _switch_kept(variable: str) -> Iterator[None]:
+    """``IKVIEWER_COMPILED`` set to `variable` inside; after, it and the compiled switch as
+    they were."""
     before = os.environ.get("IKVIEWER_COMPILED")
     was_on = compiled.is_enabled()
-    os.environ["IKVIEWER_COMPILED"] = "0"
+    os.environ["IKVIEWER_COMPILED"] = variable
     try:
-        compiled.enable(False)
         yield
     finally:
         compiled.enable(was_on)

@@ -228,9 +228,13 @@ def f():
 """
 
 
-def _in_folder(folder: Path, cache: Path, code: str) -> str:
-    env = dict(os.environ, NUMBA_CACHE_DIR=str(cache),
-               PYTHONPATH=os.pathsep.join([str(folder), str(REPO)]))
+def _in_folder(folder: Path, cache: Path | None, code: str) -> str:
+    """`code`'s output in a child Python in `folder`, numba caching under `cache` (None:
+    numba's own choice, beside the source)."""
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(folder), str(REPO)]))
+    env.pop("NUMBA_CACHE_DIR", None)
+    if cache is not None:
+        env["NUMBA_CACHE_DIR"] = str(cache)
     done = subprocess.run([sys.executable, "-c", code], cwd=folder, env=env,
                           capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr
@@ -255,3 +259,24 @@ def test_forgetting_the_cache_renews_code_compiled_in_from_another_source(tmp_pa
     assert int(_in_folder(folder, cache, forget)) >= 2  # (the index and the code)
     assert _in_folder(folder, cache, run) == "2"
     assert _in_folder(folder, cache, forget).strip() == "2"  # (the new entry, again)
+
+
+def test_forgetting_the_cache_leaves_the_caches_numba_does_not_use_now(tmp_path):
+    """A cold load under a NUMBA_CACHE_DIR forgets the entries there only: the cache beside
+    the source keeps its entries, which its own marker says are warm (before, they went too,
+    and the next load beside the source compiled in one process while its marker said warm)."""
+    folder, cache = tmp_path / "src", tmp_path / "cache"
+    folder.mkdir()
+    (folder / "caller.py").write_text(_CALLER)
+    (folder / "callee.py").write_text("from numba import njit\n\n@njit\ndef g():\n    return 1\n")
+    run = "import caller; print(caller.f())"
+    assert _in_folder(folder, None, run) == "1"
+    assert _in_folder(folder, cache, run) == "1"
+    beside = sorted(path.name for path in (folder / "__pycache__").glob("caller.*.nb[ic]"))
+    assert beside  # (numba cached beside the source)
+    forget = ("from pathlib import Path; from ikviewer.ik.compiled import choice; "
+              "print(choice.forget_cached_kernels(Path('.'), ('caller.py',)))")
+    assert int(_in_folder(folder, cache, forget)) >= 2  # (NUMBA_CACHE_DIR's index and code)
+    assert sorted(path.name for path in (folder / "__pycache__").glob("caller.*.nb[ic]")) == beside
+    assert not list(cache.rglob("caller.*.nb[ic]"))
+    assert int(_in_folder(folder, None, forget)) == len(beside)

@@ -78,8 +78,12 @@ def _marker() -> Path:
 
 def forget_cached_kernels(folder: Path | None = None,
                           names: tuple[str, ...] = _SOURCES) -> int:
-    """Delete numba's cache entries of the kernel sources, wherever numba keeps them (beside
-    the source, under NUMBA_CACHE_DIR, the user's cache); how many files went.
+    """Delete numba's cache entries of the kernel sources in the cache numba uses now (the
+    first of its locators that applies: NUMBA_CACHE_DIR, else beside the source, else the
+    user's cache); how many files went. Only that one: another cache keeps its entries with
+    its own marker (a cold load under a NUMBA_CACHE_DIR that emptied the cache beside the
+    source too left that cache's marker saying warm, and its next load compiled in one
+    process, 12-21 s).
 
     numba stamps a cache entry with the content of its own function's file only, while the
     code it keeps includes what it compiled in from the other files: after kernels.py alone
@@ -99,19 +103,27 @@ def forget_cached_kernels(folder: Path | None = None,
     removed = 0
     for name in names:
         source = here / name
-        for locator_class in caching.CacheImpl._locator_classes:
-            try:
-                locator = locator_class.from_function(probe, str(source))
-                if locator is None:
-                    continue
-                cache_path = Path(locator.get_cache_path())
-            except Exception:  # noqa: BLE001,S112 (a locator that does not apply here)
-                continue
-            for entry in cache_path.glob(f"{source.stem}.*.nb[ic]"):
-                with contextlib.suppress(OSError):
-                    entry.unlink()
-                    removed += 1
+        cache_path = _cache_in_use(caching.CacheImpl._locator_classes, probe, source)
+        if cache_path is None:
+            continue
+        for entry in cache_path.glob(f"{source.stem}.*.nb[ic]"):
+            with contextlib.suppress(OSError):
+                entry.unlink()
+                removed += 1
     return removed
+
+
+def _cache_in_use(locator_classes, function, source: Path) -> Path | None:
+    """The folder numba caches `source`'s functions in: its first locator that applies, as
+    numba's own `CacheImpl` chooses (None: none applies)."""
+    for locator_class in locator_classes:
+        try:
+            locator = locator_class.from_function(function, str(source))
+            if locator is not None:
+                return Path(locator.get_cache_path())
+        except Exception:  # noqa: BLE001,S112 (a locator that does not apply here)
+            continue
+    return None
 
 
 def cache_is_warm() -> bool:

@@ -17,6 +17,7 @@ from ikviewer.kinematics.rotations import (
     matrix_to_euler_batch,
     rotation_exp,
     rotation_log,
+    skew_matrix,
 )
 from ikviewer.model.skeleton import Skeleton
 
@@ -40,9 +41,7 @@ def smallest_rotation(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     a, b = np.broadcast_arrays(np.asarray(a, float), np.asarray(b, float))
     v = np.cross(a, b)
     c = np.einsum("...i,...i->...", a, b)
-    k = np.zeros(a.shape[:-1] + (3, 3))
-    k[..., 0, 1], k[..., 0, 2], k[..., 1, 2] = -v[..., 2], v[..., 1], -v[..., 0]
-    k[..., 1, 0], k[..., 2, 0], k[..., 2, 1] = v[..., 2], -v[..., 1], v[..., 0]
+    k = skew_matrix(v)
     opposite = c < -1.0 + 1e-9
     scale = np.where(opposite, 0.0, 1.0 / np.maximum(1.0 + c, 1e-12))
     out = np.eye(3) + k + (k @ k) * scale[..., None, None]

@@ -22,6 +22,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from ikviewer.edit.retarget.coherence import rotation_steps
 from ikviewer.edit.retarget.transfer import Segment, direction_vectors
 from ikviewer.kinematics.figure import measure_figure
 from ikviewer.kinematics.fk import FKResult
@@ -58,9 +59,7 @@ def rotation_jumps_deg(skeleton: Skeleton, fk: FKResult) -> np.ndarray:
     parent_world = np.where((parents < 0)[None, :, None, None], np.eye(3),
                             world[:, np.maximum(parents, 0)])
     local = np.swapaxes(parent_world, -1, -2) @ world
-    step = np.swapaxes(local[:-1], -1, -2) @ local[1:]
-    cosine = (np.trace(step, axis1=-2, axis2=-1) - 1.0) / 2.0
-    return np.degrees(np.arccos(np.clip(cosine, -1.0, 1.0)))
+    return np.degrees(rotation_steps(local, local))
 
 
 def foot_speeds(fk: FKResult, skeleton: Skeleton, feet: Sequence[str],

@@ -273,7 +273,7 @@ def _wanted_rotation(seg: Segment, source: Skeleton, target: Skeleton, src: FKRe
     """(F, 3, 3) the world rotation the target bone should have (steps 1-2), with the
     bone's rest direction d_t (3,) and the (F, 3) unit world directions it should point
     along (both None when the bone has no direction: the twist transfer alone, with the
-    body alignment Q for R_t; see `_relative_rotation` for the bones below one with a
+    body alignment Q for R_t; see `_carried_below` for the bones below one with a
     direction); and the bone's swing S (F, 3, 3) and rest turn R_t (3, 3), None without a
     direction."""
     d_t = unit(direction_vectors(tgt_rest, target, seg.target, seg.target_next)[0])

@@ -89,17 +89,19 @@ def corpus(target_names: list[str], only: str, plants: bool) -> None:
     """The --corpus table (see the module docstring)."""
     sources = sorted((SHARED / "wild").glob("*/*.bvh")) + [SHARED / "mocap/131_01.bvh"]
     sources = [p for p in sources if p.is_file() and only in str(p)]
+    read = []  # (path, clip, its bones' jumps between frames): the same onto every target
+    for path in sources:
+        clip = Clip.open(path)
+        read.append((path, clip, rotation_jumps_deg(
+            clip.skeleton, forward_kinematics_batch(clip.skeleton, clip.original))))
     for name in target_names:
         target = load(SHARED / "mocap" / name).skeleton
         print(f"onto {name}, plants {'auto' if plants else 'none'}: mean/p95 limb angle, "
               "the 3 largest jumps bone max/p99 (source max/p99), flips")
         totals = []
-        for path in sources:
-            clip = Clip.open(path)
+        for path, clip, jump_s in read:
             r = retarget(clip, target, params=RetargetParams(plants=plants))
             jump_t = rotation_jumps_deg(target, forward_kinematics_batch(target, r.clip.values))
-            jump_s = rotation_jumps_deg(clip.skeleton,
-                                        forward_kinematics_batch(clip.skeleton, clip.original))
             if jump_t.shape[0] == 0:
                 continue
             rows, flips, pops = [], 0, 0

@@ -7,6 +7,7 @@ from imgui_bundle import imgui, implot
 
 from ikviewer.ik import compiled
 from ikviewer.viewer.actions.solve import has_reach_goal
+from ikviewer.viewer.compiled_switch import COMPILE_ESTIMATE_S
 from ikviewer.viewer.panels.widgets import (
     colour,
     format_length,
@@ -38,7 +39,7 @@ def draw_status_section(state: AppState) -> None:
          f"Engine: {engine}; {compiled.status()}.\nCompiled (numba) iterations run every "
          "problem solved with damped least squares;\nthe other methods run on numpy. They "
          "load in the background after the first frame\n(the first time after an install "
-         "they compile, in two separate processes, for about 20 s)."),
+         f"they compile, in two separate processes, for about {COMPILE_ESTIMATE_S:.0f} s)."),
         ("Frame rate", f"{state.view.fps:.0f} fps",
          "Frames drawn per second over the last second."),
     )

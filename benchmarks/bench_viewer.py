@@ -81,13 +81,8 @@ def warm_kernel_cache(env: dict[str, str]) -> str:
     """Find the compiled kernels in numba's cache, compiling them into it when they are not
     there, in a child Python with the viewer's environment; what happened, for the report."""
     began = time.perf_counter()
-    done = subprocess.run(
-        [sys.executable, "-c", "from ikviewer.ik import compiled\n"
-         "from ikviewer.ik.compiled import choice\n"
-         "warm = choice.cache_is_warm()\n"
-         "ok = compiled.load()\n"
-         "print(('found in the cache' if warm else 'compiled into the cache') if ok else "
-         "'not loaded: ' + compiled.status())"],
+    done = subprocess.run(  # (the command that warms the cache, and says what it found)
+        [sys.executable, "-m", "ikviewer.ik.compiled"],
         env={**env, "IKVIEWER_COMPILED": "1"}, cwd=REPO, capture_output=True, text=True,
         timeout=900, check=False)
     status = done.stdout.strip().splitlines()[-1] if done.stdout.strip() else done.stderr[-200:]

@@ -602,10 +602,7 @@ class CompiledFrame:
         """Forget the progress history (trust, stall ring, settling, the posture's pull on
         the way): the next `run` scores the current values afresh (`Live.restart_history`
         followed by the start's `Engine.stalled`)."""
-        self.trust[0] = 1.0
-        self.recent.fill(np.inf)
-        self.best_before[0] = np.inf
-        self.settled[0], self.approach_pull[0], self.release[0] = False, True, False
+        rings.fresh_history(self)  # (its one row)
         pack = self._pack
         pack["count"], pack["fresh"], pack["kept"] = 0, 1, 0
 

@@ -86,15 +86,10 @@ class WindowCall:
         np.copyto(frame.rotation_target, targets.rotation)
         np.copyto(frame.weights, targets.weights)
         np.copyto(frame.point_target, targets.point)
-        frame.trust.fill(1.0)
-        frame.recent.fill(np.inf)
-        frame.best_before.fill(np.inf)
+        fresh_history(frame)
         frame.iterations.fill(0)
         frame.total.fill(np.nan)
         frame.reached.fill(False)
-        frame.settled.fill(False)
-        frame.approach_pull.fill(True)
-        frame.release.fill(False)
         # the outputs as `CompiledEngine` makes them (zeros where it starts from zeros)
         out.position_error.fill(0.0)
         out.rotation_error.fill(0.0)
@@ -112,3 +107,15 @@ class WindowCall:
         packs = self._packs
         if self._entry(packs.ctypes.data + k * packs.strides[0]) == 0:
             raise RuntimeError("the compiled IK kernel failed (its error is printed above)")
+
+
+def fresh_history(live: Any) -> None:
+    """Every row's progress history started afresh in place (trust, stall ring, settling, the
+    posture's pull on the way, released limits), as numpy's `Live.restart_history` starts
+    it: `live` is a frame's arrays (`CompiledFrame`, a `WindowCall`'s frame)."""
+    live.trust.fill(1.0)
+    live.recent.fill(np.inf)
+    live.best_before.fill(np.inf)
+    live.settled.fill(False)
+    live.approach_pull.fill(True)
+    live.release.fill(False)
